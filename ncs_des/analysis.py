@@ -1,0 +1,289 @@
+"""Read a history file (``.h5`` or ``.h5.partial``) back as numpy arrays.
+
+The layout is written by the recorder and is fixed: root attributes
+(``format = "ncs-des-history"``), ``/scenario`` (TOML text),
+``/scenario_resolved`` (JSON), and one group per run under ``/runs/<i>`` with
+per-trial 1-D datasets in ``trials/`` and optional population snapshots in
+``snapshots/``.  Runs may have different lengths (a killed run stops early),
+so per-trial data comes back NaN-padded to the longest run.
+
+Every function takes the path of the history (or an already open
+:class:`h5py.File`, which is then left open).  Problems with the file are
+:class:`~ncs_des.errors.HistoryError` with one line naming the file and what
+is wrong, e.g.::
+
+    out/woods1.h5: no per-trial dataset 'stpes' (available: covers, ..., steps)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+import h5py
+import numpy as np
+
+from .errors import HistoryError
+
+FORMAT = "ncs-des-history"
+FORMAT_VERSION = 1
+LAST_LEARNING_TRIALS = 1000  # window of learning trials behind summary()["mean_match_size"]
+SUMMARY_WINDOW = 50  # the paper's moving-average window for steps to food
+
+
+def _text(value) -> str:
+    """Attributes and scalar string datasets come back as bytes or str; make them str."""
+    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
+
+
+def open_history(path) -> h5py.File:
+    """Open a history read-only, after checking it is one (so callers get a clear error).
+
+    A ``.h5.partial`` still held by a running writer may be locked; it is then
+    reopened without HDF5 file locking, since we only read.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise HistoryError(f"{p}: no such history file")
+    if not h5py.is_hdf5(p):
+        raise HistoryError(f"{p}: not an HDF5 file")
+    try:
+        f = h5py.File(p, "r")
+    except OSError:
+        try:
+            f = h5py.File(p, "r", locking=False)
+        except OSError as exc:
+            raise HistoryError(f"{p}: cannot read HDF5 file ({exc})") from None
+    fmt = f.attrs.get("format")
+    if fmt is None or _text(fmt) != FORMAT:
+        f.close()
+        raise HistoryError(f"{p}: not an ncs-des history (root attribute 'format' is not {FORMAT!r})")
+    version = int(f.attrs.get("format_version", FORMAT_VERSION))
+    if version > FORMAT_VERSION:
+        f.close()
+        raise HistoryError(f"{p}: history format_version {version} is newer than this reader ({FORMAT_VERSION})")
+    return f
+
+
+@contextmanager
+def _opened(path) -> Iterator[h5py.File]:
+    """Yield an open history; close it afterwards only if we opened it here."""
+    if isinstance(path, h5py.File):
+        yield path
+        return
+    f = open_history(path)
+    try:
+        yield f
+    finally:
+        f.close()
+
+
+def _run_groups(f: h5py.File) -> list[tuple[int, h5py.Group]]:
+    """(index, group) of every run, in numeric order (``10`` after ``9``, not after ``1``)."""
+    runs = f.get("runs")
+    if runs is None:
+        return []
+    return sorted((int(k), runs[k]) for k in runs if k.isdigit())
+
+
+def _run_group(f: h5py.File, run: int) -> h5py.Group:
+    for i, g in _run_groups(f):
+        if i == int(run):
+            return g
+    known = [i for i, _ in _run_groups(f)]
+    raise HistoryError(f"{f.filename}: no run {run} (runs: {known})")
+
+
+def run_indices(path) -> list[int]:
+    """Indices of the runs in the file, sorted numerically (group names are strings)."""
+    with _opened(path) as f:
+        return [i for i, _ in _run_groups(f)]
+
+
+def _names_in(f: h5py.File) -> list[str]:
+    names: set[str] = set()
+    for _, g in _run_groups(f):
+        t = g.get("trials")
+        if t is not None:
+            names.update(k for k in t if isinstance(t[k], h5py.Dataset))
+    return sorted(names)
+
+
+def trial_names(path) -> list[str]:
+    """Names of the per-trial datasets present in any run, sorted (what ``trials`` accepts)."""
+    with _opened(path) as f:
+        return _names_in(f)
+
+
+def _series(g: h5py.Group, name: str) -> np.ndarray:
+    """One run's per-trial dataset as float64 (empty if the run lacks it)."""
+    ds = g.get(f"trials/{name}")
+    return np.empty(0) if ds is None else np.asarray(ds[()], dtype=np.float64).reshape(-1)
+
+
+def trials(path, name: str, runs=None) -> np.ndarray:
+    """Per-trial dataset ``name`` for ``runs`` (default all) as (n_runs, n_trials_max) float64.
+
+    Runs shorter than the longest are padded with NaN, so a killed run does not
+    shift or truncate the others.
+    """
+    with _opened(path) as f:
+        available = _names_in(f)
+        if name not in available:
+            listed = ", ".join(available) or "none"
+            raise HistoryError(f"{f.filename}: no per-trial dataset {name!r} (available: {listed})")
+        wanted = run_indices(f) if runs is None else [int(r) for r in runs]
+        rows = [_series(_run_group(f, r), name) for r in wanted]
+    width = max((len(r) for r in rows), default=0)
+    out = np.full((len(rows), width), np.nan)
+    for i, row in enumerate(rows):
+        out[i, : len(row)] = row
+    return out
+
+
+def moving_average(x, window: int = 50) -> np.ndarray:
+    """Trailing moving average along the last axis (the paper's performance measure).
+
+    Entry t is the mean of ``x[..., t-window+1 .. t]``; the first ``window-1``
+    entries average over what is available.  Works row-wise on 2-D input.
+    Computed from a cumulative sum, so a NaN poisons every later entry of its
+    row (fine for the trailing NaN padding of ``trials``).
+    """
+    if int(window) < 1:
+        raise ValueError(f"moving_average: window must be >= 1, got {window}")
+    a = np.asarray(x, dtype=np.float64)
+    n = a.shape[-1]
+    c = np.concatenate([np.zeros(a.shape[:-1] + (1,)), np.cumsum(a, axis=-1)], axis=-1)
+    hi = np.arange(1, n + 1)
+    lo = np.maximum(0, hi - int(window))
+    return (c[..., hi] - c[..., lo]) / (hi - lo)
+
+
+def mean_over_runs(a: np.ndarray) -> np.ndarray:
+    """Column means over runs, ignoring NaN padding (NaN where no run has data, no warning)."""
+    a = np.asarray(a, dtype=np.float64)
+    ok = np.isfinite(a)
+    count = ok.sum(axis=0)
+    total = np.where(ok, a, 0.0).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def run_mean_moving_average(path, name: str, window: int = 50, runs=None) -> tuple[np.ndarray, np.ndarray]:
+    """(per-run moving averages, their mean over runs) of a per-trial dataset: what figures plot."""
+    per_run = moving_average(trials(path, name, runs), window)
+    return per_run, mean_over_runs(per_run)
+
+
+def snapshots(path, run: int) -> dict[str, np.ndarray]:
+    """Population snapshots of one run, keyed by dataset path (``fitness``, ``genes/w_in``, ...).
+
+    Empty dict when the run took none, so callers need not special-case it.
+    """
+    with _opened(path) as f:
+        g = _run_group(f, run).get("snapshots")
+        if g is None or "trial" not in g or len(g["trial"]) == 0:
+            return {}
+        out: dict[str, np.ndarray] = {}
+
+        def take(key, obj):
+            if isinstance(obj, h5py.Dataset):
+                out[key] = obj[()]
+
+        g.visititems(take)
+        return out
+
+
+def scenario_text(path) -> str:
+    """The scenario TOML as given, so a run can be repeated or inspected."""
+    with _opened(path) as f:
+        if "scenario" not in f:
+            raise HistoryError(f"{f.filename}: no /scenario dataset")
+        return _text(f["scenario"][()])
+
+
+def resolved_scenario(path) -> dict:
+    """The validated scenario with every default filled in (what the run actually used)."""
+    with _opened(path) as f:
+        if "scenario_resolved" not in f:
+            raise HistoryError(f"{f.filename}: no /scenario_resolved dataset")
+        try:
+            return json.loads(_text(f["scenario_resolved"][()]))
+        except json.JSONDecodeError as exc:
+            raise HistoryError(f"{f.filename}: /scenario_resolved is not valid JSON ({exc})") from None
+
+
+def change_trials(path) -> list[int]:
+    """``at_trial`` of each non-stationary change, in scenario order (for marking plots)."""
+    return [int(c["at_trial"]) for c in resolved_scenario(path).get("changes", [])]
+
+
+def _mean(values) -> float:
+    """Mean of the finite values, NaN if there are none (no warning)."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else math.nan
+
+
+def _run_summary(g: h5py.Group) -> dict[str, float]:
+    """One run's contributions to ``summary`` (NaN where the run has no such trials)."""
+    steps, exploit, mu, match = (_series(g, n) for n in ("steps", "exploit", "mean_mu", "mean_match_size"))
+    n = min(len(steps), len(exploit))
+    learning = np.flatnonzero(exploit[:n] == 0)
+    ma = moving_average(steps[:n], SUMMARY_WINDOW)
+    return {
+        "exploit_steps": _mean(steps[:n][exploit[:n] == 1]),
+        "learning_steps_ma50": float(ma[learning[-1]]) if learning.size else math.nan,
+        "final_mean_mu": float(mu[-1]) if mu.size else math.nan,
+        "first_mean_mu": float(mu[0]) if mu.size else math.nan,
+        "mean_match_size": _mean(match[learning[-LAST_LEARNING_TRIALS:]]) if learning.size else math.nan,
+    }
+
+
+def summary(path) -> dict:
+    """Headline numbers of a history, averaged over runs (what the CLI prints after a run).
+
+    ``exploit_steps``: mean steps to food over the exploit trials;
+    ``learning_steps_ma50``: the 50-trial moving average of steps at the last
+    learning trial; ``final_mean_mu`` / ``first_mean_mu``: mean mutation rate
+    after the last / first trial; ``mean_match_size``: mean [M] size over the
+    last 1000 learning trials.  Each is the mean over the runs that have it.
+    """
+    with _opened(path) as f:
+        groups = [g for _, g in _run_groups(f)]
+        per_run = [_run_summary(g) for g in groups]
+        done = [int(g.attrs.get("trials_done", len(_series(g, "steps")))) for g in groups]
+        optimal = [float(g.attrs["optimal_steps"]) for g in groups if "optimal_steps" in g.attrs]
+        out = {
+            "runs": len(groups),
+            "trials": max(done, default=0),
+            "complete_runs": sum(bool(g.attrs.get("complete", False)) for g in groups),
+            "optimal_steps": optimal[0] if optimal else math.nan,
+        }
+    keys = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "first_mean_mu", "mean_match_size")
+    out.update({k: _mean([r[k] for r in per_run]) for k in keys})
+    return out
+
+
+def _num(value, fmt: str = ".2f") -> str:
+    value = math.nan if value is None else float(value)
+    return "n/a" if math.isnan(value) else format(value, fmt)
+
+
+def format_summary(summary: dict) -> str:
+    """A few lines for people: runs, steps to food against the optimum, mu, [M] size."""
+    s = summary
+    return "\n".join(
+        [
+            f"runs: {s.get('runs', 0)} ({s.get('complete_runs', 0)} complete), trials: {s.get('trials', 0)}",
+            f"steps to food: learning {_num(s.get('learning_steps_ma50'))} "
+            f"({SUMMARY_WINDOW}-trial moving average at the last learning trial), "
+            f"exploit {_num(s.get('exploit_steps'))}, optimum {_num(s.get('optimal_steps'), '.3f')}",
+            f"mean mu: first trial {_num(s.get('first_mean_mu'), '.3f')}, "
+            f"last trial {_num(s.get('final_mean_mu'), '.3f')}",
+            f"mean [M] size: {_num(s.get('mean_match_size'), '.1f')} (last {LAST_LEARNING_TRIALS} learning trials)",
+        ]
+    )

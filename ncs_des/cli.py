@@ -1,0 +1,181 @@
+"""The ``ncs-des`` command line.
+
+``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force]``
+``ncs-des plot FILE.h5 [-o DIR]``
+``ncs-des summary FILE.h5``
+``ncs-des validate SCENARIO.toml [--set ...]``
+``ncs-des plugins``
+``ncs-des bench [--trials N] [--population P]``
+
+Errors the user can fix print one line (``ncs-des: error: ...``) and exit 2,
+without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import NcsError
+
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ncs-des", description="Neural learning classifier systems on a discrete-event kernel.")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def scenario_args(sp):
+        sp.add_argument("scenario", help="scenario TOML file")
+        sp.add_argument(
+            "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+            help="override a scenario key by dotted path, e.g. --set run.trials=3000 (repeatable)",
+        )
+
+    r = sub.add_parser("run", help="run a scenario and write its HDF5 history")
+    scenario_args(r)
+    r.add_argument("-o", "--output", help="history file (default: <scenario name>.h5 in the current folder)")
+    r.add_argument("--force", action="store_true", help="replace an existing output file")
+    r.add_argument("--runs", type=int, help="replicates (overrides run.runs)")
+    r.add_argument("--jobs", type=int, default=1, help="replicates run in parallel processes (default 1)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    v = sub.add_parser("validate", help="check a scenario without running it")
+    scenario_args(v)
+
+    pl = sub.add_parser("plot", help="draw a history's figures as PNG")
+    pl.add_argument("history")
+    pl.add_argument("-o", "--output-dir", help="folder for the PNGs (default: next to the history)")
+
+    s = sub.add_parser("summary", help="print a history's summary")
+    s.add_argument("history")
+
+    sub.add_parser("plugins", help="list the plugins available for each stage")
+
+    b = sub.add_parser("bench", help="measure environment steps per second (Woods1, GA on)")
+    b.add_argument("--trials", type=int, default=4000, help="trials to time (default 4000)")
+    b.add_argument("--population", type=int, default=1000, help="rule-base size (default 1000)")
+    b.add_argument("--seed", type=int, default=1)
+    b.add_argument("--repeat", type=int, default=3, help="timed repetitions; the best is reported")
+    return p
+
+
+def _load(args):
+    from .scenario import load
+
+    overrides = list(args.overrides)
+    if getattr(args, "runs", None) is not None:
+        overrides.append(f"run.runs={args.runs}")
+    return load(args.scenario, overrides)
+
+
+def cmd_run(args) -> int:
+    from .analysis import format_summary, summary
+    from .runner import check_plugins, run_scenario
+
+    if args.jobs < 1:
+        raise NcsError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    loaded = _load(args)
+    check_plugins(loaded)
+    # build the world once up front, so a bad map fails before any output exists
+    from .runner import build_run
+
+    build_run(loaded, 0)
+    out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
+    cfg = loaded.config
+    total = cfg.run.runs * cfg.run.trials
+    bar = None
+    progress = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="trial", desc=f"{Path(args.scenario).stem} ({cfg.run.runs} runs)", file=sys.stderr)
+        progress = bar.update
+    try:
+        path = run_scenario(loaded, out, force=args.force, jobs=args.jobs, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"wrote {path}")
+    print(format_summary(summary(path)))
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from .runner import build_run, check_plugins
+
+    loaded = _load(args)
+    check_plugins(loaded)
+    build_run(loaded, 0)
+    cfg = loaded.config
+    print(f"{args.scenario}: ok ({cfg.run.runs} runs x {cfg.run.trials} trials, {len(cfg.changes)} changes)")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .plotting import plot_history
+
+    for path in plot_history(args.history, args.output_dir):
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_summary(args) -> int:
+    from .analysis import format_summary, summary
+
+    print(format_summary(summary(args.history)))
+    return 0
+
+
+def cmd_plugins(args) -> int:
+    from .plugins.builtin import DEFAULTS
+    from .plugins.manager import STAGES, available_plugins, stages_of
+
+    plugins = available_plugins()
+    for stage in STAGES:
+        names = sorted(n for n, p in plugins.items() if stage in _safe_stages(p, stages_of))
+        marked = [f"{n} (default)" if n == DEFAULTS[stage] else n for n in names]
+        print(f"{stage:15s} {', '.join(marked)}")
+    return 0
+
+
+def _safe_stages(plugin, stages_of):
+    try:
+        return stages_of(plugin)
+    except Exception:  # noqa: BLE001 - a broken entry point lists nothing
+        return []
+
+
+def cmd_bench(args) -> int:
+    from .bench import bench
+
+    bench(trials=args.trials, population=args.population, seed=args.seed, repeat=args.repeat)
+    return 0
+
+
+COMMANDS = {
+    "run": cmd_run,
+    "validate": cmd_validate,
+    "plot": cmd_plot,
+    "summary": cmd_summary,
+    "plugins": cmd_plugins,
+    "bench": cmd_bench,
+}
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except NcsError as exc:
+        print(f"ncs-des: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("ncs-des: interrupted; finished trials are kept in the .partial file", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

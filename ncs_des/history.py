@@ -1,0 +1,170 @@
+"""Writing run histories to HDF5.
+
+Layout (``ncs_des.analysis`` reads it; scripts rely on the names)::
+
+    /                       attrs: format, format_version, ncs_des_version, versions, scenario_path, runs_planned
+    /scenario               the scenario file's text (string dataset: attributes are limited to 64 KiB)
+    /scenario_resolved      the validated scenario after --set, as JSON
+    /runs/<i>               attrs: run_index, seed_entropy, spawn_key, wall_seconds, trials_done,
+                                   steps_total, complete, optimal_steps (mazes)
+    /runs/<i>/trials/<name> one entry per finished trial (see kernel.process.trial_record)
+    /runs/<i>/snapshots/    trial, step, fitness, mu, psi, omega, hidden, ids, parents, birth: (S, P[, 2])
+    /runs/<i>/snapshots/genes/<name>   (S, P, ...) gene arrays of the representation
+
+Rows are buffered and appended ``record.flush_every`` trials at a time to
+chunked, resizable datasets, and the file is flushed after each append, so a
+run killed between appends leaves a readable file holding every trial up to
+the last append.  The file being written is ``OUT.partial``; it is renamed to
+``OUT`` only on a clean finish (``os.replace``), so an existing history is
+never overwritten by a run that did not finish.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from importlib import metadata
+
+import h5py
+import numpy as np
+
+from .kernel.process import trial_record
+from .plugins.hookspecs import hookimpl
+from .population import SCALARS
+
+FORMAT = "ncs-des-history"
+FORMAT_VERSION = 1
+
+#: dtypes of the per-trial datasets (anything else a record holds is float64)
+TRIAL_DTYPES = {
+    "trial": np.int64,
+    "steps": np.int64,
+    "exploit": np.int8,
+    "covers": np.int64,
+    "ga_events": np.int64,
+    "start_time": np.int64,
+    "duration": np.int64,
+}
+
+STRING = h5py.string_dtype("utf-8")
+
+
+def versions() -> dict:
+    out = {"python": sys.version.split()[0]}
+    for pkg in ("ncs-des", "numpy", "simpy", "pluggy", "h5py", "pymunk", "pydantic"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "absent"
+    return out
+
+
+def init_file(f: h5py.File, loaded, runs_planned: int) -> None:
+    """Root attributes and the scenario text of a new history file."""
+    v = versions()
+    f.attrs["format"] = FORMAT
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["ncs_des_version"] = v["ncs-des"]
+    f.attrs["versions"] = json.dumps(v, sort_keys=True)
+    f.attrs["scenario_path"] = str(loaded.path)
+    f.attrs["runs_planned"] = runs_planned
+    f.create_dataset("scenario", data=loaded.text, dtype=STRING)
+    f.create_dataset("scenario_resolved", data=loaded.resolved_json(), dtype=STRING)
+    f.require_group("runs")
+
+
+def _append(group: h5py.Group, name: str, values: np.ndarray) -> None:
+    """Append rows along axis 0, creating a chunked resizable dataset first."""
+    values = np.asarray(values)
+    if name not in group:
+        chunk = (max(1, min(1024, 2 ** 20 // max(1, values[0].nbytes))),) + values.shape[1:]
+        group.create_dataset(
+            name,
+            shape=(0,) + values.shape[1:],
+            maxshape=(None,) + values.shape[1:],
+            dtype=values.dtype,
+            chunks=chunk,
+            compression="gzip",
+            compression_opts=4,
+            shuffle=True,
+        )
+    ds = group[name]
+    n = ds.shape[0]
+    ds.resize(n + len(values), axis=0)
+    ds[n:] = values
+
+
+class RunRecorder:
+    """Observer plugin that writes one run into ``runs/<index>`` of an open file.
+
+    Per-trial records are buffered and appended every ``flush_every`` trials;
+    population snapshots are taken every ``snapshot_every`` trials and after
+    the last one."""
+
+    def __init__(self, f: h5py.File, index: int, record_cfg, attrs: dict):
+        self.name = f"history-run-{index}"
+        self.file = f
+        self.group = f.require_group(f"runs/{index}")
+        self.trials = self.group.require_group("trials")
+        self.group.attrs.update(attrs)
+        self.group.attrs["run_index"] = index
+        self.group.attrs["complete"] = False
+        self.group.attrs["trials_done"] = 0
+        self.cfg = record_cfg
+        self.buffer = {}
+        self.done = 0
+        self.steps = 0
+
+    @hookimpl
+    def ncs_trial_end(self, learner, record):
+        for k, v in record.items():
+            self.buffer.setdefault(k, []).append(v)
+        self.done += 1
+        self.steps += record["steps"]
+        every = self.cfg.snapshot_every
+        if every and self.done % every == 0:
+            self.flush()
+            self.snapshot(learner)
+        elif len(self.buffer["trial"]) >= self.cfg.flush_every:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.buffer:
+            return
+        for k, rows in self.buffer.items():
+            _append(self.trials, k, np.asarray(rows, dtype=TRIAL_DTYPES.get(k, np.float64)))
+        self.buffer = {}
+        self.group.attrs["trials_done"] = self.done
+        self.group.attrs["steps_total"] = self.steps
+        self.file.flush()
+
+    def snapshot(self, learner) -> None:
+        """Append the whole rule-base, as of now, to ``snapshots/``."""
+        pop = learner.pop
+        snap = self.group.require_group("snapshots")
+        if "trial" in snap and snap["trial"].shape[0] and snap["trial"][-1] == self.done:
+            return  # already taken at this trial
+        _append(snap, "trial", np.array([self.done], dtype=np.int64))
+        _append(snap, "step", np.array([learner.step_count], dtype=np.int64))
+        for k in SCALARS:
+            _append(snap, k, getattr(pop, k)[None])
+        for k in ("ids", "parents", "birth"):
+            _append(snap, k, getattr(pop, k)[None])
+        genes = snap.require_group("genes")
+        for k, v in pop.genes.items():
+            _append(genes, k, v[None])
+        self.file.flush()
+
+    @hookimpl
+    def ncs_run_end(self, learner, world, run_index):
+        self.flush()
+        if self.cfg.snapshot_final:
+            self.snapshot(learner)
+
+    def finish(self, wall_seconds: float) -> None:
+        self.group.attrs["wall_seconds"] = wall_seconds
+        self.group.attrs["complete"] = True
+        self.file.flush()
+
+
+__all__ = ["FORMAT", "FORMAT_VERSION", "RunRecorder", "init_file", "trial_record"]

@@ -1,0 +1,92 @@
+"""The agent process: trials of decisions, each action an event.
+
+``trials`` is a SimPy process (a generator): per trial it applies the
+scenario changes due, starts the world, and then repeats *decide -> perform
+(yield the world's event) -> learn* until the goal or the step limit.  The
+exploit phase (the last ``exploit_trials``) switches the GA off and selection
+to deterministic.  Everything the history stores per trial is gathered here
+and handed to the ``ncs_trial_end`` observers.
+"""
+
+from __future__ import annotations
+
+from .events import STEP_LIMIT
+
+
+def _mean(a) -> float:
+    return float(a.sum()) / len(a)  # ndarray.mean() costs ~3x more per call
+
+
+def trial_record(learner, trial, steps, reward, exploit, match_sum, action_sum, covers, ga, start, now):
+    pop = learner.pop
+    return {
+        "trial": trial,
+        "steps": steps,
+        "reward": reward,
+        "exploit": int(exploit),
+        "mean_mu": _mean(pop.mu),
+        "mean_match_size": match_sum / steps if steps else 0.0,
+        "mean_action_size": action_sum / steps if steps else 0.0,
+        "covers": covers,
+        "ga_events": ga,
+        "mean_fitness": _mean(pop.fitness),
+        "mean_hidden": _mean(pop.hidden),
+        "mean_psi": _mean(pop.psi),
+        "mean_omega": _mean(pop.omega),
+        "start_time": start,
+        "duration": now - start,
+    }
+
+
+def trials(env, world, learner, run, changes, hooks, first_trial=0):
+    """Run trials ``first_trial .. run.trials - 1``.
+
+    ``changes``: scenario changes sorted by ``at_trial``; ``hooks``: the run's
+    ``pm.hook`` (observers)."""
+    pending = [c for c in changes if c.at_trial >= first_trial]
+    exploit_from = run.trials - run.exploit_trials
+    max_steps = run.max_steps_per_trial
+    on_trial_end = hooks.ncs_trial_end if hooks.ncs_trial_end.get_hookimpls() else None
+    for trial in range(first_trial, run.trials):
+        while pending and pending[0].at_trial == trial:
+            change = pending.pop(0)
+            world.apply_change(change)
+            hooks.ncs_change(learner=learner, world=world, change=change, trial=trial)
+        explore = trial < exploit_from
+        learner.ga_enabled = explore
+        covers0, ga0 = learner.covers, learner.ga_events
+        start = env.now
+        x = world.reset()
+        steps = 0
+        reward = 0.0
+        match_sum = action_sum = 0
+        ctx = None
+        while True:
+            ctx = learner.decide(x, explore, trial, env.now - start)
+            outcome = yield world.perform(env, ctx.action)
+            steps += 1
+            if not outcome.done and steps >= max_steps:
+                outcome.cause = STEP_LIMIT
+            learner.learn(ctx, outcome)
+            match_sum += len(ctx.match)
+            action_sum += len(ctx.action_set)
+            reward += outcome.reward
+            if outcome.done or steps >= max_steps:
+                break
+            x = world.observe()
+        learner.end_trial(ctx)
+        if on_trial_end is not None:
+            record = trial_record(
+                learner,
+                trial,
+                steps,
+                reward,
+                not explore,
+                match_sum,
+                action_sum,
+                learner.covers - covers0,
+                learner.ga_events - ga0,
+                start,
+                env.now,
+            )
+            on_trial_end(learner=learner, record=record)

@@ -1,0 +1,150 @@
+"""The learner: a rule-base plus the stage hooks that act on it.
+
+The learner holds no algorithm of its own.  Every decision goes through the
+stages chosen in the scenario (``[learner.plugins]``), each called once per step
+on whole arrays.  What it does own is the bookkeeping every stage relies on:
+the population, the per-input match cache, the previous action set, the step
+counter and the event counters the history records.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .kernel.events import StepContext
+from .matchcache import MatchCache
+from .plugins.manager import observer_caller, stage_caller
+from .population import Population, RuleBatch
+
+EMPTY = np.empty(0, dtype=np.int64)
+
+
+class Learner:
+    """A rule-base of ``params.population`` rules for ``n_inputs`` -> ``n_actions``.
+
+    ``cache_capacity``: distinct inputs to cache (0 for continuous inputs).
+    """
+
+    def __init__(self, params, n_inputs: int, n_actions: int, pm, rng, cache_capacity: int = 0):
+        self.params = params
+        self.n_inputs = n_inputs
+        self.n_actions = n_actions
+        self.rng = rng
+        self.pm = pm
+        self._forward = stage_caller(pm, "ncs_forward")
+        self._match = stage_caller(pm, "ncs_match")
+        self._cover = stage_caller(pm, "ncs_cover")
+        self._select_action = stage_caller(pm, "ncs_select_action")
+        self._reinforce = stage_caller(pm, "ncs_reinforce")
+        self._discover = stage_caller(pm, "ncs_discover")
+        self._select_parents = stage_caller(pm, "ncs_select_parents")
+        self._mutate = stage_caller(pm, "ncs_mutate")
+        self._construct = stage_caller(pm, "ncs_construct")
+        self._select_deletion = stage_caller(pm, "ncs_select_deletion")
+        self._observe_step = observer_caller(pm, "ncs_step")
+
+        self.n_outputs = pm.hook.ncs_n_outputs(params=params, n_actions=n_actions)
+        specs = pm.hook.ncs_gene_specs(params=params, n_inputs=n_inputs, n_outputs=self.n_outputs)
+        self.pop = Population(params.population, specs, params.hidden_max)
+        self.cache = MatchCache(self.advocacy, params.population, n_inputs, cache_capacity)
+        self.prev_action_set = EMPTY
+        self.ga_enabled = True
+        self.step_count = 0
+        self.covers = 0
+        self.ga_events = 0
+        self.seed_population()
+
+    # ------------------------------------------------------------ rule-base
+    def new_rules(self, n: int) -> RuleBatch:
+        """``n`` freshly seeded rules (as at initialisation or covering)."""
+        p, rng = self.params, self.rng
+        return RuleBatch(
+            self.pop.layout,
+            self.pop.layout.random(n, rng),
+            fitness=np.full(n, float(p.f0)),
+            mu=rng.uniform(p.mu_init[0], p.mu_init[1], n),
+            psi=rng.uniform(p.psi_init[0], p.psi_init[1], n),
+            omega=rng.uniform(p.omega_init[0], p.omega_init[1], n),
+            hidden=np.full(n, p.hidden, dtype=np.int64),
+        )
+
+    def seed_population(self) -> None:
+        """The initial rule-base: ``population`` random rules with fitness f0."""
+        n = self.params.population
+        self.pop.put(np.arange(n), self.new_rules(n), step=0)
+        self.cache.clear()
+
+    def insert(self, rows, batch: RuleBatch) -> None:
+        """Overwrite ``rows`` with ``batch``.
+
+        The old rules are gone, so they leave the previous action set (they
+        must not be paid for what their predecessors did) and their cached
+        answers are recomputed."""
+        rows = np.asarray(rows, dtype=np.int64)
+        self.pop.put(rows, batch, self.step_count)
+        self.cache.refresh(rows)
+        if len(self.prev_action_set):
+            prev = self.prev_action_set
+            self.prev_action_set = prev[(prev[:, None] != rows[None, :]).all(axis=1)]
+
+    def advocacy(self, rows, inputs) -> np.ndarray:
+        """Advocated action (-1: no match) of rules ``rows`` (None: all) for
+        each of ``inputs``: shape ``(len(inputs), n_rules)``."""
+        pop = self.pop
+        if rows is None:
+            genes, hidden = pop.genes, pop.hidden
+        else:
+            genes = pop.genes_of(rows)
+            hidden = pop.hidden[rows]
+        return self.advocacy_of(genes, hidden, inputs)
+
+    def advocacy_of(self, genes: dict, hidden, inputs) -> np.ndarray:
+        """As :meth:`advocacy`, for rules given by their genes (e.g. a batch)."""
+        out = self._forward(learner=self, genes=genes, hidden=hidden, inputs=inputs)
+        return self._match(learner=self, outputs=out)
+
+    # ------------------------------------------------------ stage shortcuts
+    def select_parents(self, n: int):
+        return self._select_parents(learner=self, n=n)
+
+    def select_deletion(self, n: int):
+        return self._select_deletion(learner=self, n=n)
+
+    def mutate(self, batch: RuleBatch) -> None:
+        self._mutate(learner=self, batch=batch)
+
+    def construct(self, batch: RuleBatch) -> None:
+        self._construct(learner=self, batch=batch)
+
+    # ------------------------------------------------------------ one step
+    def decide(self, x, explore: bool = True, trial: int = 0, trial_time: int = 0) -> StepContext:
+        """Form [M] (covering if needed), choose an action, form [A]."""
+        ctx = StepContext(x, explore, self.step_count, trial, trial_time)
+        ctx.match, ctx.match_actions = self.cache.lookup(x)
+        covered = self._cover(learner=self, ctx=ctx)
+        if covered is not None and len(covered):
+            self.covers += 1
+            ctx.covered = len(covered)
+            ctx.match, ctx.match_actions = self.cache.lookup(x)
+        action = self._select_action(learner=self, ctx=ctx)
+        ctx.action = action
+        ctx.action_set = ctx.match[ctx.match_actions == action]
+        return ctx
+
+    def learn(self, ctx: StepContext, outcome) -> None:
+        """Reinforce the decision with the world's ``outcome``, then discovery."""
+        ctx.outcome = outcome
+        self._reinforce(learner=self, ctx=ctx)
+        if self.ga_enabled:
+            self.ga_events += self._discover(learner=self, ctx=ctx) or 0
+        self.step_count += 1
+        if self._observe_step is not None:
+            self._observe_step(learner=self, ctx=ctx)
+
+    def end_trial(self, ctx: StepContext) -> None:
+        """Close a trial: discovery's trial-end call, and no bucket carried over
+        into the next trial (it starts from an unrelated state)."""
+        if ctx is not None and self.ga_enabled:
+            ctx.trial_end = True
+            self.ga_events += self._discover(learner=self, ctx=ctx) or 0
+        self.prev_action_set = EMPTY

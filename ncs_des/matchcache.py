@@ -1,0 +1,79 @@
+"""Per-input cache of what every rule advocates.
+
+A maze has few distinct inputs (Woods1: 16), so the rule-base's answer to each
+input is computed once and kept as a row of a table ``(inputs, rules)`` holding
+the advocated action (``-1``: no match).  Only the rows the GA or covering
+overwrite are recomputed -- for all cached inputs at once -- which removes the
+forward pass from almost every step.  With ``capacity = 0`` (continuous inputs,
+where no input repeats) every lookup computes afresh.
+
+The cache is exact: it stores the same integers the uncached path computes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class MatchCache:
+    """``compute(rows, inputs) -> int array (len(inputs), len(rows))``.
+
+    ``rows=None`` means the whole population.
+    """
+
+    def __init__(self, compute, population_size: int, input_width: int, capacity: int):
+        self._compute = compute
+        self.capacity = capacity
+        self._slot = {}  # input bytes -> table row
+        self._table = np.empty((max(capacity, 1), population_size), dtype=np.int64)
+        self._inputs = np.empty((max(capacity, 1), input_width))
+        self._sets = []  # per slot: (match rows, their actions) or None when stale
+        self._pending = []  # overwritten rows not yet recomputed
+        self.misses = 0
+
+    def clear(self) -> None:
+        self._slot.clear()
+        self._sets.clear()
+        self._pending.clear()
+
+    def lookup(self, x: np.ndarray):
+        """Return ``(match_rows, match_actions)`` for input ``x``."""
+        if self.capacity == 0:
+            self.misses += 1
+            acts = self._compute(None, x[None, :])[0]
+            rows = np.flatnonzero(acts >= 0)
+            return rows, acts[rows]
+        if self._pending:
+            self._flush()
+        key = x.tobytes()
+        slot = self._slot.get(key)
+        if slot is None:
+            self.misses += 1
+            if len(self._sets) >= self.capacity:
+                self.clear()
+            slot = len(self._sets)
+            self._slot[key] = slot
+            self._inputs[slot] = x
+            self._table[slot] = self._compute(None, x[None, :])[0]
+            self._sets.append(None)
+        sets = self._sets[slot]
+        if sets is None:
+            acts = self._table[slot]
+            rows = np.flatnonzero(acts >= 0)
+            sets = self._sets[slot] = (rows, acts[rows])
+        return sets
+
+    def refresh(self, rows) -> None:
+        """Mark overwritten ``rows`` for recomputation.
+
+        Recomputation waits until the next lookup, so the two offspring of a
+        GA event (and a covering rule) cost one batched forward pass."""
+        if self._sets:
+            self._pending.extend(rows)
+
+    def _flush(self) -> None:
+        rows = np.unique(np.asarray(self._pending, dtype=np.int64))
+        self._pending.clear()
+        n = len(self._sets)
+        self._table[:n, rows] = self._compute(rows, self._inputs[:n])
+        self._sets = [None] * n

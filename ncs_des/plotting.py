@@ -1,0 +1,217 @@
+"""Figures of a history in the style of Wilson (1994) and Hurst & Bull (PNG files).
+
+Steps to food is the paper's performance measure: the 50-trial trailing moving
+average of ``steps``, averaged over runs (faint lines: the individual runs).
+The y axis is linear.  Early in a run the moving average can be hundreds of
+steps (the learner has not found the food yet), which would flatten the part
+that matters, so the top of the axis is ``max(30, 1.1 * the 99th percentile of
+the averaged curve)``: a random walk (~27 steps in Woods1) always fits, and only
+the first few percent of an unusually bad run are cut off at the top.
+
+The exploit phase (GA off, deterministic selection) is shaded and labelled;
+non-stationary changes are dotted vertical lines.  The x axis counts trials
+completed, so a change ``at_trial = k`` sits at x = k.
+
+Figures are drawn on a :class:`~matplotlib.figure.Figure` with an explicit
+Agg canvas, never through ``pyplot``: rendering works headless and importing
+this module does not switch the backend of an interactive session.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from . import analysis as an
+from .errors import HistoryError
+
+STEPS_FLOOR = 30.0  # lowest y-axis top for steps to food (a random walk in Woods1 is ~27)
+STEPS_PERCENTILE = 99.0  # the y-axis top follows this percentile of the averaged curve
+EXTRA_RATES = ("mean_psi", "mean_omega")  # drawn beside mean_mu when they change (constructivism on)
+LABELS = {
+    "steps": "steps to food",
+    "mean_mu": "mean mu",
+    "mean_psi": "mean psi",
+    "mean_omega": "mean omega",
+    "mean_match_size": "mean [M] size",
+    "mean_hidden": "mean hidden nodes",
+}
+
+
+def history_stem(path) -> str:
+    """File name without ``.h5`` / ``.h5.partial``: the prefix of the figure names."""
+    name = Path(path).name
+    for suffix in (".h5.partial", ".h5"):
+        if name.endswith(suffix):
+            return name[: -len(suffix)]
+    return Path(name).stem
+
+
+def _label(name: str) -> str:
+    return LABELS.get(name, name)
+
+
+def _axes(title: str, ylabel: str):
+    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set_xlabel("trials")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    return fig, ax
+
+
+def _save(fig: Figure, out: Path) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    return out
+
+
+def _x(n: int) -> np.ndarray:
+    """Trial t (0-based) is drawn at t + 1, the number of trials completed."""
+    return np.arange(1, n + 1)
+
+
+def _draw(ax, per_run: np.ndarray, mean: np.ndarray, label: str) -> None:
+    """The mean over runs, over faint lines for the runs themselves when there are several."""
+    if per_run.shape[0] > 1:
+        for row in per_run:
+            ax.plot(_x(row.size), row, color="0.6", lw=0.5, alpha=0.4)
+    ax.plot(_x(mean.size), mean, lw=1.5, label=label)
+
+
+def _clip_steps(ax, curves, optimal: float = np.nan) -> None:
+    """Linear y axis from 0 to max(STEPS_FLOOR, 1.1 * p99 of the curves); see module doc."""
+    values = np.concatenate([np.ravel(c) for c in curves]) if curves else np.empty(0)
+    values = values[np.isfinite(values)]
+    top = 1.1 * np.percentile(values, STEPS_PERCENTILE) if values.size else 0.0
+    top = max(STEPS_FLOOR, top, 1.2 * optimal if np.isfinite(optimal) else 0.0)
+    ax.set_ylim(0.0, top)
+
+
+def _shade_exploit(ax, f) -> None:
+    """Shade the trials any run spent in the exploit phase (GA off, deterministic choice)."""
+    if "exploit" not in an.trial_names(f):
+        return
+    cols = np.flatnonzero(an.mean_over_runs(an.trials(f, "exploit")) > 0)
+    if cols.size:
+        ax.axvspan(cols[0], cols[-1] + 1, color="0.88", zorder=0)
+        ax.text((cols[0] + cols[-1] + 1) / 2, 0.97, "exploit", transform=ax.get_xaxis_transform(),
+                ha="center", va="top", fontsize=8)
+
+
+def _mark_changes(ax, f) -> None:
+    """Dotted vertical line at each non-stationary change (none if the scenario is missing)."""
+    try:
+        changes = sorted(set(an.change_trials(f)))
+    except HistoryError:
+        changes = []
+    for i, t in enumerate(changes):
+        ax.axvline(t, color="k", ls=":", lw=1.0, label="change" if i == 0 else None)
+
+
+def _scenario(f) -> dict:
+    """The resolved scenario, or {} for a history written without one (plots still work)."""
+    try:
+        return an.resolved_scenario(f)
+    except HistoryError:
+        return {}
+
+
+def _title(f, path, what: str) -> str:
+    title = _scenario(f).get("title") or history_stem(path)
+    return f"{title}: {what}"
+
+
+def _history_axes(f, path, what: str, ylabel: str):
+    """Axes of one history's figure: title, exploit shading and change lines in place."""
+    fig, ax = _axes(_title(f, path, what), ylabel)
+    _shade_exploit(ax, f)
+    _mark_changes(ax, f)
+    return fig, ax
+
+
+def _finish(fig: Figure, ax, out: Path) -> Path:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, out)
+
+
+def _plot_steps(f, path, out: Path, window: int) -> Path:
+    per_run, mean = an.run_mean_moving_average(f, "steps", window)
+    optimal = an.summary(f)["optimal_steps"]
+    fig, ax = _history_axes(f, path, f"steps to food ({window}-trial moving average)", _label("steps"))
+    _draw(ax, per_run, mean, f"mean of {per_run.shape[0]} runs")
+    if np.isfinite(optimal):
+        ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"optimum {optimal:.2f}")
+    _clip_steps(ax, [mean], optimal)
+    return _finish(fig, ax, out)
+
+
+def _varies(curve: np.ndarray) -> bool:
+    finite = curve[np.isfinite(curve)]
+    return finite.size > 1 and float(finite.max() - finite.min()) > 1e-12
+
+
+def _plot_rates(f, path, out: Path) -> Path:
+    """Mean mu per trial over runs; psi and omega beside it when they self-adapt."""
+    fig, ax = _history_axes(f, path, "self-adaptive rates", "mean rate")
+    per_run = an.trials(f, "mean_mu")
+    _draw(ax, per_run, an.mean_over_runs(per_run), _label("mean_mu"))
+    for name in (n for n in EXTRA_RATES if n in an.trial_names(f)):
+        curve = an.mean_over_runs(an.trials(f, name))
+        if _varies(curve):
+            ax.plot(_x(curve.size), curve, lw=1.2, label=_label(name))
+    ax.set_ylim(bottom=0.0)
+    return _finish(fig, ax, out)
+
+
+def _plot_match(f, path, out: Path, window: int) -> Path:
+    per_run, mean = an.run_mean_moving_average(f, "mean_match_size", window)
+    fig, ax = _history_axes(f, path, f"match set size ({window}-trial moving average)", _label("mean_match_size"))
+    _draw(ax, per_run, mean, f"mean of {per_run.shape[0]} runs")
+    ax.set_ylim(bottom=0.0)
+    return _finish(fig, ax, out)
+
+
+def plot_history(path, out_dir=None, window: int = 50) -> list[Path]:
+    """Write ``<stem>-steps.png``, ``<stem>-mu.png`` and ``<stem>-match.png``; return their paths.
+
+    ``out_dir`` defaults to the directory of the history file.
+    """
+    path = Path(path)
+    out = Path(out_dir) if out_dir is not None else path.parent
+    stem = history_stem(path)
+    with an.open_history(path) as f:
+        return [
+            _plot_steps(f, path, out / f"{stem}-steps.png", window),
+            _plot_rates(f, path, out / f"{stem}-mu.png"),
+            _plot_match(f, path, out / f"{stem}-match.png", window),
+        ]
+
+
+def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50, trials=None) -> Path:
+    """Several histories' run-averaged moving averages of one dataset on one axes (e.g. MLP vs RBF).
+
+    ``trials`` limits the x range to the first that many trials (Fig. 6 shows 1000).
+    """
+    paths, labels = list(paths), list(labels)
+    if len(paths) != len(labels):
+        raise ValueError(f"plot_compare: {len(paths)} histories but {len(labels)} labels")
+    fig, ax = _axes(f"{_label(name)} ({window}-trial moving average, mean over runs)", _label(name))
+    curves = []
+    for path, label in zip(paths, labels):
+        mean = an.run_mean_moving_average(path, name, window)[1]
+        mean = mean if trials is None else mean[: int(trials)]
+        ax.plot(_x(mean.size), mean, lw=1.5, label=label)
+        curves.append(mean)
+    if name == "steps":
+        _clip_steps(ax, curves)
+    if trials is not None:
+        ax.set_xlim(0, int(trials))
+    return _finish(fig, ax, out_path)

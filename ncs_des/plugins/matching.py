@@ -1,0 +1,29 @@
+"""Matching: which rules respond to an input, and what each advocates.
+
+``extra_node`` (paper section 2, and the maze RBF of section 6): a rule has one
+output per action plus an extra "not for me" node; it matches when the extra
+node is *not* the highest activation, and advocates the action whose node is
+highest.  Ties go to the lowest index (``argmax``), and the extra node is the
+last output, so an exact tie with it counts as a match.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .hookspecs import hookimpl
+
+
+class ExtraNodeMatch:
+    """Matching ``extra_node``: ``n_actions + 1`` outputs, the last says "not for me"."""
+
+    name = "extra_node"
+
+    @hookimpl
+    def ncs_n_outputs(self, params, n_actions):
+        return n_actions + 1
+
+    @hookimpl
+    def ncs_match(self, learner, outputs):
+        best = np.argmax(outputs, axis=-1)
+        return np.where(best == outputs.shape[-1] - 1, -1, best)

@@ -1,0 +1,67 @@
+"""Multi-layered perceptron rules (paper section 2).
+
+A rule is a fully connected MLP: ``n_in`` inputs plus a bias, up to
+``hidden_max`` sigmoid hidden nodes (each with a bias), and sigmoid output
+nodes (each with a bias; how many is the matching stage's business, e.g. one
+per action plus the "not for me" node).  Weights are seeded uniformly in
+``learner.weight_init`` (paper: [-1, 1], "the maximum allowed range") and kept
+within ``learner.weight_bounds`` after mutation.
+
+Genes (rule axis first):
+``w_hidden`` ``(hidden_max, n_in + 1)``: input weights of each hidden node, bias last;
+``w_out`` ``(n_out, hidden_max + 1)``: hidden-to-output weights, bias last.
+Disconnected hidden nodes (index >= the rule's count) output nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..population import GeneSpec
+from .hookspecs import hookimpl
+
+
+def sigmoid(z):
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+def with_bias(inputs) -> np.ndarray:
+    """``(n, width)`` -> ``(n, width + 1)`` with a trailing column of ones."""
+    inputs = np.asarray(inputs, dtype=np.float64)
+    return np.concatenate([inputs, np.ones((inputs.shape[0], 1))], axis=1)
+
+
+def output_layer(w_out, h) -> np.ndarray:
+    """Weighted sums of hidden activations ``h`` ``(k, H, U)`` by ``w_out``
+    ``(k, n_out, H + 1)`` (bias last), as ``(U, k, n_out)``.  Shared by every
+    representation whose outputs are a weighted sum of its hidden nodes."""
+    H = h.shape[1]
+    return (np.matmul(w_out[:, :, :H], h) + w_out[:, :, H:]).transpose(2, 0, 1)
+
+
+def hidden_mask(hidden, hidden_max: int) -> np.ndarray:
+    """``(k, hidden_max, 1)`` float: 1 for connected hidden nodes."""
+    return (np.arange(hidden_max) < np.asarray(hidden)[:, None]).astype(np.float64)[:, :, None]
+
+
+class MLP:
+    """Representation ``mlp``."""
+
+    name = "mlp"
+
+    @hookimpl
+    def ncs_gene_specs(self, params, n_inputs, n_outputs):
+        H = params.hidden_max
+        init = tuple(params.weight_init)
+        bounds = tuple(params.weight_bounds) if params.weight_bounds is not None else None
+        return {
+            "w_hidden": GeneSpec((H, n_inputs + 1), 0, init, bounds),
+            "w_out": GeneSpec((n_outputs, H + 1), 1, init, bounds),
+        }
+
+    @hookimpl
+    def ncs_forward(self, learner, genes, hidden, inputs):
+        w_h = genes["w_hidden"]  # (k, H, I+1)
+        h = sigmoid(np.matmul(w_h, with_bias(inputs).T))  # (k, H, U)
+        h *= hidden_mask(hidden, w_h.shape[1])
+        return sigmoid(output_layer(genes["w_out"], h))

@@ -1,0 +1,44 @@
+"""Self-adaptive mutation (paper section 2, after Evolution Strategies).
+
+Each offspring first adapts its own rate, ``mu' = mu * exp(N(0, 1))`` (kept
+within ``[0, learner.rate_max]``, the allowed range the paper seeds from), then
+every connected gene mutates with probability ``mu'`` by adding ``N(0, 1)``
+(``learner.mutation_step`` scales the step), and is clipped to the gene's
+bounds.  Genes of disconnected hidden nodes are left alone: they do not exist
+in the rule until constructivism connects the node with fresh weights.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .hookspecs import hookimpl
+
+
+def self_adapt(rate: np.ndarray, rng, rate_max: float) -> np.ndarray:
+    """``rate * exp(N(0,1))`` per rule, capped at ``rate_max``."""
+    return np.minimum(rate * np.exp(rng.standard_normal(len(rate))), rate_max)
+
+
+def mutate_genes(batch, rate: np.ndarray, rng, step: float) -> None:
+    """Per-gene mutation of ``batch`` at per-rule ``rate``, in place."""
+    layout = batch.layout
+    g = batch.genome
+    hit = rng.random(g.shape) < rate[:, None]
+    hit &= layout.connected[batch.hidden]
+    where = np.nonzero(hit)
+    g[where] += step * rng.standard_normal(len(where[0]))
+    if layout.bounded:
+        np.clip(g, layout.low, layout.high, out=g)
+
+
+class SelfAdaptiveMutation:
+    """Mutation ``self_adaptive``."""
+
+    name = "self_adaptive"
+
+    @hookimpl
+    def ncs_mutate(self, learner, batch):
+        p = learner.params
+        batch.mu[:] = self_adapt(batch.mu, learner.rng, p.rate_max)
+        mutate_genes(batch, batch.mu, learner.rng, p.mutation_step)

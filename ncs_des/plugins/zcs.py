@@ -1,0 +1,54 @@
+"""ZCS implicit bucket brigade (Wilson 1994; paper section 2).
+
+    S[A] <-beta- r_imm + gamma * S[A]'
+
+Per step, in this order:
+1. each member of [A] pays ``beta * f`` into a bucket;
+2. if the previous action set [A]-1 is not empty, its members share
+   ``gamma * bucket`` equally;
+3. members of [M] not in [A] are taxed: ``f -= tau * f``;
+4. a reward ``r`` gives each member of [A] ``beta * r / |[A]|``;
+5. [A] becomes [A]-1, unless the trial ended (then [A]-1 is cleared).
+
+A rule can be in both [A] and [A]-1 (it matched two successive states and
+advocated both actions); the order above then applies to it in turn.
+"""
+
+from __future__ import annotations
+
+from .hookspecs import hookimpl
+
+
+def bucket_brigade(f, action_set, prev_action_set, beta, gamma, reward):
+    """Steps 1, 2 and 4 on fitness array ``f`` in place; returns the bucket."""
+    fa = f[action_set]
+    bucket = beta * fa.sum()
+    f[action_set] = fa - beta * fa
+    if len(prev_action_set):
+        f[prev_action_set] += gamma * bucket / len(prev_action_set)
+    if reward and len(action_set):
+        f[action_set] += beta * reward / len(action_set)
+    return bucket
+
+
+def tax(f, rows, tau):
+    """``f -= tau * f`` for ``rows``, in place."""
+    if tau and len(rows):
+        f[rows] *= 1.0 - tau
+
+
+class ZCSReinforcement:
+    """Reinforcement ``zcs_bucket_brigade``."""
+
+    name = "zcs_bucket_brigade"
+
+    @hookimpl
+    def ncs_reinforce(self, learner, ctx):
+        p = learner.params
+        f = learner.pop.fitness
+        A = ctx.action_set
+        # tax touches [M]-[A] only, disjoint from the reward's [A]: paying it
+        # after step 4 equals paying it between steps 2 and 4.
+        bucket_brigade(f, A, learner.prev_action_set, p.beta, p.gamma, ctx.outcome.reward)
+        tax(f, ctx.match[ctx.match_actions != ctx.action], p.tau)
+        learner.prev_action_set = A[:0] if ctx.outcome.done else A

@@ -1,0 +1,19 @@
+"""Worlds the learner acts in.  ``make_world`` builds one from a scenario.
+
+A world offers ``reset()`` (start a trial, return the input), ``observe()``,
+``perform(env, action)`` (a SimPy event whose value is an
+:class:`~ncs_des.kernel.events.Outcome`), ``apply_change(change)``,
+``n_inputs``, ``n_actions`` and ``default_cache`` (distinct inputs worth
+caching: 0 for continuous inputs).
+"""
+
+from .grid import GridWorld
+
+KINDS = {"grid": GridWorld}
+
+
+def make_world(cfg, base_dir, rng=None):
+    return KINDS[cfg.kind].from_config(cfg, base_dir, rng)
+
+
+__all__ = ["GridWorld", "make_world", "KINDS"]
