@@ -2,11 +2,14 @@
 
 Steps to food is the paper's performance measure: the 50-trial trailing moving
 average of ``steps``, averaged over runs (faint lines: the individual runs).
-The y axis is linear.  Early in a run the moving average can be hundreds of
-steps (the learner has not found the food yet), which would flatten the part
-that matters, so the top of the axis is ``max(30, 1.1 * the 99th percentile of
-the averaged curve)``: a random walk (~27 steps in Woods1) always fits, and only
-the first few percent of an unusually bad run are cut off at the top.
+The y axis is linear, from 0 to ``max(30, 1.2 * the 90th percentile of the
+averaged curve)``.  Early in a run the moving average can be hundreds of steps
+(the learner has not found the food yet), which on a full-height axis would
+flatten the part that matters (3 steps against 1.7).  With this top a random
+walk (~27 steps in Woods1) always fits, the early transient (the worst 10% of
+the curve) may run off the top, and a learner that never learns still gets an
+axis tall enough to show it.  (The 99th percentile was tried and kept the
+transient on the axis whenever it lasted more than 1% of the run.)
 
 The exploit phase (GA off, deterministic selection) is shaded and labelled;
 non-stationary changes are dotted vertical lines.  The x axis counts trials
@@ -29,7 +32,8 @@ from . import analysis as an
 from .errors import HistoryError
 
 STEPS_FLOOR = 30.0  # lowest y-axis top for steps to food (a random walk in Woods1 is ~27)
-STEPS_PERCENTILE = 99.0  # the y-axis top follows this percentile of the averaged curve
+STEPS_PERCENTILE = 90.0  # the y-axis top follows this percentile of the averaged curve...
+STEPS_HEADROOM = 1.2  # ...times this
 EXTRA_RATES = ("mean_psi", "mean_omega")  # drawn beside mean_mu when they change (constructivism on)
 LABELS = {
     "steps": "steps to food",
@@ -86,10 +90,10 @@ def _draw(ax, per_run: np.ndarray, mean: np.ndarray, label: str) -> None:
 
 
 def _clip_steps(ax, curves, optimal: float = np.nan) -> None:
-    """Linear y axis from 0 to max(STEPS_FLOOR, 1.1 * p99 of the curves); see module doc."""
+    """Linear y axis from 0 to max(STEPS_FLOOR, 1.2 * p90 of the curves); see module doc."""
     values = np.concatenate([np.ravel(c) for c in curves]) if curves else np.empty(0)
     values = values[np.isfinite(values)]
-    top = 1.1 * np.percentile(values, STEPS_PERCENTILE) if values.size else 0.0
+    top = STEPS_HEADROOM * np.percentile(values, STEPS_PERCENTILE) if values.size else 0.0
     top = max(STEPS_FLOOR, top, 1.2 * optimal if np.isfinite(optimal) else 0.0)
     ax.set_ylim(0.0, top)
 
@@ -100,9 +104,7 @@ def _shade_exploit(ax, f) -> None:
         return
     cols = np.flatnonzero(an.mean_over_runs(an.trials(f, "exploit")) > 0)
     if cols.size:
-        ax.axvspan(cols[0], cols[-1] + 1, color="0.88", zorder=0)
-        ax.text((cols[0] + cols[-1] + 1) / 2, 0.97, "exploit", transform=ax.get_xaxis_transform(),
-                ha="center", va="top", fontsize=8)
+        ax.axvspan(cols[0], cols[-1] + 1, color="0.88", zorder=0, label="exploit phase")
 
 
 def _mark_changes(ax, f) -> None:
@@ -142,11 +144,17 @@ def _finish(fig: Figure, ax, out: Path) -> Path:
     return _save(fig, out)
 
 
-def _plot_steps(f, path, out: Path, window: int) -> Path:
-    per_run, mean = an.run_mean_moving_average(f, "steps", window)
-    optimal = an.summary(f)["optimal_steps"]
-    fig, ax = _history_axes(f, path, f"steps to food ({window}-trial moving average)", _label("steps"))
+def _averaged_figure(f, path, name: str, what: str, window: int):
+    """A history figure of the run-averaged moving average of ``name``: (fig, ax, mean curve)."""
+    per_run, mean = an.run_mean_moving_average(f, name, window)
+    fig, ax = _history_axes(f, path, f"{what} ({window}-trial moving average)", _label(name))
     _draw(ax, per_run, mean, f"mean of {per_run.shape[0]} runs")
+    return fig, ax, mean
+
+
+def _plot_steps(f, path, out: Path, window: int) -> Path:
+    fig, ax, mean = _averaged_figure(f, path, "steps", "steps to food", window)
+    optimal = an.summary(f)["optimal_steps"]
     if np.isfinite(optimal):
         ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"optimum {optimal:.2f}")
     _clip_steps(ax, [mean], optimal)
@@ -172,9 +180,7 @@ def _plot_rates(f, path, out: Path) -> Path:
 
 
 def _plot_match(f, path, out: Path, window: int) -> Path:
-    per_run, mean = an.run_mean_moving_average(f, "mean_match_size", window)
-    fig, ax = _history_axes(f, path, f"match set size ({window}-trial moving average)", _label("mean_match_size"))
-    _draw(ax, per_run, mean, f"mean of {per_run.shape[0]} runs")
+    fig, ax, _ = _averaged_figure(f, path, "mean_match_size", "match set size", window)
     ax.set_ylim(bottom=0.0)
     return _finish(fig, ax, out)
 

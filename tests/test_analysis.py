@@ -301,10 +301,12 @@ def test_steps_axis_clipped_linear():
     from matplotlib.figure import Figure
 
     ax = Figure().add_subplot()
-    curve = np.r_[np.full(2, 500.0), np.full(998, 3.0)]  # huge early values, 0.2% of trials
+    curve = np.r_[np.full(80, 500.0), np.full(920, 3.0)]  # huge early values, 8% of trials
     plotting._clip_steps(ax, [curve], 1.7)
     assert ax.get_yscale() == "linear"
     assert ax.get_ylim() == (0.0, 30.0)
+    plotting._clip_steps(ax, [np.full(100, 60.0)])  # never learns: the axis still shows it
+    assert ax.get_ylim() == pytest.approx((0.0, 72.0))
 
 
 def test_plot_compare_writes_file(tmp_path, two_runs):
