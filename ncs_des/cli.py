@@ -14,6 +14,7 @@ without a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -73,17 +74,17 @@ def _load(args):
 
 def cmd_run(args) -> int:
     from .analysis import format_summary, summary
-    from .runner import check_plugins, run_scenario
+    from .runner import prepare_output, run_scenario, validate
 
     if args.jobs < 1:
         raise NcsError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
     loaded = _load(args)
-    check_plugins(loaded)
-    # build the world once up front, so a bad map fails before any output exists
-    from .runner import build_run
-
-    build_run(loaded, 0)
+    validate(loaded)
     out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
+    prepare_output(out, args.force)  # refuse before the progress bar starts
+    if args.jobs > 1:  # one BLAS thread per replicate process: no oversubscription
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
     cfg = loaded.config
     total = cfg.run.runs * cfg.run.trials
     bar = None
@@ -104,11 +105,10 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .runner import build_run, check_plugins
+    from .runner import validate
 
     loaded = _load(args)
-    check_plugins(loaded)
-    build_run(loaded, 0)
+    validate(loaded)
     cfg = loaded.config
     print(f"{args.scenario}: ok ({cfg.run.runs} runs x {cfg.run.trials} trials, {len(cfg.changes)} changes)")
     return 0

@@ -12,11 +12,17 @@ Layout (``ncs_des.analysis`` reads it; scripts rely on the names)::
     /runs/<i>/snapshots/genes/<name>   (S, P, ...) gene arrays of the representation
 
 Rows are buffered and appended ``record.flush_every`` trials at a time to
-chunked, resizable datasets, and the file is flushed after each append, so a
-run killed between appends leaves a readable file holding every trial up to
-the last append.  The file being written is ``OUT.partial``; it is renamed to
-``OUT`` only on a clean finish (``os.replace``), so an existing history is
-never overwritten by a run that did not finish.
+chunked, resizable datasets, and the file is flushed after each append.  The
+file being written is ``OUT.partial``, and it is written **uncompressed**: a
+chunk that grows is then rewritten in place, whereas a compressed chunk that
+grows is moved, and a process killed mid-append can leave older metadata
+pointing at reused space ("filter returned failure during read").  Measured:
+killing a writer at random points 20 times left 11 gzip files unreadable and
+0 uncompressed ones (SWMR mode also survived, but forbids adding runs or
+updating attributes while open).  On a clean finish :func:`pack` copies the
+partial file into ``OUT`` with every array compressed, and only then is the
+partial file removed, so an existing history is never overwritten by a run
+that did not finish.
 """
 
 from __future__ import annotations
@@ -28,7 +34,6 @@ from importlib import metadata
 import h5py
 import numpy as np
 
-from .kernel.process import trial_record
 from .plugins.hookspecs import hookimpl
 from .population import SCALARS
 
@@ -84,9 +89,6 @@ def _append(group: h5py.Group, name: str, values: np.ndarray) -> None:
             maxshape=(None,) + values.shape[1:],
             dtype=values.dtype,
             chunks=chunk,
-            compression="gzip",
-            compression_opts=4,
-            shuffle=True,
         )
     ds = group[name]
     n = ds.shape[0]
@@ -167,4 +169,24 @@ class RunRecorder:
         self.file.flush()
 
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "RunRecorder", "init_file", "trial_record"]
+def pack(src, dst) -> None:
+    """Copy history ``src`` into a new file ``dst``, compressing every array."""
+    with h5py.File(src, "r") as s, h5py.File(dst, "w") as d:
+        _pack_group(s, d)
+
+
+def _pack_group(src: h5py.Group, dst: h5py.Group) -> None:
+    dst.attrs.update(src.attrs)
+    for name, obj in src.items():
+        if isinstance(obj, h5py.Group):
+            _pack_group(obj, dst.create_group(name))
+        elif obj.shape == () or obj.size == 0 or obj.dtype.kind in "OSU":
+            src.copy(obj, dst, name=name)
+        else:
+            out = dst.create_dataset(
+                name, data=obj[...], chunks=True, compression="gzip", compression_opts=4, shuffle=True
+            )
+            out.attrs.update(obj.attrs)
+
+
+__all__ = ["FORMAT", "FORMAT_VERSION", "RunRecorder", "init_file", "pack"]

@@ -75,13 +75,26 @@ class Learner:
         self.cache.clear()
 
     def insert(self, rows, batch: RuleBatch) -> None:
-        """Overwrite ``rows`` with ``batch``.
-
-        The old rules are gone, so they leave the previous action set (they
-        must not be paid for what their predecessors did) and their cached
-        answers are recomputed."""
+        """Overwrite ``rows`` with ``batch``."""
         rows = np.asarray(rows, dtype=np.int64)
         self.pop.put(rows, batch, self.step_count)
+        self._replaced(rows)
+
+    def replace(self, batch: RuleBatch) -> np.ndarray:
+        """Each rule of ``batch`` in turn overwrites a rule chosen by the
+        deletion stage (so a later victim is drawn with the earlier newcomers
+        already in place).  Returns the rows written."""
+        rows = np.empty(len(batch), dtype=np.int64)
+        for j in range(len(batch)):
+            rows[j] = self._select_deletion(learner=self, n=1)[0]
+            self.pop.put(rows[j : j + 1], batch, self.step_count, slice(j, j + 1))
+        self._replaced(rows)
+        return rows
+
+    def _replaced(self, rows: np.ndarray) -> None:
+        """The old rules at ``rows`` are gone: they leave the previous action
+        set (they must not be paid for what their predecessors did) and their
+        cached answers are recomputed."""
         self.cache.refresh(rows)
         if len(self.prev_action_set):
             prev = self.prev_action_set
@@ -128,7 +141,8 @@ class Learner:
             ctx.match, ctx.match_actions = self.cache.lookup(x)
         action = self._select_action(learner=self, ctx=ctx)
         ctx.action = action
-        ctx.action_set = ctx.match[ctx.match_actions == action]
+        ctx.in_action_set = ctx.match_actions == action
+        ctx.action_set = ctx.match[ctx.in_action_set]
         return ctx
 
     def learn(self, ctx: StepContext, outcome) -> None:

@@ -7,7 +7,10 @@ overwrite are recomputed -- for all cached inputs at once -- which removes the
 forward pass from almost every step.  With ``capacity = 0`` (continuous inputs,
 where no input repeats) every lookup computes afresh.
 
-The cache is exact: it stores the same integers the uncached path computes.
+The cache stores what the uncached path computes for the same rules and
+input; the only possible difference is floating-point summation order in a
+forward pass over a different number of rules, which can flip a rule's answer
+only at an exact tie between two outputs.
 """
 
 from __future__ import annotations
@@ -72,8 +75,12 @@ class MatchCache:
             self._pending.extend(rows)
 
     def _flush(self) -> None:
-        rows = np.unique(np.asarray(self._pending, dtype=np.int64))
+        rows = np.array(sorted(set(self._pending)), dtype=np.int64)
         self._pending.clear()
         n = len(self._sets)
-        self._table[:n, rows] = self._compute(rows, self._inputs[:n])
-        self._sets = [None] * n
+        old = self._table[:n, rows]
+        new = self._compute(rows, self._inputs[:n])
+        self._table[:n, rows] = new
+        # an input's match set changes only if a replaced rule matched it before or after
+        for slot in np.flatnonzero(((old >= 0) | (new >= 0)).any(axis=1)):
+            self._sets[slot] = None

@@ -29,12 +29,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from . import analysis as an
-from .errors import HistoryError
+from .errors import HistoryError, OutputError
 
 STEPS_FLOOR = 30.0  # lowest y-axis top for steps to food (a random walk in Woods1 is ~27)
 STEPS_PERCENTILE = 90.0  # the y-axis top follows this percentile of the averaged curve...
 STEPS_HEADROOM = 1.2  # ...times this
-EXTRA_RATES = ("mean_psi", "mean_omega")  # drawn beside mean_mu when they change (constructivism on)
+EXTRA_RATES = ("mean_psi", "mean_omega")  # drawn beside mean_mu when constructivism is on
 LABELS = {
     "steps": "steps to food",
     "mean_mu": "mean mu",
@@ -71,6 +71,11 @@ def _axes(title: str, ylabel: str):
 
 def _save(fig: Figure, out: Path) -> Path:
     out = Path(out)
+    for folder in (out.parent, *out.parent.parents):
+        if folder.exists():
+            if not folder.is_dir():
+                raise OutputError(f"{out}: {str(folder)!r} is a file, not a folder")
+            break
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)
     return out
@@ -161,9 +166,11 @@ def _plot_steps(f, path, out: Path, window: int) -> Path:
     return _finish(fig, ax, out)
 
 
-def _varies(curve: np.ndarray) -> bool:
-    finite = curve[np.isfinite(curve)]
-    return finite.size > 1 and float(finite.max() - finite.min()) > 1e-12
+def _constructivism_on(f) -> bool:
+    """psi and omega mean something only when a constructivism stage uses them;
+    otherwise they are inherited unchanged and merely drift with selection."""
+    plugins = _scenario(f).get("learner", {}).get("plugins", {})
+    return plugins.get("constructivism", "none") != "none"
 
 
 def _plot_rates(f, path, out: Path) -> Path:
@@ -171,9 +178,9 @@ def _plot_rates(f, path, out: Path) -> Path:
     fig, ax = _history_axes(f, path, "self-adaptive rates", "mean rate")
     per_run = an.trials(f, "mean_mu")
     _draw(ax, per_run, an.mean_over_runs(per_run), _label("mean_mu"))
-    for name in (n for n in EXTRA_RATES if n in an.trial_names(f)):
-        curve = an.mean_over_runs(an.trials(f, name))
-        if _varies(curve):
+    if _constructivism_on(f):
+        for name in (n for n in EXTRA_RATES if n in an.trial_names(f)):
+            curve = an.mean_over_runs(an.trials(f, name))
             ax.plot(_x(curve.size), curve, lw=1.2, label=_label(name))
     ax.set_ylim(bottom=0.0)
     return _finish(fig, ax, out)

@@ -165,12 +165,13 @@ class Population:
             **{k: getattr(self, k)[rows] for k in SCALARS},
         )
 
-    def put(self, rows, batch: RuleBatch, step: int) -> None:
-        """Overwrite ``rows`` with ``batch``; the newcomers get fresh ids."""
-        self.genome[rows] = batch.genome
+    def put(self, rows, batch: RuleBatch, step: int, part=slice(None)) -> None:
+        """Overwrite ``rows`` with ``batch`` (or its rules ``part``); the
+        newcomers get fresh ids."""
+        self.genome[rows] = batch.genome[part]
         for k in SCALARS:
-            getattr(self, k)[rows] = getattr(batch, k)
-        self.parents[rows] = batch.parents
+            getattr(self, k)[rows] = getattr(batch, k)[part]
+        self.parents[rows] = batch.parents[part]
         self.birth[rows] = step
         n = len(rows)
         self.ids[rows] = np.arange(self.next_id, self.next_id + n, dtype=np.int64)

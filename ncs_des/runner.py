@@ -8,7 +8,8 @@ not on how many jobs ran it, or in which order.
 With ``jobs > 1`` each replicate runs in its own process (spawned, never forked
 with a file open) and writes its own HDF5 file; the parent copies each
 finished run into the one output file and deletes the part.  The output is
-written as ``OUT.partial`` and renamed to ``OUT`` only when every run finished.
+written as ``OUT.partial`` (uncompressed, so a kill cannot corrupt it) and
+packed into a compressed ``OUT`` only when every run finished.
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .errors import OutputError
-from .history import RunRecorder, init_file
+from .errors import OutputError, ScenarioError
+from .history import RunRecorder, init_file, pack
 from .kernel import simulate
 from .learner import Learner
 from .plugins.hookspecs import hookimpl
@@ -41,6 +42,23 @@ def run_seed(seed: int, index: int) -> np.random.SeedSequence:
 def check_plugins(loaded: Loaded) -> dict:
     """Resolve the scenario's plugin choices (errors name the key)."""
     return resolve(loaded.config.learner.plugins.model_dump(), available_plugins())
+
+
+def validate(loaded: Loaded) -> None:
+    """Check everything a run needs before any output exists: the plugins, the
+    world (its map), and every change, applied in order to a scratch world.
+    Errors name the scenario file and the key."""
+    cfg = loaded.config
+    try:
+        check_plugins(loaded)
+        world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(0))
+        for i in sorted(range(len(cfg.changes)), key=lambda i: cfg.changes[i].at_trial):
+            try:
+                world.apply_change(cfg.changes[i])
+            except ScenarioError as exc:
+                raise ScenarioError(f"changes.{i}.{exc}") from None
+    except ScenarioError as exc:
+        raise ScenarioError(f"{loaded.path}: {exc}") from None
 
 
 def build_run(loaded: Loaded, index: int, observers=()):
@@ -115,10 +133,15 @@ def _worker(path: str, overrides: list, index: int, part: str, queue) -> int:
 def prepare_output(out: Path, force: bool) -> Path:
     """Refuse to clobber, check the folder is writable; return the partial path."""
     partial = out.with_name(out.name + ".partial")
+    for path in (out, partial):
+        if path.exists() and not path.is_file():
+            raise OutputError(f"{path}: is a folder, not a history file; name a file with -o")
     if out.exists() and not force:
         raise OutputError(f"{out}: exists; pass --force to replace it (it is kept until the new run finishes)")
     if partial.exists() and not force:
         raise OutputError(f"{partial}: a partial history from an unfinished run is there; pass --force to discard it")
+    if out.parent.exists() and not out.parent.is_dir():
+        raise OutputError(f"{out}: {str(out.parent)!r} is a file, not a folder")
     if not out.parent.is_dir():
         raise OutputError(f"{out}: folder {str(out.parent)!r} does not exist")
     if not os.access(out.parent, os.W_OK):
@@ -132,7 +155,7 @@ def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progre
     ``progress(n)`` is called with counts of finished trials.  Returns the
     path written.  On an exception or Ctrl-C the partial file is left behind
     with every trial appended so far."""
-    check_plugins(loaded)
+    validate(loaded)
     out = Path(out)
     partial = prepare_output(out, force)
     runs = loaded.config.run.runs
@@ -149,7 +172,10 @@ def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progre
         else:
             _run_parallel(loaded, f, parts_dir, min(jobs, runs), progress)
     shutil.rmtree(parts_dir, ignore_errors=True)
-    os.replace(partial, out)
+    packing = out.with_name(out.name + ".packing")
+    pack(partial, packing)
+    os.replace(packing, out)
+    partial.unlink()
     return out
 
 

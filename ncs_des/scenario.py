@@ -80,8 +80,8 @@ class LearnerConfig(Strict):
     hidden: int = Field(4, ge=1, description="connected hidden nodes of seeded and covering rules")
     hidden_max: int = Field(4, ge=1, description="H_max, hidden nodes a rule can have")
     weight_init: Range = Field((-1.0, 1.0), description="uniform seeding range of weights")
-    weight_bounds: Range | None = Field(
-        (-1.0, 1.0), description="weights clipped to this after mutation ('maximum allowed range'); none: unbounded"
+    weight_bounds: Range = Field(
+        (-1.0, 1.0), description="weights clipped to this after mutation ('maximum allowed range'); [-inf, inf]: unbounded"
     )
     mutation_step: float = Field(1.0, gt=0, description="s.d. of the Gaussian step added to a mutated gene")
     mu_init: Range = Field((0.0, 1.0), description="uniform seeding range of the mutation rate")

@@ -56,6 +56,10 @@ class Outcome:
 class StepContext:
     """One decision: the input, [M], the chosen action and [A], and the outcome.
 
+    ``match`` / ``match_actions``: rows of [M] and the action each advocates;
+    ``action_set``: rows of [A]; ``in_action_set``: which members of [M] are in
+    [A] (so [M] - [A] is ``match[~in_action_set]``).
+
     A fresh context per decision keeps hooks free of hidden state; ``trial_end``
     marks the extra call of ``ncs_discover`` at the end of a trial.
     """
@@ -66,6 +70,7 @@ class StepContext:
         "match_actions",
         "action",
         "action_set",
+        "in_action_set",
         "outcome",
         "explore",
         "step",
@@ -81,6 +86,7 @@ class StepContext:
         self.match_actions = None
         self.action = -1
         self.action_set = None
+        self.in_action_set = None  # bool over ctx.match: advocates ctx.action
         self.outcome = None
         self.explore = explore
         self.step = step

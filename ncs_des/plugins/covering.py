@@ -49,6 +49,4 @@ class RandomMatchingCover:
             return None
         rule = matching_random_rule(learner, ctx.x)
         rule.fitness[:] = mean
-        rows = learner.select_deletion(1)
-        learner.insert(rows, rule)
-        return rows
+        return learner.replace(rule)

@@ -25,8 +25,7 @@ def reproduce(learner, n_offspring: int = 2) -> None:
         batch.fitness[j] = f[row]
     learner.mutate(batch)
     learner.construct(batch)
-    for j in range(n_offspring):
-        learner.insert(learner.select_deletion(1), batch.select([j]))
+    learner.replace(batch)
 
 
 class ZCSGeneticAlgorithm:

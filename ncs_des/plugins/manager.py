@@ -112,9 +112,10 @@ def resolve(choice: dict, plugins: dict, where: str = "learner.plugins") -> dict
     for stage, plugin in chosen.items():
         for other in stages_of(plugin):
             if other in chosen and chosen[other] is not plugin:
+                mine, theirs = choice[stage], choice[other]
                 raise ScenarioError(
-                    f"{where}.{stage}: plugin {plugin.name!r} also implements stage {other!r}, "
-                    f"which is served by {chosen[other].name!r}; choose {plugin.name!r} for both or split the plugin"
+                    f"{where}.{stage}: plugin {mine!r} also implements stage {other!r}, "
+                    f"which is served by {theirs!r}; choose {mine!r} for both or split the plugin"
                 )
     return chosen
 
@@ -124,7 +125,7 @@ def build_manager(chosen: dict, observers=()) -> pluggy.PluginManager:
     pm = pluggy.PluginManager(hookspecs.PROJECT)
     pm.add_hookspecs(hookspecs)
     for plugin in {id(p): p for p in chosen.values()}.values():
-        pm.register(plugin, name=plugin.name)
+        pm.register(plugin, name=getattr(plugin, "name", None))  # a module plugin: pluggy names it
     for obs in observers:
         pm.register(obs, name=getattr(obs, "name", None))
     return pm

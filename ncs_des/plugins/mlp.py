@@ -10,7 +10,9 @@ within ``learner.weight_bounds`` after mutation.
 Genes (rule axis first):
 ``w_hidden`` ``(hidden_max, n_in + 1)``: input weights of each hidden node, bias last;
 ``w_out`` ``(n_out, hidden_max + 1)``: hidden-to-output weights, bias last.
-Disconnected hidden nodes (index >= the rule's count) output nothing.
+Disconnected hidden nodes (index >= the rule's count) output nothing.  With
+``learner.bias = false`` the bias columns stay in the genome (one layout for
+both settings) but the forward pass ignores them.
 """
 
 from __future__ import annotations
@@ -25,18 +27,15 @@ def sigmoid(z):
     return 1.0 / (1.0 + np.exp(-z))
 
 
-def with_bias(inputs) -> np.ndarray:
-    """``(n, width)`` -> ``(n, width + 1)`` with a trailing column of ones."""
-    inputs = np.asarray(inputs, dtype=np.float64)
-    return np.concatenate([inputs, np.ones((inputs.shape[0], 1))], axis=1)
-
-
-def output_layer(w_out, h) -> np.ndarray:
+def output_layer(w_out, h, bias: bool = True) -> np.ndarray:
     """Weighted sums of hidden activations ``h`` ``(k, H, U)`` by ``w_out``
     ``(k, n_out, H + 1)`` (bias last), as ``(U, k, n_out)``.  Shared by every
     representation whose outputs are a weighted sum of its hidden nodes."""
     H = h.shape[1]
-    return (np.matmul(w_out[:, :, :H], h) + w_out[:, :, H:]).transpose(2, 0, 1)
+    out = np.matmul(w_out[:, :, :H], h)
+    if bias:
+        out += w_out[:, :, H:]
+    return out.transpose(2, 0, 1)
 
 
 def hidden_mask(hidden, hidden_max: int) -> np.ndarray:
@@ -53,7 +52,7 @@ class MLP:
     def ncs_gene_specs(self, params, n_inputs, n_outputs):
         H = params.hidden_max
         init = tuple(params.weight_init)
-        bounds = tuple(params.weight_bounds) if params.weight_bounds is not None else None
+        bounds = tuple(params.weight_bounds)
         return {
             "w_hidden": GeneSpec((H, n_inputs + 1), 0, init, bounds),
             "w_out": GeneSpec((n_outputs, H + 1), 1, init, bounds),
@@ -61,7 +60,14 @@ class MLP:
 
     @hookimpl
     def ncs_forward(self, learner, genes, hidden, inputs):
-        w_h = genes["w_hidden"]  # (k, H, I+1)
-        h = sigmoid(np.matmul(w_h, with_bias(inputs).T))  # (k, H, U)
-        h *= hidden_mask(hidden, w_h.shape[1])
-        return sigmoid(output_layer(genes["w_out"], h))
+        w_h = genes["w_hidden"]  # (k, H, I+1), bias last
+        k, H, width = w_h.shape
+        # one 2-D product for all rules' hidden nodes, then the biases
+        bias = learner.params.bias
+        pre = w_h[:, :, :-1].reshape(k * H, width - 1) @ np.asarray(inputs, dtype=np.float64).T
+        if bias:
+            pre += w_h[:, :, -1].reshape(k * H, 1)
+        h = sigmoid(pre).reshape(k, H, -1)  # (k, H, U)
+        if hidden.min() < H:
+            h *= hidden_mask(hidden, H)
+        return sigmoid(output_layer(genes["w_out"], h, bias))

@@ -27,9 +27,11 @@ def mutate_genes(batch, rate: np.ndarray, rng, step: float) -> None:
     hit = rng.random(g.shape) < rate[:, None]
     hit &= layout.connected[batch.hidden]
     where = np.nonzero(hit)
-    g[where] += step * rng.standard_normal(len(where[0]))
-    if layout.bounded:
-        np.clip(g, layout.low, layout.high, out=g)
+    values = g[where] + step * rng.standard_normal(len(where[0]))
+    if layout.bounded:  # only mutated genes can leave their bounds
+        cols = where[1]
+        values = np.minimum(np.maximum(values, layout.low[cols]), layout.high[cols])
+    g[where] = values
 
 
 class SelfAdaptiveMutation:

@@ -50,5 +50,5 @@ class ZCSReinforcement:
         # tax touches [M]-[A] only, disjoint from the reward's [A]: paying it
         # after step 4 equals paying it between steps 2 and 4.
         bucket_brigade(f, A, learner.prev_action_set, p.beta, p.gamma, ctx.outcome.reward)
-        tax(f, ctx.match[ctx.match_actions != ctx.action], p.tau)
+        tax(f, ctx.match[~ctx.in_action_set], p.tau)
         learner.prev_action_set = A[:0] if ctx.outcome.done else A

@@ -160,32 +160,36 @@ class GridWorld:
 
     # ------------------------------------------------------------- changes
     def apply_change(self, change) -> None:
-        """Apply a scenario change (``move_food`` or ``set_cell``)."""
+        """Apply a scenario change (``move_food`` or ``set_cell``).
+
+        Errors start with the change's key (``to: ...``) so the caller can
+        prefix ``changes.<i>.``; the map is left as it was."""
         grid = self.grid.copy()
         R, C = grid.shape
-        where = f"changes (at_trial {change.at_trial})"
         if change.kind == "move_food":
+            key = "to"
             r, c = change.to
             if not (0 <= r < R and 0 <= c < C):
-                raise ScenarioError(f"{where}: move_food.to {[r, c]} is outside the {R}x{C} map")
+                raise ScenarioError(f"to: {[r, c]} is outside the {R}x{C} map (rows and columns count from 0)")
             old = [tuple(int(v) for v in rc) for rc in np.argwhere(grid == FOOD)]
             if len(old) != 1:
-                raise ScenarioError(f"{where}: move_food needs exactly one food cell, the map has {len(old)}")
+                raise ScenarioError(f"kind: move_food needs exactly one food cell, the map has {len(old)}")
             displaced = grid[r, c]
             grid[r, c] = FOOD
             if old[0] != (r, c):
                 grid[old[0]] = displaced if change.vacated == "swap" else BLANK
         elif change.kind == "set_cell":
+            key = "cell"
             r, c = change.cell
             if not (0 <= r < R and 0 <= c < C):
-                raise ScenarioError(f"{where}: set_cell.cell {[r, c]} is outside the {R}x{C} map")
+                raise ScenarioError(f"cell: {[r, c]} is outside the {R}x{C} map (rows and columns count from 0)")
             grid[r, c] = NAMES[change.to]
         else:
-            raise ScenarioError(f"{where}: change kind {change.kind!r} does not apply to a grid world")
+            raise ScenarioError(f"kind: {change.kind!r} does not apply to a grid world")
         try:
-            check_grid(grid, where)
+            check_grid(grid, "the map")
         except ScenarioError as exc:
-            raise ScenarioError(f"{exc} after the change") from None
+            raise ScenarioError(f"{key}: after this change {exc}") from None
         self.grid = grid
         self._rebuild()
 

@@ -1,0 +1,467 @@
+"""The ``ncs-des`` command line, run as a user would run it (a subprocess).
+
+Bad input must give exactly one line on stderr, ``ncs-des: error: ...``, naming
+the file and the key and what was expected, exit status 2, no traceback, and
+no output file (neither ``OUT.h5`` nor ``OUT.h5.partial``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIOS = REPO / "scenarios"
+WOODS1 = SCENARIOS / "woods1.toml"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+STAGES = (
+    "representation",
+    "match",
+    "cover",
+    "select_action",
+    "reinforce",
+    "discover",
+    "select_parents",
+    "mutate",
+    "constructivism",
+    "delete",
+)
+
+
+def cli(cwd, *args, timeout=120):
+    return subprocess.run(
+        [sys.executable, "-m", "ncs_des.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+    )
+
+
+def _sub(text, pattern, repl):
+    new, n = re.subn(pattern, repl, text, count=1, flags=re.M)
+    assert n == 1, f"scenario template changed: {pattern!r} not found"
+    return new
+
+
+def tiny_text():
+    """woods1.toml, shrunk in the file itself: 300 trials (50 exploit), 2 runs, P = 200."""
+    t = WOODS1.read_text(encoding="utf-8")
+    t = _sub(t, r"^trials = \d+", "trials = 300")
+    t = _sub(t, r"^exploit_trials = \d+", "exploit_trials = 50")
+    t = _sub(t, r"^runs = \d+", "runs = 2")
+    t = _sub(t, r"^population = \d+", "population = 200")
+    return t
+
+
+def write(tmp_path, text, name="scen.toml"):
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def listing(path):
+    return sorted(p.name for p in Path(path).iterdir())
+
+
+def run_bad(tmp_path, scen_name, *extra, out="out.h5"):
+    """Run a scenario expected to be refused; check everything common to bad input."""
+    before = listing(tmp_path)
+    proc = cli(tmp_path, "run", scen_name, "-o", out, "--no-progress", *extra)
+    line = assert_usage_error(proc)
+    out_path = tmp_path / out if not os.path.isabs(out) else Path(out)
+    assert not out_path.exists()
+    assert not Path(str(out_path) + ".partial").exists()
+    assert listing(tmp_path) == before, "files were created by a refused run"
+    return line
+
+
+def assert_usage_error(proc):
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("ncs-des: error: "), proc.stderr
+    assert proc.stdout == "", proc.stdout
+    return lines[0]
+
+
+# ----------------------------------------------------------- scenario errors
+def test_module_entry_point_runs():
+    proc = subprocess.run([sys.executable, "-m", "ncs_des.cli", "--help"], capture_output=True, text=True)
+    assert proc.returncode == 0
+    assert "run" in proc.stdout and "validate" in proc.stdout
+
+
+def test_unknown_key(tmp_path):
+    write(tmp_path, _sub(tiny_text(), r"^\[learner\]\n", "[learner]\nbetta = 0.9\n"))
+    line = run_bad(tmp_path, "scen.toml")
+    assert "scen.toml" in line
+    assert "learner.betta" in line
+    assert "unknown key" in line
+
+
+def test_wrong_type(tmp_path):
+    write(tmp_path, _sub(tiny_text(), r"^trials = \d+", 'trials = "many"'))
+    line = run_bad(tmp_path, "scen.toml")
+    assert "scen.toml" in line
+    assert "run.trials" in line
+    assert "integer" in line
+    assert "many" in line
+
+
+def test_out_of_range(tmp_path):
+    write(tmp_path, _sub(tiny_text(), r"^beta = [0-9.]+", "beta = 1.5"))
+    line = run_bad(tmp_path, "scen.toml")
+    assert "scen.toml" in line
+    assert "learner.beta" in line
+    assert "less than or equal to 1" in line
+    assert "1.5" in line
+
+
+def test_exploit_trials_exceed_trials(tmp_path):
+    write(tmp_path, _sub(tiny_text(), r"^exploit_trials = \d+", "exploit_trials = 500"))
+    line = run_bad(tmp_path, "scen.toml")
+    assert "scen.toml" in line
+    assert "exploit_trials" in line and "500" in line and "300" in line
+
+
+def _bad_plugin(tmp_path):
+    write(tmp_path, _sub(tiny_text(), r"^\[learner\.plugins\]\n", '[learner.plugins]\nselect_action = "bogus"\n'))
+    return run_bad(tmp_path, "scen.toml")
+
+
+def test_unknown_plugin_lists_available(tmp_path):
+    line = _bad_plugin(tmp_path)
+    assert "learner.plugins.select_action" in line
+    assert "bogus" in line
+    assert "roulette" in line
+
+
+def test_unknown_plugin_names_file(tmp_path):
+    line = _bad_plugin(tmp_path)
+    assert "scen.toml" in line
+
+
+def test_unknown_change_kind(tmp_path):
+    text = tiny_text() + '\n[[changes]]\nat_trial = 100\nkind = "sensor_swapped"\n'
+    write(tmp_path, text)
+    line = run_bad(tmp_path, "scen.toml")
+    assert "scen.toml" in line
+    assert "changes.0" in line
+    assert "sensor_swapped" in line
+    assert "move_food" in line and "set_cell" in line
+
+
+@pytest.mark.parametrize("at", [300, 5000])
+def test_change_beyond_the_run(tmp_path, at):
+    text = tiny_text() + f'\n[[changes]]\nat_trial = {at}\nkind = "move_food"\nto = [1, 1]\n'
+    write(tmp_path, text)
+    line = run_bad(tmp_path, "scen.toml")
+    assert "scen.toml" in line
+    assert "changes.0.at_trial" in line
+    assert str(at) in line and "300" in line
+
+
+def _with_map(tmp_path, map_name, map_text):
+    if map_text is not None:
+        (tmp_path / map_name).write_text(map_text, encoding="utf-8")
+    write(tmp_path, _sub(tiny_text(), r'^map = "woods1"', f'map = "{map_name}"'))
+    return run_bad(tmp_path, "scen.toml")
+
+
+def test_map_without_food(tmp_path):
+    line = _with_map(tmp_path, "nofood.txt", ".....\n.TTT.\n.TTT.\n.....\n")
+    assert "world.map" in line
+    assert "nofood.txt" in line
+    assert "no food" in line
+
+
+def test_map_without_blank(tmp_path):
+    line = _with_map(tmp_path, "noblank.txt", "TTT\nTFT\nTTT\n")
+    assert "world.map" in line
+    assert "noblank.txt" in line
+    assert "no blank" in line
+
+
+def test_missing_map_file(tmp_path):
+    line = _with_map(tmp_path, "missing-map.txt", None)
+    assert "world.map" in line
+    assert "missing-map.txt" in line
+    assert "woods1" in line  # lists the built-in maps
+
+
+def test_invalid_toml_syntax(tmp_path):
+    lines = tiny_text().splitlines()
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("gamma"))
+    lines[k] = "gamma = = 0.3"
+    write(tmp_path, "\n".join(lines) + "\n")
+    line = run_bad(tmp_path, "scen.toml")
+    assert "scen.toml" in line
+    assert "TOML" in line
+    assert f"line {k + 1}" in line
+
+
+def test_missing_scenario_file(tmp_path):
+    line = run_bad(tmp_path, "nope.toml")
+    assert "nope.toml" in line
+
+
+def test_set_without_equals(tmp_path):
+    write(tmp_path, tiny_text())
+    line = run_bad(tmp_path, "scen.toml", "--set", "run.trials")
+    assert "--set" in line
+    assert "run.trials" in line
+    assert "KEY=VALUE" in line
+
+
+def test_set_out_of_range(tmp_path):
+    write(tmp_path, tiny_text())
+    line = run_bad(tmp_path, "scen.toml", "--set", "run.trials=-5")
+    assert "scen.toml" in line
+    assert "run.trials" in line
+    assert "greater than or equal to 1" in line
+    assert "-5" in line
+
+
+def test_set_unknown_key(tmp_path):
+    write(tmp_path, tiny_text())
+    line = run_bad(tmp_path, "scen.toml", "--set", "learner.betta=0.9")
+    assert "scen.toml" in line and "learner.betta" in line and "unknown key" in line
+
+
+def test_set_is_validated_like_the_file(tmp_path):
+    write(tmp_path, tiny_text())
+    line = run_bad(tmp_path, "scen.toml", "--set", "run.exploit_trials=301")
+    assert "scen.toml" in line and "exploit_trials" in line
+
+
+def test_nonexistent_output_folder(tmp_path):
+    write(tmp_path, tiny_text())
+    line = run_bad(tmp_path, "scen.toml", out="/nonexistent/dir/x.h5")
+    assert "/nonexistent/dir/x.h5" in line
+    assert "does not exist" in line
+    assert not Path("/nonexistent").exists()
+
+
+def test_output_folder_is_a_file(tmp_path):
+    write(tmp_path, tiny_text())
+    (tmp_path / "afile").write_text("x")
+    line = run_bad(tmp_path, "scen.toml", out="afile/x.h5")
+    assert "afile/x.h5" in line
+
+
+@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root can write to any folder")
+def test_unwritable_output_folder(tmp_path):
+    write(tmp_path, tiny_text())
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        line = run_bad(tmp_path, "scen.toml", out="ro/x.h5")
+        assert "ro/x.h5" in line and "not writable" in line
+        assert listing(ro) == []
+    finally:
+        ro.chmod(0o700)
+
+
+def test_bad_jobs(tmp_path):
+    write(tmp_path, tiny_text())
+    line = run_bad(tmp_path, "scen.toml", "--jobs", "0")
+    assert "--jobs" in line
+
+
+# ----------------------------------------------------------- output refusal
+def test_existing_output_refused_without_force(tmp_path):
+    write(tmp_path, tiny_text())
+    out = tmp_path / "out.h5"
+    original = b"an earlier history, not to be touched\x00\x01"
+    out.write_bytes(original)
+    mtime = out.stat().st_mtime_ns
+    before = listing(tmp_path)
+    proc = cli(tmp_path, "run", "scen.toml", "-o", "out.h5", "--no-progress")
+    line = assert_usage_error(proc)
+    assert "out.h5" in line and "--force" in line
+    assert out.read_bytes() == original
+    assert out.stat().st_mtime_ns == mtime
+    assert listing(tmp_path) == before
+
+
+def test_stale_partial_refused_without_force(tmp_path):
+    write(tmp_path, tiny_text())
+    partial = tmp_path / "out.h5.partial"
+    partial.write_bytes(b"stale")
+    proc = cli(tmp_path, "run", "scen.toml", "-o", "out.h5", "--no-progress")
+    line = assert_usage_error(proc)
+    assert "out.h5.partial" in line and "--force" in line
+    assert partial.read_bytes() == b"stale"
+    assert not (tmp_path / "out.h5").exists()
+
+
+def test_existing_output_replaced_with_force(tmp_path):
+    write(tmp_path, tiny_text())
+    out = tmp_path / "out.h5"
+    out.write_bytes(b"an earlier history")
+    proc = cli(tmp_path, "run", "scen.toml", "-o", "out.h5", "--no-progress", "--force")
+    assert proc.returncode == 0, proc.stderr
+    assert h5py.is_hdf5(out)
+    with h5py.File(out, "r") as f:
+        assert f.attrs["format"] == "ncs-des-history"
+        assert sorted(f["runs"]) == ["0", "1"]
+        assert f["runs/0/trials/steps"].shape == (300,)
+    assert not (tmp_path / "out.h5.partial").exists()
+    assert listing(tmp_path) == ["out.h5", "scen.toml"]
+
+
+def test_existing_output_refused_one_line_with_progress_bar(tmp_path):
+    write(tmp_path, tiny_text())
+    out = tmp_path / "out.h5"
+    out.write_bytes(b"keep")
+    proc = cli(tmp_path, "run", "scen.toml", "-o", "out.h5")  # progress bar on (the default)
+    assert out.read_bytes() == b"keep"
+    assert_usage_error(proc)
+
+
+def test_output_is_a_folder_with_force(tmp_path):
+    write(tmp_path, tiny_text())
+    (tmp_path / "adir").mkdir()
+    proc = cli(tmp_path, "run", "scen.toml", "-o", "adir", "--no-progress", "--force",
+               "--set", "run.trials=20", "--set", "run.exploit_trials=0", "--runs", "1")
+    assert not (tmp_path / "adir.partial").exists()
+    line = assert_usage_error(proc)
+    assert "adir" in line
+
+
+def test_move_food_outside_the_map_is_rejected_before_running(tmp_path):
+    text = tiny_text() + '\n[[changes]]\nat_trial = 100\nkind = "move_food"\nto = [9, 9]\n'
+    write(tmp_path, text)
+    proc = cli(tmp_path, "validate", "scen.toml")
+    assert proc.returncode == 2, proc.stdout
+    line = run_bad(tmp_path, "scen.toml")
+    assert "scen.toml" in line and "changes.0.to" in line
+
+
+# ----------------------------------------------------------- other commands
+def test_validate_shipped_scenarios():
+    shipped = sorted(SCENARIOS.glob("*.toml"))
+    names = {p.name for p in shipped}
+    assert {"woods1.toml", "woods1-nonstationary.toml"} <= names
+    for p in shipped:
+        proc = cli(REPO, "validate", p)
+        assert proc.returncode == 0, (p, proc.stderr)
+        assert f"{p}: ok" in proc.stdout
+    proc = cli(REPO, "validate", SCENARIOS / "woods1-nonstationary.toml")
+    assert "1 changes" in proc.stdout and "30000 trials" in proc.stdout
+
+
+def test_validate_applies_overrides(tmp_path):
+    write(tmp_path, tiny_text())
+    proc = cli(tmp_path, "validate", "scen.toml", "--set", "run.trials=1234", "--set", "run.runs=3")
+    assert proc.returncode == 0, proc.stderr
+    assert "3 runs x 1234 trials" in proc.stdout
+    assert listing(tmp_path) == ["scen.toml"]
+
+
+def test_validate_rejects_like_run(tmp_path):
+    write(tmp_path, _sub(tiny_text(), r"^beta = [0-9.]+", "beta = 1.5"))
+    line = assert_usage_error(cli(tmp_path, "validate", "scen.toml"))
+    assert "scen.toml" in line and "learner.beta" in line
+
+
+def test_plugins_lists_every_stage():
+    proc = cli(REPO, "plugins")
+    assert proc.returncode == 0, proc.stderr
+    rows = {ln.split()[0]: ln for ln in proc.stdout.splitlines() if ln.strip()}
+    from ncs_des.plugins.builtin import DEFAULTS
+    from ncs_des.plugins.manager import STAGES as CODE_STAGES
+
+    assert set(STAGES) <= set(rows)
+    assert set(CODE_STAGES) <= set(rows)
+    for stage in STAGES:
+        assert f"{DEFAULTS[stage]} (default)" in rows[stage]
+    assert "roulette" in rows["select_action"]
+    assert "mlp" in rows["representation"]
+
+
+# ------------------------------------------------- commands on a real history
+@pytest.fixture(scope="module")
+def history(tmp_path_factory):
+    d = tmp_path_factory.mktemp("hist")
+    write(d, tiny_text())
+    proc = cli(d, "run", "scen.toml", "-o", "h.h5", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    return d / "h.h5", proc
+
+
+def _expected_numbers(path):
+    with h5py.File(path, "r") as f:
+        exploit_means, mu_last, mu_first = [], [], []
+        for k in f["runs"]:
+            t = f[f"runs/{k}/trials"]
+            steps, exploit, mu = t["steps"][()], t["exploit"][()], t["mean_mu"][()]
+            exploit_means.append(steps[exploit == 1].mean())
+            mu_last.append(mu[-1])
+            mu_first.append(mu[0])
+    return float(np.mean(exploit_means)), float(np.mean(mu_first)), float(np.mean(mu_last))
+
+
+def test_run_prints_summary(history):
+    path, proc = history
+    assert "wrote" in proc.stdout and "h.h5" in proc.stdout
+    exploit, mu_first, mu_last = _expected_numbers(path)
+    assert f"exploit {exploit:.2f}" in proc.stdout
+    assert f"last trial {mu_last:.3f}" in proc.stdout
+    assert f"first trial {mu_first:.3f}" in proc.stdout
+    assert "runs: 2 (2 complete), trials: 300" in proc.stdout
+    assert "optimum 1.688" in proc.stdout
+
+
+def test_summary_command(history):
+    path, run_proc = history
+    proc = cli(path.parent, "summary", path.name)
+    assert proc.returncode == 0, proc.stderr
+    exploit, _, mu_last = _expected_numbers(path)
+    assert f"exploit {exploit:.2f}" in proc.stdout
+    assert f"last trial {mu_last:.3f}" in proc.stdout
+    # the same summary the run printed after "wrote ..."
+    assert proc.stdout.strip() in run_proc.stdout
+
+
+def test_summary_of_missing_history(tmp_path):
+    line = assert_usage_error(cli(tmp_path, "summary", "nothere.h5"))
+    assert "nothere.h5" in line
+
+
+def test_summary_of_non_history(tmp_path):
+    write(tmp_path, tiny_text())
+    line = assert_usage_error(cli(tmp_path, "summary", "scen.toml"))
+    assert "scen.toml" in line
+
+
+def test_plot_command(history, tmp_path):
+    path, _ = history
+    out = tmp_path / "figs"
+    proc = cli(tmp_path, "plot", path, "-o", out)
+    assert proc.returncode == 0, proc.stderr
+    written = [Path(ln.split("wrote ", 1)[1]) for ln in proc.stdout.splitlines() if ln.startswith("wrote ")]
+    assert len(written) >= 3
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(p.name for p in written)
+    assert {"h-steps.png", "h-mu.png", "h-match.png"} <= set(names)
+    for p in out.iterdir():
+        data = p.read_bytes()
+        assert data.startswith(PNG_MAGIC) and len(data) > 1000
+
+
+def test_plot_output_dir_is_a_file(history, tmp_path):
+    path, _ = history
+    (tmp_path / "notadir").write_text("x")
+    line = assert_usage_error(cli(tmp_path, "plot", path, "-o", "notadir"))
+    assert "notadir" in line

@@ -1,0 +1,426 @@
+"""The HDF5 history a run writes: layout, snapshots, determinism, changes, killed runs."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from ncs_des import analysis as an
+from ncs_des.plugins.hookspecs import hookimpl
+from ncs_des.runner import execute
+from ncs_des.scenario import load
+
+REPO = Path(__file__).resolve().parents[1]
+WOODS1 = REPO / "scenarios" / "woods1.toml"
+NONSTATIONARY = REPO / "scenarios" / "woods1-nonstationary.toml"
+
+TRIALS = 350  # given by --set; the file says 300
+EXPLOIT = 50
+RUNS = 2
+POP = 200
+SNAP_EVERY = 100
+PER_TRIAL = ("trial", "steps", "exploit", "mean_mu", "mean_match_size")
+
+
+def cli(cwd, *args, timeout=180):
+    return subprocess.run(
+        [sys.executable, "-m", "ncs_des.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+    )
+
+
+def _sub(text, pattern, repl):
+    new, n = re.subn(pattern, repl, text, count=1, flags=re.M)
+    assert n == 1, f"scenario template changed: {pattern!r} not found"
+    return new
+
+
+def tiny_text(src=WOODS1):
+    t = src.read_text(encoding="utf-8")
+    t = _sub(t, r"^trials = \d+", "trials = 300")
+    t = _sub(t, r"^exploit_trials = \d+", f"exploit_trials = {EXPLOIT}")
+    t = _sub(t, r"^runs = \d+", f"runs = {RUNS}")
+    t = _sub(t, r"^population = \d+", f"population = {POP}")
+    return t
+
+
+OVERRIDES = ("--set", f"run.trials={TRIALS}", "--set", f"record.snapshot_every={SNAP_EVERY}")
+
+
+@pytest.fixture(scope="module")
+def hist(tmp_path_factory):
+    """Histories of one tiny scenario: a and b identical runs, c with --jobs 2,
+    d with another seed, e with --runs 1."""
+    d = tmp_path_factory.mktemp("history")
+    text = tiny_text()
+    (d / "scen.toml").write_text(text, encoding="utf-8")
+    variants = {
+        "a": (),
+        "b": (),
+        "c": ("--jobs", "2"),
+        "d": ("--set", "run.seed=2"),
+        "e": ("--runs", "1"),
+    }
+    procs = {}
+    for name, extra in variants.items():
+        procs[name] = subprocess.Popen(
+            [sys.executable, "-m", "ncs_des.cli", "run", "scen.toml", "-o", f"{name}.h5", "--no-progress",
+             *OVERRIDES, *extra],
+            cwd=d, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )
+        if name in ("b", "d"):  # at most two at once on two cores
+            for p in procs.values():
+                p.wait(timeout=180)
+    for name, p in procs.items():
+        out, err = p.communicate(timeout=180)
+        assert p.returncode == 0, (name, err)
+    return {"dir": d, "text": text, **{k: d / f"{k}.h5" for k in variants}}
+
+
+def datasets(path, under="runs"):
+    out = {}
+    with h5py.File(path, "r") as f:
+        def take(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                out[name] = obj[()]
+        f[under].visititems(take)
+    return out
+
+
+def run_attrs(path, i):
+    with h5py.File(path, "r") as f:
+        return {k: v for k, v in f[f"runs/{i}"].attrs.items()}
+
+
+def assert_same_datasets(a, b):
+    da, db = datasets(a), datasets(b)
+    assert sorted(da) == sorted(db)
+    assert len(da) > 20
+    for name in da:
+        assert da[name].dtype == db[name].dtype, name
+        assert da[name].shape == db[name].shape, name
+        assert np.array_equal(da[name], db[name]), name
+
+
+# ------------------------------------------------------------------- layout
+def test_root_layout(hist):
+    with h5py.File(hist["a"], "r") as f:
+        assert f.attrs["format"] == "ncs-des-history"
+        assert int(f.attrs["format_version"]) == 1
+        assert int(f.attrs["runs_planned"]) == RUNS
+        assert isinstance(f["scenario"], h5py.Dataset)
+        text = f["scenario"][()]
+        text = text.decode("utf-8") if isinstance(text, bytes) else text
+        assert text == hist["text"]
+        resolved = json.loads(f["scenario_resolved"].asstr()[()])
+    assert resolved["run"]["trials"] == TRIALS  # the --set override, not the file's 300
+    assert resolved["record"]["snapshot_every"] == SNAP_EVERY
+    assert resolved["run"]["exploit_trials"] == EXPLOIT
+    assert resolved["learner"]["population"] == POP
+    assert resolved["learner"]["beta"] == 0.9
+    assert an.scenario_text(hist["a"]) == hist["text"]
+    assert an.resolved_scenario(hist["a"]) == resolved
+
+
+def test_runs_and_trials(hist):
+    with h5py.File(hist["a"], "r") as f:
+        assert sorted(f["runs"]) == [str(i) for i in range(RUNS)]
+        for i in range(RUNS):
+            t = f[f"runs/{i}/trials"]
+            for name in PER_TRIAL:
+                assert name in t, name
+            for name in t:
+                ds = t[name]
+                assert ds.ndim == 1 and ds.shape == (TRIALS,), name
+            assert np.array_equal(t["trial"][()], np.arange(TRIALS))
+            exploit = t["exploit"][()]
+            expected = np.zeros(TRIALS, dtype=exploit.dtype)
+            expected[-EXPLOIT:] = 1
+            assert np.array_equal(exploit, expected)
+            steps = t["steps"][()]
+            assert steps.min() >= 1
+            assert np.all((t["mean_mu"][()] >= 0) & (t["mean_mu"][()] <= 1))
+            assert np.all(t["mean_match_size"][()] <= POP)
+            assert np.all(t["mean_match_size"][()] > 0)
+            g = f[f"runs/{i}"]
+            assert bool(g.attrs["complete"]) is True
+            assert float(g.attrs["wall_seconds"]) > 0
+            assert int(g.attrs["trials_done"]) == TRIALS
+            assert int(g.attrs["steps_total"]) == int(steps.sum())
+            assert int(g.attrs["run_index"]) == i
+            assert float(g.attrs["optimal_steps"]) == pytest.approx(1.6875)
+
+
+def test_snapshots(hist):
+    with h5py.File(hist["a"], "r") as f:
+        for i in range(RUNS):
+            s = f[f"runs/{i}/snapshots"]
+            # at the configured interval plus the final one
+            assert list(s["trial"][()]) == [100, 200, 300, TRIALS]
+            S = len(s["trial"])
+            steps_total = int(f[f"runs/{i}"].attrs["steps_total"])
+            cum = np.cumsum(f[f"runs/{i}/trials/steps"][()])
+            assert list(s["step"][()]) == [int(cum[t - 1]) for t in s["trial"][()]]
+            assert s["step"][-1] == steps_total
+            for name in ("fitness", "mu", "psi", "omega", "hidden", "ids", "birth"):
+                assert s[name].shape == (S, POP), name
+            assert s["parents"].shape[:2] == (S, POP)
+            for name in s["genes"]:
+                assert s[f"genes/{name}"].shape[:2] == (S, POP), name
+            ids, parents, birth = s["ids"][()], s["parents"][()], s["birth"][()]
+            steps = s["step"][()]
+            par = parents.reshape(S, POP, -1)
+            for k in range(S):
+                assert len(np.unique(ids[k])) == POP, f"run {i} snapshot {k}: duplicate ids"
+                assert ids[k].min() >= 0
+                assert np.all(birth[k] <= steps[k])
+                # a parent is -1 or an older rule: its id was handed out before the child's
+                p = par[k]
+                ok = (p == -1) | ((p >= 0) & (p < ids[k][:, None]))
+                assert ok.all(), f"run {i} snapshot {k}: parent ids that did not exist earlier"
+                if k:
+                    prev = dict(zip(ids[k - 1].tolist(), range(POP)))
+                    for j, rid in enumerate(ids[k].tolist()):
+                        if rid in prev:  # the same rule: lineage and birth unchanged
+                            assert np.array_equal(par[k][j], par[k - 1][prev[rid]])
+                            assert birth[k][j] == birth[k - 1][prev[rid]]
+                        else:  # a newcomer since the last snapshot
+                            assert birth[k][j] >= steps[k - 1]
+                            assert rid > ids[k - 1].max()
+            # the GA ran, so some rules descend from others
+            assert (par[-1] >= 0).any()
+    snap = an.snapshots(hist["a"], 0)
+    assert snap["ids"].shape == (4, POP)
+
+
+# -------------------------------------------------------------- determinism
+def test_same_seed_is_bit_identical(hist):
+    assert_same_datasets(hist["a"], hist["b"])
+    for i in range(RUNS):
+        a, b = run_attrs(hist["a"], i), run_attrs(hist["b"], i)
+        a.pop("wall_seconds"), b.pop("wall_seconds")
+        assert a == b
+
+
+def test_jobs_do_not_change_the_history(hist):
+    assert_same_datasets(hist["a"], hist["c"])
+    with h5py.File(hist["c"], "r") as f:
+        assert f.attrs["format"] == "ncs-des-history"
+        assert all(bool(f[f"runs/{i}"].attrs["complete"]) for i in range(RUNS))
+        assert not any(p.name.endswith(".partial.d") for p in hist["dir"].iterdir())
+
+
+def test_run_depends_only_on_scenario_and_index(hist):
+    """Run 0 of a 1-run history equals run 0 of the 2-run one."""
+    a, e = datasets(hist["a"], "runs/0"), datasets(hist["e"], "runs/0")
+    assert sorted(a) == sorted(e)
+    for name in a:
+        assert np.array_equal(a[name], e[name]), name
+
+
+def test_other_seed_and_other_run_differ(hist):
+    with h5py.File(hist["a"], "r") as fa, h5py.File(hist["d"], "r") as fd:
+        assert not np.array_equal(fa["runs/0/trials/steps"][()], fd["runs/0/trials/steps"][()])
+        assert not np.array_equal(fa["runs/0/trials/steps"][()], fa["runs/1/trials/steps"][()])
+        assert json.loads(fd["scenario_resolved"].asstr()[()])["run"]["seed"] == 2
+
+
+# ------------------------------------------------------- non-stationarity
+class ChangeWatcher:
+    name = "change-watcher"
+
+    def __init__(self):
+        self.world = None
+        self.calls = []
+        self.food = []  # food cell at the start of each trial's record
+        self.corner = []  # content of cell (0, 0)
+        self.trials = []
+
+    @hookimpl
+    def ncs_run_start(self, learner, world, run_index):
+        self.world = world
+
+    @hookimpl
+    def ncs_change(self, learner, world, change, trial):
+        self.calls.append((trial, change.kind, len(self.trials)))
+        assert world is self.world
+
+    @hookimpl
+    def ncs_trial_end(self, learner, record):
+        g = self.world.grid
+        self.trials.append(record["trial"])
+        self.food.append(tuple(int(v) for v in np.argwhere(g == 2)[0]))
+        self.corner.append(int(g[0, 0]))
+
+
+def test_changes_are_applied_once_at_their_trial(tmp_path):
+    text = tiny_text(NONSTATIONARY) + '\n[[changes]]\nat_trial = 120\nkind = "set_cell"\ncell = [0, 0]\nto = "tree"\n'
+    scen = tmp_path / "ns.toml"
+    scen.write_text(text, encoding="utf-8")
+    loaded = load(scen, ["run.trials=200", "run.exploit_trials=20", "learner.population=100", "changes.0.at_trial=80"])
+    watch = ChangeWatcher()
+    world, learner, env = execute(loaded, 0, [watch])
+    # each change once, before its trial, i.e. after exactly at_trial trials finished
+    assert watch.calls == [(80, "move_food", 80), (120, "set_cell", 120)]
+    assert watch.trials == list(range(200))
+    food = np.array(watch.food)
+    assert (food[:80] == (1, 3)).all()  # woods1: top-right of the block
+    assert (food[80:] == (1, 1)).all()  # moved to the top-left of the block
+    assert watch.corner[:120] == [0] * 120 and watch.corner[120:] == [1] * 80
+    g = world.grid
+    assert g[1, 1] == 2 and g[1, 3] == 1  # swap: the tree took the food's old cell
+    assert len(world.blank_cells) == 15
+
+
+def test_change_recorded_in_history(tmp_path):
+    (tmp_path / "ns.toml").write_text(tiny_text(NONSTATIONARY), encoding="utf-8")
+    proc = cli(tmp_path, "run", "ns.toml", "-o", "ns.h5", "--no-progress", "--runs", "1",
+               "--set", "changes.0.at_trial=150")
+    assert proc.returncode == 0, proc.stderr
+    assert an.change_trials(tmp_path / "ns.h5") == [150]
+    assert an.trials(tmp_path / "ns.h5", "steps").shape == (1, 300)
+
+
+# -------------------------------------------------------------- killed run
+# The run is started through the CLI in a child Python that patches the
+# recorder: PARK_AFTER_FLUSH makes it stop (sleep) right after a completed
+# append+flush, so the test's SIGKILL lands between appends -- the case the
+# history docstring promises to survive.  KILL_MID_APPEND makes it SIGKILL
+# itself after some datasets of an append were written, before the flush.
+PARK_AFTER_FLUSH = """
+import sys, time
+import ncs_des.history as h
+orig = h.RunRecorder.flush
+state = {"n": 0}
+def flush(self):
+    orig(self)
+    if self.buffer == {} and self.done:
+        state["n"] += 1
+        if state["n"] == int(sys.argv[1]):
+            time.sleep(3600)
+h.RunRecorder.flush = flush
+from ncs_des.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+KILL_MID_APPEND = """
+import os, signal, sys
+import ncs_des.history as h
+flush_no, after = int(sys.argv[1]), int(sys.argv[2])
+orig = h._append
+state = {"flush": 0, "calls": 0}
+def _append(group, name, values):
+    if name == "trial" and group.name.endswith("/trials"):
+        state["flush"] += 1
+        state["calls"] = 0
+    orig(group, name, values)
+    state["calls"] += 1
+    if state["flush"] == flush_no and state["calls"] == after:
+        os.kill(os.getpid(), signal.SIGKILL)
+h._append = _append
+from ncs_des.cli import main
+sys.exit(main(sys.argv[3:]))
+"""
+
+LONG_RUN = ("--no-progress", "--runs", "1", "--set", "run.trials=1000000", "--set", "run.exploit_trials=0",
+            "--set", "record.flush_every=50", "--set", "record.snapshot_every=0")
+
+
+def _rows(partial):
+    try:
+        with h5py.File(partial, "r", locking=False) as f:
+            return f["runs/0/trials/steps"].shape[0]
+    except (OSError, KeyError):
+        return 0
+
+
+def check_partial(partial):
+    """Every dataset readable; the per-trial ones hold the same n > 0 trials."""
+    with h5py.File(partial, "r") as f:
+        assert f.attrs["format"] == "ncs-des-history"
+        unreadable = []
+
+        def read(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                try:
+                    obj[()]
+                except OSError:
+                    unreadable.append(name)
+
+        f.visititems(read)
+        assert unreadable == [], f"unreadable datasets: {unreadable}"
+        steps = f["runs/0/trials/steps"][()]
+        n = len(steps)
+        assert n > 0 and n % 50 == 0
+        assert steps.min() >= 1
+        for name in PER_TRIAL:
+            assert f[f"runs/0/trials/{name}"].shape == (n,), name
+        assert np.array_equal(f["runs/0/trials/trial"][()], np.arange(n))
+        assert bool(f["runs/0"].attrs["complete"]) is False
+        assert int(f["runs/0"].attrs["trials_done"]) == n
+    return n
+
+
+def test_killed_run_leaves_readable_partial(tmp_path):
+    (tmp_path / "scen.toml").write_text(tiny_text(), encoding="utf-8")
+    out = tmp_path / "big.h5"
+    partial = tmp_path / "big.h5.partial"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", PARK_AFTER_FLUSH, "3", "run", "scen.toml", "-o", out.name, *LONG_RUN],
+        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None and _rows(partial) < 150:
+            time.sleep(0.05)
+        assert proc.poll() is None, proc.stderr.read()
+        assert _rows(partial) == 150, "the run did not reach its third flush within 60 s"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stderr.close()
+    assert proc.returncode == -signal.SIGKILL
+    assert not out.exists()
+    assert partial.exists()
+    n = check_partial(partial)
+    assert n == 150
+    # the analysis API reads it too
+    s = an.summary(partial)
+    assert s["runs"] == 1 and s["complete_runs"] == 0 and s["trials"] == n
+    assert an.trials(partial, "steps").shape == (1, n)
+
+
+def test_killed_mid_append_keeps_flushed_trials_readable(tmp_path):
+    (tmp_path / "scen.toml").write_text(tiny_text(), encoding="utf-8")
+    failures = []
+    for flush_no, after in ((2, 9), (3, 10), (4, 3), (5, 8), (7, 10)):
+        out = tmp_path / f"k{flush_no}-{after}.h5"
+        partial = Path(str(out) + ".partial")
+        proc = subprocess.run(
+            [sys.executable, "-c", KILL_MID_APPEND, str(flush_no), str(after), "run", "scen.toml", "-o", out.name,
+             *LONG_RUN],
+            cwd=tmp_path, capture_output=True, text=True, timeout=120,
+        )
+        assert proc.returncode == -signal.SIGKILL, proc.stderr
+        assert not out.exists() and partial.exists()
+        try:
+            n = check_partial(partial)
+            assert n == 50 * (flush_no - 1)
+        except (AssertionError, OSError) as exc:
+            failures.append(f"killed in append {flush_no} after {after} datasets: {exc}")
+    assert failures == []
