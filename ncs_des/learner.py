@@ -48,6 +48,7 @@ class Learner:
         self.pop = Population(params.population, specs, params.hidden_max)
         self.cache = MatchCache(self.advocacy, params.population, n_inputs, cache_capacity)
         self.prev_action_set = EMPTY
+        self._gone = np.zeros(params.population, dtype=bool)  # scratch membership mask
         self.ga_enabled = True
         self.step_count = 0
         self.covers = 0
@@ -58,15 +59,16 @@ class Learner:
     def new_rules(self, n: int) -> RuleBatch:
         """``n`` freshly seeded rules (as at initialisation or covering)."""
         p, rng = self.params, self.rng
-        return RuleBatch(
-            self.pop.layout,
-            self.pop.layout.random(n, rng),
-            fitness=np.full(n, float(p.f0)),
-            mu=rng.uniform(p.mu_init[0], p.mu_init[1], n),
-            psi=rng.uniform(p.psi_init[0], p.psi_init[1], n),
-            omega=rng.uniform(p.omega_init[0], p.omega_init[1], n),
-            hidden=np.full(n, p.hidden, dtype=np.int64),
+        genome = self.pop.layout.random(n, rng)
+        traits = np.stack(
+            [
+                np.full(n, float(p.f0)),
+                rng.uniform(p.mu_init[0], p.mu_init[1], n),
+                rng.uniform(p.psi_init[0], p.psi_init[1], n),
+                rng.uniform(p.omega_init[0], p.omega_init[1], n),
+            ]
         )
+        return RuleBatch(self.pop.layout, genome, traits, np.full(n, p.hidden, dtype=np.int64))
 
     def seed_population(self) -> None:
         """The initial rule-base: ``population`` random rules with fitness f0."""
@@ -74,31 +76,21 @@ class Learner:
         self.pop.put(np.arange(n), self.new_rules(n), step=0)
         self.cache.clear()
 
-    def insert(self, rows, batch: RuleBatch) -> None:
-        """Overwrite ``rows`` with ``batch``."""
-        rows = np.asarray(rows, dtype=np.int64)
-        self.pop.put(rows, batch, self.step_count)
-        self._replaced(rows)
-
     def replace(self, batch: RuleBatch) -> np.ndarray:
         """Each rule of ``batch`` in turn overwrites a rule chosen by the
         deletion stage (so a later victim is drawn with the earlier newcomers
         already in place).  Returns the rows written."""
-        rows = np.empty(len(batch), dtype=np.int64)
-        for j in range(len(batch)):
-            rows[j] = self._select_deletion(learner=self, n=1)[0]
-            self.pop.put(rows[j : j + 1], batch, self.step_count, slice(j, j + 1))
-        self._replaced(rows)
-        return rows
-
-    def _replaced(self, rows: np.ndarray) -> None:
-        """The old rules at ``rows`` are gone: they leave the previous action
-        set (they must not be paid for what their predecessors did) and their
-        cached answers are recomputed."""
+        rows = self._select_deletion(learner=self, n=len(batch), incoming=batch)
+        self.pop.put(rows, batch, self.step_count)  # a repeated row ends with its last newcomer
+        # the old rules are gone: their cached answers are recomputed, and they
+        # leave the previous action set (not paid for what their predecessors did)
         self.cache.refresh(rows)
         if len(self.prev_action_set):
-            prev = self.prev_action_set
-            self.prev_action_set = prev[(prev[:, None] != rows[None, :]).all(axis=1)]
+            gone = self._gone
+            gone[rows] = True
+            self.prev_action_set = self.prev_action_set[~gone[self.prev_action_set]]
+            gone[rows] = False
+        return rows
 
     def advocacy(self, rows, inputs) -> np.ndarray:
         """Advocated action (-1: no match) of rules ``rows`` (None: all) for
@@ -120,8 +112,8 @@ class Learner:
     def select_parents(self, n: int):
         return self._select_parents(learner=self, n=n)
 
-    def select_deletion(self, n: int):
-        return self._select_deletion(learner=self, n=n)
+    def select_deletion(self, n: int, incoming=None):
+        return self._select_deletion(learner=self, n=n, incoming=incoming)
 
     def mutate(self, batch: RuleBatch) -> None:
         self._mutate(learner=self, batch=batch)

@@ -17,19 +17,16 @@ with the same fields and a leading rule axis.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-#: Per-rule scalar fields other than genes, with their dtypes.  Adding a field
-#: here is all it takes for it to be copied, written, and snapshotted.
-SCALARS = {
-    "fitness": np.float64,
-    "mu": np.float64,  # self-adaptive mutation rate
-    "psi": np.float64,  # self-adaptive constructivism event rate
-    "omega": np.float64,  # self-adaptive node-addition rate
-    "hidden": np.int64,  # connected hidden nodes
-}
+#: Per-rule real values, stored as the rows of one ``traits`` array ``(4, n)``
+#: so that copying, writing and averaging them is one numpy call; each is
+#: also an attribute (a view of its row): ``pop.fitness``, ``batch.mu``...
+TRAITS = ("fitness", "mu", "psi", "omega")  # fitness; self-adaptive mutation, constructivism, node-addition rates
+#: Per-rule fields a snapshot stores besides the genome (``hidden``: connected hidden nodes).
+SCALARS = TRAITS + ("hidden",)
 
 
 @dataclass(frozen=True)
@@ -71,6 +68,12 @@ class GeneLayout:
         hi = [np.full(n, np.inf if s.bounds is None else float(s.bounds[1])) for s, n in cols]
         self.low, self.high = np.concatenate(lo), np.concatenate(hi)
         self.bounded = bool(np.isfinite(self.low).any() or np.isfinite(self.high).any())
+        #: (low, high) when every column shares them: a scalar clip is cheaper
+        self.common_bounds = (
+            (float(self.low[0]), float(self.high[0]))
+            if self.size and (self.low == self.low[0]).all() and (self.high == self.high[0]).all()
+            else None
+        )
         # node[c]: the hidden node column c belongs to, or -1 (always connected)
         node = []
         for spec, n in cols:
@@ -97,25 +100,21 @@ class GeneLayout:
         return rng.uniform(self.init_low, self.init_high, size=(n, self.size))
 
 
-@dataclass
 class RuleBatch:
-    """Rules outside the population: a ``genome`` matrix plus the :data:`SCALARS`."""
+    """Rules outside the population: a ``genome`` matrix, the ``traits``
+    ``(4, n)`` (also as views ``fitness``, ``mu``, ``psi``, ``omega``), the
+    connected ``hidden`` counts and ``parents`` ids ``(n, 2)`` (-1: none)."""
 
-    layout: GeneLayout
-    genome: np.ndarray
-    fitness: np.ndarray
-    mu: np.ndarray
-    psi: np.ndarray
-    omega: np.ndarray
-    hidden: np.ndarray
-    parents: np.ndarray = field(default=None)  # (n, 2) parent ids, -1 = none
-
-    def __post_init__(self):
-        if self.parents is None:
-            self.parents = np.full((len(self.fitness), 2), -1, dtype=np.int64)
+    def __init__(self, layout: GeneLayout, genome, traits, hidden, parents=None):
+        self.layout = layout
+        self.genome = genome
+        self.traits = traits
+        self.fitness, self.mu, self.psi, self.omega = traits
+        self.hidden = hidden
+        self.parents = parents if parents is not None else np.full((len(hidden), 2), -1, dtype=np.int64)
 
     def __len__(self) -> int:
-        return len(self.fitness)
+        return len(self.hidden)
 
     @property
     def genes(self) -> dict:
@@ -123,12 +122,7 @@ class RuleBatch:
 
     def select(self, idx) -> "RuleBatch":
         """A copy holding only the rules at positions ``idx``."""
-        return RuleBatch(
-            self.layout,
-            self.genome[idx],
-            parents=self.parents[idx],
-            **{k: getattr(self, k)[idx] for k in SCALARS},
-        )
+        return RuleBatch(self.layout, self.genome[idx], self.traits[:, idx], self.hidden[idx], self.parents[idx])
 
 
 class Population:
@@ -146,8 +140,9 @@ class Population:
         self.layout = GeneLayout(gene_specs, hidden_max)
         self.genome = np.zeros((size, self.layout.size))
         self.genes = self.layout.views(self.genome)
-        for name, dtype in SCALARS.items():
-            setattr(self, name, np.zeros(size, dtype=dtype))
+        self.traits = np.zeros((len(TRAITS), size))
+        self.fitness, self.mu, self.psi, self.omega = self.traits  # row views: never rebind them
+        self.hidden = np.zeros(size, dtype=np.int64)
         self.ids = np.full(size, -1, dtype=np.int64)
         self.parents = np.full((size, 2), -1, dtype=np.int64)
         self.birth = np.zeros(size, dtype=np.int64)
@@ -158,20 +153,16 @@ class Population:
         rows = np.asarray(rows, dtype=np.int64)
         parents = np.full((len(rows), 2), -1, dtype=np.int64)
         parents[:, 0] = self.ids[rows]
-        return RuleBatch(
-            self.layout,
-            self.genome[rows],
-            parents=parents,
-            **{k: getattr(self, k)[rows] for k in SCALARS},
-        )
+        return RuleBatch(self.layout, self.genome[rows], self.traits[:, rows], self.hidden[rows], parents)
 
-    def put(self, rows, batch: RuleBatch, step: int, part=slice(None)) -> None:
-        """Overwrite ``rows`` with ``batch`` (or its rules ``part``); the
-        newcomers get fresh ids."""
-        self.genome[rows] = batch.genome[part]
-        for k in SCALARS:
-            getattr(self, k)[rows] = getattr(batch, k)[part]
-        self.parents[rows] = batch.parents[part]
+    def put(self, rows, batch: RuleBatch, step: int) -> None:
+        """Overwrite ``rows`` with ``batch``; the newcomers get fresh ids.
+        Where a row repeats, the later rule wins (numpy assignment order), as
+        if they had been written one after the other."""
+        self.genome[rows] = batch.genome
+        self.traits[:, rows] = batch.traits
+        self.hidden[rows] = batch.hidden
+        self.parents[rows] = batch.parents
         self.birth[rows] = step
         n = len(rows)
         self.ids[rows] = np.arange(self.next_id, self.next_id + n, dtype=np.int64)

@@ -8,7 +8,6 @@ no output file (neither ``OUT.h5`` nor ``OUT.h5.partial``).
 from __future__ import annotations
 
 import os
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from helpers import cli, substitute
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
@@ -35,29 +35,17 @@ STAGES = (
 )
 
 
-def cli(cwd, *args, timeout=120):
-    return subprocess.run(
-        [sys.executable, "-m", "ncs_des.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=timeout,
-    )
 
 
-def _sub(text, pattern, repl):
-    new, n = re.subn(pattern, repl, text, count=1, flags=re.M)
-    assert n == 1, f"scenario template changed: {pattern!r} not found"
-    return new
 
 
 def tiny_text():
     """woods1.toml, shrunk in the file itself: 300 trials (50 exploit), 2 runs, P = 200."""
     t = WOODS1.read_text(encoding="utf-8")
-    t = _sub(t, r"^trials = \d+", "trials = 300")
-    t = _sub(t, r"^exploit_trials = \d+", "exploit_trials = 50")
-    t = _sub(t, r"^runs = \d+", "runs = 2")
-    t = _sub(t, r"^population = \d+", "population = 200")
+    t = substitute(t, r"^trials = \d+", "trials = 300")
+    t = substitute(t, r"^exploit_trials = \d+", "exploit_trials = 50")
+    t = substitute(t, r"^runs = \d+", "runs = 2")
+    t = substitute(t, r"^population = \d+", "population = 200")
     return t
 
 
@@ -101,7 +89,7 @@ def test_module_entry_point_runs():
 
 
 def test_unknown_key(tmp_path):
-    write(tmp_path, _sub(tiny_text(), r"^\[learner\]\n", "[learner]\nbetta = 0.9\n"))
+    write(tmp_path, substitute(tiny_text(), r"^\[learner\]\n", "[learner]\nbetta = 0.9\n"))
     line = run_bad(tmp_path, "scen.toml")
     assert "scen.toml" in line
     assert "learner.betta" in line
@@ -109,7 +97,7 @@ def test_unknown_key(tmp_path):
 
 
 def test_wrong_type(tmp_path):
-    write(tmp_path, _sub(tiny_text(), r"^trials = \d+", 'trials = "many"'))
+    write(tmp_path, substitute(tiny_text(), r"^trials = \d+", 'trials = "many"'))
     line = run_bad(tmp_path, "scen.toml")
     assert "scen.toml" in line
     assert "run.trials" in line
@@ -118,7 +106,7 @@ def test_wrong_type(tmp_path):
 
 
 def test_out_of_range(tmp_path):
-    write(tmp_path, _sub(tiny_text(), r"^beta = [0-9.]+", "beta = 1.5"))
+    write(tmp_path, substitute(tiny_text(), r"^beta = [0-9.]+", "beta = 1.5"))
     line = run_bad(tmp_path, "scen.toml")
     assert "scen.toml" in line
     assert "learner.beta" in line
@@ -127,14 +115,14 @@ def test_out_of_range(tmp_path):
 
 
 def test_exploit_trials_exceed_trials(tmp_path):
-    write(tmp_path, _sub(tiny_text(), r"^exploit_trials = \d+", "exploit_trials = 500"))
+    write(tmp_path, substitute(tiny_text(), r"^exploit_trials = \d+", "exploit_trials = 500"))
     line = run_bad(tmp_path, "scen.toml")
     assert "scen.toml" in line
     assert "exploit_trials" in line and "500" in line and "300" in line
 
 
 def _bad_plugin(tmp_path):
-    write(tmp_path, _sub(tiny_text(), r"^\[learner\.plugins\]\n", '[learner.plugins]\nselect_action = "bogus"\n'))
+    write(tmp_path, substitute(tiny_text(), r"^\[learner\.plugins\]\n", '[learner.plugins]\nselect_action = "bogus"\n'))
     return run_bad(tmp_path, "scen.toml")
 
 
@@ -173,7 +161,7 @@ def test_change_beyond_the_run(tmp_path, at):
 def _with_map(tmp_path, map_name, map_text):
     if map_text is not None:
         (tmp_path / map_name).write_text(map_text, encoding="utf-8")
-    write(tmp_path, _sub(tiny_text(), r'^map = "woods1"', f'map = "{map_name}"'))
+    write(tmp_path, substitute(tiny_text(), r'^map = "woods1"', f'map = "{map_name}"'))
     return run_bad(tmp_path, "scen.toml")
 
 
@@ -370,7 +358,7 @@ def test_validate_applies_overrides(tmp_path):
 
 
 def test_validate_rejects_like_run(tmp_path):
-    write(tmp_path, _sub(tiny_text(), r"^beta = [0-9.]+", "beta = 1.5"))
+    write(tmp_path, substitute(tiny_text(), r"^beta = [0-9.]+", "beta = 1.5"))
     line = assert_usage_error(cli(tmp_path, "validate", "scen.toml"))
     assert "scen.toml" in line and "learner.beta" in line
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 import signal
 import subprocess
 import sys
@@ -18,6 +17,7 @@ from ncs_des import analysis as an
 from ncs_des.plugins.hookspecs import hookimpl
 from ncs_des.runner import execute
 from ncs_des.scenario import load
+from helpers import cli, substitute
 
 REPO = Path(__file__).resolve().parents[1]
 WOODS1 = REPO / "scenarios" / "woods1.toml"
@@ -31,28 +31,16 @@ SNAP_EVERY = 100
 PER_TRIAL = ("trial", "steps", "exploit", "mean_mu", "mean_match_size")
 
 
-def cli(cwd, *args, timeout=180):
-    return subprocess.run(
-        [sys.executable, "-m", "ncs_des.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=timeout,
-    )
 
 
-def _sub(text, pattern, repl):
-    new, n = re.subn(pattern, repl, text, count=1, flags=re.M)
-    assert n == 1, f"scenario template changed: {pattern!r} not found"
-    return new
 
 
 def tiny_text(src=WOODS1):
     t = src.read_text(encoding="utf-8")
-    t = _sub(t, r"^trials = \d+", "trials = 300")
-    t = _sub(t, r"^exploit_trials = \d+", f"exploit_trials = {EXPLOIT}")
-    t = _sub(t, r"^runs = \d+", f"runs = {RUNS}")
-    t = _sub(t, r"^population = \d+", f"population = {POP}")
+    t = substitute(t, r"^trials = \d+", "trials = 300")
+    t = substitute(t, r"^exploit_trials = \d+", f"exploit_trials = {EXPLOIT}")
+    t = substitute(t, r"^runs = \d+", f"runs = {RUNS}")
+    t = substitute(t, r"^population = \d+", f"population = {POP}")
     return t
 
 

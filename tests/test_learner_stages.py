@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from ncs_des.kernel.events import Outcome, StepContext
-from ncs_des.plugins.covering import RandomMatchingCover
 from ncs_des.plugins.ga import ZCSGeneticAlgorithm, reproduce
 from ncs_des.plugins.matching import ExtraNodeMatch
 from ncs_des.plugins.mlp import MLP
@@ -24,7 +23,6 @@ from ncs_des.plugins.selection import (
     RouletteActionSelection,
     roulette,
 )
-from ncs_des.population import RuleBatch
 
 from types import SimpleNamespace
 
@@ -53,8 +51,10 @@ def ctx_of(match, actions, action=-1, x=None, explore=True) -> StepContext:
 
 def fix_deletions(monkeypatch, learner, rows):
     """The deletion stage returns ``rows`` one call at a time (and fails past them)."""
-    queue = [np.array([r], dtype=np.int64) for r in rows]
-    monkeypatch.setattr(learner, "_select_deletion", lambda learner, n: queue.pop(0))
+    queue = list(rows)
+    monkeypatch.setattr(
+        learner, "_select_deletion", lambda learner, n, incoming: np.array([queue.pop(0) for _ in range(n)], dtype=np.int64)
+    )
 
 
 def fix_parents(monkeypatch, learner, rows):
@@ -421,7 +421,7 @@ def test_deletion_roulette_on_inverse_fitness(build):
     learner.pop.fitness[:] = f
     learner.rng = np.random.default_rng(12345)
     n = 20000
-    rows = InverseFitnessDeletion().ncs_select_deletion(learner=learner, n=n)
+    rows = InverseFitnessDeletion().ncs_select_deletion(learner=learner, n=n, incoming=None)
     assert len(rows) == n
     share = np.bincount(rows, minlength=10) / n
     inv = 1.0 / f

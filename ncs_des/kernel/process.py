@@ -13,26 +13,23 @@ from __future__ import annotations
 from .events import STEP_LIMIT
 
 
-def _mean(a) -> float:
-    return float(a.sum()) / len(a)  # ndarray.mean() costs ~3x more per call
-
-
 def trial_record(learner, trial, steps, reward, exploit, match_sum, action_sum, covers, ga, start, now):
     pop = learner.pop
+    fitness, mu, psi, omega = (pop.traits.sum(axis=1) / pop.size).tolist()
     return {
         "trial": trial,
         "steps": steps,
         "reward": reward,
         "exploit": int(exploit),
-        "mean_mu": _mean(pop.mu),
+        "mean_mu": mu,
         "mean_match_size": match_sum / steps if steps else 0.0,
         "mean_action_size": action_sum / steps if steps else 0.0,
         "covers": covers,
         "ga_events": ga,
-        "mean_fitness": _mean(pop.fitness),
-        "mean_hidden": _mean(pop.hidden),
-        "mean_psi": _mean(pop.psi),
-        "mean_omega": _mean(pop.omega),
+        "mean_fitness": fitness,
+        "mean_hidden": float(pop.hidden.sum()) / pop.size,
+        "mean_psi": psi,
+        "mean_omega": omega,
         "start_time": start,
         "duration": now - start,
     }

@@ -140,8 +140,14 @@ def ncs_construct(learner, batch):
 
 
 @hookspec(firstresult=True)
-def ncs_select_deletion(learner, n: int):
-    """Return ``n`` rows to overwrite (int array)."""
+def ncs_select_deletion(learner, n: int, incoming):
+    """Return ``n`` rows to overwrite (int array).
+
+    ``incoming`` is ``None`` for ``n`` independent draws over the rule-base as
+    it is, or the :class:`RuleBatch` of the ``n`` rules about to be written:
+    then the rules replace one after the other, so draw ``j`` must treat the
+    rows drawn before it as already holding incoming rules ``0 .. j-1`` (a
+    later newcomer may overwrite an earlier one)."""
 
 
 # --------------------------------------------------------------------------

@@ -23,8 +23,12 @@ from ..population import GeneSpec
 from .hookspecs import hookimpl
 
 
-def sigmoid(z):
-    return 1.0 / (1.0 + np.exp(-z))
+def sigmoid_(z):
+    """The logistic function, in place (the forward pass owns its temporaries)."""
+    np.negative(z, out=z)
+    np.exp(z, out=z)
+    z += 1.0
+    return np.reciprocal(z, out=z)
 
 
 def output_layer(w_out, h, bias: bool = True) -> np.ndarray:
@@ -67,7 +71,7 @@ class MLP:
         pre = w_h[:, :, :-1].reshape(k * H, width - 1) @ np.asarray(inputs, dtype=np.float64).T
         if bias:
             pre += w_h[:, :, -1].reshape(k * H, 1)
-        h = sigmoid(pre).reshape(k, H, -1)  # (k, H, U)
+        h = sigmoid_(pre).reshape(k, H, -1)  # (k, H, U)
         if hidden.min() < H:
             h *= hidden_mask(hidden, H)
-        return sigmoid(output_layer(genes["w_out"], h, bias))
+        return sigmoid_(output_layer(genes["w_out"], h, bias))

@@ -25,10 +25,14 @@ def mutate_genes(batch, rate: np.ndarray, rng, step: float) -> None:
     layout = batch.layout
     g = batch.genome
     hit = rng.random(g.shape) < rate[:, None]
-    hit &= layout.connected[batch.hidden]
-    where = np.nonzero(hit)
-    values = g[where] + step * rng.standard_normal(len(where[0]))
-    if layout.bounded:  # only mutated genes can leave their bounds
+    if batch.hidden.min() < layout.hidden_max:  # some nodes disconnected: leave their genes alone
+        hit &= layout.connected[batch.hidden]
+    where = hit.nonzero()
+    noise = rng.standard_normal(len(where[0]))
+    values = g[where] + (noise if step == 1.0 else step * noise)
+    if layout.common_bounds is not None:  # only mutated genes can leave their bounds
+        values = np.clip(values, *layout.common_bounds)
+    elif layout.bounded:
         cols = where[1]
         values = np.minimum(np.maximum(values, layout.low[cols]), layout.high[cols])
     g[where] = values

@@ -16,24 +16,35 @@ from .hookspecs import hookimpl
 TINY = 1e-300
 
 
+def spin(cum: np.ndarray, rng) -> int:
+    """One draw from cumulative weights ``cum`` (whose total is positive)."""
+    i = int(cum.searchsorted(rng.random() * cum[-1], side="right"))
+    return i if i < len(cum) else len(cum) - 1  # u * total rounding up to total
+
+
 def roulette(weights: np.ndarray, rng, n: int = 1) -> np.ndarray:
     """``n`` indices drawn with replacement, each with probability
     ``weights[i] / sum(weights)``.  Zero-weight entries are never drawn; all
     weights zero draws uniformly."""
-    cum = np.cumsum(weights)
-    total = cum[-1]
-    if not total > 0:
+    cum = np.add.accumulate(weights)
+    if not cum[-1] > 0:
         return rng.integers(0, len(weights), n)
-    idx = cum.searchsorted(rng.random(n) * total, side="right")
-    idx[idx >= len(cum)] = len(cum) - 1  # u * total rounding up to total
-    return idx
+    if n == 1:
+        return np.array([spin(cum, rng)])
+    idx = cum.searchsorted(rng.random(n) * cum[-1], side="right")
+    return np.minimum(idx, len(cum) - 1, out=idx)
+
+
+def inverse(f: np.ndarray) -> np.ndarray:
+    """``1 / f`` (a new array), with zero fitness floored at :data:`TINY`."""
+    with np.errstate(divide="ignore"):
+        w = 1.0 / f
+    return w if np.isfinite(w.sum()) else 1.0 / np.maximum(f, TINY)
 
 
 def action_fitness(learner, ctx) -> np.ndarray:
     """Summed fitness of the members of [M] advocating each action."""
-    return np.bincount(
-        ctx.match_actions, weights=learner.pop.fitness[ctx.match], minlength=learner.n_actions
-    )
+    return np.bincount(ctx.match_actions, weights=learner.pop.fitness[ctx.match], minlength=learner.n_actions)
 
 
 class RouletteActionSelection:
@@ -51,10 +62,9 @@ class RouletteActionSelection:
         if not ctx.explore:
             return int(w.argmax()) if w.any() else int(ctx.match_actions[0])
         cum = w.cumsum()
-        total = cum[-1]
-        if not total > 0:  # all advocates have zero fitness
+        if not cum[-1] > 0:  # all advocates have zero fitness
             return int(ctx.match_actions[learner.rng.integers(0, len(ctx.match_actions))])
-        return min(int(cum.searchsorted(learner.rng.random() * total, side="right")), len(cum) - 1)
+        return spin(cum, learner.rng)
 
 
 class FitnessRouletteParents:
@@ -75,5 +85,14 @@ class InverseFitnessDeletion:
     name = "inverse_fitness_roulette"
 
     @hookimpl
-    def ncs_select_deletion(self, learner, n):
-        return roulette(np.reciprocal(np.maximum(learner.pop.fitness, TINY)), learner.rng, n)
+    def ncs_select_deletion(self, learner, n, incoming):
+        w = inverse(learner.pop.fitness)
+        if incoming is None:
+            return roulette(w, learner.rng, n)
+        # one after the other: each victim's slot takes its newcomer's weight
+        rows = np.empty(n, dtype=np.int64)
+        arriving = 1.0 / np.maximum(incoming.fitness, TINY)
+        for j in range(n):
+            rows[j] = r = spin(np.add.accumulate(w), learner.rng)
+            w[r] = arriving[j]
+        return rows

@@ -23,11 +23,12 @@ def bucket_brigade(f, action_set, prev_action_set, beta, gamma, reward):
     """Steps 1, 2 and 4 on fitness array ``f`` in place; returns the bucket."""
     fa = f[action_set]
     bucket = beta * fa.sum()
-    f[action_set] = fa - beta * fa
+    if reward and len(action_set):  # steps 1 and 4 touch only [A]: one write (additions commute with step 2)
+        f[action_set] = fa * (1.0 - beta) + beta * reward / len(action_set)
+    else:
+        f[action_set] = fa * (1.0 - beta)
     if len(prev_action_set):
         f[prev_action_set] += gamma * bucket / len(prev_action_set)
-    if reward and len(action_set):
-        f[action_set] += beta * reward / len(action_set)
     return bucket
 
 
