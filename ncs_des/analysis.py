@@ -265,6 +265,40 @@ def summary(path) -> dict:
         }
     keys = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "first_mean_mu", "mean_match_size")
     out.update({k: _mean([r[k] for r in per_run]) for k in keys})
+    out["changes"] = [change_response(path, t) for t in sorted(set(change_trials(path)))]
+    return out
+
+
+#: a change counts as recovered from when the run-mean moving average of steps
+#: is back within this many steps of its value just before the change
+RECOVERY_MARGIN = 0.5
+
+
+def change_response(path, trial: int, window: int = SUMMARY_WINDOW, horizon: int = 5000) -> dict:
+    """How the runs answered a change applied before ``trial`` (means over runs).
+
+    ``steps_before``: the moving average of steps at the last trial before the
+    change; ``steps_peak`` / ``peak_trial``: its highest value within
+    ``horizon`` trials after; ``recovered_trial``: the first later trial at
+    which it is back within :data:`RECOVERY_MARGIN` of ``steps_before`` (None
+    if not within the horizon); ``mu_before``, ``mu_peak`` / ``mu_peak_trial``:
+    the same for the mean mutation rate (no smoothing)."""
+    _, steps = run_mean_moving_average(path, "steps", window)
+    mu = mean_over_runs(trials(path, "mean_mu"))
+    end = min(len(steps), trial + horizon)
+    out = {"trial": trial, "steps_before": math.nan, "steps_peak": math.nan, "peak_trial": None,
+           "recovered_trial": None, "mu_before": math.nan, "mu_peak": math.nan, "mu_peak_trial": None}
+    if trial < 1 or trial >= end:
+        return out
+    after = steps[trial:end]
+    peak = int(np.nanargmax(after))
+    out.update(steps_before=float(steps[trial - 1]), steps_peak=float(after[peak]), peak_trial=trial + peak)
+    back = np.flatnonzero(after[peak:] <= steps[trial - 1] + RECOVERY_MARGIN)
+    if len(back):
+        out["recovered_trial"] = trial + peak + int(back[0])
+    mu_after = mu[trial:end]
+    mu_peak = int(np.nanargmax(mu_after))
+    out.update(mu_before=float(mu[trial - 1]), mu_peak=float(mu_after[mu_peak]), mu_peak_trial=trial + mu_peak)
     return out
 
 
@@ -286,4 +320,15 @@ def format_summary(summary: dict) -> str:
             f"last trial {_num(s.get('final_mean_mu'), '.3f')}",
             f"mean [M] size: {_num(s.get('mean_match_size'), '.1f')} (last {LAST_LEARNING_TRIALS} learning trials)",
         ]
+        + [_format_change(c) for c in s.get("changes", [])]
+    )
+
+
+def _format_change(c: dict) -> str:
+    recovered = c["recovered_trial"]
+    return (
+        f"change at trial {c['trial']}: steps {_num(c['steps_before'])} before, peak {_num(c['steps_peak'])} "
+        f"at trial {c['peak_trial']}, back within {RECOVERY_MARGIN} by trial "
+        f"{recovered if recovered is not None else 'n/a'}; mean mu {_num(c['mu_before'], '.4f')} before, "
+        f"peak {_num(c['mu_peak'], '.4f')} at trial {c['mu_peak_trial']}"
     )

@@ -17,15 +17,26 @@ from .plugins.hookspecs import hookimpl
 from .scenario import Loaded, Scenario
 
 
-class _Count:
-    name = "bench-count"
+#: trials after which the rule-base has left its initial transient (random
+#: MLP rules match 8 inputs in 9, so [M] starts near 900 rules and shrinks to
+#: ~150 over the first thousand trials, and a step costs more while it is large)
+TRANSIENT = 1000
+
+
+class _Clock:
+    """Observer noting the time and step count when the transient ends."""
+
+    name = "bench-clock"
 
     def __init__(self):
         self.trials = 0
+        self.mark = None
 
     @hookimpl
     def ncs_trial_end(self, learner, record):
         self.trials += 1
+        if self.trials == TRANSIENT:
+            self.mark = (time.perf_counter(), learner.step_count)
 
 
 def woods1(trials: int, population: int, seed: int) -> Loaded:
@@ -41,24 +52,31 @@ def woods1(trials: int, population: int, seed: int) -> Loaded:
 
 
 def time_run(loaded: Loaded):
-    """(steps, seconds) of one run of ``loaded``, records built every trial."""
+    """``(steps, seconds, steady_rate)`` of one run of ``loaded`` (records built
+    every trial); ``steady_rate`` is steps/s after the first TRANSIENT trials."""
     from .runner import execute
 
-    counter = _Count()
+    clock = _Clock()
     t0 = time.perf_counter()
-    _, learner, _ = execute(loaded, 0, [counter])
-    return learner.step_count, time.perf_counter() - t0
+    _, learner, _ = execute(loaded, 0, [clock])
+    t1 = time.perf_counter()
+    steady = float("nan")
+    if clock.mark is not None and learner.step_count > clock.mark[1]:
+        steady = (learner.step_count - clock.mark[1]) / (t1 - clock.mark[0])
+    return learner.step_count, t1 - t0, steady
 
 
 def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int = 3) -> float:
     loaded = woods1(trials, population, seed)
     print(f"ncs-des bench: Woods1, P={population}, GA on (p={loaded.config.learner.ga_rate}), "
           f"{trials} trials, best of {repeat}; pid {os.getpid()}, numpy {np.__version__}")
-    best = 0.0
+    best = best_steady = 0.0
     for i in range(repeat):
-        steps, secs = time_run(loaded)
+        steps, secs, steady = time_run(loaded)
         rate = steps / secs
-        best = max(best, rate)
-        print(f"  run {i + 1}: {steps} steps in {secs:.2f} s = {rate:,.0f} steps/s")
-    print(f"best: {best:,.0f} environment steps per second (one core)")
+        best, best_steady = max(best, rate), max(best_steady, steady)
+        print(f"  run {i + 1}: {steps} steps in {secs:.2f} s = {rate:,.0f} steps/s; "
+              f"after trial {TRANSIENT}: {steady:,.0f} steps/s")
+    print(f"best: {best:,.0f} environment steps per second (one core), whole run")
+    print(f"best: {best_steady:,.0f} environment steps per second (one core), after the first {TRANSIENT} trials")
     return best

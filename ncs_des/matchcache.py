@@ -28,8 +28,7 @@ class MatchCache:
         self._compute = compute
         self.capacity = capacity
         self._slot = {}  # input bytes -> table row
-        # int16 holds any action index (and -1), and compares/gathers faster than int64
-        self._table = np.empty((max(capacity, 1), population_size), dtype=np.int16)
+        self._table = np.empty((max(capacity, 1), population_size), dtype=np.int64)
         self._inputs = np.empty((max(capacity, 1), input_width))
         self._sets = []  # per slot: (match rows, their actions) or None when stale
         self._pending = []  # overwritten rows not yet recomputed
@@ -73,7 +72,7 @@ class MatchCache:
         Recomputation waits until the next lookup, so the two offspring of a
         GA event (and a covering rule) cost one batched forward pass."""
         if self._sets:
-            self._pending.extend(rows)
+            self._pending.extend(rows.tolist())
 
     def _flush(self) -> None:
         rows = np.array(sorted(set(self._pending)), dtype=np.int64)

@@ -182,7 +182,9 @@ def _plot_rates(f, path, out: Path) -> Path:
         for name in (n for n in EXTRA_RATES if n in an.trial_names(f)):
             curve = an.mean_over_runs(an.trials(f, name))
             ax.plot(_x(curve.size), curve, lw=1.2, label=_label(name))
-    ax.set_ylim(bottom=0.0)
+    # log scale: mu falls over two decades, and a threefold rise after a change
+    # (0.008 -> 0.024 in non-stationary Woods1) is invisible on a linear axis
+    ax.set_yscale("log")
     return _finish(fig, ax, out)
 
 

@@ -322,3 +322,22 @@ def test_plot_compare_writes_file(tmp_path, two_runs):
 def test_history_stem():
     assert plotting.history_stem("out/a.b.h5") == "a.b"
     assert plotting.history_stem("out/run.h5.partial") == "run"
+
+
+def test_change_response_hand_computed(tmp_path):
+    """Window 1 (no smoothing): steps 2,2,2 | 9,5,3,2.4,2 and mu rising to its peak at trial 5."""
+    path = tmp_path / "c.h5"
+    steps = [2, 2, 2, 9, 5, 3, 2.4, 2]
+    mu = [0.1, 0.1, 0.1, 0.1, 0.2, 0.4, 0.3, 0.2]
+    write_history(path, {0: {"steps": steps, "mean_mu": mu, "exploit": [0] * 8, "mean_match_size": [100.0] * 8}}, changes=[3])
+    c = an.change_response(path, 3, window=1)
+    assert c["steps_before"] == 2 and c["steps_peak"] == 9 and c["peak_trial"] == 3
+    assert c["recovered_trial"] == 6  # 2.4 <= 2 + 0.5 first at trial 6
+    assert c["mu_before"] == pytest.approx(0.1) and c["mu_peak"] == pytest.approx(0.4) and c["mu_peak_trial"] == 5
+    assert "change at trial 3" in an.format_summary(an.summary(path))
+
+
+def test_change_response_not_recovered(tmp_path):
+    path = tmp_path / "n.h5"
+    write_history(path, {0: {"steps": [2, 2, 8, 8, 8], "mean_mu": [0.1] * 5, "exploit": [0] * 5}}, changes=[2])
+    assert an.change_response(path, 2, window=1)["recovered_trial"] is None

@@ -10,6 +10,7 @@ and handed to the ``ncs_trial_end`` observers.
 
 from __future__ import annotations
 
+from ..plugins.manager import observer_caller
 from .events import STEP_LIMIT
 
 
@@ -43,7 +44,7 @@ def trials(env, world, learner, run, changes, hooks, first_trial=0):
     pending = [c for c in changes if c.at_trial >= first_trial]
     exploit_from = run.trials - run.exploit_trials
     max_steps = run.max_steps_per_trial
-    on_trial_end = hooks.ncs_trial_end if hooks.ncs_trial_end.get_hookimpls() else None
+    on_trial_end = observer_caller(hooks, "ncs_trial_end")
     for trial in range(first_trial, run.trials):
         while pending and pending[0].at_trial == trial:
             change = pending.pop(0)

@@ -20,7 +20,7 @@ def reproduce(learner, n_offspring: int = 2) -> None:
     f = pop.fitness
     parents = learner.select_parents(n_offspring)
     batch = pop.take(parents)
-    for j, row in enumerate(parents):
+    for j, row in enumerate(parents.tolist()):
         f[row] *= 0.5
         batch.fitness[j] = f[row]
     learner.mutate(batch)

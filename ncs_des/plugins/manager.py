@@ -151,7 +151,28 @@ def stage_caller(pm: pluggy.PluginManager, hook_name: str):
     return lambda **kw: fn(**{a: kw[a] for a in own_args})
 
 
-def observer_caller(pm: pluggy.PluginManager, hook_name: str):
-    """``pm.hook.<hook_name>`` if anything observes it, else ``None`` (skip)."""
-    caller = getattr(pm.hook, hook_name)
-    return caller if caller.get_hookimpls() else None
+def observer_caller(pm, hook_name: str):
+    """A callable equivalent to ``pm.hook.<hook_name>`` for an observer hook,
+    or ``None`` if nothing observes it (the caller skips the call).
+
+    Without wrappers, pluggy calls the implementations one after the other,
+    last registered first (``get_hookimpls`` lists them in reverse call
+    order); calling them directly in that order is the same, minus pluggy's
+    per-call overhead (about a microsecond, and trial-end observers run every
+    couple of steps in Woods1).  With a wrapper the full pluggy path is kept.
+    ``pm`` is a plugin manager or its ``hook`` relay."""
+    caller = getattr(getattr(pm, "hook", pm), hook_name)
+    impls = caller.get_hookimpls()
+    if not impls:
+        return None
+    if any(i.hookwrapper or getattr(i, "wrapper", False) for i in impls):
+        return caller
+    spec_args = set(caller.spec.argnames)
+    if any(set(i.argnames) != spec_args for i in impls):
+        return caller
+    functions = [i.function for i in reversed(impls)]
+
+    def call(**kwargs):
+        return [fn(**kwargs) for fn in functions]
+
+    return call

@@ -33,13 +33,14 @@ def sigmoid_(z):
 
 def output_layer(w_out, h, bias: bool = True) -> np.ndarray:
     """Weighted sums of hidden activations ``h`` ``(k, H, U)`` by ``w_out``
-    ``(k, n_out, H + 1)`` (bias last), as ``(U, k, n_out)``.  Shared by every
+    ``(k, n_out, H + 1)`` (bias last), as ``(k, n_out, U)``: transpose with
+    ``.transpose(2, 0, 1)`` for the hook's ``(U, k, n_out)``.  Shared by every
     representation whose outputs are a weighted sum of its hidden nodes."""
     H = h.shape[1]
     out = np.matmul(w_out[:, :, :H], h)
     if bias:
         out += w_out[:, :, H:]
-    return out.transpose(2, 0, 1)
+    return out
 
 
 def hidden_mask(hidden, hidden_max: int) -> np.ndarray:
@@ -74,4 +75,4 @@ class MLP:
         h = sigmoid_(pre).reshape(k, H, -1)  # (k, H, U)
         if hidden.min() < H:
             h *= hidden_mask(hidden, H)
-        return sigmoid_(output_layer(genes["w_out"], h, bias))
+        return sigmoid_(output_layer(genes["w_out"], h, bias)).transpose(2, 0, 1)

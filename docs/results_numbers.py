@@ -1,0 +1,40 @@
+"""Print the numbers behind docs/results.md from history files.
+
+    .venv/bin/python docs/results_numbers.py woods1.h5 [more.h5 ...]
+
+For each history: the summary (``ncs-des summary``), the run-mean 50-trial
+moving average of steps at checkpoints, the exploit-phase mean per run, the
+random-walk level of the first 50 trials, and each change's response.
+"""
+
+import sys
+
+import numpy as np
+
+from ncs_des import analysis as an
+
+CHECKPOINTS = (50, 500, 1000, 2000, 5000, 10000, 15000, 20000, 27999)
+
+
+def report(path: str) -> None:
+    s = an.summary(path)
+    steps = an.trials(path, "steps")
+    exploit = an.trials(path, "exploit")
+    _, ma = an.run_mean_moving_average(path, "steps", 50)
+    mu = an.mean_over_runs(an.trials(path, "mean_mu"))
+    print(f"## {path}")
+    print(an.format_summary(s))
+    print("moving average (50) of steps, mean of runs, at trial:",
+          ", ".join(f"{t}: {ma[t]:.2f}" for t in CHECKPOINTS if t < len(ma)))
+    print("mean mu at trial:", ", ".join(f"{t}: {mu[t]:.4f}" for t in CHECKPOINTS if t < len(mu)))
+    per_run = [float(np.nanmean(r[e == 1])) for r, e in zip(steps, exploit) if (e == 1).any()]
+    if per_run:
+        print(f"exploit phase per run: {', '.join(f'{v:.3f}' for v in per_run)} "
+              f"(min {min(per_run):.3f}, max {max(per_run):.3f}, longest trial {int(np.nanmax(steps[exploit == 1]))})")
+    print(f"first 50 trials, mean steps: {np.nanmean(steps[:, :50]):.1f}")
+    print()
+
+
+if __name__ == "__main__":
+    for p in sys.argv[1:]:
+        report(p)
