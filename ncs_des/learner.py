@@ -126,11 +126,13 @@ class Learner:
         """Form [M] (covering if needed), choose an action, form [A]."""
         ctx = StepContext(x, explore, self.step_count, trial, trial_time)
         ctx.match, ctx.match_actions = self.cache.lookup(x)
+        ctx.match_fitness = self.pop.fitness[ctx.match]
         covered = self._cover(learner=self, ctx=ctx)
         if covered is not None and len(covered):
             self.covers += 1
             ctx.covered = len(covered)
             ctx.match, ctx.match_actions = self.cache.lookup(x)
+            ctx.match_fitness = self.pop.fitness[ctx.match]
         action = self._select_action(learner=self, ctx=ctx)
         ctx.action = action
         ctx.in_action_set = ctx.match_actions == action

@@ -58,7 +58,10 @@ class StepContext:
 
     ``match`` / ``match_actions``: rows of [M] and the action each advocates;
     ``action_set``: rows of [A]; ``in_action_set``: which members of [M] are in
-    [A] (so [M] - [A] is ``match[~in_action_set]``).
+    [A] (so [M] - [A] is ``match[~in_action_set]``); ``match_fitness``: the
+    fitness of [M]'s members, gathered once by the learner for the covering
+    and selection stages of the same decision (None when a context is built by
+    hand: then read ``learner.pop.fitness[ctx.match]``).
 
     A fresh context per decision keeps hooks free of hidden state; ``trial_end``
     marks the extra call of ``ncs_discover`` at the end of a trial.
@@ -78,6 +81,7 @@ class StepContext:
         "trial_time",
         "trial_end",
         "covered",
+        "match_fitness",
     )
 
     def __init__(self, x=None, explore: bool = True, step: int = 0, trial: int = 0, trial_time: int = 0):
@@ -94,3 +98,4 @@ class StepContext:
         self.trial_time = trial_time
         self.trial_end = False
         self.covered = 0
+        self.match_fitness = None

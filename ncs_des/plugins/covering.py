@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .hookspecs import hookimpl
+from .selection import match_fitness
 
 
 class CoverError(RuntimeError):
@@ -45,7 +46,7 @@ class RandomMatchingCover:
     def ncs_cover(self, learner, ctx):
         f = learner.pop.fitness
         mean = f.sum() / len(f)
-        if len(ctx.match) and f[ctx.match].sum() >= learner.params.phi * mean:
+        if len(ctx.match) and match_fitness(learner, ctx).sum() >= learner.params.phi * mean:
             return None
         rule = matching_random_rule(learner, ctx.x)
         rule.fitness[:] = mean

@@ -42,9 +42,15 @@ def inverse(f: np.ndarray) -> np.ndarray:
     return w if np.isfinite(w.sum()) else 1.0 / np.maximum(f, TINY)
 
 
+def match_fitness(learner, ctx) -> np.ndarray:
+    """Fitness of [M]'s members: as gathered by the learner, or read now."""
+    fm = ctx.match_fitness
+    return learner.pop.fitness[ctx.match] if fm is None else fm
+
+
 def action_fitness(learner, ctx) -> np.ndarray:
     """Summed fitness of the members of [M] advocating each action."""
-    return np.bincount(ctx.match_actions, weights=learner.pop.fitness[ctx.match], minlength=learner.n_actions)
+    return np.bincount(ctx.match_actions, weights=match_fitness(learner, ctx), minlength=learner.n_actions)
 
 
 class RouletteActionSelection:
