@@ -88,37 +88,21 @@ def test_module_entry_point_runs():
     assert "run" in proc.stdout and "validate" in proc.stdout
 
 
-def test_unknown_key(tmp_path):
-    write(tmp_path, substitute(tiny_text(), r"^\[learner\]\n", "[learner]\nbetta = 0.9\n"))
+@pytest.mark.parametrize(
+    "pattern, replacement, expected",
+    [
+        pytest.param(r"^\[learner\]\n", "[learner]\nbetta = 0.9\n", ("learner.betta", "unknown key"), id="unknown-key"),
+        pytest.param(r"^trials = \d+", 'trials = "many"', ("run.trials", "integer", "many"), id="wrong-type"),
+        pytest.param(r"^beta = [0-9.]+", "beta = 1.5", ("learner.beta", "less than or equal to 1", "1.5"), id="out-of-range"),
+        pytest.param(r"^exploit_trials = \d+", "exploit_trials = 500", ("exploit_trials", "500", "300"), id="exploit-gt-trials"),
+    ],
+)
+def test_bad_value_names_file_and_key(tmp_path, pattern, replacement, expected):
+    write(tmp_path, substitute(tiny_text(), pattern, replacement))
     line = run_bad(tmp_path, "scen.toml")
     assert "scen.toml" in line
-    assert "learner.betta" in line
-    assert "unknown key" in line
-
-
-def test_wrong_type(tmp_path):
-    write(tmp_path, substitute(tiny_text(), r"^trials = \d+", 'trials = "many"'))
-    line = run_bad(tmp_path, "scen.toml")
-    assert "scen.toml" in line
-    assert "run.trials" in line
-    assert "integer" in line
-    assert "many" in line
-
-
-def test_out_of_range(tmp_path):
-    write(tmp_path, substitute(tiny_text(), r"^beta = [0-9.]+", "beta = 1.5"))
-    line = run_bad(tmp_path, "scen.toml")
-    assert "scen.toml" in line
-    assert "learner.beta" in line
-    assert "less than or equal to 1" in line
-    assert "1.5" in line
-
-
-def test_exploit_trials_exceed_trials(tmp_path):
-    write(tmp_path, substitute(tiny_text(), r"^exploit_trials = \d+", "exploit_trials = 500"))
-    line = run_bad(tmp_path, "scen.toml")
-    assert "scen.toml" in line
-    assert "exploit_trials" in line and "500" in line and "300" in line
+    for text in expected:
+        assert text in line
 
 
 def _bad_plugin(tmp_path):

@@ -661,3 +661,22 @@ def test_decide_action_set_is_match_set_members_of_the_action(build):
         fresh = learner.advocacy(None, x[None])[0]
         assert ctx.action in set(fresh[ctx.match].tolist())
         assert ctx.action_set.tolist() == np.flatnonzero(fresh == ctx.action).tolist()
+
+
+def test_sequential_deletion_sees_earlier_newcomers(build):
+    """With ``incoming``, the second victim is drawn as if the first newcomer were in place."""
+    _, _, learner = build(learner={"population": 10})
+    learner.pop.fitness[:] = 1.0
+    learner.pop.fitness[3] = 1e-12  # the all-but-certain first victim
+    deletion = InverseFitnessDeletion()
+    for seed in range(20):
+        learner.rng = np.random.default_rng(seed)
+        strong = learner.pop.take([0, 1])
+        strong.fitness[:] = 1e12  # once in row 3, nearly never deleted again
+        rows = deletion.ncs_select_deletion(learner=learner, n=2, incoming=strong)
+        assert rows[0] == 3 and rows[1] != 3
+        weak = learner.pop.take([0, 1])
+        weak.fitness[:] = 1e-13  # the first newcomer is then the likeliest victim of the second draw
+        rows = deletion.ncs_select_deletion(learner=learner, n=2, incoming=weak)
+        assert rows.tolist() == [3, 3]
+    assert learner.pop.fitness[3] == 1e-12  # drawing does not write the population
