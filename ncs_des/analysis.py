@@ -144,6 +144,25 @@ def trials(path, name: str, runs=None) -> np.ndarray:
     return out
 
 
+def hidden_distribution(path, runs=None) -> np.ndarray:
+    """Rules with ``h`` connected hidden nodes after each trial: ``(n_runs,
+    n_trials_max, hidden_max + 1)`` float64, NaN-padded like :func:`trials`."""
+    with _opened(path) as f:
+        wanted = run_indices(f) if runs is None else [int(r) for r in runs]
+        rows = []
+        for r in wanted:
+            ds = _run_group(f, r).get("trial_arrays/hidden_counts")
+            if ds is None:
+                raise HistoryError(f"{f.filename}: run {r} has no per-trial dataset 'hidden_counts'")
+            rows.append(np.asarray(ds[()], dtype=np.float64))
+    width = max((len(r) for r in rows), default=0)
+    depth = max((r.shape[1] for r in rows), default=0)
+    out = np.full((len(rows), width, depth), np.nan)
+    for i, row in enumerate(rows):
+        out[i, : len(row), : row.shape[1]] = row
+    return out
+
+
 def moving_average(x, window: int = 50) -> np.ndarray:
     """Trailing moving average along the last axis (the paper's performance measure).
 

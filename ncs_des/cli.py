@@ -3,6 +3,7 @@
 ``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force]``
 ``ncs-des plot FILE.h5 [-o DIR]``
 ``ncs-des summary FILE.h5``
+``ncs-des cells FILE.h5 [--run N] [--snapshot K]``
 ``ncs-des validate SCENARIO.toml [--set ...]``
 ``ncs-des plugins``
 ``ncs-des bench [--trials N] [--population P]``
@@ -46,12 +47,19 @@ def _parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="check a scenario without running it")
     scenario_args(v)
 
-    pl = sub.add_parser("plot", help="draw a history's figures as PNG")
-    pl.add_argument("history")
-    pl.add_argument("-o", "--output-dir", help="folder for the PNGs (default: next to the history)")
+    pl = sub.add_parser("plot", help="draw a history's figures as PNG (several: also compared on one axes)")
+    pl.add_argument("history", nargs="+")
+    pl.add_argument("-o", "--output-dir", help="folder for the PNGs (default: next to the first history)")
+    pl.add_argument("--labels", help="comma-separated curve labels for the comparison (default: file names)")
+    pl.add_argument("--trials", type=int, help="comparison x range: the first N trials")
 
     s = sub.add_parser("summary", help="print a history's summary")
     s.add_argument("history")
+
+    c = sub.add_parser("cells", help="per maze cell: the final rule-base's action and its rules' hidden nodes")
+    c.add_argument("history")
+    c.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    c.add_argument("--snapshot", type=int, default=-1, help="snapshot index, negative from the end (default -1: last)")
 
     sub.add_parser("plugins", help="list the plugins available for each stage")
 
@@ -115,9 +123,20 @@ def cmd_validate(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .plotting import plot_history
+    from .plotting import COMPARED, history_stem, plot_compare, plot_history
 
-    for path in plot_history(args.history, args.output_dir):
+    written = []
+    for history in args.history:
+        written += plot_history(history, args.output_dir)
+    if len(args.history) > 1:
+        labels = args.labels.split(",") if args.labels else [history_stem(h) for h in args.history]
+        if len(labels) != len(args.history):
+            raise NcsError(f"--labels: {len(labels)} labels for {len(args.history)} histories")
+        out = Path(args.output_dir) if args.output_dir else Path(args.history[0]).parent
+        stem = "-vs-".join(history_stem(h) for h in args.history)
+        for name in COMPARED:
+            written.append(plot_compare(args.history, labels, out / f"{stem}-{name}.png", name, trials=args.trials))
+    for path in written:
         print(f"wrote {path}")
     return 0
 
@@ -126,6 +145,15 @@ def cmd_summary(args) -> int:
     from .analysis import format_summary, summary
 
     print(format_summary(summary(args.history)))
+    return 0
+
+
+def cmd_cells(args) -> int:
+    from .cells import cell_report, format_grid, rebuild
+
+    world, learner, trial = rebuild(args.history, args.run, args.snapshot)
+    print(f"{args.history}: run {args.run}, snapshot {args.snapshot} (after trial {trial})")
+    print(format_grid(world, cell_report(world, learner)))
     return 0
 
 
@@ -160,6 +188,7 @@ COMMANDS = {
     "validate": cmd_validate,
     "plot": cmd_plot,
     "summary": cmd_summary,
+    "cells": cmd_cells,
     "plugins": cmd_plugins,
     "bench": cmd_bench,
 }

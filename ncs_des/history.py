@@ -7,7 +7,8 @@ Layout (``ncs_des.analysis`` reads it; scripts rely on the names)::
     /scenario_resolved      the validated scenario after --set, as JSON
     /runs/<i>               attrs: run_index, seed_entropy, spawn_key, wall_seconds, trials_done,
                                    steps_total, complete, optimal_steps (mazes)
-    /runs/<i>/trials/<name> one entry per finished trial (see kernel.process.trial_record)
+    /runs/<i>/trials/<name> one entry per finished trial (see kernel.process.trial_record), 1-D
+    /runs/<i>/trial_arrays/<name>  per-trial arrays, (trials, ...): hidden_counts (trials, hidden_max + 1)
     /runs/<i>/snapshots/    trial, step, fitness, mu, psi, omega, hidden, ids, parents, birth: (S, P[, 2])
     /runs/<i>/snapshots/genes/<name>   (S, P, ...) gene arrays of the representation
 
@@ -49,6 +50,7 @@ TRIAL_DTYPES = {
     "ga_events": np.int64,
     "start_time": np.int64,
     "duration": np.int64,
+    "hidden_counts": np.int64,  # (trials, hidden_max + 1): rules with h connected hidden nodes
 }
 
 STRING = h5py.string_dtype("utf-8")
@@ -134,7 +136,11 @@ class RunRecorder:
         if not self.buffer:
             return
         for k, rows in self.buffer.items():
-            _append(self.trials, k, np.asarray(rows, dtype=TRIAL_DTYPES.get(k, np.float64)))
+            values = np.asarray(rows, dtype=TRIAL_DTYPES.get(k, np.float64))
+            # trials/ holds 1-D datasets only (scripts rely on it); a record entry
+            # that is an array per trial goes to trial_arrays/
+            group = self.trials if values.ndim == 1 else self.group.require_group("trial_arrays")
+            _append(group, k, values)
         self.buffer = {}
         self.group.attrs["trials_done"] = self.done
         self.group.attrs["steps_total"] = self.steps

@@ -34,6 +34,8 @@ from .errors import HistoryError, OutputError
 STEPS_FLOOR = 30.0  # lowest y-axis top for steps to food (a random walk in Woods1 is ~27)
 STEPS_PERCENTILE = 90.0  # the y-axis top follows this percentile of the averaged curve...
 STEPS_HEADROOM = 1.2  # ...times this
+#: per-trial datasets drawn on one axes when several histories are plotted
+COMPARED = ("steps", "mean_match_size")
 EXTRA_RATES = ("mean_psi", "mean_omega")  # drawn beside mean_mu when constructivism is on
 LABELS = {
     "steps": "steps to food",
@@ -194,8 +196,18 @@ def _plot_match(f, path, out: Path, window: int) -> Path:
     return _finish(fig, ax, out)
 
 
+def _plot_hidden(f, path, out: Path) -> Path:
+    """Mean connected hidden nodes per trial (paper Figs 4b, 5b), unsmoothed."""
+    fig, ax = _history_axes(f, path, "connected hidden nodes", "mean hidden nodes per rule")
+    per_run = an.trials(f, "mean_hidden")
+    _draw(ax, per_run, an.mean_over_runs(per_run), _label("mean_hidden"))
+    ax.set_ylim(bottom=0.0)
+    return _finish(fig, ax, out)
+
+
 def plot_history(path, out_dir=None, window: int = 50) -> list[Path]:
-    """Write ``<stem>-steps.png``, ``<stem>-mu.png`` and ``<stem>-match.png``; return their paths.
+    """Write ``<stem>-steps.png``, ``<stem>-mu.png`` and ``<stem>-match.png``, and
+    ``<stem>-hidden.png`` when constructivism is on; return their paths.
 
     ``out_dir`` defaults to the directory of the history file.
     """
@@ -203,11 +215,14 @@ def plot_history(path, out_dir=None, window: int = 50) -> list[Path]:
     out = Path(out_dir) if out_dir is not None else path.parent
     stem = history_stem(path)
     with an.open_history(path) as f:
-        return [
+        written = [
             _plot_steps(f, path, out / f"{stem}-steps.png", window),
             _plot_rates(f, path, out / f"{stem}-mu.png"),
             _plot_match(f, path, out / f"{stem}-match.png", window),
         ]
+        if _constructivism_on(f):
+            written.append(_plot_hidden(f, path, out / f"{stem}-hidden.png"))
+        return written
 
 
 def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50, trials=None) -> Path:

@@ -84,9 +84,12 @@ class LearnerConfig(Strict):
         (-1.0, 1.0), description="weights clipped to this after mutation ('maximum allowed range'); [-inf, inf]: unbounded"
     )
     mutation_step: float = Field(1.0, gt=0, description="s.d. of the Gaussian step added to a mutated gene")
-    mu_init: Range = Field((0.0, 1.0), description="uniform seeding range of the mutation rate")
-    psi_init: Range = Field((0.0, 1.0), description="uniform seeding range of the constructivism rate")
-    omega_init: Range = Field((0.0, 1.0), description="uniform seeding range of the node-addition rate")
+    mu_init: Range = Field((0.0, 1.0), description="mutation rate: uniform seeding range, or one value")
+    psi_init: Range = Field((0.0, 1.0), description="constructivism rate: uniform seeding range, or one value")
+    omega_init: Range = Field((0.0, 1.0), description="node-addition rate: uniform seeding range, or one value")
+    rbf_centre_init: Range = Field((0.0, 1.0), description="RBF centres: uniform seeding range (paper: [0, 1])")
+    rbf_spread_init: Range = Field((0.0, 1.0), description="RBF spreads: uniform seeding range (paper: [0, 1])")
+    rbf_spread_min: float = Field(0.01, gt=0, description="RBF spreads are kept at or above this after mutation")
     rate_max: float = Field(1.0, gt=0, description="self-adapted rates are capped here (the seeding range's top)")
     cover_batch: int = Field(16, ge=1, description="random candidates drawn at once when covering")
     cover_max_tries: int = Field(10000, ge=1, description="give up covering after this many candidates")
@@ -96,7 +99,13 @@ class LearnerConfig(Strict):
     bias: bool = Field(True, description="hidden and output nodes have a bias weight")
     plugins: PluginChoice = PluginChoice()
 
-    @field_validator("weight_init", "weight_bounds", "mu_init", "psi_init", "omega_init")
+    @field_validator("mu_init", "psi_init", "omega_init", mode="before")
+    @classmethod
+    def _one_value(cls, v):
+        """A single number seeds every rule at that value ("around a value": give a narrow range)."""
+        return [v, v] if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+
+    @field_validator("weight_init", "weight_bounds", "mu_init", "psi_init", "omega_init", "rbf_centre_init", "rbf_spread_init")
     @classmethod
     def _range(cls, v):
         return _ordered(v)

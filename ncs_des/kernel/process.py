@@ -10,6 +10,8 @@ and handed to the ``ncs_trial_end`` observers.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..plugins.manager import observer_caller
 from .events import STEP_LIMIT
 
@@ -29,6 +31,7 @@ def trial_record(learner, trial, steps, reward, exploit, match_sum, action_sum, 
         "ga_events": ga,
         "mean_fitness": fitness,
         "mean_hidden": float(pop.hidden.sum()) / pop.size,
+        "hidden_counts": np.bincount(pop.hidden, minlength=pop.hidden_max + 1),
         "mean_psi": psi,
         "mean_omega": omega,
         "start_time": start,

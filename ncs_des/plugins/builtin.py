@@ -4,18 +4,21 @@ These are registered exactly like third-party plugins; a scenario's
 ``[learner.plugins]`` picks among them by name.
 """
 
-from .constructivism import NoConstructivism
+from .constructivism import NoConstructivism, SelfAdaptiveConstructivism
 from .covering import RandomMatchingCover
 from .ga import ZCSGeneticAlgorithm
-from .matching import ExtraNodeMatch
+from .matching import AnyPositiveMatch, ExtraNodeMatch
 from .mlp import MLP
 from .mutation import SelfAdaptiveMutation
+from .rbf import RBF
 from .selection import FitnessRouletteParents, InverseFitnessDeletion, RouletteActionSelection
 from .zcs import ZCSReinforcement
 
 PLUGINS = [
     MLP(),
+    RBF(),
     ExtraNodeMatch(),
+    AnyPositiveMatch(),
     RandomMatchingCover(),
     RouletteActionSelection(),
     ZCSReinforcement(),
@@ -23,6 +26,7 @@ PLUGINS = [
     FitnessRouletteParents(),
     SelfAdaptiveMutation(),
     NoConstructivism(),
+    SelfAdaptiveConstructivism(),
     InverseFitnessDeletion(),
 ]
 

@@ -1,5 +1,10 @@
 """Matching: which rules respond to an input, and what each advocates.
 
+``any_positive`` (T-NCS, paper section 8.1): one output per action; a rule
+matches when any output is positive, and advocates the highest.  (On sigmoid
+MLP outputs, which are always positive, every rule matches: use it with
+linear outputs such as the RBF's.)
+
 ``extra_node`` (paper section 2, and the maze RBF of section 6): a rule has one
 output per action plus an extra "not for me" node; it matches when the extra
 node is *not* the highest activation, and advocates the action whose node is
@@ -27,3 +32,18 @@ class ExtraNodeMatch:
     def ncs_match(self, learner, outputs):
         best = np.argmax(outputs, axis=-1)
         return np.where(best == outputs.shape[-1] - 1, -1, best)
+
+
+class AnyPositiveMatch:
+    """Matching ``any_positive``: ``n_actions`` outputs; match if any is > 0."""
+
+    name = "any_positive"
+
+    @hookimpl
+    def ncs_n_outputs(self, params, n_actions):
+        return n_actions
+
+    @hookimpl
+    def ncs_match(self, learner, outputs):
+        best = np.argmax(outputs, axis=-1)
+        return np.where(outputs.max(axis=-1) > 0, best, -1)

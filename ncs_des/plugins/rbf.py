@@ -1,0 +1,52 @@
+"""Radial basis function rules (paper section 6, and T-NCS in section 8).
+
+A rule's hidden nodes are Gaussians, each with a centre per input and a
+spread; its outputs are weighted sums of the hidden activations plus a bias
+(linear: matching on "any output positive" needs signed outputs).
+
+    phi_j(x) = exp(-||x - c_j||^2 / (2 * s_j^2))
+    o_k(x)   = sum_j w_kj * phi_j(x) + b_k
+
+Genes (rule axis first): ``centres`` ``(hidden_max, n_in)`` seeded in
+``learner.rbf_centre_init`` (paper: [0, 1]); ``spreads`` ``(hidden_max,)``
+seeded in ``learner.rbf_spread_init`` (paper: [0, 1]) and kept at or above
+``learner.rbf_spread_min`` after mutation (a spread must stay positive);
+``w_out`` ``(n_out, hidden_max + 1)`` as for the MLP (bias last), seeded in
+``learner.weight_init`` and clipped to ``learner.weight_bounds``.
+Disconnected hidden nodes output nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..population import GeneSpec
+from .hookspecs import hookimpl
+from .mlp import hidden_mask, output_layer
+
+
+class RBF:
+    """Representation ``rbf``."""
+
+    name = "rbf"
+
+    @hookimpl
+    def ncs_gene_specs(self, params, n_inputs, n_outputs):
+        H = params.hidden_max
+        weights = (tuple(params.weight_init), tuple(params.weight_bounds))
+        return {
+            "centres": GeneSpec((H, n_inputs), 0, tuple(params.rbf_centre_init), None),
+            "spreads": GeneSpec((H,), 0, tuple(params.rbf_spread_init), (params.rbf_spread_min, np.inf)),
+            "w_out": GeneSpec((n_outputs, H + 1), 1, *weights),
+        }
+
+    @hookimpl
+    def ncs_forward(self, learner, genes, hidden, inputs):
+        c = genes["centres"]  # (k, H, I)
+        s = genes["spreads"]  # (k, H)
+        x = np.asarray(inputs, dtype=np.float64)  # (U, I)
+        d2 = ((c[:, :, None, :] - x[None, None, :, :]) ** 2).sum(axis=-1)  # (k, H, U)
+        h = np.exp(-d2 / (2.0 * s[:, :, None] ** 2))
+        if hidden.min() < c.shape[1]:
+            h *= hidden_mask(hidden, c.shape[1])
+        return output_layer(genes["w_out"], h, learner.params.bias).transpose(2, 0, 1)
