@@ -14,6 +14,17 @@ import numpy as np
 from ncs_des import analysis as an
 
 CHECKPOINTS = (50, 500, 1000, 2000, 5000, 10000, 15000, 20000, 27999)
+EARLY = (0, 100, 250, 500, 999)  # Fig. 6 covers the first 1,000 trials
+
+
+def first_at_most(curve, limit=5.0, start=49):
+    """First trial (from the first full 50-trial window) whose moving average is <= limit."""
+    hits = np.flatnonzero(curve[start:] <= limit)
+    return int(hits[0]) + start if len(hits) else None
+
+
+def at(curve, points, fmt=".3f"):
+    return ", ".join(f"{t}: {curve[t]:{fmt}}" for t in points if t < len(curve))
 
 
 def report(path: str) -> None:
@@ -32,6 +43,19 @@ def report(path: str) -> None:
         print(f"exploit phase per run: {', '.join(f'{v:.3f}' for v in per_run)} "
               f"(min {min(per_run):.3f}, max {max(per_run):.3f}, longest trial {int(np.nanmax(steps[exploit == 1]))})")
     print(f"first 50 trials, mean steps: {np.nanmean(steps[:, :50]):.1f}")
+    per_run_ma, _ = an.run_mean_moving_average(path, "steps", 50)
+    print(f"first trial with moving average <= 5: mean curve {first_at_most(ma)}; "
+          f"per run {[first_at_most(r) for r in per_run_ma]}")
+    match = an.mean_over_runs(an.trials(path, "mean_match_size"))
+    print(f"mean [M] size at trial: {at(match, EARLY, '.0f')}; mean over trials 900-999: {np.nanmean(match[900:1000]):.0f}")
+    for name in ("mean_hidden", "mean_psi", "mean_omega"):
+        curve = an.mean_over_runs(an.trials(path, name))
+        print(f"{name} at trial: {at(curve, (0,) + CHECKPOINTS + (29999,))}")
+    try:
+        dist = np.nansum(an.hidden_distribution(path)[:, -1], axis=0)
+        print(f"share of rules with 0..H hidden nodes after the last trial: {np.round(dist / dist.sum(), 3).tolist()}")
+    except Exception:  # noqa: BLE001 - histories written before hidden_counts existed
+        pass
     print()
 
 

@@ -22,6 +22,7 @@ this module does not switch the backend of an interactive session.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +68,7 @@ def _axes(title: str, ylabel: str):
     ax.set_xlabel("trials")
     ax.set_ylabel(ylabel)
     if title:
-        ax.set_title(title)
+        ax.set_title("\n".join(textwrap.wrap(title, 70)), fontsize=11)
     return fig, ax
 
 
