@@ -143,6 +143,7 @@ class Population:
         self.traits = np.zeros((len(TRAITS), size))
         self.fitness, self.mu, self.psi, self.omega = self.traits  # row views: never rebind them
         self.hidden = np.zeros(size, dtype=np.int64)
+        self.hidden_levels = np.arange(hidden_max + 1)  # 0 .. hidden_max, for averaging a count histogram
         self.ids = np.full(size, -1, dtype=np.int64)
         self.parents = np.full((size, 2), -1, dtype=np.int64)
         self.birth = np.zeros(size, dtype=np.int64)

@@ -19,6 +19,7 @@ from .events import STEP_LIMIT
 def trial_record(learner, trial, steps, reward, exploit, match_sum, action_sum, covers, ga, start, now):
     pop = learner.pop
     fitness, mu, psi, omega = (pop.traits.sum(axis=1) / pop.size).tolist()
+    hidden_counts = np.bincount(pop.hidden, minlength=pop.hidden_max + 1)
     return {
         "trial": trial,
         "steps": steps,
@@ -30,8 +31,8 @@ def trial_record(learner, trial, steps, reward, exploit, match_sum, action_sum, 
         "covers": covers,
         "ga_events": ga,
         "mean_fitness": fitness,
-        "mean_hidden": float(pop.hidden.sum()) / pop.size,
-        "hidden_counts": np.bincount(pop.hidden, minlength=pop.hidden_max + 1),
+        "mean_hidden": float(hidden_counts @ pop.hidden_levels) / pop.size,
+        "hidden_counts": hidden_counts,
         "mean_psi": psi,
         "mean_omega": omega,
         "start_time": start,
