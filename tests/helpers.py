@@ -21,3 +21,14 @@ def substitute(text, pattern, repl):
     new, n = re.subn(pattern, repl, text, count=1, flags=re.M)
     assert n == 1, f"scenario template changed: {pattern!r} not found"
     return new
+
+
+def assert_usage_error(proc):
+    """A refused command: exit 2, one ``ncs-des: error:`` line, no traceback, no stdout."""
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("ncs-des: error: "), proc.stderr
+    assert proc.stdout == "", proc.stdout
+    return lines[0]

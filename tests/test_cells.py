@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import cli
+from helpers import assert_usage_error, cli
 
 from ncs_des import analysis
 from ncs_des.cells import cell_report, format_grid, is_optimal, rebuild, target
@@ -253,14 +253,6 @@ def test_format_grid_marks_unmatched_cells(final):
 
 
 # ---------------------------------------------------------------------- CLI
-def assert_usage_error(proc):
-    assert proc.returncode == 2, (proc.returncode, proc.stderr)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("ncs-des: error: "), proc.stderr
-    assert proc.stdout == ""
-    return lines[0]
 
 
 def test_cli_cells_prints_the_grid(hist, final, report):

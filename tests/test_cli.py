@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from helpers import cli, substitute
+from helpers import assert_usage_error, cli, substitute
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
@@ -71,14 +71,6 @@ def run_bad(tmp_path, scen_name, *extra, out="out.h5"):
     return line
 
 
-def assert_usage_error(proc):
-    assert proc.returncode == 2, (proc.returncode, proc.stderr)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("ncs-des: error: "), proc.stderr
-    assert proc.stdout == "", proc.stdout
-    return lines[0]
 
 
 # ----------------------------------------------------------- scenario errors
