@@ -26,6 +26,7 @@ from pydantic import ValidationError
 
 from . import analysis
 from .errors import HistoryError, ScenarioError
+from .kernel.events import StepContext
 from .worlds.grid import FOOD, MOVE_NAMES, TREE, map_path
 
 
@@ -151,13 +152,13 @@ def cell_report(world, learner) -> list[dict]:
     out = []
     for cell, acts in zip(cells, acts_all):
         match = np.flatnonzero(acts >= 0)
-        match_actions = acts[match]
         action = -1
         action_set = match[:0]
-        if len(match):
-            w = np.bincount(match_actions, weights=pop.fitness[match], minlength=learner.n_actions)
-            action = int(w.argmax()) if w.any() else int(match_actions[0])
-            action_set = match[match_actions == action]
+        if len(match):  # the exploit choice, as the scenario's selection stage makes it
+            ctx = StepContext(explore=False)
+            ctx.match, ctx.match_actions = match, acts[match]
+            action = learner.select_action(ctx)
+            action_set = match[ctx.match_actions == action]
         f = pop.fitness[action_set]
         h = pop.hidden[action_set].astype(np.float64)
         if len(action_set) == 0:

@@ -163,17 +163,10 @@ def cmd_plugins(args) -> int:
 
     plugins = available_plugins()
     for stage in STAGES:
-        names = sorted(n for n, p in plugins.items() if stage in _safe_stages(p, stages_of))
+        names = sorted(n for n, p in plugins.items() if stage in stages_of(p))
         marked = [f"{n} (default)" if n == DEFAULTS[stage] else n for n in names]
         print(f"{stage:15s} {', '.join(marked)}")
     return 0
-
-
-def _safe_stages(plugin, stages_of):
-    try:
-        return stages_of(plugin)
-    except Exception:  # noqa: BLE001 - a broken entry point lists nothing
-        return []
 
 
 def cmd_bench(args) -> int:

@@ -109,6 +109,9 @@ class Learner:
         return self._match(learner=self, outputs=out)
 
     # ------------------------------------------------------ stage shortcuts
+    def select_action(self, ctx: StepContext) -> int:
+        return self._select_action(learner=self, ctx=ctx)
+
     def select_parents(self, n: int):
         return self._select_parents(learner=self, n=n)
 

@@ -173,6 +173,7 @@ class SetCell(ChangeBase):
 
 
 Change = Annotated[Union[MoveFood, SetCell], Field(discriminator="kind")]
+CHANGE_KINDS = {m.model_fields["kind"].annotation.__args__[0] for m in (MoveFood, SetCell)}
 
 
 class Scenario(Strict):
@@ -223,7 +224,7 @@ def format_validation(err: ValidationError, source: str) -> str:
     e = err.errors()[0]
     loc = list(e["loc"])
     # discriminated unions put the tag name in loc: drop it for a readable path
-    if len(loc) >= 3 and loc[0] == "changes" and isinstance(loc[2], str) and loc[2] in ("move_food", "set_cell"):
+    if len(loc) >= 3 and loc[0] == "changes" and loc[2] in CHANGE_KINDS:
         del loc[2]
     msg = e["msg"]
     if msg.startswith("Value error, "):

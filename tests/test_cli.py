@@ -178,27 +178,19 @@ def test_missing_scenario_file(tmp_path):
     assert "nope.toml" in line
 
 
-def test_set_without_equals(tmp_path):
+@pytest.mark.parametrize(
+    "override, expected",
+    [
+        pytest.param("run.trials", ("--set", "run.trials", "KEY=VALUE"), id="no-equals"),
+        pytest.param("run.trials=-5", ("scen.toml", "run.trials", "greater than or equal to 1", "-5"), id="out-of-range"),
+        pytest.param("learner.betta=0.9", ("scen.toml", "learner.betta", "unknown key"), id="unknown-key"),
+    ],
+)
+def test_bad_set(tmp_path, override, expected):
     write(tmp_path, tiny_text())
-    line = run_bad(tmp_path, "scen.toml", "--set", "run.trials")
-    assert "--set" in line
-    assert "run.trials" in line
-    assert "KEY=VALUE" in line
-
-
-def test_set_out_of_range(tmp_path):
-    write(tmp_path, tiny_text())
-    line = run_bad(tmp_path, "scen.toml", "--set", "run.trials=-5")
-    assert "scen.toml" in line
-    assert "run.trials" in line
-    assert "greater than or equal to 1" in line
-    assert "-5" in line
-
-
-def test_set_unknown_key(tmp_path):
-    write(tmp_path, tiny_text())
-    line = run_bad(tmp_path, "scen.toml", "--set", "learner.betta=0.9")
-    assert "scen.toml" in line and "learner.betta" in line and "unknown key" in line
+    line = run_bad(tmp_path, "scen.toml", "--set", override)
+    for text in expected:
+        assert text in line
 
 
 def test_set_is_validated_like_the_file(tmp_path):

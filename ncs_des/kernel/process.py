@@ -40,16 +40,16 @@ def trial_record(learner, trial, steps, reward, exploit, match_sum, action_sum, 
     }
 
 
-def trials(env, world, learner, run, changes, hooks, first_trial=0):
-    """Run trials ``first_trial .. run.trials - 1``.
+def trials(env, world, learner, run, changes, hooks):
+    """Run trials ``0 .. run.trials - 1``.
 
     ``changes``: scenario changes sorted by ``at_trial``; ``hooks``: the run's
     ``pm.hook`` (observers)."""
-    pending = [c for c in changes if c.at_trial >= first_trial]
+    pending = list(changes)
     exploit_from = run.trials - run.exploit_trials
     max_steps = run.max_steps_per_trial
     on_trial_end = observer_caller(hooks, "ncs_trial_end")
-    for trial in range(first_trial, run.trials):
+    for trial in range(run.trials):
         while pending and pending[0].at_trial == trial:
             change = pending.pop(0)
             world.apply_change(change)
