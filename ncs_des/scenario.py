@@ -97,6 +97,9 @@ class LearnerConfig(Strict):
         None, ge=0, description="distinct inputs cached; default: the world's own choice (0 disables)"
     )
     bias: bool = Field(True, description="hidden and output nodes have a bias weight")
+    match_threshold: float = Field(
+        0.0, ge=0, description="a rule matches only if its advocated output exceeds this (0: the paper's rule)"
+    )
     plugins: PluginChoice = PluginChoice()
 
     @field_validator("mu_init", "psi_init", "omega_init", mode="before")

@@ -1,4 +1,4 @@
-"""Helpers shared by the CLI and history tests."""
+"""Helpers shared by the tests."""
 
 import re
 import subprocess
@@ -32,3 +32,15 @@ def assert_usage_error(proc):
     assert lines[0].startswith("ncs-des: error: "), proc.stderr
     assert proc.stdout == "", proc.stdout
     return lines[0]
+
+
+def matcher(theta):
+    """The one part of a learner the matching stages read."""
+
+    class Params:
+        match_threshold = theta
+
+    class Learner:
+        params = Params
+
+    return Learner

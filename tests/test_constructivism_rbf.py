@@ -13,6 +13,7 @@ from ncs_des.plugins.rbf import RBF
 from ncs_des.runner import execute
 
 from conftest import make_loaded
+from helpers import matcher
 
 CONSTRUCT = {"hidden": 1, "hidden_max": 4, "plugins": {"constructivism": "self_adaptive_constructivism"}}
 
@@ -125,14 +126,38 @@ def test_rbf_spreads_stay_positive_and_run_learns_something():
 # ------------------------------------------------------------------ matching
 def test_any_positive_matching_on_known_activations():
     outputs = np.array([[-1.0, -0.5, -0.1], [0.2, -1.0, 0.5], [0.0, 0.0, 0.0], [-3.0, 0.01, -2.0]])
-    assert AnyPositiveMatch().ncs_match(learner=None, outputs=outputs).tolist() == [-1, 2, -1, 1]
+    assert AnyPositiveMatch().ncs_match(learner=matcher(0.0), outputs=outputs).tolist() == [-1, 2, -1, 1]
+    # with a threshold of 0.1 the 0.01 output no longer counts; 0.5 still does
+    assert AnyPositiveMatch().ncs_match(learner=matcher(0.1), outputs=outputs).tolist() == [-1, 2, -1, -1]
     assert AnyPositiveMatch().ncs_n_outputs(params=None, n_actions=3) == 3
 
 
 def test_extra_node_matching_on_known_activations():
-    outputs = np.array([[0.1, 0.7, 0.2, 0.9], [0.9, 0.1, 0.2, 0.3], [0.2, 0.2, 0.8, 0.1]])
-    assert ExtraNodeMatch().ncs_match(learner=None, outputs=outputs).tolist() == [-1, 0, 2]
+    outputs = np.array([[0.1, 0.7, 0.2, 0.9], [0.9, 0.1, 0.2, 0.3], [0.2, 0.2, 0.8, 0.1], [0.05, 0.0, 0.01, 0.02]])
+    assert ExtraNodeMatch().ncs_match(learner=matcher(0.0), outputs=outputs).tolist() == [-1, 0, 2, 0]
+    # a winning action output of 0.05 is below a 0.1 threshold: no match, though the extra node is lower
+    assert ExtraNodeMatch().ncs_match(learner=matcher(0.1), outputs=outputs).tolist() == [-1, 0, 2, -1]
     assert ExtraNodeMatch().ncs_n_outputs(params=None, n_actions=3) == 4
+
+
+def test_rbf_rules_silent_far_from_their_centres_do_not_match():
+    """No bias and a threshold: a rule matches only near its Gaussians, so the spread sets its specificity."""
+
+    class Learner:
+        class params:
+            bias = False
+            match_threshold = 0.1
+
+    genes = {
+        "centres": np.array([[[1.0, 1.0]]]),  # one rule, one node centred on (1, 1)
+        "spreads": np.array([[0.5]]),
+        "w_out": np.array([[[0.8, 0.0], [0.2, 0.0], [0.1, 0.0]]]),  # action 0 wins; extra node last
+    }
+    x = np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
+    out = RBF().ncs_forward(learner=Learner, genes=genes, hidden=np.array([1]), inputs=x)
+    # phi = 1, exp(-1 / 0.5) = 0.135, exp(-2 / 0.5) = 0.018: action outputs 0.8, 0.108, 0.0147
+    assert out[:, 0, 0].tolist() == pytest.approx([0.8, 0.8 * math.exp(-2.0), 0.8 * math.exp(-4.0)], rel=1e-12)
+    assert ExtraNodeMatch().ncs_match(learner=Learner, outputs=out[:, 0, :]).tolist() == [0, 0, -1]
 
 
 def test_rbf_with_any_positive_runs():
@@ -151,3 +176,19 @@ def test_rate_seeded_at_one_value():
     _, _, learner = build_run(loaded, 0)
     assert np.all(learner.pop.psi == 0.01)
     assert learner.pop.omega.min() >= 0.4 and learner.pop.omega.max() <= 0.6
+
+
+def test_fresh_rbf_rules_are_specific_and_fresh_mlp_rules_general(build):
+    """Fig. 6's premise: seeded RBF rules (no bias, threshold 0.1) match few of
+    Woods1's inputs, seeded MLP rules most of them (8 in 9 by symmetry)."""
+    rbf = {"bias": False, "match_threshold": 0.1, "plugins": {"representation": "rbf"}}
+
+    def match_share(learner_cfg):
+        world, _, learner = build(learner={"population": 500, **learner_cfg})
+        inputs = np.array([world.sensor(cell) for cell in world.blank_cells], dtype=np.float64)
+        return float((learner.advocacy(None, inputs) >= 0).mean())
+
+    assert match_share({}) > 0.8
+    assert match_share(rbf) < 0.2
+    # the spreads set the specificity: wider seeding spreads, more general rules
+    assert match_share({**rbf, "rbf_spread_init": [0.5, 2.0]}) > 2 * match_share(rbf)

@@ -26,6 +26,8 @@ from ncs_des.plugins.selection import (
 
 from types import SimpleNamespace
 
+from helpers import matcher
+
 #: the only part of a learner the MLP forward pass reads
 BIASED = SimpleNamespace(params=SimpleNamespace(bias=True))
 
@@ -175,7 +177,7 @@ def test_extra_node_matching():
             [[0.2, 0.1, 0.8, 0.8], [0.3, 0.3, 0.3, 0.3]],  # tie with extra -> match (2); all tie -> 0
         ]
     )
-    acts = ExtraNodeMatch().ncs_match(learner=None, outputs=outputs)
+    acts = ExtraNodeMatch().ncs_match(learner=matcher(0.0), outputs=outputs)
     assert acts.tolist() == [[1, -1], [2, 0], [2, 0]]
     assert ExtraNodeMatch().ncs_n_outputs(params=None, n_actions=8) == 9
 

@@ -10,6 +10,11 @@ output per action plus an extra "not for me" node; it matches when the extra
 node is *not* the highest activation, and advocates the action whose node is
 highest.  Ties go to the lowest index (``argmax``), and the extra node is the
 last output, so an exact tie with it counts as a match.
+
+Both read ``learner.params.match_threshold`` (default 0, the paper's rules as
+written): above 0, a rule also needs its advocated output to exceed it.  That
+lets a rule whose hidden nodes are silent on an input *not* match it, which is
+what RBF rules need to be specific (see ``ncs_des.plugins.rbf``).
 """
 
 from __future__ import annotations
@@ -31,7 +36,11 @@ class ExtraNodeMatch:
     @hookimpl
     def ncs_match(self, learner, outputs):
         best = np.argmax(outputs, axis=-1)
-        return np.where(best == outputs.shape[-1] - 1, -1, best)
+        miss = best == outputs.shape[-1] - 1
+        theta = learner.params.match_threshold
+        if theta > 0:
+            miss |= outputs.max(axis=-1) <= theta
+        return np.where(miss, -1, best)
 
 
 class AnyPositiveMatch:
@@ -46,4 +55,4 @@ class AnyPositiveMatch:
     @hookimpl
     def ncs_match(self, learner, outputs):
         best = np.argmax(outputs, axis=-1)
-        return np.where(outputs.max(axis=-1) > 0, best, -1)
+        return np.where(outputs.max(axis=-1) > learner.params.match_threshold, best, -1)

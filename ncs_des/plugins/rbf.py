@@ -1,11 +1,19 @@
 """Radial basis function rules (paper section 6, and T-NCS in section 8).
 
 A rule's hidden nodes are Gaussians, each with a centre per input and a
-spread; its outputs are weighted sums of the hidden activations plus a bias
-(linear: matching on "any output positive" needs signed outputs).
+spread; its outputs are weighted sums of the hidden activations (plus a bias
+when ``learner.bias`` is on):
 
     phi_j(x) = exp(-||x - c_j||^2 / (2 * s_j^2))
-    o_k(x)   = sum_j w_kj * phi_j(x) + b_k
+    o_k(x)   = sum_j w_kj * phi_j(x) [+ b_k]
+
+Why the RBF scenarios turn the bias off and set ``learner.match_threshold``:
+the paper says RBF rules start *specific* and that the seeding spreads set
+how specific a rule is.  That holds only if a rule whose Gaussians are silent
+on an input does not match it: with no bias a silent rule's outputs are all
+near 0, and a threshold on the advocated output makes "near 0" a miss.  With a
+bias, a rule far from its centres answers with its biases alone, and matches
+everywhere or nowhere (docs/results.md, Fig. 6, measures both).
 
 Genes (rule axis first): ``centres`` ``(hidden_max, n_in)`` seeded in
 ``learner.rbf_centre_init`` (paper: [0, 1]); ``spreads`` ``(hidden_max,)``
