@@ -47,7 +47,58 @@ class GridWorldConfig(Strict):
     toroidal: bool = Field(True, description="edges wrap around (Woods1 is toroidal)")
 
 
-WorldConfig = GridWorldConfig
+Point = tuple[float, float]
+
+
+class ArenaConfig(Strict):
+    """The robot arena of paper sections 7-9 on pymunk (metres, seconds, radians
+    in code; degrees in files).  Light 0 is at the west end (x = 0), light 1 at
+    the east end (x = width); each sits inside a curved bumper facing the arena.
+    Values the paper gives are marked (paper); the rest are ours (docs/parameters.md)."""
+
+    kind: Literal["arena"]
+    width: float = Field(2.2, gt=0, description="arena size x, metres (paper: 2.2)")
+    height: float = Field(1.7, gt=0, description="arena size y, metres (paper: 1.7)")
+    box: bool = Field(False, description="the 0.4 m x 0.5 m box in the centre (paper: the obstacle task)")
+    box_size: Point = Field((0.4, 0.5), description="box extent x, y in metres (paper: 0.4 x 0.5)")
+    box_centre: Point | None = Field(None, description="box centre, metres; default the arena's centre")
+    ir: bool = Field(False, description="the three IR readings are inputs too (6 inputs; paper: the obstacle task)")
+    first_lit: Literal[0, 1] = Field(1, description="which light is on in trial 0 (0 west, 1 east)")
+    bumper_radius: float = Field(0.2, gt=0, description="radius of the curved bumper around each light, metres")
+    robot_radius: float = Field(0.12, gt=0, description="the robot's body is a disc of this radius, metres")
+    wheel_base: float = Field(0.2, gt=0, description="distance between the driven wheels, metres")
+    speed: float = Field(0.15, gt=0, description="wheel speed going forward, m/s; a turn slows one wheel to half (paper)")
+    light_sensor_angles: tuple[float, float, float] = Field(
+        (45.0, 0.0, -45.0), description="left, centre, right light sensor directions, degrees from heading"
+    )
+    light_range: float = Field(5.0, gt=0, description="light sensors read 0 beyond this distance, metres (paper: ~5 m)")
+    ir_angles: tuple[float, float, float] = Field(
+        (30.0, 0.0, -30.0), description="left, centre, right IR ray directions, degrees from heading"
+    )
+    ir_range: Point = Field((0.03, 3.0), description="IR effective range, metres (paper: 3 cm to 3 m)")
+    physics_dt_ms: int = Field(10, ge=1, description="fixed physics step, milliseconds (one kernel tick is 1 ms)")
+    sample_period_ms: int = Field(100, ge=1, description="sensors are sampled this often while an action runs")
+    max_action_ms: int = Field(5000, ge=1, description="an action running this long times out")
+    bump_reverse: float = Field(0.10, ge=0, description="after a bump the robot reverses this far, metres (paper: 10 cm)")
+    max_trial_seconds: float = Field(300.0, gt=0, description="a trial not at the goal after this long ends unrewarded")
+    reward: float = Field(1000.0, description="external reward at the lit bumper")
+    start_pose: tuple[float, float, float] | None = Field(
+        None, description="trial 0 pose [x, y, heading degrees]; default: in front of the unlit light, facing the lit one"
+    )
+
+    @model_validator(mode="after")
+    def _periods(self):
+        if self.sample_period_ms % self.physics_dt_ms or self.max_action_ms % self.physics_dt_ms:
+            raise ValueError(
+                f"sample_period_ms ({self.sample_period_ms}) and max_action_ms ({self.max_action_ms}) "
+                f"must be multiples of physics_dt_ms ({self.physics_dt_ms})"
+            )
+        if not 0 < self.ir_range[0] < self.ir_range[1]:
+            raise ValueError(f"ir_range needs 0 < min < max, got {list(self.ir_range)}")
+        return self
+
+
+WorldConfig = Annotated[Union[GridWorldConfig, ArenaConfig], Field(discriminator="kind")]
 
 
 # ----------------------------------------------------------------- learner
@@ -175,8 +226,33 @@ class SetCell(ChangeBase):
     to: Literal["blank", "tree", "food"]
 
 
-Change = Annotated[Union[MoveFood, SetCell], Field(discriminator="kind")]
-CHANGE_KINDS = {m.model_fields["kind"].annotation.__args__[0] for m in (MoveFood, SetCell)}
+class SwapInputs(ChangeBase):
+    """Swap two inputs of the learner (arena: the paper's left/right light swap is [0, 2])."""
+
+    kind: Literal["swap_inputs"]
+    inputs: tuple[int, int] = Field(description="0-based input indices; arena: 0-2 light L/C/R, 3-5 IR L/C/R")
+
+
+class SetBox(ChangeBase):
+    """Put the arena's box in, take it out, or move it."""
+
+    kind: Literal["set_box"]
+    present: bool = True
+    centre: Point | None = Field(None, description="new centre, metres; default: where it was (or the centre)")
+
+
+class SetLit(ChangeBase):
+    """Switch which light is on at the start of this trial (0 west, 1 east)."""
+
+    kind: Literal["set_lit"]
+    light: Literal[0, 1]
+
+
+CHANGE_MODELS = (MoveFood, SetCell, SwapInputs, SetBox, SetLit)
+Change = Annotated[Union[CHANGE_MODELS], Field(discriminator="kind")]
+CHANGE_KINDS = {m.model_fields["kind"].annotation.__args__[0] for m in CHANGE_MODELS}
+#: which world kinds accept which change kinds
+CHANGES_FOR_WORLD = {"grid": {"move_food", "set_cell"}, "arena": {"swap_inputs", "set_box", "set_lit"}}
 
 
 class Scenario(Strict):
@@ -191,6 +267,9 @@ class Scenario(Strict):
     @model_validator(mode="after")
     def _changes(self):
         for i, c in enumerate(self.changes):
+            if c.kind not in CHANGES_FOR_WORLD[self.world.kind]:
+                allowed = ", ".join(sorted(CHANGES_FOR_WORLD[self.world.kind]))
+                raise ValueError(f"changes.{i}.kind: {c.kind!r} does not apply to {self.world.kind} worlds (expected one of: {allowed})")
             if c.at_trial >= self.run.trials:
                 raise ValueError(
                     f"changes.{i}.at_trial: {c.at_trial} is not before the end of the run ({self.run.trials} trials)"
@@ -229,6 +308,8 @@ def format_validation(err: ValidationError, source: str) -> str:
     # discriminated unions put the tag name in loc: drop it for a readable path
     if len(loc) >= 3 and loc[0] == "changes" and loc[2] in CHANGE_KINDS:
         del loc[2]
+    if len(loc) >= 2 and loc[0] == "world" and loc[1] in CHANGES_FOR_WORLD:
+        del loc[1]
     msg = e["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
