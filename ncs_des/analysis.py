@@ -216,6 +216,22 @@ def snapshots(path, run: int) -> dict[str, np.ndarray]:
         return out
 
 
+def trajectory_trials(path, run: int) -> list[int]:
+    """Trials of run ``run`` whose robot path was logged (robot arena), sorted."""
+    with _opened(path) as f:
+        g = _run_group(f, run).get("trajectories")
+        return sorted(int(k) for k in g) if g is not None else []
+
+
+def trajectory(path, run: int, trial: int) -> np.ndarray:
+    """The logged path of one trial: ``(n, 4)`` rows of (seconds into the trial, x, y, heading)."""
+    with _opened(path) as f:
+        ds = _run_group(f, run).get(f"trajectories/{int(trial)}")
+        if ds is None:
+            raise HistoryError(f"{f.filename}: run {run} has no trajectory for trial {trial}")
+        return ds[()]
+
+
 def scenario_text(path) -> str:
     """The scenario TOML as given, so a run can be repeated or inspected."""
     with _opened(path) as f:
@@ -284,8 +300,50 @@ def summary(path) -> dict:
         }
     keys = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "first_mean_mu", "mean_match_size")
     out.update({k: _mean([r[k] for r in per_run]) for k in keys})
-    out["changes"] = [change_response(path, t) for t in sorted(set(change_trials(path)))]
+    if "time_to_goal" in trial_names(path):
+        out["arena"] = arena_summary(path)
+        out["changes"] = [
+            change_response(path, t, name="time_to_goal", window=ARENA_WINDOW, margin=None)
+            for t in sorted(set(change_trials(path)))
+        ]
+    else:
+        out["changes"] = [change_response(path, t) for t in sorted(set(change_trials(path)))]
     return out
+
+
+#: trials averaged for the arena's headline numbers (robot runs are a few hundred trials)
+ARENA_WINDOW = 20
+
+
+def arena_summary(path) -> dict:
+    """Headline numbers of a robot-arena history (means over runs).
+
+    ``time_first`` / ``time_last``: mean time to goal (simulated seconds) over
+    the first and the last :data:`ARENA_WINDOW` trials; ``optimal_time``: the
+    scripted controller's; ``bumps`` / ``timeouts`` per trial over the last
+    window; ``reached``: share of all trials that ended at the goal;
+    ``mean_hidden``: after the last trial; ``speedup``: simulated seconds per
+    wall-clock second of the whole run (``sim_time`` / ``wall_seconds``)."""
+    with _opened(path) as f:
+        optimal = float(f.attrs.get("optimal_time", math.nan))
+        sim = [float(g.attrs["sim_time"]) / 1000.0 for _, g in _run_groups(f) if "sim_time" in g.attrs]
+        wall = [float(g.attrs["wall_seconds"]) for _, g in _run_groups(f) if "wall_seconds" in g.attrs]
+    t = trials(path, "time_to_goal")
+    w = ARENA_WINDOW
+
+    def last(name):
+        return _mean(np.nanmean(trials(path, name)[:, -w:], axis=1))
+
+    return {
+        "optimal_time": optimal,
+        "time_first": _mean(np.nanmean(t[:, :w], axis=1)),
+        "time_last": last("time_to_goal"),
+        "bumps": last("bumps"),
+        "timeouts": last("timeouts"),
+        "reached": _mean(trials(path, "reached")),
+        "mean_hidden": _mean(trials(path, "mean_hidden")[:, -1]),
+        "speedup": _mean([a / b for a, b in zip(sim, wall) if b > 0]),
+    }
 
 
 #: a change counts as recovered from when the run-mean moving average of steps
@@ -293,7 +351,9 @@ def summary(path) -> dict:
 RECOVERY_MARGIN = 0.5
 
 
-def change_response(path, trial: int, window: int = SUMMARY_WINDOW, horizon: int = 5000) -> dict:
+def change_response(
+    path, trial: int, window: int = SUMMARY_WINDOW, horizon: int = 5000, name: str = "steps", margin=RECOVERY_MARGIN
+) -> dict:
     """How the runs answered a change applied before ``trial`` (means over runs).
 
     ``steps_before``: the moving average of steps at the last trial before the
@@ -301,18 +361,21 @@ def change_response(path, trial: int, window: int = SUMMARY_WINDOW, horizon: int
     ``horizon`` trials after; ``recovered_trial``: the first later trial at
     which it is back within :data:`RECOVERY_MARGIN` of ``steps_before`` (None
     if not within the horizon); ``mu_before``, ``mu_peak`` / ``mu_peak_trial``:
-    the same for the mean mutation rate (no smoothing)."""
-    _, steps = run_mean_moving_average(path, "steps", window)
+    the same for the mean mutation rate (no smoothing).  ``name`` picks the
+    performance measure (the arena: ``time_to_goal``); ``margin=None`` counts
+    "back" as within 25% of the value before."""
+    _, steps = run_mean_moving_average(path, name, window)
     mu = mean_over_runs(trials(path, "mean_mu"))
     end = min(len(steps), trial + horizon)
-    out = {"trial": trial, "steps_before": math.nan, "steps_peak": math.nan, "peak_trial": None,
+    out = {"trial": trial, "measure": name, "within": "25%" if margin is None else margin, "steps_before": math.nan, "steps_peak": math.nan, "peak_trial": None,
            "recovered_trial": None, "mu_before": math.nan, "mu_peak": math.nan, "mu_peak_trial": None}
     if trial < 1 or trial >= end:
         return out
     after = steps[trial:end]
     peak = int(np.nanargmax(after))
     out.update(steps_before=float(steps[trial - 1]), steps_peak=float(after[peak]), peak_trial=trial + peak)
-    back = np.flatnonzero(after[peak:] <= steps[trial - 1] + RECOVERY_MARGIN)
+    allowance = 0.25 * steps[trial - 1] if margin is None else margin
+    back = np.flatnonzero(after[peak:] <= steps[trial - 1] + allowance)
     if len(back):
         out["recovered_trial"] = trial + peak + int(back[0])
     mu_after = mu[trial:end]
@@ -326,15 +389,33 @@ def _num(value, fmt: str = ".2f") -> str:
     return "n/a" if math.isnan(value) else format(value, fmt)
 
 
+def _format_arena(a: dict) -> str:
+    w = ARENA_WINDOW
+    return (
+        f"time to goal: first {w} trials {_num(a['time_first'], '.1f')} s, last {w} trials "
+        f"{_num(a['time_last'], '.1f')} s, scripted optimum {_num(a['optimal_time'], '.1f')} s; "
+        f"last {w}: {_num(a['bumps'])} bumps, {_num(a['timeouts'])} time-outs per trial; "
+        f"goal reached in {_num(100 * a['reached'], '.0f')}% of trials; mean hidden nodes {_num(a['mean_hidden'])}; "
+        f"{_num(a['speedup'], '.0f')}x real time"
+    )
+
+
 def format_summary(summary: dict) -> str:
-    """A few lines for people: runs, steps to food against the optimum, mu, [M] size."""
+    """A few lines for people: runs, steps to food against the optimum (or the
+    arena's time to goal), mu, [M] size."""
     s = summary
+    if "arena" in s:
+        performance = _format_arena(s["arena"])
+    else:
+        performance = (
+            f"steps to food: learning {_num(s.get('learning_steps_ma50'))} "
+            f"({SUMMARY_WINDOW}-trial moving average at the last learning trial), "
+            f"exploit {_num(s.get('exploit_steps'))}, optimum {_num(s.get('optimal_steps'), '.3f')}"
+        )
     return "\n".join(
         [
             f"runs: {s.get('runs', 0)} ({s.get('complete_runs', 0)} complete), trials: {s.get('trials', 0)}",
-            f"steps to food: learning {_num(s.get('learning_steps_ma50'))} "
-            f"({SUMMARY_WINDOW}-trial moving average at the last learning trial), "
-            f"exploit {_num(s.get('exploit_steps'))}, optimum {_num(s.get('optimal_steps'), '.3f')}",
+            performance,
             f"mean mu: first trial {_num(s.get('first_mean_mu'), '.3f')}, "
             f"last trial {_num(s.get('final_mean_mu'), '.3f')}",
             f"mean [M] size: {_num(s.get('mean_match_size'), '.1f')} (last {LAST_LEARNING_TRIALS} learning trials)",
@@ -346,8 +427,8 @@ def format_summary(summary: dict) -> str:
 def _format_change(c: dict) -> str:
     recovered = c["recovered_trial"]
     return (
-        f"change at trial {c['trial']}: steps {_num(c['steps_before'])} before, peak {_num(c['steps_peak'])} "
-        f"at trial {c['peak_trial']}, back within {RECOVERY_MARGIN} by trial "
+        f"change at trial {c['trial']}: {c.get('measure', 'steps')} {_num(c['steps_before'])} before, peak {_num(c['steps_peak'])} "
+        f"at trial {c['peak_trial']}, back within {c.get('within', RECOVERY_MARGIN)} by trial "
         f"{recovered if recovered is not None else 'n/a'}; mean mu {_num(c['mu_before'], '.4f')} before, "
         f"peak {_num(c['mu_peak'], '.4f')} at trial {c['mu_peak_trial']}"
     )

@@ -52,6 +52,10 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output-dir", help="folder for the PNGs (default: next to the first history)")
     pl.add_argument("--labels", help="comma-separated curve labels for the comparison (default: file names)")
     pl.add_argument("--trials", type=int, help="comparison x range: the first N trials")
+    pl.add_argument(
+        "--trajectory", type=int, metavar="TRIAL", help="robot arena: also draw this logged trial's path (see --run)"
+    )
+    pl.add_argument("--run", type=int, default=0, help="run index for --trajectory (default 0)")
 
     s = sub.add_parser("summary", help="print a history's summary")
     s.add_argument("history")
@@ -128,6 +132,12 @@ def cmd_plot(args) -> int:
     written = []
     for history in args.history:
         written += plot_history(history, args.output_dir)
+        if args.trajectory is not None:
+            from .arena_picture import plot_trajectory
+
+            out = Path(args.output_dir) if args.output_dir else Path(history).parent
+            name = f"{history_stem(history)}-arena-run{args.run}-trial{args.trajectory}.png"
+            written.append(plot_trajectory(history, out / name, args.run, args.trajectory))
     if len(args.history) > 1:
         labels = args.labels.split(",") if args.labels else [history_stem(h) for h in args.history]
         if len(labels) != len(args.history):

@@ -11,6 +11,14 @@ Layout (``ncs_des.analysis`` reads it; scripts rely on the names)::
     /runs/<i>/trial_arrays/<name>  per-trial arrays, (trials, ...): hidden_counts (trials, hidden_max + 1)
     /runs/<i>/snapshots/    trial, step, fitness, mu, psi, omega, hidden, ids, parents, birth: (S, P[, 2])
     /runs/<i>/snapshots/genes/<name>   (S, P, ...) gene arrays of the representation
+    /runs/<i>/trajectories/<trial>     robot arena: (n, 4) rows of (seconds into the trial, x, y,
+                                   heading) at each event of that trial, every ``record.trajectory_every``
+                                   trials (0: none) and the last trial
+
+The robot arena adds to ``trials/``: ``time_to_goal`` (simulated seconds),
+``reached`` (1 if the goal ended the trial), ``bumps``, ``timeouts``, ``drops``,
+``samples``, ``actions``; the root gets ``optimal_time`` (the scripted
+controller's mean time to goal in that arena).
 
 Rows are buffered and appended ``record.flush_every`` trials at a time to
 chunked, resizable datasets, and the file is flushed after each append.  The
@@ -51,6 +59,12 @@ TRIAL_DTYPES = {
     "start_time": np.int64,
     "duration": np.int64,
     "hidden_counts": np.int64,  # (trials, hidden_max + 1): rules with h connected hidden nodes
+    "reached": np.int8,
+    "bumps": np.int64,
+    "timeouts": np.int64,
+    "drops": np.int64,
+    "samples": np.int64,
+    "actions": np.int64,
 }
 
 STRING = h5py.string_dtype("utf-8")
@@ -105,7 +119,7 @@ class RunRecorder:
     population snapshots are taken every ``snapshot_every`` trials and after
     the last one."""
 
-    def __init__(self, f: h5py.File, index: int, record_cfg, attrs: dict):
+    def __init__(self, f: h5py.File, index: int, record_cfg, attrs: dict, last_trial: int = -1):
         self.name = f"history-run-{index}"
         self.file = f
         self.group = f.require_group(f"runs/{index}")
@@ -115,12 +129,16 @@ class RunRecorder:
         self.group.attrs["complete"] = False
         self.group.attrs["trials_done"] = 0
         self.cfg = record_cfg
+        self.last_trial = last_trial
         self.buffer = {}
         self.done = 0
         self.steps = 0
 
     @hookimpl
     def ncs_trial_end(self, learner, record):
+        trajectory = record.pop("trajectory", None)
+        if trajectory is not None and self._wants_trajectory(record["trial"]):
+            self.group.require_group("trajectories").create_dataset(str(record["trial"]), data=trajectory)
         for k, v in record.items():
             self.buffer.setdefault(k, []).append(v)
         self.done += 1
@@ -131,6 +149,10 @@ class RunRecorder:
             self.snapshot(learner)
         elif len(self.buffer["trial"]) >= self.cfg.flush_every:
             self.flush()
+
+    def _wants_trajectory(self, trial: int) -> bool:
+        every = self.cfg.trajectory_every
+        return bool(every) and (trial % every == 0 or trial == self.last_trial)
 
     def flush(self) -> None:
         if not self.buffer:

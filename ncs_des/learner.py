@@ -35,6 +35,7 @@ class Learner:
         self._match = stage_caller(pm, "ncs_match")
         self._cover = stage_caller(pm, "ncs_cover")
         self._select_action = stage_caller(pm, "ncs_select_action")
+        self._continue = stage_caller(pm, "ncs_continue")
         self._reinforce = stage_caller(pm, "ncs_reinforce")
         self._discover = stage_caller(pm, "ncs_discover")
         self._select_parents = stage_caller(pm, "ncs_select_parents")
@@ -48,6 +49,8 @@ class Learner:
         self.pop = Population(params.population, specs, params.hidden_max)
         self.cache = MatchCache(self.advocacy, params.population, n_inputs, cache_capacity)
         self.prev_action_set = EMPTY
+        self.prev_duration = 0.0  # seconds [A]-1's action lasted (semi-Markov schemes)
+        self.tick_seconds = 1.0  # a world tick in seconds (the arena: 0.001)
         self._gone = np.zeros(params.population, dtype=bool)  # scratch membership mask
         self.ga_enabled = True
         self.step_count = 0
@@ -112,6 +115,10 @@ class Learner:
     def select_action(self, ctx: StepContext) -> int:
         return self._select_action(learner=self, ctx=ctx)
 
+    def continue_action(self, ctx: StepContext, x) -> bool:
+        """The continuation stage on a sensor sample of the running action."""
+        return self._continue(learner=self, ctx=ctx, x=x)
+
     def select_parents(self, n: int):
         return self._select_parents(learner=self, n=n)
 
@@ -159,3 +166,4 @@ class Learner:
             ctx.trial_end = True
             self.ga_events += self._discover(learner=self, ctx=ctx) or 0
         self.prev_action_set = EMPTY
+        self.prev_duration = 0.0

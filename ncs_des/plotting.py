@@ -206,6 +206,18 @@ def _plot_hidden(f, path, out: Path) -> Path:
     return _finish(fig, ax, out)
 
 
+def _plot_time(f, path, out: Path) -> Path:
+    """Time to goal per trial (paper Figs 8-11: no moving average), the scripted optimum dashed."""
+    fig, ax = _history_axes(f, path, "time to goal", "time to goal (simulated s)")
+    per_run = an.trials(f, "time_to_goal")
+    _draw(ax, per_run, an.mean_over_runs(per_run), f"mean of {per_run.shape[0]} runs")
+    optimal = float(f.attrs.get("optimal_time", np.nan))
+    if np.isfinite(optimal):
+        ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"scripted optimum {optimal:.1f} s")
+    ax.set_ylim(0.0, max(4 * optimal if np.isfinite(optimal) else 0.0, np.nanpercentile(per_run, 90)))
+    return _finish(fig, ax, out)
+
+
 def plot_history(path, out_dir=None, window: int = 50) -> list[Path]:
     """Write ``<stem>-steps.png``, ``<stem>-mu.png`` and ``<stem>-match.png``, and
     ``<stem>-hidden.png`` when constructivism is on; return their paths.
@@ -216,6 +228,8 @@ def plot_history(path, out_dir=None, window: int = 50) -> list[Path]:
     out = Path(out_dir) if out_dir is not None else path.parent
     stem = history_stem(path)
     with an.open_history(path) as f:
+        if "time_to_goal" in an.trial_names(f):
+            return _plot_arena_history(f, path, out, stem)
         written = [
             _plot_steps(f, path, out / f"{stem}-steps.png", window),
             _plot_rates(f, path, out / f"{stem}-mu.png"),
@@ -246,3 +260,20 @@ def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50,
     if trials is not None:
         ax.set_xlim(0, int(trials))
     return _finish(fig, ax, out_path)
+
+
+def _plot_arena_history(f, path, out: Path, stem: str) -> list[Path]:
+    """A robot-arena history: time to goal, rates, [M] size, hidden nodes, and
+    the path of run 0's last logged trial (when trajectories were logged)."""
+    from .arena_picture import plot_trajectory
+
+    written = [
+        _plot_time(f, path, out / f"{stem}-time.png"),
+        _plot_rates(f, path, out / f"{stem}-mu.png"),
+        _plot_match(f, path, out / f"{stem}-match.png", window=10),
+        _plot_hidden(f, path, out / f"{stem}-hidden.png"),
+    ]
+    runs = an.run_indices(f)
+    if runs and an.trajectory_trials(f, runs[0]):
+        written.append(plot_trajectory(f, out / f"{stem}-arena.png", runs[0]))
+    return written

@@ -110,7 +110,7 @@ def record_run(loaded: Loaded, index: int, f: h5py.File, report=None) -> None:
     """Run replicate ``index`` and write it into ``runs/<index>`` of ``f``."""
     seq = run_seed(loaded.config.run.seed, index)
     attrs = {"seed_entropy": str(seq.entropy), "spawn_key": str(list(seq.spawn_key))}
-    recorder = RunRecorder(f, index, loaded.config.record, attrs)
+    recorder = RunRecorder(f, index, loaded.config.record, attrs, loaded.config.run.trials - 1)
     observers = [recorder] + ([Progress(report)] if report else [])
     t0 = time.perf_counter()
     world, learner, env = execute(loaded, index, observers)
@@ -166,6 +166,9 @@ def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progre
         raise OutputError(f"{partial}: cannot create: {exc}") from None
     with f:
         init_file(f, loaded, runs)
+        world = make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0))
+        if hasattr(world, "optimal_time"):
+            f.attrs["optimal_time"] = world.optimal_time()
         if jobs <= 1 or runs == 1:
             for i in range(runs):
                 record_run(loaded, i, f, progress)

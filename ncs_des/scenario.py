@@ -67,7 +67,9 @@ class ArenaConfig(Strict):
     bumper_radius: float = Field(0.2, gt=0, description="radius of the curved bumper around each light, metres")
     robot_radius: float = Field(0.12, gt=0, description="the robot's body is a disc of this radius, metres")
     wheel_base: float = Field(0.2, gt=0, description="distance between the driven wheels, metres")
-    speed: float = Field(0.15, gt=0, description="wheel speed going forward, m/s; a turn slows one wheel to half (paper)")
+    speed: float = Field(
+        0.122, gt=0, description="wheel speed going forward, m/s (the paper's ~12 s optimum); a turn halves one wheel"
+    )
     light_sensor_angles: tuple[float, float, float] = Field(
         (45.0, 0.0, -45.0), description="left, centre, right light sensor directions, degrees from heading"
     )
@@ -109,6 +111,7 @@ class PluginChoice(Strict):
     match: str = DEFAULTS["match"]
     cover: str = DEFAULTS["cover"]
     select_action: str = DEFAULTS["select_action"]
+    continuation: str = DEFAULTS["continuation"]
     reinforce: str = DEFAULTS["reinforce"]
     discover: str = DEFAULTS["discover"]
     select_parents: str = DEFAULTS["select_parents"]
@@ -148,6 +151,13 @@ class LearnerConfig(Strict):
         None, ge=0, description="distinct inputs cached; default: the world's own choice (0 disables)"
     )
     bias: bool = Field(True, description="hidden and output nodes have a bias weight")
+    reward_discount: float = Field(
+        0.05, ge=0, description="T-NCS phi: external reward paid as exp(-phi * t_total), per second (Table 1 lost)"
+    )
+    internal_discount: float = Field(
+        0.2, ge=0, description="T-NCS eta: internal payment discounted by exp(-eta * t_i), per second (Table 1 lost)"
+    )
+    ga_per_trial: int = Field(2, ge=0, description="T-NCS: GA invocations at the end of each trial (paper: twice)")
     match_threshold: float = Field(
         0.0, ge=0, description="a rule matches only if its advocated output exceeds this (0: the paper's rule)"
     )
@@ -201,6 +211,9 @@ class RecordConfig(Strict):
     )
     snapshot_final: bool = Field(True, description="snapshot the population after the last trial")
     flush_every: int = Field(500, ge=1, description="trials buffered before each write to the file")
+    trajectory_every: int = Field(
+        0, ge=0, description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
+    )
 
 
 # ----------------------------------------------------------------- changes

@@ -40,6 +40,15 @@ def trial_record(learner, trial, steps, reward, exploit, match_sum, action_sum, 
     }
 
 
+def apply_due_changes(pending: list, trial: int, world, learner, hooks) -> None:
+    """Apply (and announce) the scenario changes due before ``trial``;
+    ``pending`` is sorted by ``at_trial`` and consumed from the front."""
+    while pending and pending[0].at_trial == trial:
+        change = pending.pop(0)
+        world.apply_change(change)
+        hooks.ncs_change(learner=learner, world=world, change=change, trial=trial)
+
+
 def trials(env, world, learner, run, changes, hooks):
     """Run trials ``0 .. run.trials - 1``.
 
@@ -50,10 +59,7 @@ def trials(env, world, learner, run, changes, hooks):
     max_steps = run.max_steps_per_trial
     on_trial_end = observer_caller(hooks, "ncs_trial_end")
     for trial in range(run.trials):
-        while pending and pending[0].at_trial == trial:
-            change = pending.pop(0)
-            world.apply_change(change)
-            hooks.ncs_change(learner=learner, world=world, change=change, trial=trial)
+        apply_due_changes(pending, trial, world, learner, hooks)
         explore = trial < exploit_from
         learner.ga_enabled = explore
         covers0, ga0 = learner.covers, learner.ga_events

@@ -12,6 +12,7 @@ from .mlp import MLP
 from .mutation import SelfAdaptiveMutation
 from .rbf import RBF
 from .selection import FitnessRouletteParents, InverseFitnessDeletion, RouletteActionSelection
+from .tncs import SemiMarkovReinforcement, TNCSContinuation, TrialEndGA
 from .zcs import ZCSReinforcement
 
 PLUGINS = [
@@ -28,6 +29,9 @@ PLUGINS = [
     NoConstructivism(),
     SelfAdaptiveConstructivism(),
     InverseFitnessDeletion(),
+    TNCSContinuation(),
+    SemiMarkovReinforcement(),
+    TrialEndGA(),
 ]
 
 #: The paper's NCS (section 2): the default choice for each stage.
@@ -36,6 +40,7 @@ DEFAULTS = {
     "match": "extra_node",
     "cover": "random_matching",
     "select_action": "roulette",
+    "continuation": "tncs",
     "reinforce": "zcs_bucket_brigade",
     "discover": "zcs_ga",
     "select_parents": "fitness_roulette",

@@ -100,6 +100,21 @@ def ncs_select_action(learner, ctx):
 
 
 # --------------------------------------------------------------------------
+# Stage: continuation (worlds whose actions last; T-NCS, paper section 8.1)
+# --------------------------------------------------------------------------
+@hookspec(firstresult=True)
+def ncs_continue(learner, ctx, x):
+    """The running action's sensors were sampled (input ``x``): return True to
+    continue the action, False to drop it.
+
+    May change ``ctx.action_set`` (e.g. remove the rules that no longer match)
+    and ``ctx.action`` (the action the remaining rules now advocate), and pay
+    any tax on the rules it removes.  Reinforcement then sees the final
+    ``ctx.action_set`` when the action ends.  Only called by worlds with
+    continuous-duration actions (the arena); grid moves are never sampled."""
+
+
+# --------------------------------------------------------------------------
 # Stage: reinforcement
 # --------------------------------------------------------------------------
 @hookspec(firstresult=True)
@@ -108,6 +123,9 @@ def ncs_reinforce(learner, ctx):
 
     Owns the previous action set ``learner.prev_action_set`` (set it to the
     rows that should be paid next time, or an empty array at trial end).
+    ``ctx.outcome.duration`` is the action's length in world ticks
+    (``learner.tick_seconds`` each) and ``ctx.trial_time`` the trial's time
+    at the decision, for time-discounted (semi-Markov) schemes.
     Return value ignored."""
 
 

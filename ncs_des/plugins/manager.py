@@ -31,6 +31,7 @@ STAGES = {
     "match": ("ncs_match", "ncs_n_outputs"),
     "cover": ("ncs_cover",),
     "select_action": ("ncs_select_action",),
+    "continuation": ("ncs_continue",),
     "reinforce": ("ncs_reinforce",),
     "discover": ("ncs_discover",),
     "select_parents": ("ncs_select_parents",),

@@ -8,12 +8,13 @@ caching: 0 for continuous inputs).
 """
 
 from .grid import GridWorld
+from .phototaxis import PhototaxisWorld
 
-KINDS = {"grid": GridWorld}
+KINDS = {"grid": GridWorld, "arena": PhototaxisWorld}
 
 
 def make_world(cfg, base_dir, rng=None):
     return KINDS[cfg.kind].from_config(cfg, base_dir, rng)
 
 
-__all__ = ["GridWorld", "make_world", "KINDS"]
+__all__ = ["GridWorld", "PhototaxisWorld", "make_world", "KINDS"]

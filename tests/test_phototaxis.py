@@ -1,0 +1,186 @@
+"""The arena as a kernel world: events of a running action, changes, histories."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import simpy
+
+from ncs_des import analysis
+from ncs_des.kernel.continuous import run_action
+from ncs_des.kernel.events import BUMP, DROPPED, GOAL, STEP_LIMIT, TIMEOUT, StepContext
+from ncs_des.plugins.hookspecs import hookimpl
+from ncs_des.runner import execute, run_scenario
+from ncs_des.scenario import ArenaConfig, load
+from ncs_des.worlds.arena import FORWARD
+from ncs_des.worlds.phototaxis import PhototaxisWorld
+
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def world(**cfg) -> PhototaxisWorld:
+    w = PhototaxisWorld(ArenaConfig(kind="arena", **cfg))
+    w.reset()
+    return w
+
+
+class Decider:
+    """A learner stand-in for ``run_action``: continues while ``keep`` says so."""
+
+    def __init__(self, keep=True):
+        self.keep = keep
+        self.samples = 0
+
+    def continue_action(self, ctx, x):
+        self.samples += 1
+        return self.keep
+
+
+def run_one(w, action, learner):
+    """Run one action to its end in a fresh environment; (outcome, env, counts)."""
+    env = simpy.Environment()
+    ctx = StepContext(w.observe())
+    ctx.action = action
+    counts = {"samples": 0}
+    proc = env.process(run_action(env, w, learner, ctx, 0, counts))
+    env.run()
+    return proc.value, env, counts
+
+
+def test_bump_interrupts_the_action_and_the_robot_reverses():
+    w = world(max_action_ms=20000)
+    r = w.cfg.robot_radius
+    w.arena.set_pose(1.1, 0.85, math.pi / 2)  # facing the north wall, 0.85 - r away
+    outcome, env, counts = run_one(w, FORWARD, Decider(keep=True))
+    assert outcome.cause == BUMP and not outcome.done and outcome.reward == 0.0
+    x, y, heading = w.arena.pose
+    gap = w.cfg.height - y - r  # the robot's edge to the wall
+    assert gap == pytest.approx(w.cfg.bump_reverse, abs=0.01)
+    assert heading == pytest.approx(math.pi / 2, abs=1e-6)
+    drive = (w.cfg.height - 0.85 - r) / w.cfg.speed  # seconds to reach the wall
+    back = w.cfg.bump_reverse / w.cfg.speed  # seconds to reverse (at least: it may stop and back off)
+    assert outcome.duration / 1000 == pytest.approx(drive + back, rel=0.05)
+    assert env.now == outcome.duration  # the reverse is inside the event
+    assert counts["samples"] == int(drive * 1000) // w.sample_ticks  # sampled every 100 ms until the bump
+
+
+def test_action_times_out_at_its_maximum_duration():
+    w = world(max_action_ms=300)
+    w.arena.set_pose(0.6, 0.85, 0.0)  # open space ahead
+    outcome, env, counts = run_one(w, FORWARD, Decider(keep=True))
+    assert outcome.cause == TIMEOUT and outcome.duration == 300 and env.now == 300
+    assert counts["samples"] == 2  # at 100 and 200 ms; the third stretch ends at the limit
+
+
+def test_drop_at_the_first_sample():
+    w = world()
+    w.arena.set_pose(0.6, 0.85, 0.0)
+    learner = Decider(keep=False)
+    outcome, env, _ = run_one(w, FORWARD, learner)
+    assert outcome.cause == DROPPED and outcome.duration == w.sample_ticks and learner.samples == 1
+
+
+def test_goal_pays_and_the_turnaround_is_not_the_trials_time():
+    w = world(first_lit=1)
+    lx, ly = w.arena.light_positions[1]
+    w.arena.set_pose(lx - w.cfg.bumper_radius - w.cfg.robot_radius - 0.05, ly, 0.0)  # 5 cm short of the lit bumper
+    outcome, env, _ = run_one(w, FORWARD, Decider(keep=True))
+    assert outcome.cause == GOAL and outcome.done and outcome.reward == w.cfg.reward
+    assert outcome.duration == pytest.approx(0.05 / w.cfg.speed * 1000, abs=2 * w.dt)
+    assert env.now > outcome.duration  # the reverse-and-turn ran on the clock after the goal
+    assert w.arena.lit == 0
+
+
+def test_trial_time_limit_ends_the_action():
+    w = world(max_trial_seconds=0.25, max_action_ms=5000)
+    w.arena.set_pose(0.6, 0.85, 0.0)
+    outcome, env, _ = run_one(w, FORWARD, Decider(keep=True))
+    assert outcome.cause == STEP_LIMIT and outcome.duration == 250
+
+
+# -------------------------------------------------------------- changes
+class Watcher:
+    """Observer: at each trial end, what the learner is given and what the sensors read."""
+
+    name = "watcher"
+
+    def __init__(self):
+        self.seen = []
+        self.world = None
+
+    @hookimpl
+    def ncs_run_start(self, learner, world, run_index):
+        self.world = world
+
+    @hookimpl
+    def ncs_trial_end(self, learner, record):
+        self.seen.append((record["trial"], self.world.observe(), self.world.arena.light_readings()))
+
+
+def test_sensor_swap_takes_effect_at_its_trial():
+    loaded = load(
+        SCENARIOS / "phototaxis-swap.toml",
+        ["run.trials=4", "changes.0.at_trial=2", "learner.population=60", "world.max_trial_seconds=20"],
+    )
+    watcher = Watcher()
+    execute(loaded, 0, [watcher])
+    for trial, given, raw in watcher.seen:
+        expected = raw if trial < 2 else raw[[2, 1, 0]]
+        assert np.array_equal(given, expected), trial
+    assert any(not np.array_equal(raw, raw[[2, 1, 0]]) for _, _, raw in watcher.seen[2:])  # a swap that shows
+
+
+def test_arena_change_kinds_apply():
+    w = world()
+    w.arena.set_pose(0.5, 0.85, 0.0)
+    far = w.arena.ir_distances()[1]
+    w.apply_change(make_change("set_box", present=True))
+    near = w.arena.ir_distances()[1]
+    assert near < far  # the box is now in front
+    w.apply_change(make_change("set_lit", light=0))
+    assert w.arena.lit == 0
+    with pytest.raises(Exception, match="input 7 does not exist"):
+        w.apply_change(make_change("swap_inputs", inputs=[0, 7]))
+
+
+def make_change(kind, **fields):
+    from ncs_des.scenario import Scenario
+
+    s = Scenario.model_validate(
+        {"world": {"kind": "arena"}, "run": {"trials": 5, "exploit_trials": 0}, "changes": [{"kind": kind, "at_trial": 1, **fields}]}
+    )
+    return s.changes[0]
+
+
+# -------------------------------------------------------------- histories
+def test_history_of_a_short_arena_run(tmp_path):
+    over = ["run.trials=6", "run.runs=1", "learner.population=60", "world.max_trial_seconds=30", "record.trajectory_every=5"]
+    out = run_scenario(load(SCENARIOS / "phototaxis.toml", over), tmp_path / "p.h5")
+    with h5py.File(out, "r") as f:
+        assert 5 < f.attrs["optimal_time"] < 30
+        g = f["runs/0"]
+        assert g.attrs["wall_seconds"] > 0
+        t = g["trials"]
+        for name in ("time_to_goal", "bumps", "timeouts", "mean_hidden", "reached", "actions", "drops"):
+            assert t[name].shape == (6,), name
+        # the time limit stops new stretches; a bump's reverse may run past it
+        reverse = load(SCENARIOS / "phototaxis.toml").config.world.bump_reverse / 0.1  # s, at >= 0.1 m/s
+        assert (t["time_to_goal"][()] <= 30.0 + reverse).all()
+        assert sorted(g["trajectories"]) == ["0", "5"]
+        path = g["trajectories/5"][()]
+        assert path.shape[1] == 4 and path[0, 0] == 0.0
+        assert path[-1, 0] == pytest.approx(t["time_to_goal"][5])  # the log ends when the trial does
+    assert analysis.trajectory_trials(out, 0) == [0, 5]
+
+
+def test_same_seed_same_arena_history(tmp_path):
+    over = ["run.trials=5", "run.runs=1", "learner.population=60", "world.max_trial_seconds=30"]
+    a = run_scenario(load(SCENARIOS / "phototaxis.toml", over), tmp_path / "a.h5")
+    b = run_scenario(load(SCENARIOS / "phototaxis.toml", over), tmp_path / "b.h5")
+    for name in ("time_to_goal", "bumps", "mean_fitness", "actions"):
+        assert np.array_equal(analysis.trials(a, name), analysis.trials(b, name), equal_nan=True), name

@@ -1,0 +1,142 @@
+"""T-NCS stages on constructed cases: continue/drop with [C] and [D], the
+semi-Markov update, and the GA at trial end only."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ncs_des.kernel.events import Outcome, StepContext
+from ncs_des.plugins.tncs import SemiMarkovReinforcement, TrialEndGA, continue_or_drop
+
+
+class FixedRandom:
+    """An rng whose ``random()`` returns the given values in turn."""
+
+    def __init__(self, *values):
+        self.values = list(values)
+
+    def random(self):
+        return self.values.pop(0)
+
+
+def stub_learner(fitness, advocated, u=None, tau=0.1):
+    """Just what the continuation stage reads; ``advocated[row]`` is what rule
+    ``row`` advocates for the new input (-1: no longer matches)."""
+    advocated = np.asarray(advocated)
+    return SimpleNamespace(
+        pop=SimpleNamespace(fitness=np.asarray(fitness, dtype=np.float64)),
+        params=SimpleNamespace(tau=tau),
+        rng=FixedRandom(*(() if u is None else (u,))),
+        n_actions=3,
+        advocacy=lambda rows, inputs: advocated[rows][None, :],
+    )
+
+
+def running(action, action_set):
+    ctx = StepContext(np.zeros(3))
+    ctx.action = action
+    ctx.action_set = np.asarray(action_set)
+    return ctx
+
+
+X = np.zeros(3)
+
+
+def test_no_member_matches_drops_with_the_whole_action_set():
+    learner = stub_learner([10.0, 20.0, 30.0], [-1, -1, -1])
+    ctx = running(1, [0, 1, 2])
+    assert continue_or_drop(learner, ctx, X) is False
+    assert ctx.action_set.tolist() == [0, 1, 2]
+    assert learner.pop.fitness.tolist() == [10.0, 20.0, 30.0]  # nobody taxed
+
+
+def test_all_members_match_the_same_action_continue_unchanged():
+    learner = stub_learner([10.0, 20.0, 30.0], [1, 1, 1])
+    ctx = running(1, [0, 1, 2])
+    assert continue_or_drop(learner, ctx, X) is True
+    assert ctx.action == 1 and ctx.action_set.tolist() == [0, 1, 2]
+    assert learner.pop.fitness.tolist() == [10.0, 20.0, 30.0]
+
+
+def test_pick_in_drop_set_drops_and_leaves_only_the_drop_set():
+    # [A] = rows 0..3, fitness 10, 20, 30, 40; rows 1 and 3 no longer match -> [D] = {1, 3}
+    # cumulative fitness 10, 30, 60, 100: u = 0.2 -> 20 falls in row 1's slice (10, 30]
+    learner = stub_learner([10.0, 20.0, 30.0, 40.0], [1, -1, 1, -1], u=0.2)
+    ctx = running(1, [0, 1, 2, 3])
+    assert continue_or_drop(learner, ctx, X) is False
+    assert ctx.action_set.tolist() == [1, 3]  # [C] removed; [D] goes on to [A]-1
+    assert learner.pop.fitness.tolist() == [10.0, 20.0, 30.0, 40.0]
+
+
+def test_pick_in_continue_set_continues_and_taxes_the_drop_set():
+    # u = 0.5 -> 50 falls in row 2's slice (30, 60], row 2 is in [C]
+    learner = stub_learner([10.0, 20.0, 30.0, 40.0], [1, -1, 1, -1], u=0.5, tau=0.1)
+    ctx = running(1, [0, 1, 2, 3])
+    assert continue_or_drop(learner, ctx, X) is True
+    assert ctx.action == 1 and ctx.action_set.tolist() == [0, 2]
+    assert learner.pop.fitness.tolist() == pytest.approx([10.0, 18.0, 30.0, 36.0])  # [D] pays tau
+
+
+def test_continue_set_switches_to_the_action_it_now_backs_most():
+    # all match, but rows 1 and 2 (fitness 20 + 30) now advocate action 2 against row 0's 10 for action 1
+    learner = stub_learner([10.0, 20.0, 30.0], [1, 2, 2], tau=0.1)
+    ctx = running(1, [0, 1, 2])
+    assert continue_or_drop(learner, ctx, X) is True
+    assert ctx.action == 2 and ctx.action_set.tolist() == [1, 2]
+    assert learner.pop.fitness.tolist() == pytest.approx([9.0, 20.0, 30.0])  # row 0 treated as [D]
+
+
+# ------------------------------------------------------------- semi-Markov
+def semi_markov_case(reward, done):
+    params = SimpleNamespace(beta=0.5, tau=0.1, reward_discount=0.05, internal_discount=0.2)
+    learner = SimpleNamespace(
+        params=params,
+        pop=SimpleNamespace(fitness=np.array([100.0, 200.0, 40.0, 60.0, 80.0])),
+        prev_action_set=np.array([3, 4]),  # [A]-1, whose action took 1.5 s
+        prev_duration=1.5,
+        tick_seconds=0.001,
+    )
+    ctx = StepContext(np.zeros(3), trial_time=8000)  # 8 s into the trial at the decision
+    ctx.match = np.array([0, 1, 2])
+    ctx.in_action_set = np.array([True, True, False])
+    ctx.action_set = np.array([0, 1])
+    ctx.outcome = Outcome(reward, done, duration=2000)  # this action lasted 2 s
+    return learner, ctx
+
+
+def test_semi_markov_update_by_hand():
+    learner, ctx = semi_markov_case(1000.0, True)
+    SemiMarkovReinforcement().ncs_reinforce(learner=learner, ctx=ctx)
+    f = learner.pop.fitness
+    bucket = 0.5 * (100.0 + 200.0)  # beta * S[A]
+    r = 1000.0 * math.exp(-0.05 * 10.0)  # t_total = 8 s + 2 s
+    assert f[0] == pytest.approx(100.0 * 0.5 + 0.5 * r / 2)
+    assert f[1] == pytest.approx(200.0 * 0.5 + 0.5 * r / 2)
+    assert f[2] == pytest.approx(40.0 * 0.9)  # [M] - [A] taxed
+    paid = math.exp(-0.2 * 1.5) * bucket / 2  # discounted by [A]-1's own duration
+    assert f[3] == pytest.approx(60.0 + paid) and f[4] == pytest.approx(80.0 + paid)
+    assert len(learner.prev_action_set) == 0 and learner.prev_duration == 0.0  # trial over
+
+
+def test_semi_markov_without_reward_passes_on_the_action_set_and_its_duration():
+    learner, ctx = semi_markov_case(0.0, False)
+    SemiMarkovReinforcement().ncs_reinforce(learner=learner, ctx=ctx)
+    assert learner.pop.fitness[0] == pytest.approx(50.0)
+    assert learner.prev_action_set.tolist() == [0, 1]
+    assert learner.prev_duration == pytest.approx(2.0)
+
+
+def test_trial_end_ga_fires_only_at_trial_end(build):
+    world, _, learner = build(learner={"population": 20, "ga_per_trial": 2})
+    ctx = StepContext(np.zeros(16))
+    before = learner.pop.ids.copy()
+    assert TrialEndGA().ncs_discover(learner=learner, ctx=ctx) == 0
+    assert np.array_equal(learner.pop.ids, before)
+    ctx.trial_end = True
+    assert TrialEndGA().ncs_discover(learner=learner, ctx=ctx) == 2
+    assert (learner.pop.ids != before).sum() >= 1  # offspring written (four, maybe onto each other)
+    assert learner.pop.ids.max() - before.max() == 4  # four new rule ids: two GA events, two offspring each
