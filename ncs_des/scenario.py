@@ -157,6 +157,9 @@ class LearnerConfig(Strict):
     internal_discount: float = Field(
         0.2, ge=0, description="T-NCS eta: internal payment discounted by exp(-eta * t_i), per second (Table 1 lost)"
     )
+    bump_ends_chain: bool = Field(
+        False, description="T-NCS: an action ended by a bump is not paid by the next action set (the bump's signal)"
+    )
     ga_per_trial: int = Field(2, ge=0, description="T-NCS: GA invocations at the end of each trial (paper: twice)")
     match_threshold: float = Field(
         0.0, ge=0, description="a rule matches only if its advocated output exceeds this (0: the paper's rule)"

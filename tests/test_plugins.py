@@ -175,7 +175,7 @@ def test_unknown_plugin_through_build_run(always_north):
 
 
 def test_plugin_of_another_stage_is_refused():
-    with pytest.raises(ScenarioError, match=r"learner.plugins.cover: unknown plugin 'roulette'.*available: random_matching"):
+    with pytest.raises(ScenarioError, match=r"learner.plugins.cover: unknown plugin 'roulette'.*available: centred_random, random_matching"):
         resolve({"cover": "roulette"}, available_plugins(entry_points=False))
     with pytest.raises(ScenarioError, match=r"learner.plugins.bogus: unknown stage"):
         resolve({"bogus": "roulette"}, available_plugins(entry_points=False))

@@ -92,7 +92,7 @@ def test_continue_set_switches_to_the_action_it_now_backs_most():
 
 # ------------------------------------------------------------- semi-Markov
 def semi_markov_case(reward, done):
-    params = SimpleNamespace(beta=0.5, tau=0.1, reward_discount=0.05, internal_discount=0.2)
+    params = SimpleNamespace(beta=0.5, tau=0.1, reward_discount=0.05, internal_discount=0.2, bump_ends_chain=False)
     learner = SimpleNamespace(
         params=params,
         pop=SimpleNamespace(fitness=np.array([100.0, 200.0, 40.0, 60.0, 80.0])),
@@ -140,3 +140,21 @@ def test_trial_end_ga_fires_only_at_trial_end(build):
     assert TrialEndGA().ncs_discover(learner=learner, ctx=ctx) == 2
     assert (learner.pop.ids != before).sum() >= 1  # offspring written (four, maybe onto each other)
     assert learner.pop.ids.max() - before.max() == 4  # four new rule ids: two GA events, two offspring each
+
+
+def test_centred_covering_puts_a_gaussian_on_the_input(build):
+    world, _, learner = build(
+        learner={"population": 30, "bias": False, "match_threshold": 0.1, "plugins": {"representation": "rbf", "cover": "centred_random"}}
+    )
+    from ncs_des.plugins.covering import centred_rules
+
+    x = world.sensor(world.blank_cells[3])
+    batch = centred_rules(learner, x, 50)
+    c = batch.genes["centres"]  # views into the batch's genome: the write landed there
+    on_input = (c == x).all(axis=-1)  # (rules, nodes)
+    assert (on_input.sum(axis=1) >= 1).all()
+    node = on_input.argmax(axis=1)
+    assert (node < batch.hidden).all()  # a connected node
+    # the Gaussian answers 1 on the input, so most candidates match it
+    acts = learner.advocacy_of(batch.genes, batch.hidden, x[None, :])[0]
+    assert (acts >= 0).mean() > 0.6

@@ -5,7 +5,7 @@ These are registered exactly like third-party plugins; a scenario's
 """
 
 from .constructivism import NoConstructivism, SelfAdaptiveConstructivism
-from .covering import RandomMatchingCover
+from .covering import CentredRandomCover, RandomMatchingCover
 from .ga import ZCSGeneticAlgorithm
 from .matching import AnyPositiveMatch, ExtraNodeMatch
 from .mlp import MLP
@@ -21,6 +21,7 @@ PLUGINS = [
     ExtraNodeMatch(),
     AnyPositiveMatch(),
     RandomMatchingCover(),
+    CentredRandomCover(),
     RouletteActionSelection(),
     ZCSReinforcement(),
     ZCSGeneticAlgorithm(),

@@ -34,6 +34,7 @@ import math
 
 import numpy as np
 
+from ..kernel.events import BUMP
 from .ga import reproduce
 from .hookspecs import hookimpl
 from .selection import spin
@@ -99,7 +100,7 @@ class SemiMarkovReinforcement:
         A = ctx.action_set
         bucket_brigade(f, A, learner.prev_action_set, p.beta, gamma, reward)
         tax(f, ctx.match[~ctx.in_action_set], p.tau)
-        if out.done:
+        if out.done or (p.bump_ends_chain and out.cause == BUMP):
             learner.prev_action_set = EMPTY
             learner.prev_duration = 0.0
         else:
