@@ -1,8 +1,9 @@
-"""Benchmark: environment steps per second, Woods1, P = 1000, GA on.
+"""Benchmarks: environment steps per second (Woods1, P = 1000, GA on), and
+simulated seconds per wall-clock second (a robot-arena scenario).
 
-It times the real loop -- SimPy kernel, stage hooks, per-trial records -- with
-no exploit phase, so the GA runs at ``ga_rate`` throughout.  It prints the
-numbers rather than asserting them: speed is a measurement, not a test.
+They time the real loop -- SimPy kernel, stage hooks, per-trial records --
+with no exploit phase, so the GA runs at ``ga_rate`` throughout.  They print
+the numbers rather than asserting them: speed is a measurement, not a test.
 """
 
 from __future__ import annotations
@@ -79,4 +80,24 @@ def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int
               f"after trial {TRANSIENT}: {steady:,.0f} steps/s")
     print(f"best: {best:,.0f} environment steps per second (one core), whole run")
     print(f"best: {best_steady:,.0f} environment steps per second (one core), after the first {TRANSIENT} trials")
+    return best
+
+
+def bench_arena(path, trials: int, repeat: int = 3, overrides=()) -> float:
+    """Best simulated-to-wall-clock ratio of one run of an arena scenario, one core."""
+    from .runner import execute
+    from .scenario import load
+
+    loaded = load(path, [f"run.trials={trials}", "run.runs=1", *overrides])
+    print(f"ncs-des bench: {path}, {trials} trials, one run, best of {repeat}; pid {os.getpid()}")
+    best = 0.0
+    for i in range(repeat):
+        t0 = time.perf_counter()
+        _, learner, env = execute(loaded, 0)
+        secs = time.perf_counter() - t0
+        simulated = env.now / 1000.0
+        best = max(best, simulated / secs)
+        print(f"  run {i + 1}: {simulated:,.0f} simulated s in {secs:.2f} s = {simulated / secs:,.0f}x real time "
+              f"({learner.step_count} actions, {learner.cache.misses} forward passes over the rule-base)")
+    print(f"best: {best:,.0f} simulated seconds per wall-clock second (one core)")
     return best

@@ -72,6 +72,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--population", type=int, default=1000, help="rule-base size (default 1000)")
     b.add_argument("--seed", type=int, default=1)
     b.add_argument("--repeat", type=int, default=3, help="timed repetitions; the best is reported")
+    b.add_argument("--arena", metavar="SCENARIO", help="time this robot-arena scenario instead (simulated s per s)")
     return p
 
 
@@ -182,6 +183,11 @@ def cmd_plugins(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import bench
 
+    if args.arena:
+        from .bench import bench_arena
+
+        bench_arena(args.arena, args.trials, args.repeat)
+        return 0
     bench(trials=args.trials, population=args.population, seed=args.seed, repeat=args.repeat)
     return 0
 

@@ -78,6 +78,10 @@ class ArenaConfig(Strict):
         (30.0, 0.0, -30.0), description="left, centre, right IR ray directions, degrees from heading"
     )
     ir_range: Point = Field((0.03, 3.0), description="IR effective range, metres (paper: 3 cm to 3 m)")
+    ir_response: Literal["linear", "log"] = Field(
+        "linear",
+        description="IR reading between the range ends: linear in the distance, or in log(distance) (finer when near)",
+    )
     physics_dt_ms: int = Field(10, ge=1, description="fixed physics step, milliseconds (one kernel tick is 1 ms)")
     sample_period_ms: int = Field(100, ge=1, description="sensors are sampled this often while an action runs")
     max_action_ms: int = Field(5000, ge=1, description="an action running this long times out")

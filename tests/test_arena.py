@@ -80,6 +80,19 @@ def test_ir_sees_a_wall_at_its_distance_with_a_linear_reading():
     assert a.ir_readings()[1] == pytest.approx(5.0 * (far - d[1]) / (far - near))
 
 
+def test_ir_log_response_at_known_distances():
+    a = arena(ir_response="log")
+    near, far = a.cfg.ir_range
+    for gap in (0.1, 0.5, 1.5):
+        a.set_pose(a.cfg.width - a.cfg.robot_radius - gap, 0.3, 0.0)
+        assert a.ir_readings()[1] == pytest.approx(5.0 * math.log(far / gap) / math.log(far / near), rel=1e-6)
+    # finer than the linear reading where obstacles matter: 0.1 m and 0.5 m differ by 1.75 instead of 0.67
+    a.set_pose(a.cfg.width - a.cfg.robot_radius - 0.1, 0.3, 0.0)
+    close = a.ir_readings()[1]
+    a.set_pose(a.cfg.width - a.cfg.robot_radius - 0.5, 0.3, 0.0)
+    assert close - a.ir_readings()[1] == pytest.approx(5.0 * math.log(5.0) / math.log(100.0), rel=1e-6)
+
+
 def test_ir_reads_zero_when_nothing_is_in_range_and_five_when_very_near():
     a = arena(ir_range=(0.03, 0.5))
     a.set_pose(1.0, 0.5, 0.0)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from ..plugins.manager import observer_caller
 from .events import BUMP, DROPPED, SENSOR_SAMPLE, STEP_LIMIT, TIMEOUT, Outcome
-from .process import apply_due_changes, trial_record
+from .process import start_trial, trial_record
 
 
 def run_action(env, world, learner, ctx, trial_start: int, counts: dict):
@@ -63,12 +63,8 @@ def timed_trials(env, world, learner, run, changes, hooks):
     tick = world.tick_seconds
     learner.tick_seconds = tick
     for trial in range(run.trials):
-        apply_due_changes(pending, trial, world, learner, hooks)
-        explore = trial < exploit_from
-        learner.ga_enabled = explore
-        covers0, ga0 = learner.covers, learner.ga_events
+        explore, (covers0, ga0), x = start_trial(pending, trial, exploit_from, world, learner, hooks)
         start = env.now
-        x = world.reset()
         counts = {"samples": 0, BUMP: 0, TIMEOUT: 0, DROPPED: 0}
         steps = 0
         reward = 0.0

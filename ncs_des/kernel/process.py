@@ -49,6 +49,15 @@ def apply_due_changes(pending: list, trial: int, world, learner, hooks) -> None:
         hooks.ncs_change(learner=learner, world=world, change=change, trial=trial)
 
 
+def start_trial(pending: list, trial: int, exploit_from: int, world, learner, hooks):
+    """Apply the changes due, switch the GA off in the exploit phase, start the
+    world: ``(explore, (covers, ga_events) so far, first input)``."""
+    apply_due_changes(pending, trial, world, learner, hooks)
+    explore = trial < exploit_from
+    learner.ga_enabled = explore
+    return explore, (learner.covers, learner.ga_events), world.reset()
+
+
 def trials(env, world, learner, run, changes, hooks):
     """Run trials ``0 .. run.trials - 1``.
 
@@ -59,12 +68,8 @@ def trials(env, world, learner, run, changes, hooks):
     max_steps = run.max_steps_per_trial
     on_trial_end = observer_caller(hooks, "ncs_trial_end")
     for trial in range(run.trials):
-        apply_due_changes(pending, trial, world, learner, hooks)
-        explore = trial < exploit_from
-        learner.ga_enabled = explore
-        covers0, ga0 = learner.covers, learner.ga_events
+        explore, (covers0, ga0), x = start_trial(pending, trial, exploit_from, world, learner, hooks)
         start = env.now
-        x = world.reset()
         steps = 0
         reward = 0.0
         match_sum = action_sum = 0

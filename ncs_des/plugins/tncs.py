@@ -21,7 +21,10 @@ time in place of the fixed discount,
 ``t_total`` is the trial's time when the reward arrives and ``t_i`` the
 duration of the paid action set's action: [A]-1 is paid from [A]'s bucket
 discounted by the time [A]-1's action took.  Tax tau on [M] - [A] as in ZCS
-(and on [D], by the continuation stage).
+(and on [D], by the continuation stage).  With ``bump_ends_chain`` an action
+set whose action a bump ended is not paid by the next one (one reading of the
+bump's "signal to the controlling algorithm"; off by default, see
+docs/results.md).
 
 ``tncs_trial_end_ga`` (discovery): never during a trial ("found to cause some
 disruption"); ``ga_per_trial`` GA invocations (paper: two, four offspring)
@@ -38,7 +41,7 @@ from ..kernel.events import BUMP
 from .ga import reproduce
 from .hookspecs import hookimpl
 from .selection import spin
-from .zcs import bucket_brigade, tax
+from .zcs import pay_and_tax, tax
 
 EMPTY = np.empty(0, dtype=np.int64)
 
@@ -89,22 +92,18 @@ class SemiMarkovReinforcement:
     @hookimpl
     def ncs_reinforce(self, learner, ctx):
         p = learner.params
-        f = learner.pop.fitness
         out = ctx.outcome
         seconds = learner.tick_seconds
         duration = out.duration * seconds
         reward = out.reward
         if reward:
             reward *= math.exp(-p.reward_discount * (ctx.trial_time * seconds + duration))
-        gamma = math.exp(-p.internal_discount * learner.prev_duration)
-        A = ctx.action_set
-        bucket_brigade(f, A, learner.prev_action_set, p.beta, gamma, reward)
-        tax(f, ctx.match[~ctx.in_action_set], p.tau)
+        pay_and_tax(learner, ctx, math.exp(-p.internal_discount * learner.prev_duration), reward)
         if out.done or (p.bump_ends_chain and out.cause == BUMP):
             learner.prev_action_set = EMPTY
             learner.prev_duration = 0.0
         else:
-            learner.prev_action_set = A
+            learner.prev_action_set = ctx.action_set
             learner.prev_duration = duration
 
 

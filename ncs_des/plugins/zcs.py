@@ -38,6 +38,16 @@ def tax(f, rows, tau):
         f[rows] *= 1.0 - tau
 
 
+def pay_and_tax(learner, ctx, gamma: float, reward: float) -> None:
+    """Steps 1-4 with discount ``gamma`` and ``reward`` (ZCS and T-NCS differ
+    only in these two).  The tax touches [M]-[A] only, disjoint from the
+    reward's [A]: paying it after step 4 equals paying it between 2 and 4."""
+    p = learner.params
+    f = learner.pop.fitness
+    bucket_brigade(f, ctx.action_set, learner.prev_action_set, p.beta, gamma, reward)
+    tax(f, ctx.match[~ctx.in_action_set], p.tau)
+
+
 class ZCSReinforcement:
     """Reinforcement ``zcs_bucket_brigade``."""
 
@@ -45,11 +55,6 @@ class ZCSReinforcement:
 
     @hookimpl
     def ncs_reinforce(self, learner, ctx):
-        p = learner.params
-        f = learner.pop.fitness
+        pay_and_tax(learner, ctx, learner.params.gamma, ctx.outcome.reward)
         A = ctx.action_set
-        # tax touches [M]-[A] only, disjoint from the reward's [A]: paying it
-        # after step 4 equals paying it between steps 2 and 4.
-        bucket_brigade(f, A, learner.prev_action_set, p.beta, p.gamma, ctx.outcome.reward)
-        tax(f, ctx.match[~ctx.in_action_set], p.tau)
         learner.prev_action_set = A[:0] if ctx.outcome.done else A

@@ -281,6 +281,9 @@ class Arena:
 
     def _ir_readings(self) -> list[float]:
         near, far = self.cfg.ir_range
+        if self.cfg.ir_response == "log":
+            span = math.log(far / near)
+            return [MAX_READING * min(1.0, max(0.0, math.log(far / max(d, near)) / span)) for d in self._ir_distances()]
         return [MAX_READING * min(1.0, max(0.0, (far - d) / (far - near))) for d in self._ir_distances()]
 
     def light_readings(self) -> np.ndarray:
@@ -294,7 +297,8 @@ class Arena:
 
     def ir_readings(self) -> np.ndarray:
         """Raw L, C, R IR readings in [0, 5]: 5 at or below the near range, 0 at
-        or beyond the far range (nothing seen), linear in between."""
+        or beyond the far range (nothing seen); in between linear in the
+        distance, or with ``ir_response = "log"`` linear in its logarithm."""
         return np.array(self._ir_readings())
 
     def sense(self) -> np.ndarray:
