@@ -2,7 +2,8 @@
 
 Everything that happens in a run is a SimPy event on one clock of integer
 ticks (integer time keeps the event order bit-reproducible).  A world chooses
-what a tick means: one grid move in a maze, a millisecond in the robot arena.
+what a tick means: one grid move in a maze, a millisecond in the robot arena
+(``world.tick_seconds``).
 
 The vocabulary is shared by all worlds, so continuous-duration actions fit
 without a redesign:
@@ -14,7 +15,8 @@ without a redesign:
 ``BUMP``            a bump sensor fired and interrupted the running action
 ``TIMEOUT``         the action ran for its maximum duration
 ``DROPPED``         the learner chose to drop the running action
-``STEP_LIMIT``      the trial hit ``run.max_steps_per_trial`` without reward
+``STEP_LIMIT``      the trial hit ``run.max_steps_per_trial`` decisions (or, in
+                    the arena, ``world.max_trial_seconds``) without reward
 ==================  ========================================================
 
 A world answers an action with an :class:`Outcome` (the value of the SimPy
