@@ -66,7 +66,9 @@ class ArenaConfig(Strict):
     first_lit: Literal[0, 1] = Field(1, description="which light is on in trial 0 (0 west, 1 east)")
     bumper_radius: float = Field(0.2, gt=0, description="radius of the curved bumper around each light, metres")
     robot_radius: float = Field(0.12, gt=0, description="the robot's body is a disc of this radius, metres")
-    wheel_base: float = Field(0.2, gt=0, description="distance between the driven wheels, metres")
+    wheel_base: float = Field(
+        0.1, gt=0, description="distance between the driven wheels, metres (a turn's radius is 1.5 wheel bases)"
+    )
     speed: float = Field(
         0.122, gt=0, description="wheel speed going forward, m/s (the paper's ~12 s optimum); a turn halves one wheel"
     )
