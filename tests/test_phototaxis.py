@@ -184,3 +184,21 @@ def test_same_seed_same_arena_history(tmp_path):
     b = run_scenario(load(SCENARIOS / "phototaxis.toml", over), tmp_path / "b.h5")
     for name in ("time_to_goal", "bumps", "mean_fitness", "actions"):
         assert np.array_equal(analysis.trials(a, name), analysis.trials(b, name), equal_nan=True), name
+
+
+def test_cli_plots_an_arena_history_and_refuses_a_missing_trajectory(tmp_path):
+    from helpers import assert_usage_error, cli
+
+    scenario = SCENARIOS / "phototaxis.toml"
+    sets = ["--set", "run.trials=4", "--set", "run.runs=1", "--set", "learner.population=60",
+            "--set", "world.max_trial_seconds=20", "--set", "record.trajectory_every=2"]  # fmt: skip
+    done = cli(tmp_path, "run", scenario, "-o", "p.h5", "--no-progress", *sets)
+    assert done.returncode == 0, done.stderr
+    assert "x real time" in done.stdout and "scripted optimum" in done.stdout
+    plotted = cli(tmp_path, "plot", "p.h5", "--trajectory", "2", "-o", "figs")
+    assert plotted.returncode == 0, plotted.stderr
+    names = sorted(p.name for p in (tmp_path / "figs").iterdir())
+    assert names == sorted(
+        ["p-time.png", "p-mu.png", "p-match.png", "p-hidden.png", "p-arena.png", "p-arena-run0-trial2.png"]
+    )
+    assert_usage_error(cli(tmp_path, "plot", "p.h5", "--trajectory", "1", "-o", "figs"))
