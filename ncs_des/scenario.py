@@ -158,10 +158,10 @@ class LearnerConfig(Strict):
     )
     bias: bool = Field(True, description="hidden and output nodes have a bias weight")
     reward_discount: float = Field(
-        0.05, ge=0, description="T-NCS phi: external reward paid as exp(-phi * t_total), per second (Table 1 lost)"
+        0.01, ge=0, description="T-NCS phi: external reward paid as exp(-phi * t_total), per second (Table 1 lost)"
     )
     internal_discount: float = Field(
-        0.2, ge=0, description="T-NCS eta: internal payment discounted by exp(-eta * t_i), per second (Table 1 lost)"
+        0.05, ge=0, description="T-NCS eta: internal payment discounted by exp(-eta * t_i), per second (Table 1 lost)"
     )
     bump_ends_chain: bool = Field(
         False, description="T-NCS: an action ended by a bump is not paid by the next action set (the bump's signal)"
