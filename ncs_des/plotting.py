@@ -211,6 +211,9 @@ def _plot_time(f, path, out: Path) -> Path:
     fig, ax = _history_axes(f, path, "time to goal", "time to goal (simulated s)")
     per_run = an.trials(f, "time_to_goal")
     _draw(ax, per_run, an.mean_over_runs(per_run), f"mean of {per_run.shape[0]} runs")
+    if per_run.shape[0] > 2:  # one long trial in one run dominates the mean: show the median too
+        median = np.nanmedian(per_run, axis=0)
+        ax.plot(_x(median.size), median, lw=1.2, color="tab:orange", label="median of runs")
     optimal = float(f.attrs.get("optimal_time", np.nan))
     if np.isfinite(optimal):
         ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"scripted optimum {optimal:.1f} s")
