@@ -1,6 +1,7 @@
 """Print the numbers docs/results.md quotes for robot-arena histories.
 
     .venv/bin/python docs/arena_numbers.py phototaxis.h5 phototaxis-obstacle.h5 ...
+    .venv/bin/python docs/arena_numbers.py --last 25 probes/*.h5   # one line per file (the probes)
 """
 
 import sys
@@ -35,6 +36,18 @@ def report(path: str) -> None:
     print()
 
 
+def probe_line(path: str, last: int) -> None:
+    """Median over runs and the last ``last`` trials of the time to goal, and bumps per trial."""
+    t, b = an.trials(path, "time_to_goal"), an.trials(path, "bumps")
+    print(f"{path}: median time to goal over the last {last} trials {np.nanmedian(t[:, -last:]):.1f} s, "
+          f"bumps per trial {np.nanmean(b[:, -last:]):.1f}")
+
+
 if __name__ == "__main__":
-    for p in sys.argv[1:]:
-        report(p)
+    args = sys.argv[1:]
+    if args[:1] == ["--last"]:
+        for p in args[2:]:
+            probe_line(p, int(args[1]))
+    else:
+        for p in args:
+            report(p)

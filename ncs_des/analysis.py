@@ -324,26 +324,25 @@ def arena_summary(path) -> dict:
     window; ``reached``: share of all trials that ended at the goal;
     ``mean_hidden``: after the last trial; ``speedup``: simulated seconds per
     wall-clock second of the whole run (``sim_time`` / ``wall_seconds``)."""
-    with _opened(path) as f:
+    with _opened(path) as f:  # one open for all the reads below
         optimal = float(f.attrs.get("optimal_time", math.nan))
-        sim = [float(g.attrs["sim_time"]) / 1000.0 for _, g in _run_groups(f) if "sim_time" in g.attrs]
+        sim = [float(g.attrs["sim_time"]) / 1000.0 for _, g in _run_groups(f) if "sim_time" in g.attrs]  # ms ticks
         wall = [float(g.attrs["wall_seconds"]) for _, g in _run_groups(f) if "wall_seconds" in g.attrs]
-    t = trials(path, "time_to_goal")
-    w = ARENA_WINDOW
+        w = ARENA_WINDOW
 
-    def last(name):
-        return _mean(np.nanmean(trials(path, name)[:, -w:], axis=1))
+        def last(name):
+            return _mean(np.nanmean(trials(f, name)[:, -w:], axis=1))
 
-    return {
-        "optimal_time": optimal,
-        "time_first": _mean(np.nanmean(t[:, :w], axis=1)),
-        "time_last": last("time_to_goal"),
-        "bumps": last("bumps"),
-        "timeouts": last("timeouts"),
-        "reached": _mean(trials(path, "reached")),
-        "mean_hidden": _mean(trials(path, "mean_hidden")[:, -1]),
-        "speedup": _mean([a / b for a, b in zip(sim, wall) if b > 0]),
-    }
+        return {
+            "optimal_time": optimal,
+            "time_first": _mean(np.nanmean(trials(f, "time_to_goal")[:, :w], axis=1)),
+            "time_last": last("time_to_goal"),
+            "bumps": last("bumps"),
+            "timeouts": last("timeouts"),
+            "reached": _mean(trials(f, "reached")),
+            "mean_hidden": _mean(trials(f, "mean_hidden")[:, -1]),
+            "speedup": _mean([a / b for a, b in zip(sim, wall) if b > 0]),
+        }
 
 
 #: a change counts as recovered from when the run-mean moving average of steps

@@ -67,6 +67,14 @@ def tolerance(p: float, n: int, sds: float = 4.5) -> float:
     return sds * math.sqrt(p * (1 - p) / n)
 
 
+def assert_drawn_in_proportion(rows, weights) -> None:
+    """Each index's share of the draws ``rows`` is its share of ``weights``, within sampling error."""
+    n = len(rows)
+    share = np.bincount(rows, minlength=len(weights)) / n
+    for p, q in zip(share, weights / weights.sum()):
+        assert abs(p - q) < tolerance(q, n) + 1e-12
+
+
 # ======================================================================= MLP
 def test_mlp_layout_for_woods1(build):
     _, _, learner = build(learner={"population": 3})
@@ -425,11 +433,7 @@ def test_deletion_roulette_on_inverse_fitness(build):
     n = 20000
     rows = InverseFitnessDeletion().ncs_select_deletion(learner=learner, n=n, incoming=None)
     assert len(rows) == n
-    share = np.bincount(rows, minlength=10) / n
-    inv = 1.0 / f
-    expected = inv / inv.sum()  # 1/2.205 = 0.4535 for the weakest rule
-    for p, q in zip(share, expected):
-        assert abs(p - q) < tolerance(q, n)
+    assert_drawn_in_proportion(rows, 1.0 / f)  # 1/2.205 = 0.4535 for the weakest rule
 
 
 def test_deletion_zero_fitness_is_likeliest_victim(build):
@@ -448,10 +452,8 @@ def test_parent_roulette_on_fitness(build):
     learner.rng = np.random.default_rng(99)
     n = 20000
     rows = FitnessRouletteParents().ncs_select_parents(learner=learner, n=n)
-    share = np.bincount(rows, minlength=10) / n
-    assert share[[0, 5, 7, 8, 9]].tolist() == [0.0] * 5
-    for p, q in zip(share, f / 20.0):
-        assert abs(p - q) < tolerance(q, n) + 1e-12
+    assert (np.bincount(rows, minlength=10)[[0, 5, 7, 8, 9]] == 0).all()
+    assert_drawn_in_proportion(rows, f)
 
 
 # ================================================================= mutation

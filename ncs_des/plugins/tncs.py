@@ -40,7 +40,7 @@ import numpy as np
 from ..kernel.events import BUMP
 from .ga import reproduce
 from .hookspecs import hookimpl
-from .selection import spin
+from .selection import roulette
 from .zcs import pay_and_tax, tax
 
 EMPTY = np.empty(0, dtype=np.int64)
@@ -58,7 +58,7 @@ def continue_or_drop(learner, ctx, x) -> bool:
     f = learner.pop.fitness
     tau = learner.params.tau
     if not still.all():
-        if not still[spin(np.add.accumulate(f[A]), learner.rng)]:
+        if not still[roulette(f[A], learner.rng)[0]]:
             ctx.action_set = A[~still]
             return False
         tax(f, A[~still], tau)

@@ -94,6 +94,7 @@ class PhototaxisWorld:
 
     # ------------------------------------------------------------- changes
     def apply_change(self, change) -> None:
+        """``swap_inputs``, ``set_box`` or ``set_lit`` (the scenario refuses other kinds for an arena)."""
         kind = change.kind
         if kind == "swap_inputs":
             i, j = change.inputs
@@ -103,10 +104,8 @@ class PhototaxisWorld:
             self.arena.swap_inputs(i, j)
         elif kind == "set_box":
             self.arena.set_box(change.present, change.centre)
-        elif kind == "set_lit":
+        else:  # set_lit
             self.arena.set_lit(change.light)
-        else:
-            raise ScenarioError(f"kind: {kind!r} does not apply to an arena world")
 
     def optimal_time(self, trials: int = 20) -> float:
         """The scripted controller's mean time to goal in this arena (seconds)."""
