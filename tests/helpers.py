@@ -8,7 +8,7 @@ import sys
 def cli(cwd, *args, timeout=180):
     """Run ``python -m ncs_des.cli ARGS`` in ``cwd``; return the completed process."""
     return subprocess.run(
-        [sys.executable, "-m", "ncs_des.cli", *map(str, args)],
+        [sys.executable, "-m", "ncs_des", *map(str, args)],
         capture_output=True,
         text=True,
         cwd=cwd,
@@ -34,13 +34,6 @@ def assert_usage_error(proc):
     return lines[0]
 
 
-def matcher(theta):
-    """The one part of a learner the matching stages read."""
-
-    class Params:
-        match_threshold = theta
-
-    class Learner:
-        params = Params
-
-    return Learner
+def make(cls, **params):
+    """A plugin instance as a run makes it: ``cls(cls.Params(**params))``, or ``cls()``."""
+    return cls(cls.Params(**params)) if cls.Params is not None else cls()

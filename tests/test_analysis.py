@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from ncs_des import analysis as an
-from ncs_des import plotting
 from ncs_des.errors import HistoryError
+from ncs_des.plotting import figures as plotting
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

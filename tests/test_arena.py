@@ -7,15 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from ncs_des.scenario import ArenaConfig
-from ncs_des.worlds.arena import (
-    FORWARD,
-    LEFT,
-    RIGHT,
-    START_CLEARANCE,
-    Arena,
-    optimal_time,
-)
+from ncs_des.kernel.events import Cause
+from ncs_des.worlds.arena import FORWARD, LEFT, RIGHT, Arena, ArenaConfig, optimal_time
+from ncs_des.worlds.arena.physics import START_CLEARANCE
 
 
 def arena(**kw) -> Arena:
@@ -107,7 +101,7 @@ def test_driving_into_a_wall_bumps_and_the_reflex_backs_off_straight():
     a = arena()
     a.set_pose(1.5, 0.3, 0.0)
     taken, outcome = a.drive(FORWARD, 1000)
-    assert outcome == "bump" and taken < 1000
+    assert outcome is Cause.BUMP and taken < 1000
     x, _, heading = a.pose
     gap = a.cfg.width - a.cfg.robot_radius - x
     assert gap <= 0.0  # touching
@@ -117,17 +111,17 @@ def test_driving_into_a_wall_bumps_and_the_reflex_backs_off_straight():
     assert (a.cfg.width - a.cfg.robot_radius - x2) - gap == pytest.approx(a.cfg.bump_reverse, abs=0.003)
 
 
-@pytest.mark.parametrize("lit, expected", [(1, "goal"), (0, "bump")])
+@pytest.mark.parametrize("lit, expected", [(1, Cause.GOAL), (0, Cause.BUMP)])
 def test_the_lit_bumper_is_the_goal_the_unlit_one_a_bump(lit, expected):
     a = arena(first_lit=lit)
     a.set_pose(1.5, a.cfg.height / 2, 0.0)  # heading for the east bumper
-    assert a.drive(FORWARD, 1000)[1] == expected
+    assert a.drive(FORWARD, 1000)[1] is expected
 
 
 def test_goal_reflex_switches_the_lights_and_turns_round():
     a = arena()
     a.set_pose(1.5, a.cfg.height / 2, 0.0)
-    assert a.drive(FORWARD, 1000)[1] == "goal"
+    assert a.drive(FORWARD, 1000)[1] is Cause.GOAL
     x, _, heading = a.pose
     used = a.goal_reflex()
     x2, _, heading2 = a.pose
@@ -148,14 +142,14 @@ def test_a_reverse_stops_at_what_is_behind_and_then_driving_into_it_bumps():
     a.goal_reflex()  # reverses into the wall, then turns to face it
     assert a.pose[0] == pytest.approx(touching, abs=0.002)
     assert a.pose[2] == pytest.approx(0.0, abs=1e-9)
-    assert a.drive(FORWARD, 10) == (1, "bump")  # pushing into it is a contact, though none began
+    assert a.drive(FORWARD, 10) == (1, Cause.BUMP)  # pushing into it is a contact, though none began
 
 
 # ----------------------------------------------------------------- motion
 def test_forward_keeps_heading_and_covers_speed_metres_a_second():
     a = arena()
     a.set_pose(0.6, 0.5, 0.3)
-    assert a.drive(FORWARD, steps_for(a, 1.0)) == (100, "time")
+    assert a.drive(FORWARD, steps_for(a, 1.0)) == (100, None)
     x, y, heading = a.pose
     assert heading == 0.3
     assert math.hypot(x - 0.6, y - 0.5) == pytest.approx(a.cfg.speed, rel=0.01)
@@ -223,9 +217,9 @@ def test_set_box_adds_moves_and_removes_the_obstacle():
 def run_script(a: Arena) -> tuple:
     for k in range(120):
         taken, outcome = a.drive((FORWARD, LEFT, FORWARD, RIGHT, RIGHT)[k % 5], 10)
-        if outcome == "bump":
+        if outcome is Cause.BUMP:
             a.bump_reflex()
-        elif outcome == "goal":
+        elif outcome is Cause.GOAL:
             a.goal_reflex()
     return a.pose, a.steps, a.lit
 

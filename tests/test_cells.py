@@ -14,12 +14,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_usage_error, cli
 
 from ncs_des import analysis
-from ncs_des.cells import cell_report, format_grid, is_optimal, rebuild, target
+from ncs_des.analysis.cells import cell_report, format_grid, is_optimal, maze_at
+from ncs_des.analysis.rebuild import rebuild
 from ncs_des.errors import HistoryError
 from ncs_des.worlds.grid import BLANK, FOOD, MOVE_NAMES, TREE
+
+from helpers import assert_usage_error, cli
 
 REPO = Path(__file__).resolve().parents[1]
 WOODS1 = REPO / "scenarios" / "woods1.toml"
@@ -119,23 +121,23 @@ def test_rebuild_unknown_run(hist):
 
 
 def test_rebuild_non_grid_world(hist, monkeypatch):
-    import ncs_des.runner as runner
+    import ncs_des.analysis.rebuild as rebuilding
 
-    real = runner.build_run
+    real = rebuilding.build_run
 
     def no_cells(loaded, index, observers=()):
         world, pm, learner = real(loaded, index, observers)
         return object(), pm, learner
 
-    monkeypatch.setattr(runner, "build_run", no_cells)
+    monkeypatch.setattr(rebuilding, "build_run", no_cells)
     with pytest.raises(HistoryError, match=r"h\.h5.*not a grid maze"):
-        rebuild(hist)
+        maze_at(hist)
 
 
 def test_relative_map_and_missing_map(tmp_path):
     """A map next to the scenario is found from another cwd; once deleted, a clear error."""
     sets = ("run.trials=60", "run.exploit_trials=0", "run.runs=1", "learner.population=50")
-    path = make_history(tmp_path, "m", sets, map_text=(REPO / "ncs_des/worlds/maps/woods1.txt").read_text())
+    path = make_history(tmp_path, "m", sets, map_text=(REPO / "ncs_des/worlds/grid/maps/woods1.txt").read_text())
     world, _, trial = rebuild(path)  # the test's cwd is not tmp_path: found via the history's folder
     assert trial == 60 and len(world.blank_cells) == 16
     moved = tmp_path / "elsewhere"
@@ -191,7 +193,7 @@ def test_learned_policy_mostly_optimal(report):
 def test_is_optimal_hand_picked(final):
     world = final[0]
     cell = (0, 3)  # directly above the food
-    assert target(world, cell, 4) == FOOD_CELL
+    assert world.target(cell, 4) == FOOD_CELL
     assert is_optimal(world, cell, 4)  # S: onto the food
     assert not is_optimal(world, cell, 0)  # N: wraps to (4, 3), two moves from food
     assert not is_optimal(world, cell, 3)  # SE: (1, 4) is itself one move from food, no closer

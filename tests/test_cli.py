@@ -8,6 +8,7 @@ no output file (neither ``OUT.h5`` nor ``OUT.h5.partial``).
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,24 +16,26 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+
 from helpers import assert_usage_error, cli, substitute
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
 WOODS1 = SCENARIOS / "woods1.toml"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-STAGES = (
+STAGES = [
     "representation",
     "match",
     "cover",
     "select_action",
+    "continuation",
     "reinforce",
     "discover",
     "select_parents",
     "mutate",
     "constructivism",
     "delete",
-)
+]
 
 
 
@@ -75,7 +78,7 @@ def run_bad(tmp_path, scen_name, *extra, out="out.h5"):
 
 # ----------------------------------------------------------- scenario errors
 def test_module_entry_point_runs():
-    proc = subprocess.run([sys.executable, "-m", "ncs_des.cli", "--help"], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "ncs_des", "--help"], capture_output=True, text=True)
     assert proc.returncode == 0
     assert "run" in proc.stdout and "validate" in proc.stdout
 
@@ -331,19 +334,21 @@ def test_validate_rejects_like_run(tmp_path):
     assert "scen.toml" in line and "learner.beta" in line
 
 
-def test_plugins_lists_every_stage():
+def test_plugins_lists_every_stage_with_its_plugins_and_their_parameters():
     proc = cli(REPO, "plugins")
     assert proc.returncode == 0, proc.stderr
-    rows = {ln.split()[0]: ln for ln in proc.stdout.splitlines() if ln.strip()}
-    from ncs_des.plugins.builtin import DEFAULTS
-    from ncs_des.plugins.manager import STAGES as CODE_STAGES
+    from ncs_des.plugins.stages import STAGES as CODE_STAGES
 
-    assert set(STAGES) <= set(rows)
-    assert set(CODE_STAGES) <= set(rows)
-    for stage in STAGES:
-        assert f"{DEFAULTS[stage]} (default)" in rows[stage]
-    assert "roulette" in rows["select_action"]
-    assert "mlp" in rows["representation"]
+    assert [s.name for s in CODE_STAGES] == STAGES  # the README's list is the code's
+    lines = proc.stdout.splitlines()
+    heads = {ln.strip().split(":")[0]: i for i, ln in enumerate(lines) if ln.startswith("  ") and not ln.startswith("   ")}
+    assert list(heads) == STAGES
+    for stage in CODE_STAGES:  # the default is listed under its stage, marked
+        start = heads[stage.name]
+        block = lines[start + 1 : start + 1 + next(i for i, ln in enumerate(lines[start + 1 :]) if not ln.startswith("    "))]
+        assert any(ln.split()[:2] == [stage.default, "*"] for ln in block), (stage.name, block)
+    assert re.search(r"params\.rbf\.spread_min +float = 0\.01 +spreads are kept", proc.stdout)
+    assert re.search(r"params\.tncs_semi_markov\.reward_discount +float = 0\.01", proc.stdout)
 
 
 # ------------------------------------------------- commands on a real history

@@ -7,13 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from ncs_des.plugins.constructivism import construct
-from ncs_des.plugins.matching import AnyPositiveMatch, ExtraNodeMatch
-from ncs_des.plugins.rbf import RBF
-from ncs_des.runner import execute
+from ncs_des.plugins.builtin.constructivism import construct
+from ncs_des.plugins.builtin.matching import AnyPositiveMatch, ExtraNodeMatch
+from ncs_des.plugins.builtin.rbf import RBF
+from ncs_des.runs.build import execute
 
 from conftest import make_loaded
-from helpers import matcher
+from helpers import make
 
 CONSTRUCT = {"hidden": 1, "hidden_max": 4, "plugins": {"constructivism": "self_adaptive_constructivism"}}
 
@@ -91,10 +91,6 @@ def test_constructivism_run_grows_hidden_nodes():
 
 # ------------------------------------------------------------------------ RBF
 def test_rbf_forward_hand_computed():
-    class Learner:  # the only part the forward pass reads
-        class params:
-            bias = True
-
     genes = {
         "centres": np.array([[[0.2, 0.8], [1.0, 0.0]]]),  # (1 rule, 2 nodes, 2 inputs)
         "spreads": np.array([[0.5, 2.0]]),
@@ -103,12 +99,12 @@ def test_rbf_forward_hand_computed():
     x = np.array([[1.0, 0.0]])
     phi0 = math.exp(-((1 - 0.2) ** 2 + (0 - 0.8) ** 2) / (2 * 0.5**2))  # exp(-2.56)
     phi1 = math.exp(0.0)  # x sits on the second centre
-    out = RBF().ncs_forward(learner=Learner, genes=genes, hidden=np.array([2]), inputs=x)
+    out = make(RBF, bias=True).ncs_forward(learner=None, genes=genes, hidden=np.array([2]), inputs=x)
     assert out.shape == (1, 1, 3)
     expected = [0.5 * phi0 - 1.0 * phi1 + 0.1, -0.3 * phi0 + 0.2 * phi1, phi0 + phi1 - 2.0]
     assert out[0, 0].tolist() == pytest.approx(expected, rel=1e-12)
     # one connected node: the second contributes nothing
-    out1 = RBF().ncs_forward(learner=Learner, genes=genes, hidden=np.array([1]), inputs=x)
+    out1 = make(RBF, bias=True).ncs_forward(learner=None, genes=genes, hidden=np.array([1]), inputs=x)
     assert out1[0, 0].tolist() == pytest.approx([0.5 * phi0 + 0.1, -0.3 * phi0, phi0 - 2.0], rel=1e-12)
 
 
@@ -119,45 +115,39 @@ def test_rbf_spreads_stay_positive_and_run_learns_something():
     )
     _, learner, _ = execute(loaded, 0)
     spreads = learner.pop.genes["spreads"]
-    assert spreads.min() >= learner.params.rbf_spread_min
+    assert spreads.min() >= learner.pm.get_plugin("rbf").params.spread_min == 0.01
     assert learner.pop.layout.specs["centres"].shape == (4, 16)
 
 
 # ------------------------------------------------------------------ matching
 def test_any_positive_matching_on_known_activations():
     outputs = np.array([[-1.0, -0.5, -0.1], [0.2, -1.0, 0.5], [0.0, 0.0, 0.0], [-3.0, 0.01, -2.0]])
-    assert AnyPositiveMatch().ncs_match(learner=matcher(0.0), outputs=outputs).tolist() == [-1, 2, -1, 1]
+    assert make(AnyPositiveMatch).ncs_match(learner=None, outputs=outputs).tolist() == [-1, 2, -1, 1]
     # with a threshold of 0.1 the 0.01 output no longer counts; 0.5 still does
-    assert AnyPositiveMatch().ncs_match(learner=matcher(0.1), outputs=outputs).tolist() == [-1, 2, -1, -1]
-    assert AnyPositiveMatch().ncs_n_outputs(params=None, n_actions=3) == 3
+    assert make(AnyPositiveMatch, threshold=0.1).ncs_match(learner=None, outputs=outputs).tolist() == [-1, 2, -1, -1]
+    assert make(AnyPositiveMatch).ncs_n_outputs(params=None, n_actions=3) == 3
 
 
 def test_extra_node_matching_on_known_activations():
     outputs = np.array([[0.1, 0.7, 0.2, 0.9], [0.9, 0.1, 0.2, 0.3], [0.2, 0.2, 0.8, 0.1], [0.05, 0.0, 0.01, 0.02]])
-    assert ExtraNodeMatch().ncs_match(learner=matcher(0.0), outputs=outputs).tolist() == [-1, 0, 2, 0]
+    assert make(ExtraNodeMatch).ncs_match(learner=None, outputs=outputs).tolist() == [-1, 0, 2, 0]
     # a winning action output of 0.05 is below a 0.1 threshold: no match, though the extra node is lower
-    assert ExtraNodeMatch().ncs_match(learner=matcher(0.1), outputs=outputs).tolist() == [-1, 0, 2, -1]
-    assert ExtraNodeMatch().ncs_n_outputs(params=None, n_actions=3) == 4
+    assert make(ExtraNodeMatch, threshold=0.1).ncs_match(learner=None, outputs=outputs).tolist() == [-1, 0, 2, -1]
+    assert make(ExtraNodeMatch).ncs_n_outputs(params=None, n_actions=3) == 4
 
 
 def test_rbf_rules_silent_far_from_their_centres_do_not_match():
     """No bias and a threshold: a rule matches only near its Gaussians, so the spread sets its specificity."""
-
-    class Learner:
-        class params:
-            bias = False
-            match_threshold = 0.1
-
     genes = {
         "centres": np.array([[[1.0, 1.0]]]),  # one rule, one node centred on (1, 1)
         "spreads": np.array([[0.5]]),
         "w_out": np.array([[[0.8, 0.0], [0.2, 0.0], [0.1, 0.0]]]),  # action 0 wins; extra node last
     }
     x = np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
-    out = RBF().ncs_forward(learner=Learner, genes=genes, hidden=np.array([1]), inputs=x)
+    out = make(RBF, bias=False).ncs_forward(learner=None, genes=genes, hidden=np.array([1]), inputs=x)
     # phi = 1, exp(-1 / 0.5) = 0.135, exp(-2 / 0.5) = 0.018: action outputs 0.8, 0.108, 0.0147
     assert out[:, 0, 0].tolist() == pytest.approx([0.8, 0.8 * math.exp(-2.0), 0.8 * math.exp(-4.0)], rel=1e-12)
-    assert ExtraNodeMatch().ncs_match(learner=Learner, outputs=out[:, 0, :]).tolist() == [0, 0, -1]
+    assert make(ExtraNodeMatch, threshold=0.1).ncs_match(learner=None, outputs=out[:, 0, :]).tolist() == [0, 0, -1]
 
 
 def test_rbf_with_any_positive_runs():
@@ -171,7 +161,7 @@ def test_rbf_with_any_positive_runs():
 
 def test_rate_seeded_at_one_value():
     loaded = make_loaded(learner={"population": 50, "psi_init": 0.01, "omega_init": [0.4, 0.6]})
-    from ncs_des.runner import build_run
+    from ncs_des.runs.build import build_run
 
     _, _, learner = build_run(loaded, 0)
     assert np.all(learner.pop.psi == 0.01)
@@ -181,14 +171,15 @@ def test_rate_seeded_at_one_value():
 def test_fresh_rbf_rules_are_specific_and_fresh_mlp_rules_general(build):
     """Fig. 6's premise: seeded RBF rules (no bias, threshold 0.1) match few of
     Woods1's inputs, seeded MLP rules most of them (8 in 9 by symmetry)."""
-    rbf = {"bias": False, "match_threshold": 0.1, "plugins": {"representation": "rbf"}}
+    rbf = {"plugins": {"representation": "rbf"}}
 
-    def match_share(learner_cfg):
-        world, _, learner = build(learner={"population": 500, **learner_cfg})
+    def match_share(learner_cfg, spread_init=(0.0, 1.0)):
+        params = {"rbf": {"bias": False, "spread_init": list(spread_init)}, "extra_node": {"threshold": 0.1}}
+        world, _, learner = build(learner={"population": 500, **learner_cfg}, params=params if learner_cfg else None)
         inputs = np.array([world.sensor(cell) for cell in world.blank_cells], dtype=np.float64)
         return float((learner.advocacy(None, inputs) >= 0).mean())
 
     assert match_share({}) > 0.8
     assert match_share(rbf) < 0.2
     # the spreads set the specificity: wider seeding spreads, more general rules
-    assert match_share({**rbf, "rbf_spread_init": [0.5, 2.0]}) > 2 * match_share(rbf)
+    assert match_share(rbf, (0.5, 2.0)) > 2 * match_share(rbf)

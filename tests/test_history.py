@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from ncs_des import analysis as an
+from ncs_des.config.loading import load
 from ncs_des.plugins.hookspecs import hookimpl
-from ncs_des.runner import execute
-from ncs_des.scenario import load
+from ncs_des.runs.build import execute
+
 from helpers import cli, substitute
 
 REPO = Path(__file__).resolve().parents[1]
@@ -64,7 +65,7 @@ def hist(tmp_path_factory):
     procs = {}
     for name, extra in variants.items():
         procs[name] = subprocess.Popen(
-            [sys.executable, "-m", "ncs_des.cli", "run", "scen.toml", "-o", f"{name}.h5", "--no-progress",
+            [sys.executable, "-m", "ncs_des", "run", "scen.toml", "-o", f"{name}.h5", "--no-progress",
              *OVERRIDES, *extra],
             cwd=d, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )
@@ -106,8 +107,12 @@ def assert_same_datasets(a, b):
 def test_root_layout(hist):
     with h5py.File(hist["a"], "r") as f:
         assert f.attrs["format"] == "ncs-des-history"
-        assert int(f.attrs["format_version"]) == 1
+        assert int(f.attrs["format_version"]) == 2
         assert int(f.attrs["runs_planned"]) == RUNS
+        assert f.attrs["world_kind"] == "grid" and f.attrs["tick_seconds"] == 1.0 and not f.attrs["actions_last"]
+        assert f.attrs["optimal_steps"] == 1.6875
+        plugins = json.loads(f.attrs["plugins"])
+        assert plugins["stages"]["reinforce"]["plugin"] == "zcs_bucket_brigade" and plugins["observers"] == []
         assert isinstance(f["scenario"], h5py.Dataset)
         text = f["scenario"][()]
         text = text.decode("utf-8") if isinstance(text, bytes) else text
@@ -289,7 +294,7 @@ def test_change_recorded_in_history(tmp_path):
 # itself after some datasets of an append were written, before the flush.
 PARK_AFTER_FLUSH = """
 import sys, time
-import ncs_des.history as h
+import ncs_des.history.writer as h
 orig = h.RunRecorder.flush
 state = {"n": 0}
 def flush(self):
@@ -305,7 +310,7 @@ sys.exit(main(sys.argv[2:]))
 
 KILL_MID_APPEND = """
 import os, signal, sys
-import ncs_des.history as h
+import ncs_des.history.writer as h
 flush_no, after = int(sys.argv[1]), int(sys.argv[2])
 orig = h._append
 state = {"flush": 0, "calls": 0}

@@ -13,23 +13,17 @@ import numpy as np
 import pytest
 
 from ncs_des.kernel.events import Outcome, StepContext
-from ncs_des.plugins.ga import ZCSGeneticAlgorithm, reproduce
-from ncs_des.plugins.matching import ExtraNodeMatch
-from ncs_des.plugins.mlp import MLP
-from ncs_des.plugins.mutation import SelfAdaptiveMutation
-from ncs_des.plugins.selection import (
+from ncs_des.plugins.builtin.ga import ZCSGeneticAlgorithm, reproduce
+from ncs_des.plugins.builtin.matching import ExtraNodeMatch
+from ncs_des.plugins.builtin.mlp import MLP
+from ncs_des.plugins.builtin.selection import (
     FitnessRouletteParents,
     InverseFitnessDeletion,
     RouletteActionSelection,
     roulette,
 )
 
-from types import SimpleNamespace
-
-from helpers import matcher
-
-#: the only part of a learner the MLP forward pass reads
-BIASED = SimpleNamespace(params=SimpleNamespace(bias=True))
+from helpers import make
 
 
 def sig(z: float) -> float:
@@ -102,7 +96,7 @@ def _tiny_genes():
 
 
 def test_mlp_forward_hand_computed_one_hidden_node():
-    out = MLP().ncs_forward(learner=BIASED, genes=_tiny_genes(), hidden=np.array([1]), inputs=np.array([[1.0, 0.5]]))
+    out = make(MLP).ncs_forward(learner=None, genes=_tiny_genes(), hidden=np.array([1]), inputs=np.array([[1.0, 0.5]]))
     assert out.shape == (1, 1, 3)  # (inputs, rules, outputs)
     h0 = sig(0.25)
     expected = [sig(1.0 * h0 - 0.5), sig(-2.0 * h0 + 0.0), sig(0.5 * h0 + 0.1)]
@@ -110,7 +104,7 @@ def test_mlp_forward_hand_computed_one_hidden_node():
 
 
 def test_mlp_forward_hand_computed_two_hidden_nodes():
-    out = MLP().ncs_forward(learner=BIASED, genes=_tiny_genes(), hidden=np.array([2]), inputs=np.array([[1.0, 0.5]]))
+    out = make(MLP).ncs_forward(learner=None, genes=_tiny_genes(), hidden=np.array([2]), inputs=np.array([[1.0, 0.5]]))
     h0, h1 = sig(0.25), sig(2.25)
     expected = [sig(h0 + 0.7 * h1 - 0.5), sig(-2.0 * h0 + 0.3 * h1), sig(0.5 * h0 - 0.9 * h1 + 0.1)]
     np.testing.assert_allclose(out[0, 0], expected, rtol=1e-14)
@@ -119,13 +113,13 @@ def test_mlp_forward_hand_computed_two_hidden_nodes():
 def test_mlp_disconnected_node_contributes_nothing():
     genes = _tiny_genes()
     x = np.array([[1.0, 0.5], [-0.3, 0.8]])
-    before = MLP().ncs_forward(learner=BIASED, genes=genes, hidden=np.array([1]), inputs=x)
+    before = make(MLP).ncs_forward(learner=None, genes=genes, hidden=np.array([1]), inputs=x)
     genes["w_hidden"][0, 1] = [-7.0, 3.0, 11.0]
     genes["w_out"][0, :, 1] = [5.0, -5.0, 9.0]
-    after = MLP().ncs_forward(learner=BIASED, genes=genes, hidden=np.array([1]), inputs=x)
+    after = make(MLP).ncs_forward(learner=None, genes=genes, hidden=np.array([1]), inputs=x)
     assert np.array_equal(before, after)
     # ...while with the node connected the same edit does change the outputs
-    connected = MLP().ncs_forward(learner=BIASED, genes=genes, hidden=np.array([2]), inputs=x)
+    connected = make(MLP).ncs_forward(learner=None, genes=genes, hidden=np.array([2]), inputs=x)
     assert not np.allclose(connected, after)
 
 
@@ -135,7 +129,7 @@ def test_mlp_axis_order_many_rules_many_inputs():
     genes = {"w_hidden": rng.uniform(-1, 1, (k, H, n_in + 1)), "w_out": rng.uniform(-1, 1, (k, n_out, H + 1))}
     hidden = np.array([2, 1, 2])
     inputs = rng.integers(0, 2, (6, n_in)).astype(float)
-    out = MLP().ncs_forward(learner=BIASED, genes=genes, hidden=hidden, inputs=inputs)
+    out = make(MLP).ncs_forward(learner=None, genes=genes, hidden=hidden, inputs=inputs)
     assert out.shape == (6, k, n_out)
     for u in range(6):
         for r in range(k):
@@ -149,30 +143,30 @@ def test_mlp_axis_order_many_rules_many_inputs():
 def test_learner_hidden_nodes_beyond_count_do_not_change_advocacy(build):
     world, _, learner = build(learner={"population": 20, "hidden": 2, "hidden_max": 4})
     xs = np.array(woods1_inputs(world))
-    out0 = learner._forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
+    out0 = learner.pm.hook.ncs_forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
     layout = learner.pop.layout
     rng = np.random.default_rng(11)
     for j in (2, 3):
         cols = layout.node_columns(j)
         assert len(cols) == 17 + 9  # input weights + bias of node j, and its weight into each output
         learner.pop.genome[:, cols] = rng.uniform(-5, 5, (20, len(cols)))
-    out1 = learner._forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
+    out1 = learner.pm.hook.ncs_forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
     assert np.array_equal(out0, out1)
     learner.pop.genome[:, layout.node_columns(1)] += 0.5  # a connected node does matter
-    out2 = learner._forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
+    out2 = learner.pm.hook.ncs_forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
     assert not np.allclose(out1, out2)
 
 
 def test_mlp_without_bias_ignores_bias_genes(build):
-    world, _, learner = build(learner={"population": 5, "bias": False})
+    world, _, learner = build(learner={"population": 5}, params={"mlp": {"bias": False}})
     xs = np.array(woods1_inputs(world))
     g = learner.pop.genes
     g["w_hidden"][:, :, -1] = 0.9
     g["w_out"][:, :, -1] = 0.9
-    a = learner._forward(learner=learner, genes=g, hidden=learner.pop.hidden, inputs=xs)
+    a = learner.pm.hook.ncs_forward(learner=learner, genes=g, hidden=learner.pop.hidden, inputs=xs)
     g["w_hidden"][:, :, -1] = -0.4
     g["w_out"][:, :, -1] = -0.4
-    b = learner._forward(learner=learner, genes=g, hidden=learner.pop.hidden, inputs=xs)
+    b = learner.pm.hook.ncs_forward(learner=learner, genes=g, hidden=learner.pop.hidden, inputs=xs)
     assert np.array_equal(a, b)
 
 
@@ -185,9 +179,9 @@ def test_extra_node_matching():
             [[0.2, 0.1, 0.8, 0.8], [0.3, 0.3, 0.3, 0.3]],  # tie with extra -> match (2); all tie -> 0
         ]
     )
-    acts = ExtraNodeMatch().ncs_match(learner=matcher(0.0), outputs=outputs)
+    acts = make(ExtraNodeMatch).ncs_match(learner=None, outputs=outputs)
     assert acts.tolist() == [[1, -1], [2, 0], [2, 0]]
-    assert ExtraNodeMatch().ncs_n_outputs(params=None, n_actions=8) == 9
+    assert make(ExtraNodeMatch).ncs_n_outputs(params=None, n_actions=8) == 9
 
 
 def test_advocacy_combines_forward_and_match(build):
@@ -220,43 +214,43 @@ def test_zcs_no_reward(build):
     learner, ctx = _zcs_setup(build)
     assert ctx.action_set.tolist() == [0, 1, 3]
     ctx.outcome = Outcome(0.0, False)
-    learner._reinforce(learner=learner, ctx=ctx)
+    carried = learner.pm.hook.ncs_reinforce(learner=learner, ctx=ctx)
     # bucket = 0.9 * (10 + 20 + 40) = 63; [A] keeps 10 %; [A]-1 shares 0.3 * 63 = 18.9 -> 9.45 each
     expected = [1.0, 2.0, 27.0, 4.0 + 9.45, 45.0, 60.0, 70.0 + 9.45, 80.0, 90.0, 100.0]
     np.testing.assert_allclose(learner.pop.fitness, expected, rtol=1e-12)
-    assert learner.prev_action_set.tolist() == [0, 1, 3]
+    assert carried.tolist() == [0, 1, 3]  # the next [A]-1
 
 
 def test_zcs_reward_and_done(build):
     learner, ctx = _zcs_setup(build)
     ctx.outcome = Outcome(1000.0, True)
-    learner._reinforce(learner=learner, ctx=ctx)
+    carried = learner.pm.hook.ncs_reinforce(learner=learner, ctx=ctx)
     # as above, plus 0.9 * 1000 / 3 = 300 to each member of [A]
     expected = [301.0, 302.0, 27.0, 313.45, 45.0, 60.0, 79.45, 80.0, 90.0, 100.0]
     np.testing.assert_allclose(learner.pop.fitness, expected, rtol=1e-12)
-    assert len(learner.prev_action_set) == 0
+    assert len(carried) == 0
 
 
 def test_zcs_reward_without_done_keeps_action_set(build):
     learner, ctx = _zcs_setup(build)
     learner.prev_action_set = np.array([], dtype=np.int64)
     ctx.outcome = Outcome(100.0, False)
-    learner._reinforce(learner=learner, ctx=ctx)
+    carried = learner.pm.hook.ncs_reinforce(learner=learner, ctx=ctx)
     # no [A]-1: the bucket is lost; reward 0.9 * 100 / 3 = 30 each
     expected = [31.0, 32.0, 27.0, 34.0, 45.0, 60.0, 70.0, 80.0, 90.0, 100.0]
     np.testing.assert_allclose(learner.pop.fitness, expected, rtol=1e-12)
-    assert learner.prev_action_set.tolist() == [0, 1, 3]
+    assert carried.tolist() == [0, 1, 3]
 
 
 def test_zcs_two_steps_through_learn(build):
     """Two consecutive steps via Learner.learn (GA off): the second pays the first's [A]."""
     learner, ctx = _zcs_setup(build)
     learner.prev_action_set = np.array([], dtype=np.int64)
-    learner.ga_enabled = False
+    ctx.explore = False  # exploit phase: no GA
     learner.learn(ctx, Outcome(0.0, False))
     # step 1: [A] = 0, 1, 3 keep 1, 2, 4; rows 2, 4 taxed to 27, 45
     np.testing.assert_allclose(learner.pop.fitness[:5], [1.0, 2.0, 27.0, 4.0, 45.0], rtol=1e-12)
-    ctx2 = ctx_of([5, 6, 7], [0, 0, 2], action=0)
+    ctx2 = ctx_of([5, 6, 7], [0, 0, 2], action=0, explore=False)
     learner.learn(ctx2, Outcome(1000.0, True))
     # step 2: bucket = 0.9 * (60 + 70) = 117; 0.3 * 117 / 3 = 11.7 to rows 0, 1, 3;
     # rows 5, 6 keep 6, 7 and get 0.9 * 1000 / 2 = 450; row 7 taxed to 72
@@ -284,7 +278,7 @@ def test_cover_empty_match_set(build, monkeypatch):
     assert len(ctx.match) == 0
     fix_deletions(monkeypatch, learner, [6])
     next_id = learner.pop.next_id
-    rows = learner._cover(learner=learner, ctx=ctx)
+    rows = learner.pm.hook.ncs_cover(learner=learner, ctx=ctx)
     assert list(rows) == [6]
     assert learner.pop.fitness[6] == 22.0
     assert learner.advocacy(np.array([6]), x[None])[0, 0] >= 0
@@ -315,7 +309,7 @@ def test_cover_weak_match_set(build, monkeypatch):
     x = world.sensor((4, 2))
     ctx = ctx_of([0, 1], [2, 2], x=x)
     fix_deletions(monkeypatch, learner, [9])
-    rows = learner._cover(learner=learner, ctx=ctx)
+    rows = learner.pm.hook.ncs_cover(learner=learner, ctx=ctx)
     assert list(rows) == [9]
     assert learner.pop.fitness[9] == 4.0
     assert learner.pop.fitness[:2].tolist() == [1.0, 0.5]
@@ -334,7 +328,7 @@ def test_cover_strong_match_set_does_nothing(build, fitness):
     learner.pop.fitness[:] = fitness
     genome, ids = learner.pop.genome.copy(), learner.pop.ids.copy()
     ctx = ctx_of([0, 1], [2, 2], x=world.sensor((4, 2)))
-    rows = learner._cover(learner=learner, ctx=ctx)
+    rows = learner.pm.hook.ncs_cover(learner=learner, ctx=ctx)
     assert rows is None or len(rows) == 0
     assert np.array_equal(learner.pop.genome, genome)
     assert np.array_equal(learner.pop.ids, ids)
@@ -400,7 +394,7 @@ def test_ga_second_offspring_can_replace_the_first(build, monkeypatch):
 def test_ga_rate_and_trial_end(build):
     _, _, learner = build(learner={"population": 10, "ga_rate": 0.0})
     ids = learner.pop.ids.copy()
-    ga = ZCSGeneticAlgorithm()
+    ga = make(ZCSGeneticAlgorithm)
     ctx = ctx_of([], [])
     assert all(ga.ncs_discover(learner=learner, ctx=ctx) == 0 for _ in range(50))
     assert np.array_equal(learner.pop.ids, ids)
@@ -431,7 +425,7 @@ def test_deletion_roulette_on_inverse_fitness(build):
     learner.pop.fitness[:] = f
     learner.rng = np.random.default_rng(12345)
     n = 20000
-    rows = InverseFitnessDeletion().ncs_select_deletion(learner=learner, n=n, incoming=None)
+    rows = make(InverseFitnessDeletion).ncs_select_deletion(learner=learner, n=n, incoming=None)
     assert len(rows) == n
     assert_drawn_in_proportion(rows, 1.0 / f)  # 1/2.205 = 0.4535 for the weakest rule
 
@@ -451,7 +445,7 @@ def test_parent_roulette_on_fitness(build):
     learner.pop.fitness[:] = f
     learner.rng = np.random.default_rng(99)
     n = 20000
-    rows = FitnessRouletteParents().ncs_select_parents(learner=learner, n=n)
+    rows = make(FitnessRouletteParents).ncs_select_parents(learner=learner, n=n)
     assert (np.bincount(rows, minlength=10)[[0, 5, 7, 8, 9]] == 0).all()
     assert_drawn_in_proportion(rows, f)
 
@@ -473,7 +467,7 @@ def test_self_adaptive_mutation_replicates_the_draws(build):
     batch.mu[:] = [0.2, 0.05, 0.9]
     g0 = batch.genome.copy()
     learner.rng = np.random.default_rng(2024)
-    SelfAdaptiveMutation().ncs_mutate(learner=learner, batch=batch)
+    learner.mutate(batch)
 
     ref = np.random.default_rng(2024)
     z = ref.standard_normal(3)
@@ -496,19 +490,19 @@ def test_mutation_rate_is_log_normal(build):
     batch = learner.pop.take(np.zeros(4000, dtype=np.int64))
     batch.mu[:] = 1e-4  # far below rate_max: the cap never applies
     learner.rng = np.random.default_rng(5)
-    SelfAdaptiveMutation().ncs_mutate(learner=learner, batch=batch)
+    learner.mutate(batch)
     z = np.log(batch.mu / 1e-4)
     assert abs(z.mean()) < 0.07
     assert abs(z.std() - 1.0) < 0.05
 
 
 def test_mutation_rate_capped_at_rate_max(build):
-    _, _, learner = build(learner={"population": 2, "rate_max": 0.3})
+    _, _, learner = build(learner={"population": 2}, params={"self_adaptive": {"rate_max": 0.3}})
     batch = learner.pop.take(np.zeros(500, dtype=np.int64))
     batch.mu[:] = 0.25
     learner.rng = np.random.default_rng(8)
     z = np.random.default_rng(8).standard_normal(500)
-    SelfAdaptiveMutation().ncs_mutate(learner=learner, batch=batch)
+    learner.mutate(batch)
     assert batch.mu.max() == 0.3
     expected = [min(0.25 * math.exp(v), 0.3) for v in z]
     np.testing.assert_allclose(batch.mu, expected, rtol=1e-14)
@@ -521,7 +515,7 @@ def test_mutation_rate_zero_changes_nothing(build):
     batch.mu[:] = 0.0
     g0 = batch.genome.copy()
     for _ in range(20):
-        SelfAdaptiveMutation().ncs_mutate(learner=learner, batch=batch)
+        learner.mutate(batch)
     assert np.array_equal(batch.genome, g0)
     assert batch.mu.tolist() == [0.0] * 4
 
@@ -531,7 +525,7 @@ def test_mutation_rate_one_changes_every_connected_gene_only(build):
     batch = learner.pop.take([0, 1, 2, 3])
     batch.genome[:] = 0.0
     batch.mu[:] = 1e9  # mu' = min(mu * exp(N), rate_max = 1) = 1 for any realistic draw
-    SelfAdaptiveMutation().ncs_mutate(learner=learner, batch=batch)
+    learner.mutate(batch)
     assert batch.mu.tolist() == [1.0] * 4
     alive = _connected_mask(1)
     assert np.all(batch.genome[:, alive] != 0.0)
@@ -541,11 +535,14 @@ def test_mutation_rate_one_changes_every_connected_gene_only(build):
 
 
 def test_mutation_unbounded_weights(build):
-    _, _, learner = build(learner={"population": 4, "weight_bounds": [float("-inf"), float("inf")], "mutation_step": 3.0})
+    _, _, learner = build(
+        learner={"population": 4},
+        params={"mlp": {"weight_bounds": [float("-inf"), float("inf")]}, "self_adaptive": {"step": 3.0}},
+    )
     batch = learner.pop.take([0, 1, 2, 3])
     batch.genome[:] = 0.0
     batch.mu[:] = 1e9
-    SelfAdaptiveMutation().ncs_mutate(learner=learner, batch=batch)
+    learner.mutate(batch)
     g = batch.genome
     assert np.all(g != 0.0)
     assert np.abs(g).max() > 3.0
@@ -574,7 +571,7 @@ def test_match_cache_is_exact_after_many_insertions(build, capacity):
         if i % 25 == 0:  # a covering insertion too
             x = xs[int(rng.integers(len(xs)))]
             ctx = ctx_of([], [], x=x)
-            learner._cover(learner=learner, ctx=ctx)
+            learner.pm.hook.ncs_cover(learner=learner, ctx=ctx)
     for x in xs:
         check(x)
 
@@ -624,7 +621,7 @@ def test_exploit_picks_largest_summed_fitness(build):
     learner.pop.fitness[:] = [10.0, 15.0, 10.0, 1.0, 5.0, 0, 0, 0, 0, 0]
     # action 2: 10 + 10 = 20; action 5: 15 + 1 = 16 (holds the single fittest rule); action 7: 5
     ctx = ctx_of([0, 1, 2, 3, 4], [2, 5, 2, 5, 7], explore=False)
-    sel = RouletteActionSelection()
+    sel = make(RouletteActionSelection)
     assert all(sel.ncs_select_action(learner=learner, ctx=ctx) == 2 for _ in range(20))
     learner.pop.fitness[3] = 6.0  # action 5 now 21
     assert sel.ncs_select_action(learner=learner, ctx=ctx) == 5
@@ -635,7 +632,7 @@ def test_explore_only_advocated_actions_in_proportion(build):
     learner.pop.fitness[:] = [10.0, 15.0, 10.0, 1.0, 5.0, 99.0, 99.0, 99.0, 99.0, 99.0]
     ctx = ctx_of([0, 1, 2, 3, 4], [2, 5, 2, 5, 7], explore=True)
     learner.rng = np.random.default_rng(21)
-    sel = RouletteActionSelection()
+    sel = make(RouletteActionSelection)
     n = 12000
     picks = np.array([sel.ncs_select_action(learner=learner, ctx=ctx) for _ in range(n)])
     assert set(picks.tolist()) == {2, 5, 7}
@@ -645,7 +642,7 @@ def test_explore_only_advocated_actions_in_proportion(build):
 
 def test_explore_with_last_action_unadvocated_and_zero_fitness_advocates(build):
     _, _, learner = build(learner={"population": 4})
-    sel = RouletteActionSelection()
+    sel = make(RouletteActionSelection)
     learner.pop.fitness[:] = [3.0, 1.0, 0.0, 0.0]
     ctx = ctx_of([0, 1], [0, 1])  # actions 2..7 have no advocate
     picks = {sel.ncs_select_action(learner=learner, ctx=ctx) for _ in range(2000)}
@@ -672,7 +669,7 @@ def test_sequential_deletion_sees_earlier_newcomers(build):
     _, _, learner = build(learner={"population": 10})
     learner.pop.fitness[:] = 1.0
     learner.pop.fitness[3] = 1e-12  # the all-but-certain first victim
-    deletion = InverseFitnessDeletion()
+    deletion = make(InverseFitnessDeletion)
     for seed in range(20):
         learner.rng = np.random.default_rng(seed)
         strong = learner.pop.take([0, 1])

@@ -11,13 +11,15 @@ import pytest
 import simpy
 
 from ncs_des import analysis
-from ncs_des.kernel.continuous import run_action
-from ncs_des.kernel.events import BUMP, DROPPED, GOAL, STEP_LIMIT, TIMEOUT, StepContext
+from ncs_des.config.loading import load
+from ncs_des.kernel.events import Cause, StepContext
+from ncs_des.kernel.trial import TrialStats, perform_lasting
 from ncs_des.plugins.hookspecs import hookimpl
-from ncs_des.runner import execute, run_scenario
-from ncs_des.scenario import ArenaConfig, load
-from ncs_des.worlds.arena import FORWARD
-from ncs_des.worlds.phototaxis import PhototaxisWorld
+from ncs_des.runs.build import execute
+from ncs_des.runs.runner import run_scenario
+from ncs_des.worlds.arena import FORWARD, ArenaConfig, PhototaxisWorld
+
+BUMP, DROPPED, GOAL, STEP_LIMIT, TIMEOUT = Cause.BUMP, Cause.DROPPED, Cause.GOAL, Cause.STEP_LIMIT, Cause.TIMEOUT
 
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -30,7 +32,9 @@ def world(**cfg) -> PhototaxisWorld:
 
 
 class Decider:
-    """A learner stand-in for ``run_action``: continues while ``keep`` says so."""
+    """A learner stand-in for ``perform_lasting``: continues while ``keep`` says so."""
+
+    covers = ga_events = 0
 
     def __init__(self, keep=True):
         self.keep = keep
@@ -46,10 +50,10 @@ def run_one(w, action, learner):
     env = simpy.Environment()
     ctx = StepContext(w.observe())
     ctx.action = action
-    counts = {"samples": 0}
-    proc = env.process(run_action(env, w, learner, ctx, 0, counts))
+    stats = TrialStats(0, True, 0, learner)
+    proc = env.process(perform_lasting(env, w, learner, ctx, stats))
     env.run()
-    return proc.value, env, counts
+    return proc.value, env, {"samples": stats.causes[Cause.SENSOR_SAMPLE]}
 
 
 def test_bump_interrupts_the_action_and_the_robot_reverses():
@@ -149,9 +153,9 @@ def test_arena_change_kinds_apply():
 
 
 def make_change(kind, **fields):
-    from ncs_des.scenario import Scenario
+    from ncs_des.config.scenario import validate_scenario
 
-    s = Scenario.model_validate(
+    s = validate_scenario(
         {"world": {"kind": "arena"}, "run": {"trials": 5, "exploit_trials": 0}, "changes": [{"kind": kind, "at_trial": 1, **fields}]}
     )
     return s.changes[0]

@@ -1,4 +1,10 @@
-"""Plugins: discovery through entry points, resolve(), the stage fast path, observers."""
+"""Plugins: discovery and its checks, selection, parameters, observers, the fast stage path.
+
+Packages here are distributions on ``sys.path`` made by :func:`install` (a
+module and its ``.dist-info``), which ``importlib.metadata`` finds as it
+finds any installed package; tests/test_third_party.py installs a real
+package with pip and drives it through the command line.
+"""
 
 from __future__ import annotations
 
@@ -9,12 +15,18 @@ import numpy as np
 import pluggy
 import pytest
 
+import ncs_des
+from ncs_des import analysis
+from ncs_des.config.loading import scenario_from_dict
 from ncs_des.errors import ScenarioError
+from ncs_des.kernel.events import StepContext
 from ncs_des.plugins import hookimpl
-from ncs_des.plugins.builtin import DEFAULTS
-from ncs_des.plugins.manager import available_plugins, build_manager, resolve, stage_caller, stages_of
-from ncs_des.plugins.selection import RouletteActionSelection
-from ncs_des.runner import build_run, execute
+from ncs_des.plugins.builtin.selection import RouletteActionSelection
+from ncs_des.plugins.manager import build_manager, stage_caller
+from ncs_des.plugins.registry import ChoiceError, Registry, choose_stages, discover, inspect_plugin
+from ncs_des.plugins.stages import DEFAULTS, STAGES
+from ncs_des.runs.build import build_run, execute
+from ncs_des.runs.runner import run_scenario
 
 from conftest import make_loaded
 
@@ -33,23 +45,41 @@ PLUGIN_SRC = textwrap.dedent(
 )
 
 
-def install(tmp_path, monkeypatch, module, source, dist, entry_points):
-    """A module plus a fake installed distribution ``dist``-0.1 declaring ``entry_points``."""
-    (tmp_path / f"{module}.py").write_text(source, encoding="utf-8")
-    info = tmp_path / f"{dist}-0.1.dist-info"
+def install(tmp_path, monkeypatch, module, source, dist, entry_points, group="ncs_des.plugins"):
+    """A module plus an installed distribution ``dist`` 0.1 declaring ``entry_points``."""
+    root = tmp_path / dist
+    root.mkdir()
+    (root / f"{module}.py").write_text(source, encoding="utf-8")
+    info = root / f"{dist}-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist.replace('_', '-')}\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[ncs_des.plugins]\n" + entry_points)
+    (info / "entry_points.txt").write_text(f"[{group}]\n" + entry_points)
     sys.modules.pop(module, None)
-    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.syspath_prepend(str(root))
 
 
 @pytest.fixture
 def always_north(tmp_path, monkeypatch):
-    install(tmp_path, monkeypatch, "my_ncs_plugin", PLUGIN_SRC, "my_ncs_plugin",
-            "always_north = my_ncs_plugin:AlwaysNorth\n")
+    install(tmp_path, monkeypatch, "my_ncs_plugin", PLUGIN_SRC, "my_ncs_plugin", "always_north = my_ncs_plugin:AlwaysNorth\n")
     yield
     sys.modules.pop("my_ncs_plugin", None)
+
+
+def scenario(learner=None, record=None, params=None):
+    """A Woods1 scenario dict with small defaults."""
+    return {
+        "world": {"kind": "grid", "map": "woods1"},
+        "learner": {"population": 20, **(learner or {})},
+        "run": {"trials": 3, "exploit_trials": 0, "runs": 1, "max_steps_per_trial": 30},
+        "record": dict(record or {}),
+        "params": dict(params or {}),
+    }
+
+
+def refused(data) -> str:
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(data, "s.toml")
+    return str(info.value)
 
 
 class StepLog:
@@ -91,14 +121,22 @@ class StepLog:
         self.events.append(("run_end", run_index))
 
 
-# ============================================================ entry points
-def test_entry_point_plugin_is_listed(always_north):
-    found = available_plugins()
-    assert "always_north" in found
-    plugin = found["always_north"]
-    assert type(plugin).__name__ == "AlwaysNorth"  # the class was instantiated
-    assert stages_of(plugin) == ["select_action"]
-    assert "always_north" not in available_plugins(entry_points=False)
+# ================================================================= discovery
+def test_entry_point_plugin_is_discovered_with_its_distribution(always_north):
+    spec = discover().find("always_north")
+    assert (spec.dist, spec.version) == ("my-ncs-plugin", "0.1")
+    assert spec.obj.__name__ == "AlwaysNorth"  # the class: each run makes its own instance
+    assert spec.stages == ("select_action",) and spec.problem is None
+    assert spec.hooks == {"ncs_select_action"}
+    with pytest.raises(LookupError):
+        discover(entry_points=False).find("always_north")
+
+
+def test_every_builtin_passes_its_own_checks():
+    specs = discover(entry_points=False).specs
+    assert all(s.problem is None for s in specs), [(s.name, s.problem) for s in specs if s.problem]
+    for stage in STAGES:  # each stage's default is a built-in that serves it
+        assert stage.name in discover(entry_points=False).find(stage.default).stages
 
 
 def test_entry_point_plugin_replaces_a_stage(always_north):
@@ -119,6 +157,36 @@ def test_entry_point_plugin_replaces_a_stage(always_north):
     assert env.now == 45
 
 
+class CountingRoulette(RouletteActionSelection):
+    """Roulette that counts its calls on the instance: per-run state."""
+
+    name = "counting_roulette"
+    made = []
+
+    def __init__(self, params=None):
+        super().__init__(params)
+        self.calls = 0
+        CountingRoulette.made.append(self)
+
+    @hookimpl
+    def ncs_select_action(self, learner, ctx):
+        self.calls += 1
+        return super().ncs_select_action(learner, ctx)
+
+
+def test_each_run_gets_its_own_plugin_instances(tmp_path, monkeypatch):
+    source = "from test_plugins import CountingRoulette\n"
+    install(tmp_path, monkeypatch, "counting_mod", source, "counting_pkg", "counting_roulette = counting_mod:CountingRoulette\n")
+    CountingRoulette.made.clear()
+    loaded = make_loaded(learner={"plugins": {"select_action": "counting_roulette"}}, run={"trials": 2})
+    _, first, _ = execute(loaded, 0)
+    _, second, _ = execute(loaded, 0)
+    a, b = CountingRoulette.made
+    assert a is first.pm.get_plugin("counting_roulette") and b is second.pm.get_plugin("counting_roulette")
+    assert a.calls == first.step_count and b.calls == second.step_count  # neither saw the other run
+    assert first.pm.get_plugin("zcs_bucket_brigade") is not second.pm.get_plugin("zcs_bucket_brigade")
+
+
 MODULE_PLUGIN_SRC = textwrap.dedent(
     """
     from ncs_des.plugins import hookimpl
@@ -134,8 +202,7 @@ MODULE_PLUGIN_SRC = textwrap.dedent(
 def test_module_entry_point_plugin_builds_and_runs(tmp_path, monkeypatch):
     install(tmp_path, monkeypatch, "ncs_north_mod", MODULE_PLUGIN_SRC, "ncs_north_mod", "north_mod = ncs_north_mod\n")
     try:
-        found = available_plugins()
-        assert stages_of(found["north_mod"]) == ["select_action"]
+        assert discover().find("north_mod").stages == ("select_action",)
         loaded = make_loaded(learner={"plugins": {"select_action": "north_mod"}}, run={"trials": 1, "max_steps_per_trial": 5})
         log = StepLog()
         execute(loaded, 0, [log])
@@ -144,41 +211,112 @@ def test_module_entry_point_plugin_builds_and_runs(tmp_path, monkeypatch):
         sys.modules.pop("ncs_north_mod", None)
 
 
-def test_broken_entry_point_is_reported_when_chosen(tmp_path, monkeypatch):
+def test_broken_entry_point_is_listed_and_refused_when_chosen(tmp_path, monkeypatch):
     install(tmp_path, monkeypatch, "broken_ncs_plugin", "raise ImportError('boom')\n", "broken_ncs_plugin",
-            "broken = broken_ncs_plugin:Nothing\n")
+            "broken = broken_ncs_plugin:Nothing\n")  # fmt: skip
     try:
-        found = available_plugins()  # does not raise
-        assert "broken" in found
-        with pytest.raises(ScenarioError, match=r"learner.plugins.cover: plugin 'broken' failed to load .*boom"):
-            resolve({"cover": "broken"}, found)
-        # unchosen, it does not stop a run from building
-        build_run(make_loaded(), 0)
+        spec = discover().find("broken")  # discovery does not raise
+        assert spec.problem == "failed to import broken_ncs_plugin:Nothing: ImportError: boom"
+        msg = refused(scenario(learner={"plugins": {"cover": "broken"}}))
+        assert msg == (
+            "s.toml: learner.plugins.cover: plugin 'broken' (package broken-ncs-plugin): "
+            "failed to import broken_ncs_plugin:Nothing: ImportError: boom"
+        )
+        build_run(make_loaded(), 0)  # unchosen, it does not stop a run
     finally:
         sys.modules.pop("broken_ncs_plugin", None)
 
 
-# ================================================================== resolve
+# =========================================== problems found without an instance
+class WrongArgument:
+    name = "wrong_argument"
+
+    @hookimpl
+    def ncs_select_action(self, learner, context):
+        return 0
+
+
+class Misspelt:
+    name = "misspelt"
+
+    @hookimpl
+    def ncs_select_actoin(self, learner, ctx):
+        return 0
+
+
+class NotAGenerator:
+    name = "not_a_generator"
+
+    @hookimpl(wrapper=True)
+    def ncs_trial_end(self, learner, record):
+        return None
+
+
+class BadParams:
+    name = "bad_params"
+    Params = dict
+
+    @hookimpl
+    def ncs_select_action(self, learner, ctx):
+        return 0
+
+
+class NoHooks:
+    name = "no_hooks"
+
+    def ncs_select_action(self, learner, ctx):  # not marked with @hookimpl
+        return 0
+
+
+@pytest.mark.parametrize(
+    "obj, problem",
+    [
+        (WrongArgument, "ncs_select_action(learner, context): argument 'context' not in the hook's specification "
+                        "ncs_select_action(learner, ctx)"),
+        (Misspelt, "'ncs_select_actoin' is not an ncs-des hook (did you mean 'ncs_select_action'?)"),
+        (BadParams, "its Params is <class 'dict'>, not a pydantic model"),
+        (NoHooks, "implements no ncs-des hook (hooks are named ncs_change, ncs_construct, ncs_continue, ...)"),
+        (WrongArgument(), "the entry point gives a WrongArgument object, not a class or a module: point it at the "
+                          "class, so that each run gets its own instance"),
+    ],
+)  # fmt: skip
+def test_inspect_finds_the_problem(obj, problem):
+    assert inspect_plugin("p", "pkg", "1", obj).problem == problem
+
+
+def test_pluggy_checks_what_is_left():
+    problem = inspect_plugin("p", "pkg", "1", NotAGenerator).problem
+    assert "ncs_trial_end" in problem and "not a generator function" in problem
+
+
+def registry_with(*classes) -> Registry:
+    return Registry(discover(entry_points=False).specs + tuple(inspect_plugin(c.name, "tests", "0", c) for c in classes))
+
+
+def test_a_plugin_with_a_problem_is_refused_at_its_key():
+    with pytest.raises(ChoiceError) as info:
+        choose_stages({**DEFAULTS, "select_action": "wrong_argument"}, registry_with(WrongArgument))
+    assert info.value.key == "select_action"
+    assert str(info.value).startswith("plugin 'wrong_argument' (package tests): ncs_select_action(learner, context)")
+
+
+# ================================================================= selection
 def test_unknown_plugin_names_key_and_lists_available():
-    with pytest.raises(ScenarioError) as info:
-        resolve({**DEFAULTS, "select_action": "nope"}, available_plugins(entry_points=False))
-    msg = str(info.value)
-    assert msg.startswith("learner.plugins.select_action:")
-    assert "'nope'" in msg
-    assert "available: roulette" in msg
+    msg = refused(scenario(learner={"plugins": {"select_action": "nope"}}))
+    assert msg == "s.toml: learner.plugins.select_action: unknown plugin 'nope' for this stage; available: roulette"
 
 
-def test_unknown_plugin_through_build_run(always_north):
-    loaded = make_loaded(learner={"plugins": {"select_action": "nope"}})
-    with pytest.raises(ScenarioError, match=r"learner\.plugins\.select_action: .*'nope'.*always_north, roulette"):
-        build_run(loaded, 0)
+def test_unknown_plugin_lists_installed_ones_too(always_north):
+    msg = refused(scenario(learner={"plugins": {"select_action": "nope"}}))
+    assert msg.endswith("available: always_north, roulette")
 
 
 def test_plugin_of_another_stage_is_refused():
-    with pytest.raises(ScenarioError, match=r"learner.plugins.cover: unknown plugin 'roulette'.*available: centred_random, random_matching"):
-        resolve({"cover": "roulette"}, available_plugins(entry_points=False))
-    with pytest.raises(ScenarioError, match=r"learner.plugins.bogus: unknown stage"):
-        resolve({"bogus": "roulette"}, available_plugins(entry_points=False))
+    msg = refused(scenario(learner={"plugins": {"cover": "roulette"}}))
+    assert msg == (
+        "s.toml: learner.plugins.cover: plugin 'roulette' (package ncs-des): does not serve stage 'cover' "
+        "(it lacks ncs_cover); plugins for this stage: centred_random, random_matching"
+    )
 
 
 class TwoStage:
@@ -194,27 +332,175 @@ class TwoStage:
 
 
 def test_plugin_with_two_stages_chosen_for_one_is_refused():
-    plugins = {**available_plugins(entry_points=False), "two_stage": TwoStage()}
-    assert stages_of(plugins["two_stage"]) == ["select_action", "select_parents"]
-    with pytest.raises(ScenarioError) as info:
-        resolve({**DEFAULTS, "select_action": "two_stage"}, plugins)
-    msg = str(info.value)
-    assert "learner.plugins.select_action" in msg
-    assert "'two_stage' also implements stage 'select_parents'" in msg
-    assert "'fitness_roulette'" in msg
+    registry = registry_with(TwoStage)
+    assert registry.find("two_stage").stages == ("select_action", "select_parents")
+    with pytest.raises(ChoiceError) as info:
+        choose_stages({**DEFAULTS, "select_action": "two_stage"}, registry)
+    assert info.value.key == "select_action"
+    assert "also implements stage 'select_parents', which is served by 'fitness_roulette'" in str(info.value)
 
 
 def test_plugin_with_two_stages_chosen_for_both_is_registered_once():
-    plugins = {**available_plugins(entry_points=False), "two_stage": TwoStage()}
-    chosen = resolve({**DEFAULTS, "select_action": "two_stage", "select_parents": "two_stage"}, plugins)
-    assert chosen["select_action"] is chosen["select_parents"] is plugins["two_stage"]
-    pm = build_manager(chosen)
-    assert len(pm.get_plugins()) == len(DEFAULTS) - 1
-    assert len(pm.hook.ncs_select_action.get_hookimpls()) == 1
-    assert len(pm.hook.ncs_select_parents.get_hookimpls()) == 1
+    chosen = choose_stages({**DEFAULTS, "select_action": "two_stage", "select_parents": "two_stage"}, registry_with(TwoStage))
+    assert chosen["select_action"] is chosen["select_parents"]
 
 
-# =========================================================== fast stage path
+def test_a_package_name_shadowing_a_builtin_is_refused_until_qualified(tmp_path, monkeypatch):
+    source = PLUGIN_SRC.replace('name = "always_north"', 'name = "roulette"')
+    install(tmp_path, monkeypatch, "shadow_mod", source, "shadow_pkg", "roulette = shadow_mod:AlwaysNorth\n")
+    try:
+        msg = refused(scenario())  # the default select_action is 'roulette'
+        version = ncs_des.__version__
+        assert msg == (
+            "s.toml: learner.plugins.select_action: plugin name 'roulette' is ambiguous: "
+            f"ncs-des {version} and shadow-pkg 0.1 both provide it; select 'ncs-des:roulette' or 'shadow-pkg:roulette'"
+        )
+        assert discover().collisions().keys() == {"roulette"}
+        mine = make_loaded(learner={"plugins": {"select_action": "shadow-pkg:roulette"}}, run={"trials": 1, "max_steps_per_trial": 4})
+        log = StepLog()
+        execute(mine, 0, [log])
+        assert [s[1] for s in log.steps] == [0] * 4  # the package's plugin served
+        builtin = make_loaded(learner={"plugins": {"select_action": "ncs-des:roulette"}})
+        _, _, learner = build_run(builtin, 0)
+        assert isinstance(learner.pm.get_plugin("roulette"), RouletteActionSelection)
+    finally:
+        sys.modules.pop("shadow_mod", None)
+
+
+# ================================================================ parameters
+def test_a_plugin_receives_its_validated_params(build):
+    _, _, learner = build(learner={"plugins": {"representation": "rbf"}}, params={"rbf": {"spread_min": 0.2}})
+    params = learner.pm.get_plugin("rbf").params
+    assert params.spread_min == 0.2 and params.centre_init == (0.0, 1.0)  # the rest are the defaults
+
+
+def test_resolved_scenario_holds_every_selected_plugins_params():
+    cfg = scenario_from_dict(scenario(learner={"plugins": {"constructivism": "self_adaptive_constructivism"}}), "s.toml")
+    assert sorted(cfg.params) == ["extra_node", "mlp", "random_matching", "self_adaptive", "self_adaptive_constructivism"]
+    assert cfg.model_dump(mode="json")["params"]["self_adaptive"] == {"rate_max": 1.0, "step": 1.0}
+
+
+@pytest.mark.parametrize(
+    "params, expected",
+    [
+        ({"mlp": {"weight_init": [1, -1]}}, "params.mlp.weight_init: range [low, high] needs low <= high (got [1, -1])"),
+        ({"mlp": {"bais": False}}, "params.mlp.bais: unknown key"),
+        ({"self_adaptive": {"step": 0}}, "params.self_adaptive.step: Input should be greater than 0 (got 0)"),
+        ({"rbf": {"spread_min": 1}}, "params.rbf: no selected plugin is named 'rbf' (selected: extra_node, fitness_roulette, "
+                                     "inverse_fitness_roulette, mlp, none, random_matching, roulette, self_adaptive, "
+                                     "tncs, zcs_bucket_brigade, zcs_ga)"),
+        ({"roulette": {"x": 1}}, "params.roulette: plugin 'roulette' (package ncs-des) takes no parameters"),
+        ({"mlp": 3}, "params.mlp: expected a table of mlp's parameters, got 3"),
+    ],
+)  # fmt: skip
+def test_params_errors_name_the_full_key(params, expected):
+    assert refused(scenario(params=params)) == f"s.toml: {expected}"
+
+
+@pytest.mark.parametrize(
+    "key, where",
+    [
+        ("bias", "params.mlp.bias (or params.rbf.bias)"),
+        ("rbf_spread_init", "params.rbf.spread_init"),
+        ("match_threshold", "params.extra_node.threshold (or params.any_positive.threshold)"),
+        ("ga_per_trial", "params.tncs_trial_end_ga.per_trial"),
+    ],
+)
+def test_a_moved_learner_key_says_where_it_went(key, where):
+    assert refused(scenario(learner={key: 1})) == f"s.toml: learner.{key}: moved to {where} (see docs/parameters.md)"
+
+
+# ================================================================= observers
+OBSERVER_SRC = textwrap.dedent(
+    """
+    from pydantic import BaseModel
+    from ncs_des.plugins import Plugin, hookimpl
+
+    SEEN = []
+
+
+    class Tally(Plugin):
+        name = "tally"
+
+        class Params(BaseModel):
+            label: str = "x"
+
+        @hookimpl
+        def ncs_trial_end(self, learner, record):
+            SEEN.append((self.params.label, record["trial"], record["steps"]))
+
+
+    class Vandal:
+        name = "vandal"
+
+        @hookimpl
+        def ncs_trial_end(self, learner, record):
+            try:
+                record["steps"] = -1
+            except TypeError:
+                SEEN.append("mapping refused")
+            try:
+                record["hidden_counts"][0] = -1
+            except ValueError:
+                SEEN.append("array refused")
+
+
+    class Meddler:
+        name = "meddler"
+
+        @hookimpl
+        def ncs_select_action(self, learner, ctx):
+            return 0
+
+        @hookimpl
+        def ncs_trial_end(self, learner, record):
+            pass
+    """
+)
+
+
+@pytest.fixture
+def observers(tmp_path, monkeypatch):
+    install(tmp_path, monkeypatch, "tally_mod", OBSERVER_SRC, "tally_pkg",
+            "tally = tally_mod:Tally\nvandal = tally_mod:Vandal\nmeddler = tally_mod:Meddler\n")  # fmt: skip
+    import tally_mod
+
+    yield tally_mod
+    sys.modules.pop("tally_mod", None)
+
+
+def test_record_observers_run_beside_the_recorder_with_their_params(observers, tmp_path):
+    loaded = make_loaded(run={"trials": 3}, record={"observers": ["tally"]}, params={"tally": {"label": "run"}})
+    path = run_scenario(loaded, tmp_path / "o.h5")
+    steps = analysis.trials(path, "steps")[0].astype(int).tolist()
+    assert observers.SEEN == [("run", t, s) for t, s in enumerate(steps)]
+    used = analysis.plugins_used(path)
+    assert used["observers"] == [{"plugin": "tally", "package": "tally-pkg", "version": "0.1"}]
+    assert used["stages"]["select_action"] == {"plugin": "roulette", "package": "ncs-des", "version": ncs_des.__version__}
+
+
+def test_no_observer_can_change_the_record(observers):
+    log = StepLog()
+    loaded = make_loaded(run={"trials": 2}, record={"observers": ["vandal"]})
+    execute(loaded, 0, [log])
+    assert observers.SEEN == ["mapping refused", "array refused"] * 2
+    assert all(r["steps"] > 0 for r in log.records)
+
+
+def test_observer_choices_are_checked(observers):
+    msg = refused(scenario(record={"observers": ["meddler"]}))
+    assert msg == (
+        "s.toml: record.observers.0: plugin 'meddler' (package tally-pkg): implements stage hook(s) "
+        "ncs_select_action; select it in learner.plugins, not as an observer"
+    )
+    assert refused(scenario(record={"observers": ["tally", "nope"]})) == (
+        "s.toml: record.observers.1: unknown observer plugin 'nope'; available: tally, vandal"
+    )
+    assert "does not serve" not in refused(scenario(record={"observers": ["roulette"]}))
+    assert refused(scenario(record={"observers": ["tally", "tally"]})).endswith("is listed twice")
+
+
+# ========================================================== fast stage path
 def test_stage_caller_single_implementation_is_the_function(build):
     _, pm, learner = build()
     plugin = pm.get_plugin("roulette")
@@ -222,7 +508,6 @@ def test_stage_caller_single_implementation_is_the_function(build):
     fn = stage_caller(pm, "ncs_select_action")
     assert fn == plugin.ncs_select_action
     assert not isinstance(fn, pluggy.HookCaller)
-    assert learner._select_action == plugin.ncs_select_action
 
 
 class CtxOnly:
@@ -236,10 +521,7 @@ class CtxOnly:
 
 
 def test_stage_caller_passes_only_the_arguments_an_impl_takes():
-    pm = build_manager({"select_action": CtxOnly()})
-    call = stage_caller(pm, "ncs_select_action")
-    from ncs_des.kernel.events import StepContext
-
+    call = stage_caller(build_manager(None, [CtxOnly()]), "ncs_select_action")
     assert call(learner=object(), ctx=StepContext(explore=True)) == 7
     assert call(learner=object(), ctx=StepContext(explore=False)) == 6
 
@@ -277,9 +559,9 @@ def test_wrapper_keeps_the_pluggy_path_and_runs(counter_cls):
     log = StepLog()
     loaded = make_loaded(learner={"population": 30}, run={"trials": 4, "max_steps_per_trial": 40})
     world, learner, _ = execute(loaded, 0, [counter, log])
-    assert learner._select_action is learner.pm.hook.ncs_select_action
-    assert isinstance(learner._select_action, pluggy.HookCaller)
-    assert learner._reinforce == learner.pm.get_plugin("zcs_bucket_brigade").ncs_reinforce  # others stay fast
+    assert isinstance(stage_caller(learner.pm, "ncs_select_action"), pluggy.HookCaller)
+    fast = stage_caller(learner.pm, "ncs_reinforce")
+    assert fast == learner.pm.get_plugin("zcs_bucket_brigade").ncs_reinforce  # others stay fast
     assert counter.calls == learner.step_count == len(log.steps) > 4
     # the wrapped path chooses exactly what the fast path chooses (same seed)
     plain = StepLog()
@@ -288,11 +570,11 @@ def test_wrapper_keeps_the_pluggy_path_and_runs(counter_cls):
 
 
 def test_wrapper_alone_keeps_the_pluggy_path():
-    pm = build_manager({}, observers=[NewStyleCounter()])
+    pm = build_manager(None, [NewStyleCounter()])
     assert stage_caller(pm, "ncs_select_action") is pm.hook.ncs_select_action
 
 
-# ================================================================ observers
+# ============================================================ trial records
 RECORD_KEYS = {
     "trial", "steps", "reward", "exploit", "mean_mu", "mean_match_size", "mean_action_size", "covers",
     "ga_events", "mean_fitness", "mean_hidden", "mean_psi", "mean_omega", "start_time", "duration",

@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from ncs_des.kernel.events import Outcome, StepContext
-from ncs_des.plugins.tncs import SemiMarkovReinforcement, TrialEndGA, continue_or_drop
+from ncs_des.plugins.builtin.tncs import SemiMarkovReinforcement, TrialEndGA, continue_or_drop
+
+from helpers import make
 
 
 class FixedRandom:
@@ -92,25 +94,25 @@ def test_continue_set_switches_to_the_action_it_now_backs_most():
 
 # ------------------------------------------------------------- semi-Markov
 def semi_markov_case(reward, done):
-    params = SimpleNamespace(beta=0.5, tau=0.1, reward_discount=0.05, internal_discount=0.2, bump_ends_chain=False)
     learner = SimpleNamespace(
-        params=params,
+        params=SimpleNamespace(beta=0.5, tau=0.1),
         pop=SimpleNamespace(fitness=np.array([100.0, 200.0, 40.0, 60.0, 80.0])),
         prev_action_set=np.array([3, 4]),  # [A]-1, whose action took 1.5 s
-        prev_duration=1.5,
-        tick_seconds=0.001,
     )
+    plugin = make(SemiMarkovReinforcement, reward_discount=0.05, internal_discount=0.2)
+    plugin.ncs_run_start(learner=learner, world=SimpleNamespace(tick_seconds=0.001), run_index=0)  # 1 tick = 1 ms
+    plugin.prev_duration = 1.5
     ctx = StepContext(np.zeros(3), trial_time=8000)  # 8 s into the trial at the decision
     ctx.match = np.array([0, 1, 2])
     ctx.in_action_set = np.array([True, True, False])
     ctx.action_set = np.array([0, 1])
     ctx.outcome = Outcome(reward, done, duration=2000)  # this action lasted 2 s
-    return learner, ctx
+    return learner, ctx, plugin
 
 
 def test_semi_markov_update_by_hand():
-    learner, ctx = semi_markov_case(1000.0, True)
-    SemiMarkovReinforcement().ncs_reinforce(learner=learner, ctx=ctx)
+    learner, ctx, plugin = semi_markov_case(1000.0, True)
+    carried = plugin.ncs_reinforce(learner=learner, ctx=ctx)
     f = learner.pop.fitness
     bucket = 0.5 * (100.0 + 200.0)  # beta * S[A]
     r = 1000.0 * math.exp(-0.05 * 10.0)  # t_total = 8 s + 2 s
@@ -119,34 +121,36 @@ def test_semi_markov_update_by_hand():
     assert f[2] == pytest.approx(40.0 * 0.9)  # [M] - [A] taxed
     paid = math.exp(-0.2 * 1.5) * bucket / 2  # discounted by [A]-1's own duration
     assert f[3] == pytest.approx(60.0 + paid) and f[4] == pytest.approx(80.0 + paid)
-    assert len(learner.prev_action_set) == 0 and learner.prev_duration == 0.0  # trial over
+    assert len(carried) == 0 and plugin.prev_duration == 0.0  # trial over: nothing to pay next
 
 
 def test_semi_markov_without_reward_passes_on_the_action_set_and_its_duration():
-    learner, ctx = semi_markov_case(0.0, False)
-    SemiMarkovReinforcement().ncs_reinforce(learner=learner, ctx=ctx)
+    learner, ctx, plugin = semi_markov_case(0.0, False)
+    carried = plugin.ncs_reinforce(learner=learner, ctx=ctx)
     assert learner.pop.fitness[0] == pytest.approx(50.0)
-    assert learner.prev_action_set.tolist() == [0, 1]
-    assert learner.prev_duration == pytest.approx(2.0)
+    assert carried.tolist() == [0, 1]
+    assert plugin.prev_duration == pytest.approx(2.0)
 
 
 def test_trial_end_ga_fires_only_at_trial_end(build):
-    world, _, learner = build(learner={"population": 20, "ga_per_trial": 2})
+    world, _, learner = build(learner={"population": 20})
     ctx = StepContext(np.zeros(16))
     before = learner.pop.ids.copy()
-    assert TrialEndGA().ncs_discover(learner=learner, ctx=ctx) == 0
+    ga = make(TrialEndGA, per_trial=2)
+    assert ga.ncs_discover(learner=learner, ctx=ctx) == 0
     assert np.array_equal(learner.pop.ids, before)
     ctx.trial_end = True
-    assert TrialEndGA().ncs_discover(learner=learner, ctx=ctx) == 2
+    assert ga.ncs_discover(learner=learner, ctx=ctx) == 2
     assert (learner.pop.ids != before).sum() >= 1  # offspring written (four, maybe onto each other)
     assert learner.pop.ids.max() - before.max() == 4  # four new rule ids: two GA events, two offspring each
 
 
 def test_centred_covering_puts_a_gaussian_on_the_input(build):
     world, _, learner = build(
-        learner={"population": 30, "bias": False, "match_threshold": 0.1, "plugins": {"representation": "rbf", "cover": "centred_random"}}
+        learner={"population": 30, "plugins": {"representation": "rbf", "cover": "centred_random"}},
+        params={"rbf": {"bias": False}, "extra_node": {"threshold": 0.1}},
     )
-    from ncs_des.plugins.covering import centred_rules
+    from ncs_des.plugins.builtin.covering import centred_rules
 
     x = world.sensor(world.blank_cells[3])
     batch = centred_rules(learner, x, 50)

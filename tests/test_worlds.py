@@ -19,13 +19,18 @@ import numpy as np
 import pytest
 
 from ncs_des.errors import ScenarioError
-from ncs_des.scenario import MoveFood, SetCell
 from ncs_des.worlds import make_world
-from ncs_des.worlds.grid import BLANK, FOOD, MAPS_DIR, TREE, GridWorld, parse_map
-from ncs_des.scenario import GridWorldConfig
+from ncs_des.worlds.grid import BLANK, FOOD, MAPS_DIR, TREE, GridWorld, MoveFood, SetCell, parse_map
+from ncs_des.worlds.grid import GridConfig as GridWorldConfig
 
 B, T, F = "00", "10", "11"  # sensor codes
 N, NE, E, SE, S, SW, W, NW = range(8)  # action numbers = sensor order
+
+
+def step(w, action):
+    """One move as ``(reading or None at the food, reward, done)``."""
+    out = w.move(action)
+    return (None if out.done else w.observe()), out.reward, out.done
 
 
 def bits(*codes) -> list:
@@ -97,39 +102,39 @@ def test_every_blank_cell_sees_the_food_iff_adjacent_to_it():
 def test_toroidal_moves_wrap():
     w = woods1()
     w.pos = (0, 0)
-    obs, reward, done = w.step(N)
+    obs, reward, done = step(w, N)
     assert w.pos == (4, 0) and reward == 0.0 and done is False
     assert obs.tolist() == w.sensor((4, 0)).tolist()
     w.pos = (0, 0)
-    w.step(W)
+    step(w, W)
     assert w.pos == (0, 4)
     w.pos = (0, 0)
-    w.step(NW)
+    step(w, NW)
     assert w.pos == (4, 4)
     w.pos = (4, 4)
-    w.step(SE)
+    step(w, SE)
     assert w.pos == (0, 0)
 
 
 def test_moving_into_a_tree_leaves_position_unchanged():
     w = woods1()
     w.pos = (0, 0)
-    obs, reward, done = w.step(SE)  # (1,1) is a tree
+    obs, reward, done = step(w, SE)  # (1,1) is a tree
     assert w.pos == (0, 0)
     assert reward == 0.0 and done is False
     assert obs.tolist() == bits(B, B, B, T, B, B, B, B)
     w.pos = (1, 0)
-    w.step(E)  # (1,1) tree again
+    step(w, E)  # (1,1) tree again
     assert w.pos == (1, 0)
 
 
 def test_moving_onto_food_pays_and_ends():
     w = woods1()
     w.pos = (0, 3)
-    _, reward, done = w.step(S)
+    _, reward, done = step(w, S)
     assert reward == 1000.0 and done is True
     w.pos = (2, 4)
-    _, reward, done = w.step(NW)
+    _, reward, done = step(w, NW)
     assert reward == 1000.0 and done is True
 
 
@@ -186,10 +191,10 @@ def test_move_food_swap_updates_grid_and_sensors():
     assert w.sensor((1, 0)).tolist() == bits(B, B, F, T, B, B, B, B)
     # moves follow the new map
     w.pos = (0, 3)
-    _, reward, done = w.step(S)
+    _, reward, done = step(w, S)
     assert (reward, done, w.pos) == (0.0, False, (0, 3))
     w.pos = (0, 0)
-    _, reward, done = w.step(SE)
+    _, reward, done = step(w, SE)
     assert (reward, done) == (1000.0, True)
     # the mirror image of Woods1: still 5 cells at distance 1, optimum unchanged
     assert w.optimal_steps() == 1.6875
@@ -249,7 +254,7 @@ def test_map_file_relative_to_scenario(tmp_path):
     w = make_world(GridWorldConfig(kind="grid", map="tiny.txt", reward=5.0), tmp_path)
     assert w.grid.tolist() == [[BLANK, FOOD], [BLANK, BLANK]]
     w.pos = (0, 0)
-    assert w.step(E)[1:] == (5.0, True)
+    assert step(w, E)[1:] == (5.0, True)
 
 
 # ------------------------------------------------------------- non-toroidal
@@ -260,12 +265,12 @@ def test_non_toroidal_edges_are_trees():
     # (0,3): N, NE, NW off the map; S food; SW (1,2) tree
     assert w.sensor((0, 3)).tolist() == bits(T, T, B, B, F, T, B, T)
     w.pos = (0, 0)
-    _, reward, done = w.step(N)
+    _, reward, done = step(w, N)
     assert (w.pos, reward, done) == ((0, 0), 0.0, False)
-    w.step(W)
+    step(w, W)
     assert w.pos == (0, 0)
     w.pos = (4, 4)
-    w.step(SE)
+    step(w, SE)
     assert w.pos == (4, 4)
     # without wrap-around the cells along the bottom are farther from food
     d = w.distances()

@@ -1,72 +1,71 @@
-"""The kernel's event vocabulary.
+"""The kernel's event vocabulary: why an action ended, what the world answered, one decision.
 
 Everything that happens in a run is a SimPy event on one clock of integer
-ticks (integer time keeps the event order bit-reproducible).  A world chooses
-what a tick means: one grid move in a maze, a millisecond in the robot arena
-(``world.tick_seconds``).
-
-The vocabulary is shared by all worlds, so continuous-duration actions fit
-without a redesign:
-
-==================  ========================================================
-``ACTION_END``      an action finished on its own (a grid move: duration 1)
-``GOAL``            the action reached the goal: reward paid, trial ends
-``SENSOR_SAMPLE``   the world sampled its sensors while an action runs
-``BUMP``            a bump sensor fired and interrupted the running action
-``TIMEOUT``         the action ran for its maximum duration
-``DROPPED``         the learner chose to drop the running action
-``STEP_LIMIT``      the trial hit ``run.max_steps_per_trial`` decisions (or, in
-                    the arena, ``world.max_trial_seconds``) without reward
-==================  ========================================================
-
-A world answers an action with an :class:`Outcome` (the value of the SimPy
-event it returns), and the learner sees it through the :class:`StepContext`.
+ticks (integer time keeps the event order bit-reproducible).  A world says
+what a tick is (``World.tick_seconds``): one grid move in a maze, a
+millisecond in the robot arena.  A world answers each action, or each stretch
+of a lasting action, with an :class:`Outcome` (the value of the SimPy event it
+returns), and the learner sees the decision through a :class:`StepContext`.
 """
 
 from __future__ import annotations
 
-ACTION_END = "action_end"
-GOAL = "goal"
-SENSOR_SAMPLE = "sensor_sample"
-BUMP = "bump"
-TIMEOUT = "timeout"
-DROPPED = "dropped"
-STEP_LIMIT = "step_limit"
-
-CAUSES = (ACTION_END, GOAL, SENSOR_SAMPLE, BUMP, TIMEOUT, DROPPED, STEP_LIMIT)
+from enum import StrEnum
+from typing import NamedTuple
 
 
-class Outcome:
-    """What the world answered for one action.
+class Cause(StrEnum):
+    """Why an action, or a stretch of one, ended: ``Outcome.cause``.
 
-    ``reward``: external reward; ``done``: the trial ended (goal reached);
-    ``duration``: ticks the action lasted; ``cause``: one of :data:`CAUSES`.
+    The values are the strings the history and the docs use.
     """
 
-    __slots__ = ("reward", "done", "duration", "cause")
+    ACTION_END = "action_end"  #: the action finished on its own (a grid move lasts one tick)
+    GOAL = "goal"  #: the action reached the goal: reward paid, the trial terminates
+    SENSOR_SAMPLE = "sensor_sample"  #: the world sampled its sensors while the action runs
+    BUMP = "bump"  #: a bump sensor fired and interrupted the running action
+    TIMEOUT = "timeout"  #: the action ran for the world's maximum duration
+    DROPPED = "dropped"  #: the continuation stage dropped the running action
+    STEP_LIMIT = "step_limit"  #: the trial is truncated: the decision cap or the world's trial time limit
 
-    def __init__(self, reward: float = 0.0, done: bool = False, duration: int = 1, cause: str = ACTION_END):
-        self.reward = reward
-        self.done = done
-        self.duration = duration
-        self.cause = cause
 
-    def __repr__(self) -> str:
-        return f"Outcome(reward={self.reward}, done={self.done}, duration={self.duration}, cause={self.cause!r})"
+class Outcome(NamedTuple):
+    """What the world answered for one action (immutable; the kernel makes a
+    new one when it truncates a trial).
+
+    ``reward``: the external reward; ``done``: the trial terminated at the goal
+    (Gymnasium's ``terminated``; truncation is ``cause == Cause.STEP_LIMIT``);
+    ``duration``: ticks the action lasted; ``cause``: a :class:`Cause`.
+    """
+
+    reward: float = 0.0
+    done: bool = False
+    duration: int = 1
+    cause: Cause = Cause.ACTION_END
+
+    @property
+    def truncated(self) -> bool:
+        """The trial ended at a limit, not at the goal."""
+        return self.cause is Cause.STEP_LIMIT
 
 
 class StepContext:
     """One decision: the input, [M], the chosen action and [A], and the outcome.
 
-    ``match`` / ``match_actions``: rows of [M] and the action each advocates;
-    ``action_set``: rows of [A]; ``in_action_set``: which members of [M] are in
-    [A] (so [M] - [A] is ``match[~in_action_set]``); ``match_fitness``: the
-    fitness of [M]'s members, gathered once by the learner for the covering
-    and selection stages of the same decision (None when a context is built by
-    hand: then read ``learner.pop.fitness[ctx.match]``).
+    ``x``: the input; ``match`` / ``match_actions``: rows of [M] and the action
+    each advocates; ``action``; ``action_set``: rows of [A];
+    ``in_action_set``: which members of [M] are in [A] (so [M] - [A] is
+    ``match[~in_action_set]``); ``outcome``: what the world answered, once it
+    has; ``explore``: False in the exploit phase (GA off, deterministic
+    selection); ``step`` / ``trial`` / ``trial_time``: the learner's step
+    count, the trial and the trial's ticks so far at the decision;
+    ``trial_end``: set for the extra call of ``ncs_discover`` when the trial
+    ends; ``covered``: rules covering wrote; ``match_fitness``: the fitness of
+    [M]'s members, gathered once by the learner for covering and selection
+    (None when a context is built by hand: then read
+    ``learner.pop.fitness[ctx.match]``).
 
-    A fresh context per decision keeps hooks free of hidden state; ``trial_end``
-    marks the extra call of ``ncs_discover`` at the end of a trial.
+    A fresh context per decision keeps hooks free of hidden state.
     """
 
     __slots__ = (
@@ -92,7 +91,7 @@ class StepContext:
         self.match_actions = None
         self.action = -1
         self.action_set = None
-        self.in_action_set = None  # bool over ctx.match: advocates ctx.action
+        self.in_action_set = None
         self.outcome = None
         self.explore = explore
         self.step = step

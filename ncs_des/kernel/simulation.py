@@ -2,19 +2,37 @@
 
 from __future__ import annotations
 
+from typing import Callable, NamedTuple
+
 import simpy
 
-from .continuous import timed_trials
-from .process import trials
+from ..worlds.changes import ChangeSchedule
+from .trial import run_trials
 
 
-def simulate(world, learner, run, changes, hooks) -> simpy.Environment:
+class Plan(NamedTuple):
+    """How long a run is: what the trial loop reads of a scenario's ``[run]``
+    (a :class:`~ncs_des.config.scenario.RunConfig` serves as one too)."""
+
+    trials: int
+    exploit_trials: int = 0
+    max_steps_per_trial: int = 10000
+
+
+class Observers(NamedTuple):
+    """Callables the trial loop calls by keyword, or None to skip the work:
+    ``trial_end(learner=, record=)`` after each trial and
+    ``change(learner=, world=, change=, trial=)`` after each scheduled change.
+    (The learner calls the step observers itself.)"""
+
+    trial_end: Callable | None = None
+    change: Callable | None = None
+
+
+def simulate(world, agent, plan, changes=(), observers: Observers = Observers()) -> simpy.Environment:
     """Run the agent process to completion; return the environment (its
-    ``now`` is the simulated time in ticks).  Worlds whose actions last
-    (``world.continuous``) get the continuous-action process."""
+    ``now`` is the simulated time in ticks)."""
     env = simpy.Environment()
-    ordered = sorted(changes, key=lambda c: c.at_trial)  # stable: file order within a trial
-    agent = timed_trials if getattr(world, "continuous", False) else trials
-    env.process(agent(env, world, learner, run, ordered, hooks))
+    env.process(run_trials(env, world, agent, plan, ChangeSchedule(changes), observers))
     env.run()
     return env

@@ -1,38 +1,43 @@
 """Hook specifications: the contract of every learner stage and observer.
 
 Every stage of the learner is a hook, and the built-in NCS is nothing but a set
-of ordinary plugins implementing them (see ``ncs_des.plugins.builtin``).  A
-scenario names, for each stage, which registered plugin serves it
-(``[learner.plugins]``); only that plugin's implementation is registered for the
-run, so a stage hook has exactly one implementation (plus any wrappers).
+of ordinary plugins implementing them (:mod:`ncs_des.plugins.builtin`).  A
+scenario names, for each stage, which plugin serves it (``[learner.plugins]``,
+the stages are :data:`ncs_des.plugins.stages.STAGES`); only the chosen plugins
+are registered for a run, so a stage hook has exactly one implementation
+(plus any wrappers) and is ``firstresult``.  Observer hooks are called on every
+registered plugin that implements them.
 
-Stage hooks are ``firstresult`` and are called **once per step on whole
-arrays**, never once per rule: the population is a struct of arrays
-(:class:`ncs_des.population.Population`) and an implementation works on it with
-numpy.  Observer hooks are called for every registered observer plugin.
+Stage hooks are called **once per step on whole arrays**, never once per rule:
+the rule-base is a struct of arrays (:class:`ncs_des.learner.Population`) and
+an implementation works on it with numpy.  docs/plugins.md gives the order in
+which they are called, and what each may read and write.
 
 Arguments are passed by keyword; an implementation may accept any subset of
-the arguments named here (pluggy's rule), so keep names stable.
-
-Conventions used below:
-
-``learner``
-    the :class:`ncs_des.learner.Learner`: ``learner.pop`` (the arrays),
-    ``learner.params`` (validated scenario parameters), ``learner.rng``
-    (the run's ``numpy.random.Generator``), ``learner.n_actions``.
-``ctx``
-    the :class:`ncs_des.kernel.events.StepContext` of the current decision:
-    ``ctx.x`` (input), ``ctx.match`` (row indices of [M]), ``ctx.match_actions``
-    (the action each advocates), ``ctx.action``, ``ctx.action_set`` ([A] rows),
-    ``ctx.outcome`` (what the world answered, after acting) and ``ctx.explore``.
-``batch``
-    a :class:`ncs_des.population.RuleBatch`: rules not (yet) in the population,
-    e.g. offspring, as arrays with a leading rule axis, modified in place.
+the arguments named here (pluggy's rule), and an argument name that is not
+here is an error found before a run starts.  The names a hook reads are
+stable: ``learner.pop``, ``learner.rng``, ``learner.params`` (the scenario's
+``[learner]`` table), ``learner.n_actions``, ``learner.prev_action_set`` (read
+only), and on the context ``ctx.x``, ``ctx.match``, ``ctx.match_actions``,
+``ctx.action``, ``ctx.action_set``, ``ctx.outcome`` and ``ctx.explore``.  A
+plugin's own parameters are on the plugin (``self.params``), not on the learner.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, Mapping
+
 import pluggy
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..config.scenario import LearnerConfig
+    from ..kernel.events import StepContext
+    from ..learner.learner import Learner
+    from ..learner.population import GeneSpec, RuleBatch
+    from ..worlds.base import World
+    from ..worlds.changes import ChangeBase
 
 PROJECT = "ncs_des"
 hookspec = pluggy.HookspecMarker(PROJECT)
@@ -43,24 +48,37 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 # Stage: representation (what a rule is and how it processes an input)
 # --------------------------------------------------------------------------
 @hookspec(firstresult=True)
-def ncs_gene_specs(params, n_inputs: int, n_outputs: int):
-    """Return ``{gene_name: GeneSpec}`` (:class:`ncs_des.population.GeneSpec`):
-    each gene array's shape (without the rule axis), which axis is indexed by
-    hidden node (``None`` if none; entries past ``hidden_max`` on that axis,
-    such as an output bias, are always connected), its uniform seeding range
-    and its bounds after mutation.  Seeding, masking of disconnected nodes,
-    mutation and constructivism all work from this, whatever the representation.
+def ncs_gene_specs(params: LearnerConfig, n_inputs: int, n_outputs: int) -> dict[str, GeneSpec]:
+    """Declare the genome of a rule.
+
+    Seeding, masking of disconnected nodes, mutation and constructivism all
+    work from this, whatever the representation.  Called once, when the
+    learner is built.
+
+    :param params: the scenario's ``[learner]`` table (``hidden_max`` sizes
+        the hidden layer).
+    :param n_inputs: the world's input width.
+    :param n_outputs: output nodes per rule, as the matching stage asks.
+    :return: ``{gene_name: GeneSpec}``: each gene array's shape (without the
+        rule axis), which axis is indexed by hidden node (``None`` if none;
+        entries past ``hidden_max`` on that axis, such as an output bias, are
+        always connected), its uniform seeding range and its bounds after
+        mutation.  Used.
     """
 
 
 @hookspec(firstresult=True)
-def ncs_forward(learner, genes: dict, hidden, inputs):
-    """Return output activations, shape ``(n_inputs, n_rules, n_outputs)``.
+def ncs_forward(learner: Learner, genes: dict[str, np.ndarray], hidden: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """Compute the output activations of some rules for some inputs.
 
-    ``genes`` is a dict of gene arrays with a leading rule axis, ``hidden`` the
-    rules' connected hidden counts (nodes at index >= count contribute nothing),
-    ``inputs`` an array ``(n_inputs, input_width)``.  Called on match-cache
-    misses and for replaced rows, not per rule.
+    Called on match-cache misses and for replaced rows, never per rule.
+
+    :param learner: the learner.
+    :param genes: gene arrays with a leading rule axis (read only).
+    :param hidden: the rules' connected hidden counts; nodes at index >= count
+        contribute nothing.
+    :param inputs: ``(n_inputs, input_width)``.
+    :return: activations, shape ``(n_inputs, n_rules, n_outputs)``.  Used.
     """
 
 
@@ -68,131 +86,218 @@ def ncs_forward(learner, genes: dict, hidden, inputs):
 # Stage: matching
 # --------------------------------------------------------------------------
 @hookspec(firstresult=True)
-def ncs_match(learner, outputs):
-    """Turn outputs ``(..., n_outputs)`` into advocated actions ``(...)`` as an
-    integer array, ``-1`` where the rule does not match.  Pure function of the
-    outputs: its result is cached per distinct input."""
+def ncs_n_outputs(params: LearnerConfig, n_actions: int) -> int:
+    """Say how many output nodes a rule needs under this matching rule.
+
+    :param params: the scenario's ``[learner]`` table.
+    :param n_actions: the world's number of actions.
+    :return: output nodes per rule (e.g. ``n_actions + 1`` for an extra "not
+        for me" node).  Used.
+    """
 
 
 @hookspec(firstresult=True)
-def ncs_n_outputs(params, n_actions: int):
-    """Return how many output nodes a rule needs for ``n_actions`` actions under
-    this matching rule (e.g. one extra "not for me" node)."""
+def ncs_match(learner: Learner, outputs: np.ndarray) -> np.ndarray:
+    """Turn output activations into advocated actions.
+
+    A pure function of ``outputs``: its result is cached per distinct input.
+
+    :param learner: the learner.
+    :param outputs: activations ``(..., n_outputs)`` (read only).
+    :return: an integer array of shape ``outputs.shape[:-1]``: the advocated
+        action, ``-1`` where the rule does not match.  Used.
+    """
 
 
 # --------------------------------------------------------------------------
 # Stage: covering
 # --------------------------------------------------------------------------
 @hookspec(firstresult=True)
-def ncs_cover(learner, ctx):
-    """Decide whether [M] needs covering and, if so, insert new rule(s) that
-    match ``ctx.x``.  Return the rows written (an int array, empty if none).
-    The learner rebuilds [M] when rows are returned."""
+def ncs_cover(learner: Learner, ctx: StepContext) -> np.ndarray | None:
+    """Decide whether [M] needs covering and, if so, write new rule(s) that
+    match ``ctx.x`` (through ``learner.replace``).
+
+    :param learner: the learner.
+    :param ctx: the decision, with [M] (``ctx.match``, ``ctx.match_actions``,
+        ``ctx.match_fitness``) formed.
+    :return: the rows written (an int array), or None / an empty array when
+        none were.  Used: the learner rebuilds [M] when rows are returned.
+    """
 
 
 # --------------------------------------------------------------------------
 # Stage: action selection
 # --------------------------------------------------------------------------
 @hookspec(firstresult=True)
-def ncs_select_action(learner, ctx):
-    """Return the action (int) to perform, given [M] in ``ctx``.  ``ctx.explore``
-    is False in the exploit phase (deterministic selection expected)."""
+def ncs_select_action(learner: Learner, ctx: StepContext) -> int:
+    """Choose the action to perform from [M].
+
+    :param learner: the learner.
+    :param ctx: the decision, with [M] formed; ``ctx.explore`` is False in the
+        exploit phase (deterministic selection expected).
+    :return: the action, ``0 .. learner.n_actions - 1``.  Used: [A] is the
+        members of [M] advocating it.
+    """
 
 
 # --------------------------------------------------------------------------
 # Stage: continuation (worlds whose actions last; T-NCS, paper section 8.1)
 # --------------------------------------------------------------------------
 @hookspec(firstresult=True)
-def ncs_continue(learner, ctx, x):
-    """The running action's sensors were sampled (input ``x``): return True to
-    continue the action, False to drop it.
+def ncs_continue(learner: Learner, ctx: StepContext, x: np.ndarray) -> bool:
+    """Keep or drop the running action at a sensor sample.
 
-    May change ``ctx.action_set`` (e.g. remove the rules that no longer match)
-    and ``ctx.action`` (the action the remaining rules now advocate), and pay
-    any tax on the rules it removes.  Reinforcement then sees the final
-    ``ctx.action_set`` when the action ends.  Only called by worlds with
-    continuous-duration actions (the arena); grid moves are never sampled."""
+    Only called in worlds whose actions last (the arena); a grid move is never
+    sampled.  May change ``ctx.action_set`` (e.g. remove the rules that no
+    longer match) and ``ctx.action`` (the action the remaining rules now
+    advocate), and pay any tax on the rules it removes; reinforcement sees the
+    final ``ctx.action_set`` when the action ends.
+
+    :param learner: the learner.
+    :param ctx: the decision whose action is running.
+    :param x: the input sampled now.
+    :return: True to continue, False to drop the action.  Used.
+    """
 
 
 # --------------------------------------------------------------------------
 # Stage: reinforcement
 # --------------------------------------------------------------------------
 @hookspec(firstresult=True)
-def ncs_reinforce(learner, ctx):
-    """Update fitness after the world answered ``ctx.outcome`` for ``ctx.action``.
+def ncs_reinforce(learner: Learner, ctx: StepContext) -> np.ndarray | None:
+    """Update fitness after the world answered ``ctx.outcome``.
 
-    Owns the previous action set ``learner.prev_action_set`` (set it to the
-    rows that should be paid next time, or an empty array at trial end).
-    ``ctx.outcome.duration`` is the action's length in world ticks
-    (``learner.tick_seconds`` each) and ``ctx.trial_time`` the trial's time
-    at the decision, for time-discounted (semi-Markov) schemes.
-    Return value ignored."""
+    ``learner.prev_action_set`` is the previous action set [A]-1 (read only:
+    the learner keeps it, drops the rules that are overwritten from it, and
+    clears it when a trial ends).  ``ctx.outcome.duration`` is the action's
+    length in world ticks and ``ctx.trial_time`` the trial's ticks at the
+    decision; a plugin that needs seconds reads ``world.tick_seconds`` in
+    ``ncs_run_start``.
+
+    :param learner: the learner.
+    :param ctx: the decision, with ``ctx.outcome`` set.
+    :return: the rows to pay next time (the new [A]-1; an empty array or None
+        for none).  Used.
+    """
 
 
 # --------------------------------------------------------------------------
 # Stage: discovery (the genetic algorithm) and its sub-stages
 # --------------------------------------------------------------------------
 @hookspec(firstresult=True)
-def ncs_discover(learner, ctx):
-    """Decide whether to run the GA now and run it (via the parent selection,
-    mutation, constructivism and deletion hooks).  Called after reinforcement
-    on every step (``ctx.outcome`` set) and once at trial end with
-    ``ctx.trial_end`` True.  Return the number of GA invocations performed."""
+def ncs_discover(learner: Learner, ctx: StepContext) -> int | None:
+    """Decide whether to run the GA now and run it (through the parent
+    selection, mutation, constructivism and deletion stages:
+    ``learner.select_parents``, ``learner.mutate``, ``learner.construct``,
+    ``learner.replace``).
+
+    Called after reinforcement on every step of the learning phase
+    (``ctx.outcome`` set) and once more when a learning trial ends, with
+    ``ctx.trial_end`` True.  Never called in the exploit phase.
+
+    :param learner: the learner.
+    :param ctx: the decision just reinforced (or the trial's last one).
+    :return: the number of GA invocations performed (None: 0).  Used: counted
+        in the trial record's ``ga_events``.
+    """
 
 
 @hookspec(firstresult=True)
-def ncs_select_parents(learner, n: int):
-    """Return ``n`` parent rows (int array), chosen over the whole rule-base."""
+def ncs_select_parents(learner: Learner, n: int) -> np.ndarray:
+    """Choose GA parents over the whole rule-base.
+
+    :param learner: the learner.
+    :param n: how many.
+    :return: ``n`` parent rows (an int array).  Used.
+    """
 
 
 @hookspec(firstresult=True)
-def ncs_mutate(learner, batch):
-    """Mutate the offspring ``batch`` in place (including any self-adaptive
-    rates it carries).  Return value ignored."""
+def ncs_mutate(learner: Learner, batch: RuleBatch) -> None:
+    """Mutate offspring in place, including any self-adaptive rates they carry.
+
+    :param learner: the learner.
+    :param batch: the offspring (copies of their parents), modified in place.
+    :return: nothing; ignored.
+    """
 
 
 @hookspec(firstresult=True)
-def ncs_construct(learner, batch):
-    """Apply constructivism to the offspring ``batch`` in place (connect or
-    disconnect hidden nodes).  Return value ignored."""
+def ncs_construct(learner: Learner, batch: RuleBatch) -> None:
+    """Apply constructivism to offspring in place (connect or disconnect hidden nodes).
+
+    :param learner: the learner.
+    :param batch: the offspring, after mutation, modified in place.
+    :return: nothing; ignored.
+    """
 
 
 @hookspec(firstresult=True)
-def ncs_select_deletion(learner, n: int, incoming):
-    """Return ``n`` rows to overwrite (int array).
+def ncs_select_deletion(learner: Learner, n: int, incoming: RuleBatch | None) -> np.ndarray:
+    """Choose the rows new rules overwrite.
 
-    ``incoming`` is ``None`` for ``n`` independent draws over the rule-base as
-    it is, or the :class:`RuleBatch` of the ``n`` rules about to be written:
-    then the rules replace one after the other, so draw ``j`` must treat the
-    rows drawn before it as already holding incoming rules ``0 .. j-1`` (a
-    later newcomer may overwrite an earlier one)."""
+    :param learner: the learner.
+    :param n: how many rows.
+    :param incoming: ``None`` for ``n`` independent draws over the rule-base
+        as it is, or the batch of the ``n`` rules about to be written: then
+        the rules replace one after the other, so draw ``j`` must treat the
+        rows drawn before it as already holding incoming rules ``0 .. j-1``
+        (a later newcomer may overwrite an earlier one).
+    :return: ``n`` rows (an int array).  Used.
+    """
 
 
 # --------------------------------------------------------------------------
-# Observers: every registered implementation is called.
+# Observers: every registered implementation is called; results are ignored.
 # --------------------------------------------------------------------------
 @hookspec
-def ncs_run_start(learner, world, run_index: int):
-    """A run is about to start: the population is seeded, nothing has acted."""
+def ncs_run_start(learner: Learner, world: World, run_index: int) -> None:
+    """A run is about to start: the population is seeded, nothing has acted.
+    Per-run set-up that needs the world (e.g. its ``tick_seconds``) goes here.
+
+    :param learner: the learner.
+    :param world: the run's world.
+    :param run_index: the replicate, ``0 .. run.runs - 1``.
+    """
 
 
 @hookspec
-def ncs_step(learner, ctx):
+def ncs_step(learner: Learner, ctx: StepContext) -> None:
     """A decision step finished (reinforcement and discovery done).  Keep it
-    cheap: it runs every step."""
+    cheap: it runs every step.
+
+    :param learner: the learner.
+    :param ctx: the step's decision, with its outcome.
+    """
 
 
 @hookspec
-def ncs_trial_end(learner, record: dict):
-    """A trial ended; ``record`` holds its per-trial statistics (the values the
-    history stores under ``runs/<i>/trials/``)."""
+def ncs_trial_end(learner: Learner, record: Mapping[str, Any]) -> None:
+    """A trial ended.
+
+    :param learner: the learner.
+    :param record: the trial's statistics, the values the history stores under
+        ``runs/<i>/trials/`` (and ``trial_arrays/``, ``trajectories/``); a
+        read-only mapping whose arrays are read-only, the same for every observer.
+    """
 
 
 @hookspec
-def ncs_change(learner, world, change, trial: int):
-    """A scheduled non-stationary change was applied before ``trial``."""
+def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int) -> None:
+    """A scheduled non-stationary change was applied.
+
+    :param learner: the learner.
+    :param world: the world, changed.
+    :param change: the change (its ``kind`` and keys).
+    :param trial: the trial it was applied before.
+    """
 
 
 @hookspec
-def ncs_run_end(learner, world, run_index: int):
-    """The run finished (or was stopped); flush what you hold."""
+def ncs_run_end(learner: Learner, world: World, run_index: int) -> None:
+    """The run finished (or was stopped by an error); flush what you hold.
+
+    :param learner: the learner.
+    :param world: the run's world.
+    :param run_index: the replicate.
+    """

@@ -1,26 +1,19 @@
-"""Worlds the learner acts in.  ``make_world`` builds one from a scenario.
+"""Worlds: what an agent senses and acts on.
 
-A world offers ``reset()`` (start a trial, return the input), ``observe()``,
-``perform(env, action)`` (a SimPy event whose value is an
-:class:`~ncs_des.kernel.events.Outcome`), ``apply_change(change)``,
-``n_inputs``, ``n_actions`` and ``default_cache`` (distinct inputs worth
-caching: 0 for continuous inputs).
-
-A world whose actions last (``continuous = True``, the robot arena) offers
-``advance(env, action, ticks)`` instead of ``perform``: run the action up to
-the next sensor sample, bump or goal, as one event; plus ``sample_ticks``,
-``max_action_ticks``, ``max_trial_ticks``, ``tick_seconds`` and
-``trial_extras()`` (per-trial values for the record, e.g. the trajectory).
+``base`` declares the interface (:class:`World`, and :class:`TimedWorld` for
+worlds whose actions last), ``check`` the conformance check any world author
+can run, ``registry`` the world kinds (built-in and from the
+``ncs_des.worlds`` entry points), ``changes`` the scheduled non-stationary
+changes.  The built-in kinds: ``grid`` (text-map mazes, Woods1) and
+``arena`` (the paper's robot, on pymunk).
 """
 
-from .grid import GridWorld
-from .phototaxis import PhototaxisWorld
+from .base import TimedWorld, World, WorldConfig
+from .changes import ChangeBase, ChangeSchedule, replay
+from .check import WorldCheckError, check_world
+from .registry import ENTRY_POINT_GROUP, make_world, world_class, world_kinds
 
-KINDS = {"grid": GridWorld, "arena": PhototaxisWorld}
-
-
-def make_world(cfg, base_dir, rng=None):
-    return KINDS[cfg.kind].from_config(cfg, base_dir, rng)
-
-
-__all__ = ["GridWorld", "PhototaxisWorld", "make_world", "KINDS"]
+__all__ = [
+    "ENTRY_POINT_GROUP", "ChangeBase", "ChangeSchedule", "TimedWorld", "World", "WorldCheckError", "WorldConfig",
+    "check_world", "make_world", "replay", "world_class", "world_kinds",
+]

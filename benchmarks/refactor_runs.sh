@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Run every shipped scenario of checkout $1 with short settings into folder $2.
+# Usage: refactor_runs.sh CHECKOUT OUTDIR
+set -euo pipefail
+repo=$(cd "$1" && pwd); out=$2; mkdir -p "$out"
+ncs="$repo/.venv/bin/ncs-des"
+for s in "$repo"/scenarios/*.toml; do
+  name=$(basename "$s" .toml)
+  case "$name" in
+    woods1-rbf|woods1-mlp) set=(--set run.trials=600) ;;
+    woods1-nonstationary*) set=(--set run.trials=3000 --set run.exploit_trials=500 --set changes.0.at_trial=1500 --set record.snapshot_every=1000) ;;
+    woods1*) set=(--set run.trials=3000 --set run.exploit_trials=500 --set record.snapshot_every=1000) ;;
+    phototaxis-swap) set=(--set run.trials=40 --set changes.0.at_trial=20 --set record.snapshot_every=20 --set record.trajectory_every=10) ;;
+    phototaxis*) set=(--set run.trials=40 --set record.snapshot_every=20 --set record.trajectory_every=10) ;;
+  esac
+  "$ncs" run "$s" -o "$out/$name.h5" --force --runs 2 --jobs 2 --no-progress "${set[@]}" > "$out/$name.txt"
+done

@@ -1,0 +1,1 @@
+"""Example ncs-des plugins (see ncs-des's docs/plugins.md)."""

@@ -1,0 +1,38 @@
+"""Analysis of run histories: read them back (re-exported from
+:mod:`ncs_des.history.reader`), the paper's curves (``metrics``), headline
+numbers (``summary``), a run brought back from a snapshot (``rebuild``) and
+the spatial-heterogeneity analysis of a maze (``cells``)::
+
+    from ncs_des import analysis as an
+    steps = an.trials("woods1.h5", "steps")           # (runs, trials)
+    curve = an.moving_average(steps, 50).mean(axis=0)  # the paper's curve
+"""
+
+from ..history.reader import (
+    actions_last,
+    change_trials,
+    hidden_distribution,
+    open_history,
+    opened,
+    plugins_used,
+    resolved_scenario,
+    run_indices,
+    scenario_path,
+    scenario_text,
+    snapshots,
+    tick_seconds,
+    trajectory,
+    trajectory_trials,
+    trial_names,
+    trials,
+    world_kind,
+)
+from .metrics import mean_over_runs, moving_average, run_mean_moving_average
+from .summary import arena_summary, change_response, format_summary, summary
+
+__all__ = [
+    "actions_last", "arena_summary", "change_response", "change_trials", "format_summary", "hidden_distribution",
+    "mean_over_runs", "moving_average", "open_history", "opened", "plugins_used", "resolved_scenario",
+    "run_indices", "run_mean_moving_average", "scenario_path", "scenario_text", "snapshots", "summary",
+    "tick_seconds", "trajectory", "trajectory_trials", "trial_names", "trials", "world_kind",
+]

@@ -1,0 +1,192 @@
+"""Headline numbers of a history, and their one-screen text (``ncs-des summary``)."""
+
+from __future__ import annotations
+
+import math
+
+import h5py
+import numpy as np
+
+from ..history.reader import actions_last, change_trials, opened, run_groups, series, tick_seconds, trials
+from .metrics import mean_over_runs, moving_average, run_mean_moving_average
+
+LAST_LEARNING_TRIALS = 1000  # window of learning trials behind summary()["mean_match_size"]
+SUMMARY_WINDOW = 50  # the paper's moving-average window for steps to food
+
+
+def _mean(values) -> float:
+    """Mean of the finite values, NaN if there are none (no warning)."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else math.nan
+
+
+def _run_summary(g: h5py.Group) -> dict[str, float]:
+    """One run's contributions to ``summary`` (NaN where the run has no such trials)."""
+    steps, exploit, mu, match = (series(g, n) for n in ("steps", "exploit", "mean_mu", "mean_match_size"))
+    n = min(len(steps), len(exploit))
+    learning = np.flatnonzero(exploit[:n] == 0)
+    ma = moving_average(steps[:n], SUMMARY_WINDOW)
+    return {
+        "exploit_steps": _mean(steps[:n][exploit[:n] == 1]),
+        "learning_steps_ma50": float(ma[learning[-1]]) if learning.size else math.nan,
+        "final_mean_mu": float(mu[-1]) if mu.size else math.nan,
+        "first_mean_mu": float(mu[0]) if mu.size else math.nan,
+        "mean_match_size": _mean(match[learning[-LAST_LEARNING_TRIALS:]]) if learning.size else math.nan,
+    }
+
+
+def summary(path) -> dict:
+    """Headline numbers of a history, averaged over runs (what the CLI prints after a run).
+
+    ``exploit_steps``: mean steps to food over the exploit trials;
+    ``learning_steps_ma50``: the 50-trial moving average of steps at the last
+    learning trial; ``final_mean_mu`` / ``first_mean_mu``: mean mutation rate
+    after the last / first trial; ``mean_match_size``: mean [M] size over the
+    last 1000 learning trials.  Each is the mean over the runs that have it.
+    """
+    with opened(path) as f:
+        groups = [g for _, g in run_groups(f)]
+        per_run = [_run_summary(g) for g in groups]
+        done = [int(g.attrs.get("trials_done", len(series(g, "steps")))) for g in groups]
+        optimal = [float(g.attrs["optimal_steps"]) for g in groups if "optimal_steps" in g.attrs]
+        out = {
+            "runs": len(groups),
+            "trials": max(done, default=0),
+            "complete_runs": sum(bool(g.attrs.get("complete", False)) for g in groups),
+            "optimal_steps": optimal[0] if optimal else math.nan,
+        }
+    keys = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "first_mean_mu", "mean_match_size")
+    out.update({k: _mean([r[k] for r in per_run]) for k in keys})
+    if actions_last(path):
+        out["arena"] = arena_summary(path)
+        out["changes"] = [
+            change_response(path, t, name="time_to_goal", window=ARENA_WINDOW, margin=None)
+            for t in sorted(set(change_trials(path)))
+        ]
+    else:
+        out["changes"] = [change_response(path, t) for t in sorted(set(change_trials(path)))]
+    return out
+
+
+#: trials averaged for the arena's headline numbers (robot runs are a few hundred trials)
+ARENA_WINDOW = 20
+
+
+def arena_summary(path) -> dict:
+    """Headline numbers of a robot-arena history (means over runs).
+
+    ``time_first`` / ``time_last``: mean time to goal (simulated seconds) over
+    the first and the last :data:`ARENA_WINDOW` trials; ``optimal_time``: the
+    scripted controller's; ``bumps`` / ``timeouts`` per trial over the last
+    window; ``reached``: share of all trials that ended at the goal;
+    ``mean_hidden``: after the last trial; ``speedup``: simulated seconds per
+    wall-clock second of the whole run (``sim_time`` / ``wall_seconds``)."""
+    with opened(path) as f:  # one open for all the reads below
+        optimal = float(f.attrs.get("optimal_time", math.nan))
+        tick = tick_seconds(f)
+        sim = [float(g.attrs["sim_time"]) * tick for _, g in run_groups(f) if "sim_time" in g.attrs]
+        wall = [float(g.attrs["wall_seconds"]) for _, g in run_groups(f) if "wall_seconds" in g.attrs]
+        w = ARENA_WINDOW
+
+        def last(name):
+            return _mean(np.nanmean(trials(f, name)[:, -w:], axis=1))
+
+        return {
+            "optimal_time": optimal,
+            "time_first": _mean(np.nanmean(trials(f, "time_to_goal")[:, :w], axis=1)),
+            "time_last": last("time_to_goal"),
+            "bumps": last("bumps"),
+            "timeouts": last("timeouts"),
+            "reached": _mean(trials(f, "reached")),
+            "mean_hidden": _mean(trials(f, "mean_hidden")[:, -1]),
+            "speedup": _mean([a / b for a, b in zip(sim, wall) if b > 0]),
+        }
+
+
+#: a change counts as recovered from when the run-mean moving average of steps
+#: is back within this many steps of its value just before the change
+RECOVERY_MARGIN = 0.5
+
+
+def change_response(
+    path, trial: int, window: int = SUMMARY_WINDOW, horizon: int = 5000, name: str = "steps", margin=RECOVERY_MARGIN
+) -> dict:
+    """How the runs answered a change applied before ``trial`` (means over runs).
+
+    ``steps_before``: the moving average of steps at the last trial before the
+    change; ``steps_peak`` / ``peak_trial``: its highest value within
+    ``horizon`` trials after; ``recovered_trial``: the first later trial at
+    which it is back within :data:`RECOVERY_MARGIN` of ``steps_before`` (None
+    if not within the horizon); ``mu_before``, ``mu_peak`` / ``mu_peak_trial``:
+    the same for the mean mutation rate (no smoothing).  ``name`` picks the
+    performance measure (the arena: ``time_to_goal``); ``margin=None`` counts
+    "back" as within 25% of the value before."""
+    _, steps = run_mean_moving_average(path, name, window)
+    mu = mean_over_runs(trials(path, "mean_mu"))
+    end = min(len(steps), trial + horizon)
+    out = {"trial": trial, "measure": name, "within": "25%" if margin is None else margin, "steps_before": math.nan, "steps_peak": math.nan, "peak_trial": None,
+           "recovered_trial": None, "mu_before": math.nan, "mu_peak": math.nan, "mu_peak_trial": None}
+    if trial < 1 or trial >= end:
+        return out
+    after = steps[trial:end]
+    peak = int(np.nanargmax(after))
+    out.update(steps_before=float(steps[trial - 1]), steps_peak=float(after[peak]), peak_trial=trial + peak)
+    allowance = 0.25 * steps[trial - 1] if margin is None else margin
+    back = np.flatnonzero(after[peak:] <= steps[trial - 1] + allowance)
+    if len(back):
+        out["recovered_trial"] = trial + peak + int(back[0])
+    mu_after = mu[trial:end]
+    mu_peak = int(np.nanargmax(mu_after))
+    out.update(mu_before=float(mu[trial - 1]), mu_peak=float(mu_after[mu_peak]), mu_peak_trial=trial + mu_peak)
+    return out
+
+
+def _num(value, fmt: str = ".2f") -> str:
+    value = math.nan if value is None else float(value)
+    return "n/a" if math.isnan(value) else format(value, fmt)
+
+
+def _format_arena(a: dict) -> str:
+    w = ARENA_WINDOW
+    return (
+        f"time to goal: first {w} trials {_num(a['time_first'], '.1f')} s, last {w} trials "
+        f"{_num(a['time_last'], '.1f')} s, scripted optimum {_num(a['optimal_time'], '.1f')} s; "
+        f"last {w}: {_num(a['bumps'])} bumps, {_num(a['timeouts'])} time-outs per trial; "
+        f"goal reached in {_num(100 * a['reached'], '.0f')}% of trials; mean hidden nodes {_num(a['mean_hidden'])}; "
+        f"{_num(a['speedup'], '.0f')}x real time"
+    )
+
+
+def format_summary(summary: dict) -> str:
+    """A few lines for people: runs, steps to food against the optimum (or the
+    arena's time to goal), mu, [M] size."""
+    s = summary
+    if "arena" in s:
+        performance = _format_arena(s["arena"])
+    else:
+        performance = (
+            f"steps to food: learning {_num(s.get('learning_steps_ma50'))} "
+            f"({SUMMARY_WINDOW}-trial moving average at the last learning trial), "
+            f"exploit {_num(s.get('exploit_steps'))}, optimum {_num(s.get('optimal_steps'), '.3f')}"
+        )
+    return "\n".join(
+        [
+            f"runs: {s.get('runs', 0)} ({s.get('complete_runs', 0)} complete), trials: {s.get('trials', 0)}",
+            performance,
+            f"mean mu: first trial {_num(s.get('first_mean_mu'), '.3f')}, "
+            f"last trial {_num(s.get('final_mean_mu'), '.3f')}",
+            f"mean [M] size: {_num(s.get('mean_match_size'), '.1f')} (last {LAST_LEARNING_TRIALS} learning trials)",
+        ]
+        + [_format_change(c) for c in s.get("changes", [])]
+    )
+
+
+def _format_change(c: dict) -> str:
+    recovered = c["recovered_trial"]
+    return (
+        f"change at trial {c['trial']}: {c.get('measure', 'steps')} {_num(c['steps_before'])} before, peak {_num(c['steps_peak'])} "
+        f"at trial {c['peak_trial']}, back within {c.get('within', RECOVERY_MARGIN)} by trial "
+        f"{recovered if recovered is not None else 'n/a'}; mean mu {_num(c['mu_before'], '.4f')} before, "
+        f"peak {_num(c['mu_peak'], '.4f')} at trial {c['mu_peak_trial']}"
+    )

@@ -1,0 +1,218 @@
+"""The ``ncs-des`` command line.
+
+``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force]``
+``ncs-des plot FILE.h5 [-o DIR]``
+``ncs-des summary FILE.h5``
+``ncs-des cells FILE.h5 [--run N] [--snapshot K]``
+``ncs-des validate SCENARIO.toml [--set ...]``
+``ncs-des plugins``
+``ncs-des bench [--trials N] [--population P]``
+``ncs-des --version``
+
+Errors the user can fix print one line (``ncs-des: error: ...``) and exit 2,
+without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from .. import __version__
+from ..errors import NcsError
+
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ncs-des", description="Neural learning classifier systems on a discrete-event kernel.")
+    p.add_argument("--version", action="version", version=f"ncs-des {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def scenario_args(sp):
+        sp.add_argument("scenario", help="scenario TOML file")
+        sp.add_argument(
+            "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+            help="override a scenario key by dotted path, e.g. --set run.trials=3000 (repeatable)",
+        )
+
+    r = sub.add_parser("run", help="run a scenario and write its HDF5 history")
+    scenario_args(r)
+    r.add_argument("-o", "--output", help="history file (default: <scenario name>.h5 in the current folder)")
+    r.add_argument("--force", action="store_true", help="replace an existing output file")
+    r.add_argument("--runs", type=int, help="replicates (overrides run.runs)")
+    r.add_argument("--jobs", type=int, default=1, help="replicates run in parallel processes (default 1)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    v = sub.add_parser("validate", help="check a scenario without running it")
+    scenario_args(v)
+
+    pl = sub.add_parser("plot", help="draw a history's figures as PNG (several: also compared on one axes)")
+    pl.add_argument("history", nargs="+")
+    pl.add_argument("-o", "--output-dir", help="folder for the PNGs (default: next to the first history)")
+    pl.add_argument("--labels", help="comma-separated curve labels for the comparison (default: file names)")
+    pl.add_argument("--trials", type=int, help="comparison x range: the first N trials")
+    pl.add_argument(
+        "--trajectory", type=int, metavar="TRIAL", help="robot arena: also draw this logged trial's path (see --run)"
+    )
+    pl.add_argument("--run", type=int, default=0, help="run index for --trajectory (default 0)")
+
+    s = sub.add_parser("summary", help="print a history's summary")
+    s.add_argument("history")
+
+    c = sub.add_parser("cells", help="per maze cell: the final rule-base's action and its rules' hidden nodes")
+    c.add_argument("history")
+    c.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    c.add_argument("--snapshot", type=int, default=-1, help="snapshot index, negative from the end (default -1: last)")
+
+    sub.add_parser("plugins", help="list the plugins for each stage, the observers, their parameters and problems")
+
+    b = sub.add_parser("bench", help="measure environment steps per second (Woods1, GA on)")
+    b.add_argument("--trials", type=int, default=4000, help="trials to time (default 4000)")
+    b.add_argument("--population", type=int, default=1000, help="rule-base size (default 1000)")
+    b.add_argument("--seed", type=int, default=1)
+    b.add_argument("--repeat", type=int, default=3, help="timed repetitions; the best is reported")
+    b.add_argument("--arena", metavar="SCENARIO", help="time this robot-arena scenario instead (simulated s per s)")
+    return p
+
+
+def _load(args):
+    from ..config.loading import load
+
+    overrides = list(args.overrides)
+    if getattr(args, "runs", None) is not None:
+        overrides.append(f"run.runs={args.runs}")
+    return load(args.scenario, overrides)
+
+
+def cmd_run(args) -> int:
+    from ..analysis import format_summary, summary
+    from ..runs.runner import prepare_output, run_scenario, validate
+
+    if args.jobs < 1:
+        raise NcsError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    loaded = _load(args)
+    validate(loaded)
+    out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
+    prepare_output(out, args.force)  # refuse before the progress bar starts
+    if args.jobs > 1:  # one BLAS thread per replicate process: no oversubscription
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+    cfg = loaded.config
+    total = cfg.run.runs * cfg.run.trials
+    bar = None
+    progress = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="trial", desc=f"{Path(args.scenario).stem} ({cfg.run.runs} runs)", file=sys.stderr)
+        progress = bar.update
+    try:
+        path = run_scenario(loaded, out, force=args.force, jobs=args.jobs, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"wrote {path}")
+    print(format_summary(summary(path)))
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from ..runs.runner import validate
+
+    loaded = _load(args)
+    validate(loaded)
+    cfg = loaded.config
+    print(f"{args.scenario}: ok ({cfg.run.runs} runs x {cfg.run.trials} trials, {len(cfg.changes)} changes)")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from ..plotting.figures import COMPARED, history_stem, plot_compare, plot_history
+
+    written = []
+    for history in args.history:
+        written += plot_history(history, args.output_dir)
+        if args.trajectory is not None:
+            from ..plotting.arena import plot_trajectory
+
+            out = Path(args.output_dir) if args.output_dir else Path(history).parent
+            name = f"{history_stem(history)}-arena-run{args.run}-trial{args.trajectory}.png"
+            written.append(plot_trajectory(history, out / name, args.run, args.trajectory))
+    if len(args.history) > 1:
+        labels = args.labels.split(",") if args.labels else [history_stem(h) for h in args.history]
+        if len(labels) != len(args.history):
+            raise NcsError(f"--labels: {len(labels)} labels for {len(args.history)} histories")
+        out = Path(args.output_dir) if args.output_dir else Path(args.history[0]).parent
+        stem = "-vs-".join(history_stem(h) for h in args.history)
+        for name in COMPARED:
+            written.append(plot_compare(args.history, labels, out / f"{stem}-{name}.png", name, trials=args.trials))
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_summary(args) -> int:
+    from ..analysis import format_summary, summary
+
+    print(format_summary(summary(args.history)))
+    return 0
+
+
+def cmd_cells(args) -> int:
+    from ..analysis.cells import cell_report, format_grid, maze_at
+
+    world, learner, trial = maze_at(args.history, args.run, args.snapshot)
+    print(f"{args.history}: run {args.run}, snapshot {args.snapshot} (after trial {trial})")
+    print(format_grid(world, cell_report(world, learner)))
+    return 0
+
+
+def cmd_plugins(args) -> int:
+    from ..plugins.listing import format_plugins
+    from ..plugins.registry import discover
+
+    print(format_plugins(discover()))
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from ..runs.bench import bench
+
+    if args.arena:
+        from ..runs.bench import bench_arena
+
+        bench_arena(args.arena, args.trials, args.repeat)
+        return 0
+    bench(trials=args.trials, population=args.population, seed=args.seed, repeat=args.repeat)
+    return 0
+
+
+COMMANDS = {
+    "run": cmd_run,
+    "validate": cmd_validate,
+    "plot": cmd_plot,
+    "summary": cmd_summary,
+    "cells": cmd_cells,
+    "plugins": cmd_plugins,
+    "bench": cmd_bench,
+}
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except NcsError as exc:
+        print(f"ncs-des: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("ncs-des: interrupted; finished trials are kept in the .partial file", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

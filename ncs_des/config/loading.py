@@ -1,0 +1,68 @@
+"""Reading a scenario file: TOML, ``--set`` overrides, validation, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from ..errors import ScenarioError
+from .messages import format_validation
+from .overrides import apply_override, parse_value
+from .scenario import Scenario, validate_scenario
+
+
+class Loaded:
+    """A validated scenario with where it came from.
+
+    ``text``: the file as written; ``raw_overrides``: the ``--set``
+    ``KEY=VALUE`` strings as given (a replicate process loads the file again
+    with them); ``base_dir``: where relative paths (maps) are resolved.
+    """
+
+    def __init__(self, config: Scenario, path: Path, text: str, raw_overrides=()):
+        self.config = config
+        self.path = Path(path)
+        self.text = text
+        self.raw_overrides = list(raw_overrides)
+        self.base_dir = self.path.parent
+
+    def resolved_json(self) -> str:
+        return json.dumps(self.config.model_dump(mode="json"), indent=1, sort_keys=True)
+
+
+def scenario_from_dict(data: dict, source: str) -> Scenario:
+    """Validate ``data``; a problem is a :class:`ScenarioError` naming ``source`` and the key."""
+    try:
+        return validate_scenario(data)
+    except ValidationError as exc:
+        raise ScenarioError(format_validation(exc, source)) from None
+
+
+def load(path, overrides=()) -> Loaded:
+    """Read, override and validate a scenario file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read scenario: {exc.strerror or exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    pairs = []
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. --set run.trials=3000")
+        value = parse_value(raw.strip())
+        try:
+            apply_override(data, key, value)
+        except (IndexError, ValueError, TypeError):
+            raise ScenarioError(f"--set {key}: no such list item in {path}") from None
+        pairs.append((key, value))
+    source = str(path) + (" (with --set " + ", ".join(k for k, _ in pairs) + ")" if pairs else "")
+    return Loaded(scenario_from_dict(data, source), path, text, overrides)

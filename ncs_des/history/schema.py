@@ -1,0 +1,59 @@
+"""The history file format: names, dtypes and the version.
+
+Layout (``ncs_des.history.reader`` reads it; scripts rely on the names)::
+
+    /                       attrs: format, format_version, ncs_des_version, versions, scenario_path, runs_planned,
+                                   world_kind, tick_seconds, actions_last, plugins (JSON: which plugin,
+                                   package and version served each stage, and the observers),
+                                   and the fresh world's optimum (optimal_steps / optimal_time)
+    /scenario               the scenario file's text (string dataset: attributes are limited to 64 KiB)
+    /scenario_resolved      the validated scenario after --set, as JSON (every default and plugin parameter)
+    /runs/<i>               attrs: run_index, seed_entropy, spawn_key, wall_seconds, trials_done,
+                                   steps_total, complete, sim_time (ticks), sim_seconds,
+                                   and the world's optimum at the run's end (optimal_steps / optimal_time)
+    /runs/<i>/trials/<name> one entry per finished trial (kernel.trial.TrialStats.record), 1-D
+    /runs/<i>/trial_arrays/<name>  per-trial arrays, (trials, ...): hidden_counts (trials, hidden_max + 1)
+    /runs/<i>/snapshots/    trial, step, fitness, mu, psi, omega, hidden, ids, parents, birth: (S, P[, 2])
+    /runs/<i>/snapshots/genes/<name>   (S, P, ...) gene arrays of the representation
+    /runs/<i>/trajectories/<trial>     robot arena: (n, 4) rows of (seconds into the trial, x, y,
+                                   heading) at each event of that trial, every ``record.trajectory_every``
+                                   trials (0: none) and the last trial
+
+Worlds whose actions last (``actions_last``, the robot arena) add to
+``trials/``: ``time_to_goal`` (simulated seconds), ``reached`` (1 if the goal
+ended the trial), ``bumps``, ``timeouts``, ``drops``, ``samples``,
+``actions``.
+
+Format versions: 1 (no world_kind / tick_seconds / actions_last / plugins
+attributes; plugin parameters still in ``[learner]``), 2 (this layout).
+"""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+
+FORMAT = "ncs-des-history"
+FORMAT_VERSION = 2
+#: versions this code reads
+READABLE_VERSIONS = (1, 2)
+
+#: dtypes of the per-trial datasets (anything else a record holds is float64)
+TRIAL_DTYPES = {
+    "trial": np.int64,
+    "steps": np.int64,
+    "exploit": np.int8,
+    "covers": np.int64,
+    "ga_events": np.int64,
+    "start_time": np.int64,
+    "duration": np.int64,
+    "hidden_counts": np.int64,  # (trials, hidden_max + 1): rules with h connected hidden nodes
+    "reached": np.int8,
+    "bumps": np.int64,
+    "timeouts": np.int64,
+    "drops": np.int64,
+    "samples": np.int64,
+    "actions": np.int64,
+}
+
+STRING = h5py.string_dtype("utf-8")

@@ -1,0 +1,179 @@
+"""The agent process: one trial loop for every world.
+
+:func:`run_trials` is a SimPy process (a generator).  Per trial it applies the
+scenario changes due, starts the world, and repeats *decide -> perform ->
+learn* until the goal or a limit; in the exploit phase (the last
+``exploit_trials``) decisions are made with ``explore`` False (GA off,
+deterministic selection).
+
+Worlds differ only in how one action is performed, a sub-generator:
+:func:`perform_move` yields the one event of a :class:`World` action (a grid
+move); :func:`perform_lasting` runs a :class:`TimedWorld` action stretch by
+stretch -- sensor samples (where the continuation stage keeps or drops it),
+bumps, the goal, time-outs and the trial's time limit.  :class:`TrialStats`
+counts what happened and builds the per-trial record.
+
+The agent is a :class:`~ncs_des.learner.Learner` or anything with the same
+``decide``, ``continue_action``, ``learn``, ``end_trial`` and
+``trial_fields`` methods and ``covers`` / ``ga_events`` counters (the arena's
+scripted controller is one).
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+import numpy as np
+
+from ..worlds.base import TimedWorld
+from .events import Cause, Outcome
+
+
+class TrialStats:
+    """What one trial did: decisions, [M] and [A] sizes, reward, ticks and the
+    causes that ended its actions (``causes[Cause.BUMP]``...; ``SENSOR_SAMPLE``
+    counts the samples at which the continuation stage was asked)."""
+
+    __slots__ = (
+        "trial", "explore", "start", "steps", "reward", "elapsed", "match_sum", "action_sum", "causes", "reached",
+        "_covers", "_ga_events",
+    )  # fmt: skip
+
+    def __init__(self, trial: int, explore: bool, start: int, agent):
+        self.trial = trial
+        self.explore = explore
+        self.start = start
+        self.steps = 0
+        self.reward = 0.0
+        self.elapsed = 0  # ticks of the trial's actions so far
+        self.match_sum = 0
+        self.action_sum = 0
+        self.causes = dict.fromkeys(Cause, 0)
+        self.reached = False
+        self._covers = agent.covers
+        self._ga_events = agent.ga_events
+
+    def decided(self, ctx) -> None:
+        """A decision was made: count the sizes of its [M] and [A] (before a
+        lasting action's continuation can shrink [A])."""
+        self.match_sum += len(ctx.match)
+        self.action_sum += len(ctx.action_set)
+
+    def performed(self, outcome: Outcome) -> None:
+        self.steps += 1
+        self.elapsed += outcome.duration
+        self.reward += outcome.reward
+        self.causes[outcome.cause] += 1
+        self.reached = outcome.done
+
+    def record(self, agent, world) -> dict:
+        """The per-trial record (what the history stores under ``trials/``):
+        the kernel's counts, the agent's ``trial_fields()`` and the world's
+        ``trial_extras()``; worlds whose actions last add their time and the
+        causes that ended actions."""
+        steps = self.steps
+        record = {
+            "trial": self.trial,
+            "steps": steps,
+            "reward": self.reward,
+            "exploit": int(not self.explore),
+            "mean_match_size": self.match_sum / steps if steps else 0.0,
+            "mean_action_size": self.action_sum / steps if steps else 0.0,
+            "covers": agent.covers - self._covers,
+            "ga_events": agent.ga_events - self._ga_events,
+            "start_time": self.start,
+            "duration": self.elapsed,
+        }
+        record.update(agent.trial_fields())
+        if isinstance(world, TimedWorld):
+            causes = self.causes
+            record.update(
+                time_to_goal=self.elapsed * world.tick_seconds,
+                reached=int(self.reached),
+                bumps=causes[Cause.BUMP],
+                timeouts=causes[Cause.TIMEOUT],
+                drops=causes[Cause.DROPPED],
+                samples=causes[Cause.SENSOR_SAMPLE],
+                actions=steps,
+            )
+        record.update(world.trial_extras())
+        return record
+
+
+def perform_move(env, world, agent, ctx, stats):
+    """Perform ``ctx.action`` as the world's one event; return its outcome."""
+    return (yield world.perform(env, ctx.action))
+
+
+def perform_lasting(env, world, agent, ctx, stats):
+    """Run ``ctx.action`` until it ends; return its :class:`Outcome`, whose
+    ``duration`` is the action's whole length in ticks.
+
+    Each stretch is one world event, up to the next sensor sample (or the
+    action's or the trial's time limit).  At a sample the continuation stage
+    keeps or drops the action (it may change ``ctx.action`` and
+    ``ctx.action_set`` on the way); a bump or the goal ends it."""
+    duration = 0
+    in_trial = stats.elapsed
+    while True:
+        horizon = min(world.sample_ticks, world.max_action_ticks - duration, world.max_trial_ticks - in_trial - duration)
+        answer = yield world.advance(env, ctx.action, horizon)
+        duration += answer.duration
+        cause = answer.cause
+        if cause is not Cause.SENSOR_SAMPLE:  # BUMP or GOAL: the world's own events
+            break
+        if in_trial + duration >= world.max_trial_ticks:
+            cause = Cause.STEP_LIMIT
+            break
+        if duration >= world.max_action_ticks:
+            cause = Cause.TIMEOUT
+            break
+        stats.causes[Cause.SENSOR_SAMPLE] += 1
+        if not agent.continue_action(ctx, world.observe()):
+            cause = Cause.DROPPED
+            break
+    return Outcome(answer.reward, answer.done, duration, cause)
+
+
+def run_trials(env, world, agent, plan, schedule, observers):
+    """Run trials ``0 .. plan.trials - 1`` of ``agent`` in ``world``.
+
+    ``plan``: ``trials``, ``exploit_trials`` and ``max_steps_per_trial`` (a
+    scenario's ``[run]``); ``schedule``: a
+    :class:`~ncs_des.worlds.changes.ChangeSchedule`; ``observers``: an
+    :class:`~ncs_des.kernel.simulation.Observers`.  A trial is truncated
+    (``Cause.STEP_LIMIT``) after ``max_steps_per_trial`` decisions or, in a
+    timed world, ``world.max_trial_ticks`` without the goal."""
+    perform = perform_lasting if isinstance(world, TimedWorld) else perform_move
+    exploit_from = plan.trials - plan.exploit_trials
+    max_steps = plan.max_steps_per_trial
+    trial_end, change = observers.trial_end, observers.change
+    announce = None if change is None else (lambda c, t: change(learner=agent, world=world, change=c, trial=t))
+    for trial in range(plan.trials):
+        schedule.apply_due(world, trial, announce)
+        explore = trial < exploit_from
+        x = world.reset()
+        stats = TrialStats(trial, explore, env.now, agent)
+        while True:
+            ctx = agent.decide(x, explore, trial, stats.elapsed)
+            stats.decided(ctx)
+            outcome = yield from perform(env, world, agent, ctx, stats)
+            if not outcome.done and stats.steps + 1 >= max_steps:
+                outcome = outcome._replace(cause=Cause.STEP_LIMIT)
+            stats.performed(outcome)
+            agent.learn(ctx, outcome)
+            if outcome.done or outcome.cause is Cause.STEP_LIMIT:
+                break
+            x = world.observe()
+        agent.end_trial(ctx)
+        if trial_end is not None:
+            trial_end(learner=agent, record=frozen(stats.record(agent, world)))
+
+
+def frozen(record: dict) -> MappingProxyType:
+    """A read-only view of ``record`` whose arrays are read-only too: every
+    observer sees the record as the kernel built it."""
+    for value in record.values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return MappingProxyType(record)

@@ -1,0 +1,179 @@
+"""The learner: a rule-base plus the stage hooks that act on it.
+
+The learner holds no algorithm of its own.  Every decision goes through the
+stages chosen in the scenario (``[learner.plugins]``), each called once per step
+on whole arrays.  What it does own is the bookkeeping every stage relies on:
+the population, the per-input match cache, the previous action set [A]-1 (set
+from what the reinforcement stage returns, cleaned of overwritten rules,
+cleared between trials), the step counter and the event counters the history
+records.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernel.events import StepContext
+from ..plugins.manager import observer_caller, stage_callers
+from .matchcache import MatchCache
+from .population import Population, RuleBatch
+
+EMPTY = np.empty(0, dtype=np.int64)
+
+
+class Learner:
+    """A rule-base of ``params.population`` rules for ``n_inputs`` -> ``n_actions``.
+
+    ``params``: the scenario's ``[learner]`` table; ``pm``: the run's plugin
+    manager; ``cache_capacity``: distinct inputs to cache (0 for continuous
+    inputs).  Plugins read ``pop``, ``rng``, ``params``, ``n_actions`` and
+    ``prev_action_set``; only the learner writes them.
+    """
+
+    def __init__(self, params, n_inputs: int, n_actions: int, pm, rng, cache_capacity: int = 0):
+        self.params = params
+        self.n_inputs = n_inputs
+        self.n_actions = n_actions
+        self.rng = rng
+        self.pm = pm
+        stage = stage_callers(pm)
+        self._forward = stage["ncs_forward"]
+        self._match = stage["ncs_match"]
+        self._cover = stage["ncs_cover"]
+        self._select_action = stage["ncs_select_action"]
+        self._continue = stage["ncs_continue"]
+        self._reinforce = stage["ncs_reinforce"]
+        self._discover = stage["ncs_discover"]
+        self._select_parents = stage["ncs_select_parents"]
+        self._mutate = stage["ncs_mutate"]
+        self._construct = stage["ncs_construct"]
+        self._select_deletion = stage["ncs_select_deletion"]
+        self._observe_step = observer_caller(pm, "ncs_step")
+
+        self.n_outputs = stage["ncs_n_outputs"](params=params, n_actions=n_actions)
+        specs = stage["ncs_gene_specs"](params=params, n_inputs=n_inputs, n_outputs=self.n_outputs)
+        self.pop = Population(params.population, specs, params.hidden_max)
+        self.cache = MatchCache(self.advocacy, params.population, n_inputs, cache_capacity)
+        self.prev_action_set = EMPTY
+        self._gone = np.zeros(params.population, dtype=bool)  # scratch membership mask
+        self.step_count = 0
+        self.covers = 0
+        self.ga_events = 0
+        self.seed_population()
+
+    # ------------------------------------------------------------ rule-base
+    def new_rules(self, n: int) -> RuleBatch:
+        """``n`` freshly seeded rules (as at initialisation or covering)."""
+        p, rng = self.params, self.rng
+        genome = self.pop.layout.random(n, rng)
+        traits = np.stack(
+            [
+                np.full(n, float(p.f0)),
+                rng.uniform(p.mu_init[0], p.mu_init[1], n),
+                rng.uniform(p.psi_init[0], p.psi_init[1], n),
+                rng.uniform(p.omega_init[0], p.omega_init[1], n),
+            ]
+        )
+        return RuleBatch(self.pop.layout, genome, traits, np.full(n, p.hidden, dtype=np.int64))
+
+    def seed_population(self) -> None:
+        """The initial rule-base: ``population`` random rules with fitness f0."""
+        n = self.params.population
+        self.pop.put(np.arange(n), self.new_rules(n), step=0)
+        self.cache.clear()
+
+    def replace(self, batch: RuleBatch) -> np.ndarray:
+        """Each rule of ``batch`` in turn overwrites a rule chosen by the
+        deletion stage (so a later victim is drawn with the earlier newcomers
+        already in place).  Returns the rows written."""
+        rows = self._select_deletion(learner=self, n=len(batch), incoming=batch)
+        self.pop.put(rows, batch, self.step_count)  # a repeated row ends with its last newcomer
+        # the old rules are gone: their cached answers are recomputed, and they
+        # leave the previous action set (not paid for what their predecessors did)
+        self.cache.refresh(rows)
+        if len(self.prev_action_set):
+            gone = self._gone
+            gone[rows] = True
+            self.prev_action_set = self.prev_action_set[~gone[self.prev_action_set]]
+            gone[rows] = False
+        return rows
+
+    def advocacy(self, rows, inputs) -> np.ndarray:
+        """Advocated action (-1: no match) of rules ``rows`` (None: all) for
+        each of ``inputs``: shape ``(len(inputs), n_rules)``."""
+        pop = self.pop
+        if rows is None:
+            genes, hidden = pop.genes, pop.hidden
+        else:
+            genes = pop.genes_of(rows)
+            hidden = pop.hidden[rows]
+        return self.advocacy_of(genes, hidden, inputs)
+
+    def advocacy_of(self, genes: dict, hidden, inputs) -> np.ndarray:
+        """As :meth:`advocacy`, for rules given by their genes (e.g. a batch)."""
+        out = self._forward(learner=self, genes=genes, hidden=hidden, inputs=inputs)
+        return self._match(learner=self, outputs=out)
+
+    # ------------------------------------------------------ stage shortcuts
+    def select_action(self, ctx: StepContext) -> int:
+        return self._select_action(learner=self, ctx=ctx)
+
+    def continue_action(self, ctx: StepContext, x) -> bool:
+        """The continuation stage on a sensor sample of the running action."""
+        return self._continue(learner=self, ctx=ctx, x=x)
+
+    def select_parents(self, n: int):
+        return self._select_parents(learner=self, n=n)
+
+    def select_deletion(self, n: int, incoming=None):
+        return self._select_deletion(learner=self, n=n, incoming=incoming)
+
+    def mutate(self, batch: RuleBatch) -> None:
+        self._mutate(learner=self, batch=batch)
+
+    def construct(self, batch: RuleBatch) -> None:
+        self._construct(learner=self, batch=batch)
+
+    # ------------------------------------------------------------ one step
+    def decide(self, x, explore: bool = True, trial: int = 0, trial_time: int = 0) -> StepContext:
+        """Form [M] (covering if needed), choose an action, form [A]."""
+        ctx = StepContext(x, explore, self.step_count, trial, trial_time)
+        ctx.match, ctx.match_actions = self.cache.lookup(x)
+        ctx.match_fitness = self.pop.fitness[ctx.match]
+        covered = self._cover(learner=self, ctx=ctx)
+        if covered is not None and len(covered):
+            self.covers += 1
+            ctx.covered = len(covered)
+            ctx.match, ctx.match_actions = self.cache.lookup(x)
+            ctx.match_fitness = self.pop.fitness[ctx.match]
+        action = self._select_action(learner=self, ctx=ctx)
+        ctx.action = action
+        ctx.in_action_set = ctx.match_actions == action
+        ctx.action_set = ctx.match[ctx.in_action_set]
+        return ctx
+
+    def learn(self, ctx: StepContext, outcome) -> None:
+        """Reinforce the decision with the world's ``outcome``, then discovery
+        (in the learning phase only)."""
+        ctx.outcome = outcome
+        carried = self._reinforce(learner=self, ctx=ctx)
+        self.prev_action_set = EMPTY if carried is None else carried
+        if ctx.explore:
+            self.ga_events += self._discover(learner=self, ctx=ctx) or 0
+        self.step_count += 1
+        if self._observe_step is not None:
+            self._observe_step(learner=self, ctx=ctx)
+
+    def end_trial(self, ctx: StepContext) -> None:
+        """Close a trial: discovery's trial-end call (learning phase), and no
+        bucket carried over into the next trial (it starts from an unrelated
+        state)."""
+        if ctx is not None and ctx.explore:
+            ctx.trial_end = True
+            self.ga_events += self._discover(learner=self, ctx=ctx) or 0
+        self.prev_action_set = EMPTY
+
+    def trial_fields(self) -> dict:
+        """The rule-base's part of a trial record: mean fitness and rates, and
+        the distribution of connected hidden nodes."""
+        return self.pop.summary()

@@ -1,0 +1,282 @@
+"""Figures of a history in the style of Wilson (1994) and Hurst & Bull (PNG files).
+
+Steps to food is the paper's performance measure: the 50-trial trailing moving
+average of ``steps``, averaged over runs (faint lines: the individual runs).
+The y axis is linear, from 0 to ``max(30, 1.2 * the 90th percentile of the
+averaged curve)``.  Early in a run the moving average can be hundreds of steps
+(the learner has not found the food yet), which on a full-height axis would
+flatten the part that matters (3 steps against 1.7).  With this top a random
+walk (~27 steps in Woods1) always fits, the early transient (the worst 10% of
+the curve) may run off the top, and a learner that never learns still gets an
+axis tall enough to show it.  (The 99th percentile was tried and kept the
+transient on the axis whenever it lasted more than 1% of the run.)
+
+The exploit phase (GA off, deterministic selection) is shaded and labelled;
+non-stationary changes are dotted vertical lines.  The x axis counts trials
+completed, so a change ``at_trial = k`` sits at x = k.
+
+Figures are drawn on a :class:`~matplotlib.figure.Figure` with an explicit
+Agg canvas, never through ``pyplot``: rendering works headless and importing
+this module does not switch the backend of an interactive session.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .. import analysis as an
+from ..errors import HistoryError, OutputError
+
+STEPS_FLOOR = 30.0  # lowest y-axis top for steps to food (a random walk in Woods1 is ~27)
+STEPS_PERCENTILE = 90.0  # the y-axis top follows this percentile of the averaged curve...
+STEPS_HEADROOM = 1.2  # ...times this
+#: per-trial datasets drawn on one axes when several histories are plotted
+COMPARED = ("steps", "mean_match_size")
+EXTRA_RATES = ("mean_psi", "mean_omega")  # drawn beside mean_mu when constructivism is on
+LABELS = {
+    "steps": "steps to food",
+    "mean_mu": "mean mu",
+    "mean_psi": "mean psi",
+    "mean_omega": "mean omega",
+    "mean_match_size": "mean [M] size",
+    "mean_hidden": "mean hidden nodes",
+}
+
+
+def history_stem(path) -> str:
+    """File name without ``.h5`` / ``.h5.partial``: the prefix of the figure names."""
+    name = Path(path).name
+    for suffix in (".h5.partial", ".h5"):
+        if name.endswith(suffix):
+            return name[: -len(suffix)]
+    return Path(name).stem
+
+
+def _label(name: str) -> str:
+    return LABELS.get(name, name)
+
+
+def _axes(title: str, ylabel: str):
+    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set_xlabel("trials")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title("\n".join(textwrap.wrap(title, 70)), fontsize=11)
+    return fig, ax
+
+
+def _save(fig: Figure, out: Path) -> Path:
+    out = Path(out)
+    for folder in (out.parent, *out.parent.parents):
+        if folder.exists():
+            if not folder.is_dir():
+                raise OutputError(f"{out}: {str(folder)!r} is a file, not a folder")
+            break
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    return out
+
+
+def _x(n: int) -> np.ndarray:
+    """Trial t (0-based) is drawn at t + 1, the number of trials completed."""
+    return np.arange(1, n + 1)
+
+
+def _draw(ax, per_run: np.ndarray, mean: np.ndarray, label: str) -> None:
+    """The mean over runs, over faint lines for the runs themselves when there are several."""
+    if per_run.shape[0] > 1:
+        for row in per_run:
+            ax.plot(_x(row.size), row, color="0.6", lw=0.5, alpha=0.4)
+    ax.plot(_x(mean.size), mean, lw=1.5, label=label)
+
+
+def _clip_steps(ax, curves, optimal: float = np.nan) -> None:
+    """Linear y axis from 0 to max(STEPS_FLOOR, 1.2 * p90 of the curves); see module doc."""
+    values = np.concatenate([np.ravel(c) for c in curves]) if curves else np.empty(0)
+    values = values[np.isfinite(values)]
+    top = STEPS_HEADROOM * np.percentile(values, STEPS_PERCENTILE) if values.size else 0.0
+    top = max(STEPS_FLOOR, top, 1.2 * optimal if np.isfinite(optimal) else 0.0)
+    ax.set_ylim(0.0, top)
+
+
+def _shade_exploit(ax, f) -> None:
+    """Shade the trials any run spent in the exploit phase (GA off, deterministic choice)."""
+    if "exploit" not in an.trial_names(f):
+        return
+    cols = np.flatnonzero(an.mean_over_runs(an.trials(f, "exploit")) > 0)
+    if cols.size:
+        ax.axvspan(cols[0], cols[-1] + 1, color="0.88", zorder=0, label="exploit phase")
+
+
+def _mark_changes(ax, f) -> None:
+    """Dotted vertical line at each non-stationary change (none if the scenario is missing)."""
+    try:
+        changes = sorted(set(an.change_trials(f)))
+    except HistoryError:
+        changes = []
+    for i, t in enumerate(changes):
+        ax.axvline(t, color="k", ls=":", lw=1.0, label="change" if i == 0 else None)
+
+
+def _scenario(f) -> dict:
+    """The resolved scenario, or {} for a history written without one (plots still work)."""
+    try:
+        return an.resolved_scenario(f)
+    except HistoryError:
+        return {}
+
+
+def _title(f, path, what: str) -> str:
+    title = _scenario(f).get("title") or history_stem(path)
+    return f"{title}: {what}"
+
+
+def _history_axes(f, path, what: str, ylabel: str):
+    """Axes of one history's figure: title, exploit shading and change lines in place."""
+    fig, ax = _axes(_title(f, path, what), ylabel)
+    _shade_exploit(ax, f)
+    _mark_changes(ax, f)
+    return fig, ax
+
+
+def _finish(fig: Figure, ax, out: Path) -> Path:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, out)
+
+
+def _averaged_figure(f, path, name: str, what: str, window: int):
+    """A history figure of the run-averaged moving average of ``name``: (fig, ax, mean curve)."""
+    per_run, mean = an.run_mean_moving_average(f, name, window)
+    fig, ax = _history_axes(f, path, f"{what} ({window}-trial moving average)", _label(name))
+    _draw(ax, per_run, mean, f"mean of {per_run.shape[0]} runs")
+    return fig, ax, mean
+
+
+def _plot_steps(f, path, out: Path, window: int) -> Path:
+    fig, ax, mean = _averaged_figure(f, path, "steps", "steps to food", window)
+    optimal = an.summary(f)["optimal_steps"]
+    if np.isfinite(optimal):
+        ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"optimum {optimal:.2f}")
+    _clip_steps(ax, [mean], optimal)
+    return _finish(fig, ax, out)
+
+
+def _constructivism_on(f) -> bool:
+    """psi and omega mean something only when a constructivism stage uses them;
+    otherwise they are inherited unchanged and merely drift with selection."""
+    plugins = _scenario(f).get("learner", {}).get("plugins", {})
+    return plugins.get("constructivism", "none") != "none"
+
+
+def _plot_rates(f, path, out: Path) -> Path:
+    """Mean mu per trial over runs; psi and omega beside it when they self-adapt."""
+    fig, ax = _history_axes(f, path, "self-adaptive rates", "mean rate")
+    per_run = an.trials(f, "mean_mu")
+    _draw(ax, per_run, an.mean_over_runs(per_run), _label("mean_mu"))
+    if _constructivism_on(f):
+        for name in (n for n in EXTRA_RATES if n in an.trial_names(f)):
+            curve = an.mean_over_runs(an.trials(f, name))
+            ax.plot(_x(curve.size), curve, lw=1.2, label=_label(name))
+    # log scale: mu falls over two decades, and a threefold rise after a change
+    # (0.008 -> 0.024 in non-stationary Woods1) is invisible on a linear axis
+    ax.set_yscale("log")
+    return _finish(fig, ax, out)
+
+
+def _plot_match(f, path, out: Path, window: int) -> Path:
+    fig, ax, _ = _averaged_figure(f, path, "mean_match_size", "match set size", window)
+    ax.set_ylim(bottom=0.0)
+    return _finish(fig, ax, out)
+
+
+def _plot_hidden(f, path, out: Path) -> Path:
+    """Mean connected hidden nodes per trial (paper Figs 4b, 5b), unsmoothed."""
+    fig, ax = _history_axes(f, path, "connected hidden nodes", "mean hidden nodes per rule")
+    per_run = an.trials(f, "mean_hidden")
+    _draw(ax, per_run, an.mean_over_runs(per_run), _label("mean_hidden"))
+    ax.set_ylim(bottom=0.0)
+    return _finish(fig, ax, out)
+
+
+def _plot_time(f, path, out: Path) -> Path:
+    """Time to goal per trial (paper Figs 8-11: no moving average), the scripted optimum dashed."""
+    fig, ax = _history_axes(f, path, "time to goal", "time to goal (simulated s)")
+    per_run = an.trials(f, "time_to_goal")
+    _draw(ax, per_run, an.mean_over_runs(per_run), f"mean of {per_run.shape[0]} runs")
+    if per_run.shape[0] > 2:  # one long trial in one run dominates the mean: show the median too
+        median = np.nanmedian(per_run, axis=0)
+        ax.plot(_x(median.size), median, lw=1.2, color="tab:orange", label="median of runs")
+    optimal = float(f.attrs.get("optimal_time", np.nan))
+    if np.isfinite(optimal):
+        ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"scripted optimum {optimal:.1f} s")
+    ax.set_ylim(0.0, max(4 * optimal if np.isfinite(optimal) else 0.0, np.nanpercentile(per_run, 90)))
+    return _finish(fig, ax, out)
+
+
+def plot_history(path, out_dir=None, window: int = 50) -> list[Path]:
+    """Write ``<stem>-steps.png``, ``<stem>-mu.png`` and ``<stem>-match.png``, and
+    ``<stem>-hidden.png`` when constructivism is on; return their paths.
+
+    ``out_dir`` defaults to the directory of the history file.
+    """
+    path = Path(path)
+    out = Path(out_dir) if out_dir is not None else path.parent
+    stem = history_stem(path)
+    with an.open_history(path) as f:
+        if an.actions_last(f):
+            return _plot_arena_history(f, path, out, stem)
+        written = [
+            _plot_steps(f, path, out / f"{stem}-steps.png", window),
+            _plot_rates(f, path, out / f"{stem}-mu.png"),
+            _plot_match(f, path, out / f"{stem}-match.png", window),
+        ]
+        if _constructivism_on(f):
+            written.append(_plot_hidden(f, path, out / f"{stem}-hidden.png"))
+        return written
+
+
+def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50, trials=None) -> Path:
+    """Several histories' run-averaged moving averages of one dataset on one axes (e.g. MLP vs RBF).
+
+    ``trials`` limits the x range to the first that many trials (Fig. 6 shows 1000).
+    """
+    paths, labels = list(paths), list(labels)
+    if len(paths) != len(labels):
+        raise ValueError(f"plot_compare: {len(paths)} histories but {len(labels)} labels")
+    fig, ax = _axes(f"{_label(name)} ({window}-trial moving average, mean over runs)", _label(name))
+    curves = []
+    for path, label in zip(paths, labels):
+        mean = an.run_mean_moving_average(path, name, window)[1]
+        mean = mean if trials is None else mean[: int(trials)]
+        ax.plot(_x(mean.size), mean, lw=1.5, label=label)
+        curves.append(mean)
+    if name == "steps":
+        _clip_steps(ax, curves)
+    if trials is not None:
+        ax.set_xlim(0, int(trials))
+    return _finish(fig, ax, out_path)
+
+
+def _plot_arena_history(f, path, out: Path, stem: str) -> list[Path]:
+    """A robot-arena history: time to goal, rates, [M] size, hidden nodes, and
+    the path of run 0's last logged trial (when trajectories were logged)."""
+    from .arena import plot_trajectory
+
+    written = [
+        _plot_time(f, path, out / f"{stem}-time.png"),
+        _plot_rates(f, path, out / f"{stem}-mu.png"),
+        _plot_match(f, path, out / f"{stem}-match.png", window=10),
+        _plot_hidden(f, path, out / f"{stem}-hidden.png"),
+    ]
+    runs = an.run_indices(f)
+    if runs and an.world_kind(f) == "arena" and an.trajectory_trials(f, runs[0]):
+        written.append(plot_trajectory(f, out / f"{stem}-arena.png", runs[0]))
+    return written

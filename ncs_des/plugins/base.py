@@ -1,0 +1,36 @@
+"""The plugin life cycle, and an optional base class for it.
+
+A plugin is a class with a ``name`` and ``@hookimpl`` methods (or, for a
+stateless plugin, a module of ``@hookimpl`` functions).  Each run creates its
+own instance, so an instance may hold per-run state:
+
+1. **init**: ``Plugin(params)`` with its validated ``Params`` (a pydantic
+   model, filled from the scenario's ``[params.NAME]`` table) when the class
+   declares one, else ``Plugin()``.  Keep it cheap and free of side effects:
+   it runs in every replicate process.
+2. **run start**: ``ncs_run_start(learner, world, run_index)``, if implemented,
+   before the first trial.
+3. the stage and observer hooks it implements, during the run;
+4. **run end**: ``ncs_run_end(learner, world, run_index)``, if implemented.
+
+:class:`Plugin` only stores ``params``; subclassing it is not required.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from pydantic import BaseModel
+
+
+class Plugin:
+    """Base of the built-in plugins: ``self.params`` is the validated ``Params``
+    (``None`` for a plugin without parameters)."""
+
+    #: the name scenarios select it by (an entry point's name overrides it)
+    name: ClassVar[str]
+    #: the model of ``[params.NAME]``, or None for a plugin without parameters
+    Params: ClassVar[type[BaseModel] | None] = None
+
+    def __init__(self, params: BaseModel | None = None):
+        self.params = params

@@ -1,0 +1,61 @@
+"""The built-in plugins: NCS as in the paper (section 2-6) and T-NCS (section 8),
+one ordinary plugin class per stage.
+
+They are discovered, checked and instantiated exactly like third-party
+plugins (:mod:`ncs_des.plugins.registry`); a scenario's ``[learner.plugins]``
+picks among them by name, and the stage table
+(:data:`ncs_des.plugins.stages.STAGES`) names the default of each stage.
+
+==============================  ==============  =======================================
+plugin                          stage           module
+==============================  ==============  =======================================
+``mlp``                         representation  :mod:`.mlp`
+``rbf``                         representation  :mod:`.rbf`
+``extra_node``                  match           :mod:`.matching`
+``any_positive``                match           :mod:`.matching`
+``random_matching``             cover           :mod:`.covering`
+``centred_random``              cover           :mod:`.covering`
+``roulette``                    select_action   :mod:`.selection`
+``zcs_bucket_brigade``          reinforce       :mod:`.zcs`
+``tncs_semi_markov``            reinforce       :mod:`.tncs`
+``tncs``                        continuation    :mod:`.tncs`
+``zcs_ga``                      discover        :mod:`.ga`
+``tncs_trial_end_ga``           discover        :mod:`.tncs`
+``fitness_roulette``            select_parents  :mod:`.selection`
+``self_adaptive``               mutate          :mod:`.mutation`
+``none``                        constructivism  :mod:`.constructivism`
+``self_adaptive_constructivism`` constructivism :mod:`.constructivism`
+``inverse_fitness_roulette``    delete          :mod:`.selection`
+==============================  ==============  =======================================
+"""
+
+from .constructivism import NoConstructivism, SelfAdaptiveConstructivism
+from .covering import CentredRandomCover, RandomMatchingCover
+from .ga import ZCSGeneticAlgorithm
+from .matching import AnyPositiveMatch, ExtraNodeMatch
+from .mlp import MLP
+from .mutation import SelfAdaptiveMutation
+from .rbf import RBF
+from .selection import FitnessRouletteParents, InverseFitnessDeletion, RouletteActionSelection
+from .tncs import SemiMarkovReinforcement, TNCSContinuation, TrialEndGA
+from .zcs import ZCSReinforcement
+
+BUILTINS = (
+    MLP,
+    RBF,
+    ExtraNodeMatch,
+    AnyPositiveMatch,
+    RandomMatchingCover,
+    CentredRandomCover,
+    RouletteActionSelection,
+    ZCSReinforcement,
+    SemiMarkovReinforcement,
+    TNCSContinuation,
+    ZCSGeneticAlgorithm,
+    TrialEndGA,
+    FitnessRouletteParents,
+    SelfAdaptiveMutation,
+    NoConstructivism,
+    SelfAdaptiveConstructivism,
+    InverseFitnessDeletion,
+)

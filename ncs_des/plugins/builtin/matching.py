@@ -1,0 +1,70 @@
+"""Matching: which rules respond to an input, and what each advocates.
+
+``any_positive`` (T-NCS, paper section 8.1): one output per action; a rule
+matches when any output is positive, and advocates the highest.  (On sigmoid
+MLP outputs, which are always positive, every rule matches: use it with
+linear outputs such as the RBF's.)
+
+``extra_node`` (paper section 2, and the maze RBF of section 6): a rule has one
+output per action plus an extra "not for me" node; it matches when the extra
+node is *not* the highest activation, and advocates the action whose node is
+highest.  Ties go to the lowest index (``argmax``), and the extra node is the
+last output, so an exact tie with it counts as a match.
+
+Both take a ``threshold`` (``[params.extra_node]``, ``[params.any_positive]``;
+default 0, the paper's rules as written): above 0, a rule also needs its
+advocated output to exceed it.  That
+lets a rule whose hidden nodes are silent on an input *not* match it, which is
+what RBF rules need to be specific (see ``ncs_des.plugins.builtin.rbf``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from ...config.base import Strict
+from ..base import Plugin
+from ..hookspecs import hookimpl
+
+
+class MatchParams(Strict):
+    threshold: float = Field(
+        0.0, ge=0, description="a rule matches only if its advocated output exceeds this (0: the paper's rule)"
+    )
+
+
+class ExtraNodeMatch(Plugin):
+    """Matching ``extra_node``: ``n_actions + 1`` outputs, the last says "not for me"."""
+
+    name = "extra_node"
+    Params = MatchParams
+
+    @hookimpl
+    def ncs_n_outputs(self, params, n_actions):
+        return n_actions + 1
+
+    @hookimpl
+    def ncs_match(self, learner, outputs):
+        best = np.argmax(outputs, axis=-1)
+        miss = best == outputs.shape[-1] - 1
+        theta = self.params.threshold
+        if theta > 0:
+            miss |= outputs.max(axis=-1) <= theta
+        return np.where(miss, -1, best)
+
+
+class AnyPositiveMatch(Plugin):
+    """Matching ``any_positive``: ``n_actions`` outputs; match if any is > 0."""
+
+    name = "any_positive"
+    Params = MatchParams
+
+    @hookimpl
+    def ncs_n_outputs(self, params, n_actions):
+        return n_actions
+
+    @hookimpl
+    def ncs_match(self, learner, outputs):
+        best = np.argmax(outputs, axis=-1)
+        return np.where(outputs.max(axis=-1) > self.params.threshold, best, -1)

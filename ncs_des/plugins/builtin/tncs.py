@@ -1,0 +1,157 @@
+"""T-NCS (paper section 8): continuation, semi-Markov reinforcement, a GA per trial.
+
+``tncs`` (continuation, section 8.1).  While an action runs its sensors are
+sampled, and each sample is passed through the rules of [A] only:
+
+* none of [A] still matches: drop the action ([A] moves to [A]-1 whole);
+* some match ([C], the continue set) and some do not ([D], the drop set):
+  roulette over [A] by fitness.  A pick in [D] drops the action, and [A]
+  becomes [D] alone ("all members of [C] are removed from [A]") before it
+  moves to [A]-1; a pick in [C] continues, and [D] leaves [A] taxed by tau;
+* all match: continue.
+* On continuing, since a rule's highest output can move with a small change of
+  input, the action with the largest summed fitness in [C] becomes the running
+  one and the members of [C] advocating anything else are treated like [D].
+
+``tncs_semi_markov`` (reinforcement, section 8.2): the ZCS bucket brigade with
+time in place of the fixed discount,
+
+    S[A] <-beta- exp(-phi * t_total) * r  +  exp(-eta * t_i) * S[A]'
+
+``t_total`` is the trial's time when the reward arrives and ``t_i`` the
+duration of the paid action set's action: [A]-1 is paid from [A]'s bucket
+discounted by the time [A]-1's action took (the plugin keeps that duration
+beside the [A]-1 it returns).  Tax tau on [M] - [A] as in ZCS (and on [D], by
+the continuation stage).  With ``bump_ends_chain`` an action set whose action
+a bump ended is not paid by the next one (one reading of the bump's "signal to
+the controlling algorithm"; off by default, see docs/results.md).  Its
+parameters are ``[params.tncs_semi_markov]``; times are seconds, from the
+world's ``tick_seconds`` (read at run start).
+
+``tncs_trial_end_ga`` (discovery): never during a trial ("found to cause some
+disruption"); ``per_trial`` GA invocations (``[params.tncs_trial_end_ga]``;
+paper: two, four offspring) when a trial ends.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import Field
+
+from ...config.base import Strict
+from ...kernel.events import Cause
+from ..base import Plugin
+from ..hookspecs import hookimpl
+from .ga import reproduce
+from .selection import roulette
+from .zcs import pay_and_tax, tax
+
+EMPTY = np.empty(0, dtype=np.int64)
+
+
+def continue_or_drop(learner, ctx, x) -> bool:
+    """The section 8.1 decision on ``ctx`` (modified in place); True: continue."""
+    A = ctx.action_set
+    if not len(A):
+        return False
+    acts = learner.advocacy(A, x[None, :])[0]
+    still = acts >= 0
+    if not still.any():
+        return False
+    f = learner.pop.fitness
+    tau = learner.params.tau
+    if not still.all():
+        if not still[roulette(f[A], learner.rng)[0]]:
+            ctx.action_set = A[~still]
+            return False
+        tax(f, A[~still], tau)
+        A, acts = A[still], acts[still]
+    sums = np.bincount(acts, weights=f[A], minlength=learner.n_actions)
+    best = int(np.argmax(sums))
+    same = acts == best
+    if not same.all():
+        tax(f, A[~same], tau)
+        A = A[same]
+    ctx.action = best
+    ctx.action_set = A
+    return True
+
+
+class TNCSContinuation(Plugin):
+    """Continuation ``tncs``: continue or drop a running action (section 8.1)."""
+
+    name = "tncs"
+
+    @hookimpl
+    def ncs_continue(self, learner, ctx, x):
+        return continue_or_drop(learner, ctx, x)
+
+
+class SemiMarkovParams(Strict):
+    reward_discount: float = Field(
+        0.01, ge=0, description="T-NCS phi: external reward paid as exp(-phi * t_total), per second (Table 1 lost)"
+    )
+    internal_discount: float = Field(
+        0.05, ge=0, description="T-NCS eta: internal payment discounted by exp(-eta * t_i), per second (Table 1 lost)"
+    )
+    bump_ends_chain: bool = Field(
+        False, description="an action ended by a bump is not paid by the next action set (the bump's signal)"
+    )
+
+
+class SemiMarkovReinforcement(Plugin):
+    """Reinforcement ``tncs_semi_markov``: time-discounted bucket brigade (section 8.2).
+
+    Per run it keeps the world's ``tick_seconds`` and ``prev_duration``, the
+    seconds the action of the [A]-1 it last returned lasted (read only while
+    that [A]-1 is not empty: the learner empties it between trials)."""
+
+    name = "tncs_semi_markov"
+    Params = SemiMarkovParams
+
+    def __init__(self, params: SemiMarkovParams):
+        super().__init__(params)
+        self.tick_seconds = None  # set at run start
+        self.prev_duration = 0.0
+
+    @hookimpl
+    def ncs_run_start(self, learner, world, run_index):
+        self.tick_seconds = world.tick_seconds
+
+    @hookimpl
+    def ncs_reinforce(self, learner, ctx):
+        p = self.params
+        out = ctx.outcome
+        seconds = self.tick_seconds
+        duration = out.duration * seconds
+        reward = out.reward
+        if reward:
+            reward *= math.exp(-p.reward_discount * (ctx.trial_time * seconds + duration))
+        pay_and_tax(learner, ctx, math.exp(-p.internal_discount * self.prev_duration), reward)
+        if out.done or (p.bump_ends_chain and out.cause is Cause.BUMP):
+            self.prev_duration = 0.0
+            return EMPTY
+        self.prev_duration = duration
+        return ctx.action_set
+
+
+class TrialEndParams(Strict):
+    per_trial: int = Field(2, ge=0, description="GA invocations at the end of each trial (paper: twice)")
+
+
+class TrialEndGA(Plugin):
+    """Discovery ``tncs_trial_end_ga``: ``per_trial`` GA invocations at trial end only."""
+
+    name = "tncs_trial_end_ga"
+    Params = TrialEndParams
+
+    @hookimpl
+    def ncs_discover(self, learner, ctx):
+        if not ctx.trial_end:
+            return 0
+        n = self.params.per_trial
+        for _ in range(n):
+            reproduce(learner, 2)
+        return n

@@ -1,0 +1,64 @@
+"""ZCS implicit bucket brigade (Wilson 1994; paper section 2).
+
+    S[A] <-beta- r_imm + gamma * S[A]'
+
+Per step, in this order:
+1. each member of [A] pays ``beta * f`` into a bucket;
+2. if the previous action set [A]-1 is not empty, its members share
+   ``gamma * bucket`` equally;
+3. members of [M] not in [A] are taxed: ``f -= tau * f``;
+4. a reward ``r`` gives each member of [A] ``beta * r / |[A]|``;
+5. [A] becomes [A]-1 (the stage returns it; the learner keeps it), unless
+   the trial ended (then [A]-1 is cleared).
+
+A rule can be in both [A] and [A]-1 (it matched two successive states and
+advocated both actions); the order above then applies to it in turn.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..base import Plugin
+from ..hookspecs import hookimpl
+
+
+def bucket_brigade(f, action_set, prev_action_set, beta, gamma, reward):
+    """Steps 1, 2 and 4 on fitness array ``f`` in place; returns the bucket."""
+    fa = f[action_set]
+    bucket = beta * fa.sum()
+    if reward and len(action_set):  # steps 1 and 4 touch only [A]: one write (additions commute with step 2)
+        f[action_set] = fa * (1.0 - beta) + beta * reward / len(action_set)
+    else:
+        f[action_set] = fa * (1.0 - beta)
+    if len(prev_action_set):
+        f[prev_action_set] += gamma * bucket / len(prev_action_set)
+    return bucket
+
+
+def tax(f, rows, tau):
+    """``f -= tau * f`` for ``rows``, in place."""
+    if tau and len(rows):
+        f[rows] *= 1.0 - tau
+
+
+def pay_and_tax(learner, ctx, gamma: float, reward: float) -> None:
+    """Steps 1-4 with discount ``gamma`` and ``reward`` (ZCS and T-NCS differ
+    only in these two).  The tax touches [M]-[A] only, disjoint from the
+    reward's [A]: paying it after step 4 equals paying it between 2 and 4."""
+    p = learner.params
+    f = learner.pop.fitness
+    bucket_brigade(f, ctx.action_set, learner.prev_action_set, p.beta, gamma, reward)
+    tax(f, ctx.match[~ctx.in_action_set], p.tau)
+
+
+class ZCSReinforcement(Plugin):
+    """Reinforcement ``zcs_bucket_brigade``."""
+
+    name = "zcs_bucket_brigade"
+
+    @hookimpl
+    def ncs_reinforce(self, learner, ctx) -> np.ndarray:
+        pay_and_tax(learner, ctx, learner.params.gamma, ctx.outcome.reward)
+        A = ctx.action_set
+        return A[:0] if ctx.outcome.done else A

@@ -1,0 +1,99 @@
+"""Benchmarks: environment steps per second (Woods1, P = 1000, GA on), and
+simulated seconds per wall-clock second (a robot-arena scenario).
+
+They time the real loop -- SimPy kernel, stage hooks, per-trial records --
+with no exploit phase, so the GA runs at ``ga_rate`` throughout.  They print
+the numbers rather than asserting them: speed is a measurement, not a test.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..config.loading import Loaded, load
+from ..config.scenario import validate_scenario
+from ..plugins.hookspecs import hookimpl
+from .build import execute
+
+#: trials after which the rule-base has left its initial transient (random
+#: MLP rules match 8 inputs in 9, so [M] starts near 900 rules and shrinks to
+#: ~150 over the first thousand trials, and a step costs more while it is large)
+TRANSIENT = 1000
+
+
+class _Clock:
+    """Observer noting the time and step count when the transient ends."""
+
+    name = "bench-clock"
+
+    def __init__(self):
+        self.trials = 0
+        self.mark = None
+
+    @hookimpl
+    def ncs_trial_end(self, learner, record):
+        self.trials += 1
+        if self.trials == TRANSIENT:
+            self.mark = (time.perf_counter(), learner.step_count)
+
+
+def woods1(trials: int, population: int, seed: int) -> Loaded:
+    cfg = validate_scenario(
+        {
+            "title": "bench",
+            "world": {"kind": "grid", "map": "woods1"},
+            "learner": {"population": population},
+            "run": {"trials": trials, "exploit_trials": 0, "runs": 1, "seed": seed},
+        }
+    )
+    return Loaded(cfg, Path("bench.toml"), "", [])
+
+
+def time_run(loaded: Loaded):
+    """``(steps, seconds, steady_rate)`` of one run of ``loaded`` (records built
+    every trial); ``steady_rate`` is steps/s after the first TRANSIENT trials."""
+    clock = _Clock()
+    t0 = time.perf_counter()
+    _, learner, _ = execute(loaded, 0, [clock])
+    t1 = time.perf_counter()
+    steady = float("nan")
+    if clock.mark is not None and learner.step_count > clock.mark[1]:
+        steady = (learner.step_count - clock.mark[1]) / (t1 - clock.mark[0])
+    return learner.step_count, t1 - t0, steady
+
+
+def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int = 3) -> float:
+    loaded = woods1(trials, population, seed)
+    print(f"ncs-des bench: Woods1, P={population}, GA on (p={loaded.config.learner.ga_rate}), "
+          f"{trials} trials, best of {repeat}; pid {os.getpid()}, numpy {np.__version__}")
+    best = best_steady = 0.0
+    for i in range(repeat):
+        steps, secs, steady = time_run(loaded)
+        rate = steps / secs
+        best, best_steady = max(best, rate), max(best_steady, steady)
+        print(f"  run {i + 1}: {steps} steps in {secs:.2f} s = {rate:,.0f} steps/s; "
+              f"after trial {TRANSIENT}: {steady:,.0f} steps/s")
+    print(f"best: {best:,.0f} environment steps per second (one core), whole run")
+    print(f"best: {best_steady:,.0f} environment steps per second (one core), after the first {TRANSIENT} trials")
+    return best
+
+
+def bench_arena(path, trials: int, repeat: int = 3, overrides=()) -> float:
+    """Best simulated-to-wall-clock ratio of one run of an arena scenario, one core."""
+    loaded = load(path, [f"run.trials={trials}", "run.runs=1", *overrides])
+    print(f"ncs-des bench: {path}, {trials} trials, one run, best of {repeat}; pid {os.getpid()}")
+    best = 0.0
+    for i in range(repeat):
+        t0 = time.perf_counter()
+        world, learner, env = execute(loaded, 0)
+        secs = time.perf_counter() - t0
+        simulated = env.now * world.tick_seconds
+        best = max(best, simulated / secs)
+        print(f"  run {i + 1}: {simulated:,.0f} simulated s in {secs:.2f} s = {simulated / secs:,.0f}x real time "
+              f"({learner.step_count} actions, {learner.cache.misses} forward passes over the rule-base)")
+    print(f"best: {best:,.0f} simulated seconds per wall-clock second (one core)")
+    return best

@@ -1,0 +1,46 @@
+"""One replicate: its seeds, world, plugins and learner; and running it.
+
+Run ``i`` of a scenario with root seed ``s`` draws all its randomness from
+``SeedSequence(s).spawn(runs)[i]`` (spawned again into a learner stream and a
+world stream), so a run's history depends only on the scenario and ``i`` --
+not on how many jobs ran it, or in which order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernel.simulation import Observers, simulate
+from ..learner.learner import Learner
+from ..plugins.manager import build_manager, observer_caller
+from ..plugins.registry import select
+from ..worlds.registry import make_world
+
+
+def run_seed(seed: int, index: int) -> np.random.SeedSequence:
+    """The seed sequence of replicate ``index`` (``SeedSequence(seed).spawn(n)[index]``)."""
+    return np.random.SeedSequence(seed, spawn_key=(index,))
+
+
+def build_run(loaded, index: int, observers=()):
+    """``(world, pm, learner)`` of replicate ``index``, seeded; ``observers``:
+    extra observer instances (the recorder, a progress bar)."""
+    cfg = loaded.config
+    learner_seq, world_seq = run_seed(cfg.run.seed, index).spawn(2)
+    world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(world_seq))
+    pm = build_manager(select(cfg), observers)
+    cache = cfg.learner.match_cache if cfg.learner.match_cache is not None else world.default_cache
+    learner = Learner(cfg.learner, world.n_inputs, world.n_actions, pm, np.random.default_rng(learner_seq), cache)
+    return world, pm, learner
+
+
+def execute(loaded, index: int, observers=()):
+    """Run replicate ``index`` to the end; ``(world, learner, env)``."""
+    world, pm, learner = build_run(loaded, index, observers)
+    pm.hook.ncs_run_start(learner=learner, world=world, run_index=index)
+    try:
+        watch = Observers(trial_end=observer_caller(pm, "ncs_trial_end"), change=observer_caller(pm, "ncs_change"))
+        env = simulate(world, learner, loaded.config.run, loaded.config.changes, watch)
+    finally:
+        pm.hook.ncs_run_end(learner=learner, world=world, run_index=index)
+    return world, learner, env

@@ -1,0 +1,297 @@
+"""The robot arena of paper sections 7-9 (the LinuxBot experiment), on pymunk 7.
+
+Physics and sensors only: no learning and no SimPy here.  The kernel calls
+:meth:`Arena.drive` once per sample period and the reflexes after a bump or a
+goal; simulated time is ``Arena.steps * Arena.dt_ms`` milliseconds.
+
+The modelling choices, and why, are in docs/arena.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+
+from ...kernel.events import Cause
+from .config import ArenaConfig
+
+FORWARD, LEFT, RIGHT = 0, 1, 2
+ACTION_NAMES = ("forward", "left", "right")
+
+#: collision types
+ROBOT, WALL, BOX, BUMPER0, BUMPER1 = 1, 2, 3, 4, 5
+BUMPERS = (BUMPER0, BUMPER1)
+#: the robot's own shape-filter category, masked out of the IR rays
+ROBOT_CATEGORY = 0b1
+
+LIGHT_MARGIN = 0.0
+BUMPER_SEGMENTS = 16
+START_CLEARANCE = 0.05
+COLLISION_SLOP = 0.001
+MAX_READING = 5.0
+
+
+def _whole_steps(amount: float, rate: float, dt: float) -> int:
+    """Steps needed to cover ``amount`` at ``rate`` per second (a hair of
+    rounding tolerance, so an exact multiple is not rounded up)."""
+    return max(0, math.ceil(amount / (rate * dt) - 1e-9))
+
+
+class Arena:
+    """The arena's pymunk space, the robot, its sensors and its reflexes.
+
+    Public state besides the interface methods: ``cfg``, ``space`` (the
+    pymunk space, e.g. for drawing), ``light_positions`` (west, east),
+    ``box_present`` and ``box_centre``."""
+
+    n_actions = len(ACTION_NAMES)
+
+    def __init__(self, cfg: ArenaConfig):
+        self.cfg = cfg
+        self.n_inputs = 6 if cfg.ir else 3
+        self.dt_ms = cfg.physics_dt_ms
+        self.steps = 0
+        self.lit = cfg.first_lit
+        self._dt = cfg.physics_dt_ms / 1000.0
+        self._perm = list(range(self.n_inputs))
+        self.light_positions = (
+            (LIGHT_MARGIN, cfg.height / 2),
+            (cfg.width - LIGHT_MARGIN, cfg.height / 2),
+        )
+        half, turn = 0.75 * cfg.speed, 0.5 * cfg.speed / cfg.wheel_base
+        #: (forward speed, turn rate) of each action
+        self._motion = {FORWARD: (cfg.speed, 0.0), LEFT: (half, turn), RIGHT: (half, -turn)}
+        self._light_dirs = tuple(math.radians(a) for a in cfg.light_sensor_angles)
+        self._ir_dirs = tuple(math.radians(a) for a in cfg.ir_angles)
+        self._ray_filter = pymunk.ShapeFilter(mask=pymunk.ShapeFilter.ALL_MASKS() ^ ROBOT_CATEGORY)
+        self._hits: set[int] = set()
+        self.box_present = False
+        self.box_centre = tuple(cfg.box_centre) if cfg.box_centre is not None else (cfg.width / 2, cfg.height / 2)
+        self._box_shape = None
+        self.space, self._body = self._build_space()
+        self.set_box(cfg.box)
+        self.set_pose(*self.start_pose())
+
+    # ------------------------------------------------------------ building
+    def _build_space(self):
+        """Walls, bumpers, robot and contact handlers, always in the same order
+        (pymunk is deterministic given the same insertion order and fixed dt)."""
+        cfg = self.cfg
+        space = pymunk.Space()
+        space.collision_slop = COLLISION_SLOP
+        w, h = cfg.width, cfg.height
+        corners = ((0, 0), (w, 0), (w, h), (0, h))
+        for a, b in zip(corners, corners[1:] + corners[:1]):
+            self._add_static(space, pymunk.Segment(space.static_body, a, b, 0.0), WALL)
+        for k, (lx, ly) in enumerate(self.light_positions):
+            facing = 0.0 if k == 0 else math.pi  # the half of the circle inside the arena
+            arc = [
+                (lx + cfg.bumper_radius * math.cos(t), ly + cfg.bumper_radius * math.sin(t))
+                for t in np.linspace(facing - math.pi / 2, facing + math.pi / 2, BUMPER_SEGMENTS + 1).tolist()
+            ]
+            for a, b in zip(arc, arc[1:]):
+                self._add_static(space, pymunk.Segment(space.static_body, a, b, 0.0), BUMPERS[k])
+        body = pymunk.Body(1.0, math.inf)
+        disc = pymunk.Circle(body, cfg.robot_radius)
+        disc.collision_type = ROBOT
+        disc.friction = 0.0
+        disc.filter = pymunk.ShapeFilter(categories=ROBOT_CATEGORY)
+        space.add(body, disc)
+        for other in (WALL, BOX, BUMPER0, BUMPER1):
+            space.on_collision(ROBOT, other, begin=self._on_begin, data=other)
+        return space, body
+
+    @staticmethod
+    def _add_static(space, shape, collision_type) -> None:
+        shape.collision_type = collision_type
+        shape.friction = 0.0
+        space.add(shape)
+
+    def _on_begin(self, arbiter, space, data) -> None:
+        """A contact began this step: remember with what (``data`` is its type)."""
+        self._hits.add(data)
+
+    # ---------------------------------------------------------------- pose
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """x, y in metres, heading in radians wrapped to [-pi, pi] (0 = +x, counter-clockwise)."""
+        x, y = self._body.position
+        return float(x), float(y), math.remainder(self._body.angle, math.tau)
+
+    def set_pose(self, x: float, y: float, heading: float) -> None:
+        """Teleport the robot, at rest (trial 0's start, tests); contacts
+        recorded so far are forgotten."""
+        body = self._body
+        body.position = (x, y)
+        body.angle = heading
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(body)
+        self._hits.clear()
+
+    def start_pose(self) -> tuple[float, float, float]:
+        """``cfg.start_pose`` (degrees -> radians), or on the mid line
+        ``START_CLEARANCE`` in front of the unlit light's bumper, facing the lit light."""
+        if self.cfg.start_pose is not None:
+            x, y, degrees = self.cfg.start_pose
+            return float(x), float(y), math.radians(degrees)
+        unlit = 1 - self.lit
+        lx, ly = self.light_positions[unlit]
+        offset = self.cfg.bumper_radius + self.cfg.robot_radius + START_CLEARANCE
+        return (lx + offset if unlit == 0 else lx - offset), ly, (0.0 if self.lit == 1 else math.pi)
+
+    # ------------------------------------------------------------- changes
+    def set_lit(self, light: int) -> None:
+        """Switch on light 0 (west) or 1 (east); the other goes off."""
+        if light not in (0, 1):
+            raise ValueError(f"light must be 0 (west) or 1 (east), got {light!r}")
+        self.lit = light
+
+    def set_box(self, present: bool, centre=None) -> None:
+        """Put the box in, take it out, or move it (``centre`` None: where it was)."""
+        if centre is not None:
+            self.box_centre = (float(centre[0]), float(centre[1]))
+        if self._box_shape is not None:
+            self.space.remove(self._box_shape)
+            self._box_shape = None
+        self.box_present = bool(present)
+        if present:
+            (cx, cy), (sx, sy) = self.box_centre, self.cfg.box_size
+            x0, x1, y0, y1 = cx - sx / 2, cx + sx / 2, cy - sy / 2, cy + sy / 2
+            self._box_shape = pymunk.Poly(self.space.static_body, [(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+            self._add_static(self.space, self._box_shape, BOX)
+
+    def swap_inputs(self, i: int, j: int) -> None:
+        """Swap what inputs ``i`` and ``j`` of ``sense()`` carry (section 9.4)."""
+        self._perm[i], self._perm[j] = self._perm[j], self._perm[i]
+
+    # ------------------------------------------------------------- sensors
+    # The _lights/_ir_* helpers work on plain floats: a sense() call builds one
+    # array at the end instead of several small numpy temporaries.
+    def _lights(self) -> list[float]:
+        x, y = self._body.position
+        lx, ly = self.light_positions[self.lit]
+        fall = 1.0 - math.hypot(lx - x, ly - y) / self.cfg.light_range
+        if fall <= 0.0:
+            return [0.0, 0.0, 0.0]
+        bearing = math.atan2(ly - y, lx - x) - self._body.angle
+        scale = MAX_READING * fall
+        return [scale * max(0.0, math.cos(bearing - d)) for d in self._light_dirs]
+
+    def _ir_distances(self) -> list[float]:
+        x, y = self._body.position
+        heading = self._body.angle
+        r = self.cfg.robot_radius
+        reach = r + self.cfg.ir_range[1]
+        out = []
+        for offset in self._ir_dirs:
+            end = (x + reach * math.cos(heading + offset), y + reach * math.sin(heading + offset))
+            hit = self.space.segment_query_first((x, y), end, 0.0, self._ray_filter)
+            out.append(math.inf if hit is None else max(0.0, hit.alpha * reach - r))
+        return out
+
+    def _ir_readings(self) -> list[float]:
+        near, far = self.cfg.ir_range
+        if self.cfg.ir_response == "log":
+            span = math.log(far / near)
+            return [MAX_READING * min(1.0, max(0.0, math.log(far / max(d, near)) / span)) for d in self._ir_distances()]
+        return [MAX_READING * min(1.0, max(0.0, (far - d) / (far - near))) for d in self._ir_distances()]
+
+    def light_readings(self) -> np.ndarray:
+        """Raw L, C, R light readings in [0, 5] (cosine law times linear fall-off)."""
+        return np.array(self._lights())
+
+    def ir_distances(self) -> np.ndarray:
+        """Metres from the robot's edge to the first shape along each IR ray
+        (L, C, R), 0 when overlapping, inf if none within ``ir_range[1]``."""
+        return np.array(self._ir_distances())
+
+    def ir_readings(self) -> np.ndarray:
+        """Raw L, C, R IR readings in [0, 5]: 5 at or below the near range, 0 at
+        or beyond the far range (nothing seen); in between linear in the
+        distance, or with ``ir_response = "log"`` linear in its logarithm."""
+        return np.array(self._ir_readings())
+
+    def sense(self) -> np.ndarray:
+        """The learner's input: light L, C, R (+ IR L, C, R with ``cfg.ir``), permuted."""
+        raw = self._lights() + self._ir_readings() if self.cfg.ir else self._lights()
+        return np.array([raw[k] for k in self._perm])
+
+    # ------------------------------------------------------------- driving
+    def _run(self, speed: float, turn: float, n: int, stop_on_contact: bool) -> int:
+        """Step up to ``n`` times at forward ``speed`` and ``turn`` rate; return
+        the steps taken.  Contacts begun on the way are left in ``self._hits``."""
+        body, step, dt = self._body, self.space.step, self._dt
+        hits = self._hits
+        hits.clear()
+        body.angular_velocity = turn
+        half_turn = 0.5 * turn * dt
+        cos, sin = math.cos, math.sin
+        taken = n
+        for i in range(n):
+            a = body.angle + half_turn
+            body.velocity = (speed * cos(a), speed * sin(a))
+            step(dt)
+            if stop_on_contact and hits:
+                taken = i + 1
+                break
+        body.velocity = (0.0, 0.0)
+        body.angular_velocity = 0.0
+        self.steps += taken
+        return taken
+
+    def _pressed(self) -> set[int]:
+        """Types of the shapes the robot already touches and faces into: a drive
+        starting so would push into them without a contact beginning."""
+        a = self._body.angle
+        hx, hy = math.cos(a), math.sin(a)
+        pressed = set()
+
+        def check(arbiter):
+            n = arbiter.normal  # from the robot (shape a) towards the other shape
+            if n.x * hx + n.y * hy > 0.0:
+                pressed.add(arbiter.shapes[1].collision_type)
+
+        self._body.each_arbiter(check)
+        return pressed
+
+    def drive(self, action: int, max_steps: int) -> tuple[int, Cause | None]:
+        """Run the wheels for ``action`` for up to ``max_steps`` physics steps.
+
+        Stops after the step in which the robot's body first touched something:
+        returns ``(steps_taken, Cause.GOAL)`` if that included the lit light's
+        bumper, ``(steps_taken, Cause.BUMP)`` for anything else (wall, box, the
+        unlit bumper), else ``(max_steps, None)``.  A robot that already
+        touches something it faces (left so by a reflex) touches it again in
+        its first step."""
+        speed, turn = self._motion[action]
+        pressed = self._pressed()
+        taken = self._run(speed, turn, min(1, max_steps) if pressed else max_steps, stop_on_contact=True)
+        touched = self._hits | pressed
+        if not touched:
+            return taken, None
+        return taken, (Cause.GOAL if BUMPERS[self.lit] in touched else Cause.BUMP)
+
+    def _reverse(self) -> int:
+        """Back straight up ``bump_reverse`` metres at ``speed``, stopping early
+        if the robot's back touches something."""
+        dist = self.cfg.bump_reverse
+        n = _whole_steps(dist, self.cfg.speed, self._dt)
+        return self._run(-dist / (n * self._dt), 0.0, n, stop_on_contact=True) if n else 0
+
+    def bump_reflex(self) -> int:
+        """The bump sensors' reflex: stop, reverse ``bump_reverse`` metres
+        straight back (heading unchanged; less if the robot's back meets
+        something); return the physics steps used."""
+        return self._reverse()
+
+    def goal_reflex(self) -> int:
+        """At the lit bumper: the lights switch, the robot reverses as after a
+        bump and rotates 180 degrees in place; return the physics steps used."""
+        self.set_lit(1 - self.lit)
+        used = self._reverse()
+        rate = 2.0 * self.cfg.speed / self.cfg.wheel_base  # wheels at +-speed
+        n = _whole_steps(math.pi, rate, self._dt)
+        return used + self._run(0.0, math.pi / (n * self._dt), n, stop_on_contact=False)

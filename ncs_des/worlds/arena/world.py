@@ -1,0 +1,119 @@
+"""The phototaxis task on the robot arena: what a trial is, for the kernel.
+
+:class:`~ncs_des.worlds.arena.physics.Arena` is the physics and the sensors;
+this module makes it a :class:`~ncs_des.worlds.base.TimedWorld`: one tick is a
+millisecond, a running action is advanced to the next sensor sample, bump or
+goal, and each of those is one SimPy event carrying an :class:`Outcome`.
+
+* A bump (wall, box, the unlit bumper) stops the robot, which reverses
+  ``bump_reverse`` metres; that time belongs to the interrupted action.
+* The goal (the lit bumper) pays ``reward``; the arena then switches the
+  lights and turns the robot round (the "reverses and rotates by 180
+  degrees" of section 7), which takes simulated time but belongs to no trial.
+* Trial 0 starts at the arena's start pose; every later trial starts where
+  the last one left the robot, so start orientations vary as in the paper.
+
+The poses at each event of the current trial are kept for the optional
+trajectory log (``record.trajectory_every``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import ScenarioError
+from ...kernel.events import Cause, Outcome
+from ..base import TimedWorld
+from .config import ArenaConfig, SetBox, SetLit, SwapInputs
+from .physics import Arena
+
+
+class PhototaxisWorld(TimedWorld):
+    """World ``arena``: the paper's robot tasks (phototaxis, with the box).
+    Public state: ``cfg`` and ``arena`` (the physics, e.g. for drawing)."""
+
+    kind = "arena"
+    Config = ArenaConfig
+    changes = (SwapInputs, SetBox, SetLit)
+    default_cache = 0  # real-valued inputs never repeat
+    TICKS_PER_SECOND = 1000
+    tick_seconds = 0.001  # 1 / TICKS_PER_SECOND
+
+    def __init__(self, cfg: ArenaConfig):
+        self.cfg = cfg
+        self.arena = Arena(cfg)
+        self.n_inputs = self.arena.n_inputs
+        self.n_actions = self.arena.n_actions
+        self.dt = cfg.physics_dt_ms
+        self.sample_ticks = cfg.sample_period_ms
+        self.max_action_ticks = cfg.max_action_ms
+        self.max_trial_ticks = int(round(cfg.max_trial_seconds * self.TICKS_PER_SECOND))
+        self._placed = False
+        self._poses = []
+        self._clock = 0  # ticks of the poses logged
+
+    @classmethod
+    def from_config(cls, cfg: ArenaConfig, base_dir=None, rng=None) -> "PhototaxisWorld":
+        return cls(cfg)
+
+    # --------------------------------------------------------- the surface
+    def reset(self) -> np.ndarray:
+        if not self._placed:
+            self.arena.set_pose(*self.arena.start_pose())
+            self._placed = True
+        self._poses = []
+        self._clock = 0
+        self._log(0)
+        return self.observe()
+
+    def observe(self) -> np.ndarray:
+        return self.arena.sense()
+
+    def advance(self, env, action: int, ticks: int):
+        """Drive ``action`` for up to ``ticks`` (whole physics steps, at least
+        one); the returned event fires when the stretch is over."""
+        taken, contact = self.arena.drive(action, max(1, ticks // self.dt))
+        duration = taken * self.dt
+        turnaround = 0
+        if contact is Cause.BUMP:
+            duration += self.arena.bump_reflex() * self.dt
+            answer = Outcome(0.0, False, duration, Cause.BUMP)
+        elif contact is Cause.GOAL:
+            answer = Outcome(self.cfg.reward, True, duration, Cause.GOAL)
+        else:
+            answer = Outcome(0.0, False, duration, Cause.SENSOR_SAMPLE)
+        self._log(duration)
+        if contact is Cause.GOAL:  # after logging: the path ends at the bumper
+            turnaround = self.arena.goal_reflex() * self.dt
+        return env.timeout(duration + turnaround, value=answer)
+
+    def trial_extras(self) -> dict:
+        """The trajectory: ``(n, 4)`` rows of (seconds into the trial, x, y, heading)."""
+        return {"trajectory": np.array(self._poses, dtype=np.float64)}
+
+    def _log(self, ticks: int) -> None:
+        self._clock += ticks
+        x, y, heading = self.arena.pose
+        self._poses.append((self._clock * self.tick_seconds, x, y, heading))
+
+    # ------------------------------------------------------------- changes
+    def apply_change(self, change) -> None:
+        """``swap_inputs``, ``set_box`` or ``set_lit``."""
+        if isinstance(change, SwapInputs):
+            i, j = change.inputs
+            for k in (i, j):
+                if not 0 <= k < self.n_inputs:
+                    raise ScenarioError(f"inputs: input {k} does not exist (this arena has {self.n_inputs} inputs)")
+            self.arena.swap_inputs(i, j)
+        elif isinstance(change, SetBox):
+            self.arena.set_box(change.present, change.centre)
+        else:
+            self.arena.set_lit(change.light)
+
+    def optimum(self) -> dict[str, float]:
+        """``optimal_time``: the scripted controller's mean time to goal (seconds)
+        in this arena with the box as it is now."""
+        from .scripted import optimal_time
+
+        now = self.cfg.model_copy(update={"box": self.arena.box_present, "box_centre": self.arena.box_centre})
+        return {"optimal_time": optimal_time(now)}

@@ -1,0 +1,104 @@
+"""The world interface: everything the kernel, the learner and the history see of a world.
+
+A world kind is a subclass of :class:`World` (or, when its actions last, of
+:class:`TimedWorld`) that sets the class attributes and implements the
+methods; :func:`ncs_des.worlds.check_world` checks an instance against this
+contract.  The kernel drives a :class:`World` one event per action
+(``perform``) and a :class:`TimedWorld` stretch by stretch (``advance``);
+that is the only difference the kernel makes between them.
+
+Inputs are 1-D float arrays of ``n_inputs`` values that the world does not
+change after returning them (the learner keys its match cache on them);
+actions are integers ``0 .. n_actions - 1``.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from ..config.base import Strict
+from .changes import ChangeBase
+
+
+class WorldConfig(Strict):
+    """The ``[world]`` table: a world kind's ``Config`` derives from it and
+    narrows ``kind`` to a ``Literal`` of its own name."""
+
+    kind: str
+
+
+class World:
+    """A world whose every action is one event (a grid move)."""
+
+    #: the ``[world] kind`` that selects it
+    kind: ClassVar[str]
+    #: the model of its ``[world]`` table (a :class:`WorldConfig`)
+    Config: ClassVar[type[WorldConfig]]
+    #: the change kinds it accepts in ``[[changes]]`` (:class:`ChangeBase` models)
+    changes: ClassVar[tuple[type[ChangeBase], ...]] = ()
+    #: simulated seconds per kernel tick
+    tick_seconds: ClassVar[float] = 1.0
+    #: distinct inputs worth caching the rule-base's answers for (0: inputs never repeat)
+    default_cache: ClassVar[int] = 0
+    #: input width and number of actions (set by each instance)
+    n_inputs: int
+    n_actions: int
+
+    @classmethod
+    def from_config(cls, cfg: WorldConfig, base_dir, rng: np.random.Generator) -> "World":
+        """A world from its validated ``[world]`` table; ``base_dir`` resolves
+        relative paths, ``rng`` is the run's world stream."""
+        raise NotImplementedError
+
+    def reset(self) -> np.ndarray:
+        """Start a trial; return the first input."""
+        raise NotImplementedError
+
+    def observe(self) -> np.ndarray:
+        """The current input (after an action that did not end the trial)."""
+        raise NotImplementedError
+
+    def perform(self, env, action: int):
+        """Perform ``action``: a SimPy event whose value is an
+        :class:`~ncs_des.kernel.events.Outcome` and which fires ``duration``
+        ticks later."""
+        raise NotImplementedError
+
+    def apply_change(self, change: ChangeBase) -> None:
+        """Apply a scheduled change of one of :attr:`changes`.  A change that
+        cannot apply raises :class:`~ncs_des.errors.ScenarioError` whose
+        message starts with the change's own key (``to: ...``)."""
+        raise NotImplementedError
+
+    def trial_extras(self) -> dict:
+        """Per-trial values for the trial record beyond the kernel's (e.g. the
+        arena's ``trajectory``); called when a trial ends."""
+        return {}
+
+    def optimum(self) -> dict[str, float]:
+        """This world's yardsticks as it is now (e.g. ``optimal_steps``),
+        stored as history attributes."""
+        return {}
+
+
+class TimedWorld(World):
+    """A world whose actions last (the robot arena): the kernel runs an action
+    stretch by stretch, each stretch one event ending at the next sensor
+    sample, bump or goal, until the action ends."""
+
+    #: ticks between sensor samples of a running action
+    sample_ticks: int
+    #: an action running this many ticks times out
+    max_action_ticks: int
+    #: a trial not at the goal after this many ticks is truncated
+    max_trial_ticks: int
+
+    def advance(self, env, action: int, ticks: int):
+        """Run ``action`` for up to ``ticks``: a SimPy event whose value is an
+        :class:`~ncs_des.kernel.events.Outcome` for the stretch, with cause
+        ``SENSOR_SAMPLE`` (the stretch ran out), ``BUMP`` or ``GOAL``.  A
+        bump's reflex time is inside ``duration``; time the goal's reflex
+        takes is on the event but in no trial."""
+        raise NotImplementedError

@@ -1,0 +1,178 @@
+"""``check_world``: does a world keep the contract of :mod:`ncs_des.worlds.base`?
+
+Library code any world author can run (like Gymnasium's ``check_env``)::
+
+    from ncs_des.worlds import check_world
+    check_world(MyWorld.from_config(cfg, ".", rng), twin=MyWorld.from_config(cfg, ".", rng_again))
+
+It checks the declared surface (kind, Config, change models, tick, sizes),
+then drives random actions through the world's own ``reset`` / ``observe`` /
+``perform`` (or ``advance``) on a private SimPy clock, checking every input
+and every :class:`~ncs_des.kernel.events.Outcome`.  Given a ``twin`` built
+the same way (same config, same seed), it also checks that the same actions
+give the same inputs and outcomes, bit for bit.  The first breach raises
+:class:`WorldCheckError` with a message naming the method and what was
+expected.
+"""
+
+from __future__ import annotations
+
+import math
+import typing
+
+import numpy as np
+import simpy
+from pydantic import BaseModel
+
+from ..kernel.events import Cause, Outcome
+from .base import TimedWorld, World, WorldConfig
+from .changes import ChangeBase
+
+#: causes a world may answer with (the others are the kernel's or the learner's)
+MOVE_CAUSES = frozenset({Cause.ACTION_END, Cause.GOAL, Cause.BUMP, Cause.TIMEOUT})
+STRETCH_CAUSES = frozenset({Cause.SENSOR_SAMPLE, Cause.BUMP, Cause.GOAL})
+
+
+class WorldCheckError(AssertionError):
+    """A world does not keep the contract; the message says where and how."""
+
+
+def _require(ok: bool, message: str) -> None:
+    if not ok:
+        raise WorldCheckError(f"check_world: {message}")
+
+
+def _literal_kind(model) -> tuple:
+    """The values a model's ``kind`` field admits (``()`` if it is not a Literal)."""
+    field = model.model_fields.get("kind")
+    if field is None or typing.get_origin(field.annotation) is not typing.Literal:
+        return ()
+    return typing.get_args(field.annotation)
+
+
+def _check_surface(world) -> str:
+    _require(isinstance(world, World), f"{world!r} is not an ncs_des.worlds.World (subclass World or TimedWorld)")
+    name = type(world).__name__
+    kind = getattr(world, "kind", None)
+    _require(isinstance(kind, str) and kind != "", f"{name}.kind must be a non-empty string, got {kind!r}")
+    config = getattr(world, "Config", None)
+    _require(
+        isinstance(config, type) and issubclass(config, WorldConfig),
+        f"{name}.Config must be a subclass of ncs_des.worlds.WorldConfig, got {config!r}",
+    )
+    _require(_literal_kind(config) == (kind,), f"{name}.Config.kind must be Literal[{kind!r}]")
+    changes = getattr(world, "changes", None)
+    _require(isinstance(changes, tuple), f"{name}.changes must be a tuple of change models, got {changes!r}")
+    seen = set()
+    for model in changes:
+        _require(
+            isinstance(model, type) and issubclass(model, ChangeBase),
+            f"{name}.changes: {model!r} is not a subclass of ncs_des.worlds.ChangeBase",
+        )
+        kinds = _literal_kind(model)
+        _require(len(kinds) == 1, f"{name}.changes: {model.__name__}.kind must be a Literal of one change kind")
+        _require(kinds[0] not in seen, f"{name}.changes: change kind {kinds[0]!r} is declared twice")
+        seen.add(kinds[0])
+    tick = getattr(world, "tick_seconds", None)
+    _require(
+        isinstance(tick, (int, float)) and math.isfinite(tick) and tick > 0,
+        f"{name}.tick_seconds must be a positive number of seconds, got {tick!r}",
+    )
+    for attr, low in (("n_inputs", 1), ("n_actions", 1), ("default_cache", 0)):
+        value = getattr(world, attr, None)
+        _require(
+            isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= low,
+            f"{name}.{attr} must be an integer >= {low}, got {value!r}",
+        )
+    if isinstance(world, TimedWorld):
+        for attr in ("sample_ticks", "max_action_ticks", "max_trial_ticks"):
+            value = getattr(world, attr, None)
+            _require(
+                isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1,
+                f"{name}.{attr} must be a whole number of ticks >= 1, got {value!r}",
+            )
+    return name
+
+
+def _check_input(name: str, method: str, x, n_inputs: int) -> np.ndarray:
+    _require(isinstance(x, np.ndarray), f"{name}.{method}() must return a numpy array, got {type(x).__name__}")
+    _require(x.shape == (n_inputs,), f"{name}.{method}() returned shape {x.shape}, expected (n_inputs,) = ({n_inputs},)")
+    _require(x.dtype.kind == "f", f"{name}.{method}() returned dtype {x.dtype}, expected a float array")
+    _require(bool(np.isfinite(x).all()), f"{name}.{method}() returned non-finite values {x}")
+    return x
+
+
+def _check_outcome(name: str, method: str, event, env, start, allowed, ticks=None) -> Outcome:
+    _require(isinstance(event, simpy.Event), f"{name}.{method}() must return a SimPy event, got {type(event).__name__}")
+    env.run(until=event)
+    out = event.value
+    _require(isinstance(out, Outcome), f"{name}.{method}()'s event value must be an Outcome, got {out!r}")
+    _require(
+        isinstance(out.reward, (int, float)) and math.isfinite(out.reward),
+        f"{name}.{method}(): Outcome.reward must be a finite number, got {out.reward!r}",
+    )
+    _require(isinstance(out.done, (bool, np.bool_)), f"{name}.{method}(): Outcome.done must be a bool, got {out.done!r}")
+    _require(
+        isinstance(out.duration, (int, np.integer)) and out.duration >= 1,
+        f"{name}.{method}(): Outcome.duration must be a whole number of ticks >= 1, got {out.duration!r}",
+    )
+    _require(isinstance(out.cause, Cause) and out.cause in allowed,
+             f"{name}.{method}(): Outcome.cause must be one of {sorted(allowed)}, got {out.cause!r}")  # fmt: skip
+    _require(bool(out.done) == (out.cause is Cause.GOAL), f"{name}.{method}(): done must be True exactly when the cause is GOAL, got {out}")
+    _require(env.now >= start + out.duration, f"{name}.{method}(): the event fired at {env.now}, before start + duration = {start + out.duration}")
+    if ticks is not None and out.cause is Cause.SENSOR_SAMPLE:
+        _require(out.duration <= ticks, f"{name}.{method}(): a SENSOR_SAMPLE stretch lasted {out.duration} ticks, more than the {ticks} asked for")
+    return out
+
+
+def _rollout(world, steps: int, seed: int) -> list:
+    """Drive random actions; check each answer; return what happened."""
+    name = type(world).__name__
+    rng = np.random.default_rng(seed)
+    env = simpy.Environment()
+    timed = isinstance(world, TimedWorld)
+    trace = []
+    x = _check_input(name, "reset", world.reset(), world.n_inputs)
+    again = _check_input(name, "observe", world.observe(), world.n_inputs)
+    _require(np.array_equal(x, again), f"{name}.observe() right after reset() differs from what reset() returned")
+    for _ in range(steps):
+        kept = x.copy()
+        action = int(rng.integers(world.n_actions))
+        start = env.now
+        if timed:
+            out = _check_outcome(name, "advance", world.advance(env, action, world.sample_ticks), env, start,
+                                 STRETCH_CAUSES, world.sample_ticks)  # fmt: skip
+        else:
+            out = _check_outcome(name, "perform", world.perform(env, action), env, start, MOVE_CAUSES)
+        trace.append((action, tuple(out)))
+        _require(np.array_equal(x, kept), f"{name}: an input array changed after it was returned (return a fresh or read-only array)")
+        if out.done:
+            extras = world.trial_extras()
+            _require(isinstance(extras, dict), f"{name}.trial_extras() must return a dict, got {type(extras).__name__}")
+            x = _check_input(name, "reset", world.reset(), world.n_inputs)
+        else:
+            x = _check_input(name, "observe", world.observe(), world.n_inputs)
+        trace.append(x.tobytes())
+    return trace
+
+
+def check_world(world, twin=None, steps: int = 200, seed: int = 0) -> None:
+    """Raise :class:`WorldCheckError` unless ``world`` keeps the world contract.
+
+    ``twin``: a second instance built exactly like ``world`` (same config,
+    same seed); the same random actions must then give the same inputs and
+    outcomes.  ``steps``: actions (or stretches of actions) to drive.
+    """
+    name = _check_surface(world)
+    optimum = world.optimum()
+    _require(
+        isinstance(optimum, dict) and all(isinstance(k, str) and isinstance(v, (int, float)) for k, v in optimum.items()),
+        f"{name}.optimum() must return a dict of names to numbers, got {optimum!r}",
+    )
+    _require(isinstance(world.Config, type) and issubclass(world.Config, BaseModel), f"{name}.Config is not a pydantic model")
+    trace = _rollout(world, steps, seed)
+    if twin is not None:
+        _check_surface(twin)
+        other = _rollout(twin, steps, seed)
+        for k, (a, b) in enumerate(zip(trace, other)):
+            _require(a == b, f"{name}: not deterministic: the twin differs at step {k // 2} ({a!r} vs {b!r})")

@@ -1,0 +1,182 @@
+"""Grid mazes read from text maps: Woods1 (Wilson 1994) and any other.
+
+Sensing (paper section 3.1): 16 bits, two per neighbour, starting with the
+cell directly above and going clockwise (N, NE, E, SE, S, SW, W, NW); blank
+``00``, tree ``10``, food ``11``.  Actions are the eight moves in the same
+order.  Moving into a tree leaves the animat where it is (the step still
+counts); moving onto food pays ``reward`` and ends the trial; the next trial
+starts on a uniformly random blank cell.  Off a non-toroidal map's edge counts
+as a tree.  One move is one kernel tick.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from ...errors import ScenarioError
+from ...kernel.events import Cause, Outcome
+from ..base import World
+from .config import GridConfig, MoveFood, SetCell
+from .maps import BLANK, FOOD, NAMES, TREE, check_grid, read_map
+
+CODES = {BLANK: (0, 0), TREE: (1, 0), FOOD: (1, 1)}
+#: (d_row, d_col) of N, NE, E, SE, S, SW, W, NW: sensor order and action order.
+MOVES = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+MOVE_NAMES = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
+
+
+class GridWorld(World):
+    """World ``grid``: a maze.  Public state: ``grid`` (the cells),
+    ``blank_cells``, ``pos`` (the animat's cell during a trial)."""
+
+    kind = "grid"
+    Config = GridConfig
+    changes = (MoveFood, SetCell)
+    n_actions = len(MOVES)
+    #: inputs are bit strings: few distinct values, worth caching
+    default_cache = 256
+
+    def __init__(self, grid: np.ndarray, reward: float = 1000.0, toroidal: bool = True, rng=None):
+        self.grid = np.array(grid, dtype=np.int64)
+        self.reward = float(reward)
+        self.toroidal = toroidal
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.n_inputs = 2 * len(MOVES)
+        self.pos = None
+        # outcomes are immutable: one of each serves every move
+        self._moved = Outcome(0.0, False, 1, Cause.ACTION_END)
+        self._fed = Outcome(self.reward, True, 1, Cause.GOAL)
+        self._rebuild()
+
+    @classmethod
+    def from_config(cls, cfg: GridConfig, base_dir, rng=None) -> "GridWorld":
+        return cls(read_map(cfg.map, base_dir), cfg.reward, cfg.toroidal, rng)
+
+    # -------------------------------------------------------------- layout
+    def _neighbour(self, r: int, c: int, k: int):
+        dr, dc = MOVES[k]
+        nr, nc = r + dr, c + dc
+        R, C = self.grid.shape
+        if self.toroidal:
+            return nr % R, nc % C
+        if 0 <= nr < R and 0 <= nc < C:
+            return nr, nc
+        return None
+
+    def _rebuild(self) -> None:
+        """Precompute every blank cell's sensor reading and move targets."""
+        check_grid(self.grid, "world")
+        self.blank_cells = [tuple(int(v) for v in rc) for rc in np.argwhere(self.grid == BLANK)]
+        self._obs = {}
+        self._next = {}
+        for r, c in self.blank_cells:
+            bits = []
+            targets = []
+            for k in range(len(MOVES)):
+                nb = self._neighbour(r, c, k)
+                cell = TREE if nb is None else self.grid[nb]
+                bits.extend(CODES[int(cell)])
+                targets.append((r, c) if cell == TREE else nb)
+            obs = np.array(bits, dtype=np.float64)
+            obs.setflags(write=False)
+            self._obs[(r, c)] = obs
+            self._next[(r, c)] = targets
+
+    def sensor(self, cell) -> np.ndarray:
+        """The 16-bit reading at a blank ``cell`` (row, col)."""
+        return self._obs[tuple(cell)]
+
+    def target(self, cell, action: int) -> tuple[int, int]:
+        """The cell a move from blank ``cell`` lands on (``cell`` itself when a tree blocks it)."""
+        return self._next[tuple(cell)][int(action)]
+
+    # --------------------------------------------------------- the surface
+    def reset(self) -> np.ndarray:
+        """Start a trial on a uniformly random blank cell; return the reading."""
+        self.pos = self.blank_cells[int(self.rng.integers(len(self.blank_cells)))]
+        return self._obs[self.pos]
+
+    def observe(self) -> np.ndarray:
+        return self._obs[self.pos]
+
+    def move(self, action: int) -> Outcome:
+        """Make one move: onto food pays and ends the trial (the animat stays
+        put until the next ``reset``), anything else moves or stays."""
+        target = self._next[self.pos][action]
+        if self.grid[target] == FOOD:
+            return self._fed
+        self.pos = target
+        return self._moved
+
+    def perform(self, env, action: int):
+        """The kernel's view: a move is an event of one tick."""
+        return env.timeout(1, self.move(action))
+
+    # ------------------------------------------------------------- changes
+    def apply_change(self, change) -> None:
+        """Apply ``move_food`` or ``set_cell``; on an error the map is left as it was."""
+        grid = self.grid.copy()
+        R, C = grid.shape
+        if isinstance(change, MoveFood):
+            key = "to"
+            r, c = change.to
+            if not (0 <= r < R and 0 <= c < C):
+                raise ScenarioError(f"to: {[r, c]} is outside the {R}x{C} map (rows and columns count from 0)")
+            old = [tuple(int(v) for v in rc) for rc in np.argwhere(grid == FOOD)]
+            if len(old) != 1:
+                raise ScenarioError(f"kind: move_food needs exactly one food cell, the map has {len(old)}")
+            displaced = grid[r, c]
+            grid[r, c] = FOOD
+            if old[0] != (r, c):
+                grid[old[0]] = displaced if change.vacated == "swap" else BLANK
+        else:
+            key = "cell"
+            r, c = change.cell
+            if not (0 <= r < R and 0 <= c < C):
+                raise ScenarioError(f"cell: {[r, c]} is outside the {R}x{C} map (rows and columns count from 0)")
+            grid[r, c] = NAMES[change.to]
+        try:
+            check_grid(grid, "the map")
+        except ScenarioError as exc:
+            raise ScenarioError(f"{key}: after this change {exc}") from None
+        self.grid = grid
+        self._rebuild()
+
+    # ------------------------------------------------------------- analysis
+    def distances(self) -> dict:
+        """Shortest number of moves to food from each blank cell (BFS)."""
+        dist = {}
+        food = {tuple(int(v) for v in rc) for rc in np.argwhere(self.grid == FOOD)}
+        frontier = deque()
+        for cell in self.blank_cells:
+            if any(t in food for t in self._next[cell]):
+                dist[cell] = 1
+                frontier.append(cell)
+        # reverse BFS: predecessors of a cell are blank cells whose move reaches it
+        preds = {cell: [] for cell in self.blank_cells}
+        for cell in self.blank_cells:
+            for t in self._next[cell]:
+                if t in preds and t != cell:
+                    preds[t].append(cell)
+        while frontier:
+            cell = frontier.popleft()
+            for p in preds[cell]:
+                if p not in dist:
+                    dist[p] = dist[cell] + 1
+                    frontier.append(p)
+        return dist
+
+    def optimal_steps(self) -> float:
+        """Mean shortest path to food over blank start cells (Woods1: 1.6875)."""
+        d = self.distances()
+        return float(np.mean([d.get(c, np.inf) for c in self.blank_cells]))
+
+    def optimum(self) -> dict[str, float]:
+        return {"optimal_steps": self.optimal_steps()}
+
+    def render(self) -> str:
+        """The map as it is now, in the text-map format."""
+        inv = {BLANK: ".", TREE: "T", FOOD: "F"}
+        return "\n".join("".join(inv[int(v)] for v in row) for row in self.grid)
