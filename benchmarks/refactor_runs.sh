@@ -1,5 +1,9 @@
 #!/usr/bin/env bash
-# Run every shipped scenario of checkout $1 with short settings into folder $2.
+# Run every shipped scenario of checkout $1 with short settings into folder $2,
+# each checkout with its own scenario files and its own .venv.  With two
+# checkouts (e.g. `git worktree add ../before HEAD~1`, then its README install
+# command), compare the two folders with compare_histories.py: a refactor must
+# leave every per-run dataset bit for bit as it was.
 # Usage: refactor_runs.sh CHECKOUT OUTDIR
 set -euo pipefail
 repo=$(cd "$1" && pwd); out=$2; mkdir -p "$out"

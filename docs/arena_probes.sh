@@ -14,10 +14,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 RUN=.venv/bin/ncs-des
 BOX=scenarios/phototaxis-obstacle.toml
-FIRST=(--set world.wheel_base=0.2 --set learner.population=400 --set 'learner.rbf_spread_init=[0.5,1.5]'
-       --set learner.reward_discount=0.05 --set learner.internal_discount=0.2)
+FIRST=(--set world.wheel_base=0.2 --set learner.population=400 --set 'params.rbf.spread_init=[0.5,1.5]'
+       --set params.tncs_semi_markov.reward_discount=0.05 --set params.tncs_semi_markov.internal_discount=0.2)
 RANDOM=(--set learner.plugins.cover=random_matching)
-OLD_DISCOUNTS=(--set learner.reward_discount=0.05 --set learner.internal_discount=0.2)
+OLD_DISCOUNTS=(--set params.tncs_semi_markov.reward_discount=0.05 --set params.tncs_semi_markov.internal_discount=0.2)
 mkdir -p probes
 
 short() {  # name scenario overrides...: 2 runs x 150 trials
@@ -32,27 +32,27 @@ long() {  # name scenario overrides...: the scenario's 5 runs
 if [[ ${1:-short} == short ]]; then
     short first-random                $BOX "${FIRST[@]}" "${RANDOM[@]}"
     short first-random-n1000          $BOX "${FIRST[@]}" "${RANDOM[@]}" --set learner.population=1000
-    short first-random-spread1-3      $BOX "${FIRST[@]}" "${RANDOM[@]}" --set 'learner.rbf_spread_init=[1.0,3.0]'
-    short first-random-eta05          $BOX "${FIRST[@]}" "${RANDOM[@]}" --set learner.internal_discount=0.5
-    short first-random-theta002       $BOX "${FIRST[@]}" "${RANDOM[@]}" --set learner.match_threshold=0.02
-    short first-random-bumpchain-n1000 $BOX "${FIRST[@]}" "${RANDOM[@]}" --set learner.bump_ends_chain=true --set learner.population=1000
+    short first-random-spread1-3      $BOX "${FIRST[@]}" "${RANDOM[@]}" --set 'params.rbf.spread_init=[1.0,3.0]'
+    short first-random-eta05          $BOX "${FIRST[@]}" "${RANDOM[@]}" --set params.tncs_semi_markov.internal_discount=0.5
+    short first-random-theta002       $BOX "${FIRST[@]}" "${RANDOM[@]}" --set params.extra_node.threshold=0.02
+    short first-random-bumpchain-n1000 $BOX "${FIRST[@]}" "${RANDOM[@]}" --set params.tncs_semi_markov.bump_ends_chain=true --set learner.population=1000
     short first                       $BOX "${FIRST[@]}"
-    short first-phi001                $BOX "${FIRST[@]}" --set learner.reward_discount=0.01
-    short first-phi001-eta005         $BOX "${FIRST[@]}" --set learner.reward_discount=0.01 --set learner.internal_discount=0.05
+    short first-phi001                $BOX "${FIRST[@]}" --set params.tncs_semi_markov.reward_discount=0.01
+    short first-phi001-eta005         $BOX "${FIRST[@]}" --set params.tncs_semi_markov.reward_discount=0.01 --set params.tncs_semi_markov.internal_discount=0.05
     short first-wheel012              $BOX "${FIRST[@]}" --set world.wheel_base=0.12
     short first-wheel012-irlog        $BOX "${FIRST[@]}" --set world.wheel_base=0.12 --set world.ir_response=log
     short first-wheel012-irlog-n1000  $BOX "${FIRST[@]}" --set world.wheel_base=0.12 --set world.ir_response=log --set learner.population=1000
-    short first-spread15-3            $BOX "${FIRST[@]}" --set 'learner.rbf_spread_init=[1.5,3.0]'
-    short first-spread2-4             $BOX "${FIRST[@]}" --set 'learner.rbf_spread_init=[2.0,4.0]'
-    short first-spread025             $BOX "${FIRST[@]}" --set 'learner.rbf_spread_init=[0.25,0.75]'
-    short first-spread025-n1000       $BOX "${FIRST[@]}" --set 'learner.rbf_spread_init=[0.25,0.75]' --set learner.population=1000
-    short first-spread025-n2000       $BOX "${FIRST[@]}" --set 'learner.rbf_spread_init=[0.25,0.75]' --set learner.population=2000
-    short first-spread01-05-n1000     $BOX "${FIRST[@]}" --set 'learner.rbf_spread_init=[0.1,0.5]' --set learner.population=1000
-    short first-spread025-n1000-wheel01 $BOX "${FIRST[@]}" --set 'learner.rbf_spread_init=[0.25,0.75]' --set learner.population=1000 --set world.wheel_base=0.1
-    short first-spread025-n1000-wheel01-radius01 $BOX "${FIRST[@]}" --set 'learner.rbf_spread_init=[0.25,0.75]' --set learner.population=1000 --set world.wheel_base=0.1 --set world.robot_radius=0.1
+    short first-spread15-3            $BOX "${FIRST[@]}" --set 'params.rbf.spread_init=[1.5,3.0]'
+    short first-spread2-4             $BOX "${FIRST[@]}" --set 'params.rbf.spread_init=[2.0,4.0]'
+    short first-spread025             $BOX "${FIRST[@]}" --set 'params.rbf.spread_init=[0.25,0.75]'
+    short first-spread025-n1000       $BOX "${FIRST[@]}" --set 'params.rbf.spread_init=[0.25,0.75]' --set learner.population=1000
+    short first-spread025-n2000       $BOX "${FIRST[@]}" --set 'params.rbf.spread_init=[0.25,0.75]' --set learner.population=2000
+    short first-spread01-05-n1000     $BOX "${FIRST[@]}" --set 'params.rbf.spread_init=[0.1,0.5]' --set learner.population=1000
+    short first-spread025-n1000-wheel01 $BOX "${FIRST[@]}" --set 'params.rbf.spread_init=[0.25,0.75]' --set learner.population=1000 --set world.wheel_base=0.1
+    short first-spread025-n1000-wheel01-radius01 $BOX "${FIRST[@]}" --set 'params.rbf.spread_init=[0.25,0.75]' --set learner.population=1000 --set world.wheel_base=0.1 --set world.robot_radius=0.1
     short final                       $BOX
-    short final-phi002-eta02          $BOX --set learner.reward_discount=0.02 --set learner.internal_discount=0.2
-    short photo-first-random-bumpchain scenarios/phototaxis.toml "${FIRST[@]}" "${RANDOM[@]}" --set learner.bump_ends_chain=true
+    short final-phi002-eta02          $BOX --set params.tncs_semi_markov.reward_discount=0.02 --set params.tncs_semi_markov.internal_discount=0.2
+    short photo-first-random-bumpchain scenarios/phototaxis.toml "${FIRST[@]}" "${RANDOM[@]}" --set params.tncs_semi_markov.bump_ends_chain=true
     short photo-first                 scenarios/phototaxis.toml "${FIRST[@]}"
     .venv/bin/python docs/arena_numbers.py --last 25 probes/*.h5
 else

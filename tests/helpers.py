@@ -1,19 +1,50 @@
 """Helpers shared by the tests."""
 
+import os
 import re
 import subprocess
 import sys
 
 
-def cli(cwd, *args, timeout=180):
-    """Run ``python -m ncs_des.cli ARGS`` in ``cwd``; return the completed process."""
+def cli(cwd, *args, timeout=180, path=None):
+    """Run ``python -m ncs_des ARGS`` in ``cwd``; return the completed process.
+    ``path``: a folder of installed packages to put first on ``PYTHONPATH``."""
+    env = None
+    if path is not None:
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(path), *filter(None, [os.environ.get("PYTHONPATH")])])}
     return subprocess.run(
         [sys.executable, "-m", "ncs_des", *map(str, args)],
         capture_output=True,
         text=True,
         cwd=cwd,
         timeout=timeout,
+        env=env,
     )
+
+
+def pip_install(source, target) -> None:
+    """Build and install the package in folder ``source`` into folder ``target``
+    with pip, offline (the build uses this environment's setuptools)."""
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "--no-index",
+         "--disable-pip-version-check", "--target", str(target), str(source)],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+
+
+def write_package(root, dist, modules: dict, entry_points: dict) -> None:
+    """A package source folder: ``pyproject.toml`` naming ``dist`` 0.1 with
+    ``entry_points`` (``{group: {name: "module:object"}}``), and ``modules``."""
+    root.mkdir(parents=True)
+    lines = ["[build-system]", 'requires = ["setuptools>=70.1"]', 'build-backend = "setuptools.build_meta"', "",
+             "[project]", f'name = "{dist}"', 'version = "0.1"', ""]  # fmt: skip
+    for group, points in entry_points.items():
+        lines.append(f'[project.entry-points."{group}"]')
+        lines += [f'{name} = "{target}"' for name, target in points.items()] + [""]
+    lines += ["[tool.setuptools]", f"py-modules = {sorted(modules)!r}".replace("'", '"')]
+    (root / "pyproject.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    for module, source in modules.items():
+        (root / f"{module}.py").write_text(source, encoding="utf-8")
 
 
 def substitute(text, pattern, repl):

@@ -625,3 +625,13 @@ def test_trial_end_records_and_change_hook():
     assert ev[i + 1] == ("step", 3)
     assert ev[0] == ("run_start", 0) and ev[-1] == ("run_end", 0)
     assert world.grid[1, 1] == 2 and world.grid[1, 3] == 1
+
+
+def test_the_stage_table_of_the_docs_is_the_codes():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "plugins.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| `(\w+)` \| ((?:`\w+`(?:, )?)+) \| `(\w+)` \|", text, re.M)
+    documented = [(name, tuple(h.strip("`") for h in hooks.split(", ")), default) for name, hooks, default in rows]
+    assert documented == [(s.name, s.hooks, s.default) for s in STAGES]

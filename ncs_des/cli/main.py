@@ -68,7 +68,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--run", type=int, default=0, help="run index (default 0)")
     c.add_argument("--snapshot", type=int, default=-1, help="snapshot index, negative from the end (default -1: last)")
 
-    sub.add_parser("plugins", help="list the plugins for each stage, the observers, their parameters and problems")
+    sub.add_parser("plugins", help="list the plugins of each stage, the observers, their parameters, the world kinds, and problems")
 
     b = sub.add_parser("bench", help="measure environment steps per second (Woods1, GA on)")
     b.add_argument("--trials", type=int, default=4000, help="trials to time (default 4000)")
@@ -172,10 +172,11 @@ def cmd_cells(args) -> int:
 
 
 def cmd_plugins(args) -> int:
-    from ..plugins.listing import format_plugins
     from ..plugins.registry import discover
+    from ..worlds.registry import world_kinds
+    from .listing import format_plugins
 
-    print(format_plugins(discover()))
+    print(format_plugins(discover(), world_kinds()))
     return 0
 
 

@@ -28,6 +28,12 @@ import numpy as np
 from ..worlds.base import TimedWorld
 from .events import Cause, Outcome
 
+#: a count of nothing per cause, copied for each trial (cheaper than building it)
+NO_CAUSES = dict.fromkeys(Cause, 0)
+#: the causes the loops test on every step, as module names (an enum member
+#: lookup on the class costs ~90 ns, a module global ~20 ns)
+SENSOR_SAMPLE, STEP_LIMIT = Cause.SENSOR_SAMPLE, Cause.STEP_LIMIT
+
 
 class TrialStats:
     """What one trial did: decisions, [M] and [A] sizes, reward, ticks and the
@@ -48,7 +54,7 @@ class TrialStats:
         self.elapsed = 0  # ticks of the trial's actions so far
         self.match_sum = 0
         self.action_sum = 0
-        self.causes = dict.fromkeys(Cause, 0)
+        self.causes = NO_CAUSES.copy()
         self.reached = False
         self._covers = agent.covers
         self._ga_events = agent.ga_events
@@ -120,15 +126,15 @@ def perform_lasting(env, world, agent, ctx, stats):
         answer = yield world.advance(env, ctx.action, horizon)
         duration += answer.duration
         cause = answer.cause
-        if cause is not Cause.SENSOR_SAMPLE:  # BUMP or GOAL: the world's own events
+        if cause is not SENSOR_SAMPLE:  # BUMP or GOAL: the world's own events
             break
         if in_trial + duration >= world.max_trial_ticks:
-            cause = Cause.STEP_LIMIT
+            cause = STEP_LIMIT
             break
         if duration >= world.max_action_ticks:
             cause = Cause.TIMEOUT
             break
-        stats.causes[Cause.SENSOR_SAMPLE] += 1
+        stats.causes[SENSOR_SAMPLE] += 1
         if not agent.continue_action(ctx, world.observe()):
             cause = Cause.DROPPED
             break
@@ -159,10 +165,10 @@ def run_trials(env, world, agent, plan, schedule, observers):
             stats.decided(ctx)
             outcome = yield from perform(env, world, agent, ctx, stats)
             if not outcome.done and stats.steps + 1 >= max_steps:
-                outcome = outcome._replace(cause=Cause.STEP_LIMIT)
+                outcome = outcome._replace(cause=STEP_LIMIT)
             stats.performed(outcome)
             agent.learn(ctx, outcome)
-            if outcome.done or outcome.cause is Cause.STEP_LIMIT:
+            if outcome.done or outcome.cause is STEP_LIMIT:
                 break
             x = world.observe()
         agent.end_trial(ctx)

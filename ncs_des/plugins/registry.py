@@ -21,6 +21,7 @@ one line; :func:`select` turns a validated scenario into the
 from __future__ import annotations
 
 import difflib
+import functools
 import importlib.metadata
 import inspect
 import re
@@ -43,6 +44,7 @@ def _normal(dist: str) -> str:
     return re.sub(r"[-_.]+", "-", dist).lower()
 
 
+@functools.cache
 def _own_version() -> str:
     try:
         return importlib.metadata.version(BUILTIN_DIST)
@@ -207,12 +209,18 @@ class Registry:
         return candidates[0]
 
 
-def discover(entry_points: bool = True) -> Registry:
-    """The built-ins and, optionally, every installed entry point, each inspected."""
+@functools.cache
+def _builtin_specs() -> tuple:
+    """The built-ins, inspected once per process (they cannot change)."""
     from .builtin import BUILTINS
 
-    version = _own_version()
-    specs = [inspect_plugin(cls.name, BUILTIN_DIST, version, cls) for cls in BUILTINS]
+    return tuple(inspect_plugin(cls.name, BUILTIN_DIST, _own_version(), cls) for cls in BUILTINS)
+
+
+def discover(entry_points: bool = True) -> Registry:
+    """The built-ins and, optionally, every installed entry point, each inspected
+    (entry points afresh at every call: a package installed since is seen)."""
+    specs = list(_builtin_specs())
     if entry_points:
         specs += [_entry_point_spec(ep) for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)]
     return Registry(specs)

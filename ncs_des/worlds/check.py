@@ -126,17 +126,18 @@ def _check_outcome(name: str, method: str, event, env, start, allowed, ticks=Non
 
 
 def _rollout(world, steps: int, seed: int) -> list:
-    """Drive random actions; check each answer; return what happened."""
+    """Drive random actions; check each answer; return what happened: the
+    first input, then per step (action, outcome, next input)."""
     name = type(world).__name__
     rng = np.random.default_rng(seed)
     env = simpy.Environment()
     timed = isinstance(world, TimedWorld)
-    trace = []
     x = _check_input(name, "reset", world.reset(), world.n_inputs)
+    trace = [x.tobytes()]
     again = _check_input(name, "observe", world.observe(), world.n_inputs)
     _require(np.array_equal(x, again), f"{name}.observe() right after reset() differs from what reset() returned")
     for _ in range(steps):
-        kept = x.copy()
+        previous, kept = x, x.copy()
         action = int(rng.integers(world.n_actions))
         start = env.now
         if timed:
@@ -144,15 +145,17 @@ def _rollout(world, steps: int, seed: int) -> list:
                                  STRETCH_CAUSES, world.sample_ticks)  # fmt: skip
         else:
             out = _check_outcome(name, "perform", world.perform(env, action), env, start, MOVE_CAUSES)
-        trace.append((action, tuple(out)))
-        _require(np.array_equal(x, kept), f"{name}: an input array changed after it was returned (return a fresh or read-only array)")
         if out.done:
             extras = world.trial_extras()
             _require(isinstance(extras, dict), f"{name}.trial_extras() must return a dict, got {type(extras).__name__}")
             x = _check_input(name, "reset", world.reset(), world.n_inputs)
         else:
             x = _check_input(name, "observe", world.observe(), world.n_inputs)
-        trace.append(x.tobytes())
+        _require(
+            np.array_equal(previous, kept),
+            f"{name}: an input array changed after it was returned (return a fresh or a read-only array)",
+        )
+        trace.append((action, tuple(out), x.tobytes()))
     return trace
 
 
@@ -174,5 +177,7 @@ def check_world(world, twin=None, steps: int = 200, seed: int = 0) -> None:
     if twin is not None:
         _check_surface(twin)
         other = _rollout(twin, steps, seed)
-        for k, (a, b) in enumerate(zip(trace, other)):
-            _require(a == b, f"{name}: not deterministic: the twin differs at step {k // 2} ({a!r} vs {b!r})")
+        _require(trace[0] == other[0], f"{name}: not deterministic: the twin's first input differs")
+        for k, (a, b) in enumerate(zip(trace[1:], other[1:])):
+            _require(a[:2] == b[:2], f"{name}: not deterministic: the twin's outcome differs at step {k} ({a[1]} vs {b[1]})")
+            _require(a[2] == b[2], f"{name}: not deterministic: the twin's input differs after step {k}")

@@ -10,6 +10,7 @@ an entry point that fails to load, is reported when a scenario selects it.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 from dataclasses import dataclass
 
@@ -37,6 +38,7 @@ def _builtins() -> list:
     return [GridWorld, PhototaxisWorld]
 
 
+@functools.cache
 def _own_version() -> str:
     try:
         return importlib.metadata.version("ncs-des")

@@ -1,12 +1,13 @@
 """What ``ncs-des plugins`` prints: every stage with the plugins that can serve
-it and their parameters, the observers, shared names, and what cannot be used, and why."""
+it and their parameters, the observers, the world kinds, shared names, and
+what cannot be used, and why."""
 
 from __future__ import annotations
 
 import typing
 
-from .registry import PluginSpec, Registry
-from .stages import STAGES
+from ..plugins.registry import PluginSpec, Registry
+from ..plugins.stages import STAGES
 
 
 def _type_name(annotation) -> str:
@@ -49,7 +50,15 @@ def param_lines(spec: PluginSpec, indent: str = "      ") -> list[str]:
     return [f"{indent}{a:<{width}}  {b:<{middle}}  {c}".rstrip() for a, b, c in rows]
 
 
-def format_plugins(registry: Registry) -> str:
+def _change_kinds(cls) -> str:
+    kinds = [m.model_fields["kind"].annotation.__args__[0] for m in cls.changes]
+    return "changes " + ", ".join(kinds) if kinds else "no changes"
+
+
+def format_plugins(registry: Registry, worlds: dict | None = None) -> str:
+    """The listing of ``registry`` and of the world kinds ``worlds``
+    (:func:`ncs_des.worlds.world_kinds`)."""
+    worlds = worlds or {}
     usable = [s for s in registry.specs if not s.problem]
     shared = registry.collisions()
     lines = ["Stages ([learner.plugins] STAGE = NAME; * the default):"]
@@ -68,14 +77,23 @@ def format_plugins(registry: Registry) -> str:
         hooks = ", ".join(sorted(spec.hooks | spec.wrappers))
         lines.append(f"    {registry.ref_of(spec):<34} {spec.dist} {spec.version}  ({hooks})")
         lines += param_lines(spec)
+    lines.append("World kinds ([world] kind = NAME):")
+    for kind, found in sorted(worlds.items()):
+        for w in found:
+            if w.problem is None and len(found) == 1:
+                lines.append(f"    {kind} ({w.dist} {w.version}): {_change_kinds(w.cls)}")
     if shared:
         lines.append("Shared names (select one as DIST:NAME; the bare name is refused):")
         for name, specs in sorted(shared.items()):
             lines.append(f"    {name}: " + ", ".join(f"{s.ref} ({s.version})" for s in specs))
     partial = [s for s in usable if not s.stages and not s.is_observer]
     broken = [s for s in registry.specs if s.problem]
-    if broken or partial:
+    bad_worlds = [(k, w) for k, found in sorted(worlds.items()) for w in found if w.problem or len(found) > 1]
+    if broken or partial or bad_worlds:
         lines.append("Not usable:")
+        for kind, w in bad_worlds:
+            why = w.problem or f"the kind is also provided by {', '.join(o.dist for o in worlds[kind] if o is not w)}"
+            lines.append(f"    world kind {kind!r} (package {w.dist}) {w.version}: {why}")
         for spec in broken:
             lines.append(f"    {spec.label} {spec.version}: {spec.problem}")
         for spec in partial:
