@@ -129,14 +129,14 @@ def test_entry_point_plugin_is_discovered_with_its_distribution(always_north):
     assert spec.stages == ("select_action",) and spec.problem is None
     assert spec.hooks == {"ncs_select_action"}
     with pytest.raises(LookupError):
-        discover(entry_points=False).find("always_north")
+        discover(installed=False).find("always_north")
 
 
 def test_every_builtin_passes_its_own_checks():
-    specs = discover(entry_points=False).specs
+    specs = discover(installed=False).specs
     assert all(s.problem is None for s in specs), [(s.name, s.problem) for s in specs if s.problem]
     for stage in STAGES:  # each stage's default is a built-in that serves it
-        assert stage.name in discover(entry_points=False).find(stage.default).stages
+        assert stage.name in discover(installed=False).find(stage.default).stages
 
 
 def test_entry_point_plugin_replaces_a_stage(always_north):
@@ -290,7 +290,7 @@ def test_pluggy_checks_what_is_left():
 
 
 def registry_with(*classes) -> Registry:
-    return Registry(discover(entry_points=False).specs + tuple(inspect_plugin(c.name, "tests", "0", c) for c in classes))
+    return Registry(discover(installed=False).specs + tuple(inspect_plugin(c.name, "tests", "0", c) for c in classes))
 
 
 def test_a_plugin_with_a_problem_is_refused_at_its_key():

@@ -29,7 +29,7 @@ def test_every_shipped_world_passes(name):
 
 
 def test_the_builtin_kinds_are_registered():
-    kinds = world_kinds(entry_points=False)
+    kinds = world_kinds(installed=False)
     assert {k: [w.cls for w in v] for k, v in kinds.items()} == {"grid": [GridWorld], "arena": [PhototaxisWorld]}
     assert issubclass(PhototaxisWorld, TimedWorld) and not issubclass(GridWorld, TimedWorld)
 

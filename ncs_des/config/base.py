@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 
@@ -21,14 +21,15 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-Range = Annotated[tuple[float, float], Field(description="[low, high]")]
-
-
 def ordered(v, what: str = "range"):
     """Check a ``[low, high]`` pair (``None`` passes)."""
     if v is not None and v[0] > v[1]:
         raise ValueError(f"{what} [low, high] needs low <= high")
     return v
+
+
+#: a ``[low, high]`` pair of numbers, checked to be in order
+Range = Annotated[tuple[float, float], AfterValidator(ordered), Field(description="[low, high]")]
 
 
 def invalid(loc: tuple, message: str, kind: str = "invalid") -> ValidationError:

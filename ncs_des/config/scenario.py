@@ -38,7 +38,7 @@ from ..plugins.stages import STAGES
 from ..worlds.base import WorldConfig
 from ..worlds.changes import ChangeBase
 from ..worlds.registry import world_class
-from .base import Range, Strict, invalid, ordered
+from .base import Range, Strict, invalid
 from .moved import MOVED
 
 
@@ -113,7 +113,6 @@ class LearnerConfig(Strict):
     @field_validator("mu_init", "psi_init", "omega_init")
     @classmethod
     def _rate_range(cls, v):
-        ordered(v)
         if v[0] < 0:
             raise ValueError(f"rates are probabilities: low must be >= 0, got {v[0]}")
         return v

@@ -24,6 +24,7 @@ import h5py
 import numpy as np
 
 from ..plugins.hookspecs import hookimpl
+from ..worlds.base import TimedWorld
 from .schema import FORMAT, FORMAT_VERSION, STRING, TRIAL_DTYPES
 
 
@@ -50,8 +51,6 @@ def init_file(f: h5py.File, loaded, runs_planned: int, world=None, selection=Non
     f.attrs["scenario_path"] = str(loaded.path)
     f.attrs["runs_planned"] = runs_planned
     if world is not None:
-        from ..worlds.base import TimedWorld
-
         f.attrs["world_kind"] = world.kind
         f.attrs["tick_seconds"] = float(world.tick_seconds)
         f.attrs["actions_last"] = isinstance(world, TimedWorld)

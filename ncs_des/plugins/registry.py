@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import difflib
 import functools
-import importlib.metadata
 import inspect
 import re
 from dataclasses import dataclass
@@ -30,11 +29,12 @@ from dataclasses import dataclass
 import pluggy
 from pydantic import BaseModel
 
+from ..distributions import OWN_DIST, entry_points, own_version
 from . import hookspecs
 from .stages import OBSERVER_HOOKS, STAGE_HOOKS, STAGES
 
 ENTRY_POINT_GROUP = "ncs_des.plugins"
-BUILTIN_DIST = "ncs-des"
+BUILTIN_DIST = OWN_DIST
 #: every hook name of the contract
 ALL_HOOKS = tuple(sorted(n for n in vars(hookspecs) if n.startswith("ncs_") and callable(getattr(hookspecs, n))))
 
@@ -42,14 +42,6 @@ ALL_HOOKS = tuple(sorted(n for n in vars(hookspecs) if n.startswith("ncs_") and 
 def _normal(dist: str) -> str:
     """A distribution name as PEP 503 compares them."""
     return re.sub(r"[-_.]+", "-", dist).lower()
-
-
-@functools.cache
-def _own_version() -> str:
-    try:
-        return importlib.metadata.version(BUILTIN_DIST)
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
 
 
 @dataclass(frozen=True)
@@ -166,16 +158,6 @@ def inspect_plugin(name: str, dist: str, version: str, obj) -> PluginSpec:
     return PluginSpec(name, dist, version, obj, frozenset(hooks), frozenset(wrappers), "; ".join(problems) or None)
 
 
-def _entry_point_spec(ep) -> PluginSpec:
-    dist = ep.dist.name if ep.dist is not None else "unknown"
-    version = ep.dist.version if ep.dist is not None else "unknown"
-    try:
-        obj = ep.load()
-    except Exception as exc:  # noqa: BLE001 - report it, do not crash every run
-        return PluginSpec(ep.name, dist, version, problem=f"failed to import {ep.value}: {type(exc).__name__}: {exc}")
-    return inspect_plugin(ep.name, dist, version, obj)
-
-
 class Registry:
     """The discovered plugins, looked up by name or ``DIST:NAME``."""
 
@@ -214,15 +196,17 @@ def _builtin_specs() -> tuple:
     """The built-ins, inspected once per process (they cannot change)."""
     from .builtin import BUILTINS
 
-    return tuple(inspect_plugin(cls.name, BUILTIN_DIST, _own_version(), cls) for cls in BUILTINS)
+    return tuple(inspect_plugin(cls.name, BUILTIN_DIST, own_version(), cls) for cls in BUILTINS)
 
 
-def discover(entry_points: bool = True) -> Registry:
+def discover(installed: bool = True) -> Registry:
     """The built-ins and, optionally, every installed entry point, each inspected
     (entry points afresh at every call: a package installed since is seen)."""
     specs = list(_builtin_specs())
-    if entry_points:
-        specs += [_entry_point_spec(ep) for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)]
+    if installed:
+        for ep in entry_points(ENTRY_POINT_GROUP):
+            spec = PluginSpec(ep.name, ep.dist, ep.version, problem=ep.problem)
+            specs.append(spec if ep.problem else inspect_plugin(ep.name, ep.dist, ep.version, ep.obj))
     return Registry(specs)
 
 

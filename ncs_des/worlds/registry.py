@@ -10,10 +10,9 @@ an entry point that fails to load, is reported when a scenario selects it.
 
 from __future__ import annotations
 
-import functools
-import importlib.metadata
 from dataclasses import dataclass
 
+from ..distributions import OWN_DIST, entry_points, own_version
 from .base import World
 
 ENTRY_POINT_GROUP = "ncs_des.worlds"
@@ -38,37 +37,25 @@ def _builtins() -> list:
     return [GridWorld, PhototaxisWorld]
 
 
-@functools.cache
-def _own_version() -> str:
-    try:
-        return importlib.metadata.version("ncs-des")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
-
-
-def _entry_point_kind(ep) -> WorldKind:
-    dist = ep.dist.name if ep.dist is not None else "unknown"
-    version = ep.dist.version if ep.dist is not None else "unknown"
-    try:
-        cls = ep.load()
-    except Exception as exc:  # noqa: BLE001 - report it, do not crash every run
-        return WorldKind(ep.name, None, dist, version, f"failed to import {ep.value}: {type(exc).__name__}: {exc}")
+def _check_kind(ep) -> WorldKind:
+    cls = ep.obj
+    if ep.problem:
+        return WorldKind(ep.name, None, ep.dist, ep.version, ep.problem)
     if not (isinstance(cls, type) and issubclass(cls, World)):
-        return WorldKind(ep.name, None, dist, version, f"{ep.value} is not a subclass of ncs_des.worlds.World")
+        return WorldKind(ep.name, None, ep.dist, ep.version, f"{cls!r} is not a subclass of ncs_des.worlds.World")
     if getattr(cls, "kind", None) != ep.name:
-        return WorldKind(ep.name, None, dist, version, f"{ep.value}.kind is {getattr(cls, 'kind', None)!r}, not {ep.name!r}")
-    return WorldKind(ep.name, cls, dist, version)
+        return WorldKind(ep.name, None, ep.dist, ep.version, f"{cls.__name__}.kind is {getattr(cls, 'kind', None)!r}, not {ep.name!r}")
+    return WorldKind(ep.name, cls, ep.dist, ep.version)
 
 
-def world_kinds(entry_points: bool = True) -> dict[str, list[WorldKind]]:
+def world_kinds(installed: bool = True) -> dict[str, list[WorldKind]]:
     """``{kind: [WorldKind, ...]}``: more than one entry is a collision."""
     found: dict[str, list[WorldKind]] = {}
-    version = _own_version()
     for cls in _builtins():
-        found.setdefault(cls.kind, []).append(WorldKind(cls.kind, cls, "ncs-des", version))
-    if entry_points:
-        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-            found.setdefault(ep.name, []).append(_entry_point_kind(ep))
+        found.setdefault(cls.kind, []).append(WorldKind(cls.kind, cls, OWN_DIST, own_version()))
+    if installed:
+        for ep in entry_points(ENTRY_POINT_GROUP):
+            found.setdefault(ep.name, []).append(_check_kind(ep))
     return found
 
 

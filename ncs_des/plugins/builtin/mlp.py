@@ -18,9 +18,9 @@ settings) but the forward pass ignores them.
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
-from ...config.base import Range, Strict, ordered
+from ...config.base import Range, Strict
 from ...learner.population import GeneSpec
 from ..base import Plugin
 from ..hookspecs import hookimpl
@@ -34,11 +34,6 @@ class WeightParams(Strict):
     weight_bounds: Range = Field(
         (-1.0, 1.0), description="weights clipped to this after mutation ('maximum allowed range'); [-inf, inf]: unbounded"
     )
-
-    @field_validator("weight_init", "weight_bounds")
-    @classmethod
-    def _range(cls, v):
-        return ordered(v)
 
 
 def sigmoid_(z):

@@ -27,9 +27,9 @@ Disconnected hidden nodes output nothing.
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field
 
-from ...config.base import Range, ordered
+from ...config.base import Range
 from ...learner.population import GeneSpec
 from ..base import Plugin
 from ..hookspecs import hookimpl
@@ -40,11 +40,6 @@ class RBFParams(WeightParams):
     centre_init: Range = Field((0.0, 1.0), description="uniform seeding range of the centres (paper: [0, 1])")
     spread_init: Range = Field((0.0, 1.0), description="uniform seeding range of the spreads (paper: [0, 1])")
     spread_min: float = Field(0.01, gt=0, description="spreads are kept at or above this after mutation")
-
-    @field_validator("centre_init", "spread_init")
-    @classmethod
-    def _seeding(cls, v):
-        return ordered(v)
 
 
 class RBF(Plugin):
