@@ -41,12 +41,12 @@ def validate(loaded) -> None:
     check(loaded)
 
 
-def run(loaded, out, force: bool = False, jobs: int = 1, progress=None):
+def run(loaded, out, force: bool = False, jobs: int = 1, progress=None, resume: bool = False):
     """Run every replicate of a loaded scenario into history file ``out``
-    (as ``ncs-des run``); returns its path."""
+    (as ``ncs-des run``; ``resume=True`` as ``--resume``); returns its path."""
     from .runs.runner import run_scenario
 
-    return run_scenario(loaded, out, force=force, jobs=jobs, progress=progress)
+    return run_scenario(loaded, out, force=force, jobs=jobs, progress=progress, resume=resume)
 
 
 def __getattr__(name):

@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -30,10 +28,6 @@ RUNS = 2
 POP = 200
 SNAP_EVERY = 100
 PER_TRIAL = ("trial", "steps", "exploit", "mean_mu", "mean_match_size")
-
-
-
-
 
 
 def tiny_text(src=WOODS1):
@@ -286,134 +280,19 @@ def test_change_recorded_in_history(tmp_path):
     assert an.trials(tmp_path / "ns.h5", "steps").shape == (1, 300)
 
 
-# -------------------------------------------------------------- killed run
-# The run is started through the CLI in a child Python that patches the
-# recorder: PARK_AFTER_FLUSH makes it stop (sleep) right after a completed
-# append+flush, so the test's SIGKILL lands between appends -- the case the
-# history docstring promises to survive.  KILL_MID_APPEND makes it SIGKILL
-# itself after some datasets of an append were written, before the flush.
-PARK_AFTER_FLUSH = """
-import sys, time
-import ncs_des.history.writer as h
-orig = h.RunRecorder.flush
-state = {"n": 0}
-def flush(self):
-    orig(self)
-    if self.buffer == {} and self.done:
-        state["n"] += 1
-        if state["n"] == int(sys.argv[1]):
-            time.sleep(3600)
-h.RunRecorder.flush = flush
-from ncs_des.cli import main
-sys.exit(main(sys.argv[2:]))
-"""
+def test_a_partial_history_before_its_first_flush_reads_as_runs_without_rows(tmp_path):
+    """A run killed before its first flush leaves its folder and no rows: it
+    reads as a run of 0 trials, and summary and plot still work."""
+    from ncs_des.history.schema import run_folder
+    from ncs_des.history.writer import RunWriter, write_root
 
-KILL_MID_APPEND = """
-import os, signal, sys
-import ncs_des.history.writer as h
-flush_no, after = int(sys.argv[1]), int(sys.argv[2])
-orig = h._append
-state = {"flush": 0, "calls": 0}
-def _append(group, name, values):
-    if name == "trial" and group.name.endswith("/trials"):
-        state["flush"] += 1
-        state["calls"] = 0
-    orig(group, name, values)
-    state["calls"] += 1
-    if state["flush"] == flush_no and state["calls"] == after:
-        os.kill(os.getpid(), signal.SIGKILL)
-h._append = _append
-from ncs_des.cli import main
-sys.exit(main(sys.argv[3:]))
-"""
-
-LONG_RUN = ("--no-progress", "--runs", "1", "--set", "run.trials=1000000", "--set", "run.exploit_trials=0",
-            "--set", "record.flush_every=50", "--set", "record.snapshot_every=0")
-
-
-def _rows(partial):
-    try:
-        with h5py.File(partial, "r", locking=False) as f:
-            return f["runs/0/trials/steps"].shape[0]
-    except (OSError, KeyError):
-        return 0
-
-
-def check_partial(partial):
-    """Every dataset readable; the per-trial ones hold the same n > 0 trials."""
-    with h5py.File(partial, "r") as f:
-        assert f.attrs["format"] == "ncs-des-history"
-        unreadable = []
-
-        def read(name, obj):
-            if isinstance(obj, h5py.Dataset):
-                try:
-                    obj[()]
-                except OSError:
-                    unreadable.append(name)
-
-        f.visititems(read)
-        assert unreadable == [], f"unreadable datasets: {unreadable}"
-        steps = f["runs/0/trials/steps"][()]
-        n = len(steps)
-        assert n > 0 and n % 50 == 0
-        assert steps.min() >= 1
-        for name in PER_TRIAL:
-            assert f[f"runs/0/trials/{name}"].shape == (n,), name
-        assert np.array_equal(f["runs/0/trials/trial"][()], np.arange(n))
-        assert bool(f["runs/0"].attrs["complete"]) is False
-        assert int(f["runs/0"].attrs["trials_done"]) == n
-    return n
-
-
-def test_killed_run_leaves_readable_partial(tmp_path):
-    (tmp_path / "scen.toml").write_text(tiny_text(), encoding="utf-8")
-    out = tmp_path / "big.h5"
-    partial = tmp_path / "big.h5.partial"
-    proc = subprocess.Popen(
-        [sys.executable, "-c", PARK_AFTER_FLUSH, "3", "run", "scen.toml", "-o", out.name, *LONG_RUN],
-        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-    )
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and proc.poll() is None and _rows(partial) < 150:
-            time.sleep(0.05)
-        assert proc.poll() is None, proc.stderr.read()
-        assert _rows(partial) == 150, "the run did not reach its third flush within 60 s"
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        proc.stderr.close()
-    assert proc.returncode == -signal.SIGKILL
-    assert not out.exists()
-    assert partial.exists()
-    n = check_partial(partial)
-    assert n == 150
-    # the analysis API reads it too
-    s = an.summary(partial)
-    assert s["runs"] == 1 and s["complete_runs"] == 0 and s["trials"] == n
-    assert an.trials(partial, "steps").shape == (1, n)
-
-
-def test_killed_mid_append_keeps_flushed_trials_readable(tmp_path):
-    (tmp_path / "scen.toml").write_text(tiny_text(), encoding="utf-8")
-    failures = []
-    for flush_no, after in ((2, 9), (3, 10), (4, 3), (5, 8), (7, 10)):
-        out = tmp_path / f"k{flush_no}-{after}.h5"
-        partial = Path(str(out) + ".partial")
-        proc = subprocess.run(
-            [sys.executable, "-c", KILL_MID_APPEND, str(flush_no), str(after), "run", "scen.toml", "-o", out.name,
-             *LONG_RUN],
-            cwd=tmp_path, capture_output=True, text=True, timeout=120,
-        )
-        assert proc.returncode == -signal.SIGKILL, proc.stderr
-        assert not out.exists() and partial.exists()
-        try:
-            n = check_partial(partial)
-            assert n == 50 * (flush_no - 1)
-        except (AssertionError, OSError) as exc:
-            failures.append(f"killed in append {flush_no} after {after} datasets: {exc}")
-    assert failures == []
+    (tmp_path / "s.toml").write_text(tiny_text(), encoding="utf-8")
+    loaded = load(tmp_path / "s.toml")
+    partial = tmp_path / "k.h5.partial"
+    partial.mkdir()
+    write_root(partial, loaded, RUNS)
+    RunWriter(run_folder(partial, 1), loaded.config.record, 299, attrs={"run_index": 1})
+    assert an.run_indices(partial) == [1]
+    assert an.trials(partial, "steps").shape == (1, 0)
+    proc = cli(tmp_path, "summary", "k.h5.partial")
+    assert proc.returncode == 0 and proc.stdout.startswith("runs: 1 (0 complete), trials: 0"), proc.stdout + proc.stderr

@@ -275,7 +275,7 @@ class NoHooks:
                         "ncs_select_action(learner, ctx)"),
         (Misspelt, "'ncs_select_actoin' is not an ncs-des hook (did you mean 'ncs_select_action'?)"),
         (BadParams, "its Params is <class 'dict'>, not a pydantic model"),
-        (NoHooks, "implements no ncs-des hook (hooks are named ncs_change, ncs_construct, ncs_continue, ...)"),
+        (NoHooks, "implements no ncs-des hook (hooks are named ncs_change, ncs_checkpoint, ncs_construct, ...)"),
         (WrongArgument(), "the entry point gives a WrongArgument object, not a class or a module: point it at the "
                           "class, so that each run gets its own instance"),
     ],

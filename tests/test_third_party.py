@@ -125,7 +125,7 @@ def test_the_example_is_listed_with_its_package_and_parameters(site, tmp_path):
     assert "epsilon_greedy                     ncs-plugin-example 0.1.0" in out
     assert "params.epsilon_greedy.epsilon  float = 0.1" in out
     assert "tournament                         ncs-plugin-example 0.1.0" in out
-    assert "trial_log                          ncs-plugin-example 0.1.0  (ncs_run_end, ncs_run_start, ncs_trial_end)" in out
+    assert "trial_log                          ncs-plugin-example 0.1.0  (ncs_checkpoint, ncs_restore, ncs_run_end, ncs_run_start, ncs_trial_end)" in out
     assert "corridor (ncs-plugin-example 0.1.0): changes flip_food" in out
 
 
@@ -330,3 +330,32 @@ def test_history_of_a_package_world_summarises(site, tmp_path):
     proc = cli(tmp_path, "summary", "c.h5", path=site)
     assert proc.returncode == 0 and "optimum 2.500" in proc.stdout, proc.stdout + proc.stderr
     assert json.loads(h5py.File(tmp_path / "c.h5", "r").attrs["plugins"])["stages"]["representation"]["plugin"] == "mlp"
+
+
+def test_the_observers_file_is_that_of_one_run_across_a_resume(site, tmp_path, monkeypatch):
+    """trial_log saves how far its file goes at each checkpoint (its ncs_checkpoint),
+    and a resumed run cuts it back there: the log of a stopped and resumed run
+    is the log of an uninterrupted one."""
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.chdir(tmp_path)
+    from ncs_des.config.loading import load
+    from ncs_des.history.writer import write_root
+    from ncs_des.runs.keeper import record_run
+
+    extra = '[record]\nobservers = ["trial_log"]\ncheckpoint_every = 25\n[params.trial_log]\npath = "log-{run}.csv"\n'
+    scenario(tmp_path, "roulette", extra)
+    logs = {}
+    for name, stops in (("plain", ()), ("resumed", (30, 41))):
+        loaded = load(tmp_path / "s.toml")
+        partial = tmp_path / f"{name}.partial"
+        partial.mkdir()
+        write_root(partial, loaded, 1)
+        for stop_at in stops:  # stop (at a checkpoint) after this many more trials
+            calls = []
+            assert not record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= stop_at)
+        assert record_run(loaded, 0, partial)
+        logs[name] = (tmp_path / "log-0.csv").read_text()
+    assert logs["resumed"] == logs["plain"]
+    assert len(logs["plain"].splitlines()) == 121  # the header and one line per trial
+    for name in [m for m in sys.modules if m.startswith("ncs_plugin_example")]:
+        sys.modules.pop(name)

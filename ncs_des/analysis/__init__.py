@@ -12,6 +12,7 @@ from ..history.reader import (
     actions_last,
     change_trials,
     hidden_distribution,
+    name_of,
     open_history,
     opened,
     plugins_used,
@@ -32,7 +33,7 @@ from .summary import arena_summary, change_response, format_summary, summary
 
 __all__ = [
     "actions_last", "arena_summary", "change_response", "change_trials", "format_summary", "hidden_distribution",
-    "mean_over_runs", "moving_average", "open_history", "opened", "plugins_used", "resolved_scenario",
+    "mean_over_runs", "name_of", "moving_average", "open_history", "opened", "plugins_used", "resolved_scenario",
     "run_indices", "run_mean_moving_average", "scenario_path", "scenario_text", "snapshots", "summary",
     "tick_seconds", "trajectory", "trajectory_trials", "trial_names", "trials", "world_kind",
 ]

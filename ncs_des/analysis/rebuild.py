@@ -7,7 +7,7 @@ from pathlib import Path
 from ..config.loading import Loaded, scenario_from_dict
 from ..config.moved import migrate_v1
 from ..errors import HistoryError, ScenarioError
-from ..history.reader import opened, resolved_scenario, scenario_path, scenario_text, snapshots
+from ..history.reader import name_of, opened, resolved_scenario, scenario_path, scenario_text, snapshots
 from ..plugins.registry import discover
 from ..runs.build import build_run
 from ..worlds.changes import replay
@@ -42,7 +42,7 @@ def resolved_config(path):
     with opened(path) as f:
         resolved = resolved_scenario(f)
         version = int(f.attrs.get("format_version", 1))
-        name = f.filename
+        name = name_of(f)
     if version == 1:
         resolved = migrate_v1(resolved, _takes(discover()))
     try:

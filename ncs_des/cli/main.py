@@ -1,6 +1,6 @@
 """The ``ncs-des`` command line.
 
-``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force]``
+``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force | --resume]``
 ``ncs-des plot FILE.h5 [-o DIR]``
 ``ncs-des summary FILE.h5``
 ``ncs-des cells FILE.h5 [--run N] [--snapshot K]``
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import sys
 from pathlib import Path
 
@@ -42,7 +43,8 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a scenario and write its HDF5 history")
     scenario_args(r)
     r.add_argument("-o", "--output", help="history file (default: <scenario name>.h5 in the current folder)")
-    r.add_argument("--force", action="store_true", help="replace an existing output file")
+    r.add_argument("--force", action="store_true", help="replace an existing output file (and discard a partial one)")
+    r.add_argument("--resume", action="store_true", help="continue the partial history a stopped or killed run left")
     r.add_argument("--runs", type=int, help="replicates (overrides run.runs)")
     r.add_argument("--jobs", type=int, default=1, help="replicates run in parallel processes (default 1)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -88,16 +90,29 @@ def _load(args):
     return load(args.scenario, overrides)
 
 
+def _resume_command(args, out: Path) -> str:
+    """The command that continues this run."""
+    words = ["ncs-des", "run", args.scenario, "-o", str(out)]
+    for item in args.overrides:
+        words += ["--set", item]
+    if args.runs is not None:
+        words += ["--runs", str(args.runs)]
+    if args.jobs > 1:
+        words += ["--jobs", str(args.jobs)]
+    return shlex.join(words + ["--resume"])
+
+
 def cmd_run(args) -> int:
     from ..analysis import format_summary, summary
-    from ..runs.runner import prepare_output, run_scenario, validate
+    from ..runs.runner import check_output, run_scenario, validate
+    from ..runs.signals import Interrupted, name
 
     if args.jobs < 1:
         raise NcsError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
     loaded = _load(args)
     validate(loaded)
     out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
-    prepare_output(out, args.force)  # refuse before the progress bar starts
+    check_output(out, args.force, args.resume, loaded)  # refuse before the progress bar starts
     if args.jobs > 1:  # one BLAS thread per replicate process: no oversubscription
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -111,7 +126,13 @@ def cmd_run(args) -> int:
         bar = tqdm(total=total, unit="trial", desc=f"{Path(args.scenario).stem} ({cfg.run.runs} runs)", file=sys.stderr)
         progress = bar.update
     try:
-        path = run_scenario(loaded, out, force=args.force, jobs=args.jobs, progress=progress)
+        path = run_scenario(
+            loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume,
+            say=lambda text: print(f"ncs-des: note: {text}", file=sys.stderr),
+        )  # fmt: skip
+    except Interrupted as exc:
+        print(f"ncs-des: stopped by {name(exc.signum)}: {exc}; resume with: {_resume_command(args, out)}", file=sys.stderr)
+        return exc.status
     finally:
         if bar is not None:
             bar.close()
@@ -210,8 +231,8 @@ def main(argv=None) -> int:
     except NcsError as exc:
         print(f"ncs-des: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("ncs-des: interrupted; finished trials are kept in the .partial file", file=sys.stderr)
+    except KeyboardInterrupt:  # before a run's own handlers were in place, or outside a run
+        print("ncs-des: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

@@ -146,7 +146,13 @@ class RecordConfig(Strict):
         5000, ge=0, description="population snapshot every N trials (0: none but the final one)"
     )
     snapshot_final: bool = Field(True, description="snapshot the population after the last trial")
-    flush_every: int = Field(500, ge=1, description="trials buffered before each write to the file")
+    flush_every: int = Field(500, ge=1, description="trials buffered before each write of their rows (a segment file)")
+    checkpoint_every: int = Field(
+        0, ge=0, description="checkpoint a run every N trials; 0: by wall time instead (checkpoint_seconds)"
+    )
+    checkpoint_seconds: float = Field(
+        30.0, gt=0, description="with checkpoint_every = 0: checkpoint at the first trial end this long after the last"
+    )
     trajectory_every: int = Field(
         0, ge=0, description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
     )

@@ -1,4 +1,4 @@
-"""Read a history file (``.h5`` or ``.h5.partial``) back as numpy arrays.
+"""Read a history (``OUT.h5``, or the ``OUT.h5.partial`` folder) back as numpy arrays.
 
 The layout is :mod:`.schema`'s: root attributes (``format =
 "ncs-des-history"``, the world's kind and tick, the plugins that served the
@@ -28,7 +28,8 @@ import h5py
 import numpy as np
 
 from ..errors import HistoryError
-from .schema import FORMAT, FORMAT_VERSION, READABLE_VERSIONS
+from .assemble import in_memory, is_partial, source_name
+from .schema import FORMAT, FORMAT_VERSION, READABLE_VERSIONS, partial_path
 
 
 def as_text(value) -> str:
@@ -39,19 +40,21 @@ def as_text(value) -> str:
 def open_history(path) -> h5py.File:
     """Open a history read-only, after checking it is one (so callers get a clear error).
 
-    A ``.h5.partial`` still held by a running writer may be locked; it is then
-    reopened without HDF5 file locking, since we only read.
+    ``path`` is a history file (``OUT.h5``) or the folder of a history still
+    being written, or left by a killed run (``OUT.h5.partial``), which is read
+    as one file in memory.
     """
     p = Path(path)
-    if not p.is_file():
-        raise HistoryError(f"{p}: no such history file")
-    if not h5py.is_hdf5(p):
-        raise HistoryError(f"{p}: not an HDF5 file")
-    try:
-        f = h5py.File(p, "r")
-    except OSError:
+    if is_partial(p):
+        f = in_memory(p)
+    else:
+        if not p.is_file():
+            hint = f" (a partial history is at {partial_path(p)})" if is_partial(partial_path(p)) else ""
+            raise HistoryError(f"{p}: no such history file{hint}")
+        if not h5py.is_hdf5(p):
+            raise HistoryError(f"{p}: not an HDF5 file")
         try:
-            f = h5py.File(p, "r", locking=False)
+            f = h5py.File(p, "r")
         except OSError as exc:
             raise HistoryError(f"{p}: cannot read HDF5 file ({exc})") from None
     fmt = f.attrs.get("format")
@@ -66,6 +69,11 @@ def open_history(path) -> h5py.File:
             f"({', '.join(map(str, READABLE_VERSIONS))}; this is ncs-des writing version {FORMAT_VERSION})"
         )
     return f
+
+
+def name_of(path) -> str:
+    """How errors name a history: its path, or the path an open one was read from."""
+    return source_name(path) if isinstance(path, h5py.File) else str(path)
 
 
 @contextmanager
@@ -95,7 +103,7 @@ def run_group(f: h5py.File, run: int) -> h5py.Group:
         if i == int(run):
             return g
     known = [i for i, _ in run_groups(f)]
-    raise HistoryError(f"{f.filename}: no run {run} (runs: {known})")
+    raise HistoryError(f"{source_name(f)}: no run {run} (runs: {known})")
 
 
 def run_indices(path) -> list[int]:
@@ -129,13 +137,13 @@ def trials(path, name: str, runs=None) -> np.ndarray:
     """Per-trial dataset ``name`` for ``runs`` (default all) as (n_runs, n_trials_max) float64.
 
     Runs shorter than the longest are padded with NaN, so a killed run does not
-    shift or truncate the others.
+    shift or truncate the others.  A history with no rows yet (a partial one
+    killed before its first flush) gives ``(n_runs, 0)``.
     """
     with opened(path) as f:
         available = _names_in(f)
-        if name not in available:
-            listed = ", ".join(available) or "none"
-            raise HistoryError(f"{f.filename}: no per-trial dataset {name!r} (available: {listed})")
+        if available and name not in available:  # (none available: killed before its first flush, no rows yet)
+            raise HistoryError(f"{source_name(f)}: no per-trial dataset {name!r} (available: {', '.join(available)})")
         wanted = run_indices(f) if runs is None else [int(r) for r in runs]
         rows = [series(run_group(f, r), name) for r in wanted]
     width = max((len(r) for r in rows), default=0)
@@ -154,7 +162,7 @@ def hidden_distribution(path, runs=None) -> np.ndarray:
         for r in wanted:
             ds = run_group(f, r).get("trial_arrays/hidden_counts")
             if ds is None:
-                raise HistoryError(f"{f.filename}: run {r} has no per-trial dataset 'hidden_counts'")
+                raise HistoryError(f"{source_name(f)}: run {r} has no per-trial dataset 'hidden_counts'")
             rows.append(np.asarray(ds[()], dtype=np.float64))
     width = max((len(r) for r in rows), default=0)
     depth = max((r.shape[1] for r in rows), default=0)
@@ -195,7 +203,7 @@ def trajectory(path, run: int, trial: int) -> np.ndarray:
     with opened(path) as f:
         ds = run_group(f, run).get(f"trajectories/{int(trial)}")
         if ds is None:
-            raise HistoryError(f"{f.filename}: run {run} has no trajectory for trial {trial}")
+            raise HistoryError(f"{source_name(f)}: run {run} has no trajectory for trial {trial}")
         return ds[()]
 
 
@@ -203,7 +211,7 @@ def scenario_text(path) -> str:
     """The scenario TOML as given, so a run can be repeated or inspected."""
     with opened(path) as f:
         if "scenario" not in f:
-            raise HistoryError(f"{f.filename}: no /scenario dataset")
+            raise HistoryError(f"{source_name(f)}: no /scenario dataset")
         return as_text(f["scenario"][()])
 
 
@@ -211,11 +219,11 @@ def resolved_scenario(path) -> dict:
     """The validated scenario with every default filled in (what the run actually used)."""
     with opened(path) as f:
         if "scenario_resolved" not in f:
-            raise HistoryError(f"{f.filename}: no /scenario_resolved dataset")
+            raise HistoryError(f"{source_name(f)}: no /scenario_resolved dataset")
         try:
             return json.loads(as_text(f["scenario_resolved"][()]))
         except json.JSONDecodeError as exc:
-            raise HistoryError(f"{f.filename}: /scenario_resolved is not valid JSON ({exc})") from None
+            raise HistoryError(f"{source_name(f)}: /scenario_resolved is not valid JSON ({exc})") from None
 
 
 def change_trials(path) -> list[int]:

@@ -1,8 +1,21 @@
-"""The history file format: names, dtypes and the version.
+"""The history format: names, dtypes and the version.
 
-Layout (``ncs_des.history.reader`` reads it; scripts rely on the names)::
+A finished history is one HDF5 file, ``OUT.h5``.  A history being written
+(or left by a killed run) is a folder, ``OUT.h5.partial/``, that the readers
+read as the same layout::
 
-    /                       attrs: format, format_version, ncs_des_version, versions, scenario_path, runs_planned,
+    OUT.h5.partial/root.h5             the root attributes, /scenario, /scenario_resolved
+    OUT.h5.partial/runs/<i>/run.json   the run's attributes from its start
+    OUT.h5.partial/runs/<i>/seg-<t>.npz   the rows of trials t ..: trials/<name>, trial_arrays/<name>,
+                                       trajectories/<trial>, and _segment = [first, next, steps so far]
+    OUT.h5.partial/runs/<i>/snap-<t>.npz  a snapshot after t trials
+    OUT.h5.partial/runs/<i>/checkpoint.npz  the run's whole state at its last checkpoint
+    OUT.h5.partial/runs/<i>/end.json   the run is complete: its final attributes
+
+Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the names)::
+
+    /                       attrs: format, format_version, ncs_des_version, versions, scenario_path, overrides,
+                                   runs_planned,
                                    world_kind, tick_seconds, actions_last, plugins (JSON: which plugin,
                                    package and version served each stage, and the observers),
                                    and the fresh world's optimum (optimal_steps / optimal_time)
@@ -29,6 +42,8 @@ attributes; plugin parameters still in ``[learner]``), 2 (this layout).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -57,3 +72,19 @@ TRIAL_DTYPES = {
 }
 
 STRING = h5py.string_dtype("utf-8")
+
+PARTIAL_SUFFIX = ".partial"
+ROOT_FILE = "root.h5"
+RUN_FILE = "run.json"
+END_FILE = "end.json"
+CHECKPOINT_FILE = "checkpoint.npz"
+
+
+def partial_path(out) -> Path:
+    """The folder a history ``out`` is written in until it is complete."""
+    out = Path(out)
+    return out.with_name(out.name + PARTIAL_SUFFIX)
+
+
+def run_folder(partial, index: int) -> Path:
+    return Path(partial) / "runs" / str(int(index))

@@ -1,31 +1,31 @@
-"""Writing run histories to HDF5 (the layout: :mod:`.schema`).
+"""Writing a history while it runs: the partial folder, one writer per run.
 
-Rows are buffered and appended ``record.flush_every`` trials at a time to
-chunked, resizable datasets, and the file is flushed after each append.  The
-file being written is ``OUT.partial``, and it is written **uncompressed**: a
-chunk that grows is then rewritten in place, whereas a compressed chunk that
-grows is moved, and a process killed mid-append can leave older metadata
-pointing at reused space ("filter returned failure during read").  Measured:
-killing a writer at random points 20 times left 11 gzip files unreadable and
-0 uncompressed ones (SWMR mode also survived, but forbids adding runs or
-updating attributes while open).  On a clean finish :func:`pack` copies the
-partial file into ``OUT`` with every array compressed, and only then is the
-partial file removed, so an existing history is never overwritten by a run
-that did not finish.
+A run in progress is a folder, ``OUT.h5.partial/`` (layout: :mod:`.schema`):
+``root.h5`` holds the scenario and the root attributes and is written once,
+when the folder is made; each run writes its own files under ``runs/<i>/``,
+and nothing else writes them.  Every file appears whole or not at all
+(:mod:`.atomic`): per-trial rows are buffered and written every
+``record.flush_every`` trials as a new *segment* file, each population
+snapshot is a file, and the run's end is a file.  So a process killed at any
+moment -- one job or many -- leaves every flushed trial in readable files, and
+:mod:`.assemble` reads the folder as one history, or packs it into the
+compressed ``OUT.h5`` when every run is done.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import sys
 from importlib import metadata
+from pathlib import Path
 
 import h5py
 import numpy as np
 
-from ..plugins.hookspecs import hookimpl
 from ..worlds.base import TimedWorld
-from .schema import FORMAT, FORMAT_VERSION, STRING, TRIAL_DTYPES
+from .atomic import TMP_SUFFIX, replacing, write_arrays, write_json
+from .schema import END_FILE, FORMAT, FORMAT_VERSION, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES, run_folder
 
 
 def versions() -> dict:
@@ -38,75 +38,94 @@ def versions() -> dict:
     return out
 
 
-def init_file(f: h5py.File, loaded, runs_planned: int, world=None, selection=None) -> None:
-    """Root attributes and the scenario text of a new history file.
-
-    ``world``: a fresh world of the scenario (its kind, tick and optimum);
-    ``selection``: the plugins that serve the run (their provenance)."""
+def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=None, inputs=None) -> None:
+    """The root of a new partial history: attributes, the scenario text, the
+    resolved scenario.  ``world``: a fresh world of the scenario (its kind,
+    tick and optimum); ``selection``: the plugins that serve the run;
+    ``inputs``: ``{path: sha256}`` of the files the run reads."""
     v = versions()
-    f.attrs["format"] = FORMAT
-    f.attrs["format_version"] = FORMAT_VERSION
-    f.attrs["ncs_des_version"] = v["ncs-des"]
-    f.attrs["versions"] = json.dumps(v, sort_keys=True)
-    f.attrs["scenario_path"] = str(loaded.path)
-    f.attrs["runs_planned"] = runs_planned
-    if world is not None:
-        f.attrs["world_kind"] = world.kind
-        f.attrs["tick_seconds"] = float(world.tick_seconds)
-        f.attrs["actions_last"] = isinstance(world, TimedWorld)
-        f.attrs.update(world.optimum())
-    if selection is not None:
-        f.attrs["plugins"] = json.dumps(selection.provenance(), sort_keys=True)
-    f.create_dataset("scenario", data=loaded.text, dtype=STRING)
-    f.create_dataset("scenario_resolved", data=loaded.resolved_json(), dtype=STRING)
-    f.require_group("runs")
+    with replacing(Path(folder) / ROOT_FILE) as tmp, h5py.File(tmp, "w") as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["ncs_des_version"] = v["ncs-des"]
+        f.attrs["versions"] = json.dumps(v, sort_keys=True)
+        f.attrs["scenario_path"] = str(loaded.path)
+        f.attrs["overrides"] = json.dumps(list(loaded.raw_overrides))
+        f.attrs["runs_planned"] = runs_planned
+        if world is not None:
+            f.attrs["world_kind"] = world.kind
+            f.attrs["tick_seconds"] = float(world.tick_seconds)
+            f.attrs["actions_last"] = isinstance(world, TimedWorld)
+            f.attrs.update(world.optimum())
+        if selection is not None:
+            f.attrs["plugins"] = json.dumps(selection.provenance(), sort_keys=True)
+        if inputs is not None:
+            f.attrs["inputs"] = json.dumps(inputs, sort_keys=True)
+        f.create_dataset("scenario", data=loaded.text, dtype=STRING)
+        f.create_dataset("scenario_resolved", data=loaded.resolved_json(), dtype=STRING)
 
 
-def _append(group: h5py.Group, name: str, values: np.ndarray) -> None:
-    """Append rows along axis 0, creating a chunked resizable dataset first."""
-    values = np.asarray(values)
-    if name not in group:
-        chunk = (max(1, min(1024, 2 ** 20 // max(1, values[0].nbytes))),) + values.shape[1:]
-        group.create_dataset(
-            name,
-            shape=(0,) + values.shape[1:],
-            maxshape=(None,) + values.shape[1:],
-            dtype=values.dtype,
-            chunks=chunk,
-        )
-    ds = group[name]
-    n = ds.shape[0]
-    ds.resize(n + len(values), axis=0)
-    ds[n:] = values
+SEGMENT = re.compile(r"^seg-(\d+)\.npz$")
+SNAPSHOT = re.compile(r"^snap-(\d+)\.npz$")
 
 
-class RunRecorder:
-    """Observer plugin that writes one run into ``runs/<index>`` of an open file.
+def segment_files(folder: Path) -> list[tuple[int, Path]]:
+    """``(first trial, path)`` of a run's segments, in trial order."""
+    return sorted((int(m.group(1)), p) for p in Path(folder).iterdir() if (m := SEGMENT.match(p.name)))
 
-    Per-trial records are buffered and appended every ``flush_every`` trials;
-    population snapshots are taken every ``snapshot_every`` trials and after
-    the last one."""
 
-    def __init__(self, f: h5py.File, index: int, record_cfg, attrs: dict, last_trial: int = -1):
-        self.name = f"history-run-{index}"
-        self.file = f
-        self.group = f.require_group(f"runs/{index}")
-        self.trials = self.group.require_group("trials")
-        self.group.attrs.update(attrs)
-        self.group.attrs["run_index"] = index
-        self.group.attrs["complete"] = False
-        self.group.attrs["trials_done"] = 0
+def snapshot_files(folder: Path) -> list[tuple[int, Path]]:
+    """``(trials done, path)`` of a run's snapshots, in trial order."""
+    return sorted((int(m.group(1)), p) for p in Path(folder).iterdir() if (m := SNAPSHOT.match(p.name)))
+
+
+def cut(folder: Path, trial: int) -> None:
+    """Bring a run's folder back to where it stood after ``trial`` trials
+    (before resuming from a checkpoint taken there): later segments and
+    snapshots, the end marker and left-over temporary files go."""
+    folder = Path(folder)
+    for first, path in segment_files(folder):
+        if first >= trial:
+            path.unlink()
+    for done, path in snapshot_files(folder):
+        if done > trial:
+            path.unlink()
+    for path in folder.iterdir():
+        if path.name == END_FILE or path.name.endswith(TMP_SUFFIX):
+            path.unlink()
+
+
+class RunWriter:
+    """Writes one run's records into its folder of a partial history.
+
+    ``add`` takes each trial's record; rows are written every
+    ``record.flush_every`` trials as a segment, and snapshots every
+    ``record.snapshot_every`` trials.  ``done`` / ``steps``: the trials and
+    steps already in the folder (a resumed run starts from its checkpoint's)."""
+
+    def __init__(self, folder: Path, record_cfg, last_trial: int, attrs: dict | None = None, done: int = 0, steps: int = 0):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        if attrs is not None:  # a fresh start
+            cut(self.folder, 0)
+            write_json(self.folder / RUN_FILE, attrs)
         self.cfg = record_cfg
         self.last_trial = last_trial
         self.buffer = {}
-        self.done = 0
-        self.steps = 0
+        self.trajectories = {}
+        self.done = done
+        self.steps = steps
+        self.first = done  # the first trial of the rows buffered
 
-    @hookimpl
-    def ncs_trial_end(self, learner, record):
+    @classmethod
+    def open(cls, partial: Path, index: int, record_cfg, last_trial: int, attrs=None, done=0, steps=0) -> "RunWriter":
+        return cls(run_folder(partial, index), record_cfg, last_trial, attrs, done, steps)
+
+    def add(self, record, learner) -> None:
+        """One trial's record (the mapping the ``ncs_trial_end`` observers see)."""
         trajectory = record.get("trajectory")
         if trajectory is not None and self._wants_trajectory(record["trial"]):
-            self.group.require_group("trajectories").create_dataset(str(record["trial"]), data=trajectory)
+            self.trajectories[record["trial"]] = np.array(trajectory)
         for k, v in record.items():
             if k != "trajectory":
                 self.buffer.setdefault(k, []).append(v)
@@ -116,7 +135,7 @@ class RunRecorder:
         if every and self.done % every == 0:
             self.flush()
             self.snapshot(learner)
-        elif len(self.buffer["trial"]) >= self.cfg.flush_every:
+        elif self.done - self.first >= self.cfg.flush_every:
             self.flush()
 
     def _wants_trajectory(self, trial: int) -> bool:
@@ -124,68 +143,38 @@ class RunRecorder:
         return bool(every) and (trial % every == 0 or trial == self.last_trial)
 
     def flush(self) -> None:
-        if not self.buffer:
+        """Write the buffered rows as one segment file."""
+        if self.done == self.first:
             return
+        arrays = {"_segment": np.array([self.first, self.done, self.steps], dtype=np.int64)}
         for k, rows in self.buffer.items():
             values = np.asarray(rows, dtype=TRIAL_DTYPES.get(k, np.float64))
             # trials/ holds 1-D datasets only (scripts rely on it); a record entry
             # that is an array per trial goes to trial_arrays/
-            group = self.trials if values.ndim == 1 else self.group.require_group("trial_arrays")
-            _append(group, k, values)
-        self.buffer = {}
-        self.group.attrs["trials_done"] = self.done
-        self.group.attrs["steps_total"] = self.steps
-        self.file.flush()
+            arrays[f"{'trials' if values.ndim == 1 else 'trial_arrays'}/{k}"] = values
+        arrays.update({f"trajectories/{t}": v for t, v in self.trajectories.items()})
+        write_arrays(self.folder / f"seg-{self.first:09d}.npz", arrays)
+        self.buffer, self.trajectories = {}, {}
+        self.first = self.done
 
     def snapshot(self, learner) -> None:
-        """Append the whole rule-base, as of now, to ``snapshots/``."""
-        pop = learner.pop
-        snap = self.group.require_group("snapshots")
-        if "trial" in snap and snap["trial"].shape[0] and snap["trial"][-1] == self.done:
-            return  # already taken at this trial
-        _append(snap, "trial", np.array([self.done], dtype=np.int64))
-        _append(snap, "step", np.array([learner.step_count], dtype=np.int64))
-        for k, v in pop.state().items():
-            group, _, name = k.rpartition("/")
-            _append(snap.require_group(group) if group else snap, name, v[None])
-        self.file.flush()
+        """The whole rule-base, as of now, as a snapshot file (once per trial count)."""
+        path = self.folder / f"snap-{self.done:09d}.npz"
+        if path.exists():
+            return
+        arrays = {"trial": np.array(self.done, dtype=np.int64), "step": np.array(learner.step_count, dtype=np.int64)}
+        arrays.update(learner.pop.state())
+        write_arrays(path, arrays)
 
-    @hookimpl
-    def ncs_run_end(self, learner, world, run_index):
+    def end(self, learner, final_snapshot: bool) -> None:
+        """The run's last trial is recorded: flush, and the final snapshot."""
         self.flush()
-        if self.cfg.snapshot_final:
+        if final_snapshot:
             self.snapshot(learner)
 
-    def finish(self, wall_seconds: float, world=None, sim_ticks: int | None = None) -> None:
-        """Mark the run complete; with ``world`` and ``sim_ticks``, store the
-        simulated time and the world's optimum as it stands at the end."""
-        if world is not None and sim_ticks is not None:
-            self.group.attrs["sim_time"] = sim_ticks
-            self.group.attrs["sim_seconds"] = sim_ticks * world.tick_seconds
-            self.group.attrs.update(world.optimum())
-        self.group.attrs["wall_seconds"] = wall_seconds
-        self.group.attrs["complete"] = True
-        self.file.flush()
+    def finish(self, attrs: dict) -> None:
+        """Mark the run complete with its final attributes (wall and simulated time, optimum)."""
+        write_json(self.folder / END_FILE, {**attrs, "complete": True})
 
 
-def pack(src, dst) -> None:
-    """Copy history ``src`` into a new file ``dst``, compressing every array."""
-    with h5py.File(src, "r") as s, h5py.File(dst, "w") as d:
-        _pack_group(s, d)
-
-
-def _pack_group(src: h5py.Group, dst: h5py.Group) -> None:
-    dst.attrs.update(src.attrs)
-    for name, obj in src.items():
-        if isinstance(obj, h5py.Group):
-            _pack_group(obj, dst.create_group(name))
-        elif obj.shape == () or obj.size == 0 or obj.dtype.kind in "OSU":
-            src.copy(obj, dst, name=name)
-        else:
-            out = dst.create_dataset(
-                name, data=obj[...], chunks=True, compression="gzip", compression_opts=4, shuffle=True
-            )
-            out.attrs.update(obj.attrs)
-
-
-__all__ = ["FORMAT", "FORMAT_VERSION", "RunRecorder", "init_file", "pack"]
+__all__ = ["RunWriter", "cut", "segment_files", "snapshot_files", "versions", "write_root"]

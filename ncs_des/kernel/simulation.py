@@ -29,10 +29,21 @@ class Observers(NamedTuple):
     change: Callable | None = None
 
 
-def simulate(world, agent, plan, changes=(), observers: Observers = Observers()) -> simpy.Environment:
-    """Run the agent process to completion; return the environment (its
-    ``now`` is the simulated time in ticks)."""
-    env = simpy.Environment()
-    env.process(run_trials(env, world, agent, plan, ChangeSchedule(changes), observers))
+class Start(NamedTuple):
+    """Where a resumed run starts: its next trial and the clock at that moment
+    (the world must stand where it stood then, changes included)."""
+
+    trial: int = 0
+    now: int = 0
+
+
+def simulate(world, agent, plan, changes=(), observers: Observers = Observers(), start: Start = Start(), stop=None, env=None):
+    """Run the agent process from ``start`` to the end of the plan, or until
+    ``stop()`` says so after a trial; return the environment (its ``now`` is
+    the simulated time in ticks).  ``env``: an environment to run in (its
+    clock at ``start.now``), else a new one."""
+    env = simpy.Environment(initial_time=start.now) if env is None else env
+    schedule = ChangeSchedule(changes, after=start.trial)
+    env.process(run_trials(env, world, agent, plan, schedule, observers, start.trial, stop))
     env.run()
     return env

@@ -141,21 +141,22 @@ def perform_lasting(env, world, agent, ctx, stats):
     return Outcome(answer.reward, answer.done, duration, cause)
 
 
-def run_trials(env, world, agent, plan, schedule, observers):
-    """Run trials ``0 .. plan.trials - 1`` of ``agent`` in ``world``.
+def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, stop=None):
+    """Run trials ``first .. plan.trials - 1`` of ``agent`` in ``world``.
 
     ``plan``: ``trials``, ``exploit_trials`` and ``max_steps_per_trial`` (a
     scenario's ``[run]``); ``schedule``: a
     :class:`~ncs_des.worlds.changes.ChangeSchedule`; ``observers``: an
-    :class:`~ncs_des.kernel.simulation.Observers`.  A trial is truncated
-    (``Cause.STEP_LIMIT``) after ``max_steps_per_trial`` decisions or, in a
-    timed world, ``world.max_trial_ticks`` without the goal."""
+    :class:`~ncs_des.kernel.simulation.Observers`; ``stop``: a callable asked
+    after each trial's observers, True to end the run there.  A trial is
+    truncated (``Cause.STEP_LIMIT``) after ``max_steps_per_trial`` decisions
+    or, in a timed world, ``world.max_trial_ticks`` without the goal."""
     perform = perform_lasting if isinstance(world, TimedWorld) else perform_move
     exploit_from = plan.trials - plan.exploit_trials
     max_steps = plan.max_steps_per_trial
     trial_end, change = observers.trial_end, observers.change
     announce = None if change is None else (lambda c, t: change(learner=agent, world=world, change=c, trial=t))
-    for trial in range(plan.trials):
+    for trial in range(first, plan.trials):
         schedule.apply_due(world, trial, announce)
         explore = trial < exploit_from
         x = world.reset()
@@ -174,6 +175,8 @@ def run_trials(env, world, agent, plan, schedule, observers):
         agent.end_trial(ctx)
         if trial_end is not None:
             trial_end(learner=agent, record=frozen(stats.record(agent, world)))
+        if stop is not None and stop():
+            return
 
 
 def frozen(record: dict) -> MappingProxyType:

@@ -173,6 +173,34 @@ class Learner:
             self.ga_events += self._discover(learner=self, ctx=ctx) or 0
         self.prev_action_set = EMPTY
 
+    # ------------------------------------------------------ save and load
+    def checkpoint(self) -> tuple[dict, dict]:
+        """The learner's whole state between trials: ``(arrays, values)`` --
+        the rule-base, the match cache, [A]-1; the counters and the random
+        generator's state.  :meth:`restore` takes them back exactly."""
+        arrays = {f"pop/{k}": np.array(v) for k, v in self.pop.state().items()}
+        arrays.update({f"cache/{k}": v for k, v in self.cache.state().items()})
+        arrays["prev_action_set"] = np.array(self.prev_action_set, dtype=np.int64)
+        values = {
+            "next_id": int(self.pop.next_id),
+            "step_count": self.step_count,
+            "covers": self.covers,
+            "ga_events": self.ga_events,
+            "rng": self.rng.bit_generator.state,
+        }
+        return arrays, values
+
+    def restore(self, arrays: dict, values: dict) -> None:
+        """Take back a :meth:`checkpoint` of a learner built from the same scenario."""
+        self.pop.load({k.removeprefix("pop/"): v for k, v in arrays.items() if k.startswith("pop/")})
+        self.pop.next_id = values["next_id"]
+        self.cache.load({k.removeprefix("cache/"): v for k, v in arrays.items() if k.startswith("cache/")})
+        self.prev_action_set = arrays["prev_action_set"]
+        self.step_count = values["step_count"]
+        self.covers = values["covers"]
+        self.ga_events = values["ga_events"]
+        self.rng.bit_generator.state = values["rng"]
+
     def trial_fields(self) -> dict:
         """The rule-base's part of a trial record: mean fitness and rates, and
         the distribution of connected hidden nodes."""

@@ -66,6 +66,29 @@ class MatchCache:
             sets = self._sets[slot] = (rows, acts[rows])
         return sets
 
+    def state(self) -> dict:
+        """The cache's contents as arrays (a checkpoint): the cached inputs in
+        slot order, their rows of the table, and the rows awaiting recomputation."""
+        n = len(self._sets)
+        return {
+            "inputs": self._inputs[:n].copy(),
+            "table": self._table[:n].copy(),
+            "pending": np.array(self._pending, dtype=np.int64),
+            "misses": np.array(self.misses, dtype=np.int64),
+        }
+
+    def load(self, state: dict) -> None:
+        """Restore :meth:`state`: the cache answers exactly as the saved one would."""
+        self.clear()
+        inputs, table = state["inputs"], state["table"]
+        n = len(inputs)
+        self._inputs[:n] = inputs
+        self._table[:n] = table
+        self._slot = {self._inputs[k].tobytes(): k for k in range(n)}
+        self._sets = [None] * n
+        self._pending = state["pending"].tolist()
+        self.misses = int(state["misses"])
+
     def refresh(self, rows) -> None:
         """Mark overwritten ``rows`` for recomputation.
 

@@ -61,7 +61,7 @@ def draw_arena(ax, arena: Arena, lit=None) -> None:
 def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
     """``out``: a PNG of run ``run``'s logged trial ``trial`` (default: the last logged)."""
     if an.world_kind(path) != "arena":
-        raise HistoryError(f"{getattr(path, 'filename', path)}: not a robot-arena history: no arena to draw")
+        raise HistoryError(f"{an.name_of(path)}: not a robot-arena history: no arena to draw")
     logged = an.trajectory_trials(path, run)
     if not logged:
         raise HistoryError(f"{path}: run {run} has no trajectories (set record.trajectory_every)")
@@ -72,7 +72,7 @@ def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
     try:
         arena = arena_at(an.resolved_scenario(path), trial)
     except ValidationError as exc:
-        raise HistoryError(f"{getattr(path, 'filename', path)}: /scenario_resolved: {format_validation(exc, 'world')}") from None
+        raise HistoryError(f"{an.name_of(path)}: /scenario_resolved: {format_validation(exc, 'world')}") from None
     end = rows[-1, 1:3]
     lit = int(np.argmin([np.hypot(*(end - np.asarray(p))) for p in arena.light_positions]))
     fig = Figure(figsize=(7.0, 5.8), layout="constrained")
@@ -82,7 +82,7 @@ def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
     ax.plot(rows[:, 1], rows[:, 2], color="tab:blue", lw=1.2, label="robot path")
     ax.plot(rows[0, 1], rows[0, 2], "o", color="tab:green", label="start")
     ax.plot(rows[-1, 1], rows[-1, 2], "s", color="tab:red", label=f"end ({rows[-1, 0]:.1f} s)")
-    title = an.resolved_scenario(path).get("title") or Path(getattr(path, "filename", path)).stem
+    title = an.resolved_scenario(path).get("title") or Path(an.name_of(path)).stem
     ax.set_title(f"{title}\nrun {run}, trial {trial}", fontsize=10)
     ax.legend(loc="upper center", fontsize=8, ncol=4)
     out = Path(out)

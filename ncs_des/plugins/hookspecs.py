@@ -248,7 +248,7 @@ def ncs_select_deletion(learner: Learner, n: int, incoming: RuleBatch | None) ->
 
 
 # --------------------------------------------------------------------------
-# Observers: every registered implementation is called; results are ignored.
+# Observers and the life cycle: every registered implementation is called.
 # --------------------------------------------------------------------------
 @hookspec
 def ncs_run_start(learner: Learner, world: World, run_index: int) -> None:
@@ -290,6 +290,29 @@ def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int) -
     :param world: the world, changed.
     :param change: the change (its ``kind`` and keys).
     :param trial: the trial it was applied before.
+    """
+
+
+@hookspec
+def ncs_checkpoint(learner: Learner) -> Any:
+    """A checkpoint is being written, between two trials: return this plugin's
+    per-run state, anything picklable (None for nothing to save).  Stage
+    plugins and observers alike.
+
+    :param learner: the learner.
+    :return: the state; given back to :func:`ncs_restore` of the same plugin
+        when the run resumes.  Used.
+    """
+
+
+@hookspec
+def ncs_restore(learner: Learner, state: Any) -> None:
+    """A run resumes from a checkpoint: take back what :func:`ncs_checkpoint`
+    returned.  Called after ``ncs_run_start``, before the first trial run
+    again; only for plugins that saved a state.
+
+    :param learner: the learner, restored.
+    :param state: what this plugin's ``ncs_checkpoint`` returned.
     """
 
 

@@ -38,3 +38,5 @@ DEFAULTS: dict[str, str] = {s.name: s.default for s in STAGES}
 STAGE_HOOKS: frozenset[str] = frozenset(h for s in STAGES for h in s.hooks)
 #: hooks every registered plugin is called on (observers, and any stage plugin that implements them)
 OBSERVER_HOOKS: tuple[str, ...] = ("ncs_run_start", "ncs_step", "ncs_trial_end", "ncs_change", "ncs_run_end")
+#: hooks of a plugin's per-run state across a checkpoint (any plugin may implement them)
+STATE_HOOKS: tuple[str, ...] = ("ncs_checkpoint", "ncs_restore")

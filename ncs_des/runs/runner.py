@@ -1,166 +1,314 @@
-"""Running a scenario: replicates, parallel jobs, one output file.
+"""Running a scenario: replicates, parallel jobs, one output, nothing lost.
 
-Each replicate is built and seeded by :mod:`.build`.  With ``jobs > 1`` each replicate runs in its own process (spawned, never forked
-with a file open) and writes its own HDF5 file; the parent copies each
-finished run into the one output file and deletes the part.  The output is
-written as ``OUT.partial`` (uncompressed, so a kill cannot corrupt it) and
-packed into a compressed ``OUT`` only when every run finished.
+``run_scenario`` holds the output's lock (:mod:`.lock`) for its whole life,
+writes the history as the partial folder ``OUT.h5.partial/`` -- each
+replicate into its own files, in this process or (``jobs > 1``) in spawned
+worker processes, each resumable from its checkpoints (:mod:`.keeper`) --
+and packs the folder into ``OUT.h5`` when every replicate is done.  SIGINT
+and SIGTERM stop it gracefully (:mod:`.signals`): every run in flight
+checkpoints at its next trial boundary and nothing more starts;
+``resume=True`` (``--resume``) then carries on, and refuses a scenario, a
+``--set`` value, an input file or a package version that is not the one the
+partial history ran with.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
+import hashlib
+import json
 import os
+import select
 import shutil
-import time
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from ..config.loading import Loaded, load
-from ..errors import OutputError, ScenarioError
-from ..history.writer import RunRecorder, init_file, pack
-from ..plugins.hookspecs import hookimpl
-from ..plugins.registry import select
+from ..config.loading import Loaded
+from ..errors import NcsError, OutputError, ScenarioError
+from ..history.assemble import is_partial, pack, run_complete
+from ..history.atomic import TMP_SUFFIX
+from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, ROOT_FILE, partial_path, run_folder
+from ..history.writer import versions, write_root
+from ..plugins.registry import select as select_plugins
 from ..worlds.changes import replay
-from ..worlds.registry import make_world
-from .build import execute, run_seed
+from ..worlds.registry import make_world, world_class
+from . import checkpoint
+from .keeper import record_run
+from .lock import OutputLock, lock_path, refuse_if_held
+from .signals import Aborted, Interrupted, Stopper
+from .worker import EXIT_STOPPED, STOP_SIGNAL
 
 
 def validate(loaded: Loaded) -> None:
-    """Check what loading cannot: the world (its map) and every change,
-    applied in order to a scratch world, before any output exists.  (Loading
-    checked every key, and every selected plugin against the hooks.)  Errors
-    name the scenario file and the key."""
+    """Check what loading cannot: the world (its map), that it can be
+    checkpointed, and every change, applied in order to a scratch world, before
+    any output exists.  (Loading checked every key, and every selected plugin
+    against the hooks.)  Errors name the scenario file and the key."""
     cfg = loaded.config
     try:
-        replay(make_world(cfg.world, loaded.base_dir, np.random.default_rng(0)), cfg.changes)
+        world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(0))
+        checkpoint.check_picklable(world)
+        replay(world, cfg.changes)
     except ScenarioError as exc:
+        raise ScenarioError(f"{loaded.path}: {exc}") from None
+    except NcsError as exc:
         raise ScenarioError(f"{loaded.path}: {exc}") from None
 
 
-class Progress:
-    """Observer reporting finished trials to ``report(n)`` every ``every`` trials."""
-
-    def __init__(self, report, every: int = 100):
-        self.name = "progress"
-        self.report = report
-        self.every = every
-        self.pending = 0
-
-    @hookimpl
-    def ncs_trial_end(self, learner, record):
-        self.pending += 1
-        if self.pending >= self.every:
-            self.report(self.pending)
-            self.pending = 0
-
-    @hookimpl
-    def ncs_run_end(self, learner, world, run_index):
-        if self.pending:
-            self.report(self.pending)
-            self.pending = 0
+def input_files(loaded: Loaded) -> list[Path]:
+    """The files a run reads: the scenario, and the world's own (a maze's map)."""
+    cfg = loaded.config.world
+    return [loaded.path, *world_class(cfg.kind).input_files(cfg, loaded.base_dir)]
 
 
-def record_run(loaded: Loaded, index: int, f: h5py.File, report=None) -> None:
-    """Run replicate ``index`` and write it into ``runs/<index>`` of ``f``."""
-    seq = run_seed(loaded.config.run.seed, index)
-    attrs = {"seed_entropy": str(seq.entropy), "spawn_key": str(list(seq.spawn_key))}
-    recorder = RunRecorder(f, index, loaded.config.record, attrs, loaded.config.run.trials - 1)
-    observers = [recorder] + ([Progress(report)] if report else [])
-    t0 = time.perf_counter()
-    world, learner, env = execute(loaded, index, observers)
-    recorder.finish(time.perf_counter() - t0, world, env.now)
+def _digests(loaded: Loaded) -> dict:
+    return {str(p): hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in input_files(loaded) if Path(p).is_file()}
 
 
-def _worker(path: str, overrides: list, index: int, part: str, queue) -> int:
-    """Process entry point: one replicate into its own file ``part``."""
-    loaded = load(path, overrides)
-    report = (lambda n: queue.put(n)) if queue is not None else None
-    with h5py.File(part, "w") as f:
-        init_file(f, loaded, 1)
-        record_run(loaded, index, f, report)
-    return index
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.exists() and b.exists() and os.path.samefile(a, b)
+    except OSError:
+        return False
 
 
-def prepare_output(out: Path, force: bool) -> Path:
-    """Refuse to clobber, check the folder is writable; return the partial path."""
-    partial = out.with_name(out.name + ".partial")
-    for path in (out, partial):
-        if path.exists() and not path.is_file():
-            raise OutputError(f"{path}: is a folder, not a history file; name a file with -o")
-    if out.exists() and not force:
+def check_output(out: Path, force: bool = False, resume: bool = False, loaded: Loaded | None = None) -> None:
+    """Refuse, before anything is written, an output the run may not write:
+    an input of the run, a folder, an existing history (without ``--force``),
+    a partial history (without ``--resume`` or ``--force``), a missing or
+    unwritable folder."""
+    out = Path(out)
+    partial = partial_path(out)
+    refuse_if_held(out)
+    if loaded is not None:
+        for source in input_files(loaded):
+            for target in (out, partial, lock_path(out)):
+                if _same_file(target, Path(source)) or Path(os.path.abspath(target)) == Path(os.path.abspath(source)):
+                    raise OutputError(f"{out}: {target.name} would overwrite {source}, an input of this run; choose another -o")
+    if out.exists() and not out.is_file():
+        raise OutputError(f"{out}: is a folder, not a history file; name a file with -o")
+    if force and resume:
+        raise OutputError(f"{out}: --force discards what --resume would continue; give one of them")
+    if out.exists() and not force and not resume:
         raise OutputError(f"{out}: exists; pass --force to replace it (it is kept until the new run finishes)")
-    if partial.exists() and not force:
-        raise OutputError(f"{partial}: a partial history from an unfinished run is there; pass --force to discard it")
+    if partial.exists() and not is_partial(partial) and not force:
+        raise OutputError(f"{partial}: is not a partial history of this ncs-des version; pass --force to discard it")
+    if is_partial(partial) and not force and not resume:
+        raise OutputError(
+            f"{partial}: a partial history from an unfinished run is there; "
+            f"pass --resume to continue it or --force to discard it"
+        )
     if out.parent.exists() and not out.parent.is_dir():
         raise OutputError(f"{out}: {str(out.parent)!r} is a file, not a folder")
     if not out.parent.is_dir():
         raise OutputError(f"{out}: folder {str(out.parent)!r} does not exist")
     if not os.access(out.parent, os.W_OK):
         raise OutputError(f"{out}: folder {str(out.parent)!r} is not writable")
+
+
+def _first_line_difference(a: str, b: str) -> str:
+    for n, (x, y) in enumerate(zip(a.splitlines(), b.splitlines()), start=1):
+        if x != y:
+            return f"line {n} is {x!r} here, {y!r} there"
+    return f"it has {len(a.splitlines())} lines here, {len(b.splitlines())} there"
+
+
+def check_resumable(partial: Path, loaded: Loaded) -> None:
+    """Refuse to resume a partial history with anything that could change its
+    results: the first difference is named."""
+    with h5py.File(partial / ROOT_FILE, "r") as root:
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in root.attrs.items()}
+        text = root["scenario"].asstr()[()]
+    where = f"{partial}: cannot resume"
+    if int(attrs.get("format_version", 0)) != FORMAT_VERSION:
+        raise OutputError(f"{where}: it was written in history format {attrs.get('format_version')}, this is {FORMAT_VERSION}")
+    then, now = json.loads(attrs["versions"]), versions()
+    for package in sorted(set(then) | set(now)):
+        if then.get(package) != now.get(package):
+            raise OutputError(f"{where}: it ran with {package} {then.get(package)}, this is {package} {now.get(package)}")
+    if text != loaded.text:
+        raise OutputError(f"{where}: the scenario {loaded.path} differs from the one it ran ({_first_line_difference(loaded.text, text)})")
+    given, ran = list(loaded.raw_overrides), json.loads(attrs.get("overrides", "[]"))
+    if given != ran:
+        raise OutputError(f"{where}: the --set values differ: {given} here, {ran} there")
+    for path, digest in json.loads(attrs.get("inputs", "{}")).items():
+        if _digests(loaded).get(path) != digest:
+            raise OutputError(f"{where}: the input {path} has changed since it started")
+    then, now = json.loads(attrs.get("plugins", "{}")), select_plugins(loaded.config).provenance()
+    for stage in sorted(set(then.get("stages", {})) | set(now["stages"])):
+        was, is_ = then.get("stages", {}).get(stage), now["stages"].get(stage)
+        if was != is_:
+            raise OutputError(f"{where}: stage {stage} was served by {_served(was)}, now it would be by {_served(is_)}")
+    if then.get("observers", []) != now["observers"]:
+        raise OutputError(f"{where}: the observers were {[_served(o) for o in then.get('observers', [])]}, now {[_served(o) for o in now['observers']]}")
+
+
+def _served(provenance: dict | None) -> str:
+    if provenance is None:
+        return "nothing"
+    return f"{provenance['plugin']} ({provenance['package']} {provenance['version']})"
+
+
+def _prepare(out: Path, loaded: Loaded, force: bool, resume: bool) -> Path | None:
+    """Under the lock: the partial folder to write (made afresh, or checked
+    for resuming); None when ``--resume`` finds the history complete already."""
+    partial = partial_path(out)
+    for left in out.parent.glob(f".{out.name}.*{TMP_SUFFIX}"):  # a killed packing's (we hold the lock)
+        left.unlink()
+    if resume and is_partial(partial):
+        check_resumable(partial, loaded)
+        return partial
+    if resume and out.is_file():
+        return None
+    if partial.is_dir():
+        shutil.rmtree(partial)
+    elif partial.exists():
+        partial.unlink()
+    partial.mkdir()
+    world = make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0))
+    try:
+        write_root(partial, loaded, loaded.config.run.runs, world, select_plugins(loaded.config), _digests(loaded))
+    except OSError as exc:
+        raise OutputError(f"{partial}: cannot write: {exc.strerror or exc}") from None
     return partial
 
 
-def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progress=None) -> Path:
-    """Run every replicate of ``loaded`` into history file ``out``.
+def _kept(partial: Path, runs: int) -> str:
+    """What a stopped run kept, in words: complete runs, runs at a checkpoint, runs not started."""
+    complete, saved, fresh = [], [], []
+    for i in range(runs):
+        ckpt = run_folder(partial, i) / CHECKPOINT_FILE
+        if run_complete(partial, i):
+            complete.append(str(i))
+        elif ckpt.is_file():
+            saved.append(f"run {i} checkpointed after trial {checkpoint.saved_trial(ckpt):,}")
+        else:
+            fresh.append(str(i))
+    parts = [f"run{'s' if len(complete) > 1 else ''} {', '.join(complete)} complete"] if complete else []
+    parts += saved
+    if fresh:
+        parts.append(f"run{'s' if len(fresh) > 1 else ''} {', '.join(fresh)} not started")
+    return "; ".join(parts)
 
-    ``progress(n)`` is called with counts of finished trials.  Returns the
-    path written.  On an exception or Ctrl-C the partial file is left behind
-    with every trial appended so far."""
+
+def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progress=None, resume: bool = False, say=None) -> Path:
+    """Run every replicate of ``loaded`` into history file ``out``; return its path.
+
+    ``progress(n)`` is called with counts of finished trials; ``say(text)``
+    with notes for the user (a stale lock taken over).  A signal raises
+    :class:`Interrupted` once every run in flight has checkpointed."""
     validate(loaded)
     out = Path(out)
-    partial = prepare_output(out, force)
+    check_output(out, force, resume, loaded)
     runs = loaded.config.run.runs
-    parts_dir = out.with_name(out.name + ".partial.d")
-    try:
-        f = h5py.File(partial, "w")
-    except OSError as exc:
-        raise OutputError(f"{partial}: cannot create: {exc}") from None
-    with f:
-        world = make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0))
-        init_file(f, loaded, runs, world, select(loaded.config))
-        if jobs <= 1 or runs == 1:
-            for i in range(runs):
-                record_run(loaded, i, f, progress)
+    with OutputLock(out) as lock:
+        if lock.stale is not None and say is not None:
+            say(f"took over the lock of {out} left by pid {lock.stale}, which is no longer running")
+        partial = _prepare(out, loaded, force, resume)
+        if partial is None:
+            return out
+        todo = [i for i in range(runs) if not run_complete(partial, i)]
+        if progress is not None and len(todo) < runs:
+            progress((runs - len(todo)) * loaded.config.run.trials)
+        if jobs <= 1 or len(todo) <= 1:
+            signum = _run_here(loaded, partial, todo, progress)
         else:
-            _run_parallel(loaded, f, parts_dir, min(jobs, runs), progress)
-    shutil.rmtree(parts_dir, ignore_errors=True)
-    packing = out.with_name(out.name + ".packing")
-    pack(partial, packing)
-    os.replace(packing, out)
-    partial.unlink()
+            signum = _run_parallel(loaded, partial, todo, min(jobs, len(todo)), progress)
+        if signum is not None:
+            raise Interrupted(f"{_kept(partial, runs)}; kept in {partial}", signum)
+        pack(partial, out)
+        shutil.rmtree(partial)
     return out
 
 
-def _run_parallel(loaded: Loaded, f: h5py.File, parts_dir: Path, jobs: int, progress) -> None:
-    parts_dir.mkdir(exist_ok=True)
-    ctx = mp.get_context("spawn")
-    with ctx.Manager() as manager:
-        queue = manager.Queue() if progress else None
-        with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            futures = {
-                pool.submit(_worker, str(loaded.path), loaded.raw_overrides, i, str(parts_dir / f"run-{i}.h5"), queue): i
-                for i in range(loaded.config.run.runs)
-            }
-            pending = set(futures)
-            while pending:
-                done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
-                _drain(queue, progress)
-                for fut in sorted(done, key=futures.get):
-                    i = fut.result()
-                    part = parts_dir / f"run-{i}.h5"
-                    with h5py.File(part, "r") as src:
-                        src.copy(src[f"runs/{i}"], f["runs"], name=str(i))
-                    f.flush()
-                    part.unlink()
-            _drain(queue, progress)
+def _run_here(loaded, partial, todo, progress) -> int | None:
+    """The replicates one after another in this process; the signal that stopped them, or None."""
+    with Stopper() as stopper:
+        try:
+            for index in todo:
+                if stopper.requested():
+                    break
+                record_run(loaded, index, partial, progress, stopper.requested)
+        except Aborted as exc:
+            return exc.signum
+        return stopper.signum
 
 
-def _drain(queue, progress) -> None:
-    if queue is None:
-        return
-    while not queue.empty():
-        progress(queue.get())
+def _start_worker(loaded, index: int, partial: Path, report: bool) -> subprocess.Popen:
+    spec = {"scenario": str(loaded.path), "overrides": list(loaded.raw_overrides), "index": index,
+            "partial": str(partial), "report": report, "parent": os.getpid()}  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}  # the parent's packages, as it sees them
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ncs_des.runs.worker", json.dumps(spec)],
+        stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, env=env,
+    )
+    os.set_blocking(proc.stdout.fileno(), False)
+    return proc
+
+
+def _run_parallel(loaded, partial, todo, jobs, progress) -> int | None:
+    """The replicates in up to ``jobs`` worker processes
+    (:mod:`ncs_des.runs.worker`), each reporting on its stdout; the signal that
+    stopped them, or None.  A worker's error stops the others at their next
+    checkpoint and is raised once they are gone."""
+    running, pending, errors, lines = {}, list(todo), [], {}  # running: index -> process
+    state = {"stopping": False}
+
+    def kill_all():
+        for proc in running.values():
+            proc.kill()
+
+    def stop_all():
+        state["stopping"] = True
+        pending.clear()
+        for proc in running.values():
+            if proc.poll() is None:
+                proc.send_signal(STOP_SIGNAL)
+
+    def read(index, proc):
+        chunk = proc.stdout.read() or b""
+        lines[index] = lines.get(index, b"") + chunk
+        *whole, lines[index] = lines[index].split(b"\n")
+        for line in whole:
+            kind, _, value = line.decode().partition(" ")
+            if kind == "progress" and progress is not None:
+                progress(json.loads(value))
+            elif kind == "error":
+                errors.append(json.loads(value))
+
+    # the handler only notes the signal; the loop, awake every 0.2 s, passes it on
+    with Stopper(on_second=kill_all) as stopper:
+        try:
+            while pending or running:
+                if stopper.requested() and not state["stopping"]:
+                    stop_all()
+                while pending and len(running) < jobs:
+                    index = pending.pop(0)
+                    running[index] = _start_worker(loaded, index, partial, progress is not None)
+                select.select([p.stdout for p in running.values()], [], [], 0.2)
+                for index, proc in list(running.items()):
+                    read(index, proc)
+                    if proc.poll() is not None:
+                        read(index, proc)
+                        proc.stdout.close()
+                        del running[index]
+                        stopped = state["stopping"] and proc.returncode in (-STOP_SIGNAL, -signal.SIGTERM)  # before its handlers
+                        if proc.returncode not in (0, 2, EXIT_STOPPED) and not stopped:
+                            errors.append(f"run {index}: its process ended with status {proc.returncode} (see above)")
+                if errors and not state["stopping"]:
+                    stop_all()
+        except Aborted as exc:
+            kill_all()
+            for proc in running.values():
+                proc.wait()
+            return exc.signum
+    if errors:
+        raise NcsError(errors[0])
+    return stopper.signum
+
+
+__all__ = ["check_output", "check_resumable", "input_files", "run_scenario", "validate"]

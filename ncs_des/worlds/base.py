@@ -52,6 +52,11 @@ class World:
         relative paths, ``rng`` is the run's world stream."""
         raise NotImplementedError
 
+    @classmethod
+    def input_files(cls, cfg: WorldConfig, base_dir) -> list:
+        """The files a world of ``cfg`` reads (a run refuses to write over them)."""
+        return []
+
     def reset(self) -> np.ndarray:
         """Start a trial; return the first input."""
         raise NotImplementedError
@@ -81,6 +86,9 @@ class World:
         """This world's yardsticks as it is now (e.g. ``optimal_steps``),
         stored as history attributes."""
         return {}
+
+    # A world is checkpointed by pickling it whole between two trials: it must
+    # pickle, and unpickle into a world that goes on exactly as the original.
 
 
 class TimedWorld(World):

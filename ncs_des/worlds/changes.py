@@ -27,8 +27,11 @@ class ChangeBase(Strict):
 class ChangeSchedule:
     """Changes in the order they apply: by ``at_trial``, file order within a trial."""
 
-    def __init__(self, changes=()):
-        self._pending = sorted(enumerate(changes), key=lambda item: item[1].at_trial)
+    def __init__(self, changes=(), after: int = 0):
+        """``after``: the first trial still to run (a resumed run's world has
+        the changes before it applied already)."""
+        ordered = sorted(enumerate(changes), key=lambda item: item[1].at_trial)
+        self._pending = [item for item in ordered if item[1].at_trial >= after]
 
     def apply_due(self, world, trial: int, announce=None) -> None:
         """Apply every pending change with ``at_trial <= trial``, in order, and

@@ -1,4 +1,4 @@
-"""An observer with per-run state: a CSV line per trial."""
+"""An observer with per-run state: a CSV line per trial, kept across a resumed run."""
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -12,24 +12,45 @@ class TrialLogParams(BaseModel):
 
 
 class TrialLog(Plugin):
-    """Observer ``trial_log``: writes ``trial,steps,reward`` for every trial of a run."""
+    """Observer ``trial_log``: writes ``trial,steps,reward`` for every trial of a run.
+
+    Its state is an open file; a checkpoint saves how much of it belongs to
+    the trials run so far, and a resumed run cuts the file back to that and
+    appends, so the log is that of one uninterrupted run."""
 
     name = "trial_log"
     Params = TrialLogParams
 
     def __init__(self, params):
         super().__init__(params)
+        self.path = None
         self.file = None  # per run: each run has its own instance
 
     @hookimpl
     def ncs_run_start(self, learner, world, run_index):
-        self.file = open(self.params.path.format(run=run_index), "w", encoding="utf-8")
-        self.file.write("trial,steps,reward\n")
+        self.path = self.params.path.format(run=run_index)
 
     @hookimpl
     def ncs_trial_end(self, learner, record):
+        if self.file is None:  # opened at the first trial: a resumed run reopens it in ncs_restore instead
+            self.file = open(self.path, "w", encoding="utf-8")
+            self.file.write("trial,steps,reward\n")
         self.file.write(f"{record['trial']},{record['steps']},{record['reward']}\n")
 
     @hookimpl
+    def ncs_checkpoint(self, learner):
+        if self.file is None:
+            return None
+        self.file.flush()
+        return {"size": self.file.tell()}
+
+    @hookimpl
+    def ncs_restore(self, learner, state):
+        self.file = open(self.path, "r+", encoding="utf-8")
+        self.file.truncate(state["size"])
+        self.file.seek(state["size"])
+
+    @hookimpl
     def ncs_run_end(self, learner, world, run_index):
-        self.file.close()
+        if self.file is not None:
+            self.file.close()

@@ -121,6 +121,14 @@ class SemiMarkovReinforcement(Plugin):
         self.tick_seconds = world.tick_seconds
 
     @hookimpl
+    def ncs_checkpoint(self, learner):
+        return {"prev_duration": self.prev_duration}
+
+    @hookimpl
+    def ncs_restore(self, learner, state):
+        self.prev_duration = state["prev_duration"]
+
+    @hookimpl
     def ncs_reinforce(self, learner, ctx):
         p = self.params
         out = ctx.outcome

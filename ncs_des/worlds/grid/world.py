@@ -19,7 +19,7 @@ from ...errors import ScenarioError
 from ...kernel.events import Cause, Outcome
 from ..base import World
 from .config import GridConfig, MoveFood, SetCell
-from .maps import BLANK, FOOD, NAMES, TREE, check_grid, read_map
+from .maps import BLANK, FOOD, NAMES, TREE, check_grid, map_path, read_map
 
 CODES = {BLANK: (0, 0), TREE: (1, 0), FOOD: (1, 1)}
 #: (d_row, d_col) of N, NE, E, SE, S, SW, W, NW: sensor order and action order.
@@ -54,6 +54,10 @@ class GridWorld(World):
     def from_config(cls, cfg: GridConfig, base_dir, rng=None) -> "GridWorld":
         return cls(read_map(cfg.map, base_dir), cfg.reward, cfg.toroidal, rng)
 
+    @classmethod
+    def input_files(cls, cfg: GridConfig, base_dir) -> list:
+        return [map_path(cfg.map, base_dir)]
+
     # -------------------------------------------------------------- layout
     def _neighbour(self, r: int, c: int, k: int):
         dr, dc = MOVES[k]
@@ -83,6 +87,11 @@ class GridWorld(World):
             obs.setflags(write=False)
             self._obs[(r, c)] = obs
             self._next[(r, c)] = targets
+
+    def __setstate__(self, state: dict) -> None:
+        """Unpickling (a checkpoint): the readings are rebuilt, read-only."""
+        self.__dict__.update(state)
+        self._rebuild()
 
     def sensor(self, cell) -> np.ndarray:
         """The 16-bit reading at a blank ``cell`` (row, col)."""

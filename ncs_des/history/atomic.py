@@ -1,0 +1,69 @@
+"""Files that appear whole or not at all.
+
+A file is written under a temporary name in its final folder, synced to
+disk, and renamed into place (``os.replace`` is atomic on POSIX), then the
+folder is synced so that the new name survives a power cut too.  A process
+killed at any moment leaves either the old file, or the new one, and at most
+a ``*.tmp`` file that readers ignore.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+TMP_SUFFIX = ".tmp"
+
+
+def sync_folder(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def replacing(path: Path):
+    """Yield a temporary path beside ``path``; on a clean exit, sync it and
+    rename it to ``path``; on an exception, remove it."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}{TMP_SUFFIX}")
+    try:
+        yield tmp
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+        sync_folder(path.parent)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_arrays(path: Path, arrays: dict) -> None:
+    """``{name: array}`` as an ``.npz`` file (no pickles), atomically."""
+    with replacing(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+
+
+def read_arrays(path: Path) -> dict:
+    """An ``.npz`` written by :func:`write_arrays`, as ``{name: array}``."""
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def write_json(path: Path, value) -> None:
+    with replacing(path) as tmp:
+        tmp.write_text(json.dumps(value, sort_keys=True, indent=1), encoding="utf-8")
+
+
+def read_json(path: Path):
+    return json.loads(Path(path).read_text(encoding="utf-8"))

@@ -1,0 +1,84 @@
+"""A replicate in a process of its own: ``python -m ncs_des.runs.worker SPEC``.
+
+:func:`ncs_des.runs.runner.run_scenario` starts one per replicate with
+``jobs > 1`` (a fresh interpreter: nothing is forked with a file open).
+``SPEC`` is JSON: the scenario path and ``--set`` values, the replicate, the
+partial folder, whether to report progress.  The worker talks to its parent
+on stdout, one line a message (``progress N``, ``error MESSAGE``), and exits
+0 when its run completed, 3 when it stopped at a checkpoint, 2 on an error
+the user can fix.
+
+Signals: SIGINT is the parent's to answer (a Ctrl-C reaches the whole process
+group); SIGUSR1 (from the parent) and SIGTERM (from the parent's owner, e.g.
+a batch scheduler) stop the run at its next trial boundary, after a
+checkpoint; a second SIGTERM stops it at once.  The handlers are in place
+before anything heavy is imported.
+
+A worker never outlives its parent (``spec["parent"]``), which holds the
+output's lock: were it to go on writing after its parent was killed, a
+``--resume`` would write the same run beside it.  On Linux the kernel kills
+it with its parent (``PR_SET_PDEATHSIG``); elsewhere it stops at its next
+trial boundary.
+"""
+
+import os
+import signal
+import sys
+
+EXIT_STOPPED = 3
+STOP_SIGNAL = signal.SIGUSR1
+_stops = []
+
+
+def _on_stop(signum, frame):
+    _stops.append(signum)
+    if _stops.count(signal.SIGTERM) > 1:
+        os._exit(128 + signum)
+
+
+def _install(parent: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_stop)
+    signal.signal(STOP_SIGNAL, _on_stop)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent died before the line above
+        os._exit(128 + signal.SIGKILL)
+
+
+def _orphaned(parent: int) -> bool:
+    return os.getppid() != parent
+
+
+def _say(kind: str, value) -> None:
+    import json
+
+    print(f"{kind} {json.dumps(value)}", flush=True)
+
+
+def main(spec: dict) -> int:
+    from pathlib import Path
+
+    from ..config.loading import load
+    from ..errors import NcsError
+    from .keeper import record_run
+
+    report = (lambda n: _say("progress", n)) if spec["report"] else None
+    try:
+        loaded = load(spec["scenario"], spec["overrides"])
+        done = record_run(loaded, spec["index"], Path(spec["partial"]), report, lambda: bool(_stops) or _orphaned(spec["parent"]))
+    except NcsError as exc:
+        _say("error", f"run {spec['index']}: {exc}")
+        return 2
+    return 0 if done else EXIT_STOPPED
+
+
+if __name__ == "__main__":
+    import json
+
+    _spec = json.loads(sys.argv[1])
+    _install(_spec["parent"])
+    sys.exit(main(_spec))
