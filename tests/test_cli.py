@@ -38,10 +38,6 @@ STAGES = [
 ]
 
 
-
-
-
-
 def tiny_text():
     """woods1.toml, shrunk in the file itself: 300 trials (50 exploit), 2 runs, P = 200."""
     t = WOODS1.read_text(encoding="utf-8")
@@ -72,8 +68,6 @@ def run_bad(tmp_path, scen_name, *extra, out="out.h5"):
     assert not Path(str(out_path) + ".partial").exists()
     assert listing(tmp_path) == before, "files were created by a refused run"
     return line
-
-
 
 
 # ----------------------------------------------------------- scenario errors
@@ -187,6 +181,9 @@ def test_missing_scenario_file(tmp_path):
         pytest.param("run.trials", ("--set", "run.trials", "KEY=VALUE"), id="no-equals"),
         pytest.param("run.trials=-5", ("scen.toml", "run.trials", "greater than or equal to 1", "-5"), id="out-of-range"),
         pytest.param("learner.betta=0.9", ("scen.toml", "learner.betta", "unknown key"), id="unknown-key"),
+        pytest.param("changes.-1.at_trial=5", ("--set changes.-1.at_trial", "no such list item"), id="negative-index"),
+        pytest.param("run.trials=" + "9" * 5000, ("scen.toml", "run.trials", "Unable to parse input string as an integer"), id="5000-digits"),
+        pytest.param("run.trials=" + "[" * 3000 + "]" * 3000, ("scen.toml", "run.trials", "valid integer"), id="deep-nesting"),
     ],
 )
 def test_bad_set(tmp_path, override, expected):
@@ -235,6 +232,47 @@ def test_bad_jobs(tmp_path):
     write(tmp_path, tiny_text())
     line = run_bad(tmp_path, "scen.toml", "--jobs", "0")
     assert "--jobs" in line
+
+
+def test_a_usage_error_is_one_line_not_a_usage_block(tmp_path):
+    write(tmp_path, tiny_text())
+    line = run_bad(tmp_path, "scen.toml", "--jobs", "abc")
+    assert line == "ncs-des: error: argument --jobs: invalid int value: 'abc' (see ncs-des run --help)"
+    assert assert_usage_error(cli(tmp_path, "frobnicate")).startswith("ncs-des: error: argument command: invalid choice")
+
+
+def test_jobs_beyond_the_cpus_are_capped_with_a_note(tmp_path):
+    write(tmp_path, tiny_text())
+    cpus = len(os.sched_getaffinity(0))
+    proc = cli(tmp_path, "run", "scen.toml", "-o", "o.h5", "--no-progress", "--set", "run.trials=60",
+               "--set", "run.exploit_trials=10", "--jobs", cpus + 3)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == (
+        f"ncs-des: note: --jobs {cpus + 3} is more than the {cpus} CPUs this process may use; running {cpus} at once\n"
+    )
+
+
+@pytest.mark.parametrize(
+    "out, expected",
+    [("", "ncs-des: error: -o: expected a history file name, got an empty one"),
+     ("/dev/null", "ncs-des: error: /dev/null: is not a regular file (a device, a pipe or a socket); name a history file with -o")],
+)  # fmt: skip
+def test_an_output_that_is_no_file_name_is_refused(tmp_path, out, expected):
+    write(tmp_path, tiny_text())
+    before = listing(tmp_path)
+    line = assert_usage_error(cli(tmp_path, "run", "scen.toml", "-o", out, "--force", "--no-progress"))
+    assert line == expected
+    assert listing(tmp_path) == before
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path):
+    """``ncs-des plugins | head -3``: the reader has gone before the output is written."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # every write now fails with EPIPE, whatever the pipe's buffer
+    proc = subprocess.run([sys.executable, "-m", "ncs_des", "plugins"], stdout=write_end, stderr=subprocess.PIPE,
+                          text=True, timeout=120)  # fmt: skip
+    os.close(write_end)
+    assert proc.returncode == 141 and proc.stderr == ""
 
 
 # ----------------------------------------------------------- output refusal

@@ -26,10 +26,18 @@ from ..errors import NcsError
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a tool killed by the signal reports it
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (``ncs-des: error: ...``, status 2), not a usage block."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f"ncs-des: error: {message} (see {self.prog} --help)\n")
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ncs-des", description="Neural learning classifier systems on a discrete-event kernel.")
+    p = _Parser(prog="ncs-des", description="Neural learning classifier systems on a discrete-event kernel.")
     p.add_argument("--version", action="version", version=f"ncs-des {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -109,6 +117,12 @@ def cmd_run(args) -> int:
 
     if args.jobs < 1:
         raise NcsError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    if args.output is not None and not args.output.strip():
+        raise NcsError("-o: expected a history file name, got an empty one")
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if args.jobs > cpus:
+        print(f"ncs-des: note: --jobs {args.jobs} is more than the {cpus} CPUs this process may use; running {cpus} at once", file=sys.stderr)
+        args.jobs = cpus
     loaded = _load(args)
     validate(loaded)
     out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
@@ -228,6 +242,10 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
+    except BrokenPipeError:  # `ncs-des plugins | head -3`: the reader has gone; say nothing more
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so that the flush at exit does not fail again
+        return EXIT_BROKEN_PIPE
     except NcsError as exc:
         print(f"ncs-des: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -10,8 +10,15 @@ def parse_value(text: str):
     ``[0, 0.01]``, ``"x"``), else the plain string."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError):  # also: a 5,000-digit number, [[[[...]]]]
         return text
+
+
+def _index(part: str, items: list) -> int:
+    """A list item's index: a whole number naming an item (no ``-1``)."""
+    if not part.isdigit() or int(part) >= len(items):
+        raise IndexError(part)
+    return int(part)
 
 
 def apply_override(data: dict, key: str, value) -> None:
@@ -21,13 +28,13 @@ def apply_override(data: dict, key: str, value) -> None:
     for i, part in enumerate(parts[:-1]):
         nxt = parts[i + 1]
         if isinstance(node, list):
-            node = node[int(part)]
+            node = node[_index(part, node)]
             continue
         if part not in node or not isinstance(node[part], (dict, list)):
-            node[part] = [] if nxt.isdigit() else {}
+            node[part] = [] if nxt.lstrip("-").isdigit() else {}
         node = node[part]
     last = parts[-1]
     if isinstance(node, list):
-        node[int(last)] = value
+        node[_index(last, node)] = value
     else:
         node[last] = value

@@ -89,8 +89,10 @@ def check_output(out: Path, force: bool = False, resume: bool = False, loaded: L
             for target in (out, partial, lock_path(out)):
                 if _same_file(target, Path(source)) or Path(os.path.abspath(target)) == Path(os.path.abspath(source)):
                     raise OutputError(f"{out}: {target.name} would overwrite {source}, an input of this run; choose another -o")
-    if out.exists() and not out.is_file():
+    if out.is_dir():
         raise OutputError(f"{out}: is a folder, not a history file; name a file with -o")
+    if out.exists() and not out.is_file():
+        raise OutputError(f"{out}: is not a regular file (a device, a pipe or a socket); name a history file with -o")
     if force and resume:
         raise OutputError(f"{out}: --force discards what --resume would continue; give one of them")
     if out.exists() and not force and not resume:
