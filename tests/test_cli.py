@@ -176,6 +176,44 @@ def test_missing_scenario_file(tmp_path):
 
 
 @pytest.mark.parametrize(
+    "damage, expected",
+    [
+        pytest.param(lambda t: t.encode() + b"\n# caf\xe9\n", "cannot read scenario: not UTF-8 text (byte", id="not-utf8"),
+        pytest.param(lambda t: (t + "x = " + "[" * 3000 + "]" * 3000 + "\n").encode(),
+                     "not valid TOML: arrays or tables nested too deeply", id="deep-nesting"),
+        pytest.param(lambda t: substitute(t, r"^trials = \d+", "trials = " + "9" * 5000).encode(),
+                     "not valid TOML: a number with too many digits to read", id="5000-digits"),
+        pytest.param(lambda t: t.encode() + b"# " + b"x" * (1 << 20) + b"\n", "more than the 1,048,576 a scenario may have", id="too-big"),
+    ],
+)  # fmt: skip
+def test_an_unreadable_scenario_is_one_line(tmp_path, damage, expected):
+    (tmp_path / "scen.toml").write_bytes(damage(tiny_text()))
+    line = run_bad(tmp_path, "scen.toml")
+    assert line.startswith("ncs-des: error: scen.toml: ") and expected in line, line
+
+
+@pytest.mark.parametrize(
+    "map_name, content, expected",
+    [
+        pytest.param("/dev/zero", None, "cannot read map: not a regular file", id="dev-zero"),
+        pytest.param("folder", None, "cannot read map: not a regular file", id="folder"),
+        pytest.param("latin1.txt", b"...\n.F\xe9\n", "cannot read map: not UTF-8 text", id="not-utf8"),
+        pytest.param("big.txt", b"." * (1 << 20) + b"F\n", "more than the 1,048,576 a map may have", id="too-big"),
+        pytest.param("secret.txt", b"root:x:0:0:root:/root:/bin/bash\n", "map row 1, column 1: not a map cell", id="not-a-map"),
+    ],
+)
+def test_an_unreadable_map_is_one_line_that_never_echoes_it(tmp_path, map_name, content, expected):
+    if map_name == "folder":
+        (tmp_path / "folder").mkdir()
+    if content is not None:
+        (tmp_path / map_name).write_bytes(content)
+    write(tmp_path, substitute(tiny_text(), r'^map = ".*"', f"map = {map_name!r}".replace("'", '"')))
+    line = run_bad(tmp_path, "scen.toml")
+    assert "world.map" in line and expected in line, line
+    assert "root" not in line and "\\xe9" not in line and "é" not in line
+
+
+@pytest.mark.parametrize(
     "override, expected",
     [
         pytest.param("run.trials", ("--set", "run.trials", "KEY=VALUE"), id="no-equals"),

@@ -172,6 +172,10 @@ def kill_and_resume(folder: Path, scenario: str, reference: Path, jobs: int, del
         proc.communicate()
         if (folder / "k.h5").exists():  # it finished before the kill
             break
+        if not (folder / "k.h5.partial").exists() and not any(kept):  # killed while starting: nothing written yet
+            assert [p.name for p in folder.iterdir() if p.name.startswith(".k.h5")] in ([], [".k.h5.partial.{}.tmp".format(proc.pid)])
+            kept.append(0)
+            continue
         kept.append(assert_readable_prefix(folder / "k.h5.partial", reference))
     proc = cli(folder, *args, "--resume")
     assert proc.returncode == 0, proc.stderr
@@ -305,8 +309,8 @@ def test_a_kill_while_packing_leaves_the_partial_and_resume_packs_it(tmp_path):
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--runs", 1, *QUIET)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if any(p.name.startswith(".k.h5.") and p.name.endswith(".tmp") for p in tmp_path.iterdir()):
-            break  # packing has begun
+        if any(p.name.startswith(".k.h5.") and p.name.endswith(".tmp") and "partial" not in p.name for p in tmp_path.iterdir()):
+            break  # packing has begun (.k.h5.PID.tmp; .k.h5.partial.PID.tmp is the partial folder being made)
         time.sleep(0.002)
     assert proc.poll() is None, "the run ended before packing could be caught"
     os.killpg(proc.pid, signal.SIGKILL)

@@ -231,7 +231,7 @@ def test_parse_map_comments_and_O_trees():
     "text, needle",
     [
         ("...\n..\n.F.\n", r"row 2 has 2 cells, expected 3"),
-        ("...\n.X.\n.F.\n", r"row 2, column 2: unknown cell 'X'"),
+        ("...\n.X.\n.F.\n", r"row 2, column 2: not a map cell \(expected one of \. T O F\)"),
         ("...\n.T.\n...\n", r"no food cell"),
         ("TTT\nTFT\n", r"no blank cell"),
         ("# only a comment\n", r"empty"),
@@ -245,7 +245,7 @@ def test_parse_errors_name_the_problem(text, needle):
 
 def test_missing_map_file_is_a_scenario_error(tmp_path):
     cfg = GridWorldConfig(kind="grid", map="no-such-map.txt")
-    with pytest.raises(ScenarioError, match=r"world.map: cannot read map .*woods1"):
+    with pytest.raises(ScenarioError, match=r"world.map: .*no-such-map.txt: cannot read map: .*woods1"):
         make_world(cfg, tmp_path)
 
 

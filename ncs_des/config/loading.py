@@ -9,6 +9,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ..errors import ScenarioError
+from .files import read_text
 from .messages import format_validation
 from .overrides import apply_override, parse_value
 from .scenario import Scenario, validate_scenario
@@ -44,14 +45,15 @@ def scenario_from_dict(data: dict, source: str) -> Scenario:
 def load(path, overrides=()) -> Loaded:
     """Read, override and validate a scenario file."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario: {exc.strerror or exc}") from None
+    text = read_text(path, "scenario")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
+    except ValueError:  # an integer of more digits than Python converts (4,300)
+        raise ScenarioError(f"{path}: not valid TOML: a number with too many digits to read") from None
     pairs = []
     for item in overrides:
         key, sep, raw = item.partition("=")

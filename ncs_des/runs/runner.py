@@ -30,7 +30,7 @@ import numpy as np
 from ..config.loading import Loaded
 from ..errors import NcsError, OutputError, ScenarioError
 from ..history.assemble import is_partial, pack, run_complete
-from ..history.atomic import TMP_SUFFIX
+from ..history.atomic import TMP_SUFFIX, sync_folder
 from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, ROOT_FILE, partial_path, run_folder
 from ..history.writer import versions, write_root
 from ..plugins.registry import select as select_plugins
@@ -159,8 +159,11 @@ def _prepare(out: Path, loaded: Loaded, force: bool, resume: bool) -> Path | Non
     """Under the lock: the partial folder to write (made afresh, or checked
     for resuming); None when ``--resume`` finds the history complete already."""
     partial = partial_path(out)
-    for left in out.parent.glob(f".{out.name}.*{TMP_SUFFIX}"):  # a killed packing's (we hold the lock)
-        left.unlink()
+    for left in out.parent.glob(f".{out.name}.*{TMP_SUFFIX}"):  # a killed packing's or start's (we hold the lock)
+        if left.is_dir():
+            shutil.rmtree(left)
+        else:
+            left.unlink()
     if resume and is_partial(partial):
         check_resumable(partial, loaded)
         return partial
@@ -170,12 +173,19 @@ def _prepare(out: Path, loaded: Loaded, force: bool, resume: bool) -> Path | Non
         shutil.rmtree(partial)
     elif partial.exists():
         partial.unlink()
-    partial.mkdir()
+    # made under another name and renamed: the folder appears with its root file, or not at all
+    fresh = partial.with_name(f".{partial.name}.{os.getpid()}{TMP_SUFFIX}")
     world = make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0))
     try:
-        write_root(partial, loaded, loaded.config.run.runs, world, select_plugins(loaded.config), _digests(loaded))
+        fresh.mkdir()
+        write_root(fresh, loaded, loaded.config.run.runs, world, select_plugins(loaded.config), _digests(loaded))
+        os.rename(fresh, partial)
+        sync_folder(partial.parent)
     except OSError as exc:
         raise OutputError(f"{partial}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        if fresh.exists():
+            shutil.rmtree(fresh)
     return partial
 
 

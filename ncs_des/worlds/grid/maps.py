@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...config.files import read_text
 from ...errors import ScenarioError
 
 BLANK, TREE, FOOD = 0, 1, 2
@@ -35,12 +36,9 @@ def read_map(name: str, base_dir) -> np.ndarray:
     """The grid of map ``name`` (see :func:`map_path`); errors name ``world.map``."""
     path = map_path(name, base_dir)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(
-            f"world.map: cannot read map {str(path)!r}: {exc.strerror or exc} "
-            f"(built-in maps: {', '.join(builtin_maps())})"
-        ) from None
+        text = read_text(path, "map")
+    except ScenarioError as exc:
+        raise ScenarioError(f"world.map: {exc} (built-in maps: {', '.join(builtin_maps())})") from None
     return parse_map(text, f"world.map {str(path)!r}")
 
 
@@ -55,10 +53,8 @@ def parse_map(text: str, source: str = "map") -> np.ndarray:
         if len(line) != width:
             raise ScenarioError(f"{source}: map row {r + 1} has {len(line)} cells, expected {width} like row 1")
         for c, ch in enumerate(line):
-            if ch not in CHARS:
-                raise ScenarioError(
-                    f"{source}: map row {r + 1}, column {c + 1}: unknown cell {ch!r} (expected one of . T O F)"
-                )
+            if ch not in CHARS:  # not echoed: the file may be anything but a map
+                raise ScenarioError(f"{source}: map row {r + 1}, column {c + 1}: not a map cell (expected one of . T O F)")
             grid[r, c] = CHARS[ch]
     check_grid(grid, source)
     return grid
