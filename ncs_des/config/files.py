@@ -32,7 +32,10 @@ def read_text(path, what: str, limit: int = MAX_TEXT_BYTES) -> str:
     with os.fdopen(fd, "rb") as f:
         if info.st_size > limit:
             raise ScenarioError(f"{path}: cannot read {what}: {info.st_size:,} bytes, more than the {limit:,} a {what} may have")
-        data = f.read(limit + 1)
+        try:
+            data = f.read(limit + 1)
+        except OSError as exc:
+            raise ScenarioError(f"{path}: cannot read {what}: {exc.strerror or exc}") from None
     if len(data) > limit:
         raise ScenarioError(f"{path}: cannot read {what}: more than the {limit:,} bytes a {what} may have")
     try:

@@ -20,7 +20,7 @@ import h5py
 import numpy as np
 
 from .atomic import read_arrays, read_json, replacing
-from .schema import END_FILE, ROOT_FILE, RUN_FILE
+from .schema import END_FILE, ROOT_FILE, RUN_FILE, run_folder
 from .writer import segment_files, snapshot_files
 
 _memory = itertools.count()
@@ -39,7 +39,7 @@ def run_indices(partial) -> list[int]:
 
 
 def run_complete(partial, index: int) -> bool:
-    return (Path(partial) / "runs" / str(index) / END_FILE).is_file()
+    return (run_folder(partial, index) / END_FILE).is_file()
 
 
 def _put(group: h5py.Group, name: str, values: np.ndarray, compress: bool) -> None:
@@ -105,7 +105,7 @@ def assemble(partial, dst: h5py.File, compress: bool = False) -> None:
         _copy_root(root, dst, compress)
     runs = dst.require_group("runs")
     for index in run_indices(partial):
-        _assemble_run(partial / "runs" / str(index), runs.create_group(str(index)), compress)
+        _assemble_run(run_folder(partial, index), runs.create_group(str(index)), compress)
 
 
 def in_memory(partial) -> h5py.File:

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..worlds.base import TimedWorld
 from .atomic import TMP_SUFFIX, replacing, write_arrays, write_json
-from .schema import END_FILE, FORMAT, FORMAT_VERSION, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES, run_folder
+from .schema import END_FILE, FORMAT, FORMAT_VERSION, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
 
 
 def versions() -> dict:
@@ -116,10 +116,6 @@ class RunWriter:
         self.done = done
         self.steps = steps
         self.first = done  # the first trial of the rows buffered
-
-    @classmethod
-    def open(cls, partial: Path, index: int, record_cfg, last_trial: int, attrs=None, done=0, steps=0) -> "RunWriter":
-        return cls(run_folder(partial, index), record_cfg, last_trial, attrs, done, steps)
 
     def add(self, record, learner) -> None:
         """One trial's record (the mapping the ``ncs_trial_end`` observers see)."""

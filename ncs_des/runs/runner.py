@@ -30,7 +30,7 @@ import numpy as np
 from ..config.loading import Loaded
 from ..errors import NcsError, OutputError, ScenarioError
 from ..history.assemble import is_partial, pack, run_complete
-from ..history.atomic import TMP_SUFFIX, sync_folder
+from ..history.atomic import TMP_SUFFIX, fsync_path
 from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, ROOT_FILE, partial_path, run_folder
 from ..history.writer import versions, write_root
 from ..plugins.registry import select as select_plugins
@@ -180,7 +180,7 @@ def _prepare(out: Path, loaded: Loaded, force: bool, resume: bool) -> Path | Non
         fresh.mkdir()
         write_root(fresh, loaded, loaded.config.run.runs, world, select_plugins(loaded.config), _digests(loaded))
         os.rename(fresh, partial)
-        sync_folder(partial.parent)
+        fsync_path(partial.parent)
     except OSError as exc:
         raise OutputError(f"{partial}: cannot write: {exc.strerror or exc}") from None
     finally:

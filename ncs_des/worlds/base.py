@@ -30,7 +30,10 @@ class WorldConfig(Strict):
 
 
 class World:
-    """A world whose every action is one event (a grid move)."""
+    """A world whose every action is one event (a grid move).
+
+    A world is checkpointed by pickling it whole between two trials: it must
+    pickle, and unpickle into a world that goes on exactly as the original."""
 
     #: the ``[world] kind`` that selects it
     kind: ClassVar[str]
@@ -86,9 +89,6 @@ class World:
         """This world's yardsticks as it is now (e.g. ``optimal_steps``),
         stored as history attributes."""
         return {}
-
-    # A world is checkpointed by pickling it whole between two trials: it must
-    # pickle, and unpickle into a world that goes on exactly as the original.
 
 
 class TimedWorld(World):
