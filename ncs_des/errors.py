@@ -1,8 +1,13 @@
 """Errors the command line reports in one line, without a traceback.
 
 Each message names the file, the key and what was expected; the CLI prints
-``ncs-des: error: <message>`` and exits with status 2.
+``ncs-des: error: <message>`` and exits with status 2.  Anything else that
+escapes (a bug, a plugin's exception, memory running out) is one line too,
+with status 1 (:func:`one_line`), unless ``--debug`` or ``NCS_DES_DEBUG=1``
+asks for the traceback.
 """
+
+import traceback
 
 
 class NcsError(Exception):
@@ -19,3 +24,25 @@ class OutputError(NcsError):
 
 class HistoryError(NcsError):
     """A history file is missing, unreadable or not an ncs-des history."""
+
+
+class RunFailed(Exception):
+    """A replicate's process failed for a reason that is not the user's to fix
+    (its message is already one line, as :func:`one_line` makes it)."""
+
+
+def one_line(exc: BaseException) -> str:
+    """``Type: message (at file:line)`` of an unexpected exception, on one line;
+    the place is the innermost frame of the first cause (SimPy re-raises a
+    process's exception as the cause of a copy), where a plugin author would look."""
+    if isinstance(exc, RunFailed):
+        return str(exc)
+    text = " ".join(str(exc).split()) or "(no message)"
+    if len(text) > 300:
+        text = text[:300] + "..."
+    root = exc
+    while root.__cause__ is not None:
+        root = root.__cause__
+    frames = traceback.extract_tb(root.__traceback__)
+    where = f" (at {frames[-1].filename}:{frames[-1].lineno})" if frames else ""
+    return f"{type(exc).__name__}: {text}{where}"

@@ -4,6 +4,7 @@ import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 
 def cli(cwd, *args, timeout=180, path=None):
@@ -68,3 +69,20 @@ def assert_usage_error(proc):
 def make(cls, **params):
     """A plugin instance as a run makes it: ``cls(cls.Params(**params))``, or ``cls()``."""
     return cls(cls.Params(**params)) if cls.Params is not None else cls()
+
+
+def listing(path):
+    return sorted(p.name for p in Path(path).iterdir())
+
+
+def run_bad(tmp_path, scen_name, *extra, out="out.h5"):
+    """Run a scenario expected to be refused; check everything common to bad
+    input (one line, status 2, no traceback, no file made); return the line."""
+    before = listing(tmp_path)
+    proc = cli(tmp_path, "run", scen_name, "-o", out, "--no-progress", *extra)
+    line = assert_usage_error(proc)
+    out_path = tmp_path / out if not os.path.isabs(out) else Path(out)
+    assert not out_path.exists()
+    assert not Path(str(out_path) + ".partial").exists()
+    assert listing(tmp_path) == before, "files were created by a refused run"
+    return line

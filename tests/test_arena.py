@@ -9,7 +9,7 @@ import pytest
 
 from ncs_des.kernel.events import Cause
 from ncs_des.worlds.arena import FORWARD, LEFT, RIGHT, Arena, ArenaConfig, optimal_time
-from ncs_des.worlds.arena.physics import START_CLEARANCE
+from ncs_des.worlds.arena.geometry import START_CLEARANCE
 
 
 def arena(**kw) -> Arena:

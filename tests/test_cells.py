@@ -8,10 +8,13 @@ recomputations done here.
 
 from __future__ import annotations
 
+import json
+import os
 import re
 import shutil
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -19,6 +22,7 @@ from ncs_des import analysis
 from ncs_des.analysis.cells import cell_report, format_grid, is_optimal, maze_at
 from ncs_des.analysis.rebuild import rebuild
 from ncs_des.errors import HistoryError
+from ncs_des.history.reader import resolved_scenario
 from ncs_des.worlds.grid import BLANK, FOOD, MOVE_NAMES, TREE
 
 from helpers import assert_usage_error, cli
@@ -134,17 +138,39 @@ def test_rebuild_non_grid_world(hist, monkeypatch):
         maze_at(hist)
 
 
-def test_relative_map_and_missing_map(tmp_path):
-    """A map next to the scenario is found from another cwd; once deleted, a clear error."""
+def test_history_holds_its_map_and_reads_no_path(tmp_path):
+    """The map is in the history: a copy elsewhere, with the map file gone,
+    rebuilds the same maze; a history whose scenario names a path and holds no
+    map (an older one) is refused without reading that path."""
     sets = ("run.trials=60", "run.exploit_trials=0", "run.runs=1", "learner.population=50")
-    path = make_history(tmp_path, "m", sets, map_text=(REPO / "ncs_des/worlds/grid/maps/woods1.txt").read_text())
-    world, _, trial = rebuild(path)  # the test's cwd is not tmp_path: found via the history's folder
+    maze = (REPO / "ncs_des/worlds/grid/maps/woods1.txt").read_text()
+    path = make_history(tmp_path, "m", sets, map_text=maze)
+    world, _, trial = rebuild(path)
     assert trial == 60 and len(world.blank_cells) == 16
+    assert resolved_scenario(path)["world"]["map_text"] == maze
     moved = tmp_path / "elsewhere"
     moved.mkdir()
     shutil.copy(path, moved / "m.h5")
-    with pytest.raises(HistoryError, match=r"m\.h5.*maze\.txt"):
-        rebuild(moved / "m.h5")
+    (tmp_path / "maze.txt").unlink()
+    again, _, _ = rebuild(moved / "m.h5")
+    assert (again.grid == world.grid).all()
+
+    # an older history: the resolved scenario names a path and holds no map text
+    old = moved / "old.h5"
+    shutil.copy(path, old)
+    with h5py.File(old, "r+") as f:
+        resolved = json.loads(f["scenario_resolved"][()])
+        resolved["world"]["map_text"] = None
+        resolved["world"]["map"] = "/etc/passwd"
+        del f["scenario_resolved"]
+        f["scenario_resolved"] = json.dumps(resolved)
+    reads = []
+    real_open = os.open
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(os, "open", lambda p, *a, **k: reads.append(str(p)) or real_open(p, *a, **k))
+        with pytest.raises(HistoryError, match=r"old\.h5.*'/etc/passwd' is not a built-in map.*never read from a path"):
+            rebuild(old)
+    assert "/etc/passwd" not in reads
 
 
 # -------------------------------------------------------------- cell_report

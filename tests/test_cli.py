@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 import pytest
 
-from helpers import assert_usage_error, cli, substitute
+from helpers import assert_usage_error, cli, listing, run_bad, substitute
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
@@ -52,22 +52,6 @@ def write(tmp_path, text, name="scen.toml"):
     p = tmp_path / name
     p.write_text(text, encoding="utf-8")
     return p
-
-
-def listing(path):
-    return sorted(p.name for p in Path(path).iterdir())
-
-
-def run_bad(tmp_path, scen_name, *extra, out="out.h5"):
-    """Run a scenario expected to be refused; check everything common to bad input."""
-    before = listing(tmp_path)
-    proc = cli(tmp_path, "run", scen_name, "-o", out, "--no-progress", *extra)
-    line = assert_usage_error(proc)
-    out_path = tmp_path / out if not os.path.isabs(out) else Path(out)
-    assert not out_path.exists()
-    assert not Path(str(out_path) + ".partial").exists()
-    assert listing(tmp_path) == before, "files were created by a refused run"
-    return line
 
 
 # ----------------------------------------------------------- scenario errors

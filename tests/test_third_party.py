@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
 import sys
 import textwrap
@@ -359,3 +360,49 @@ def test_the_observers_file_is_that_of_one_run_across_a_resume(site, tmp_path, m
     assert len(logs["plain"].splitlines()) == 121  # the header and one line per trial
     for name in [m for m in sys.modules if m.startswith("ncs_plugin_example")]:
         sys.modules.pop(name)
+
+
+# --------------------------------------------------- a plugin that crashes
+CRASHY = textwrap.dedent(
+    """
+    from ncs_des.plugins import hookimpl
+
+
+    class Crashy:
+        '''Chooses action 0 until the learner has taken 3,000 steps, then divides by zero.'''
+
+        name = "crashy"
+
+        @hookimpl
+        def ncs_select_action(self, learner, ctx):
+            if learner.step_count > 3000:
+                return 1 // 0
+            return 0
+    """
+)
+
+
+@pytest.fixture(scope="module")
+def crashy_site(tmp_path_factory):
+    root = tmp_path_factory.mktemp("crashy")
+    write_package(root / "src", "ncs-crashy", {"crashy": CRASHY}, {"ncs_des.plugins": {"crashy": "crashy:Crashy"}})
+    pip_install(root / "src", root / "site")
+    return root / "site"
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_an_exception_in_a_run_is_one_line_with_status_1_and_names_the_partial(crashy_site, tmp_path, jobs):
+    """After validation, a plugin's exception ends the run with one line
+    (what, where in the plugin, where the partial history is), status 1; the
+    flushed trials stay readable; --debug shows the traceback instead."""
+    scenario(tmp_path, "crashy", "[record]\nflush_every = 5\n")
+    sets = ["--set", "run.runs=2", "--set", "learner.population=50"]
+    proc = cli(tmp_path, "run", "s.toml", "-o", "c.h5", "--no-progress", "--jobs", jobs, *sets, path=crashy_site)
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert re.search(r"^ncs-des: error: run failed: (run \d: )?ZeroDivisionError: integer division or modulo by zero "
+                     r"\(at .*crashy\.py:\d+\); what the run wrote is in .*c\.h5\.partial", lines[0]), lines[0]  # fmt: skip
+    assert analysis.trials(tmp_path / "c.h5.partial", "steps").shape[1] > 0  # its flushed rows are there
+    again = cli(tmp_path, "run", "s.toml", "-o", "d.h5", "--no-progress", "--jobs", jobs, "--debug", *sets, path=crashy_site)
+    assert again.returncode == 1 and "Traceback" in again.stderr and "ZeroDivisionError" in again.stderr

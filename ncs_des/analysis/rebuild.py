@@ -11,18 +11,7 @@ from ..history.reader import name_of, opened, resolved_scenario, scenario_path, 
 from ..plugins.registry import discover
 from ..runs.build import build_run
 from ..worlds.changes import replay
-from ..worlds.grid import map_path
-
-
-def _base_dirs(path: Path, scenario_file: str) -> list[Path]:
-    """Folders a relative map may be relative to: the original scenario's
-    folder, and (when that path was itself relative, i.e. relative to a cwd we
-    no longer know) the history file's folder."""
-    sp = Path(scenario_file)
-    dirs = [sp.parent]
-    if not sp.is_absolute():
-        dirs.append(path.parent / sp.parent)
-    return dirs
+from ..worlds.registry import world_class
 
 
 def _takes(registry):
@@ -77,19 +66,12 @@ def rebuild(path, run: int = 0, snapshot: int = -1):
     k = int(snapshot) % count
     trial = int(snaps["trial"][k])
 
-    map_name = getattr(config.world, "map", None)
-    bases = _base_dirs(path, scenario_file)
-    base = bases[0]
-    if map_name is not None:
-        found = [b for b in bases if map_path(map_name, b).is_file()]
-        if not found:
-            raise HistoryError(
-                f"{path}: cannot find the map {map_name!r} of the scenario "
-                f"(looked in {', '.join(repr(str(b)) for b in bases)})"
-            )
-        base = found[0]
-    # Loaded takes the scenario path and resolves maps against its folder
-    loaded = Loaded(config, base / Path(scenario_file).name, text, [])
+    # the world's files come from the history (a map named in it is never read from a path)
+    try:
+        world_cfg = world_class(config.world.kind).embed(config.world, None)
+    except ScenarioError as exc:
+        raise HistoryError(f"{path}: cannot rebuild the run: {exc}") from None
+    loaded = Loaded(config.model_copy(update={"world": world_cfg}), Path(scenario_file), text, [])
     try:
         world, _pm, learner = build_run(loaded, int(run))
         replay(world, config.changes, trial - 1)
@@ -103,6 +85,8 @@ def rebuild(path, run: int = 0, snapshot: int = -1):
         pop.load({key: value[k] for key, value in snaps.items() if key not in ("trial", "step")})
     except KeyError as exc:
         raise HistoryError(f"{path}: snapshot has no array {exc.args[0]!r}") from None
+    except ValueError as exc:  # a gene array of another shape than the scenario's rules have
+        raise HistoryError(f"{path}: run {run}'s snapshot does not fit the scenario's rules ({exc})") from None
     learner.step_count = int(snaps["step"][k])
     learner.cache.clear()
     return world, learner, trial

@@ -7,7 +7,7 @@ import math
 import h5py
 import numpy as np
 
-from ..history.reader import actions_last, change_trials, opened, run_groups, series, tick_seconds, trials
+from ..history.reader import actions_last, attribute, change_trials, opened, run_groups, series, tick_seconds, trials
 from .metrics import mean_over_runs, moving_average, run_mean_moving_average
 
 LAST_LEARNING_TRIALS = 1000  # window of learning trials behind summary()["mean_match_size"]
@@ -45,27 +45,27 @@ def summary(path) -> dict:
     after the last / first trial; ``mean_match_size``: mean [M] size over the
     last 1000 learning trials.  Each is the mean over the runs that have it.
     """
-    with opened(path) as f:
+    with opened(path) as f:  # one open for all the reads below (a partial history is assembled at every open)
         groups = [g for _, g in run_groups(f)]
         per_run = [_run_summary(g) for g in groups]
-        done = [int(g.attrs.get("trials_done", len(series(g, "steps")))) for g in groups]
-        optimal = [float(g.attrs["optimal_steps"]) for g in groups if "optimal_steps" in g.attrs]
+        done = [attribute(g, "trials_done", int, len(series(g, "steps"))) for g in groups]
+        optimal = [v for g in groups if (v := attribute(g, "optimal_steps", float)) is not None]
         out = {
             "runs": len(groups),
             "trials": max(done, default=0),
-            "complete_runs": sum(bool(g.attrs.get("complete", False)) for g in groups),
+            "complete_runs": sum(attribute(g, "complete", bool, False) for g in groups),
             "optimal_steps": optimal[0] if optimal else math.nan,
         }
-    keys = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "first_mean_mu", "mean_match_size")
-    out.update({k: _mean([r[k] for r in per_run]) for k in keys})
-    if actions_last(path):
-        out["arena"] = arena_summary(path)
-        out["changes"] = [
-            change_response(path, t, name="time_to_goal", window=ARENA_WINDOW, margin=None)
-            for t in sorted(set(change_trials(path)))
-        ]
-    else:
-        out["changes"] = [change_response(path, t) for t in sorted(set(change_trials(path)))]
+        keys = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "first_mean_mu", "mean_match_size")
+        out.update({k: _mean([r[k] for r in per_run]) for k in keys})
+        if actions_last(f):
+            out["arena"] = arena_summary(f)
+            out["changes"] = [
+                change_response(f, t, name="time_to_goal", window=ARENA_WINDOW, margin=None)
+                for t in sorted(set(change_trials(f)))
+            ]
+        else:
+            out["changes"] = [change_response(f, t) for t in sorted(set(change_trials(f)))]
     return out
 
 
@@ -83,10 +83,10 @@ def arena_summary(path) -> dict:
     ``mean_hidden``: after the last trial; ``speedup``: simulated seconds per
     wall-clock second of the whole run (``sim_time`` / ``wall_seconds``)."""
     with opened(path) as f:  # one open for all the reads below
-        optimal = float(f.attrs.get("optimal_time", math.nan))
+        optimal = attribute(f, "optimal_time", float, math.nan)
         tick = tick_seconds(f)
-        sim = [float(g.attrs["sim_time"]) * tick for _, g in run_groups(f) if "sim_time" in g.attrs]
-        wall = [float(g.attrs["wall_seconds"]) for _, g in run_groups(f) if "wall_seconds" in g.attrs]
+        times = [(attribute(g, "sim_time", int), attribute(g, "wall_seconds", float)) for _, g in run_groups(f)]
+        speedups = [sim * tick / wall for sim, wall in times if sim is not None and wall is not None and wall > 0]
         w = ARENA_WINDOW
 
         def last(name):
@@ -100,7 +100,7 @@ def arena_summary(path) -> dict:
             "timeouts": last("timeouts"),
             "reached": _mean(trials(f, "reached")),
             "mean_hidden": _mean(trials(f, "mean_hidden")[:, -1]),
-            "speedup": _mean([a / b for a, b in zip(sim, wall) if b > 0]),
+            "speedup": _mean(speedups),
         }
 
 
@@ -130,16 +130,23 @@ def change_response(
     if trial < 1 or trial >= end:
         return out
     after = steps[trial:end]
-    peak = int(np.nanargmax(after))
-    out.update(steps_before=float(steps[trial - 1]), steps_peak=float(after[peak]), peak_trial=trial + peak)
-    allowance = 0.25 * steps[trial - 1] if margin is None else margin
-    back = np.flatnonzero(after[peak:] <= steps[trial - 1] + allowance)
-    if len(back):
-        out["recovered_trial"] = trial + peak + int(back[0])
+    peak = _peak(after)
+    if peak is not None:
+        out.update(steps_before=float(steps[trial - 1]), steps_peak=float(after[peak]), peak_trial=trial + peak)
+        allowance = 0.25 * steps[trial - 1] if margin is None else margin
+        back = np.flatnonzero(after[peak:] <= steps[trial - 1] + allowance)
+        if len(back):
+            out["recovered_trial"] = trial + peak + int(back[0])
     mu_after = mu[trial:end]
-    mu_peak = int(np.nanargmax(mu_after))
-    out.update(mu_before=float(mu[trial - 1]), mu_peak=float(mu_after[mu_peak]), mu_peak_trial=trial + mu_peak)
+    mu_peak = _peak(mu_after)
+    if mu_peak is not None:
+        out.update(mu_before=float(mu[trial - 1]), mu_peak=float(mu_after[mu_peak]), mu_peak_trial=trial + mu_peak)
     return out
+
+
+def _peak(values: np.ndarray) -> int | None:
+    """Index of the largest value, ignoring NaN; None if there is none (no run has data there)."""
+    return int(np.nanargmax(values)) if (~np.isnan(values)).any() else None
 
 
 def _num(value, fmt: str = ".2f") -> str:

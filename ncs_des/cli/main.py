@@ -10,7 +10,9 @@
 ``ncs-des --version``
 
 Errors the user can fix print one line (``ncs-des: error: ...``) and exit 2,
-without a traceback.
+without a traceback.  Any other exception (a bug, a plugin's, memory running
+out) prints one line too, says where a run's partial history is, and exits 1;
+``--debug`` or ``NCS_DES_DEBUG=1`` shows its traceback instead.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ import sys
 from pathlib import Path
 
 from .. import __version__
-from ..errors import NcsError
+from ..errors import NcsError, one_line
 
+EXIT_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a tool killed by the signal reports it
@@ -39,7 +42,14 @@ class _Parser(argparse.ArgumentParser):
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ncs-des", description="Neural learning classifier systems on a discrete-event kernel.")
     p.add_argument("--version", action="version", version=f"ncs-des {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "--debug", action="store_true", help="on an unexpected error, show its traceback (also: NCS_DES_DEBUG=1)"
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def command(name: str, **kw) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=[common], **kw)
 
     def scenario_args(sp):
         sp.add_argument("scenario", help="scenario TOML file")
@@ -48,7 +58,7 @@ def _parser() -> argparse.ArgumentParser:
             help="override a scenario key by dotted path, e.g. --set run.trials=3000 (repeatable)",
         )
 
-    r = sub.add_parser("run", help="run a scenario and write its HDF5 history")
+    r = command("run", help="run a scenario and write its HDF5 history")
     scenario_args(r)
     r.add_argument("-o", "--output", help="history file (default: <scenario name>.h5 in the current folder)")
     r.add_argument("--force", action="store_true", help="replace an existing output file (and discard a partial one)")
@@ -57,10 +67,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--jobs", type=int, default=1, help="replicates run in parallel processes (default 1)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
 
-    v = sub.add_parser("validate", help="check a scenario without running it")
+    v = command("validate", help="check a scenario without running it")
     scenario_args(v)
 
-    pl = sub.add_parser("plot", help="draw a history's figures as PNG (several: also compared on one axes)")
+    pl = command("plot", help="draw a history's figures as PNG (several: also compared on one axes)")
     pl.add_argument("history", nargs="+")
     pl.add_argument("-o", "--output-dir", help="folder for the PNGs (default: next to the first history)")
     pl.add_argument("--labels", help="comma-separated curve labels for the comparison (default: file names)")
@@ -70,17 +80,17 @@ def _parser() -> argparse.ArgumentParser:
     )
     pl.add_argument("--run", type=int, default=0, help="run index for --trajectory (default 0)")
 
-    s = sub.add_parser("summary", help="print a history's summary")
+    s = command("summary", help="print a history's summary")
     s.add_argument("history")
 
-    c = sub.add_parser("cells", help="per maze cell: the final rule-base's action and its rules' hidden nodes")
+    c = command("cells", help="per maze cell: the final rule-base's action and its rules' hidden nodes")
     c.add_argument("history")
     c.add_argument("--run", type=int, default=0, help="run index (default 0)")
     c.add_argument("--snapshot", type=int, default=-1, help="snapshot index, negative from the end (default -1: last)")
 
-    sub.add_parser("plugins", help="list the plugins of each stage, the observers, their parameters, the world kinds, and problems")
+    command("plugins", help="list the plugins of each stage, the observers, their parameters, the world kinds, and problems")
 
-    b = sub.add_parser("bench", help="measure environment steps per second (Woods1, GA on)")
+    b = command("bench", help="measure environment steps per second (Woods1, GA on)")
     b.add_argument("--trials", type=int, default=4000, help="trials to time (default 4000)")
     b.add_argument("--population", type=int, default=1000, help="rule-base size (default 1000)")
     b.add_argument("--seed", type=int, default=1)
@@ -112,6 +122,7 @@ def _resume_command(args, out: Path) -> str:
 
 def cmd_run(args) -> int:
     from ..analysis import format_summary, summary
+    from ..history.schema import partial_path
     from ..runs.runner import check_output, run_scenario, validate
     from ..runs.signals import Interrupted, name
 
@@ -124,9 +135,10 @@ def cmd_run(args) -> int:
         print(f"ncs-des: note: --jobs {args.jobs} is more than the {cpus} CPUs this process may use; running {cpus} at once", file=sys.stderr)
         args.jobs = cpus
     loaded = _load(args)
-    validate(loaded)
+    validate(loaded, parallel=min(args.jobs, loaded.config.run.runs))
     out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
     check_output(out, args.force, args.resume, loaded)  # refuse before the progress bar starts
+    args.partial = partial_path(out)  # named if the run fails
     if args.jobs > 1:  # one BLAS thread per replicate process: no oversubscription
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -238,8 +250,19 @@ COMMANDS = {
 }
 
 
+def _failed(exc: Exception, args) -> int:
+    """An unexpected exception as one line: what, where in the code, and where the run's partial history is."""
+    partial = getattr(args, "partial", None)
+    kept = f"; what the run wrote is in {partial} (--resume continues it)" if partial is not None and partial.exists() else ""
+    print(f"ncs-des: error: {args.command} failed: {one_line(exc)}{kept}; --debug shows the traceback", file=sys.stderr)
+    return EXIT_FAILED
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    debug = args.debug or bool(os.environ.get("NCS_DES_DEBUG"))
+    if debug:
+        os.environ["NCS_DES_DEBUG"] = "1"  # replicate processes inherit it
     try:
         return COMMANDS[args.command](args)
     except BrokenPipeError:  # `ncs-des plugins | head -3`: the reader has gone; say nothing more
@@ -252,6 +275,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:  # before a run's own handlers were in place, or outside a run
         print("ncs-des: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as exc:
+        if debug:
+            raise
+        return _failed(exc, args)
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ..errors import ScenarioError
+from ..worlds.registry import world_class
 from .files import read_text
 from .messages import format_validation
 from .overrides import apply_override, parse_value
@@ -21,14 +22,20 @@ class Loaded:
     ``text``: the file as written; ``raw_overrides``: the ``--set``
     ``KEY=VALUE`` strings as given (a replicate process loads the file again
     with them); ``base_dir``: where relative paths (maps) are resolved.
+    The world's files are read in here (``World.embed``), so ``config``
+    holds all a run reads and an error names the scenario file.
     """
 
     def __init__(self, config: Scenario, path: Path, text: str, raw_overrides=()):
-        self.config = config
         self.path = Path(path)
         self.text = text
         self.raw_overrides = list(raw_overrides)
         self.base_dir = self.path.parent
+        try:
+            world = world_class(config.world.kind).embed(config.world, self.base_dir)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{self.path}: {exc}") from None
+        self.config = config if world is config.world else config.model_copy(update={"world": world})
 
     def resolved_json(self) -> str:
         return json.dumps(self.config.model_dump(mode="json"), indent=1, sort_keys=True)

@@ -78,7 +78,7 @@ class LearnerConfig(Strict):
     scheme's own parameters are its plugin's (``[params.NAME]``)."""
 
     population: int = Field(1000, ge=2, description="P, rules in the rule-base")
-    f0: float = Field(20.0, gt=0, description="initial fitness")
+    f0: float = Field(20.0, gt=0, le=1e100, description="initial fitness (at most 1e100: sums of fitness stay finite)")
     beta: float = Field(0.9, gt=0, le=1, description="learning rate")
     gamma: float = Field(0.3, ge=0, le=1, description="discount factor")
     phi: float = Field(0.5, ge=0, description="covering trigger: [M] fitness < phi * mean fitness")
@@ -113,8 +113,8 @@ class LearnerConfig(Strict):
     @field_validator("mu_init", "psi_init", "omega_init")
     @classmethod
     def _rate_range(cls, v):
-        if v[0] < 0:
-            raise ValueError(f"rates are probabilities: low must be >= 0, got {v[0]}")
+        if v[0] < 0 or v[1] > 1:
+            raise ValueError("rates are probabilities: the range must lie in [0, 1]")
         return v
 
     @model_validator(mode="after")
@@ -172,6 +172,8 @@ def _change_dispatch(models: dict, world_kind: str):
         if not isinstance(item, dict):
             raise invalid((), f"expected a table with a kind and at_trial, got {item!r}")
         kind = item.get("kind")
+        if not isinstance(kind, (str, type(None))):
+            raise invalid(("kind",), f"expected the name of a change kind (one of: {expected})")
         if kind not in models:
             what = "missing" if kind is None else f"{kind!r} does not apply to {world_kind} worlds"
             raise invalid(("kind",), f"{what} (expected one of: {expected})")
@@ -193,6 +195,8 @@ def world_config(v) -> WorldConfig:
     kind = v.get("kind")
     if kind is None:
         raise invalid(("kind",), "missing: name the world kind (grid, arena, ...)")
+    if not isinstance(kind, str):
+        raise invalid(("kind",), "expected the name of a world kind (grid, arena, ...)")
     try:
         world = world_class(kind)
     except LookupError as exc:

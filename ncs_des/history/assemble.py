@@ -7,19 +7,27 @@ concatenated in trial order, its snapshots stacked, and its attributes from
 ``steps_total``, ``complete``).  Readers assemble into an in-memory file;
 :func:`pack` assembles, compressed, into ``OUT.h5`` (written under another
 name and renamed into place, so a kill while packing leaves the partial
-folder as it was).
+folder as it was).  Compressed datasets carry a Fletcher-32 checksum, so a
+damaged chunk is found when it is read.
+
+A folder that cannot be read as a history (a damaged ``root.h5``, a
+``run.json`` that is not a JSON object, segments that do not fit together)
+is a :class:`~ncs_des.errors.HistoryError` naming the folder and the file.
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 import os
+import zipfile
 from pathlib import Path
 
 import h5py
 import numpy as np
 
-from .atomic import read_arrays, read_json, replacing
+from ..errors import HistoryError
+from .atomic import read_arrays, replacing
 from .schema import END_FILE, ROOT_FILE, RUN_FILE, run_folder
 from .writer import segment_files, snapshot_files
 
@@ -42,26 +50,96 @@ def run_complete(partial, index: int) -> bool:
     return (run_folder(partial, index) / END_FILE).is_file()
 
 
+#: what h5py raises reading a damaged file (KeyError: an object that cannot be opened;
+#: TypeError: a datatype it cannot convert)
+H5_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
+
+
+def library_message(exc: BaseException, limit: int = 200) -> str:
+    """The message of an error of h5py or numpy's loading on one line, at most
+    ``limit`` characters (a KeyError's without its quotes), for a HistoryError."""
+    text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    text = " ".join(text.split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def json_object(text: str, where: str) -> dict:
+    """``text`` parsed as a JSON object; else a :class:`HistoryError`:
+    ``<where> is not valid JSON (...)`` or ``<where> is JSON but not an object``."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise HistoryError(f"{where} is not valid JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise HistoryError(f"{where} is JSON but not an object")
+    return value
+
+
+def _where(partial: Path, path: Path) -> str:
+    """How errors name a file of the folder: ``OUT.h5.partial: runs/0/run.json``."""
+    return f"{partial}: {path.relative_to(partial)}"
+
+
+def _attributes(partial: Path, path: Path) -> dict:
+    """A run's ``run.json`` / ``end.json``: a JSON object of text, numbers and booleans (HDF5 attributes)."""
+    where = _where(partial, path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise HistoryError(f"{where} cannot be read ({library_message(exc)})") from None
+    value = json_object(text, where)
+    for key, item in value.items():
+        if not (isinstance(item, (str, float)) or (isinstance(item, int) and -(2**63) <= item < 2**63)):
+            raise HistoryError(f"{where}: {key!r} is {json.dumps(item)[:40]}, expected text, a number or true/false")
+    return value
+
+
+def _arrays(partial: Path, path: Path) -> dict:
+    """A segment or snapshot file of the folder (``.npz``)."""
+    where = _where(partial, path)
+    try:
+        if not zipfile.is_zipfile(path):
+            raise HistoryError(f"{where} is not an .npz file (it is damaged)")
+        return read_arrays(path)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise HistoryError(f"{where} cannot be read, it is damaged ({library_message(exc)})") from None
+
+
+def _joined(partial: Path, folder: Path, key: str, parts: list, join) -> np.ndarray:
+    """``join(parts)`` (concatenated segments, stacked snapshots), or a HistoryError if they do not fit."""
+    try:
+        return join(parts)
+    except ValueError:
+        shapes = " and ".join(map(str, sorted({np.shape(p) for p in parts})[:3]))
+        raise HistoryError(f"{_where(partial, folder)}: the files' {key} arrays do not fit together ({shapes})") from None
+
+
 def _put(group: h5py.Group, name: str, values: np.ndarray, compress: bool) -> None:
     values = np.asarray(values)
     if compress and values.ndim and values.size and values.dtype.kind not in "OSU":
-        group.create_dataset(name, data=values, chunks=True, compression="gzip", compression_opts=4, shuffle=True)
+        group.create_dataset(
+            name, data=values, chunks=True, compression="gzip", compression_opts=4, shuffle=True, fletcher32=True
+        )
     else:
         group.create_dataset(name, data=values)
 
 
 def _copy_root(src: h5py.Group, dst: h5py.Group, compress: bool) -> None:
+    """``root.h5`` into ``dst``: read and written again, not copied by HDF5 (``H5Ocopy``
+    crashes on some damaged objects); a ValueError if it holds other than groups and datasets."""
     dst.attrs.update(src.attrs)
     for name, obj in src.items():
         if isinstance(obj, h5py.Group):
             _copy_root(obj, dst.create_group(name), compress)
+        elif not isinstance(obj, h5py.Dataset):
+            raise ValueError(f"{name!r} is neither a group nor a dataset")
         elif obj.dtype.kind in "OSU" or not compress:
-            src.copy(obj, dst, name=name)
+            dst.create_dataset(name, data=obj[()], dtype=obj.dtype)
         else:
             _put(dst, name, obj[()], compress)
 
 
-def _segments(folder: Path) -> tuple[dict, dict, int, int]:
+def _segments(partial: Path, folder: Path) -> tuple[dict, dict, int, int]:
     """The run's rows, concatenated: ``(columns, trajectories, trials, steps)``.
     Segments are read from trial 0 while they follow on from each other."""
     columns, trajectories = {}, {}
@@ -69,51 +147,68 @@ def _segments(folder: Path) -> tuple[dict, dict, int, int]:
     for first, path in segment_files(folder):
         if first != done:
             break
-        arrays = read_arrays(path)
-        _, done, steps = (int(v) for v in arrays.pop("_segment"))
+        arrays = _arrays(partial, path)
+        segment = np.asarray(arrays.pop("_segment", None))
+        if segment.shape != (3,) or segment.dtype.kind not in "iu":
+            raise HistoryError(f"{_where(partial, path)} has no _segment = [first, next, steps]")
+        _, done, steps = (int(v) for v in segment)
         for key, value in arrays.items():
             (trajectories if key.startswith("trajectories/") else columns).setdefault(key, []).append(value)
     return columns, trajectories, done, steps
 
 
-def _assemble_run(folder: Path, g: h5py.Group, compress: bool) -> None:
-    g.attrs.update(read_json(folder / RUN_FILE) if (folder / RUN_FILE).is_file() else {})
-    columns, trajectories, done, steps = _segments(folder)
+def _assemble_run(partial: Path, folder: Path, g: h5py.Group, compress: bool) -> None:
+    g.attrs.update(_attributes(partial, folder / RUN_FILE) if (folder / RUN_FILE).is_file() else {})
+    columns, trajectories, done, steps = _segments(partial, folder)
     g.create_group("trials")
     for key, parts in columns.items():
         group, _, name = key.partition("/")
-        _put(g.require_group(group), name, np.concatenate(parts), compress)
+        if group not in ("trials", "trial_arrays") or not name:
+            raise HistoryError(f"{_where(partial, folder)}: the segments hold an unknown array {key!r}")
+        _put(g.require_group(group), name, _joined(partial, folder, key, parts, np.concatenate), compress)
     for key, (value,) in trajectories.items():
         _put(g.require_group("trajectories"), key.partition("/")[2], value, compress)
-    snaps = [read_arrays(path) for trial, path in snapshot_files(folder) if trial <= done]
+    snaps = [_arrays(partial, path) for trial, path in snapshot_files(folder) if trial <= done]
     if snaps:
         snapshots = g.create_group("snapshots")
         for key in snaps[0]:
             group, _, name = key.rpartition("/")
-            _put(snapshots.require_group(group) if group else snapshots, name, np.stack([s[key] for s in snaps]), compress)
+            parts = [s.get(key) for s in snaps]
+            if any(p is None for p in parts):
+                raise HistoryError(f"{_where(partial, folder)}: a snapshot file lacks the {key!r} array")
+            parent = snapshots.require_group(group) if group else snapshots
+            _put(parent, name, _joined(partial, folder, key, parts, np.stack), compress)
     g.attrs["trials_done"] = done
     g.attrs["steps_total"] = steps
     g.attrs["complete"] = False
     if (folder / END_FILE).is_file():
-        g.attrs.update(read_json(folder / END_FILE))
+        g.attrs.update(_attributes(partial, folder / END_FILE))
 
 
 def assemble(partial, dst: h5py.File, compress: bool = False) -> None:
-    """Write the history in folder ``partial`` into the open file ``dst``."""
+    """Write the history in folder ``partial`` into the open file ``dst``
+    (:class:`HistoryError` if the folder cannot be read as a history)."""
     partial = Path(partial)
-    with h5py.File(partial / ROOT_FILE, "r") as root:
-        _copy_root(root, dst, compress)
+    try:
+        with h5py.File(partial / ROOT_FILE, "r") as root:
+            _copy_root(root, dst, compress)
+    except H5_ERRORS as exc:
+        raise HistoryError(f"{partial}: {ROOT_FILE} cannot be read, it is damaged ({library_message(exc)})") from None
     runs = dst.require_group("runs")
     for index in run_indices(partial):
-        _assemble_run(run_folder(partial, index), runs.create_group(str(index)), compress)
+        _assemble_run(partial, run_folder(partial, index), runs.create_group(str(index)), compress)
 
 
 def in_memory(partial) -> h5py.File:
     """The history in folder ``partial`` as an in-memory HDF5 file (read it like ``OUT.h5``)."""
     name = f"{Path(partial).name}-{os.getpid()}-{next(_memory)}"  # HDF5 wants each open file named apart
-    _sources[name] = str(partial)
     f = h5py.File(name, "w", driver="core", backing_store=False)
-    assemble(partial, f)
+    try:
+        assemble(partial, f)
+    except BaseException:
+        f.close()
+        raise
+    _sources[name] = str(partial)
     return f
 
 

@@ -15,11 +15,19 @@ Every function takes the path of the history (or an already open
 is wrong, e.g.::
 
     out/woods1.h5: no per-trial dataset 'stpes' (available: covers, ..., steps)
+    out/woods1.h5: /runs/0 is a dataset, expected a group
+    out/woods1.h5: /runs/0/trials/steps holds strings, expected numbers
+    out/woods1.h5: root attribute format_version is 'abc', expected a whole number
+    out/woods1.h5: /runs/0/trials/steps: data fails its checksum (the file is damaged)
+
+:func:`open_history` checks the layout and the types the readers rely on
+(:func:`~.layout.check_history`), so a damaged history is refused when it
+is opened, whatever is read from it; data is read through
+:func:`~.layout.read_dataset`, which reports a chunk that fails its checksum.
 """
 
 from __future__ import annotations
 
-import json
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
@@ -28,21 +36,33 @@ import h5py
 import numpy as np
 
 from ..errors import HistoryError
-from .assemble import in_memory, is_partial, source_name
+from .assemble import H5_ERRORS, in_memory, is_partial, library_message, source_name
+from .layout import (
+    as_text,  # noqa: F401 - part of the reader's API, as before
+    attribute,
+    check_history,
+    member,
+    members,
+    numbers,
+    object_path,
+    read_dataset,
+    resolved_json,
+    run_groups,
+    snapshot_datasets,
+    text_dataset,
+    trial_arrays,
+    trial_datasets,
+)
 from .schema import FORMAT, FORMAT_VERSION, READABLE_VERSIONS, partial_path
 
 
-def as_text(value) -> str:
-    """Attributes and scalar string datasets come back as bytes or str; make them str."""
-    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
-
-
+# ------------------------------------------------------- opening, runs
 def open_history(path) -> h5py.File:
     """Open a history read-only, after checking it is one (so callers get a clear error).
 
     ``path`` is a history file (``OUT.h5``) or the folder of a history still
     being written, or left by a killed run (``OUT.h5.partial``), which is read
-    as one file in memory.
+    as one file in memory.  Its layout is checked (:func:`check_history`).
     """
     p = Path(path)
     if is_partial(p):
@@ -55,19 +75,25 @@ def open_history(path) -> h5py.File:
             raise HistoryError(f"{p}: not an HDF5 file")
         try:
             f = h5py.File(p, "r")
-        except OSError as exc:
-            raise HistoryError(f"{p}: cannot read HDF5 file ({exc})") from None
-    fmt = f.attrs.get("format")
-    if fmt is None or as_text(fmt) != FORMAT:
+        except H5_ERRORS as exc:
+            raise HistoryError(f"{p}: cannot read HDF5 file ({library_message(exc)})") from None
+    try:
+        if attribute(f, "format", str) != FORMAT:
+            raise HistoryError(f"{p}: not an ncs-des history (root attribute 'format' is not {FORMAT!r})")
+        version = attribute(f, "format_version", int, 1)
+        if version not in READABLE_VERSIONS:
+            raise HistoryError(
+                f"{p}: history format_version {version} is not one this reader knows "
+                f"({', '.join(map(str, READABLE_VERSIONS))}; this is ncs-des writing version {FORMAT_VERSION})"
+            )
+        check_history(f)
+        if not is_partial(p) and version >= 2:  # packed only once every run was complete
+            planned, found = attribute(f, "runs_planned", int, 0), len(run_groups(f))
+            if found < planned:
+                raise HistoryError(f"{p}: holds {found} of the {planned} runs it was written with (the file is damaged)")
+    except BaseException:
         f.close()
-        raise HistoryError(f"{p}: not an ncs-des history (root attribute 'format' is not {FORMAT!r})")
-    version = int(f.attrs.get("format_version", 1))
-    if version not in READABLE_VERSIONS:
-        f.close()
-        raise HistoryError(
-            f"{p}: history format_version {version} is not one this reader knows "
-            f"({', '.join(map(str, READABLE_VERSIONS))}; this is ncs-des writing version {FORMAT_VERSION})"
-        )
+        raise
     return f
 
 
@@ -90,14 +116,6 @@ def opened(path) -> Iterator[h5py.File]:
         f.close()
 
 
-def run_groups(f: h5py.File) -> list[tuple[int, h5py.Group]]:
-    """(index, group) of every run, in numeric order (``10`` after ``9``, not after ``1``)."""
-    runs = f.get("runs")
-    if runs is None:
-        return []
-    return sorted((int(k), runs[k]) for k in runs if k.isdigit())
-
-
 def run_group(f: h5py.File, run: int) -> h5py.Group:
     for i, g in run_groups(f):
         if i == int(run):
@@ -113,12 +131,7 @@ def run_indices(path) -> list[int]:
 
 
 def _names_in(f: h5py.File) -> list[str]:
-    names: set[str] = set()
-    for _, g in run_groups(f):
-        t = g.get("trials")
-        if t is not None:
-            names.update(k for k in t if isinstance(t[k], h5py.Dataset))
-    return sorted(names)
+    return sorted({name for _, g in run_groups(f) for name in trial_datasets(g)})
 
 
 def trial_names(path) -> list[str]:
@@ -129,8 +142,9 @@ def trial_names(path) -> list[str]:
 
 def series(g: h5py.Group, name: str) -> np.ndarray:
     """One run's per-trial dataset as float64 (empty if the run lacks it)."""
-    ds = g.get(f"trials/{name}")
-    return np.empty(0) if ds is None else np.asarray(ds[()], dtype=np.float64).reshape(-1)
+    t = member(g, "trials", h5py.Group)
+    ds = None if t is None else member(t, name, h5py.Dataset)
+    return np.empty(0) if ds is None else np.asarray(read_dataset(numbers(ds, 1)), dtype=np.float64)
 
 
 def trials(path, name: str, runs=None) -> np.ndarray:
@@ -160,10 +174,10 @@ def hidden_distribution(path, runs=None) -> np.ndarray:
         wanted = run_indices(f) if runs is None else [int(r) for r in runs]
         rows = []
         for r in wanted:
-            ds = run_group(f, r).get("trial_arrays/hidden_counts")
+            ds = trial_arrays(run_group(f, r)).get("hidden_counts")
             if ds is None:
                 raise HistoryError(f"{source_name(f)}: run {r} has no per-trial dataset 'hidden_counts'")
-            rows.append(np.asarray(ds[()], dtype=np.float64))
+            rows.append(np.asarray(read_dataset(ds), dtype=np.float64))
     width = max((len(r) for r in rows), default=0)
     depth = max((r.shape[1] for r in rows), default=0)
     out = np.full((len(rows), width, depth), np.nan)
@@ -176,95 +190,89 @@ def snapshots(path, run: int) -> dict[str, np.ndarray]:
     """Population snapshots of one run, keyed by dataset path (``trial``, ``fitness``, ``ids``, ``genes/w_hidden``, ...).
 
     Empty dict when the run took none, so callers need not special-case it.
+    Otherwise every array has one entry per snapshot, and all but ``trial``
+    and ``step`` one per rule of ``fitness`` (see :func:`check_history`).
     """
     with opened(path) as f:
-        g = run_group(f, run).get("snapshots")
-        if g is None or "trial" not in g or len(g["trial"]) == 0:
+        found = snapshot_datasets(run_group(f, run))
+        if not found or found["trial"].shape[0] == 0:
             return {}
-        out: dict[str, np.ndarray] = {}
-
-        def take(key, obj):
-            if isinstance(obj, h5py.Dataset):
-                out[key] = obj[()]
-
-        g.visititems(take)
-        return out
+        return {key: read_dataset(ds) for key, ds in found.items()}
 
 
 def trajectory_trials(path, run: int) -> list[int]:
     """Trials of run ``run`` whose robot path was logged (robot arena), sorted."""
     with opened(path) as f:
-        g = run_group(f, run).get("trajectories")
-        return sorted(int(k) for k in g) if g is not None else []
+        g = member(run_group(f, run), "trajectories", h5py.Group)
+        return sorted(int(k) for k in members(g) if k.isdigit()) if g is not None else []
 
 
 def trajectory(path, run: int, trial: int) -> np.ndarray:
     """The logged path of one trial: ``(n, 4)`` rows of (seconds into the trial, x, y, heading)."""
     with opened(path) as f:
-        ds = run_group(f, run).get(f"trajectories/{int(trial)}")
+        g = member(run_group(f, run), "trajectories", h5py.Group)
+        ds = None if g is None else member(g, str(int(trial)), h5py.Dataset)
         if ds is None:
             raise HistoryError(f"{source_name(f)}: run {run} has no trajectory for trial {trial}")
-        return ds[()]
+        shape = numbers(ds, 2).shape
+        if shape[1] != 4:
+            raise HistoryError(f"{source_name(f)}: {object_path(ds)} has shape {shape}, expected (n, 4) rows of (s, x, y, heading)")
+        return read_dataset(ds)
 
 
 def scenario_text(path) -> str:
     """The scenario TOML as given, so a run can be repeated or inspected."""
     with opened(path) as f:
-        if "scenario" not in f:
+        text = text_dataset(f, "scenario")
+        if text is None:
             raise HistoryError(f"{source_name(f)}: no /scenario dataset")
-        return as_text(f["scenario"][()])
+        return text
 
 
 def resolved_scenario(path) -> dict:
     """The validated scenario with every default filled in (what the run actually used)."""
     with opened(path) as f:
-        if "scenario_resolved" not in f:
+        resolved = resolved_json(f)
+        if resolved is None:
             raise HistoryError(f"{source_name(f)}: no /scenario_resolved dataset")
-        try:
-            return json.loads(as_text(f["scenario_resolved"][()]))
-        except json.JSONDecodeError as exc:
-            raise HistoryError(f"{source_name(f)}: /scenario_resolved is not valid JSON ({exc})") from None
+        return resolved
 
 
 def change_trials(path) -> list[int]:
     """``at_trial`` of each non-stationary change, in scenario order (for marking plots)."""
-    return [int(c["at_trial"]) for c in resolved_scenario(path).get("changes", [])]
+    return [c["at_trial"] for c in resolved_scenario(path).get("changes", [])]
 
 
 # ------------------------------------------------------- what the run was
 def world_kind(path) -> str:
     """The world kind of the run (format 1: read from the resolved scenario)."""
     with opened(path) as f:
-        if "world_kind" in f.attrs:
-            return as_text(f.attrs["world_kind"])
-        return str(resolved_scenario(f).get("world", {}).get("kind", ""))
+        kind = attribute(f, "world_kind", str)
+        return kind if kind is not None else str(resolved_scenario(f).get("world", {}).get("kind", ""))
 
 
 def tick_seconds(path) -> float:
     """Simulated seconds per kernel tick (format 1: the built-in kind's tick)."""
     with opened(path) as f:
-        if "tick_seconds" in f.attrs:
-            return float(f.attrs["tick_seconds"])
-        return 0.001 if world_kind(f) == "arena" else 1.0
+        tick = attribute(f, "tick_seconds", float)
+        return tick if tick is not None else 0.001 if world_kind(f) == "arena" else 1.0
 
 
 def actions_last(path) -> bool:
     """Whether the world's actions last (a robot arena: time to goal, bumps...)."""
     with opened(path) as f:
-        if "actions_last" in f.attrs:
-            return bool(f.attrs["actions_last"])
-        return world_kind(f) == "arena"
+        last = attribute(f, "actions_last", bool)
+        return last if last is not None else world_kind(f) == "arena"
 
 
 def plugins_used(path) -> dict:
     """Which plugin, package and version served each stage, and the observers
     (``{}`` for a format 1 history, which did not record it)."""
     with opened(path) as f:
-        raw = f.attrs.get("plugins")
-        return json.loads(as_text(raw)) if raw is not None else {}
+        return attribute(f, "plugins", dict, {})
 
 
 def scenario_path(path) -> str:
     """The scenario file's path as it was given to ``ncs-des run``."""
     with opened(path) as f:
-        return as_text(f.attrs.get("scenario_path", ""))
+        return attribute(f, "scenario_path", str, "")

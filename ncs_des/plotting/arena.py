@@ -60,19 +60,26 @@ def draw_arena(ax, arena: Arena, lit=None) -> None:
 
 def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
     """``out``: a PNG of run ``run``'s logged trial ``trial`` (default: the last logged)."""
-    if an.world_kind(path) != "arena":
-        raise HistoryError(f"{an.name_of(path)}: not a robot-arena history: no arena to draw")
-    logged = an.trajectory_trials(path, run)
-    if not logged:
-        raise HistoryError(f"{path}: run {run} has no trajectories (set record.trajectory_every)")
-    trial = logged[-1] if trial is None else int(trial)
-    if trial not in logged:
-        raise HistoryError(f"{path}: run {run} has no trajectory for trial {trial} (logged: {logged})")
-    rows = an.trajectory(path, run, trial)
+    with an.opened(path) as f:  # one open for all the reads
+        name = an.name_of(f)
+        if an.world_kind(f) != "arena":
+            raise HistoryError(f"{name}: not a robot-arena history: no arena to draw")
+        logged = an.trajectory_trials(f, run)
+        if not logged:
+            raise HistoryError(f"{name}: run {run} has no trajectories (set record.trajectory_every)")
+        trial = logged[-1] if trial is None else int(trial)
+        if trial not in logged:
+            raise HistoryError(f"{name}: run {run} has no trajectory for trial {trial} (logged: {logged})")
+        rows = an.trajectory(f, run, trial)
+        scenario = an.resolved_scenario(f)
+    if len(rows) == 0:
+        raise HistoryError(f"{name}: the trajectory of run {run}, trial {trial} is empty")
+    if "world" not in scenario:
+        raise HistoryError(f"{name}: /scenario_resolved has no world")
     try:
-        arena = arena_at(an.resolved_scenario(path), trial)
+        arena = arena_at(scenario, trial)
     except ValidationError as exc:
-        raise HistoryError(f"{an.name_of(path)}: /scenario_resolved: {format_validation(exc, 'world')}") from None
+        raise HistoryError(f"{name}: /scenario_resolved: {format_validation(exc, 'world')}") from None
     end = rows[-1, 1:3]
     lit = int(np.argmin([np.hypot(*(end - np.asarray(p))) for p in arena.light_positions]))
     fig = Figure(figsize=(7.0, 5.8), layout="constrained")
@@ -82,7 +89,7 @@ def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
     ax.plot(rows[:, 1], rows[:, 2], color="tab:blue", lw=1.2, label="robot path")
     ax.plot(rows[0, 1], rows[0, 2], "o", color="tab:green", label="start")
     ax.plot(rows[-1, 1], rows[-1, 2], "s", color="tab:red", label=f"end ({rows[-1, 0]:.1f} s)")
-    title = an.resolved_scenario(path).get("title") or Path(an.name_of(path)).stem
+    title = scenario.get("title") or Path(name).stem
     ax.set_title(f"{title}\nrun {run}, trial {trial}", fontsize=10)
     ax.legend(loc="upper center", fontsize=8, ncol=4)
     out = Path(out)

@@ -30,7 +30,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .. import analysis as an
-from ..errors import HistoryError, OutputError
+from ..errors import OutputError
+from ..history.reader import attribute
 
 STEPS_FLOOR = 30.0  # lowest y-axis top for steps to food (a random walk in Woods1 is ~27)
 STEPS_PERCENTILE = 90.0  # the y-axis top follows this percentile of the averaged curve...
@@ -117,20 +118,15 @@ def _shade_exploit(ax, f) -> None:
 
 def _mark_changes(ax, f) -> None:
     """Dotted vertical line at each non-stationary change (none if the scenario is missing)."""
-    try:
-        changes = sorted(set(an.change_trials(f)))
-    except HistoryError:
-        changes = []
+    changes = sorted(set(an.change_trials(f))) if "scenario_resolved" in f else []
     for i, t in enumerate(changes):
         ax.axvline(t, color="k", ls=":", lw=1.0, label="change" if i == 0 else None)
 
 
 def _scenario(f) -> dict:
-    """The resolved scenario, or {} for a history written without one (plots still work)."""
-    try:
-        return an.resolved_scenario(f)
-    except HistoryError:
-        return {}
+    """The resolved scenario, or {} for a history written without one (plots still work;
+    a damaged one is a HistoryError)."""
+    return an.resolved_scenario(f) if "scenario_resolved" in f else {}
 
 
 def _title(f, path, what: str) -> str:
@@ -214,10 +210,13 @@ def _plot_time(f, path, out: Path) -> Path:
     if per_run.shape[0] > 2:  # one long trial in one run dominates the mean: show the median too
         median = np.nanmedian(per_run, axis=0)
         ax.plot(_x(median.size), median, lw=1.2, color="tab:orange", label="median of runs")
-    optimal = float(f.attrs.get("optimal_time", np.nan))
+    optimal = attribute(f, "optimal_time", float, np.nan)
     if np.isfinite(optimal):
         ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"scripted optimum {optimal:.1f} s")
-    ax.set_ylim(0.0, max(4 * optimal if np.isfinite(optimal) else 0.0, np.nanpercentile(per_run, 90)))
+    times = per_run[np.isfinite(per_run)]
+    top = max(4 * optimal if np.isfinite(optimal) else 0.0, np.percentile(times, 90) if times.size else 0.0)
+    if top > 0:
+        ax.set_ylim(0.0, top)
     return _finish(fig, ax, out)
 
 

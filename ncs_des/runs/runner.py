@@ -28,7 +28,7 @@ import h5py
 import numpy as np
 
 from ..config.loading import Loaded
-from ..errors import NcsError, OutputError, ScenarioError
+from ..errors import NcsError, OutputError, RunFailed, ScenarioError
 from ..history.assemble import is_partial, pack, run_complete
 from ..history.atomic import TMP_SUFFIX, fsync_path
 from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, ROOT_FILE, partial_path, run_folder
@@ -39,20 +39,23 @@ from ..worlds.registry import make_world, world_class
 from . import checkpoint
 from .keeper import record_run
 from .lock import OutputLock, lock_path, refuse_if_held
+from .memory import check_memory
 from .signals import Aborted, Interrupted, Stopper
 from .worker import EXIT_STOPPED, STOP_SIGNAL
 
 
-def validate(loaded: Loaded) -> None:
+def validate(loaded: Loaded, parallel: int = 1) -> None:
     """Check what loading cannot: the world (its map), that it can be
-    checkpointed, and every change, applied in order to a scratch world, before
-    any output exists.  (Loading checked every key, and every selected plugin
+    checkpointed, every change, applied in order to a scratch world, and that
+    ``parallel`` replicates at once fit in memory (:mod:`.memory`), before any
+    output exists.  (Loading checked every key, and every selected plugin
     against the hooks.)  Errors name the scenario file and the key."""
     cfg = loaded.config
     try:
         world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(0))
         checkpoint.check_picklable(world)
         replay(world, cfg.changes)
+        check_memory(cfg, world, parallel)
     except ScenarioError as exc:
         raise ScenarioError(f"{loaded.path}: {exc}") from None
     except NcsError as exc:
@@ -290,7 +293,9 @@ def _run_parallel(loaded, partial, todo, jobs, progress) -> int | None:
             if kind == "progress" and progress is not None:
                 progress(json.loads(value))
             elif kind == "error":
-                errors.append(json.loads(value))
+                errors.append(NcsError(json.loads(value)))
+            elif kind == "failed":
+                errors.append(RunFailed(json.loads(value)))
 
     # the handler only notes the signal; the loop, awake every 0.2 s, passes it on
     with Stopper(on_second=kill_all) as stopper:
@@ -310,7 +315,7 @@ def _run_parallel(loaded, partial, todo, jobs, progress) -> int | None:
                         del running[index]
                         stopped = state["stopping"] and proc.returncode in (-STOP_SIGNAL, -signal.SIGTERM)  # before its handlers
                         if proc.returncode not in (0, 2, EXIT_STOPPED) and not stopped:
-                            errors.append(f"run {index}: its process ended with status {proc.returncode} (see above)")
+                            errors.append(RunFailed(f"run {index}: its process ended with status {proc.returncode} (see above)"))
                 if errors and not state["stopping"]:
                     stop_all()
         except Aborted as exc:
@@ -319,7 +324,7 @@ def _run_parallel(loaded, partial, todo, jobs, progress) -> int | None:
                 proc.wait()
             return exc.signum
     if errors:
-        raise NcsError(errors[0])
+        raise errors[0]
     return stopper.signum
 
 

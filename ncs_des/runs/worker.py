@@ -4,9 +4,10 @@
 ``jobs > 1`` (a fresh interpreter: nothing is forked with a file open).
 ``SPEC`` is JSON: the scenario path and ``--set`` values, the replicate, the
 partial folder, whether to report progress.  The worker talks to its parent
-on stdout, one line a message (``progress N``, ``error MESSAGE``), and exits
-0 when its run completed, 3 when it stopped at a checkpoint, 2 on an error
-the user can fix.
+on stdout, one line a message (``progress N``, ``error MESSAGE``, ``failed
+MESSAGE``), and exits 0 when its run completed, 3 when it stopped at a
+checkpoint, 2 on an error the user can fix, 1 on any other exception (one
+line; with ``NCS_DES_DEBUG=1`` its traceback on stderr instead).
 
 Signals: SIGINT is the parent's to answer (a Ctrl-C reaches the whole process
 group); SIGUSR1 (from the parent) and SIGTERM (from the parent's owner, e.g.
@@ -63,7 +64,7 @@ def main(spec: dict) -> int:
     from pathlib import Path
 
     from ..config.loading import load
-    from ..errors import NcsError
+    from ..errors import NcsError, one_line
     from .keeper import record_run
 
     report = (lambda n: _say("progress", n)) if spec["report"] else None
@@ -73,6 +74,11 @@ def main(spec: dict) -> int:
     except NcsError as exc:
         _say("error", f"run {spec['index']}: {exc}")
         return 2
+    except Exception as exc:
+        if os.environ.get("NCS_DES_DEBUG"):
+            raise  # the traceback goes to the inherited stderr
+        _say("failed", f"run {spec['index']}: {one_line(exc)}")
+        return 1
     return 0 if done else EXIT_STOPPED
 
 

@@ -60,6 +60,15 @@ class World:
         """The files a world of ``cfg`` reads (a run refuses to write over them)."""
         return []
 
+    @classmethod
+    def embed(cls, cfg: WorldConfig, base_dir) -> WorldConfig:
+        """``cfg`` with the content of every file it names held in it, so that
+        the validated scenario (a history's ``/scenario_resolved``) rebuilds
+        the world without reading a path.  Called once, when a scenario is
+        loaded; ``base_dir`` None: no folder may be read (only built-ins).
+        A world that reads no files returns ``cfg``."""
+        return cfg
+
     def reset(self) -> np.ndarray:
         """Start a trial; return the first input."""
         raise NotImplementedError

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Range, Strict
+from ...config.base import Bounds, Range, Strict
 from ...learner.population import GeneSpec
 from ..base import Plugin
 from ..hookspecs import hookimpl
@@ -31,7 +31,7 @@ class WeightParams(Strict):
 
     bias: bool = Field(True, description="hidden and output nodes have a bias weight")
     weight_init: Range = Field((-1.0, 1.0), description="uniform seeding range of weights (paper: [-1, 1])")
-    weight_bounds: Range = Field(
+    weight_bounds: Bounds = Field(
         (-1.0, 1.0), description="weights clipped to this after mutation ('maximum allowed range'); [-inf, inf]: unbounded"
     )
 

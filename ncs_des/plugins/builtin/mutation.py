@@ -19,7 +19,7 @@ from ..hookspecs import hookimpl
 
 
 class RateCap(Strict):
-    rate_max: float = Field(1.0, gt=0, description="self-adapted rates are capped here (the seeding range's top)")
+    rate_max: float = Field(1.0, gt=0, le=1, description="self-adapted rates are capped here (the seeding range's top)")
 
 
 class MutationParams(RateCap):

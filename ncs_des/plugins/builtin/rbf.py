@@ -27,7 +27,7 @@ Disconnected hidden nodes output nothing.
 from __future__ import annotations
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ...config.base import Range
 from ...learner.population import GeneSpec
@@ -40,6 +40,13 @@ class RBFParams(WeightParams):
     centre_init: Range = Field((0.0, 1.0), description="uniform seeding range of the centres (paper: [0, 1])")
     spread_init: Range = Field((0.0, 1.0), description="uniform seeding range of the spreads (paper: [0, 1])")
     spread_min: float = Field(0.01, gt=0, description="spreads are kept at or above this after mutation")
+
+    @field_validator("spread_init")
+    @classmethod
+    def _positive(cls, v):
+        if v[0] < 0 or v[1] <= 0:
+            raise ValueError("a spread is a width: the range needs 0 <= low and 0 < high")
+        return v
 
 
 class RBF(Plugin):

@@ -6,8 +6,10 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
+from ...config.base import invalid
 from ..base import WorldConfig
 from ..changes import ChangeBase
+from .geometry import problems
 
 Point = tuple[float, float]
 
@@ -51,7 +53,7 @@ class ArenaConfig(WorldConfig):
     max_action_ms: int = Field(5000, ge=1, description="an action running this long times out")
     bump_reverse: float = Field(0.10, ge=0, description="after a bump the robot reverses this far, metres (paper: 10 cm)")
     max_trial_seconds: float = Field(300.0, gt=0, description="a trial not at the goal after this long ends unrewarded")
-    reward: float = Field(1000.0, description="external reward at the lit bumper")
+    reward: float = Field(1000.0, gt=0, le=1e100, description="external reward at the lit bumper (at most 1e100)")
     start_pose: tuple[float, float, float] | None = Field(
         None, description="trial 0 pose [x, y, heading degrees]; default: in front of the unlit light, facing the lit one"
     )
@@ -65,6 +67,15 @@ class ArenaConfig(WorldConfig):
             )
         if not 0 < self.ir_range[0] < self.ir_range[1]:
             raise ValueError(f"ir_range needs 0 < min < max, got {list(self.ir_range)}")
+        return self
+
+    @model_validator(mode="after")
+    def _geometry(self):
+        """The arena as a whole: the robot and bumpers fit, the box lies inside, the start is free."""
+        found = problems(self)
+        if found:
+            key, message = found[0]
+            raise invalid((key,), message)
         return self
 
 

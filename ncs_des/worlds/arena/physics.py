@@ -16,6 +16,7 @@ import pymunk
 
 from ...kernel.events import Cause
 from .config import ArenaConfig
+from .geometry import default_start, light_positions
 
 FORWARD, LEFT, RIGHT = 0, 1, 2
 ACTION_NAMES = ("forward", "left", "right")
@@ -26,9 +27,7 @@ BUMPERS = (BUMPER0, BUMPER1)
 #: the robot's own shape-filter category, masked out of the IR rays
 ROBOT_CATEGORY = 0b1
 
-LIGHT_MARGIN = 0.0
 BUMPER_SEGMENTS = 16
-START_CLEARANCE = 0.05
 COLLISION_SLOP = 0.001
 MAX_READING = 5.0
 
@@ -56,10 +55,7 @@ class Arena:
         self.lit = cfg.first_lit
         self._dt = cfg.physics_dt_ms / 1000.0
         self._perm = list(range(self.n_inputs))
-        self.light_positions = (
-            (LIGHT_MARGIN, cfg.height / 2),
-            (cfg.width - LIGHT_MARGIN, cfg.height / 2),
-        )
+        self.light_positions = light_positions(cfg.width, cfg.height)
         half, turn = 0.75 * cfg.speed, 0.5 * cfg.speed / cfg.wheel_base
         #: (forward speed, turn rate) of each action
         self._motion = {FORWARD: (cfg.speed, 0.0), LEFT: (half, turn), RIGHT: (half, -turn)}
@@ -137,10 +133,8 @@ class Arena:
         if self.cfg.start_pose is not None:
             x, y, degrees = self.cfg.start_pose
             return float(x), float(y), math.radians(degrees)
-        unlit = 1 - self.lit
-        lx, ly = self.light_positions[unlit]
-        offset = self.cfg.bumper_radius + self.cfg.robot_radius + START_CLEARANCE
-        return (lx + offset if unlit == 0 else lx - offset), ly, (0.0 if self.lit == 1 else math.pi)
+        cfg = self.cfg
+        return default_start(cfg.width, cfg.height, cfg.bumper_radius, cfg.robot_radius, self.lit)
 
     # ------------------------------------------------------------- changes
     def set_lit(self, light: int) -> None:

@@ -25,6 +25,7 @@ from ...errors import ScenarioError
 from ...kernel.events import Cause, Outcome
 from ..base import TimedWorld
 from .config import ArenaConfig, SetBox, SetLit, SwapInputs
+from .geometry import box_problem
 from .physics import Arena
 
 
@@ -106,6 +107,10 @@ class PhototaxisWorld(TimedWorld):
                     raise ScenarioError(f"inputs: input {k} does not exist (this arena has {self.n_inputs} inputs)")
             self.arena.swap_inputs(i, j)
         elif isinstance(change, SetBox):
+            centre = change.centre if change.centre is not None else self.arena.box_centre
+            problem = box_problem(self.cfg.width, self.cfg.height, centre, self.cfg.box_size)
+            if change.present and problem is not None:
+                raise ScenarioError(f"centre: {problem}")
             self.arena.set_box(change.present, change.centre)
         else:
             self.arena.set_lit(change.light)

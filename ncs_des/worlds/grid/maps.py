@@ -17,6 +17,8 @@ BLANK, TREE, FOOD = 0, 1, 2
 CHARS = {".": BLANK, "T": TREE, "O": TREE, "F": FOOD}
 NAMES = {"blank": BLANK, "tree": TREE, "food": FOOD}
 MAPS_DIR = Path(__file__).parent / "maps"
+#: the most cells a map may have (a world precomputes every blank cell's reading)
+MAX_CELLS = 65_536
 
 
 def builtin_maps() -> list:
@@ -25,29 +27,39 @@ def builtin_maps() -> list:
 
 def map_path(name: str, base_dir) -> Path:
     """A map given as a path relative to the scenario's folder, or by the
-    name of a built-in map (``woods1``)."""
+    name of a built-in map (``woods1``); ``base_dir`` None: built-in maps only."""
+    builtin = MAPS_DIR / f"{name}.txt"
+    if base_dir is None:
+        return builtin
     path = Path(base_dir) / name
-    if not path.exists() and (MAPS_DIR / f"{name}.txt").exists():
-        return MAPS_DIR / f"{name}.txt"
+    if not path.exists() and builtin.exists():
+        return builtin
     return path
 
 
-def read_map(name: str, base_dir) -> np.ndarray:
-    """The grid of map ``name`` (see :func:`map_path`); errors name ``world.map``."""
+def read_map_text(name: str, base_dir) -> str:
+    """The text of map ``name`` (see :func:`map_path`); errors name ``world.map``."""
     path = map_path(name, base_dir)
+    if base_dir is None and not path.is_file():
+        raise ScenarioError(
+            f"world.map: {name!r} is not a built-in map ({', '.join(builtin_maps())}), and a map a history "
+            f"names is never read from a path (this history is older than histories holding their map)"
+        )
     try:
-        text = read_text(path, "map")
+        return read_text(path, "map")
     except ScenarioError as exc:
         raise ScenarioError(f"world.map: {exc} (built-in maps: {', '.join(builtin_maps())})") from None
-    return parse_map(text, f"world.map {str(path)!r}")
 
 
 def parse_map(text: str, source: str = "map") -> np.ndarray:
-    """Text -> ``(rows, cols)`` int array of BLANK/TREE/FOOD, with checks."""
+    """Text -> ``(rows, cols)`` int array of BLANK/TREE/FOOD, with checks
+    (at most ``MAX_CELLS`` cells)."""
     rows = [ln.strip() for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not rows:
         raise ScenarioError(f"{source}: the map is empty")
     width = len(rows[0])
+    if len(rows) * width > MAX_CELLS:
+        raise ScenarioError(f"{source}: {len(rows):,} rows of {width:,} cells is more than the {MAX_CELLS:,} cells a map may have")
     grid = np.zeros((len(rows), width), dtype=np.int64)
     for r, line in enumerate(rows):
         if len(line) != width:

@@ -19,7 +19,7 @@ from ...errors import ScenarioError
 from ...kernel.events import Cause, Outcome
 from ..base import World
 from .config import GridConfig, MoveFood, SetCell
-from .maps import BLANK, FOOD, NAMES, TREE, check_grid, map_path, read_map
+from .maps import BLANK, FOOD, NAMES, TREE, check_grid, map_path, parse_map, read_map_text
 
 CODES = {BLANK: (0, 0), TREE: (1, 0), FOOD: (1, 1)}
 #: (d_row, d_col) of N, NE, E, SE, S, SW, W, NW: sensor order and action order.
@@ -52,11 +52,22 @@ class GridWorld(World):
 
     @classmethod
     def from_config(cls, cfg: GridConfig, base_dir, rng=None) -> "GridWorld":
-        return cls(read_map(cfg.map, base_dir), cfg.reward, cfg.toroidal, rng)
+        """The maze of ``cfg.map_text`` (or, not yet embedded, of the file
+        ``cfg.map``); refused if the food cannot be reached from every blank cell."""
+        cfg = cls.embed(cfg, base_dir)
+        world = cls(parse_map(cfg.map_text, f"world.map {cfg.map!r}"), cfg.reward, cfg.toroidal, rng)
+        world.check_reachable("world.map: ")
+        return world
 
     @classmethod
     def input_files(cls, cfg: GridConfig, base_dir) -> list:
-        return [map_path(cfg.map, base_dir)]
+        return [map_path(cfg.map, base_dir)]  # (also once read into map_text: it is the run's input)
+
+    @classmethod
+    def embed(cls, cfg: GridConfig, base_dir) -> GridConfig:
+        if cfg.map_text is not None:
+            return cfg
+        return cfg.model_copy(update={"map_text": read_map_text(cfg.map, base_dir)})
 
     # -------------------------------------------------------------- layout
     def _neighbour(self, r: int, c: int, k: int):
@@ -150,8 +161,26 @@ class GridWorld(World):
             check_grid(grid, "the map")
         except ScenarioError as exc:
             raise ScenarioError(f"{key}: after this change {exc}") from None
+        old = self.grid
         self.grid = grid
         self._rebuild()
+        try:
+            self.check_reachable(f"{key}: after this change ")
+        except ScenarioError:
+            self.grid = old
+            self._rebuild()
+            raise
+
+    def check_reachable(self, prefix: str = "") -> None:
+        """Refuse a maze where some blank cell cannot reach food (its trials
+        would all run to the step cap), naming the first such cell."""
+        reached = self.distances()
+        for cell in self.blank_cells:
+            if cell not in reached:
+                raise ScenarioError(
+                    f"{prefix}food cannot be reached from the blank cell at row {cell[0]}, column {cell[1]} "
+                    f"(0-based; make it a tree, or open a way to the food)"
+                )
 
     # ------------------------------------------------------------- analysis
     def distances(self) -> dict:

@@ -1,0 +1,75 @@
+"""Where things are in the arena, and whether a configuration of them makes sense.
+
+The lights sit on the end walls (``LIGHT_MARGIN`` in from them, at mid
+height), each inside a semicircular bumper of ``bumper_radius``; the robot is
+a disc.  :func:`problems` lists what is wrong with an arena's geometry as a
+whole (the keys' own ranges are checked by :class:`~.config.ArenaConfig`), and
+:func:`box_problem` whether a box fits; both give ``(key, message)`` pairs so
+that validation names the key.
+"""
+
+from __future__ import annotations
+
+import math
+
+#: how far in from its end wall each light is, metres (0: on the wall)
+LIGHT_MARGIN = 0.0
+#: the default start's gap between the robot and the unlit light's bumper, metres
+START_CLEARANCE = 0.05
+
+
+def light_positions(width: float, height: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """(west, east) light positions, metres."""
+    return (LIGHT_MARGIN, height / 2), (width - LIGHT_MARGIN, height / 2)
+
+
+def default_start(width: float, height: float, bumper_radius: float, robot_radius: float, lit: int):
+    """On the mid line ``START_CLEARANCE`` in front of the unlit light's bumper,
+    facing the lit light: ``(x, y, heading radians)``."""
+    unlit = 1 - lit
+    lx, ly = light_positions(width, height)[unlit]
+    offset = bumper_radius + robot_radius + START_CLEARANCE
+    return (lx + offset if unlit == 0 else lx - offset), ly, (0.0 if lit == 1 else math.pi)
+
+
+def box_problem(width: float, height: float, centre, size) -> str | None:
+    """Why a box of ``size`` centred at ``centre`` does not fit inside the walls (or None)."""
+    (cx, cy), (sx, sy) = centre, size
+    if sx <= 0 or sy <= 0:
+        return f"the box's size must be positive, got [{sx}, {sy}]"
+    if cx - sx / 2 <= 0 or cx + sx / 2 >= width or cy - sy / 2 <= 0 or cy + sy / 2 >= height:
+        return f"a {sx} x {sy} m box centred at [{cx}, {cy}] does not lie inside the {width} x {height} m arena"
+    return None
+
+
+def _disc_meets_box(x: float, y: float, r: float, centre, size) -> bool:
+    (cx, cy), (sx, sy) = centre, size
+    dx = max(abs(x - cx) - sx / 2, 0.0)
+    dy = max(abs(y - cy) - sy / 2, 0.0)
+    return math.hypot(dx, dy) < r
+
+
+def problems(cfg) -> list[tuple[str, str]]:
+    """``(key, message)`` for each thing wrong with ``cfg``'s arena as a whole."""
+    w, h, r, b = cfg.width, cfg.height, cfg.robot_radius, cfg.bumper_radius
+    found = []
+    if 2 * b >= h:
+        found.append(("bumper_radius", f"a bumper of radius {b} m does not fit in the arena's height ({h} m)"))
+    if 2 * r >= h or 2 * (b + LIGHT_MARGIN + r) >= w:
+        found.append(("robot_radius", f"a robot of radius {r} m does not fit between the walls and bumpers of a {w} x {h} m arena"))
+    centre = cfg.box_centre if cfg.box_centre is not None else (w / 2, h / 2)
+    box = box_problem(w, h, centre, cfg.box_size)
+    if box is not None:
+        found.append(("box_centre" if cfg.box_centre is not None else "box_size", box))
+    if found:
+        return found
+    if cfg.start_pose is None:
+        return found
+    x, y, _ = cfg.start_pose
+    if not (r <= x <= w - r and r <= y <= h - r):
+        found.append(("start_pose", f"a robot of radius {r} m at [{x}, {y}] is not inside the {w} x {h} m arena"))
+    elif any(math.hypot(x - lx, y - ly) < b + r for lx, ly in light_positions(w, h)):
+        found.append(("start_pose", f"a robot at [{x}, {y}] overlaps a light's bumper"))
+    elif cfg.box and _disc_meets_box(x, y, r, centre, cfg.box_size):
+        found.append(("start_pose", f"a robot at [{x}, {y}] overlaps the box"))
+    return found
