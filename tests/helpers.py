@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import h5py
+
 
 def cli(cwd, *args, timeout=180, path=None):
     """Run ``python -m ncs_des ARGS`` in ``cwd``; return the completed process.
@@ -86,3 +88,19 @@ def run_bad(tmp_path, scen_name, *extra, out="out.h5"):
     assert not Path(str(out_path) + ".partial").exists()
     assert listing(tmp_path) == before, "files were created by a refused run"
     return line
+
+
+def datasets(path: Path) -> dict:
+    """Every per-run dataset of a history, by path."""
+    out = {}
+    with h5py.File(path, "r") as f:
+        f.visititems(lambda name, obj: out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) and name.startswith("runs/") else None)
+    return out
+
+
+def assert_identical(a: Path, b: Path) -> None:
+    """Two histories hold the same per-run datasets, bit for bit (dtype, shape, bytes)."""
+    da, db = datasets(a), datasets(b)
+    assert sorted(da) == sorted(db)
+    different = [k for k in da if da[k].dtype != db[k].dtype or da[k].shape != db[k].shape or da[k].tobytes() != db[k].tobytes()]
+    assert different == []

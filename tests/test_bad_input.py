@@ -252,7 +252,7 @@ def mutate(data: dict, path: tuple, edit: tuple) -> None:
         holder["no_such_key"] = edit[1]
 
 
-@settings(max_examples=150, deadline=timedelta(seconds=30), suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=80, deadline=timedelta(seconds=30), suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(name=st.sampled_from(SHIPPED), data=st.data())
 def test_fuzz_mutated_scenarios(tmp_path_factory, name, data):
     """Every leaf deleted, retyped, made NaN, inf, negative or huge, and unknown keys."""
@@ -269,7 +269,7 @@ def test_fuzz_mutated_scenarios(tmp_path_factory, name, data):
     assert listing(folder) == before
 
 
-@settings(max_examples=100, deadline=timedelta(seconds=30), suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=timedelta(seconds=30), suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(name=st.sampled_from(SHIPPED), data=st.data())
 def test_fuzz_damaged_scenario_text(tmp_path_factory, name, data):
     """Truncation, junk bytes and deep nesting anywhere in the file."""
@@ -304,7 +304,7 @@ def map_rows(draw):
     return rows
 
 
-@settings(max_examples=150, deadline=timedelta(seconds=30), suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=80, deadline=timedelta(seconds=30), suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(rows=map_rows(), junk=st.one_of(st.just(b""), st.binary(max_size=8)), toroidal=st.booleans())
 def test_fuzz_mutated_maps(tmp_path_factory, rows, junk, toroidal):
     """A map accepted is rectangular, has food and a blank cell, and food

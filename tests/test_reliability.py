@@ -24,7 +24,7 @@ import pytest
 import ncs_des
 from ncs_des import analysis
 
-from helpers import assert_usage_error, cli
+from helpers import assert_identical, assert_usage_error, cli
 
 MAZE = """\
 [world]
@@ -112,20 +112,6 @@ def group_members(pgid: int) -> list[int]:
         if fields[0] != "Z" and int(fields[2]) == pgid:
             members.append(int(entry.name))
     return members
-
-
-def datasets(path: Path) -> dict:
-    out = {}
-    with h5py.File(path, "r") as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) and name.startswith("runs/") else None)
-    return out
-
-
-def assert_identical(a: Path, b: Path) -> None:
-    da, db = datasets(a), datasets(b)
-    assert sorted(da) == sorted(db)
-    different = [k for k in da if da[k].dtype != db[k].dtype or da[k].shape != db[k].shape or da[k].tobytes() != db[k].tobytes()]
-    assert different == []
 
 
 def assert_readable_prefix(partial: Path, reference: Path) -> int:

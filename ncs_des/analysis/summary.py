@@ -36,6 +36,29 @@ def _run_summary(g: h5py.Group) -> dict[str, float]:
     }
 
 
+def per_run(path) -> list[dict[str, float]]:
+    """Each run's headline figures (NaN where a run has none): for every world
+    ``final_mean_mu`` and ``final_mean_hidden`` (after its last trial); for a
+    maze ``exploit_steps`` and ``learning_steps_ma50`` (as :func:`summary`);
+    for a world whose actions last ``time_last`` (mean time to goal over the
+    last :data:`ARENA_WINDOW` trials) and ``reached_last`` (the share of those
+    that reached the goal)."""
+    with opened(path) as f:
+        arena = actions_last(f)
+        out = []
+        for _, g in run_groups(f):
+            r = _run_summary(g)
+            hidden = series(g, "mean_hidden")
+            row = {"final_mean_mu": r["final_mean_mu"], "final_mean_hidden": float(hidden[-1]) if hidden.size else math.nan}
+            if arena:
+                row["time_last"] = _mean(series(g, "time_to_goal")[-ARENA_WINDOW:])
+                row["reached_last"] = _mean(series(g, "reached")[-ARENA_WINDOW:])
+            else:
+                row["exploit_steps"], row["learning_steps_ma50"] = r["exploit_steps"], r["learning_steps_ma50"]
+            out.append(row)
+    return out
+
+
 def summary(path) -> dict:
     """Headline numbers of a history, averaged over runs (what the CLI prints after a run).
 

@@ -1,9 +1,10 @@
 """The ``ncs-des`` command line.
 
 ``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force | --resume]``
-``ncs-des plot FILE.h5 [-o DIR]``
-``ncs-des summary FILE.h5``
+``ncs-des plot FILE.h5 [-o DIR]``, ``ncs-des plot STUDY_DIR --by KEY``
+``ncs-des summary FILE.h5 | DIR [--csv]``
 ``ncs-des cells FILE.h5 [--run N] [--snapshot K]``
+``ncs-des sweep STUDY.toml -o DIR [--jobs J] [--dask [ADDRESS]]``
 ``ncs-des validate SCENARIO.toml [--set ...]``
 ``ncs-des plugins``
 ``ncs-des bench [--trials N] [--population P]``
@@ -67,6 +68,16 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--jobs", type=int, default=1, help="replicates run in parallel processes (default 1)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+    sw = command("sweep", help="run a study: settings over a grid, replicates of each point, resumable")
+    sw.add_argument("study", help="study TOML file (a base scenario, [set], [grid], replicates)")
+    sw.add_argument("-o", "--output", required=True, help="folder for the points' histories, index.csv and study.json")
+    sw.add_argument("--jobs", type=int, default=1, help="replicates run in parallel processes, or Dask workers (default 1)")
+    sw.add_argument(
+        "--dask", nargs="?", const="", metavar="ADDRESS",
+        help="run the replicates on Dask: a LocalCluster of --jobs workers, or the scheduler at ADDRESS (tcp://HOST:PORT)",
+    )  # fmt: skip
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     v = command("validate", help="check a scenario without running it")
     scenario_args(v)
 
@@ -79,9 +90,11 @@ def _parser() -> argparse.ArgumentParser:
         "--trajectory", type=int, metavar="TRIAL", help="robot arena: also draw this logged trial's path (see --run)"
     )
     pl.add_argument("--run", type=int, default=0, help="run index for --trajectory (default 0)")
+    pl.add_argument("--by", metavar="KEY", help="a study folder: overlay the points' curves, one line per value of KEY")
 
-    s = command("summary", help="print a history's summary")
-    s.add_argument("history")
+    s = command("summary", help="print a history's summary, or a study folder's table (one row per point)")
+    s.add_argument("history", help="a history file, or a folder ncs-des sweep wrote")
+    s.add_argument("--csv", action="store_true", help="a study folder's table as CSV")
 
     c = command("cells", help="per maze cell: the final rule-base's action and its rules' hidden nodes")
     c.add_argument("history")
@@ -124,46 +137,96 @@ def cmd_run(args) -> int:
     from ..analysis import format_summary, summary
     from ..history.schema import partial_path
     from ..runs.runner import check_output, run_scenario, validate
-    from ..runs.signals import Interrupted, name
 
-    if args.jobs < 1:
-        raise NcsError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
     if args.output is not None and not args.output.strip():
         raise NcsError("-o: expected a history file name, got an empty one")
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if args.jobs > cpus:
-        print(f"ncs-des: note: --jobs {args.jobs} is more than the {cpus} CPUs this process may use; running {cpus} at once", file=sys.stderr)
-        args.jobs = cpus
+    args.jobs = _jobs(args)
     loaded = _load(args)
     validate(loaded, parallel=min(args.jobs, loaded.config.run.runs))
     out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
     check_output(out, args.force, args.resume, loaded)  # refuse before the progress bar starts
     args.partial = partial_path(out)  # named if the run fails
-    if args.jobs > 1:  # one BLAS thread per replicate process: no oversubscription
-        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
+    _one_blas_thread(args.jobs)
     cfg = loaded.config
     total = cfg.run.runs * cfg.run.trials
-    bar = None
-    progress = None
-    if not args.no_progress:
-        from tqdm import tqdm
+    path, status = _stoppable(
+        args, total, f"{Path(args.scenario).stem} ({cfg.run.runs} runs)", lambda progress: run_scenario(
+            loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume, say=_note),
+        lambda: _resume_command(args, out),
+    )  # fmt: skip
+    if status is not None:
+        return status
+    print(f"wrote {path}")
+    print(format_summary(summary(path)))
+    return 0
 
-        bar = tqdm(total=total, unit="trial", desc=f"{Path(args.scenario).stem} ({cfg.run.runs} runs)", file=sys.stderr)
-        progress = bar.update
+
+def _note(text: str) -> None:
+    print(f"ncs-des: note: {text}", file=sys.stderr)
+
+
+def _jobs(args) -> int:
+    """``--jobs``, refused below 1 and capped at the CPUs this process may use (with a note)."""
+    if args.jobs < 1:
+        raise NcsError(f"--jobs: expected a whole number >= 1, got {args.jobs}")
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if args.jobs > cpus:
+        _note(f"--jobs {args.jobs} is more than the {cpus} CPUs this process may use; running {cpus} at once")
+        return cpus
+    return args.jobs
+
+
+def _one_blas_thread(jobs: int) -> None:
+    """With parallel replicate processes, one BLAS thread each: no oversubscription."""
+    if jobs > 1:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def _progress_bar(args, total: int, desc: str):
+    if args.no_progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="trial", desc=desc, file=sys.stderr)
+
+
+def _stoppable(args, total: int, desc: str, work, resume_with):
+    """``(work(progress), None)`` under a progress bar, or ``(None, status)``
+    when a signal stopped it: one line saying what was kept and the command
+    that continues (``resume_with()``)."""
+    from ..runs.signals import Interrupted, name
+
+    bar = _progress_bar(args, total, desc)
     try:
-        path = run_scenario(
-            loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume,
-            say=lambda text: print(f"ncs-des: note: {text}", file=sys.stderr),
-        )  # fmt: skip
+        return work(bar.update if bar is not None else None), None
     except Interrupted as exc:
-        print(f"ncs-des: stopped by {name(exc.signum)}: {exc}; resume with: {_resume_command(args, out)}", file=sys.stderr)
-        return exc.status
+        print(f"ncs-des: stopped by {name(exc.signum)}: {exc}; resume with: {resume_with()}", file=sys.stderr)
+        return None, exc.status
     finally:
         if bar is not None:
             bar.close()
-    print(f"wrote {path}")
-    print(format_summary(summary(path)))
+
+
+def cmd_sweep(args) -> int:
+    from ..runs.runner import validate
+    from ..studies import load_study, sweep
+
+    args.jobs = _jobs(args)
+    study = load_study(args.study, validate)
+    args.partial, args.continue_with = Path(args.output), "the same command continues it"  # named if the sweep fails
+    _one_blas_thread(args.jobs)
+    total = sum(p.loaded.config.run.trials for p in study.points) * study.config.replicates
+    rerun = ["ncs-des", "sweep", args.study, "-o", args.output] + (["--jobs", str(args.jobs)] if args.jobs > 1 else [])
+    rerun += ["--dask", args.dask] if args.dask else ["--dask"] if args.dask == "" else []
+    out, status = _stoppable(
+        args, total, f"{Path(args.study).stem} ({len(study.points)} points x {study.config.replicates})",
+        lambda progress: sweep(study, Path(args.output), jobs=args.jobs, progress=progress, dask=args.dask),
+        lambda: shlex.join(rerun),
+    )
+    if status is not None:
+        return status
+    print(f"wrote {out}: {len(study.points)} points x {study.config.replicates} replicates (index.csv)")
     return 0
 
 
@@ -177,9 +240,34 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def _plot_study(args) -> list:
+    """``plot DIR --by KEY``: per setting of the other grid keys, one PNG per compared dataset."""
+    from ..plotting.figures import COMPARED, plot_compare
+    from ..studies.table import groups_by
+
+    folder = Path(args.history[0])
+    out = Path(args.output_dir) if args.output_dir else folder
+    written = []
+    for number, (others, curves) in enumerate(groups_by(folder, args.by)):
+        labels, paths = zip(*curves)
+        for name in COMPARED:
+            target = out / f"by-{args.by}-{number}-{name}.png"
+            written.append(plot_compare(paths, labels, target, name, trials=args.trials))
+        if others:
+            print(f"{out / f'by-{args.by}-{number}-*.png'}: {others}")
+    return written
+
+
 def cmd_plot(args) -> int:
     from ..plotting.figures import COMPARED, history_stem, plot_compare, plot_history
+    from ..studies.table import is_study_folder
 
+    if args.by is not None:
+        if len(args.history) != 1 or not is_study_folder(args.history[0]):
+            raise NcsError("--by: name one study folder (one that ncs-des sweep wrote)")
+        for path in _plot_study(args):
+            print(f"wrote {path}")
+        return 0
     written = []
     for history in args.history:
         written += plot_history(history, args.output_dir)
@@ -204,7 +292,14 @@ def cmd_plot(args) -> int:
 
 def cmd_summary(args) -> int:
     from ..analysis import format_summary, summary
+    from ..studies.table import format_csv, format_table, is_study_folder, study_table
 
+    if is_study_folder(args.history):
+        table = study_table(args.history)
+        print(format_csv(*table) if args.csv else format_table(*table), end="\n" if not args.csv else "")
+        return 0
+    if args.csv:
+        raise NcsError(f"{args.history}: --csv is for a study folder (one that ncs-des sweep wrote)")
     print(format_summary(summary(args.history)))
     return 0
 
@@ -241,6 +336,7 @@ def cmd_bench(args) -> int:
 
 COMMANDS = {
     "run": cmd_run,
+    "sweep": cmd_sweep,
     "validate": cmd_validate,
     "plot": cmd_plot,
     "summary": cmd_summary,
@@ -253,7 +349,8 @@ COMMANDS = {
 def _failed(exc: Exception, args) -> int:
     """An unexpected exception as one line: what, where in the code, and where the run's partial history is."""
     partial = getattr(args, "partial", None)
-    kept = f"; what the run wrote is in {partial} (--resume continues it)" if partial is not None and partial.exists() else ""
+    how = getattr(args, "continue_with", "--resume continues it")
+    kept = f"; what the run wrote is in {partial} ({how})" if partial is not None and partial.exists() else ""
     print(f"ncs-des: error: {args.command} failed: {one_line(exc)}{kept}; --debug shows the traceback", file=sys.stderr)
     return EXIT_FAILED
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 import tomllib
 
 
@@ -12,6 +14,26 @@ def parse_value(text: str):
         return tomllib.loads(f"v = {text}")["v"]
     except (tomllib.TOMLDecodeError, ValueError, RecursionError):  # also: a 5,000-digit number, [[[[...]]]]
         return text
+
+
+def format_value(value) -> str:
+    """``value`` in the TOML syntax :func:`parse_value` reads back to it
+    (``3000``, ``0.05``, ``inf``, ``true``, ``"x"``, ``[-1.0, 1.0]``, ``{a = 1}``)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        return ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # a TOML basic string
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{json.dumps(str(k))} = {format_value(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
+    raise TypeError(f"not a TOML value: {value!r}")
 
 
 def _index(part: str, items: list) -> int:

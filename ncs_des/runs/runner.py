@@ -23,6 +23,7 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import h5py
 import numpy as np
@@ -158,9 +159,9 @@ def _served(provenance: dict | None) -> str:
     return f"{provenance['plugin']} ({provenance['package']} {provenance['version']})"
 
 
-def _prepare(out: Path, loaded: Loaded, force: bool, resume: bool) -> Path | None:
-    """Under the lock: the partial folder to write (made afresh, or checked
-    for resuming); None when ``--resume`` finds the history complete already."""
+def prepare(out: Path, loaded: Loaded, force: bool, resume: bool) -> Path | None:
+    """Under the output's lock: the partial folder to write (made afresh, or
+    checked for resuming); None when ``resume`` finds the history complete already."""
     partial = partial_path(out)
     for left in out.parent.glob(f".{out.name}.*{TMP_SUFFIX}"):  # a killed packing's or start's (we hold the lock)
         if left.is_dir():
@@ -223,39 +224,61 @@ def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progre
     with OutputLock(out) as lock:
         if lock.stale is not None and say is not None:
             say(f"took over the lock of {out} left by pid {lock.stale}, which is no longer running")
-        partial = _prepare(out, loaded, force, resume)
+        partial = prepare(out, loaded, force, resume)
         if partial is None:
             return out
-        todo = [i for i in range(runs) if not run_complete(partial, i)]
+        todo = [Task(loaded, partial, i) for i in range(runs) if not run_complete(partial, i)]
         if progress is not None and len(todo) < runs:
             progress((runs - len(todo)) * loaded.config.run.trials)
-        if jobs <= 1 or len(todo) <= 1:
-            signum = _run_here(loaded, partial, todo, progress)
-        else:
-            signum = _run_parallel(loaded, partial, todo, min(jobs, len(todo)), progress)
+        signum = run_tasks(todo, jobs, progress)
         if signum is not None:
             raise Interrupted(f"{_kept(partial, runs)}; kept in {partial}", signum)
-        pack(partial, out)
-        shutil.rmtree(partial)
+        finish(partial, out)
     return out
 
 
-def _run_here(loaded, partial, todo, progress) -> int | None:
-    """The replicates one after another in this process; the signal that stopped them, or None."""
+def finish(partial: Path, out: Path) -> None:
+    """Pack a partial folder whose runs are all complete into ``out``, then remove it."""
+    pack(partial, out)
+    shutil.rmtree(partial)
+
+
+class Task(NamedTuple):
+    """One replicate to run: replicate ``index`` of ``loaded`` into the partial folder ``partial``."""
+
+    loaded: Loaded
+    partial: Path
+    index: int
+
+
+def run_tasks(tasks: list[Task], jobs: int = 1, progress=None, done=None) -> int | None:
+    """Run ``tasks`` (of one scenario, or of a study's points), in this process
+    or in up to ``jobs`` worker processes; the signal that stopped them, or
+    None.  Every task checkpoints into its partial folder, so a stopped one
+    resumes where it was.  ``done(task)`` is called as each task completes."""
+    done = done or (lambda task: None)
+    if jobs <= 1 or len(tasks) <= 1:
+        return _run_here(tasks, progress, done)
+    return _run_parallel(tasks, min(jobs, len(tasks)), progress, done)
+
+
+def _run_here(tasks, progress, done) -> int | None:
+    """The tasks one after another in this process; the signal that stopped them, or None."""
     with Stopper() as stopper:
         try:
-            for index in todo:
+            for task in tasks:
                 if stopper.requested():
                     break
-                record_run(loaded, index, partial, progress, stopper.requested)
+                if record_run(task.loaded, task.index, task.partial, progress, stopper.requested):
+                    done(task)
         except Aborted as exc:
             return exc.signum
         return stopper.signum
 
 
-def _start_worker(loaded, index: int, partial: Path, report: bool) -> subprocess.Popen:
-    spec = {"scenario": str(loaded.path), "overrides": list(loaded.raw_overrides), "index": index,
-            "partial": str(partial), "report": report, "parent": os.getpid()}  # fmt: skip
+def _start_worker(task: Task, report: bool) -> subprocess.Popen:
+    spec = {"scenario": str(task.loaded.path), "overrides": list(task.loaded.raw_overrides), "index": task.index,
+            "partial": str(task.partial), "report": report, "parent": os.getpid()}  # fmt: skip
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}  # the parent's packages, as it sees them
     proc = subprocess.Popen(
         [sys.executable, "-m", "ncs_des.runs.worker", json.dumps(spec)],
@@ -265,12 +288,12 @@ def _start_worker(loaded, index: int, partial: Path, report: bool) -> subprocess
     return proc
 
 
-def _run_parallel(loaded, partial, todo, jobs, progress) -> int | None:
-    """The replicates in up to ``jobs`` worker processes
+def _run_parallel(tasks, jobs, progress, done) -> int | None:
+    """The tasks in up to ``jobs`` worker processes
     (:mod:`ncs_des.runs.worker`), each reporting on its stdout; the signal that
     stopped them, or None.  A worker's error stops the others at their next
     checkpoint and is raised once they are gone."""
-    running, pending, errors, lines = {}, list(todo), [], {}  # running: index -> process
+    running, pending, errors, lines = {}, list(enumerate(tasks)), [], {}  # running: task number -> process
     state = {"stopping": False}
 
     def kill_all():
@@ -304,8 +327,8 @@ def _run_parallel(loaded, partial, todo, jobs, progress) -> int | None:
                 if stopper.requested() and not state["stopping"]:
                     stop_all()
                 while pending and len(running) < jobs:
-                    index = pending.pop(0)
-                    running[index] = _start_worker(loaded, index, partial, progress is not None)
+                    number, task = pending.pop(0)
+                    running[number] = _start_worker(task, progress is not None)
                 select.select([p.stdout for p in running.values()], [], [], 0.2)
                 for index, proc in list(running.items()):
                     read(index, proc)
@@ -314,8 +337,10 @@ def _run_parallel(loaded, partial, todo, jobs, progress) -> int | None:
                         proc.stdout.close()
                         del running[index]
                         stopped = state["stopping"] and proc.returncode in (-STOP_SIGNAL, -signal.SIGTERM)  # before its handlers
-                        if proc.returncode not in (0, 2, EXIT_STOPPED) and not stopped:
-                            errors.append(RunFailed(f"run {index}: its process ended with status {proc.returncode} (see above)"))
+                        if proc.returncode == 0:
+                            done(tasks[index])
+                        elif proc.returncode not in (2, EXIT_STOPPED) and not stopped:
+                            errors.append(RunFailed(f"run {tasks[index].index}: its process ended with status {proc.returncode} (see above)"))
                 if errors and not state["stopping"]:
                     stop_all()
         except Aborted as exc:
@@ -328,4 +353,4 @@ def _run_parallel(loaded, partial, todo, jobs, progress) -> int | None:
     return stopper.signum
 
 
-__all__ = ["check_output", "check_resumable", "input_files", "run_scenario", "validate"]
+__all__ = ["Task", "check_output", "check_resumable", "finish", "input_files", "prepare", "run_scenario", "run_tasks", "validate"]

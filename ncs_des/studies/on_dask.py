@@ -1,0 +1,95 @@
+"""A study's replicates as Dask tasks (``ncs-des sweep --dask [ADDRESS]``).
+
+A task is pure: the loaded scenario (its text, ``--set`` values and every
+file it reads held in it, so a worker needs no shared disk) and the
+replicate's index in; the files of the replicate's run folder out, as bytes.
+The worker runs the replicate in a scratch folder of its own; the client is
+the only process that writes to the study's folder, putting each finished
+replicate's files in place under a temporary name and renaming the folder
+whole.  A replicate is a task from its start: one interrupted (a killed
+worker, a stopped sweep) is run again from trial 0, which gives the same
+files, since its seeds depend only on the scenario and its index.  Dask
+retries a task whose worker died.
+
+Needs the ``dask`` extra (``pip install 'ncs-des[dask]'``); the workers need
+ncs-des, and any plugin package the study uses, installed.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+from ..errors import NcsError
+from ..history.schema import CHECKPOINT_FILE, run_folder
+from ..runs.keeper import record_run
+
+#: times Dask reruns a task whose worker died before giving up
+RETRIES = 3
+
+
+def replicate_files(loaded, index: int) -> dict[str, bytes]:
+    """Run replicate ``index`` of ``loaded`` here, in a scratch folder; the
+    files of its run folder by name (not the checkpoint)."""
+    with tempfile.TemporaryDirectory(prefix="ncs-des-task-") as scratch:
+        record_run(loaded, index, Path(scratch))
+        folder = run_folder(scratch, index)
+        return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.name != CHECKPOINT_FILE}
+
+
+def put_replicate(partial: Path, index: int, files: dict[str, bytes]) -> None:
+    """Put a finished replicate's files into its run folder of ``partial``:
+    written in a temporary folder, which then replaces the run folder whole."""
+    folder = run_folder(partial, index)
+    fresh = folder.with_name(f".{folder.name}.tmp")
+    if fresh.exists():
+        shutil.rmtree(fresh)
+    fresh.mkdir(parents=True)
+    for name, data in files.items():
+        (fresh / name).write_bytes(data)
+    if folder.exists():
+        shutil.rmtree(folder)
+    fresh.rename(folder)
+
+
+@contextmanager
+def dask_client(address: str | None, jobs: int):
+    """A client of a new ``LocalCluster`` of ``jobs`` single-threaded worker
+    processes, or of the scheduler at ``address``; both closed afterwards."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise NcsError("--dask: Dask is not installed (pip install 'ncs-des[dask]')") from None
+    cluster = None
+    if address:
+        try:
+            client = Client(address, timeout="5s")
+        except OSError as exc:
+            raise NcsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
+    else:
+        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_on_dask(client, tasks, progress=None, done=None) -> None:
+    """Run ``tasks`` (:class:`ncs_des.runs.runner.Task`) through ``client``.
+    Each finished replicate is put in place as it arrives (then ``done(task)``),
+    so a stopped sweep keeps every replicate that had finished."""
+    from distributed import as_completed
+
+    futures = {client.submit(replicate_files, t.loaded, t.index, retries=RETRIES, pure=False): t for t in tasks}
+    for future in as_completed(futures):
+        task = futures[future]
+        put_replicate(task.partial, task.index, future.result())  # a task's exception is raised here
+        if progress is not None:
+            progress(task.loaded.config.run.trials)
+        if done is not None:
+            done(task)

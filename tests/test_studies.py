@@ -1,0 +1,226 @@
+"""Studies: ``ncs-des sweep`` over a grid, each point the history ``ncs-des run`` writes; resumable; bad files refused."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from helpers import assert_identical, assert_usage_error, cli, listing
+
+REPO = Path(__file__).resolve().parents[1]
+WOODS1 = REPO / "scenarios" / "woods1.toml"
+
+STUDY = f"""\
+title = "tiny"
+scenario = "{WOODS1}"
+replicates = 2
+[set]
+"run.trials" = 80
+"run.exploit_trials" = 10
+"learner.population" = 100
+[grid]
+"learner.tau" = [0.05, 0.1]
+"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]
+"""
+POINTS = [("0.05", "[-1.0, 1.0]"), ("0.05", "[-inf, inf]"), ("0.1", "[-1.0, 1.0]"), ("0.1", "[-inf, inf]")]
+
+
+def write_study(folder: Path, text: str = STUDY) -> str:
+    (folder / "study.toml").write_text(text, encoding="utf-8")
+    return "study.toml"
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """The tiny study, swept with --jobs 2."""
+    folder = tmp_path_factory.mktemp("sweep")
+    proc = cli(folder, "sweep", write_study(folder), "-o", "out", "--jobs", "2", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    return folder / "out"
+
+
+def test_the_index_has_a_row_per_point_in_grid_order(swept):
+    rows = list(csv.reader((swept / "index.csv").read_text().splitlines()))
+    assert rows[0] == ["point", "learner.tau", "params.mlp.weight_bounds", "file", "replicates_done"]
+    assert rows[1:] == [[str(i), tau, bounds, f"point-{i:03d}.h5", "2"] for i, (tau, bounds) in enumerate(POINTS)]
+    assert listing(swept) == ["index.csv", "point-000.h5", "point-001.h5", "point-002.h5", "point-003.h5", "study.json"]
+
+
+@pytest.mark.parametrize("number", [0, 3])
+def test_each_point_is_the_history_ncs_des_run_writes(swept, tmp_path, number):
+    tau, bounds = POINTS[number]
+    sets = ["run.trials=80", "run.exploit_trials=10", "learner.population=100", f"learner.tau={tau}",
+            f"params.mlp.weight_bounds={bounds}", "run.runs=2"]  # fmt: skip
+    proc = cli(tmp_path, "run", WOODS1, "-o", "alone.h5", "--no-progress", *(x for s in sets for x in ("--set", s)))
+    assert proc.returncode == 0, proc.stderr
+    assert_identical(swept / f"point-{number:03d}.h5", tmp_path / "alone.h5")
+
+
+def test_points_differ_only_in_their_settings(swept):
+    """Common random numbers: the same seed everywhere, so tau changes the steps, the seed does not."""
+    import h5py
+
+    with h5py.File(swept / "point-000.h5") as a, h5py.File(swept / "point-002.h5") as b:
+        assert a["runs/0"].attrs["seed_entropy"] == b["runs/0"].attrs["seed_entropy"]
+        assert a["runs/0/trials/steps"][()].tolist() != b["runs/0/trials/steps"][()].tolist()
+
+
+def test_the_process_pool_and_one_process_give_the_same_files(swept, tmp_path):
+    proc = cli(tmp_path, "sweep", write_study(tmp_path), "-o", "one", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    for i in range(len(POINTS)):
+        assert_identical(tmp_path / "one" / f"point-{i:03d}.h5", swept / f"point-{i:03d}.h5")
+
+
+def test_rerunning_a_finished_sweep_runs_nothing(swept, tmp_path):
+    before = {p.name: p.stat().st_mtime_ns for p in swept.glob("point-*.h5")}
+    proc = cli(swept.parent, "sweep", "study.toml", "-o", "out", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in swept.glob("point-*.h5")} == before
+
+
+def test_a_killed_sweep_rerun_finishes_with_identical_files(swept, tmp_path):
+    """SIGKILL of the whole sweep (its workers too) mid-way; the same command again resumes it."""
+    text = (STUDY.replace('"run.trials" = 80', '"run.trials" = 800').replace("[set]", '[set]\n"record.checkpoint_every" = 100')
+            .replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', ""))  # two points
+    reference = tmp_path / "ref"
+    reference.mkdir()
+    assert cli(reference, "sweep", write_study(reference, text), "-o", "out", "--jobs", "2", "--no-progress").returncode == 0
+    write_study(tmp_path, text)
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--jobs", "2", "--no-progress"],
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if list((tmp_path / "out").glob("point-*.h5.partial/runs/*/checkpoint.npz")):
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    again = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--jobs", "2", "--no-progress")
+    assert again.returncode == 0, again.stderr
+    for i in range(2):
+        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", reference / "out" / f"point-{i:03d}.h5")
+
+
+def test_a_changed_study_is_refused_not_mixed_in(swept):
+    changed = swept.parent / "changed"
+    changed.mkdir()
+    write_study(changed, STUDY.replace("[0.05, 0.1]", "[0.05, 0.2]"))
+    line = assert_usage_error(cli(changed, "sweep", "study.toml", "-o", swept, "--no-progress"))
+    assert "point-002.h5 was run with" in line and "learner.tau=0.2" in line and "use another -o" in line, line
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        pytest.param(lambda t: "colour = 3\n" + t, "study.toml: colour: unknown key", id="unknown-key"),
+        pytest.param(lambda t: t[: t.index("[grid]")] + "[grid]\n", "study.toml: grid: the grid is empty", id="empty-grid"),
+        pytest.param(lambda t: t.replace("[0.05, 0.1]", "[]"), "'learner.tau' has no values", id="no-values"),
+        pytest.param(lambda t: t + '"learner.betta" = [1]\n', "point 0 (learner.tau = 0.05, params.mlp.weight_bounds = [-1.0, 1.0], "
+                     "learner.betta = 1): ", id="not-a-scenario-key"),
+        pytest.param(lambda t: t.replace("[0.05, 0.1]", "[0.05, 1.5]"), "point 2 (learner.tau = 1.5, params.mlp.weight_bounds = "
+                     "[-1.0, 1.0]): ", id="invalid-value-at-one-point"),
+        pytest.param(lambda t: t.replace("replicates = 2", "replicates = 0"), "replicates: Input should be greater than or equal to 1",
+                     id="no-replicates"),
+        pytest.param(lambda t: t + '"run.runs" = [3]\n', "run.runs is the study's replicates", id="runs-in-grid"),
+        pytest.param(lambda t: t.replace(str(WOODS1), "nowhere.toml"), "nowhere.toml: cannot read scenario", id="no-scenario"),
+    ],
+)  # fmt: skip
+def test_a_bad_study_file_is_one_line(tmp_path, edit, expected):
+    name = write_study(tmp_path, edit(STUDY))
+    line = assert_usage_error(cli(tmp_path, "sweep", name, "-o", "out", "--no-progress"))
+    assert expected in line, line
+    assert listing(tmp_path) == ["study.toml"]
+
+
+def test_a_folder_of_other_files_is_refused(tmp_path):
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "notes.txt").write_text("mine")
+    line = assert_usage_error(cli(tmp_path, "sweep", write_study(tmp_path), "-o", "out", "--no-progress"))
+    assert "holds files but no study.json" in line, line
+
+
+def test_the_study_summary_is_mean_and_t_interval_over_replicates(swept):
+    """Point 1's exploit steps, by hand from its per-trial rows: the mean over
+    replicates of each replicate's mean exploit steps, +- t(0.975, 1) s / sqrt(2)."""
+    import numpy as np
+
+    from ncs_des import analysis
+
+    proc = cli(swept.parent, "summary", "out", "--csv")
+    assert proc.returncode == 0, proc.stderr
+    rows = list(csv.DictReader(proc.stdout.splitlines()))
+    assert [r["point"] for r in rows] == ["0", "1", "2", "3"] and rows[1]["replicates"] == "2"
+    steps = analysis.trials(swept / "point-001.h5", "steps")
+    exploit = analysis.trials(swept / "point-001.h5", "exploit") == 1
+    each = np.array([steps[i][exploit[i]].mean() for i in range(2)])
+    assert float(rows[1]["exploit_steps"]) == pytest.approx(each.mean(), rel=1e-12)
+    assert float(rows[1]["exploit_steps_pm"]) == pytest.approx(12.706 * each.std(ddof=1) / np.sqrt(2), rel=1e-12)
+    text = cli(swept.parent, "summary", "out")
+    assert text.returncode == 0 and text.stdout.splitlines()[0].split()[:4] == ["point", "learner.tau", "params.mlp.weight_bounds", "replicates"]
+
+
+def test_plot_by_a_grid_key_draws_one_line_per_value(swept, tmp_path):
+    proc = cli(swept.parent, "plot", "out", "--by", "learner.tau", "-o", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [f"by-learner.tau-{g}-{n}.png" for g in (0, 1) for n in ("mean_match_size", "steps")]
+    assert (tmp_path / "by-learner.tau-0-steps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    line = assert_usage_error(cli(swept.parent, "plot", "out", "--by", "learner.beta"))
+    assert "not a grid key of the study (grid keys: learner.tau, params.mlp.weight_bounds)" in line
+
+
+# ------------------------------------------------------------------ Dask
+def test_a_local_dask_cluster_gives_the_files_of_the_process_pool(swept, tmp_path):
+    proc = cli(tmp_path, "sweep", write_study(tmp_path), "-o", "dk", "--dask", "--jobs", "2", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    for i in range(len(POINTS)):
+        assert_identical(tmp_path / "dk" / f"point-{i:03d}.h5", swept / f"point-{i:03d}.h5")
+    assert (tmp_path / "dk" / "index.csv").read_text() == (swept / "index.csv").read_text()
+
+
+@pytest.fixture
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        with distributed.Client(c) as client:
+            yield c, client
+
+
+def test_a_worker_killed_during_a_task_is_retried_and_the_files_are_the_same(cluster, tmp_path):
+    """An existing scheduler (--dask ADDRESS); one worker SIGKILLed while it runs a
+    replicate: Dask reruns the task, the sweep finishes, its files those of a sweep on the pool."""
+    c, client = cluster
+    text = STUDY.replace('"run.trials" = 80', '"run.trials" = 600').replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', "")
+    pool = tmp_path / "pool"
+    pool.mkdir()
+    assert cli(pool, "sweep", write_study(pool, text), "-o", "out", "--jobs", "2", "--no-progress").returncode == 0
+    write_study(tmp_path, text)
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", c.scheduler_address,
+                             "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 60
+    busy = []
+    while time.monotonic() < deadline and not busy:
+        busy = [worker for worker, keys in client.processing().items() if keys]
+        time.sleep(0.05)
+    assert busy, "no task reached a worker"
+    time.sleep(0.3)  # into the replicate
+    pids = client.run(os.getpid)
+    os.kill(pids[busy[0]], signal.SIGKILL)
+    out, err = proc.communicate(timeout=180)
+    assert proc.returncode == 0, err
+    for i in range(2):
+        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", pool / "out" / f"point-{i:03d}.h5")
+
+
+def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path):
+    line = assert_usage_error(cli(tmp_path, "sweep", write_study(tmp_path), "-o", "out", "--dask", "tcp://127.0.0.1:9", "--no-progress"))
+    assert "--dask tcp://127.0.0.1:9: cannot reach the scheduler" in line
+    assert listing(tmp_path) == ["study.toml"]
