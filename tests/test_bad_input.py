@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import math
 import resource
 import shutil
 import time
@@ -27,6 +26,7 @@ from hypothesis import strategies as st
 
 from ncs_des.cli.main import main
 from ncs_des.config.loading import load
+from ncs_des.config.overrides import format_value
 from ncs_des.errors import ScenarioError
 from ncs_des.runs.memory import BASE_BYTES, GENOME_COPIES, TRAITS, WORD, check_memory, estimate
 from ncs_des.worlds.grid import GridWorld
@@ -183,32 +183,20 @@ def assert_one_clean_outcome(status: int, out: str, err: str, name: str) -> None
         assert out == ""
 
 
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-    if isinstance(v, (int, str)):
-        return repr(v) if isinstance(v, int) else '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, dict):
-        return "{" + ", ".join(f'"{k}" = {toml_value(x)}' for k, x in v.items()) + "}"
-    return "[" + ", ".join(toml_value(x) for x in v) + "]"
-
-
 def to_toml(data: dict) -> str:
     """A scenario dict as TOML: top-level tables, arrays of tables, inline tables below."""
-    lines = [f'"{k}" = {toml_value(v)}' for k, v in data.items() if not isinstance(v, (dict, list)) or
+    lines = [f'"{k}" = {format_value(v)}' for k, v in data.items() if not isinstance(v, (dict, list)) or
              (isinstance(v, list) and not all(isinstance(x, dict) for x in v)) or v == []]  # fmt: skip
     for key, value in data.items():
         if isinstance(value, dict):
             scalars = {k: v for k, v in value.items() if not isinstance(v, dict)}
-            lines += [f'["{key}"]'] + [f'"{k}" = {toml_value(v)}' for k, v in scalars.items()]
+            lines += [f'["{key}"]'] + [f'"{k}" = {format_value(v)}' for k, v in scalars.items()]
             for sub, table in value.items():
                 if isinstance(table, dict):
-                    lines += [f'["{key}"."{sub}"]'] + [f'"{k}" = {toml_value(v)}' for k, v in table.items()]
+                    lines += [f'["{key}"."{sub}"]'] + [f'"{k}" = {format_value(v)}' for k, v in table.items()]
         elif isinstance(value, list) and value and all(isinstance(x, dict) for x in value):
             for table in value:
-                lines += [f'[["{key}"]]'] + [f'"{k}" = {toml_value(v)}' for k, v in table.items()]
+                lines += [f'[["{key}"]]'] + [f'"{k}" = {format_value(v)}' for k, v in table.items()]
     return "\n".join(lines) + "\n"
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import tomllib
 
@@ -14,6 +13,14 @@ def parse_value(text: str):
         return tomllib.loads(f"v = {text}")["v"]
     except (tomllib.TOMLDecodeError, ValueError, RecursionError):  # also: a 5,000-digit number, [[[[...]]]]
         return text
+
+
+def _basic_string(text: str) -> str:
+    """``text`` as a TOML basic string: quotes, backslashes and control characters escaped."""
+    escaped = "".join(
+        "\\" + c if c in '"\\' else f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c for c in text
+    )
+    return f'"{escaped}"'
 
 
 def format_value(value) -> str:
@@ -28,9 +35,9 @@ def format_value(value) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, str):
-        return json.dumps(value)  # a TOML basic string
+        return _basic_string(value)
     if isinstance(value, dict):
-        return "{" + ", ".join(f"{json.dumps(str(k))} = {format_value(v)}" for k, v in value.items()) + "}"
+        return "{" + ", ".join(f"{_basic_string(str(k))} = {format_value(v)}" for k, v in value.items()) + "}"
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(format_value(v) for v in value) + "]"
     raise TypeError(f"not a TOML value: {value!r}")

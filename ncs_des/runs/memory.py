@@ -14,6 +14,7 @@ it fits.
 
 from __future__ import annotations
 
+import math
 import resource
 from pathlib import Path
 
@@ -39,7 +40,7 @@ def estimate(cfg, n_inputs: int, n_actions: int, default_cache: int = 0) -> dict
     stage = stage_callers(build_manager(select(cfg)))
     n_outputs = stage["ncs_n_outputs"](params=learner, n_actions=n_actions)
     specs = stage["ncs_gene_specs"](params=learner, n_inputs=n_inputs, n_outputs=n_outputs)
-    genes = sum(_cells(spec.shape) for spec in specs.values())
+    genes = sum(math.prod(spec.shape) for spec in specs.values())
     P, H = learner.population, learner.hidden_max
     cache = learner.match_cache if learner.match_cache is not None else default_cache
     return {
@@ -60,13 +61,6 @@ def _cause(cfg, part: str) -> str:
     by_rules = cfg.learner.population / defaults["population"].default
     by_nodes = cfg.learner.hidden_max / defaults["hidden_max"].default
     return "learner.population" if by_rules >= by_nodes else "learner.hidden_max"
-
-
-def _cells(shape) -> int:
-    n = 1
-    for k in shape:
-        n *= int(k)
-    return n
 
 
 def available() -> int | None:

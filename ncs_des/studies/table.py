@@ -46,16 +46,21 @@ def is_study_folder(path) -> bool:
     return (Path(path) / "study.json").is_file()
 
 
+def study_points(folder) -> tuple[list[dict], list[str]]:
+    """The points ``study.json`` records (file, grid values, overrides) and the grid keys."""
+    folder = Path(folder)
+    try:
+        points = json.loads((folder / "study.json").read_text(encoding="utf-8"))["points"]
+        return points, (list(points[0]["values"]) if points else [])
+    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
+        raise HistoryError(f"{folder}/study.json: not a study record ({exc})") from None
+
+
 def study_table(folder) -> tuple[list[str], list[list]]:
     """``(columns, rows)``: per point its number, grid values, replicates done
     and, per figure, mean and half-width (``FIGURE``, ``FIGURE_pm``)."""
     folder = Path(folder)
-    try:
-        record = json.loads((folder / "study.json").read_text(encoding="utf-8"))
-        points = record["points"]
-        keys = list(points[0]["values"]) if points else []
-    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
-        raise HistoryError(f"{folder}/study.json: not a study record ({exc})") from None
+    points, keys = study_points(folder)
     figures, rows = None, []
     for number, point in enumerate(points):
         out = folder / point["file"]
@@ -102,11 +107,7 @@ def groups_by(folder, key: str) -> list[tuple[str, list[tuple[str, Path]]]]:
     setting of the other grid keys (its description), each with one
     ``(value of KEY, history)`` per point."""
     folder = Path(folder)
-    try:
-        points = json.loads((folder / "study.json").read_text(encoding="utf-8"))["points"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise HistoryError(f"{folder}/study.json: not a study record ({exc})") from None
-    keys = list(points[0]["values"]) if points else []
+    points, keys = study_points(folder)
     if key not in keys:
         raise HistoryError(f"{folder}: --by {key}: not a grid key of the study (grid keys: {', '.join(keys)})")
     groups: dict[str, list] = {}
