@@ -145,13 +145,26 @@ def arena(tmp_path_factory):
     return reference(tmp_path_factory.mktemp("arena-reference"), write_arena)
 
 
+def lock_pid(folder: Path) -> str | None:
+    """The pid the lock file names (read without taking the lock)."""
+    try:
+        return (folder / "k.h5.lock").read_text().split("\n")[0].strip()
+    except OSError:
+        return None
+
+
 def kill_and_resume(folder: Path, scenario: str, reference: Path, jobs: int, delays) -> list[int]:
-    """SIGKILL the run's whole group after each delay (resuming in between),
-    checking the partial history each time; resume to the end and compare."""
+    """SIGKILL the run's whole group after each delay, counted from the moment
+    it holds the output's lock (past the interpreter's start, which a busy
+    machine stretches), resuming in between; check the partial history each
+    time; resume to the end and compare."""
     kept = []
     args = ("run", scenario, "-o", "k.h5", "--jobs", jobs, *QUIET)
     for n, delay in enumerate(delays):
         proc = start(folder, *args, *(["--resume"] if n else []))
+        deadline = time.monotonic() + 60
+        while lock_pid(folder) != str(proc.pid) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
         time.sleep(delay)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
@@ -173,7 +186,7 @@ def kill_and_resume(folder: Path, scenario: str, reference: Path, jobs: int, del
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sigkill_at_random_moments_then_resume_is_bit_identical_maze(maze, tmp_path, jobs):
     write_maze(tmp_path)
-    delays = np.random.default_rng(jobs).uniform(1.5, 3.5, 3)
+    delays = np.random.default_rng(jobs).uniform(0.5, 2.5, 3)
     kept = kill_and_resume(tmp_path, "m.toml", maze, jobs, delays)
     assert kept and max(kept) > 0  # the kills found flushed trials to read
 
@@ -181,7 +194,7 @@ def test_sigkill_at_random_moments_then_resume_is_bit_identical_maze(maze, tmp_p
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sigkill_at_random_moments_then_resume_is_bit_identical_arena(arena, tmp_path, jobs):
     write_arena(tmp_path)
-    delays = np.random.default_rng(10 + jobs).uniform(1.5, 3.0, 2)
+    delays = np.random.default_rng(10 + jobs).uniform(0.5, 2.0, 2)
     kept = kill_and_resume(tmp_path, "a.toml", arena, jobs, delays)
     assert kept
 

@@ -122,7 +122,7 @@ def test_a_changed_study_is_refused_not_mixed_in(swept):
     "edit, expected",
     [
         pytest.param(lambda t: "colour = 3\n" + t, "study.toml: colour: unknown key", id="unknown-key"),
-        pytest.param(lambda t: t[: t.index("[grid]")] + "[grid]\n", "study.toml: grid: the grid is empty", id="empty-grid"),
+        pytest.param(lambda t: t[: t.index("[grid]")] + "[grid]\n", "study.toml: the grid is empty and no points are listed", id="empty-grid"),
         pytest.param(lambda t: t.replace("[0.05, 0.1]", "[]"), "'learner.tau' has no values", id="no-values"),
         pytest.param(lambda t: t + '"learner.betta" = [1]\n', "point 0 (learner.tau = 0.05, params.mlp.weight_bounds = [-1.0, 1.0], "
                      "learner.betta = 1): ", id="not-a-scenario-key"),
@@ -177,6 +177,76 @@ def test_plot_by_a_grid_key_draws_one_line_per_value(swept, tmp_path):
     assert "not a grid key of the study (grid keys: learner.tau, params.mlp.weight_bounds)" in line
 
 
+# ------------------------------------------------------------------ listed points
+LISTED = f"""\
+title = "probes"
+scenario = "{WOODS1}"
+replicates = 1
+[set]
+"run.trials" = 60
+"run.exploit_trials" = 10
+"learner.population" = 100
+[[points]]
+name = "base"
+[[points]]
+name = "beta05"
+set = {{ "learner.beta" = 0.5, "learner.population" = 120 }}
+[[points]]
+name = "rbf"
+scenario = "{REPO / "scenarios" / "woods1-rbf.toml"}"
+[grid]
+"learner.tau" = [0.05, 0.1]
+"""
+
+
+@pytest.fixture(scope="module")
+def listed(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("listed")
+    proc = cli(folder, "sweep", write_study(folder, LISTED), "-o", "out", "--jobs", "2", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    return folder / "out"
+
+
+def test_listed_points_times_the_grid_in_list_order(listed):
+    rows = list(csv.reader((listed / "index.csv").read_text().splitlines()))
+    assert rows[0] == ["point", "name", "learner.tau", "file", "replicates_done"]
+    names = [(n, t) for n in ("base", "beta05", "rbf") for t in ("0.05", "0.1")]
+    assert rows[1:] == [[str(i), n, t, f"point-{i:03d}.h5", "1"] for i, (n, t) in enumerate(names)]
+    summary = cli(listed.parent, "summary", "out")
+    assert summary.returncode == 0 and summary.stdout.splitlines()[4].split()[:4] == ["3", "beta05", "0.1", "1"]
+
+
+@pytest.mark.parametrize(
+    "number, scenario, sets",
+    [
+        (3, WOODS1, ["learner.beta=0.5", "learner.population=120", "learner.tau=0.1"]),  # the point's set after the study's
+        (4, REPO / "scenarios" / "woods1-rbf.toml", ["learner.tau=0.05"]),  # its own scenario
+    ],
+)
+def test_a_listed_point_is_the_history_ncs_des_run_writes(listed, tmp_path, number, scenario, sets):
+    sets = ["run.trials=60", "run.exploit_trials=10", "learner.population=100", *sets, "run.runs=1"]
+    proc = cli(tmp_path, "run", scenario, "-o", "alone.h5", "--no-progress", *(x for s in sets for x in ("--set", s)))
+    assert proc.returncode == 0, proc.stderr
+    assert_identical(listed / f"point-{number:03d}.h5", tmp_path / "alone.h5")
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        pytest.param(lambda t: t.replace('name = "rbf"', 'name = "base"'), "points: two points are named 'base'", id="same-name"),
+        pytest.param(lambda t: t.replace('"learner.beta" = 0.5', '"run.runs" = 3'), "run.runs is the study's replicates", id="runs-in-a-point"),
+        pytest.param(lambda t: t.replace('"learner.beta" = 0.5', '"learner.betta" = 0.5'), "point 2 (name = beta05, learner.tau = 0.05): ",
+                     id="not-a-scenario-key-in-a-point"),
+        pytest.param(lambda t: t.replace('name = "base"', 'name = "base"\ncolour = 1'), "points.0.colour: unknown key", id="unknown-point-key"),
+        pytest.param(lambda t: t.replace("woods1-rbf.toml", "nowhere.toml"), "nowhere.toml: cannot read scenario", id="no-point-scenario"),
+    ],
+)  # fmt: skip
+def test_a_bad_listed_point_is_one_line(tmp_path, edit, expected):
+    line = assert_usage_error(cli(tmp_path, "sweep", write_study(tmp_path, edit(LISTED)), "-o", "out", "--no-progress"))
+    assert expected in line, line
+    assert listing(tmp_path) == ["study.toml"]
+
+
 # ------------------------------------------------------------------ Dask
 def test_a_local_dask_cluster_gives_the_files_of_the_process_pool(swept, tmp_path):
     proc = cli(tmp_path, "sweep", write_study(tmp_path), "-o", "dk", "--dask", "--jobs", "2", "--no-progress")
@@ -184,6 +254,32 @@ def test_a_local_dask_cluster_gives_the_files_of_the_process_pool(swept, tmp_pat
     for i in range(len(POINTS)):
         assert_identical(tmp_path / "dk" / f"point-{i:03d}.h5", swept / f"point-{i:03d}.h5")
     assert (tmp_path / "dk" / "index.csv").read_text() == (swept / "index.csv").read_text()
+
+
+def test_ctrl_c_stops_a_dask_sweep_keeping_what_finished_and_the_rerun_is_identical(tmp_path):
+    """SIGINT to the sweep's process group, as Ctrl-C sends it (the LocalCluster's
+    processes get it too): status 130, one line, no traceback; the same command
+    again finishes with the files of a sweep on the pool."""
+    text = STUDY.replace('"run.trials" = 80', '"run.trials" = 400').replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', "")
+    pool = tmp_path / "pool"
+    pool.mkdir()
+    assert cli(pool, "sweep", write_study(pool, text), "-o", "out", "--jobs", "2", "--no-progress").returncode == 0
+    write_study(tmp_path, text)
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2",
+                             "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (tmp_path / "out" / "index.csv").is_file():
+        time.sleep(0.05)
+    time.sleep(0.5)  # the tasks submitted, none finished
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "ncs-des: stopped by SIGINT:" in err and "to run again from their start" in err and "Traceback" not in err, err
+    again = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2", "--no-progress")
+    assert again.returncode == 0, again.stderr
+    for i in range(2):
+        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", pool / "out" / f"point-{i:03d}.h5")
 
 
 @pytest.fixture

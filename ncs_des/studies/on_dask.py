@@ -9,7 +9,8 @@ replicate's files in place under a temporary name and renaming the folder
 whole.  A replicate is a task from its start: one interrupted (a killed
 worker, a stopped sweep) is run again from trial 0, which gives the same
 files, since its seeds depend only on the scenario and its index.  Dask
-retries a task whose worker died.
+retries a task whose worker died.  A signal to the client cancels the
+unfinished tasks and keeps the finished replicates.
 
 Needs the ``dask`` extra (``pip install 'ncs-des[dask]'``); the workers need
 ncs-des, and any plugin package the study uses, installed.
@@ -17,14 +18,19 @@ ncs-des, and any plugin package the study uses, installed.
 
 from __future__ import annotations
 
+import logging
+import os
 import shutil
+import signal
 import tempfile
-from contextlib import contextmanager
+import time
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from ..errors import NcsError
 from ..history.schema import CHECKPOINT_FILE, run_folder
 from ..runs.keeper import record_run
+from ..runs.signals import Aborted, Stopper
 
 #: times Dask reruns a task whose worker died before giving up
 RETRIES = 3
@@ -57,39 +63,96 @@ def put_replicate(partial: Path, index: int, files: dict[str, bytes]) -> None:
 @contextmanager
 def dask_client(address: str | None, jobs: int):
     """A client of a new ``LocalCluster`` of ``jobs`` single-threaded worker
-    processes, or of the scheduler at ``address``; both closed afterwards."""
+    processes, or of the scheduler at ``address``; both closed afterwards.
+    The local workers log only critical messages (their warnings and
+    tracebacks when a stopped sweep cancels their tasks are Dask's, not the
+    user's); the client's own logging is quiet while it closes."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
         raise NcsError("--dask: Dask is not installed (pip install 'ncs-des[dask]')") from None
     cluster = None
-    if address:
+    with ExitStack() as stack:
+        if address:
+            try:
+                client = Client(address, timeout="5s")
+            except OSError as exc:
+                raise NcsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
+        else:
+            stack.enter_context(_environment(DASK_LOGGING__DISTRIBUTED="critical"))  # read by each worker process at its start
+            cluster = _without_sigint(LocalCluster, n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
         try:
-            client = Client(address, timeout="5s")
-        except OSError as exc:
-            raise NcsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
-    else:
-        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
+            yield client
+        finally:
+            with _quiet(logging.getLogger("distributed")):
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+
+
+@contextmanager
+def _environment(**values):
+    previous = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
     try:
-        yield client
+        yield
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        for k, v in previous.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
-def run_on_dask(client, tasks, progress=None, done=None) -> None:
-    """Run ``tasks`` (:class:`ncs_des.runs.runner.Task`) through ``client``.
-    Each finished replicate is put in place as it arrives (then ``done(task)``),
-    so a stopped sweep keeps every replicate that had finished."""
-    from distributed import as_completed
+@contextmanager
+def _quiet(logger):
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
+
+def _without_sigint(start, *args, **kwargs):
+    """``start(...)`` with SIGINT ignored, so the processes it starts inherit
+    that: Ctrl-C, sent to the whole process group, stops the sweep through
+    the client (which cancels the tasks) and not the workers in a traceback."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        return start(*args, **kwargs)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def run_on_dask(client, tasks, progress=None, done=None) -> int | None:
+    """Run ``tasks`` (:class:`ncs_des.runs.runner.Task`) through ``client``;
+    the signal that stopped them, or None.  Each finished replicate is put in
+    place as it arrives (then ``done(task)``).  SIGINT or SIGTERM cancels the
+    tasks not finished (they will run again from their start) and keeps every
+    replicate that had finished."""
     futures = {client.submit(replicate_files, t.loaded, t.index, retries=RETRIES, pure=False): t for t in tasks}
-    for future in as_completed(futures):
-        task = futures[future]
-        put_replicate(task.partial, task.index, future.result())  # a task's exception is raised here
-        if progress is not None:
-            progress(task.loaded.config.run.trials)
-        if done is not None:
-            done(task)
+    with Stopper() as stopper:
+        try:
+            while futures and not stopper.requested():
+                ready = [f for f in futures if f.done()]
+                if not ready:
+                    time.sleep(POLL_SECONDS)
+                for future in ready:
+                    task = futures.pop(future)
+                    put_replicate(task.partial, task.index, future.result())  # a task's exception is raised here
+                    if progress is not None:
+                        progress(task.loaded.config.run.trials)
+                    if done is not None:
+                        done(task)
+        except Aborted as exc:
+            stopper.signum = exc.signum
+        finally:
+            if futures:
+                client.cancel(list(futures))
+        return stopper.signum
+
+
+#: how often the client looks for finished tasks (and at a signal)
+POLL_SECONDS = 0.1

@@ -11,11 +11,22 @@
     "learner.tau" = [0.05, 0.1, 0.2]
     "params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]
 
-A point is one combination of the grid's values, numbered in the order of
-the product (the first key varies slowest).  Its scenario is the base with
-``--set`` values: every ``[set]`` key, the point's grid values and
-``run.runs = replicates``, so its history is the one ``ncs-des run
-SCENARIO --set ...`` writes.  Every point keeps the scenario's seed (common
+A study that is not a grid lists its points by name instead (an ablation,
+or probes that each change a few keys); a point may name its own scenario::
+
+    [[points]]
+    name = "random-cover"                                    # unique; a column of the index
+    set = { "learner.plugins.cover" = "random_matching" }
+    [[points]]
+    name = "phototaxis"
+    scenario = "../scenarios/phototaxis.toml"                # instead of the study's
+
+With both, the points are the product of the list and the grid (the list
+varies slowest).  A point is one combination, numbered in the order of the
+product (the first key varies slowest).  Its scenario is the base with
+``--set`` values: every ``[set]`` key, its listed point's ``set``, its grid
+values and ``run.runs = replicates`` (a later value of a key wins), so its
+history is the one ``ncs-des run SCENARIO --set ...`` writes.  Every point keeps the scenario's seed (common
 random numbers): points differ only in their settings.  :func:`load_study`
 validates the file and every point before anything runs; an invalid point is
 named by its grid values and the key.
@@ -26,9 +37,9 @@ from __future__ import annotations
 import itertools
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import Field, ValidationError, field_validator
+from pydantic import AfterValidator, Field, ValidationError, field_validator, model_validator
 
 from ..config.base import Strict
 from ..config.files import read_text
@@ -38,6 +49,24 @@ from ..config.overrides import format_value
 from ..errors import NcsError, ScenarioError
 
 
+def _no_runs(table: dict) -> dict:
+    if "run.runs" in table:
+        raise ValueError("run.runs is the study's replicates; set replicates instead")
+    return table
+
+
+#: dotted scenario keys and their values, never run.runs
+Settings = Annotated[dict[str, Any], AfterValidator(_no_runs)]
+
+
+class Listed(Strict):
+    """A point listed by name (``[[points]]``)."""
+
+    name: str = Field(min_length=1, description="the point's name, unique in the study")
+    scenario: str | None = Field(None, description="this point's scenario instead of the study's, relative to the study file")
+    set: Settings = Field({}, description="dotted scenario keys set in this point, after the study's [set]")
+
+
 class StudyConfig(Strict):
     """The keys of a study file."""
 
@@ -45,35 +74,46 @@ class StudyConfig(Strict):
     description: str = ""
     scenario: str = Field(description="the base scenario, relative to the study file")
     replicates: int = Field(ge=1, description="run.runs of every point")
-    set: dict[str, Any] = Field({}, description="dotted scenario keys set in every point")
-    grid: dict[str, list] = Field(description="dotted scenario keys and the values each takes (a cartesian product)")
+    set: Settings = Field({}, description="dotted scenario keys set in every point")
+    grid: Annotated[dict[str, list], AfterValidator(_no_runs)] = Field({}, description="dotted scenario keys and the values each takes (a cartesian product)")
+    points: list[Listed] = Field([], description="points listed by name (with a grid: the product of both)")
 
     @field_validator("grid")
     @classmethod
     def _lists(cls, grid: dict) -> dict:
-        if not grid:
-            raise ValueError("the grid is empty: name at least one key and its values")
         for key, values in grid.items():
             if not values:
                 raise ValueError(f"{key!r} has no values")
         return grid
 
-    @field_validator("set", "grid")
+    @field_validator("points")
     @classmethod
-    def _no_runs(cls, table: dict) -> dict:
-        if "run.runs" in table:
-            raise ValueError("run.runs is the study's replicates; set replicates instead")
-        return table
+    def _names(cls, points: list) -> list:
+        names = [p.name for p in points]
+        for name in names:
+            if names.count(name) > 1:
+                raise ValueError(f"two points are named {name!r}")
+        return points
+
+    @model_validator(mode="after")
+    def _some_points(self):
+        if not self.grid and not self.points:
+            raise ValueError("the grid is empty and no points are listed: name at least one grid key and its values, or a [[points]] table")
+        if "name" in self.grid:
+            raise ValueError("grid: 'name' is the column of listed points; it is not a scenario key")
+        return self
 
 
 class Point:
-    """One point of a study: its number, grid values, ``--set`` values, history file and loaded scenario."""
+    """One point of a study: its number, values (``name`` of a listed point, then
+    the grid's), ``--set`` values, history file and loaded scenario."""
 
-    def __init__(self, number: int, values: dict, overrides: list[str], loaded: Loaded):
+    def __init__(self, number: int, values: dict, overrides: list[str], loaded: Loaded, own_scenario: bool = False):
         self.number = number
         self.values = values
         self.overrides = overrides
         self.loaded = loaded
+        self.own_scenario = own_scenario
 
     @property
     def file(self) -> str:
@@ -82,35 +122,48 @@ class Point:
     def label(self) -> str:
         return describe(self.values)
 
+    def cells(self) -> dict[str, str]:
+        """The values as the index and ``study.json`` show them: the name as it is, grid values as TOML."""
+        return {k: v if k == "name" else format_value(v) for k, v in self.values.items()}
+
 
 def describe(values: dict) -> str:
-    """Grid values as the user wrote them: ``learner.tau = 0.05, run.seed = 3``."""
-    return ", ".join(f"{k} = {format_value(v)}" for k, v in values.items())
+    """Values as the user wrote them: ``name = probe, learner.tau = 0.05, run.seed = 3``."""
+    return ", ".join(f"{k} = {v if k == 'name' else format_value(v)}" for k, v in values.items())
 
 
 class Study:
-    """A validated study: its file, its text, its config and its points."""
+    """A validated study: its file, its text, its config, its points and the text of its base scenario."""
 
-    def __init__(self, path: Path, text: str, config: StudyConfig, points: list[Point]):
+    def __init__(self, path: Path, text: str, config: StudyConfig, points: list[Point], scenario_text: str):
         self.path = path
         self.text = text
         self.config = config
         self.points = points
+        self.scenario = path.parent / config.scenario
+        self.scenario_text = scenario_text
 
     @property
     def grid_keys(self) -> list[str]:
-        return list(self.config.grid)
+        """The index's columns of values: ``name`` if points are listed, then the grid's keys."""
+        return (["name"] if self.config.points else []) + list(self.config.grid)
 
     def record(self) -> dict:
         """What a sweep's folder remembers of the study, to refuse another one later."""
         return {
             "study": str(self.path),
-            "scenario": str(self.points[0].loaded.path),
-            "scenario_text": self.points[0].loaded.text,
+            "scenario": str(self.scenario),
+            "scenario_text": self.scenario_text,
             "replicates": self.config.replicates,
-            "points": [{"file": p.file, "values": {k: format_value(v) for k, v in p.values.items()},
-                        "overrides": p.overrides} for p in self.points],  # fmt: skip
+            "points": [_point_record(p) for p in self.points],
         }
+
+
+def _point_record(p: Point) -> dict:
+    record = {"file": p.file, "values": p.cells(), "overrides": p.overrides}
+    if p.own_scenario:  # a point with the study's scenario records none (as before listed points)
+        record.update(scenario=str(p.loaded.path), scenario_text=p.loaded.text)
+    return record
 
 
 def load_study(path, validate_point=None) -> Study:
@@ -127,17 +180,18 @@ def load_study(path, validate_point=None) -> Study:
         config = StudyConfig.model_validate(data)
     except ValidationError as exc:
         raise ScenarioError(format_validation(exc, str(path))) from None
-    scenario = path.parent / config.scenario
-    fixed = [f"{k}={format_value(v)}" for k, v in config.set.items()]
     points = []
-    for number, combo in enumerate(itertools.product(*config.grid.values())):
-        values = dict(zip(config.grid, combo))
-        overrides = fixed + [f"{k}={format_value(v)}" for k, v in values.items()] + [f"run.runs={config.replicates}"]
+    listed = config.points or [Listed(name="-")]
+    for number, (named, combo) in enumerate(itertools.product(listed, itertools.product(*config.grid.values()))):
+        grid = dict(zip(config.grid, combo))
+        values = ({"name": named.name} if config.points else {}) | grid
+        tables = (config.set, named.set, grid, {"run.runs": config.replicates})
+        overrides = [f"{k}={format_value(v)}" for table in tables for k, v in table.items()]
         try:
-            loaded = load(scenario, overrides)
+            loaded = load(path.parent / (named.scenario or config.scenario), overrides)
             if validate_point is not None:
                 validate_point(loaded)
         except NcsError as exc:
             raise ScenarioError(f"{path}: point {number} ({describe(values)}): {exc}") from None
-        points.append(Point(number, values, overrides, loaded))
-    return Study(path, text, config, points)
+        points.append(Point(number, values, overrides, loaded, own_scenario=named.scenario is not None))
+    return Study(path, text, config, points, read_text(path.parent / config.scenario, "scenario"))

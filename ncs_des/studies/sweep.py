@@ -6,8 +6,8 @@ is locked for the whole sweep.  ``DIR/study.json`` records the study a folder
 holds, so that a rerun of the same command resumes it (finished points and
 replicates are skipped, unfinished replicates resume from their checkpoints)
 and a changed study is refused rather than mixed in.  ``DIR/index.csv`` has
-one row per point: its number, each grid key's value, its file and the
-replicates done.
+one row per point: its number, its name if points are listed, each grid
+key's value, its file and the replicates done.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ import json
 from contextlib import ExitStack
 from pathlib import Path
 
-from ..config.overrides import format_value
 from ..errors import OutputError
 from ..history.assemble import run_complete
 from ..history.atomic import replacing
@@ -72,7 +71,7 @@ def write_index(out_dir: Path, study: Study) -> None:
     writer.writerow(["point", *study.grid_keys, "file", "replicates_done"])
     for p in study.points:
         done = replicates_done(out_dir / p.file, study.config.replicates)
-        writer.writerow([p.number, *(format_value(v) for v in p.values.values()), p.file, done])
+        writer.writerow([p.number, *p.cells().values(), p.file, done])
     with replacing(out_dir / INDEX) as tmp:
         tmp.write_text(text.getvalue(), encoding="utf-8")
 
@@ -82,8 +81,8 @@ def sweep(study: Study, out_dir, jobs: int = 1, progress=None, dask: str | None 
     what an earlier sweep of the same study left; return ``out_dir``.  The
     replicates run in up to ``jobs`` processes, or (``dask`` not None) on Dask:
     ``""`` a new ``LocalCluster`` of ``jobs`` workers, else the scheduler at
-    that address (:mod:`.on_dask`).  On the process pool a signal raises
-    :class:`Interrupted` once every task in flight has checkpointed."""
+    that address (:mod:`.on_dask`).  A signal raises :class:`Interrupted`
+    once every task in flight has checkpointed (on Dask: has been cancelled)."""
     out_dir = Path(out_dir)
     check_folder(out_dir, study)
     with ExitStack() as stack:
@@ -96,7 +95,8 @@ def sweep(study: Study, out_dir, jobs: int = 1, progress=None, dask: str | None 
     if signum is not None:
         done = sum(replicates_done(out_dir / p.file, study.config.replicates) for p in study.points)
         total = len(study.points) * study.config.replicates
-        raise Interrupted(f"{done} of {total} replicates complete, the rest checkpointed; kept in {out_dir}", signum)
+        rest = "the rest checkpointed" if dask is None else "the rest to run again from their start"
+        raise Interrupted(f"{done} of {total} replicates complete, {rest}; kept in {out_dir}", signum)
     return out_dir
 
 
@@ -114,18 +114,19 @@ def _sweep(study: Study, out_dir: Path, jobs: int, progress, stack: ExitStack, c
     with replacing(out_dir / RECORD) as tmp:
         tmp.write_text(json.dumps(study.record(), indent=1), encoding="utf-8")
     replicates = study.config.replicates
-    tasks, open_points = [], []
+    tasks, open_points, skipped = [], [], 0
     for p in study.points:
         out = out_dir / p.file
         stack.enter_context(OutputLock(out))
         partial = prepare(out, p.loaded, force=False, resume=True)
-        if partial is None:
-            continue
-        open_points.append((partial, out))
-        tasks += [Task(p.loaded, partial, i) for i in range(replicates) if not run_complete(partial, i)]
+        todo = [] if partial is None else [Task(p.loaded, partial, i) for i in range(replicates) if not run_complete(partial, i)]
+        skipped += (replicates - len(todo)) * p.loaded.config.run.trials
+        tasks += todo
+        if partial is not None:
+            open_points.append((partial, out))
     write_index(out_dir, study)
     if progress is not None:
-        progress((len(study.points) * replicates - len(tasks)) * study.points[0].loaded.config.run.trials)
+        progress(skipped)
 
     def done(task):  # the index follows the sweep (replicates done)
         write_index(out_dir, study)
@@ -135,8 +136,7 @@ def _sweep(study: Study, out_dir: Path, jobs: int, progress, stack: ExitStack, c
     else:
         from .on_dask import run_on_dask
 
-        run_on_dask(client, tasks, progress, done)
-        signum = None
+        signum = run_on_dask(client, tasks, progress, done)
     for partial, out in open_points:
         if all(run_complete(partial, i) for i in range(replicates)):
             finish(partial, out)
