@@ -235,3 +235,15 @@ def test_optimal_time_is_plausible_and_longer_with_the_box():
     boxed = optimal_time(ArenaConfig(kind="arena", box=True, ir=True), trials=6)
     assert 5.0 < plain < 30.0
     assert plain < boxed < 60.0
+
+
+def test_the_arena_finaliser_detaches_every_shape_and_body_from_its_space():
+    """What the collector runs before it frees pymunk's cycles in whatever
+    order (a body freed under shapes still in the space crashes Chipmunk:
+    pymunk issue #209, seen once in the suite)."""
+    arena = Arena(ArenaConfig(kind="arena", box=True))
+    space = arena.space
+    shapes, bodies = list(space.shapes), list(space.bodies)
+    assert len(shapes) > 1 and len(bodies) == 1 and all(x.space is space for x in shapes + bodies)
+    arena.__del__()
+    assert not space.shapes and not space.bodies and all(x.space is None for x in shapes + bodies)

@@ -154,18 +154,24 @@ def lock_pid(folder: Path) -> str | None:
 
 
 def kill_and_resume(folder: Path, scenario: str, reference: Path, jobs: int, delays) -> list[int]:
-    """SIGKILL the run's whole group after each delay, counted from the moment
-    it holds the output's lock (past the interpreter's start, which a busy
-    machine stretches), resuming in between; check the partial history each
-    time; resume to the end and compare."""
+    """SIGKILL the run's whole group after each delay, resuming in between;
+    check the partial history each time; resume to the end and compare.  A
+    delay counts from the moment the run holds the output's lock (past the
+    interpreter's start, which a busy machine stretches); the last one from
+    the run's first new flushed segment (and a tenth as long), so that one
+    kill at least finds flushed trials however slowly the workers start."""
     kept = []
     args = ("run", scenario, "-o", "k.h5", "--jobs", jobs, *QUIET)
     for n, delay in enumerate(delays):
+        segments = len(list(folder.glob("k.h5.partial/runs/*/seg-*")))
         proc = start(folder, *args, *(["--resume"] if n else []))
         deadline = time.monotonic() + 60
         while lock_pid(folder) != str(proc.pid) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.01)
-        time.sleep(delay)
+        while n == len(delays) - 1 and len(list(folder.glob("k.h5.partial/runs/*/seg-*"))) <= segments \
+                and proc.poll() is None and time.monotonic() < deadline:  # fmt: skip
+            time.sleep(0.01)
+        time.sleep(delay if n < len(delays) - 1 else delay / 10)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
         proc.communicate()

@@ -70,6 +70,21 @@ class Arena:
         self.set_box(cfg.box)
         self.set_pose(*self.start_pose())
 
+    def __del__(self):
+        """Detach every shape and body from the space before the collector
+        frees them.  pymunk's objects are always in reference cycles, and the
+        collector frees a cycle's C objects in any order: a body freed while
+        its shapes are still in the space is then a use-after-free in
+        Chipmunk (pymunk issue #209, a crash seen in the test suite).  The
+        collector runs every finaliser before it frees anything, so this
+        makes any order safe."""
+        space = self.__dict__.get("space")
+        if space is not None:
+            try:
+                space.remove(*space.shapes, *(b for b in space.bodies))
+            except Exception:  # at interpreter exit pymunk may be half torn down; nothing to save then
+                pass
+
     # ------------------------------------------------------------ building
     def _build_space(self):
         """Walls, bumpers, robot and contact handlers, always in the same order
