@@ -34,7 +34,7 @@ if [[ ${1:-short} == short ]]; then
     short first-random-n1000          $BOX "${FIRST[@]}" "${RANDOM[@]}" --set learner.population=1000
     short first-random-spread1-3      $BOX "${FIRST[@]}" "${RANDOM[@]}" --set 'params.rbf.spread_init=[1.0,3.0]'
     short first-random-eta05          $BOX "${FIRST[@]}" "${RANDOM[@]}" --set params.tncs_semi_markov.internal_discount=0.5
-    short first-random-theta002       $BOX "${FIRST[@]}" "${RANDOM[@]}" --set params.extra_node.threshold=0.02
+    short first-random-theta002       $BOX "${FIRST[@]}" "${RANDOM[@]}" --set params.any_positive.threshold=0.02
     short first-random-bumpchain-n1000 $BOX "${FIRST[@]}" "${RANDOM[@]}" --set params.tncs_semi_markov.bump_ends_chain=true --set learner.population=1000
     short first                       $BOX "${FIRST[@]}"
     short first-phi001                $BOX "${FIRST[@]}" --set params.tncs_semi_markov.reward_discount=0.01
