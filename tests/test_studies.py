@@ -86,6 +86,24 @@ def test_rerunning_a_finished_sweep_runs_nothing(swept, tmp_path):
     assert {p.name: p.stat().st_mtime_ns for p in swept.glob("point-*.h5")} == before
 
 
+def test_the_same_study_named_by_another_path_resumes_and_another_scenario_is_refused(tmp_path):
+    """Compared by scenario text, replicates and settings, not by the paths they were named by."""
+    (tmp_path / "a").mkdir()
+    relative = os.path.relpath(WOODS1, tmp_path / "a")
+    text = STUDY.replace(f'"{WOODS1}"', f'"{relative}"').replace('"run.trials" = 80', '"run.trials" = 20').replace("replicates = 2", "replicates = 1")
+    text = text.replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', "").replace("[0.05, 0.1]", "[0.05]")
+    write_study(tmp_path / "a", text)
+    assert cli(tmp_path / "a", "sweep", "study.toml", "-o", "out", "--no-progress").returncode == 0
+    before = (tmp_path / "a" / "out" / "point-000.h5").stat().st_mtime_ns
+    proc = cli(tmp_path, "sweep", tmp_path / "a" / "study.toml", "-o", tmp_path / "a" / "out", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "a" / "out" / "point-000.h5").stat().st_mtime_ns == before
+    (tmp_path / "woods1.toml").write_text(WOODS1.read_text() + "# edited\n")
+    write_study(tmp_path, text.replace(f'"{relative}"', f'"{tmp_path / "woods1.toml"}"'))
+    line = assert_usage_error(cli(tmp_path, "sweep", "study.toml", "-o", "a/out", "--no-progress"))
+    assert "holds a study with another scenario; use another -o" in line, line
+
+
 def test_a_killed_sweep_rerun_finishes_with_identical_files(swept, tmp_path):
     """SIGKILL of the whole sweep (its workers too) mid-way; the same command again resumes it."""
     text = (STUDY.replace('"run.trials" = 80', '"run.trials" = 800').replace("[set]", '[set]\n"record.checkpoint_every" = 100')

@@ -32,7 +32,10 @@ INDEX = "index.csv"
 
 
 def check_folder(out_dir: Path, study: Study) -> None:
-    """Refuse a folder that is a file, has no parent, or holds another study (naming the first difference)."""
+    """Refuse a folder that is a file, has no parent, or holds another study
+    (naming the first difference).  Studies are compared by what decides
+    their results (scenario texts, replicates, every point's settings), not
+    by the paths they were named by, so the same study resumes from any folder."""
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"{out_dir}: is a file, not a folder; name a folder for the study with -o")
     if not out_dir.parent.is_dir():
@@ -47,14 +50,19 @@ def check_folder(out_dir: Path, study: Study) -> None:
     except (OSError, ValueError) as exc:
         raise OutputError(f"{record}: cannot be read ({exc})") from None
     now = study.record()
-    for key in ("scenario", "scenario_text", "replicates"):
+    for key, what in (("scenario_text", "scenario"), ("replicates", "number of replicates")):
         if then.get(key) != now[key]:
-            raise OutputError(f"{out_dir}: holds a study with another {key.replace('_', ' ')}; use another -o")
+            raise OutputError(f"{out_dir}: holds a study with another {what}; use another -o")
     if len(then.get("points", [])) != len(now["points"]):
         raise OutputError(f"{out_dir}: holds a study of {len(then.get('points', []))} points, this one has {len(now['points'])}; use another -o")
     for was, is_ in zip(then["points"], now["points"]):
-        if was != is_:
+        if _settings(was) != _settings(is_):
             raise OutputError(f"{out_dir}: {is_['file']} was run with {was['overrides']}, this study sets {is_['overrides']}; use another -o")
+
+
+def _settings(point: dict) -> dict:
+    """What a point's record says of its results: all but the path its scenario was named by."""
+    return {k: v for k, v in point.items() if k != "scenario"}
 
 
 def replicates_done(out: Path, replicates: int) -> int:
