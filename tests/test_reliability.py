@@ -153,6 +153,14 @@ def lock_pid(folder: Path) -> str | None:
         return None
 
 
+def wait_for_a_segment(folder: Path, proc, timeout: float = 60) -> None:
+    """Until the run has flushed trials (it is past its start, however busy the machine), then a moment more."""
+    deadline = time.monotonic() + timeout
+    while not list(folder.glob("k.h5.partial/runs/*/seg-*")) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.3)
+
+
 def kill_and_resume(folder: Path, scenario: str, reference: Path, jobs: int, delays) -> list[int]:
     """SIGKILL the run's whole group after each delay, resuming in between;
     check the partial history each time; resume to the end and compare.  A
@@ -228,7 +236,7 @@ def test_workers_die_with_their_parent(tmp_path):
 def test_a_signal_stops_gracefully_in_one_line_with_nothing_left_running(maze, tmp_path, jobs, sig, status, to):
     write_maze(tmp_path)
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--jobs", jobs, *QUIET)
-    time.sleep(2.0)
+    wait_for_a_segment(tmp_path, proc)
     # to the group, as a terminal or a scheduler sends it; or to the main pid only (`kill PID`)
     (os.killpg if to == "group" else os.kill)(proc.pid, sig)
     sent = time.monotonic()
@@ -258,7 +266,7 @@ def test_a_second_ctrl_c_stops_at_once_and_leaves_readable_files(maze, tmp_path)
     write_maze(tmp_path)
     (tmp_path / "m.toml").write_text(MAZE.replace("checkpoint_every = 120", "checkpoint_every = 0"), encoding="utf-8")
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", *QUIET)
-    time.sleep(2.0)
+    wait_for_a_segment(tmp_path, proc)
     os.killpg(proc.pid, signal.SIGINT)
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=10)
