@@ -28,12 +28,15 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from ..errors import NcsError
+from ..history.atomic import TMP_SUFFIX, fsync_path
 from ..history.schema import CHECKPOINT_FILE, run_folder
 from ..runs.keeper import record_run
 from ..runs.signals import Aborted, Stopper
 
 #: times Dask reruns a task whose worker died before giving up
 RETRIES = 3
+#: how often the client looks for finished tasks (and at a signal)
+POLL_SECONDS = 0.1
 
 
 def replicate_files(loaded, index: int) -> dict[str, bytes]:
@@ -47,17 +50,21 @@ def replicate_files(loaded, index: int) -> dict[str, bytes]:
 
 def put_replicate(partial: Path, index: int, files: dict[str, bytes]) -> None:
     """Put a finished replicate's files into its run folder of ``partial``:
-    written in a temporary folder, which then replaces the run folder whole."""
+    written and synced in a temporary folder, which then replaces the run
+    folder whole (as :mod:`ncs_des.history.atomic` does for a file)."""
     folder = run_folder(partial, index)
-    fresh = folder.with_name(f".{folder.name}.tmp")
+    fresh = folder.with_name(f".{folder.name}{TMP_SUFFIX}")
     if fresh.exists():
         shutil.rmtree(fresh)
     fresh.mkdir(parents=True)
     for name, data in files.items():
         (fresh / name).write_bytes(data)
+        fsync_path(fresh / name)
+    fsync_path(fresh)
     if folder.exists():
         shutil.rmtree(folder)
     fresh.rename(folder)
+    fsync_path(folder.parent)
 
 
 @contextmanager
@@ -153,6 +160,3 @@ def run_on_dask(client, tasks, progress=None, done=None) -> int | None:
                 client.cancel(list(futures))
         return stopper.signum
 
-
-#: how often the client looks for finished tasks (and at a signal)
-POLL_SECONDS = 0.1

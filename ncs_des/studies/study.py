@@ -119,17 +119,19 @@ class Point:
     def file(self) -> str:
         return f"point-{self.number:03d}.h5"
 
-    def label(self) -> str:
-        return describe(self.values)
-
     def cells(self) -> dict[str, str]:
-        """The values as the index and ``study.json`` show them: the name as it is, grid values as TOML."""
-        return {k: v if k == "name" else format_value(v) for k, v in self.values.items()}
+        """The values as the index and ``study.json`` show them."""
+        return shown(self.values)
+
+
+def shown(values: dict) -> dict[str, str]:
+    """Values as the user wrote them: a listed point's name as it is, grid values as TOML."""
+    return {k: v if k == "name" else format_value(v) for k, v in values.items()}
 
 
 def describe(values: dict) -> str:
-    """Values as the user wrote them: ``name = probe, learner.tau = 0.05, run.seed = 3``."""
-    return ", ".join(f"{k} = {v if k == 'name' else format_value(v)}" for k, v in values.items())
+    """``name = probe, learner.tau = 0.05, run.seed = 3``."""
+    return ", ".join(f"{k} = {v}" for k, v in shown(values).items())
 
 
 class Study:

@@ -119,7 +119,7 @@ def _sweep(study: Study, out_dir: Path, jobs: int, progress, stack: ExitStack, c
         if made:
             out_dir.rmdir()
         raise
-    with replacing(out_dir / RECORD) as tmp:
+    with replacing(out_dir / RECORD) as tmp:  # not write_json: its sorted keys would reorder the columns of values
         tmp.write_text(json.dumps(study.record(), indent=1), encoding="utf-8")
     replicates = study.config.replicates
     tasks, open_points, skipped = [], [], 0

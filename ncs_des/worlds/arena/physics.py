@@ -81,7 +81,7 @@ class Arena:
         space = self.__dict__.get("space")
         if space is not None:
             try:
-                space.remove(*space.shapes, *(b for b in space.bodies))
+                space.remove(*space.shapes, *space.bodies)
             except Exception:  # at interpreter exit pymunk may be half torn down; nothing to save then
                 pass
 
