@@ -218,7 +218,7 @@ def test_workers_die_with_their_parent(tmp_path):
     with it: none goes on writing beside the next --resume."""
     write_maze(tmp_path)
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--jobs", 2, "--set", "run.trials=100000", *QUIET)
-    time.sleep(2.5)
+    wait_for_a_segment(tmp_path, proc)
     assert len(group_members(proc.pid)) == 3  # the main process and two workers
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=30)
@@ -350,7 +350,7 @@ def edit_root(folder: Path, attr: str, change) -> None:
 def stopped(folder: Path) -> None:
     """Leave a partial history of the maze scenario, stopped by SIGTERM."""
     proc = start(folder, "run", "m.toml", "-o", "k.h5", *QUIET)
-    time.sleep(2.0)
+    wait_for_a_segment(folder, proc)  # past the start: its handlers are in place
     os.killpg(proc.pid, signal.SIGTERM)
     proc.communicate(timeout=30)
     assert proc.returncode == 143

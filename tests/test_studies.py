@@ -338,3 +338,31 @@ def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path):
     line = assert_usage_error(cli(tmp_path, "sweep", write_study(tmp_path), "-o", "out", "--dask", "tcp://127.0.0.1:9", "--no-progress"))
     assert "--dask tcp://127.0.0.1:9: cannot reach the scheduler" in line
     assert listing(tmp_path) == ["study.toml"]
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="--jobs 2 needs two CPUs")
+def test_the_memory_check_counts_the_replicates_a_sweep_runs_at_once(tmp_path, monkeypatch, capsys):
+    """A point that fits alone, but not twice at once, is refused with --jobs 2 before anything is written."""
+    from ncs_des.cli.main import main
+    from ncs_des.config.loading import load
+    from ncs_des.runs import memory
+    from ncs_des.worlds.registry import make_world
+
+    cfg = load(WOODS1, ["learner.population=100", "learner.tau=0.05"]).config
+    one = memory.check_memory(cfg, make_world(cfg.world, WOODS1.parent), parallel=1, free=10**12)
+    monkeypatch.setattr(memory, "available", lambda: one + one // 2)
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", write_study(tmp_path), "-o", "out", "--jobs", "2", "--no-progress"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line.startswith("ncs-des: error: study.toml: point 0 (learner.tau = 0.05, params.mlp.weight_bounds = [-1.0, 1.0]): ")
+    assert "2 replicates at once need about" in line, line
+    assert listing(tmp_path) == ["study.toml"]
+
+
+def test_jobs_beyond_this_machine_are_not_capped_but_unused_with_a_scheduler(tmp_path):
+    """--dask ADDRESS: the scheduler's workers run the replicates; --jobs is noted as unused, not capped at local CPUs."""
+    proc = cli(tmp_path, "sweep", write_study(tmp_path), "-o", "out", "--dask", "tcp://127.0.0.1:9", "--jobs", "64", "--no-progress")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[0] == (
+        "ncs-des: note: --jobs 64 is not used with --dask tcp://127.0.0.1:9: the scheduler's workers run the replicates")
+    assert "cannot reach the scheduler" in proc.stderr and "CPUs" not in proc.stderr

@@ -406,3 +406,22 @@ def test_an_exception_in_a_run_is_one_line_with_status_1_and_names_the_partial(c
     assert analysis.trials(tmp_path / "c.h5.partial", "steps").shape[1] > 0  # its flushed rows are there
     again = cli(tmp_path, "run", "s.toml", "-o", "d.h5", "--no-progress", "--jobs", jobs, "--debug", *sets, path=crashy_site)
     assert again.returncode == 1 and "Traceback" in again.stderr and "ZeroDivisionError" in again.stderr
+
+
+@pytest.mark.parametrize("executor", [["--jobs", "1"], ["--jobs", "2"], ["--dask", "--jobs", "2"]])
+def test_a_sweep_whose_point_crashes_names_that_points_history(crashy_site, tmp_path, executor):
+    """A study of two listed points, the second with the crashing plugin: the
+    one line names the history and run that failed, in this process, in a
+    worker process and on a Dask worker."""
+    (tmp_path / "plain.toml").write_text(WOODS1.replace("SELECT", "roulette"), encoding="utf-8")
+    scenario(tmp_path, "crashy")
+    (tmp_path / "study.toml").write_text(
+        'scenario = "plain.toml"\nreplicates = 2\n[set]\n"learner.population" = 50\n'
+        '[[points]]\nname = "plain"\n[[points]]\nname = "crashy"\nscenario = "s.toml"\n', encoding="utf-8")  # fmt: skip
+    proc = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--no-progress", *executor, path=crashy_site)
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert re.search(r"^ncs-des: error: sweep failed: point-001\.h5 run [01]: ZeroDivisionError: integer division or modulo "
+                     r"by zero \(at .*crashy\.py:\d+\); what the run wrote is in out \(the same command continues it\)",
+                     lines[0]), lines[0]  # fmt: skip

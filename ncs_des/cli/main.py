@@ -212,8 +212,14 @@ def cmd_sweep(args) -> int:
     from ..runs.runner import validate
     from ..studies import load_study, sweep
 
-    args.jobs = _jobs(args)
-    study = load_study(args.study, validate)
+    if args.dask:  # a scheduler's own workers run the replicates, not this machine's CPUs
+        if args.jobs != 1:
+            _note(f"--jobs {args.jobs} is not used with --dask {args.dask}: the scheduler's workers run the replicates")
+        args.jobs = 1
+    else:
+        args.jobs = _jobs(args)
+    # each point validated as if --jobs of its replicates ran at once here (a conservative memory check)
+    study = load_study(args.study, lambda loaded: validate(loaded, parallel=args.jobs))
     args.partial, args.continue_with = Path(args.output), "the same command continues it"  # named if the sweep fails
     _one_blas_thread(args.jobs)
     total = sum(p.loaded.config.run.trials for p in study.points) * study.config.replicates

@@ -29,10 +29,10 @@ import h5py
 import numpy as np
 
 from ..config.loading import Loaded
-from ..errors import NcsError, OutputError, RunFailed, ScenarioError
+from ..errors import NcsError, OutputError, RunFailed, ScenarioError, one_line
 from ..history.assemble import is_partial, pack, run_complete
 from ..history.atomic import TMP_SUFFIX, fsync_path
-from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, ROOT_FILE, partial_path, run_folder
+from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, PARTIAL_SUFFIX, ROOT_FILE, partial_path, run_folder
 from ..history.writer import versions, write_root
 from ..plugins.registry import select as select_plugins
 from ..worlds.changes import replay
@@ -250,26 +250,44 @@ class Task(NamedTuple):
     partial: Path
     index: int
 
+    def failed(self, exc: BaseException, history: bool = True) -> Exception:
+        """``exc``, raised by this task, as an error whose message begins with
+        the run it came from, and its history (a study's tasks write many)."""
+        where = f"run {self.index}"
+        if history:
+            where = f"{self.partial.name.removesuffix(PARTIAL_SUFFIX)} {where}"
+        if isinstance(exc, NcsError):
+            return NcsError(f"{where}: {exc}")
+        return RunFailed(f"{where}: {one_line(exc)}")
 
-def run_tasks(tasks: list[Task], jobs: int = 1, progress=None, done=None) -> int | None:
+
+def run_tasks(tasks: list[Task], jobs: int = 1, progress=None, done=None, named: bool = False) -> int | None:
     """Run ``tasks`` (of one scenario, or of a study's points), in this process
     or in up to ``jobs`` worker processes; the signal that stopped them, or
     None.  Every task checkpoints into its partial folder, so a stopped one
-    resumes where it was.  ``done(task)`` is called as each task completes."""
+    resumes where it was.  ``done(task)`` is called as each task completes.
+    A task's error is raised (after the others have stopped); with ``named``,
+    its message begins with the task's history and run (:meth:`Task.failed`)."""
     done = done or (lambda task: None)
     if jobs <= 1 or len(tasks) <= 1:
-        return _run_here(tasks, progress, done)
-    return _run_parallel(tasks, min(jobs, len(tasks)), progress, done)
+        return _run_here(tasks, progress, done, named)
+    return _run_parallel(tasks, min(jobs, len(tasks)), progress, done, named)
 
 
-def _run_here(tasks, progress, done) -> int | None:
+def _run_here(tasks, progress, done, named) -> int | None:
     """The tasks one after another in this process; the signal that stopped them, or None."""
     with Stopper() as stopper:
         try:
             for task in tasks:
                 if stopper.requested():
                     break
-                if record_run(task.loaded, task.index, task.partial, progress, stopper.requested):
+                try:
+                    finished = record_run(task.loaded, task.index, task.partial, progress, stopper.requested)
+                except Exception as exc:
+                    if not named:
+                        raise
+                    raise task.failed(exc) from exc
+                if finished:
                     done(task)
         except Aborted as exc:
             return exc.signum
@@ -288,7 +306,7 @@ def _start_worker(task: Task, report: bool) -> subprocess.Popen:
     return proc
 
 
-def _run_parallel(tasks, jobs, progress, done) -> int | None:
+def _run_parallel(tasks, jobs, progress, done, named) -> int | None:
     """The tasks in up to ``jobs`` worker processes
     (:mod:`ncs_des.runs.worker`), each reporting on its stdout; the signal that
     stopped them, or None.  A worker's error stops the others at their next
@@ -307,6 +325,9 @@ def _run_parallel(tasks, jobs, progress, done) -> int | None:
             if proc.poll() is None:
                 proc.send_signal(STOP_SIGNAL)
 
+    def fail(index, exc):
+        errors.append(tasks[index].failed(exc, history=named))
+
     def read(index, proc):
         chunk = proc.stdout.read() or b""
         lines[index] = lines.get(index, b"") + chunk
@@ -316,9 +337,9 @@ def _run_parallel(tasks, jobs, progress, done) -> int | None:
             if kind == "progress" and progress is not None:
                 progress(json.loads(value))
             elif kind == "error":
-                errors.append(NcsError(json.loads(value)))
+                fail(index, NcsError(json.loads(value)))
             elif kind == "failed":
-                errors.append(RunFailed(json.loads(value)))
+                fail(index, RunFailed(json.loads(value)))
 
     # the handler only notes the signal; the loop, awake every 0.2 s, passes it on
     with Stopper(on_second=kill_all) as stopper:
@@ -340,7 +361,7 @@ def _run_parallel(tasks, jobs, progress, done) -> int | None:
                         if proc.returncode == 0:
                             done(tasks[index])
                         elif proc.returncode not in (2, EXIT_STOPPED) and not stopped:
-                            errors.append(RunFailed(f"run {tasks[index].index}: its process ended with status {proc.returncode} (see above)"))
+                            fail(index, RunFailed(f"its process ended with status {proc.returncode} (see above)"))
                 if errors and not state["stopping"]:
                     stop_all()
         except Aborted as exc:

@@ -72,12 +72,12 @@ def main(spec: dict) -> int:
         loaded = load(spec["scenario"], spec["overrides"])
         done = record_run(loaded, spec["index"], Path(spec["partial"]), report, lambda: bool(_stops) or _orphaned(spec["parent"]))
     except NcsError as exc:
-        _say("error", f"run {spec['index']}: {exc}")
+        _say("error", str(exc))  # the parent names the run (Task.failed)
         return 2
     except Exception as exc:
         if os.environ.get("NCS_DES_DEBUG"):
             raise  # the traceback goes to the inherited stderr
-        _say("failed", f"run {spec['index']}: {one_line(exc)}")
+        _say("failed", one_line(exc))
         return 1
     return 0 if done else EXIT_STOPPED
 

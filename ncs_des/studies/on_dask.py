@@ -139,16 +139,22 @@ def run_on_dask(client, tasks, progress=None, done=None) -> int | None:
     place as it arrives (then ``done(task)``).  SIGINT or SIGTERM cancels the
     tasks not finished (they will run again from their start) and keeps every
     replicate that had finished."""
-    futures = {client.submit(replicate_files, t.loaded, t.index, retries=RETRIES, pure=False): t for t in tasks}
-    with Stopper() as stopper:
+    futures = {}
+    with Stopper() as stopper:  # in place before the first task is submitted
         try:
+            for t in tasks:
+                futures[client.submit(replicate_files, t.loaded, t.index, retries=RETRIES, pure=False)] = t
             while futures and not stopper.requested():
                 ready = [f for f in futures if f.done()]
                 if not ready:
                     time.sleep(POLL_SECONDS)
                 for future in ready:
                     task = futures.pop(future)
-                    put_replicate(task.partial, task.index, future.result())  # a task's exception is raised here
+                    try:
+                        files = future.result()  # a task's exception is raised here
+                    except Exception as exc:
+                        raise task.failed(exc) from exc
+                    put_replicate(task.partial, task.index, files)
                     if progress is not None:
                         progress(task.loaded.config.run.trials)
                     if done is not None:

@@ -140,7 +140,7 @@ def _sweep(study: Study, out_dir: Path, jobs: int, progress, stack: ExitStack, c
         write_index(out_dir, study)
 
     if client is None:
-        signum = run_tasks(tasks, jobs, progress, done)
+        signum = run_tasks(tasks, jobs, progress, done, named=True)
     else:
         from .on_dask import run_on_dask
 
