@@ -75,6 +75,7 @@ snapshot_every = 12
 flush_every = 2
 checkpoint_every = 3
 trajectory_every = 5
+actions_every = 4
 """
 
 QUIET = ("--no-progress",)

@@ -4,6 +4,7 @@
 ``ncs-des plot FILE.h5 [-o DIR]``, ``ncs-des plot STUDY_DIR --by KEY``
 ``ncs-des summary FILE.h5 | DIR [--csv]``
 ``ncs-des cells FILE.h5 [--run N] [--snapshot K]``
+``ncs-des trials FILE.h5 [--run N] [--slow F] [--csv]``
 ``ncs-des sweep STUDY.toml -o DIR [--jobs J] [--dask [ADDRESS]]``
 ``ncs-des validate SCENARIO.toml [--set ...]``
 ``ncs-des plugins``
@@ -19,6 +20,7 @@ out) prints one line too, says where a run's partial history is, and exits 1;
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shlex
 import sys
@@ -95,6 +97,16 @@ def _parser() -> argparse.ArgumentParser:
     s = command("summary", help="print a history's summary, or a study folder's table (one row per point)")
     s.add_argument("history", help="a history file, or a folder ncs-des sweep wrote")
     s.add_argument("--csv", action="store_true", help="a study folder's table as CSV")
+
+    t = command("trials", help="one run's slow trials, and where their time went (bumps, time-outs, drops, circling, revisits)")
+    t.add_argument("history")
+    t.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    t.add_argument("--slow", type=float, default=1.5, metavar="F",
+                   help="list the trials that took more than F times the optimum (default 1.5; 0: every trial)")  # fmt: skip
+    t.add_argument("--optimum", type=float, help="the optimum to compare with (default: the run's recorded one)")
+    t.add_argument("--radius", type=float, default=0.1, help="revisits: metres from an earlier place (default 0.1)")
+    t.add_argument("--lag", type=float, default=5.0, help="revisits: seconds since that place at least (default 5)")
+    t.add_argument("--csv", action="store_true", help="the table as CSV")
 
     c = command("cells", help="per maze cell: the final rule-base's action and its rules' hidden nodes")
     c.add_argument("history")
@@ -298,7 +310,8 @@ def cmd_plot(args) -> int:
 
 def cmd_summary(args) -> int:
     from ..analysis import format_summary, summary
-    from ..studies.table import format_csv, format_table, is_study_folder, study_table
+    from ..analysis.tables import format_csv
+    from ..studies.table import format_table, is_study_folder, study_table
 
     if is_study_folder(args.history):
         table = study_table(args.history)
@@ -308,6 +321,36 @@ def cmd_summary(args) -> int:
         raise NcsError(f"{args.history}: --csv is for a study folder (one that ncs-des sweep wrote)")
     print(format_summary(summary(args.history)))
     return 0
+
+
+def cmd_trials(args) -> int:
+    from ..analysis.slow import slow_trials
+    from ..analysis.tables import aligned, format_csv
+
+    found = slow_trials(args.history, args.run, args.slow, args.optimum, args.radius, args.lag)
+    columns, rows = found["columns"], found["rows"]
+    if args.csv:
+        print(format_csv(columns, rows), end="")
+        return 0
+    unit = found["unit"]
+    print(f"{args.history}: run {args.run}: {len(rows)} of {found['trials']} trials took more than {args.slow:g} x "
+          f"the optimum ({found['optimum']:.3g} {unit})")  # fmt: skip
+    if rows:
+        print(aligned(columns, [[_cell(v) for v in row] for row in rows]))
+    if unit == "s":
+        slow = [row[0] for row in rows]
+        if any(t not in found["logged"] for t in slow):
+            print("'-': not logged; record.actions_every = 1 logs every trial's actions and path")
+        drawn = [t for t in slow if t in found["paths"]]
+        if drawn:
+            print(f"the path of a trial: ncs-des plot {shlex.quote(args.history)} --run {args.run} --trajectory {drawn[0]}")
+    return 0
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return "-" if math.isnan(value) else f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
+    return str(value)
 
 
 def cmd_cells(args) -> int:
@@ -347,6 +390,7 @@ COMMANDS = {
     "plot": cmd_plot,
     "summary": cmd_summary,
     "cells": cmd_cells,
+    "trials": cmd_trials,
     "plugins": cmd_plugins,
     "bench": cmd_bench,
 }

@@ -156,6 +156,9 @@ class RecordConfig(Strict):
     trajectory_every: int = Field(
         0, ge=0, description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
     )
+    actions_every: int = Field(
+        0, ge=0, description="log each action of every Nth trial and the last, and (robot arena) its trajectory (0: none)"
+    )
     observers: tuple[str, ...] = Field(
         (), description="observer plugins to run beside the HDF5 recorder (parameters from [params.NAME])"
     )

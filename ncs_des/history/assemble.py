@@ -28,8 +28,10 @@ import numpy as np
 
 from ..errors import HistoryError
 from .atomic import read_arrays, replacing
-from .schema import END_FILE, ROOT_FILE, RUN_FILE, run_folder
+from .schema import END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
 from .writer import segment_files, snapshot_files
+
+LOGGED_GROUPS = frozenset(LOGGED.values())
 
 _memory = itertools.count()
 _sources: dict[str, str] = {}  # in-memory file name -> the partial folder it holds
@@ -140,9 +142,10 @@ def _copy_root(src: h5py.Group, dst: h5py.Group, compress: bool) -> None:
 
 
 def _segments(partial: Path, folder: Path) -> tuple[dict, dict, int, int]:
-    """The run's rows, concatenated: ``(columns, trajectories, trials, steps)``.
+    """The run's rows, concatenated: ``(columns, logged, trials, steps)``
+    (``logged``: the trajectories and action logs, by ``group/trial``).
     Segments are read from trial 0 while they follow on from each other."""
-    columns, trajectories = {}, {}
+    columns, logged = {}, {}
     done = steps = 0
     for first, path in segment_files(folder):
         if first != done:
@@ -153,21 +156,22 @@ def _segments(partial: Path, folder: Path) -> tuple[dict, dict, int, int]:
             raise HistoryError(f"{_where(partial, path)} has no _segment = [first, next, steps]")
         _, done, steps = (int(v) for v in segment)
         for key, value in arrays.items():
-            (trajectories if key.startswith("trajectories/") else columns).setdefault(key, []).append(value)
-    return columns, trajectories, done, steps
+            (logged if key.partition("/")[0] in LOGGED_GROUPS else columns).setdefault(key, []).append(value)
+    return columns, logged, done, steps
 
 
 def _assemble_run(partial: Path, folder: Path, g: h5py.Group, compress: bool) -> None:
     g.attrs.update(_attributes(partial, folder / RUN_FILE) if (folder / RUN_FILE).is_file() else {})
-    columns, trajectories, done, steps = _segments(partial, folder)
+    columns, logged, done, steps = _segments(partial, folder)
     g.create_group("trials")
     for key, parts in columns.items():
         group, _, name = key.partition("/")
         if group not in ("trials", "trial_arrays") or not name:
             raise HistoryError(f"{_where(partial, folder)}: the segments hold an unknown array {key!r}")
         _put(g.require_group(group), name, _joined(partial, folder, key, parts, np.concatenate), compress)
-    for key, (value,) in trajectories.items():
-        _put(g.require_group("trajectories"), key.partition("/")[2], value, compress)
+    for key, (value,) in logged.items():
+        group, _, trial = key.partition("/")
+        _put(g.require_group(group), trial, value, compress)
     snaps = [_arrays(partial, path) for trial, path in snapshot_files(folder) if trial <= done]
     if snaps:
         snapshots = g.create_group("snapshots")

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import HistoryError
 from .assemble import H5_ERRORS, json_object, library_message, source_name
+from .schema import LOGGED
 
 #: attributes the readers use, with the type each must have (others are not read)
 ROOT_ATTRIBUTES = {
@@ -279,7 +280,7 @@ def check_history(f: h5py.File) -> None:
     attributes of :data:`ROOT_ATTRIBUTES` / :data:`RUN_ATTRIBUTES` have their
     types; ``/scenario`` and ``/scenario_resolved`` are one string each, the
     latter a JSON object; ``runs``, ``runs/<i>``, ``trials``,
-    ``trial_arrays``, ``snapshots`` and ``trajectories`` are groups; the
+    ``trial_arrays``, ``snapshots``, ``trajectories`` and ``action_logs`` are groups; the
     per-trial datasets hold numbers, 1-D (``trial_arrays``: 2-D or more);
     the snapshot arrays agree in their snapshots and rules.  Data is not read
     (but the scenario's): a damaged chunk is found by :func:`read_dataset`."""
@@ -293,7 +294,8 @@ def check_history(f: h5py.File) -> None:
         trial_datasets(g)
         trial_arrays(g)
         snapshot_datasets(g)
-        member(g, "trajectories", h5py.Group)
+        for group in LOGGED.values():
+            member(g, group, h5py.Group)
 
 
 def run_groups(f: h5py.File) -> list[tuple[int, h5py.Group]]:

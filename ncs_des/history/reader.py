@@ -36,6 +36,8 @@ import h5py
 import numpy as np
 
 from ..errors import HistoryError
+from ..kernel.events import CAUSE_CODES
+from ..kernel.trial import ACTION_LOG_COLUMNS
 from .assemble import H5_ERRORS, in_memory, is_partial, library_message, source_name
 from .layout import (
     as_text,  # noqa: F401 - part of the reader's API, as before
@@ -200,24 +202,52 @@ def snapshots(path, run: int) -> dict[str, np.ndarray]:
         return {key: read_dataset(ds) for key, ds in found.items()}
 
 
+def _logged(f: h5py.File, run: int, group: str, trial: int, what: str, columns: int, expected: str) -> np.ndarray:
+    """The ``group/<trial>`` dataset of a run: (n, ``columns``) numbers, else a one-line :class:`HistoryError`."""
+    g = member(run_group(f, run), group, h5py.Group)
+    ds = None if g is None else member(g, str(int(trial)), h5py.Dataset)
+    if ds is None:
+        raise HistoryError(f"{source_name(f)}: run {run} has no {what} for trial {trial}")
+    shape = numbers(ds, 2).shape
+    if shape[1] != columns:
+        raise HistoryError(f"{source_name(f)}: {object_path(ds)} has shape {shape}, expected (n, {columns}) rows of {expected}")
+    return read_dataset(ds)
+
+
+def logged_trials(path, run: int, group: str = "trajectories") -> list[int]:
+    """Trials of run ``run`` with an entry in ``group`` (``trajectories``, ``action_logs``), sorted."""
+    with opened(path) as f:
+        g = member(run_group(f, run), group, h5py.Group)
+        return sorted(int(k) for k in members(g) if k.isdigit()) if g is not None else []
+
+
 def trajectory_trials(path, run: int) -> list[int]:
     """Trials of run ``run`` whose robot path was logged (robot arena), sorted."""
-    with opened(path) as f:
-        g = member(run_group(f, run), "trajectories", h5py.Group)
-        return sorted(int(k) for k in members(g) if k.isdigit()) if g is not None else []
+    return logged_trials(path, run, "trajectories")
 
 
 def trajectory(path, run: int, trial: int) -> np.ndarray:
     """The logged path of one trial: ``(n, 4)`` rows of (seconds into the trial, x, y, heading)."""
     with opened(path) as f:
-        g = member(run_group(f, run), "trajectories", h5py.Group)
-        ds = None if g is None else member(g, str(int(trial)), h5py.Dataset)
-        if ds is None:
-            raise HistoryError(f"{source_name(f)}: run {run} has no trajectory for trial {trial}")
-        shape = numbers(ds, 2).shape
-        if shape[1] != 4:
-            raise HistoryError(f"{source_name(f)}: {object_path(ds)} has shape {shape}, expected (n, 4) rows of (s, x, y, heading)")
-        return read_dataset(ds)
+        return _logged(f, run, "trajectories", trial, "trajectory", 4, "(s, x, y, heading)")
+
+
+def action_log(path, run: int, trial: int) -> dict[str, np.ndarray]:
+    """The logged actions of one trial (``record.actions_every``), a column per
+    name of :data:`~ncs_des.kernel.trial.ACTION_LOG_COLUMNS`: ``start`` and
+    ``duration`` in seconds, ``action`` / ``action_end`` / ``match_size`` /
+    ``action_set_size`` whole numbers, ``reward``, and ``cause`` as the
+    :class:`~ncs_des.kernel.events.Cause` strings (``"bump"``...)."""
+    with opened(path) as f:
+        rows = _logged(f, run, "action_logs", trial, "action log", len(ACTION_LOG_COLUMNS), ", ".join(ACTION_LOG_COLUMNS))
+        codes = rows[:, ACTION_LOG_COLUMNS.index("cause")].astype(np.int64)
+        if codes.size and (codes.min() < 0 or codes.max() >= len(CAUSE_CODES)):
+            raise HistoryError(f"{source_name(f)}: run {run} action log of trial {trial} has a cause code outside 0..{len(CAUSE_CODES) - 1}")
+    log = {name: rows[:, k] for k, name in enumerate(ACTION_LOG_COLUMNS)}
+    for name in ("action", "action_end", "match_size", "action_set_size"):
+        log[name] = log[name].astype(np.int64)
+    log["cause"] = np.array([str(CAUSE_CODES[c]) for c in codes], dtype=str)
+    return log
 
 
 def scenario_text(path) -> str:

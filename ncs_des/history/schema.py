@@ -7,7 +7,8 @@ read as the same layout::
     OUT.h5.partial/root.h5             the root attributes, /scenario, /scenario_resolved
     OUT.h5.partial/runs/<i>/run.json   the run's attributes from its start
     OUT.h5.partial/runs/<i>/seg-<t>.npz   the rows of trials t ..: trials/<name>, trial_arrays/<name>,
-                                       trajectories/<trial>, and _segment = [first, next, steps so far]
+                                       trajectories/<trial>, action_logs/<trial>,
+                                       and _segment = [first, next, steps so far]
     OUT.h5.partial/runs/<i>/snap-<t>.npz  a snapshot after t trials
     OUT.h5.partial/runs/<i>/checkpoint.npz  the run's whole state at its last checkpoint
     OUT.h5.partial/runs/<i>/end.json   the run is complete: its final attributes
@@ -30,7 +31,12 @@ Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the nam
     /runs/<i>/snapshots/genes/<name>   (S, P, ...) gene arrays of the representation
     /runs/<i>/trajectories/<trial>     robot arena: (n, 4) rows of (seconds into the trial, x, y,
                                    heading) at each event of that trial, every ``record.trajectory_every``
-                                   trials (0: none) and the last trial
+                                   trials (0: none) and the last trial, and of every trial with an action log
+    /runs/<i>/action_logs/<trial>      (n, 8) rows, one per action of that trial, every ``record.actions_every``
+                                   trials (0: none) and the last: start and duration (seconds into the trial),
+                                   action chosen, action at its end, cause (an index into
+                                   kernel.events.CAUSE_CODES), reward, |[M]| and |[A]| when chosen
+                                   (kernel.trial.ACTION_LOG_COLUMNS)
 
 Worlds whose actions last (``actions_last``, the robot arena) add to
 ``trials/``: ``time_to_goal`` (simulated seconds), ``reached`` (1 if the goal
@@ -70,6 +76,9 @@ TRIAL_DTYPES = {
     "samples": np.int64,
     "actions": np.int64,
 }
+
+#: per-trial record entries kept for some trials only, each in its own group: record key -> group
+LOGGED = {"trajectory": "trajectories", "action_log": "action_logs"}
 
 STRING = h5py.string_dtype("utf-8")
 

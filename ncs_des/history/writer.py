@@ -25,7 +25,7 @@ import numpy as np
 
 from ..worlds.base import TimedWorld
 from .atomic import TMP_SUFFIX, replacing, write_arrays, write_json
-from .schema import END_FILE, FORMAT, FORMAT_VERSION, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
+from .schema import END_FILE, FORMAT, FORMAT_VERSION, LOGGED, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
 
 
 def versions() -> dict:
@@ -112,18 +112,21 @@ class RunWriter:
         self.cfg = record_cfg
         self.last_trial = last_trial
         self.buffer = {}
-        self.trajectories = {}
+        self.logged = {}  # "trajectories/<trial>" and "action_logs/<trial>" of the trials buffered
         self.done = done
         self.steps = steps
         self.first = done  # the first trial of the rows buffered
 
     def add(self, record, learner) -> None:
         """One trial's record (the mapping the ``ncs_trial_end`` observers see)."""
-        trajectory = record.get("trajectory")
-        if trajectory is not None and self._wants_trajectory(record["trial"]):
-            self.trajectories[record["trial"]] = np.array(trajectory)
+        trial = record["trial"]
+        wanted = {"action_log": self._every(self.cfg.actions_every, trial)}  # a logged action's poses: its trajectory
+        wanted["trajectory"] = wanted["action_log"] or self._every(self.cfg.trajectory_every, trial)
+        for key, group in LOGGED.items():
+            if wanted[key] and record.get(key) is not None:
+                self.logged[f"{group}/{trial}"] = np.array(record[key])
         for k, v in record.items():
-            if k != "trajectory":
+            if k not in LOGGED:
                 self.buffer.setdefault(k, []).append(v)
         self.done += 1
         self.steps += record["steps"]
@@ -134,8 +137,8 @@ class RunWriter:
         elif self.done - self.first >= self.cfg.flush_every:
             self.flush()
 
-    def _wants_trajectory(self, trial: int) -> bool:
-        every = self.cfg.trajectory_every
+    def _every(self, every: int, trial: int) -> bool:
+        """Is ``trial`` one of every ``every``-th trial and the last (``every`` 0: none)?"""
         return bool(every) and (trial % every == 0 or trial == self.last_trial)
 
     def flush(self) -> None:
@@ -148,9 +151,9 @@ class RunWriter:
             # trials/ holds 1-D datasets only (scripts rely on it); a record entry
             # that is an array per trial goes to trial_arrays/
             arrays[f"{'trials' if values.ndim == 1 else 'trial_arrays'}/{k}"] = values
-        arrays.update({f"trajectories/{t}": v for t, v in self.trajectories.items()})
+        arrays.update(self.logged)
         write_arrays(self.folder / f"seg-{self.first:09d}.npz", arrays)
-        self.buffer, self.trajectories = {}, {}
+        self.buffer, self.logged = {}, {}
         self.first = self.done
 
     def snapshot(self, learner) -> None:

@@ -29,6 +29,10 @@ class Cause(StrEnum):
     STEP_LIMIT = "step_limit"  #: the trial is truncated: the decision cap or the world's trial time limit
 
 
+#: a cause's code in the action log (``record.actions_every``): its index here
+CAUSE_CODES = tuple(Cause)
+
+
 class Outcome(NamedTuple):
     """What the world answered for one action (immutable; the kernel makes a
     new one when it truncates a trial).

@@ -37,13 +37,15 @@ class Start(NamedTuple):
     now: int = 0
 
 
-def simulate(world, agent, plan, changes=(), observers: Observers = Observers(), start: Start = Start(), stop=None, env=None):
+def simulate(world, agent, plan, changes=(), observers: Observers = Observers(), start: Start = Start(), stop=None, env=None,
+             log_actions: bool = False):
     """Run the agent process from ``start`` to the end of the plan, or until
     ``stop()`` says so after a trial; return the environment (its ``now`` is
     the simulated time in ticks).  ``env``: an environment to run in (its
-    clock at ``start.now``), else a new one."""
+    clock at ``start.now``), else a new one; ``log_actions``: each trial's
+    record carries its action log (:func:`~ncs_des.kernel.trial.run_trials`)."""
     env = simpy.Environment(initial_time=start.now) if env is None else env
     schedule = ChangeSchedule(changes, after=start.trial)
-    env.process(run_trials(env, world, agent, plan, schedule, observers, start.trial, stop))
+    env.process(run_trials(env, world, agent, plan, schedule, observers, start.trial, stop, log_actions))
     env.run()
     return env

@@ -11,7 +11,8 @@ Worlds differ only in how one action is performed, a sub-generator:
 move); :func:`perform_lasting` runs a :class:`TimedWorld` action stretch by
 stretch -- sensor samples (where the continuation stage keeps or drops it),
 bumps, the goal, time-outs and the trial's time limit.  :class:`TrialStats`
-counts what happened and builds the per-trial record.
+counts what happened and builds the per-trial record (with ``log_actions``,
+a row per action too: :data:`ACTION_LOG_COLUMNS`).
 
 The agent is a :class:`~ncs_des.learner.Learner` or anything with the same
 ``decide``, ``continue_action``, ``learn``, ``end_trial`` and
@@ -26,26 +27,36 @@ from types import MappingProxyType
 import numpy as np
 
 from ..worlds.base import TimedWorld
-from .events import Cause, Outcome
+from .events import CAUSE_CODES, Cause, Outcome
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
 NO_CAUSES = dict.fromkeys(Cause, 0)
 #: the causes the loops test on every step, as module names (an enum member
 #: lookup on the class costs ~90 ns, a module global ~20 ns)
 SENSOR_SAMPLE, STEP_LIMIT = Cause.SENSOR_SAMPLE, Cause.STEP_LIMIT
+#: the columns of a trial's action log, one row per action: when it started
+#: and how long it lasted (seconds into the trial: ticks x ``tick_seconds``),
+#: the action chosen and the one running when it ended (the continuation
+#: stage may change it), why it ended (an index into
+#: :data:`~ncs_des.kernel.events.CAUSE_CODES`), the reward it was paid, and
+#: the sizes of [M] and [A] when it was chosen
+ACTION_LOG_COLUMNS = ("start", "duration", "action", "action_end", "cause", "reward", "match_size", "action_set_size")
+CAUSE_CODE = {cause: code for code, cause in enumerate(CAUSE_CODES)}
 
 
 class TrialStats:
     """What one trial did: decisions, [M] and [A] sizes, reward, ticks and the
     causes that ended its actions (``causes[Cause.BUMP]``...; ``SENSOR_SAMPLE``
-    counts the samples at which the continuation stage was asked)."""
+    counts the samples at which the continuation stage was asked).  With
+    ``log_actions``, ``log`` holds a row per action (:data:`ACTION_LOG_COLUMNS`,
+    times in ticks until :meth:`record`); else it is None."""
 
     __slots__ = (
         "trial", "explore", "start", "steps", "reward", "elapsed", "match_sum", "action_sum", "causes", "reached",
-        "_covers", "_ga_events",
+        "log", "_covers", "_ga_events", "_chosen",
     )  # fmt: skip
 
-    def __init__(self, trial: int, explore: bool, start: int, agent):
+    def __init__(self, trial: int, explore: bool, start: int, agent, log_actions: bool = False):
         self.trial = trial
         self.explore = explore
         self.start = start
@@ -56,6 +67,8 @@ class TrialStats:
         self.action_sum = 0
         self.causes = NO_CAUSES.copy()
         self.reached = False
+        self.log = [] if log_actions else None
+        self._chosen = None  # (action, |[M]|, |[A]|) of the decision being performed, when logging
         self._covers = agent.covers
         self._ga_events = agent.ga_events
 
@@ -64,8 +77,15 @@ class TrialStats:
         lasting action's continuation can shrink [A])."""
         self.match_sum += len(ctx.match)
         self.action_sum += len(ctx.action_set)
+        if self.log is not None:
+            self._chosen = (ctx.action, len(ctx.match), len(ctx.action_set))
 
-    def performed(self, outcome: Outcome) -> None:
+    def performed(self, outcome: Outcome, ctx) -> None:
+        """The decision's action ended with ``outcome`` (``ctx.action``: the action then running)."""
+        if self.log is not None:
+            action, match, action_set = self._chosen
+            self.log.append((self.elapsed, outcome.duration, action, ctx.action, CAUSE_CODE[outcome.cause], outcome.reward,
+                             match, action_set))  # fmt: skip
         self.steps += 1
         self.elapsed += outcome.duration
         self.reward += outcome.reward
@@ -76,7 +96,7 @@ class TrialStats:
         """The per-trial record (what the history stores under ``trials/``):
         the kernel's counts, the agent's ``trial_fields()`` and the world's
         ``trial_extras()``; worlds whose actions last add their time and the
-        causes that ended actions."""
+        causes that ended actions; with the action log, ``action_log``."""
         steps = self.steps
         record = {
             "trial": self.trial,
@@ -91,6 +111,10 @@ class TrialStats:
             "duration": self.elapsed,
         }
         record.update(agent.trial_fields())
+        if self.log is not None:
+            log = np.array(self.log, dtype=np.float64).reshape(-1, len(ACTION_LOG_COLUMNS))
+            log[:, :2] *= world.tick_seconds
+            record["action_log"] = log
         if isinstance(world, TimedWorld):
             causes = self.causes
             record.update(
@@ -141,14 +165,15 @@ def perform_lasting(env, world, agent, ctx, stats):
     return Outcome(answer.reward, answer.done, duration, cause)
 
 
-def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, stop=None):
+def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, stop=None, log_actions: bool = False):
     """Run trials ``first .. plan.trials - 1`` of ``agent`` in ``world``.
 
     ``plan``: ``trials``, ``exploit_trials`` and ``max_steps_per_trial`` (a
     scenario's ``[run]``); ``schedule``: a
     :class:`~ncs_des.worlds.changes.ChangeSchedule`; ``observers``: an
     :class:`~ncs_des.kernel.simulation.Observers`; ``stop``: a callable asked
-    after each trial's observers, True to end the run there.  A trial is
+    after each trial's observers, True to end the run there; ``log_actions``:
+    each record carries the trial's ``action_log``.  A trial is
     truncated (``Cause.STEP_LIMIT``) after ``max_steps_per_trial`` decisions
     or, in a timed world, ``world.max_trial_ticks`` without the goal."""
     perform = perform_lasting if isinstance(world, TimedWorld) else perform_move
@@ -160,14 +185,14 @@ def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, sto
         schedule.apply_due(world, trial, announce)
         explore = trial < exploit_from
         x = world.reset()
-        stats = TrialStats(trial, explore, env.now, agent)
+        stats = TrialStats(trial, explore, env.now, agent, log_actions)
         while True:
             ctx = agent.decide(x, explore, trial, stats.elapsed)
             stats.decided(ctx)
             outcome = yield from perform(env, world, agent, ctx, stats)
             if not outcome.done and stats.steps + 1 >= max_steps:
                 outcome = outcome._replace(cause=STEP_LIMIT)
-            stats.performed(outcome)
+            stats.performed(outcome, ctx)
             agent.learn(ctx, outcome)
             if outcome.done or outcome.cause is STEP_LIMIT:
                 break

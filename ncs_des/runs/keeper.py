@@ -138,7 +138,7 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
         checkpoint.restore_plugins(pm, learner, saved.plugins)
     try:
         watch = Observers(trial_end=observer_caller(pm, "ncs_trial_end"), change=observer_caller(pm, "ncs_change"))
-        simulate(world, learner, cfg.run, cfg.changes, watch, start, keeper.should_stop, env)
+        simulate(world, learner, cfg.run, cfg.changes, watch, start, keeper.should_stop, env, cfg.record.actions_every > 0)
     finally:
         pm.hook.ncs_run_end(learner=learner, world=world, run_index=index)
     if keeper.stopped:

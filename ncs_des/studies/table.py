@@ -11,8 +11,6 @@ Student's t: mean +- t(0.975, n - 1) s / sqrt(n) over the n replicates done.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from pathlib import Path
@@ -20,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.summary import per_run
+from ..analysis.tables import aligned
 from ..errors import HistoryError
 from ..history.schema import partial_path
 
@@ -90,16 +89,7 @@ def format_table(columns, rows) -> str:
         for mean, half in zip(row[fixed::2], row[fixed + 1 :: 2]):
             cells.append("n/a" if math.isnan(mean) else f"{mean:.3g}" + ("" if math.isnan(half) else f" +- {half:.2g}"))
         body.append(cells)
-    widths = [max(len(r[i]) for r in [head, *body]) for i in range(len(head))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [head, *body])
-
-
-def format_csv(columns, rows) -> str:
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(columns)
-    writer.writerows([[("" if isinstance(c, float) and math.isnan(c) else c) for c in row] for row in rows])
-    return text.getvalue()
+    return aligned(head, body)
 
 
 def groups_by(folder, key: str) -> list[tuple[str, list[tuple[str, Path]]]]:
