@@ -205,3 +205,29 @@ def test_a_damaged_action_log_is_one_line(logged, tmp_path, damage, expected):
         f["runs/0/action_logs/0"] = value
     line = assert_usage_error(cli(tmp_path, "trials", "p.h5"))
     assert expected in line and line.startswith("ncs-des: error: p.h5: "), line
+
+
+def test_the_bumps_are_drawn_where_the_robot_stood_after_each():
+    """Poses at 0, 1, 2.5, 4 s; actions ending at 1 (bump), 2.5 (dropped), 4 (bump): the bumps at poses 1 and 3."""
+    from ncs_des.plotting.arena import bump_points
+
+    rows = np.array([[0.0, 0.0, 0.0, 0.0], [1.0, 0.1, 0.2, 0.0], [2.5, 0.3, 0.4, 0.0], [4.0, 0.5, 0.6, 0.0]])
+    log = {"start": np.array([0.0, 1.0, 2.5]), "duration": np.array([1.0, 1.5, 1.5]), "cause": np.array(["bump", "dropped", "bump"])}
+    np.testing.assert_array_equal(bump_points(rows, log), [[0.1, 0.2], [0.5, 0.6]])
+
+
+def test_a_logged_trials_picture_marks_its_bumps(logged, tmp_path):
+    trial = int(np.argmax(an.trials(logged / "p.h5", "bumps")[0]))
+    proc = cli(logged, "plot", "p.h5", "--run", "0", "--trajectory", trial, "-o", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / f"p-arena-run0-trial{trial}.png").stat().st_size > 10_000
+
+
+def test_logging_actions_changes_no_result(logged, tmp_path):
+    """The same six trials without the log: every per-trial dataset bit for bit the same."""
+    sets = ["--set", "run.runs=1", "--set", "record.trajectory_every=0", "--set", "run.trials=6", "--no-progress"]
+    assert cli(tmp_path, "run", PHOTOTAXIS, "-o", "n.h5", *sets).returncode == 0
+    with h5py.File(logged / "p.h5") as a, h5py.File(tmp_path / "n.h5") as b:
+        assert sorted(a["runs/0/trials"]) == sorted(b["runs/0/trials"]) and "action_logs" not in b["runs/0"]
+        for name in a["runs/0/trials"]:
+            np.testing.assert_array_equal(a["runs/0/trials"][name][()], b["runs/0/trials"][name][()], err_msg=name)

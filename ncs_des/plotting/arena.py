@@ -58,8 +58,19 @@ def draw_arena(ax, arena: Arena, lit=None) -> None:
     ax.set_ylabel("y (m)")
 
 
+def bump_points(rows: np.ndarray, log: dict) -> np.ndarray:
+    """(k, 2) places of a trial's bumps: the path's poses (``rows``) at the
+    ends of the actions a bump ended (``log``, its action log): where the
+    robot stood once it had reversed."""
+    ends = (log["start"] + log["duration"])[log["cause"] == "bump"]
+    at = np.searchsorted(rows[:, 0], ends - 1e-9)
+    at = at[(at < len(rows)) & np.isclose(rows[np.minimum(at, len(rows) - 1), 0], ends)]
+    return rows[at, 1:3]
+
+
 def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
-    """``out``: a PNG of run ``run``'s logged trial ``trial`` (default: the last logged)."""
+    """``out``: a PNG of run ``run``'s logged trial ``trial`` (default: the
+    last logged), with its bumps marked where its actions were logged too."""
     with an.opened(path) as f:  # one open for all the reads
         name = an.name_of(f)
         if an.world_kind(f) != "arena":
@@ -71,6 +82,7 @@ def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
         if trial not in logged:
             raise HistoryError(f"{name}: run {run} has no trajectory for trial {trial} (logged: {logged})")
         rows = an.trajectory(f, run, trial)
+        log = an.action_log(f, run, trial) if trial in an.logged_trials(f, run, "action_logs") else None
         scenario = an.resolved_scenario(f)
     if len(rows) == 0:
         raise HistoryError(f"{name}: the trajectory of run {run}, trial {trial} is empty")
@@ -87,6 +99,9 @@ def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
     ax = fig.add_subplot()
     draw_arena(ax, arena, lit)
     ax.plot(rows[:, 1], rows[:, 2], color="tab:blue", lw=1.2, label="robot path")
+    if log is not None:
+        bumps = bump_points(rows, log)
+        ax.plot(bumps[:, 0], bumps[:, 1], "x", color="tab:red", ms=5, label=f"bumps ({len(bumps)})")
     ax.plot(rows[0, 1], rows[0, 2], "o", color="tab:green", label="start")
     ax.plot(rows[-1, 1], rows[-1, 2], "s", color="tab:red", label=f"end ({rows[-1, 0]:.1f} s)")
     title = scenario.get("title") or Path(name).stem
