@@ -4,6 +4,7 @@ semi-Markov update, and the GA at trial end only."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -162,3 +163,80 @@ def test_centred_covering_puts_a_gaussian_on_the_input(build):
     # the Gaussian answers 1 on the input, so most candidates match it
     acts = learner.advocacy_of(batch.genes, batch.hidden, x[None, :])[0]
     assert (acts >= 0).mean() > 0.6
+
+
+# ------------------------------------------------------------ section 8.1 on real cases
+def paper_continuation(A, advocated, f, tau, draw):
+    """Section 8.1 by hand, rule by rule: ``(continue?, running action, new [A],
+    fitness after)``.  ``advocated[i]``: what rule ``A[i]`` advocates for the new
+    input (-1: it no longer matches); ``draw()``: the roulette's uniform number."""
+    f = f.copy()
+    C = [r for r, a in zip(A, advocated) if a >= 0]
+    D = [r for r, a in zip(A, advocated) if a < 0]
+    action_of = dict(zip(A, advocated))
+    if not C:  # none matches: [A] moves to [A]-1 whole
+        return False, None, list(A), f
+    if D:  # roulette over the whole of [A] by fitness
+        point, walked, pick = draw() * sum(f[r] for r in A), 0.0, A[-1]
+        for r in A:
+            walked += f[r]
+            if point < walked:
+                pick = r
+                break
+        if pick in D:  # [C] leaves [A]; [D] moves to [A]-1
+            return False, None, D, f
+        for r in D:  # continue: [D] leaves [A], taxed
+            f[r] = f[r] * (1 - tau)
+    totals = {}
+    for r in C:
+        totals[action_of[r]] = totals.get(action_of[r], 0.0) + f[r]
+    best = max(sorted(totals), key=lambda a: totals[a])  # the lowest action of equal totals, as argmax
+    for r in C:
+        if action_of[r] != best:  # treated like [D]
+            f[r] = f[r] * (1 - tau)
+    return True, best, [r for r in C if action_of[r] == best], f
+
+
+def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monkeypatch):
+    """Every continuation decision of 20 phototaxis trials, captured as it was made
+    (the input, [A], what each member now advocates, the fitness, the random
+    state) and replayed through :func:`paper_continuation`: the same decision,
+    running action, [A] and fitness, bit for bit; every branch of 8.1 is met."""
+    from ncs_des.config.loading import load
+    from ncs_des.plugins.builtin import tncs
+    from ncs_des.runs.build import execute
+
+    original, cases = tncs.continue_or_drop, []
+
+    def captured(learner, ctx, x):
+        A = np.array(ctx.action_set)
+        case = {"A": A, "f": learner.pop.fitness.copy(), "tau": learner.params.tau,
+                "advocated": learner.advocacy(A, x[None, :])[0] if len(A) else A,
+                "state": learner.rng.bit_generator.state, "action": ctx.action}  # fmt: skip
+        result = original(learner, ctx, x)
+        case.update(result=result, after_action=ctx.action, after_A=np.array(ctx.action_set), after_f=learner.pop.fitness.copy())
+        cases.append(case)
+        return result
+
+    monkeypatch.setattr(tncs, "continue_or_drop", captured)
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "phototaxis.toml"  # the box task's [A] rarely changes action
+    execute(load(scenario, ["run.trials=20", "run.runs=1", "record.trajectory_every=0"]), 0)
+    branches = {"none match": 0, "pick in [D]": 0, "pick in [C]": 0, "all match": 0, "action changed": 0}
+    for case in cases:
+        rng = np.random.Generator(np.random.PCG64())
+        rng.bit_generator.state = case["state"]
+        go, action, A, f = paper_continuation(list(case["A"]), list(case["advocated"]), case["f"], case["tau"], rng.random)
+        assert case["result"] == go
+        assert sorted(case["after_A"].tolist()) == sorted(int(r) for r in A)
+        np.testing.assert_array_equal(case["after_f"], f)
+        if go:
+            assert case["after_action"] == action
+        matching = (np.asarray(case["advocated"]) >= 0).sum()
+        if matching == 0:
+            branches["none match"] += 1
+        elif matching < len(case["A"]):
+            branches["pick in [C]" if go else "pick in [D]"] += 1
+        else:
+            branches["all match"] += 1
+        branches["action changed"] += go and action != case["action"]
+    assert len(cases) > 1000 and all(branches.values()), branches
