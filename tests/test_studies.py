@@ -366,3 +366,13 @@ def test_jobs_beyond_this_machine_are_not_capped_but_unused_with_a_scheduler(tmp
     assert proc.stderr.strip().splitlines()[0] == (
         "ncs-des: note: --jobs 64 is not used with --dask tcp://127.0.0.1:9: the scheduler's workers run the replicates")
     assert "cannot reach the scheduler" in proc.stderr and "CPUs" not in proc.stderr
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "studies").glob("*.toml")))
+def test_every_shipped_study_is_valid(name):
+    """Each study file under studies/ loads, and every point of it validates as ncs-des sweep would."""
+    from ncs_des.runs.runner import validate
+    from ncs_des.studies import load_study
+
+    study = load_study(REPO / "studies" / name, validate)
+    assert study.points and all(p.loaded.config.run.runs == study.config.replicates for p in study.points)

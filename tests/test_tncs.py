@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ncs_des.kernel.events import Outcome, StepContext
+from ncs_des.kernel.events import Cause, Outcome, StepContext
 from ncs_des.plugins.builtin.tncs import SemiMarkovReinforcement, TrialEndGA, continue_or_drop
 
 from helpers import make
@@ -94,20 +94,20 @@ def test_continue_set_switches_to_the_action_it_now_backs_most():
 
 
 # ------------------------------------------------------------- semi-Markov
-def semi_markov_case(reward, done):
+def semi_markov_case(reward, done, cause=Cause.ACTION_END, **params):
     learner = SimpleNamespace(
         params=SimpleNamespace(beta=0.5, tau=0.1),
         pop=SimpleNamespace(fitness=np.array([100.0, 200.0, 40.0, 60.0, 80.0])),
         prev_action_set=np.array([3, 4]),  # [A]-1, whose action took 1.5 s
     )
-    plugin = make(SemiMarkovReinforcement, reward_discount=0.05, internal_discount=0.2)
+    plugin = make(SemiMarkovReinforcement, reward_discount=0.05, internal_discount=0.2, **params)
     plugin.ncs_run_start(learner=learner, world=SimpleNamespace(tick_seconds=0.001), run_index=0)  # 1 tick = 1 ms
     plugin.prev_duration = 1.5
     ctx = StepContext(np.zeros(3), trial_time=8000)  # 8 s into the trial at the decision
     ctx.match = np.array([0, 1, 2])
     ctx.in_action_set = np.array([True, True, False])
     ctx.action_set = np.array([0, 1])
-    ctx.outcome = Outcome(reward, done, duration=2000)  # this action lasted 2 s
+    ctx.outcome = Outcome(reward, done, duration=2000, cause=cause)  # this action lasted 2 s
     return learner, ctx, plugin
 
 
@@ -131,6 +131,18 @@ def test_semi_markov_without_reward_passes_on_the_action_set_and_its_duration():
     assert learner.pop.fitness[0] == pytest.approx(50.0)
     assert carried.tolist() == [0, 1]
     assert plugin.prev_duration == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("cause, kept", [(Cause.BUMP, 0.75), (Cause.DROPPED, 1.0), (Cause.TIMEOUT, 1.0)])
+def test_a_bump_tax_costs_only_the_action_set_a_bump_stopped(cause, kept):
+    """bump_tax 0.25: [A] keeps (1 - beta) f, then three quarters of it; [A]-1 is paid
+    from the bucket as before, [M]-[A] taxed by tau; no other cause is taxed."""
+    learner, ctx, plugin = semi_markov_case(0.0, False, cause, bump_tax=0.25)
+    carried = plugin.ncs_reinforce(learner=learner, ctx=ctx)
+    f = learner.pop.fitness
+    paid = math.exp(-0.2 * 1.5) * 0.5 * 300.0 / 2
+    np.testing.assert_allclose(f, [50.0 * kept, 100.0 * kept, 36.0, 60.0 + paid, 80.0 + paid])
+    assert carried.tolist() == [0, 1]  # the chain goes on (bump_ends_chain is apart)
 
 
 def test_trial_end_ga_fires_only_at_trial_end(build):

@@ -22,9 +22,12 @@ time in place of the fixed discount,
 duration of the paid action set's action: [A]-1 is paid from [A]'s bucket
 discounted by the time [A]-1's action took (the plugin keeps that duration
 beside the [A]-1 it returns).  Tax tau on [M] - [A] as in ZCS (and on [D], by
-the continuation stage).  With ``bump_ends_chain`` an action set whose action
-a bump ended is not paid by the next one (one reading of the bump's "signal to
-the controlling algorithm"; off by default, see docs/results.md).  Its
+the continuation stage).  What a bump pays the paper does not say: with
+``bump_ends_chain`` an action set whose action a bump ended is not paid by
+the next one (one reading of the bump's "signal to the controlling
+algorithm"; off by default, see docs/results.md); with ``bump_tax`` it loses
+that fraction of its fitness once it has paid its bucket (a cost, that keeps
+fitness positive; 0 by default).  Its
 parameters are ``[params.tncs_semi_markov]``; times are seconds, from the
 world's ``tick_seconds`` (read at run start).
 
@@ -99,6 +102,9 @@ class SemiMarkovParams(Strict):
     bump_ends_chain: bool = Field(
         False, description="an action ended by a bump is not paid by the next action set (the bump's signal)"
     )
+    bump_tax: float = Field(
+        0.0, ge=0, le=1, description="fraction of fitness taken from the action set whose action a bump ended (0: none)"
+    )
 
 
 class SemiMarkovReinforcement(Plugin):
@@ -138,6 +144,8 @@ class SemiMarkovReinforcement(Plugin):
         if reward:
             reward *= math.exp(-p.reward_discount * (ctx.trial_time * seconds + duration))
         pay_and_tax(learner, ctx, math.exp(-p.internal_discount * self.prev_duration), reward)
+        if p.bump_tax and out.cause is Cause.BUMP:  # after [A] has paid its bucket to [A]-1
+            tax(learner.pop.fitness, ctx.action_set, p.bump_tax)
         if out.done or (p.bump_ends_chain and out.cause is Cause.BUMP):
             self.prev_duration = 0.0
             return EMPTY
