@@ -54,6 +54,8 @@ def test_revisits_are_the_stretches_ending_near_an_old_place():
     assert revisit_seconds(path, radius=0.05, lag=5.0) == pytest.approx(8.0)
     assert revisit_seconds(path, radius=0.05, lag=5.0, block=3) == pytest.approx(8.0)  # blocks change nothing
     assert revisit_seconds(path, radius=0.05, lag=30.0) == 0.0
+    assert revisit_seconds(path[:1], 0.05, 5.0) == circling_seconds(path[:1]) == 0.0  # one pose: no stretch
+    assert revisit_seconds(path[:0], 0.05, 5.0) == circling_seconds(path[:0]) == 0.0
 
 
 def test_seconds_by_cause_sum_the_durations_of_the_actions_each_cause_ended():

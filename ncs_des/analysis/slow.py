@@ -72,6 +72,8 @@ def revisit_seconds(path: np.ndarray, radius: float, lag: float, block: int = 51
     least ``lag`` seconds before: the stretches (pose to pose) whose end is
     that close to some earlier pose that old."""
     t, xy = path[:, 0], path[:, 1:3]
+    if len(t) < 2:
+        return 0.0
     found = np.zeros(len(t) - 1, dtype=bool)
     for lo in range(1, len(t), block):  # the end pose of stretch i is pose i + 1
         ends = slice(lo, min(lo + block, len(t)))
