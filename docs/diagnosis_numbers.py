@@ -1,0 +1,102 @@
+"""Print the numbers docs/results.md quotes in "Where the box task's slow
+trials go" (issue 12), from histories whose every action was logged:
+
+    .venv/bin/ncs-des run scenarios/phototaxis-obstacle.toml -o box-r1.h5 --runs 1 --set record.actions_every=1
+    .venv/bin/ncs-des run scenarios/phototaxis.toml -o photo.h5 --set record.actions_every=1
+    .venv/bin/python docs/diagnosis_numbers.py box-r1.h5 photo.h5
+"""
+
+import sys
+
+import numpy as np
+
+from ncs_des import analysis as an
+from ncs_des.analysis.slow import slow_trials
+
+FIGURES = ("time_s", "bump_s", "timeout_s", "drop_s", "circling_s", "revisit_s")
+
+
+def slow_share(path: str, factor: float, after: int) -> None:
+    """The share of the time after trial ``after`` in trials over ``factor`` x the optimum, and what fills them."""
+    times = an.trials(path, "time_to_goal")
+    totals, n, bumps = dict.fromkeys(FIGURES, 0.0), 0, 0
+    for run in an.run_indices(path):
+        found = slow_trials(path, run, factor)
+        for row in found["rows"]:
+            cells = dict(zip(found["columns"], row))
+            if cells["trial"] >= after:
+                n += 1
+                bumps += cells["bumps"]
+                for k in FIGURES:
+                    totals[k] += cells[k]
+    late = np.nansum(times[:, after:])
+    print(f"{path}: trials >= {after} over {factor} x the optimum: {n} of {np.isfinite(times[:, after:]).sum()}, "
+          f"{totals['time_s']:.0f} of {late:.0f} s ({totals['time_s'] / late:.1%}); {bumps / max(n, 1):.1f} bumps a trial")
+    print("  of their time:", ", ".join(f"{k} {totals[k] / totals['time_s']:.1%}" for k in FIGURES[1:]))
+
+
+def after_bumps(path: str, after: int) -> None:
+    """What follows a bump: the next action, and how often it bumps too; [M] and [A] sizes."""
+    nxt, again, n, sizes_m, sizes_a = np.zeros(3), 0, 0, [], []
+    for run in an.run_indices(path):
+        for trial in an.logged_trials(path, run, "action_logs"):
+            if trial < after:
+                continue
+            log = an.action_log(path, run, trial)
+            cause = log["cause"]
+            for i in np.flatnonzero(cause[:-1] == "bump"):
+                n += 1
+                again += cause[i + 1] == "bump"
+                nxt[log["action"][i + 1]] += 1
+            sizes_m.append(log["match_size"])
+            sizes_a.append(log["action_set_size"])
+    m, a = np.concatenate(sizes_m), np.concatenate(sizes_a)
+    print(f"{path}: {n} bumps after trial {after}; next action forward/left/right "
+          + "/".join(f"{v:.0%}" for v in nxt / nxt.sum()) + f"; bumps again at once {again / n:.0%}")
+    print(f"  median |[M]| {np.median(m):.0f}, median |[A]| {np.median(a):.0f}, |[A]| = 1 in {np.mean(a == 1):.0%} of actions")
+
+
+def timeouts(path: str, after: int, factor: float) -> None:
+    """Which actions time out, whether after a bump, and in fast or slow trials."""
+    times, optimum = an.trials(path, "time_to_goal"), slow_trials(path, 0, 0)["optimum"]
+    by_action, after_bump, slow, fast = np.zeros(3), 0, 0, 0
+    for run in an.run_indices(path):
+        for trial in range(after, times.shape[1]):
+            log = an.action_log(path, run, trial)
+            ends = np.flatnonzero(log["cause"] == "timeout")
+            for i in ends:
+                by_action[log["action_end"][i]] += 1
+                after_bump += i > 0 and log["cause"][i - 1] == "bump"
+            slow, fast = (slow + len(ends), fast) if times[run, trial] > factor * optimum else (slow, fast + len(ends))
+    print(f"{path}: time-outs after trial {after}: {by_action.sum():.0f}, forward/left/right {by_action.astype(int).tolist()}, "
+          f"after a bump {after_bump / by_action.sum():.1%}; in trials over {factor} x the optimum {slow}, in the others {fast}")
+
+
+def first_last(path: str, after: int) -> None:
+    """Per run: the mean time to goal of the first and last 50 and the last 20
+    trials (with its bumps), and the share reaching the goal after ``after``."""
+    times, reached, bumps = an.trials(path, "time_to_goal"), an.trials(path, "reached"), an.trials(path, "bumps")
+    for run in range(times.shape[0]):
+        print(f"{path} run {run}: first 50 trials {np.nanmean(times[run, :50]):.1f} s, last 50 {np.nanmean(times[run, -50:]):.1f} s, "
+              f"last 20 {np.nanmean(times[run, -20:]):.1f} s ({np.nanmean(bumps[run, -20:]):.1f} bumps a trial); "
+              f"goal reached after trial {after} in {np.nanmean(reached[run, after:]):.1%}")
+
+
+def mu_tails(path: str) -> None:
+    """Per run and snapshot: mean, median and 99th percentile of mu, and the share of rules above 0.1."""
+    for run in an.run_indices(path):
+        s = an.snapshots(path, run)
+        cells = [f"trial {int(t)}: mean {np.mean(m):.4f} median {np.median(m):.4f} p99 {np.quantile(m, 0.99):.3f} "
+                 f">0.1 {np.mean(m > 0.1):.1%}" for t, m in zip(s["trial"], s["mu"])]  # fmt: skip
+        print(f"{path} run {run} mu:", "; ".join(cells))
+
+
+if __name__ == "__main__":
+    box, photo = sys.argv[1:3]
+    first_last(box, 100)
+    slow_share(box, 3.0, 100)
+    after_bumps(box, 100)
+    first_last(photo, 150)
+    slow_share(photo, 2.0, 150)
+    timeouts(photo, 150, 2.0)
+    mu_tails(photo)
