@@ -277,7 +277,8 @@ def ncs_trial_end(learner: Learner, record: Mapping[str, Any]) -> None:
 
     :param learner: the learner.
     :param record: the trial's statistics, the values the history stores under
-        ``runs/<i>/trials/`` (and ``trial_arrays/``, ``trajectories/``); a
+        ``runs/<i>/trials/`` (and ``trial_arrays/``, ``trajectories/``, and with
+        ``record.actions_every`` set, every trial's ``action_log``); a
         read-only mapping whose arrays are read-only, the same for every observer.
     """
 
