@@ -3,7 +3,11 @@ trials go" (issue 12), from histories whose every action was logged:
 
     .venv/bin/ncs-des run scenarios/phototaxis-obstacle.toml -o box-r1.h5 --runs 1 --set record.actions_every=1
     .venv/bin/ncs-des run scenarios/phototaxis.toml -o photo.h5 --set record.actions_every=1
-    .venv/bin/python docs/diagnosis_numbers.py box-r1.h5 photo.h5
+    .venv/bin/python docs/diagnosis_numbers.py box-r1.h5 photo.h5 [MORE_BOX.h5 ...]
+
+Histories given after the two (box task ones, with or without the log) get
+the slow trials' share of the time and their bumps, and where every slow
+trial was logged, what fills them.
 """
 
 import sys
@@ -19,7 +23,7 @@ FIGURES = ("time_s", "bump_s", "timeout_s", "drop_s", "circling_s", "revisit_s")
 def slow_share(path: str, factor: float, after: int) -> None:
     """The share of the time after trial ``after`` in trials over ``factor`` x the optimum, and what fills them."""
     times = an.trials(path, "time_to_goal")
-    totals, n, bumps = dict.fromkeys(FIGURES, 0.0), 0, 0
+    totals, n, bumps, logged = dict.fromkeys(FIGURES, 0.0), 0, 0, 0
     for run in an.run_indices(path):
         found = slow_trials(path, run, factor)
         for row in found["rows"]:
@@ -27,12 +31,14 @@ def slow_share(path: str, factor: float, after: int) -> None:
             if cells["trial"] >= after:
                 n += 1
                 bumps += cells["bumps"]
+                logged += not np.isnan(cells["bump_s"])
                 for k in FIGURES:
                     totals[k] += cells[k]
     late = np.nansum(times[:, after:])
     print(f"{path}: trials >= {after} over {factor} x the optimum: {n} of {np.isfinite(times[:, after:]).sum()}, "
           f"{totals['time_s']:.0f} of {late:.0f} s ({totals['time_s'] / late:.1%}); {bumps / max(n, 1):.1f} bumps a trial")
-    print("  of their time:", ", ".join(f"{k} {totals[k] / totals['time_s']:.1%}" for k in FIGURES[1:]))
+    if logged == n:
+        print("  of their time:", ", ".join(f"{k} {totals[k] / totals['time_s']:.1%}" for k in FIGURES[1:]))
 
 
 def after_bumps(path: str, after: int) -> None:
@@ -92,7 +98,7 @@ def mu_tails(path: str) -> None:
 
 
 if __name__ == "__main__":
-    box, photo = sys.argv[1:3]
+    box, photo, *more = sys.argv[1:]
     first_last(box, 100)
     slow_share(box, 3.0, 100)
     after_bumps(box, 100)
@@ -100,3 +106,5 @@ if __name__ == "__main__":
     slow_share(photo, 2.0, 150)
     timeouts(photo, 150, 2.0)
     mu_tails(photo)
+    for path in more:  # more box histories, logged or not: the slow trials' share and bumps
+        slow_share(path, 3.0, 100)
