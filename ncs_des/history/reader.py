@@ -202,6 +202,10 @@ def snapshots(path, run: int) -> dict[str, np.ndarray]:
         return {key: read_dataset(ds) for key, ds in found.items()}
 
 
+#: the action log's cause codes as the Cause strings, for indexing by an array of codes
+CAUSE_NAMES = np.array([str(c) for c in CAUSE_CODES])
+
+
 def _logged(f: h5py.File, run: int, group: str, trial: int, what: str, columns: int, expected: str) -> np.ndarray:
     """The ``group/<trial>`` dataset of a run: (n, ``columns``) numbers, else a one-line :class:`HistoryError`."""
     g = member(run_group(f, run), group, h5py.Group)
@@ -246,7 +250,7 @@ def action_log(path, run: int, trial: int) -> dict[str, np.ndarray]:
     log = {name: rows[:, k] for k, name in enumerate(ACTION_LOG_COLUMNS)}
     for name in ("action", "action_end", "match_size", "action_set_size"):
         log[name] = log[name].astype(np.int64)
-    log["cause"] = np.array([str(CAUSE_CODES[c]) for c in codes], dtype=str)
+    log["cause"] = CAUSE_NAMES[codes]
     return log
 
 
