@@ -49,6 +49,13 @@ def scenario_from_dict(data: dict, source: str) -> Scenario:
         raise ScenarioError(format_validation(exc, source)) from None
 
 
+def as_recorded(resolved: dict, path, text: str, overrides=()) -> Loaded:
+    """The scenario a partial history recorded when its run began (its
+    resolved scenario, validated again), named as it was loaded then: a
+    replicate process runs this, not the file, which may have changed since."""
+    return Loaded(scenario_from_dict(resolved, f"{path} (as recorded)"), path, text, overrides)
+
+
 def load(path, overrides=()) -> Loaded:
     """Read, override and validate a scenario file."""
     path = Path(path)

@@ -203,6 +203,17 @@ def assemble(partial, dst: h5py.File, compress: bool = False) -> None:
         _assemble_run(partial, run_folder(partial, index), runs.create_group(str(index)), compress)
 
 
+def root_scenario(partial) -> tuple[str, dict]:
+    """The scenario text and the resolved scenario the root of ``partial``
+    records: what its runs run, whatever the scenario file now says."""
+    partial = Path(partial)
+    try:
+        with h5py.File(partial / ROOT_FILE, "r") as root:
+            return root["scenario"].asstr()[()], json.loads(root["scenario_resolved"].asstr()[()])
+    except H5_ERRORS as exc:
+        raise HistoryError(f"{partial}: {ROOT_FILE} holds no readable scenario ({library_message(exc)})") from None
+
+
 def in_memory(partial) -> h5py.File:
     """The history in folder ``partial`` as an in-memory HDF5 file (read it like ``OUT.h5``)."""
     name = f"{Path(partial).name}-{os.getpid()}-{next(_memory)}"  # HDF5 wants each open file named apart

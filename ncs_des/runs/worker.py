@@ -3,7 +3,9 @@
 :func:`ncs_des.runs.runner.run_scenario` starts one per replicate with
 ``jobs > 1`` (a fresh interpreter: nothing is forked with a file open).
 ``SPEC`` is JSON: the scenario path and ``--set`` values, the replicate, the
-partial folder, whether to report progress.  The worker talks to its parent
+partial folder, whether to report progress.  The worker runs the scenario the
+partial folder's root records (its resolved scenario), not the file at the
+path: a file edited while a sweep runs changes none of its replicates.  The worker talks to its parent
 on stdout, one line a message (``progress N``, ``error MESSAGE``, ``failed
 MESSAGE``), and exits 0 when its run completed, 3 when it stopped at a
 checkpoint, 2 on an error the user can fix, 1 on any other exception (one
@@ -63,13 +65,15 @@ def _say(kind: str, value) -> None:
 def main(spec: dict) -> int:
     from pathlib import Path
 
-    from ..config.loading import load
+    from ..config.loading import as_recorded
     from ..errors import NcsError, one_line
+    from ..history.assemble import root_scenario
     from .keeper import record_run
 
     report = (lambda n: _say("progress", n)) if spec["report"] else None
     try:
-        loaded = load(spec["scenario"], spec["overrides"])
+        text, resolved = root_scenario(spec["partial"])  # what the history records, not the file as it is now
+        loaded = as_recorded(resolved, spec["scenario"], text, spec["overrides"])
         done = record_run(loaded, spec["index"], Path(spec["partial"]), report, lambda: bool(_stops) or _orphaned(spec["parent"]))
     except NcsError as exc:
         _say("error", str(exc))  # the parent names the run (Task.failed)
