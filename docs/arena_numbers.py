@@ -2,6 +2,7 @@
 
     .venv/bin/python docs/arena_numbers.py phototaxis.h5 phototaxis-obstacle.h5 ...
     .venv/bin/python docs/arena_numbers.py --last 25 probes/*.h5   # one line per file (the probes)
+    .venv/bin/python docs/arena_numbers.py --check HISTORY.h5 ...  # issue 12's criteria, each marked met or not
 """
 
 import sys
@@ -43,9 +44,39 @@ def probe_line(path: str, last: int) -> None:
           f"bumps per trial {np.nanmean(b[:, -last:]):.1f}")
 
 
+def check(path: str) -> None:
+    """Issue 12's criteria on one history: with the box, the share reaching the
+    goal and the block means after trial 100; without it, the block means after
+    trial 150, their rise block to block, each run's last 50 against its first
+    50, and the mean mu's peak against its seed."""
+    t, optimum = an.trials(path, "time_to_goal"), an.summary(path)["arena"]["optimal_time"]
+    box = an.resolved_scenario(path)["world"].get("box", False)
+    start = 100 if box else 150
+    means = [np.nanmean(t[:, i:i + BLOCK]) for i in range(0, t.shape[1], BLOCK)]
+    late = means[start // BLOCK:]
+    mark = {True: "met", False: "NOT met"}
+    print(f"{path}: optimum {optimum:.1f} s; block means " + " ".join(f"{m:.1f}" for m in means))
+    print(f"  blocks after trial {start} within 1.5 x the optimum: max {max(late) / optimum:.2f} x, {mark[max(late) <= 1.5 * optimum]}")
+    if box:
+        reached = np.nanmean(an.trials(path, "reached")[:, start:])
+        print(f"  reached the goal after trial {start}: {reached:.1%}, {mark[reached >= 0.99]}")
+        return
+    rise = max(b / a for a, b in zip(means[start // BLOCK - 1:], late))
+    print(f"  largest rise of a block after trial {start} over the one before: {rise - 1:+.0%}, {mark[rise <= 1.2]}")
+    first, last = np.nanmean(t[:, :BLOCK], axis=1), np.nanmean(t[:, -BLOCK:], axis=1)
+    print("  per run, first 50 -> last 50: " + ", ".join(f"{a:.1f} -> {b:.1f}" for a, b in zip(first, last))
+          + f", {mark[bool(np.all(last < first))]}")
+    mu = an.mean_over_runs(an.trials(path, "mean_mu"))
+    seed = np.mean(an.resolved_scenario(path)["learner"]["mu_init"])
+    print(f"  mean mu: seed {seed:.4f}, peak {np.nanmax(mu):.4f} ({np.nanmax(mu) / seed:.1f} x), {mark[np.nanmax(mu) <= 2 * seed]}")
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
-    if args[:1] == ["--last"]:
+    if args[:1] == ["--check"]:
+        for p in args[1:]:
+            check(p)
+    elif args[:1] == ["--last"]:
         for p in args[2:]:
             probe_line(p, int(args[1]))
     else:

@@ -252,3 +252,70 @@ def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monke
             branches["all match"] += 1
         branches["action changed"] += go and action != case["action"]
     assert len(cases) > 1000 and all(branches.values()), branches
+
+
+ROBOT_SCENARIOS = ("phototaxis", "phototaxis-obstacle", "phototaxis-random-construct", "phototaxis-swap")
+# what the paper varies between its robot experiments (sections 8.3, 9.1-9.4): the
+# arena, the inputs, the hidden layer, the constructivism seeding, the length and the change
+PAPER_VARIES = {"title", "world.box", "world.ir", "learner.hidden", "learner.psi_init", "learner.omega_init",
+                "run.trials", "changes"}
+# not yet shared (issue 12): the box task's rule-base size and spreads, under study in
+# studies/tncs-shared-defaults.toml
+PENDING = {"learner.population", "params.rbf.spread_init"}
+
+
+def flat(tree, prefix=""):
+    """``{"a.b": value}`` for a nested mapping (lists are values)."""
+    out = {}
+    for key, value in tree.items():
+        if isinstance(value, dict) and key != "plugins":
+            out.update(flat(value, f"{prefix}{key}."))
+        else:
+            out[prefix + key] = value
+    return out
+
+
+def test_robot_scenarios_share_one_set_of_tncs_defaults():
+    from ncs_des.config.loading import load
+
+    scenarios = Path(__file__).parent.parent / "scenarios"
+    configs = {n: flat(load(scenarios / f"{n}.toml").config.model_dump(mode="json")) for n in ROBOT_SCENARIOS}
+    base = configs["phototaxis"]
+    for name, cfg in configs.items():
+        differ = {k for k in base.keys() | cfg.keys() if base.get(k) != cfg.get(k)}
+        assert differ <= PAPER_VARIES | PENDING, (name, sorted(differ - PAPER_VARIES - PENDING))
+    assert {k for k in PENDING if configs["phototaxis-obstacle"][k] != base[k]} == PENDING  # drop from PENDING once shared
+
+
+@pytest.mark.parametrize("name", ROBOT_SCENARIOS)
+def test_robot_mutation_rate_stays_in_its_seeding_range(name):
+    """Section 8.3: mu "(conservatively) in the range [0.0-0.01]", wider settings "not used throughout"."""
+    from ncs_des.config.loading import load
+
+    cfg = load(Path(__file__).parent.parent / "scenarios" / f"{name}.toml").config
+    assert list(cfg.learner.mu_init) == [0.0, 0.01]
+    assert cfg.params["self_adaptive"].rate_max == cfg.learner.mu_init[1]
+
+
+@pytest.mark.parametrize("rate_max", [1.0, 0.01])
+def test_trial_end_ga_alone_raises_the_mean_mu_not_its_median(build, rate_max):
+    """docs/results.md's reading of the rising mean mu: with no fitness signal on mu,
+    the GA's own operators (fitness roulette, mu' = mu exp(N(0,1)), deletion on 1/f)
+    raise the mean of mu by up to exp((e^0.5 - 1) k / N) after k births, and leave its
+    median where it was. Capped at the seeding range's top, the mean cannot rise 2x."""
+    n, invocations = 200, 200  # 400 births: two generations' worth
+    means, medians = [], []
+    for seed in range(10):
+        _, _, learner = build(learner={"population": n, "mu_init": [0.0, 0.01]},
+                              run={"seed": seed}, params={"self_adaptive": {"rate_max": rate_max}})
+        seeded_mean, seeded_median = learner.pop.mu.mean(), np.median(learner.pop.mu)
+        ga = TrialEndGA(TrialEndGA.Params(per_trial=invocations))
+        ga.ncs_discover(learner, SimpleNamespace(trial_end=True))
+        means.append(learner.pop.mu.mean() / seeded_mean)
+        medians.append(np.median(learner.pop.mu) / seeded_median)
+    neutral = math.exp((math.e ** 0.5 - 1) * 2 * invocations / n)  # 3.66: uniform parents and deletions
+    if rate_max == 1.0:
+        assert 1.8 < np.mean(means) < neutral
+    else:
+        assert np.mean(means) < 1.3
+    assert 0.7 < np.mean(medians) < 1.3
