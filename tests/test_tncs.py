@@ -145,6 +145,19 @@ def test_a_bump_tax_costs_only_the_action_set_a_bump_stopped(cause, kept):
     assert carried.tolist() == [0, 1]  # the chain goes on (bump_ends_chain is apart)
 
 
+@pytest.mark.parametrize("cause, ends", [(Cause.BUMP, True), (Cause.DROPPED, False), (Cause.TIMEOUT, False)])
+def test_bump_ends_chain_leaves_the_bumped_action_set_unpaid(cause, ends):
+    """bump_ends_chain: [A] still pays its bucket to [A]-1, but a bump returns no
+    [A]-1 for the next action set to pay (and no duration to discount it by);
+    any other cause passes [A] on as usual."""
+    learner, ctx, plugin = semi_markov_case(0.0, False, cause, bump_ends_chain=True)
+    carried = plugin.ncs_reinforce(learner=learner, ctx=ctx)
+    paid = math.exp(-0.2 * 1.5) * 0.5 * 300.0 / 2
+    np.testing.assert_allclose(learner.pop.fitness, [50.0, 100.0, 36.0, 60.0 + paid, 80.0 + paid])
+    assert carried.tolist() == ([] if ends else [0, 1])
+    assert plugin.prev_duration == pytest.approx(0.0 if ends else 2.0)
+
+
 def test_trial_end_ga_fires_only_at_trial_end(build):
     world, _, learner = build(learner={"population": 20})
     ctx = StepContext(np.zeros(16))
