@@ -6,8 +6,8 @@ trials go" (issue 12), from histories whose every action was logged:
     .venv/bin/python docs/diagnosis_numbers.py box-r1.h5 photo.h5 [MORE_BOX.h5 ...]
 
 Histories given after the two (box task ones, with or without the log) get
-the slow trials' share of the time and their bumps, and where every slow
-trial was logged, what fills them.
+the slow trials' share of the time and their bumps, where every slow trial
+was logged what fills them, and how often covering fires in them.
 """
 
 import sys
@@ -97,6 +97,17 @@ def mu_tails(path: str) -> None:
         print(f"{path} run {run} mu:", "; ".join(cells))
 
 
+def covers_in_slow(path: str, factor: float, after: int) -> None:
+    """Covering, actions and bumps per trial after ``after``: in the trials over ``factor`` x the optimum and in the others."""
+    t, optimum = an.trials(path, "time_to_goal"), slow_trials(path, 0, 0)["optimum"]
+    slow = t[:, after:] > factor * optimum
+    cells = []
+    for name in ("covers", "actions", "bumps"):
+        v = an.trials(path, name)[:, after:]
+        cells.append(f"{name} {np.nanmean(v[slow]):.1f} against {np.nanmean(v[~slow]):.1f}")
+    print(f"{path}: per trial after trial {after}, in the trials over {factor} x the optimum against the others: " + ", ".join(cells))
+
+
 if __name__ == "__main__":
     box, photo, *more = sys.argv[1:]
     first_last(box, 100)
@@ -108,3 +119,4 @@ if __name__ == "__main__":
     mu_tails(photo)
     for path in more:  # more box histories, logged or not: the slow trials' share and bumps
         slow_share(path, 3.0, 100)
+        covers_in_slow(path, 3.0, 100)
