@@ -27,7 +27,7 @@ def report(path: str) -> None:
     last = t[:, -BLOCK:]
     print(f"last {BLOCK} trials per run: median", " ".join(f"{np.nanmedian(r):.1f}" for r in last),
           "| mean", " ".join(f"{np.nanmean(r):.1f}" for r in last))
-    for name in ("bumps", "timeouts", "drops", "actions", "mean_match_size"):
+    for name in ("reached", "bumps", "timeouts", "drops", "actions", "covers", "mean_match_size"):
         v = an.trials(path, name)
         print(f"{name} per trial, mean over runs, blocks:", " ".join(f"{np.nanmean(v[:, i:i + BLOCK]):.2f}" for i in blocks))
     for name in ("mean_hidden", "mean_mu", "mean_psi", "mean_omega"):
@@ -49,8 +49,9 @@ def check(path: str) -> None:
     goal and the block means after trial 100; without it, the block means after
     trial 150, their rise block to block, each run's last 50 against its first
     50, and the mean mu's peak against its seed."""
-    t, optimum = an.trials(path, "time_to_goal"), an.summary(path)["arena"]["optimal_time"]
-    box = an.resolved_scenario(path)["world"].get("box", False)
+    t, optimum = an.trials(path, "time_to_goal"), an.arena_summary(path)["optimal_time"]
+    scenario = an.resolved_scenario(path)
+    box = scenario["world"].get("box", False)
     start = 100 if box else 150
     means = [np.nanmean(t[:, i:i + BLOCK]) for i in range(0, t.shape[1], BLOCK)]
     late = means[start // BLOCK:]
@@ -67,7 +68,7 @@ def check(path: str) -> None:
     print("  per run, first 50 -> last 50: " + ", ".join(f"{a:.1f} -> {b:.1f}" for a, b in zip(first, last))
           + f", {mark[bool(np.all(last < first))]}")
     mu = an.mean_over_runs(an.trials(path, "mean_mu"))
-    seed = np.mean(an.resolved_scenario(path)["learner"]["mu_init"])
+    seed = np.mean(scenario["learner"]["mu_init"])
     print(f"  mean mu: seed {seed:.4f}, peak {np.nanmax(mu):.4f} ({np.nanmax(mu) / seed:.1f} x), {mark[np.nanmax(mu) <= 2 * seed]}")
 
 

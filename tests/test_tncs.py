@@ -10,10 +10,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from ncs_des.config.loading import load
 from ncs_des.kernel.events import Cause, Outcome, StepContext
 from ncs_des.plugins.builtin.tncs import SemiMarkovReinforcement, TrialEndGA, continue_or_drop
 
 from helpers import make
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 class FixedRandom:
@@ -244,7 +247,7 @@ def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monke
         return result
 
     monkeypatch.setattr(tncs, "continue_or_drop", captured)
-    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "phototaxis.toml"  # the box task's [A] rarely changes action
+    scenario = SCENARIOS / "phototaxis.toml"  # the box task's [A] rarely changes action
     execute(load(scenario, ["run.trials=20", "run.runs=1", "record.trajectory_every=0"]), 0)
     branches = {"none match": 0, "pick in [D]": 0, "pick in [C]": 0, "all match": 0, "action changed": 0}
     for case in cases:
@@ -289,10 +292,7 @@ def flat(tree, prefix=""):
 
 
 def test_robot_scenarios_share_one_set_of_tncs_defaults():
-    from ncs_des.config.loading import load
-
-    scenarios = Path(__file__).parent.parent / "scenarios"
-    configs = {n: flat(load(scenarios / f"{n}.toml").config.model_dump(mode="json")) for n in ROBOT_SCENARIOS}
+    configs = {n: flat(load(SCENARIOS / f"{n}.toml").config.model_dump(mode="json")) for n in ROBOT_SCENARIOS}
     base = configs["phototaxis"]
     for name, cfg in configs.items():
         differ = {k for k in base.keys() | cfg.keys() if base.get(k) != cfg.get(k)}
@@ -303,9 +303,7 @@ def test_robot_scenarios_share_one_set_of_tncs_defaults():
 @pytest.mark.parametrize("name", ROBOT_SCENARIOS)
 def test_robot_mutation_rate_stays_in_its_seeding_range(name):
     """Section 8.3: mu "(conservatively) in the range [0.0-0.01]", wider settings "not used throughout"."""
-    from ncs_des.config.loading import load
-
-    cfg = load(Path(__file__).parent.parent / "scenarios" / f"{name}.toml").config
+    cfg = load(SCENARIOS / f"{name}.toml").config
     assert list(cfg.learner.mu_init) == [0.0, 0.01]
     assert cfg.params["self_adaptive"].rate_max == cfg.learner.mu_init[1]
 

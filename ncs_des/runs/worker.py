@@ -5,11 +5,13 @@
 ``SPEC`` is JSON: the scenario path and ``--set`` values, the replicate, the
 partial folder, whether to report progress.  The worker runs the scenario the
 partial folder's root records (its resolved scenario), not the file at the
-path: a file edited while a sweep runs changes none of its replicates.  The worker talks to its parent
-on stdout, one line a message (``progress N``, ``error MESSAGE``, ``failed
-MESSAGE``), and exits 0 when its run completed, 3 when it stopped at a
-checkpoint, 2 on an error the user can fix, 1 on any other exception (one
-line; with ``NCS_DES_DEBUG=1`` its traceback on stderr instead).
+path: a file edited while a sweep runs changes none of its replicates.
+
+The worker talks to its parent on stdout, one line a message (``progress
+N``, ``error MESSAGE``, ``failed MESSAGE``), and exits 0 when its run
+completed, 3 when it stopped at a checkpoint, 2 on an error the user can fix,
+1 on any other exception (one line; with ``NCS_DES_DEBUG=1`` its traceback on
+stderr instead).
 
 Signals: SIGINT is the parent's to answer (a Ctrl-C reaches the whole process
 group); SIGUSR1 (from the parent) and SIGTERM (from the parent's owner, e.g.
