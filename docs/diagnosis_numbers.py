@@ -97,6 +97,25 @@ def mu_tails(path: str) -> None:
         print(f"{path} run {run} mu:", "; ".join(cells))
 
 
+def drops(path: str, after: int, sample: float = 0.1) -> None:
+    """How actions end after trial ``after``: the share dropped by the continuation
+    stage, the share of drops at the first sensor sample (``sample`` seconds in),
+    and the median [A] at the decision."""
+    n, dropped, first, sizes = 0, 0, 0, []
+    for run in an.run_indices(path):
+        for trial in an.logged_trials(path, run, "action_logs"):
+            if trial < after:
+                continue
+            log = an.action_log(path, run, trial)
+            drop = log["cause"] == "dropped"
+            n += len(drop)
+            dropped += drop.sum()
+            first += (drop & (log["duration"] <= sample + 1e-9)).sum()
+            sizes.append(log["action_set_size"])
+    print(f"{path}: after trial {after}, {dropped / n:.0%} of {n} actions dropped, {first / dropped:.0%} of them at the "
+          f"first sample ({sample} s); median |[A]| {np.median(np.concatenate(sizes)):.0f}")
+
+
 def covers_in_slow(path: str, factor: float, after: int) -> None:
     """Covering, actions and bumps per trial after ``after``: in the trials over ``factor`` x the optimum and in the others."""
     t, optimum = an.trials(path, "time_to_goal"), slow_trials(path, 0, 0)["optimum"]
@@ -113,9 +132,11 @@ if __name__ == "__main__":
     first_last(box, 100)
     slow_share(box, 3.0, 100)
     after_bumps(box, 100)
+    drops(box, 100)
     first_last(photo, 150)
     slow_share(photo, 2.0, 150)
     timeouts(photo, 150, 2.0)
+    drops(photo, 150)
     mu_tails(photo)
     for path in more:  # more box histories, logged or not: the slow trials' share and bumps
         slow_share(path, 3.0, 100)

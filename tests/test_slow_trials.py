@@ -205,7 +205,7 @@ def test_a_damaged_action_log_is_one_line(logged, tmp_path, damage, expected):
         value = damage(ds)
         del f["runs/0/action_logs/0"]
         f["runs/0/action_logs/0"] = value
-    line = assert_usage_error(cli(tmp_path, "trials", "p.h5"))
+    line = assert_usage_error(cli(tmp_path, "trials", "p.h5", "--slow", "0"))  # every trial: the damaged one is read
     assert expected in line and line.startswith("ncs-des: error: p.h5: "), line
 
 

@@ -275,9 +275,6 @@ ROBOT_SCENARIOS = ("phototaxis", "phototaxis-obstacle", "phototaxis-random-const
 # arena, the inputs, the hidden layer, the constructivism seeding, the length and the change
 PAPER_VARIES = {"title", "world.box", "world.ir", "learner.hidden", "learner.psi_init", "learner.omega_init",
                 "run.trials", "changes"}
-# not yet shared (issue 12): the box task's rule-base size and spreads, under study in
-# studies/tncs-shared-defaults.toml
-PENDING = {"learner.population", "params.rbf.spread_init"}
 
 
 def flat(tree, prefix=""):
@@ -296,8 +293,7 @@ def test_robot_scenarios_share_one_set_of_tncs_defaults():
     base = configs["phototaxis"]
     for name, cfg in configs.items():
         differ = {k for k in base.keys() | cfg.keys() if base.get(k) != cfg.get(k)}
-        assert differ <= PAPER_VARIES | PENDING, (name, sorted(differ - PAPER_VARIES - PENDING))
-    assert {k for k in PENDING if configs["phototaxis-obstacle"][k] != base[k]} == PENDING  # drop from PENDING once shared
+        assert differ <= PAPER_VARIES, (name, sorted(differ - PAPER_VARIES))
 
 
 @pytest.mark.parametrize("name", ROBOT_SCENARIOS)
