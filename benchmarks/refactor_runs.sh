@@ -6,8 +6,9 @@
 # leave every per-run dataset bit for bit as it was.
 # Usage: refactor_runs.sh CHECKOUT OUTDIR
 set -euo pipefail
-repo=$(cd "$1" && pwd); out=$2; mkdir -p "$out"
+repo=$(cd "$1" && pwd); mkdir -p "$2"; out=$(cd "$2" && pwd)
 ncs="$repo/.venv/bin/ncs-des"
+cd "$repo"  # replicate processes of checkouts before 2026-12-17 import ncs_des from their working directory
 for s in "$repo"/scenarios/*.toml; do
   name=$(basename "$s" .toml)
   case "$name" in

@@ -94,7 +94,7 @@ def assert_same_datasets(a, b):
     for name in da:
         assert da[name].dtype == db[name].dtype, name
         assert da[name].shape == db[name].shape, name
-        assert np.array_equal(da[name], db[name]), name
+        assert da[name].tobytes() == db[name].tobytes(), name  # bit for bit (a NaN equals itself)
 
 
 # ------------------------------------------------------------------- layout
@@ -214,7 +214,7 @@ def test_run_depends_only_on_scenario_and_index(hist):
     a, e = datasets(hist["a"], "runs/0"), datasets(hist["e"], "runs/0")
     assert sorted(a) == sorted(e)
     for name in a:
-        assert np.array_equal(a[name], e[name]), name
+        assert a[name].dtype == e[name].dtype and a[name].tobytes() == e[name].tobytes(), name
 
 
 def test_other_seed_and_other_run_differ(hist):

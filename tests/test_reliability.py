@@ -406,6 +406,18 @@ def test_files_edited_while_a_run_goes_on_change_none_of_its_replicates(tmp_path
     assert analysis.scenario_text(tmp_path / "k.h5") == MAZE
 
 
+def test_replicate_processes_run_the_parents_code_whatever_folder_they_start_in(maze, tmp_path):
+    """A run started in a folder that holds another ``ncs_des`` (a second checkout,
+    say) runs its replicates with the parent's code, not that folder's."""
+    write_maze(tmp_path)
+    (tmp_path / "ncs_des").mkdir()
+    (tmp_path / "ncs_des" / "__init__.py").write_text("raise ImportError('the wrong ncs_des')\n")
+    command = [str(Path(sys.executable).with_name("ncs-des")), "run", "m.toml", "-o", "k.h5", "--jobs", "2", *map(str, QUIET)]
+    proc = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)  # as a user starts it
+    assert proc.returncode == 0, proc.stderr
+    assert_identical(maze, tmp_path / "k.h5")
+
+
 def test_without_resume_a_partial_history_is_not_touched(tmp_path):
     write_maze(tmp_path)
     stopped(tmp_path)

@@ -11,6 +11,7 @@ the spatial-heterogeneity analysis of a maze (``cells``)::
 from ..history.reader import (
     action_log,
     actions_last,
+    births,
     change_trials,
     hidden_distribution,
     logged_trials,
@@ -34,7 +35,7 @@ from .metrics import mean_over_runs, moving_average, run_mean_moving_average
 from .summary import arena_summary, change_response, format_summary, summary
 
 __all__ = [
-    "action_log", "actions_last", "arena_summary", "change_response", "change_trials", "format_summary", "hidden_distribution",
+    "action_log", "actions_last", "arena_summary", "births", "change_response", "change_trials", "format_summary", "hidden_distribution",
     "logged_trials", "mean_over_runs", "name_of", "moving_average", "open_history", "opened", "plugins_used", "resolved_scenario",
     "run_indices", "run_mean_moving_average", "scenario_path", "scenario_text", "snapshots", "summary",
     "tick_seconds", "trajectory", "trajectory_trials", "trial_names", "trials", "world_kind",

@@ -159,6 +159,9 @@ class RecordConfig(Strict):
     actions_every: int = Field(
         0, ge=0, description="log each action of every Nth trial and the last, and (robot arena) its trajectory (0: none)"
     )
+    births: bool = Field(
+        True, description="log every rule written into the rule-base, one row each, under runs/<i>/births (false: none)"
+    )
     observers: tuple[str, ...] = Field(
         (), description="observer plugins to run beside the HDF5 recorder (parameters from [params.NAME])"
     )

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import HistoryError
 from .atomic import read_arrays, replacing
-from .schema import END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
+from .schema import BIRTHS, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
 from .writer import segment_files, snapshot_files
 
 LOGGED_GROUPS = frozenset(LOGGED.values())
@@ -166,7 +166,7 @@ def _assemble_run(partial: Path, folder: Path, g: h5py.Group, compress: bool) ->
     g.create_group("trials")
     for key, parts in columns.items():
         group, _, name = key.partition("/")
-        if group not in ("trials", "trial_arrays") or not name:
+        if group not in ("trials", "trial_arrays", BIRTHS) or not name:
             raise HistoryError(f"{_where(partial, folder)}: the segments hold an unknown array {key!r}")
         _put(g.require_group(group), name, _joined(partial, folder, key, parts, np.concatenate), compress)
     for key, (value,) in logged.items():

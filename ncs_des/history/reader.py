@@ -55,7 +55,7 @@ from .layout import (
     trial_arrays,
     trial_datasets,
 )
-from .schema import FORMAT, FORMAT_VERSION, READABLE_VERSIONS, partial_path
+from .schema import BIRTHS, FORMAT, FORMAT_VERSION, READABLE_VERSIONS, partial_path
 
 
 # ------------------------------------------------------- opening, runs
@@ -200,6 +200,22 @@ def snapshots(path, run: int) -> dict[str, np.ndarray]:
         if not found or found["trial"].shape[0] == 0:
             return {}
         return {key: read_dataset(ds) for key, ds in found.items()}
+
+
+def births(path, run: int) -> dict[str, np.ndarray]:
+    """The birth log of run ``run`` (``record.births``): one entry per rule
+    ever written, in order, a column per field of
+    :data:`~ncs_des.learner.births.BIRTH_DTYPE` (``parents`` ``(n, 2)``,
+    ``operator`` as text: ``init``, ``cover``, ``ga`` or a plugin's name);
+    ``{}`` when the run kept none."""
+    with opened(path) as f:
+        g = member(run_group(f, run), BIRTHS, h5py.Group)
+        if g is None:
+            return {}
+        out = {name: read_dataset(member(g, name, h5py.Dataset, listed=True)) for name in members(g)}
+    if "operator" in out:
+        out["operator"] = out["operator"].astype(str)
+    return out
 
 
 #: the action log's cause codes as the Cause strings, for indexing by an array of codes

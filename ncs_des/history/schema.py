@@ -7,7 +7,7 @@ read as the same layout::
     OUT.h5.partial/root.h5             the root attributes, /scenario, /scenario_resolved
     OUT.h5.partial/runs/<i>/run.json   the run's attributes from its start
     OUT.h5.partial/runs/<i>/seg-<t>.npz   the rows of trials t ..: trials/<name>, trial_arrays/<name>,
-                                       trajectories/<trial>, action_logs/<trial>,
+                                       trajectories/<trial>, action_logs/<trial>, births/<field>,
                                        and _segment = [first, next, steps so far]
     OUT.h5.partial/runs/<i>/snap-<t>.npz  a snapshot after t trials
     OUT.h5.partial/runs/<i>/checkpoint.npz  the run's whole state at its last checkpoint
@@ -37,6 +37,11 @@ Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the nam
                                    action chosen, action at its end, cause (an index into
                                    kernel.events.CAUSE_CODES), reward, |[M]| and |[A]| when chosen
                                    (kernel.trial.ACTION_LOG_COLUMNS)
+    /runs/<i>/births/<field>   one entry per rule ever written into the rule-base, in order
+                                   (``record.births``; ncs_des.learner.births.BIRTH_DTYPE): id, parents (n, 2),
+                                   operator (init, cover, ga or a plugin's name), trial, step, row,
+                                   replaced_id, replaced_fitness (the rule it overwrote; -1 and NaN for none),
+                                   and its fitness, hidden, mu, psi and omega as it entered
 
 Worlds whose actions last (``actions_last``, the robot arena) add to
 ``trials/``: ``time_to_goal`` (simulated seconds), ``reached`` (1 if the goal
@@ -79,6 +84,8 @@ TRIAL_DTYPES = {
 
 #: per-trial record entries kept for some trials only, each in its own group: record key -> group
 LOGGED = {"trajectory": "trajectories", "action_log": "action_logs"}
+#: the record entry and the group of the birth log (ncs_des.learner.births): one row per rule written
+BIRTHS = "births"
 
 STRING = h5py.string_dtype("utf-8")
 

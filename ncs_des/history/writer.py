@@ -25,7 +25,7 @@ import numpy as np
 
 from ..worlds.base import TimedWorld
 from .atomic import TMP_SUFFIX, replacing, write_arrays, write_json
-from .schema import END_FILE, FORMAT, FORMAT_VERSION, LOGGED, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
+from .schema import BIRTHS, END_FILE, FORMAT, FORMAT_VERSION, LOGGED, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
 
 
 def versions() -> dict:
@@ -132,17 +132,18 @@ class RunWriter:
         self.steps += record["steps"]
         every = self.cfg.snapshot_every
         if every and self.done % every == 0:
-            self.flush()
+            self.flush(learner)
             self.snapshot(learner)
         elif self.done - self.first >= self.cfg.flush_every:
-            self.flush()
+            self.flush(learner)
 
     def _every(self, every: int, trial: int) -> bool:
         """Is ``trial`` one of every ``every``-th trial and the last (``every`` 0: none)?"""
         return bool(every) and (trial % every == 0 or trial == self.last_trial)
 
-    def flush(self) -> None:
-        """Write the buffered rows as one segment file."""
+    def flush(self, learner) -> None:
+        """Write the buffered rows as one segment file, with the learner's
+        births since the last (its birth log is drained)."""
         if self.done == self.first:
             return
         arrays = {"_segment": np.array([self.first, self.done, self.steps], dtype=np.int64)}
@@ -152,6 +153,10 @@ class RunWriter:
             # that is an array per trial goes to trial_arrays/
             arrays[f"{'trials' if values.ndim == 1 else 'trial_arrays'}/{k}"] = values
         arrays.update(self.logged)
+        log = getattr(learner, "births", None)  # an agent that is not a Learner keeps none
+        births = log.drain() if log is not None and log.enabled else None
+        if births is not None and len(births):  # a column per field: births/id, births/parents (n, 2), ...
+            arrays.update({f"{BIRTHS}/{name}": births[name] for name in births.dtype.names})
         write_arrays(self.folder / f"seg-{self.first:09d}.npz", arrays)
         self.buffer, self.logged = {}, {}
         self.first = self.done
@@ -167,7 +172,7 @@ class RunWriter:
 
     def end(self, learner, final_snapshot: bool) -> None:
         """The run's last trial is recorded: flush, and the final snapshot."""
-        self.flush()
+        self.flush(learner)
         if final_snapshot:
             self.snapshot(learner)
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..kernel.events import StepContext
 from ..plugins.manager import observer_caller, stage_callers
+from .births import BirthLog
 from .matchcache import MatchCache
 from .population import Population, RuleBatch
 
@@ -26,11 +27,13 @@ class Learner:
 
     ``params``: the scenario's ``[learner]`` table; ``pm``: the run's plugin
     manager; ``cache_capacity``: distinct inputs to cache (0 for continuous
-    inputs).  Plugins read ``pop``, ``rng``, ``params``, ``n_actions`` and
-    ``prev_action_set``; only the learner writes them.
+    inputs); ``births``: keep the birth log ``births`` (:mod:`.births`; the
+    history writer drains it).  Plugins read
+    ``pop``, ``rng``, ``params``, ``n_actions`` and ``prev_action_set``; only
+    the learner writes them.
     """
 
-    def __init__(self, params, n_inputs: int, n_actions: int, pm, rng, cache_capacity: int = 0):
+    def __init__(self, params, n_inputs: int, n_actions: int, pm, rng, cache_capacity: int = 0, births: bool = False):
         self.params = params
         self.n_inputs = n_inputs
         self.n_actions = n_actions
@@ -59,6 +62,8 @@ class Learner:
         self.step_count = 0
         self.covers = 0
         self.ga_events = 0
+        self.trial = 0  # the trial of the last decision: the birth log's trial
+        self.births = BirthLog(births)
         self.seed_population()
 
     # ------------------------------------------------------------ rule-base
@@ -79,15 +84,27 @@ class Learner:
     def seed_population(self) -> None:
         """The initial rule-base: ``population`` random rules with fitness f0."""
         n = self.params.population
-        self.pop.put(np.arange(n), self.new_rules(n), step=0)
+        self._write(np.arange(n), self.new_rules(n), "init")
         self.cache.clear()
 
-    def replace(self, batch: RuleBatch) -> np.ndarray:
+    def _write(self, rows, batch: RuleBatch, operator: str) -> None:
+        """Put ``batch`` at ``rows`` and log the births."""
+        pop, log = self.pop, self.births
+        if not log.enabled:
+            pop.put(rows, batch, self.step_count)
+            return
+        rows = np.array(rows, dtype=np.int64)  # the log keeps it: a copy the plugin cannot change
+        first, replaced = pop.next_id, (pop.ids[rows], pop.fitness[rows])  # fancy indexing: copies
+        pop.put(rows, batch, self.step_count)
+        log.add(rows, batch, operator, self.trial, self.step_count, first, replaced)
+
+    def replace(self, batch: RuleBatch, operator: str = "unnamed") -> np.ndarray:
         """Each rule of ``batch`` in turn overwrites a rule chosen by the
         deletion stage (so a later victim is drawn with the earlier newcomers
-        already in place).  Returns the rows written."""
+        already in place).  ``operator``: what made them, for the birth log
+        (``cover``, ``ga``; a plugin passes its own name).  Returns the rows written."""
         rows = self._select_deletion(learner=self, n=len(batch), incoming=batch)
-        self.pop.put(rows, batch, self.step_count)  # a repeated row ends with its last newcomer
+        self._write(rows, batch, operator)  # a repeated row ends with its last newcomer
         # the old rules are gone: their cached answers are recomputed, and they
         # leave the previous action set (not paid for what their predecessors did)
         self.cache.refresh(rows)
@@ -138,6 +155,7 @@ class Learner:
     def decide(self, x, explore: bool = True, trial: int = 0, trial_time: int = 0) -> StepContext:
         """Form [M] (covering if needed), choose an action, form [A]."""
         ctx = StepContext(x, explore, self.step_count, trial, trial_time)
+        self.trial = trial
         ctx.match, ctx.match_actions = self.cache.lookup(x)
         ctx.match_fitness = self.pop.fitness[ctx.match]
         covered = self._cover(learner=self, ctx=ctx)
@@ -200,6 +218,7 @@ class Learner:
         self.covers = values["covers"]
         self.ga_events = values["ga_events"]
         self.rng.bit_generator.state = values["rng"]
+        self.births.clear()  # this learner's own seeding, now overwritten
 
     def trial_fields(self) -> dict:
         """The rule-base's part of a trial record: mean fitness and rates, and

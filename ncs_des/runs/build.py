@@ -22,15 +22,17 @@ def run_seed(seed: int, index: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(seed, spawn_key=(index,))
 
 
-def build_run(loaded, index: int, observers=()):
+def build_run(loaded, index: int, observers=(), births: bool = False):
     """``(world, pm, learner)`` of replicate ``index``, seeded; ``observers``:
-    extra observer instances (the recorder, a progress bar)."""
+    extra observer instances (the recorder, a progress bar); ``births``: the
+    learner keeps a birth log (for a history writer to drain)."""
     cfg = loaded.config
     learner_seq, world_seq = run_seed(cfg.run.seed, index).spawn(2)
     world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(world_seq))
     pm = build_manager(select(cfg), observers)
     cache = cfg.learner.match_cache if cfg.learner.match_cache is not None else world.default_cache
-    learner = Learner(cfg.learner, world.n_inputs, world.n_actions, pm, np.random.default_rng(learner_seq), cache)
+    rng = np.random.default_rng(learner_seq)
+    learner = Learner(cfg.learner, world.n_inputs, world.n_actions, pm, rng, cache, births=births)
     return world, pm, learner
 
 

@@ -59,7 +59,7 @@ class RunKeeper:
             return
         stop = self.stop_requested()
         if stop or self._due(trial):
-            self.writer.flush()
+            self.writer.flush(learner)
             self.save(trial + 1)
             self.saved_at = time.monotonic()
             self.stopped = stop
@@ -127,7 +127,7 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
 
     keeper = RunKeeper(writer, cfg.record, last, save, stop_requested or (lambda: False))
     observers = [keeper] + ([Progress(report)] if report else [])
-    world, pm, learner = build_run(loaded, index, observers)
+    world, pm, learner = build_run(loaded, index, observers, births=cfg.record.births)
     if saved is not None:
         world = saved.world
         learner.restore(saved.learner_arrays, saved.learner_values)

@@ -298,8 +298,8 @@ def _start_worker(task: Task, report: bool) -> subprocess.Popen:
     spec = {"scenario": str(task.loaded.path), "overrides": list(task.loaded.raw_overrides), "index": task.index,
             "partial": str(task.partial), "report": report, "parent": os.getpid()}  # fmt: skip
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}  # the parent's packages, as it sees them
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "ncs_des.runs.worker", json.dumps(spec)],
+    proc = subprocess.Popen(  # -P: no working directory before them, so a folder holding another ncs_des is not read
+        [sys.executable, "-P", "-m", "ncs_des.runs.worker", json.dumps(spec)],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, env=env,
     )
     os.set_blocking(proc.stdout.fileno(), False)

@@ -84,7 +84,7 @@ class RandomMatchingCover(Plugin):
             return None
         rule = matching_random_rule(learner, ctx.x, self.params, self.draw, self.name)
         rule.fitness[:] = mean
-        return learner.replace(rule)
+        return learner.replace(rule, "cover")
 
 
 class CentredRandomCover(RandomMatchingCover):

@@ -26,7 +26,7 @@ def reproduce(learner, n_offspring: int = 2) -> None:
         batch.fitness[j] = f[row]
     learner.mutate(batch)
     learner.construct(batch)
-    learner.replace(batch)
+    learner.replace(batch, "ga")
 
 
 class ZCSGeneticAlgorithm(Plugin):

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# The birth log's cost: whole `ncs-des run`s of a scenario with record.births on
+# and off, alternating, ROUNDS times (one run, one job each); prints the wall
+# seconds and the packed file's size of each, then the median ratio on/off.
+# Usage: ROUNDS=5 benchmarks/births_cost.sh SCENARIO [--set KEY=VALUE ...]
+set -euo pipefail
+scenario=$1; shift
+out=$(mktemp -d)
+ncs=.venv/bin/ncs-des
+for i in $(seq 1 "${ROUNDS:-5}"); do
+  for births in true false; do
+    t0=$(date +%s.%N)
+    "$ncs" run "$scenario" -o "$out/$births.h5" --force --runs 1 --jobs 1 --no-progress --set record.births=$births "$@" > /dev/null
+    t1=$(date +%s.%N)
+    echo "births=$births round $i: $(echo "$t1 - $t0" | bc) s, $(stat -c %s "$out/$births.h5") bytes"
+  done
+done | tee "$out/log"
+python3 - "$out/log" <<'EOF'
+import re, statistics, sys
+rows = [re.match(r"births=(\w+) round (\d+): ([\d.]+) s", line).groups() for line in open(sys.argv[1])]
+on = {r: float(t) for b, r, t in rows if b == "true"}
+off = {r: float(t) for b, r, t in rows if b == "false"}
+ratios = [on[r] / off[r] for r in on]
+print("on/off per round:", ", ".join(f"{x:.3f}" for x in ratios), f"; median {statistics.median(ratios):.3f}")
+EOF
+rm -rf "$out"
