@@ -41,21 +41,25 @@ def slow_share(path: str, factor: float, after: int) -> None:
         print("  of their time:", ", ".join(f"{k} {totals[k] / totals['time_s']:.1%}" for k in FIGURES[1:]))
 
 
+def logs_after(path: str, after: int):
+    """The action log of every logged trial from trial ``after`` on, run by run."""
+    for run in an.run_indices(path):
+        for trial in an.logged_trials(path, run, "action_logs"):
+            if trial >= after:
+                yield an.action_log(path, run, trial)
+
+
 def after_bumps(path: str, after: int) -> None:
     """What follows a bump: the next action, and how often it bumps too; [M] and [A] sizes."""
     nxt, again, n, sizes_m, sizes_a = np.zeros(3), 0, 0, [], []
-    for run in an.run_indices(path):
-        for trial in an.logged_trials(path, run, "action_logs"):
-            if trial < after:
-                continue
-            log = an.action_log(path, run, trial)
-            cause = log["cause"]
-            for i in np.flatnonzero(cause[:-1] == "bump"):
-                n += 1
-                again += cause[i + 1] == "bump"
-                nxt[log["action"][i + 1]] += 1
-            sizes_m.append(log["match_size"])
-            sizes_a.append(log["action_set_size"])
+    for log in logs_after(path, after):
+        cause = log["cause"]
+        for i in np.flatnonzero(cause[:-1] == "bump"):
+            n += 1
+            again += cause[i + 1] == "bump"
+            nxt[log["action"][i + 1]] += 1
+        sizes_m.append(log["match_size"])
+        sizes_a.append(log["action_set_size"])
     m, a = np.concatenate(sizes_m), np.concatenate(sizes_a)
     print(f"{path}: {n} bumps after trial {after}; next action forward/left/right "
           + "/".join(f"{v:.0%}" for v in nxt / nxt.sum()) + f"; bumps again at once {again / n:.0%}")
@@ -102,16 +106,12 @@ def drops(path: str, after: int, sample: float = 0.1) -> None:
     stage, the share of drops at the first sensor sample (``sample`` seconds in),
     and the median [A] at the decision."""
     n, dropped, first, sizes = 0, 0, 0, []
-    for run in an.run_indices(path):
-        for trial in an.logged_trials(path, run, "action_logs"):
-            if trial < after:
-                continue
-            log = an.action_log(path, run, trial)
-            drop = log["cause"] == "dropped"
-            n += len(drop)
-            dropped += drop.sum()
-            first += (drop & (log["duration"] <= sample + 1e-9)).sum()
-            sizes.append(log["action_set_size"])
+    for log in logs_after(path, after):
+        drop = log["cause"] == "dropped"
+        n += len(drop)
+        dropped += drop.sum()
+        first += (drop & (log["duration"] <= sample + 1e-9)).sum()
+        sizes.append(log["action_set_size"])
     print(f"{path}: after trial {after}, {dropped / n:.0%} of {n} actions dropped, {first / dropped:.0%} of them at the "
           f"first sample ({sample} s); median |[A]| {np.median(np.concatenate(sizes)):.0f}")
 

@@ -213,8 +213,8 @@ def births(path, run: int) -> dict[str, np.ndarray]:
         if g is None:
             return {}
         out = {name: read_dataset(member(g, name, h5py.Dataset, listed=True)) for name in members(g)}
-    if "operator" in out:
-        out["operator"] = out["operator"].astype(str)
+    if "operator" in out:  # stored as UTF-8 bytes
+        out["operator"] = np.char.decode(out["operator"], "utf-8", "replace")
     return out
 
 

@@ -84,7 +84,7 @@ TRIAL_DTYPES = {
 
 #: per-trial record entries kept for some trials only, each in its own group: record key -> group
 LOGGED = {"trajectory": "trajectories", "action_log": "action_logs"}
-#: the record entry and the group of the birth log (ncs_des.learner.births): one row per rule written
+#: the group of the birth log (ncs_des.learner.births): one entry per rule written, a dataset per field
 BIRTHS = "births"
 
 STRING = h5py.string_dtype("utf-8")

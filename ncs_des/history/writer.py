@@ -154,8 +154,8 @@ class RunWriter:
             arrays[f"{'trials' if values.ndim == 1 else 'trial_arrays'}/{k}"] = values
         arrays.update(self.logged)
         log = getattr(learner, "births", None)  # an agent that is not a Learner keeps none
-        births = log.drain() if log is not None and log.enabled else None
-        if births is not None and len(births):  # a column per field: births/id, births/parents (n, 2), ...
+        births = log.drain() if log is not None else ()
+        if len(births):  # a column per field: births/id, births/parents (n, 2), ...
             arrays.update({f"{BIRTHS}/{name}": births[name] for name in births.dtype.names})
         write_arrays(self.folder / f"seg-{self.first:09d}.npz", arrays)
         self.buffer, self.logged = {}, {}

@@ -33,8 +33,8 @@ class BirthLog:
     """The births since the last :meth:`drain`; ``enabled`` False records none.
 
     :meth:`add` keeps references to what it is given (the caller hands over
-    arrays it no longer changes) and :meth:`drain` builds the rows, so a GA
-    event costs one list append and the rows are built once per write."""
+    arrays it no longer changes) and :meth:`drain` builds all the rows at once,
+    so a GA event costs one list append and a write a few array operations."""
 
     def __init__(self, enabled: bool = True):
         self.enabled = enabled
@@ -51,23 +51,22 @@ class BirthLog:
         events, self._events = self._events, []
         if not events:
             return NO_BIRTHS
-        n = sum(len(e[3]) for e in events)
-        out = np.empty(n, dtype=BIRTH_DTYPE)
-        k = 0
-        for rows, parents, traits, hidden, operator, trial, step, first_id, old_ids, old_fitness in events:
-            end = k + len(hidden)
-            part = out[k:end]
-            part["id"] = np.arange(first_id, first_id + len(hidden))
-            part["parents"], part["operator"], part["trial"], part["step"], part["row"] = parents, operator, trial, step, rows
-            part["fitness"], part["mu"], part["psi"], part["omega"] = traits
-            part["hidden"] = hidden
-            if operator == "init":
-                part["replaced_id"], part["replaced_fitness"] = -1, np.nan
-            else:
-                part["replaced_id"], part["replaced_fitness"] = old_ids, old_fitness
-                if len(hidden) > 1 and len(set(np.asarray(rows).tolist())) < len(hidden):
-                    _own_batch(part)
-            k = end
+        rows, parents, traits, hidden, operators, trials, steps, firsts, old_ids, old_fitness = zip(*events)
+        sizes = np.array([len(h) for h in hidden])
+        starts = np.cumsum(sizes) - sizes
+        event = np.repeat(np.arange(len(events)), sizes)  # each birth's event
+        out = np.empty(int(sizes.sum()), dtype=BIRTH_DTYPE)
+        out["id"] = np.asarray(firsts)[event] + np.arange(len(out)) - starts[event]
+        out["parents"], out["row"], out["hidden"] = np.concatenate(parents), np.concatenate(rows), np.concatenate(hidden)
+        out["operator"] = np.array([op.encode() for op in operators], dtype=BIRTH_DTYPE["operator"])[event]
+        out["trial"], out["step"] = np.asarray(trials)[event], np.asarray(steps)[event]
+        out["fitness"], out["mu"], out["psi"], out["omega"] = np.concatenate(traits, axis=1)
+        seeded = (np.array(operators) == "init")[event]
+        out["replaced_id"] = np.where(seeded, -1, np.concatenate(old_ids))
+        out["replaced_fitness"] = np.where(seeded, np.nan, np.concatenate(old_fitness))
+        key = np.sort(event * (int(out["row"].max()) + 1) + out["row"])  # (event, row): unique unless a batch repeats a row
+        for k in np.unique(key[1:][key[1:] == key[:-1]] // (int(out["row"].max()) + 1)):
+            _own_batch(out[starts[k] : starts[k] + sizes[k]])
         return out
 
     def clear(self) -> None:
