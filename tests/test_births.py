@@ -115,3 +115,14 @@ def test_a_newcomer_overwriting_one_of_its_own_batch_records_that_one_as_replace
     assert rows["parents"].tolist() == [[7, -1], [8, -1]] and rows["hidden"].tolist() == [3, 4]
     assert rows["mu"].tolist() == [0.1, 0.2] and rows["omega"].tolist() == [0.5, 0.6]
     assert len(log.drain()) == 0  # drained
+
+
+def test_an_operator_name_longer_than_the_log_holds_is_refused(build):
+    """A plugin's name for the rules it writes must fit the log's field (32 bytes of UTF-8): not cut silently."""
+    _, _, learner = build()
+    learner.births.enabled = True
+    fits = "é" * 16  # 32 bytes
+    learner.replace(learner.new_rules(1), operator=fits)
+    assert learner.births.drain()["operator"][0].decode("utf-8") == fits
+    with pytest.raises(ValueError, match=r"operator name 'ééé.*' is longer than 32 bytes of UTF-8"):
+        learner.replace(learner.new_rules(1), operator=fits + "x")

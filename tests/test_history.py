@@ -101,7 +101,7 @@ def assert_same_datasets(a, b):
 def test_root_layout(hist):
     with h5py.File(hist["a"], "r") as f:
         assert f.attrs["format"] == "ncs-des-history"
-        assert int(f.attrs["format_version"]) == 2
+        assert int(f.attrs["format_version"]) == 3
         assert int(f.attrs["runs_planned"]) == RUNS
         assert f.attrs["world_kind"] == "grid" and f.attrs["tick_seconds"] == 1.0 and not f.attrs["actions_last"]
         assert f.attrs["optimal_steps"] == 1.6875

@@ -372,7 +372,7 @@ def stopped(folder: Path) -> None:
          f"k.h5.partial: cannot resume: stage mutate was served by self_adaptive (ncs-des 0.0.1), "
          f"now it would be by self_adaptive (ncs-des {ncs_des.__version__})"),
         (lambda d: edit_root(d, "format_version", lambda v: 1),
-         "k.h5.partial: cannot resume: it was written in history format 1, this is 2"),
+         "k.h5.partial: cannot resume: it was written in history format 1, this is 3"),
     ],
 )  # fmt: skip
 def test_resume_refuses_a_different_run(tmp_path, change, expected):

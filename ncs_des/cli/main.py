@@ -1,9 +1,10 @@
 """The ``ncs-des`` command line.
 
 ``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force | --resume]``
-``ncs-des plot FILE.h5 [-o DIR]``, ``ncs-des plot STUDY_DIR --by KEY``
+``ncs-des plot FILE.h5 [-o DIR] [--lineage [--run R] [--top N]]``, ``ncs-des plot STUDY_DIR --by KEY``
 ``ncs-des summary FILE.h5 | DIR [--csv]``
 ``ncs-des cells FILE.h5 [--run N] [--snapshot K]``
+``ncs-des rules FILE.h5 [--run N] [--snapshot K] [--top N] [--csv]``
 ``ncs-des trials FILE.h5 [--run N] [--slow F] [--csv]``
 ``ncs-des sweep STUDY.toml -o DIR [--jobs J] [--dask [ADDRESS]]``
 ``ncs-des validate SCENARIO.toml [--set ...]``
@@ -91,7 +92,12 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument(
         "--trajectory", type=int, metavar="TRIAL", help="robot arena: also draw this logged trial's path (see --run)"
     )
-    pl.add_argument("--run", type=int, default=0, help="run index for --trajectory (default 0)")
+    pl.add_argument("--run", type=int, default=0, help="run index for --trajectory and --lineage (default 0)")
+    pl.add_argument(
+        "--lineage", action="store_true",
+        help="also a Muller plot of the run's hidden-node classes and the ancestry tree of its fittest final rules",
+    )  # fmt: skip
+    pl.add_argument("--top", type=int, default=10, metavar="N", help="--lineage: trace the N fittest final rules (default 10)")
     pl.add_argument("--by", metavar="KEY", help="a study folder: overlay the points' curves, one line per value of KEY")
 
     s = command("summary", help="print a history's summary, or a study folder's table (one row per point)")
@@ -112,6 +118,13 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("history")
     c.add_argument("--run", type=int, default=0, help="run index (default 0)")
     c.add_argument("--snapshot", type=int, default=-1, help="snapshot index, negative from the end (default -1: last)")
+
+    ru = command("rules", help="a snapshot's rule-base as a table, fittest first: rates, hidden nodes, age, generation, founder")
+    ru.add_argument("history")
+    ru.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    ru.add_argument("--snapshot", type=int, default=-1, help="snapshot index, negative from the end (default -1: last)")
+    ru.add_argument("--top", type=int, metavar="N", help="only the N fittest (default: 20, or all with --csv)")
+    ru.add_argument("--csv", action="store_true", help="every column as CSV (in a maze: the action advocated in each cell)")
 
     command("plugins", help="list the plugins of each stage, the observers, their parameters, the world kinds, and problems")
 
@@ -295,6 +308,10 @@ def cmd_plot(args) -> int:
             out = Path(args.output_dir) if args.output_dir else Path(history).parent
             name = f"{history_stem(history)}-arena-run{args.run}-trial{args.trajectory}.png"
             written.append(plot_trajectory(history, out / name, args.run, args.trajectory))
+        if args.lineage:
+            from ..plotting.lineage import plot_lineage
+
+            written += plot_lineage(history, args.output_dir, args.run, args.top)
     if len(args.history) > 1:
         labels = args.labels.split(",") if args.labels else [history_stem(h) for h in args.history]
         if len(labels) != len(args.history):
@@ -362,6 +379,50 @@ def cmd_cells(args) -> int:
     return 0
 
 
+def cmd_rules(args) -> int:
+    import numpy as np
+
+    from ..analysis.frames import rules
+    from ..analysis.tables import aligned, format_csv
+
+    if args.top is not None and args.top < 1:
+        raise NcsError(f"--top {args.top}: expected a whole number of rules, 1 or more")
+    table = rules(args.history, args.run, args.snapshot)
+    table = table.iloc[np.lexsort((table.index.to_numpy(), -table["fitness"].to_numpy()))]  # fittest first, ties by id
+    top = args.top if args.top is not None else None if args.csv else 20
+    shown = table.head(top) if top else table
+    cells = [c for c in table.columns if c.startswith("act_")]
+    if args.csv:
+        frame = shown.reset_index()
+        print(format_csv(list(frame.columns), [[_value(v) for v in row] for row in frame.itertuples(index=False)]), end="")
+        return 0
+    columns = ["fitness", "mu", "psi", "omega", "hidden", "age", "generation", "founder", "operator"]
+    head = ["id", *columns] + (["matched", "advocates"] if cells else [])
+    body = []
+    for rule, row in shown.iterrows():  # at most --top rows
+        line = [str(rule)] + [_cell(_value(row[c])) for c in columns]
+        if cells:
+            line += [str(row["matched"]), "".join("." if row[c] < 0 else str(int(row[c])) for c in cells)]
+        body.append(line)
+    a = table.attrs
+    print(f"{args.history}: run {args.run}, snapshot {a['snapshot']} (after trial {a['trial']}): "
+          f"{len(shown)} of {len(table)} rules, fittest first")  # fmt: skip
+    print(aligned(head, body))
+    if cells:
+        print("advocates: the action each rule advocates in each blank cell ('.': it does not match), cells "
+              + " ".join(c[4:] for c in cells))  # fmt: skip
+    return 0
+
+
+def _value(value):
+    """A pandas cell as a plain Python value: numpy scalars unwrapped, <NA> as NaN."""
+    import pandas as pd
+
+    if value is pd.NA:
+        return math.nan
+    return value.item() if hasattr(value, "item") else value
+
+
 def cmd_plugins(args) -> int:
     from ..plugins.registry import discover
     from ..worlds.registry import world_kinds
@@ -390,6 +451,7 @@ COMMANDS = {
     "plot": cmd_plot,
     "summary": cmd_summary,
     "cells": cmd_cells,
+    "rules": cmd_rules,
     "trials": cmd_trials,
     "plugins": cmd_plugins,
     "bench": cmd_bench,

@@ -28,7 +28,8 @@ import numpy as np
 
 from ..errors import HistoryError
 from .atomic import read_arrays, replacing
-from .schema import BIRTHS, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
+from .names import describe
+from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
 from .writer import segment_files, snapshot_files
 
 LOGGED_GROUPS = frozenset(LOGGED.values())
@@ -155,6 +156,11 @@ def _segments(partial: Path, folder: Path) -> tuple[dict, dict, int, int]:
         if segment.shape != (3,) or segment.dtype.kind not in "iu":
             raise HistoryError(f"{_where(partial, path)} has no _segment = [first, next, steps]")
         _, done, steps = (int(v) for v in segment)
+        log = arrays.pop(BIRTHS, None)  # the segment's births, one structured array: a column per field
+        if log is not None:
+            if log.dtype.names is None:
+                raise HistoryError(f"{_where(partial, path)}: its {BIRTHS!r} array has no fields (the file is damaged)")
+            arrays.update({f"{BIRTHS}/{name}": log[name] for name in log.dtype.names})
         for key, value in arrays.items():
             (logged if key.partition("/")[0] in LOGGED_GROUPS else columns).setdefault(key, []).append(value)
     return columns, logged, done, steps
@@ -168,6 +174,8 @@ def _assemble_run(partial: Path, folder: Path, g: h5py.Group, compress: bool) ->
         group, _, name = key.partition("/")
         if group not in ("trials", "trial_arrays", BIRTHS) or not name:
             raise HistoryError(f"{_where(partial, folder)}: the segments hold an unknown array {key!r}")
+        if group == "trial_arrays" and name in COORDINATES:
+            raise HistoryError(f"{_where(partial, folder)}: a per-trial array is named {name!r}, the name of a dimension scale")
         _put(g.require_group(group), name, _joined(partial, folder, key, parts, np.concatenate), compress)
     for key, (value,) in logged.items():
         group, _, trial = key.partition("/")
@@ -182,11 +190,49 @@ def _assemble_run(partial: Path, folder: Path, g: h5py.Group, compress: bool) ->
                 raise HistoryError(f"{_where(partial, folder)}: a snapshot file lacks the {key!r} array")
             parent = snapshots.require_group(group) if group else snapshots
             _put(parent, name, _joined(partial, folder, key, parts, np.stack), compress)
+    _scales(g, compress)
     g.attrs["trials_done"] = done
     g.attrs["steps_total"] = steps
     g.attrs["complete"] = False
     if (folder / END_FILE).is_file():
         g.attrs.update(_attributes(partial, folder / END_FILE))
+
+
+def _scales(g: h5py.Group, compress: bool) -> None:
+    """Make ``trials/trial`` the dimension scale of every per-trial dataset, and a copy of it
+    (netCDF-4 looks for a dimension in the group and its parents, not in a sibling) that of
+    ``trial_arrays/``, with a ``hidden`` scale (0 .. hidden_max) for ``hidden_counts``' columns.
+    A copy, not a second link: ``visititems`` sees an object once, under one of its names."""
+    trials, arrays = g["trials"], g.get("trial_arrays")
+    if "trial" not in trials:
+        return
+    trial = trials["trial"]
+    trial.make_scale("trial")
+    for name, ds in trials.items():
+        if name != "trial":
+            ds.dims[0].attach_scale(trial)
+    if arrays is None:
+        return
+    _put(arrays, "trial", trial[()], compress)
+    arrays["trial"].make_scale("trial")
+    counts = arrays.get("hidden_counts")
+    if counts is not None:
+        _put(arrays, "hidden", np.arange(counts.shape[1], dtype=np.int64), compress)
+        arrays["hidden"].make_scale("hidden")
+        counts.dims[1].attach_scale(arrays["hidden"])
+    for name, ds in arrays.items():
+        if name not in COORDINATES:
+            ds.dims[0].attach_scale(arrays["trial"])
+
+
+def _describe(f: h5py.File) -> None:
+    """Every dataset's ``units`` and ``description`` attributes (:func:`.names.describe`)."""
+
+    def visit(path, obj):
+        if isinstance(obj, h5py.Dataset):
+            obj.attrs["units"], obj.attrs["description"] = describe(path)
+
+    f.visititems(visit)
 
 
 def assemble(partial, dst: h5py.File, compress: bool = False) -> None:
@@ -201,6 +247,7 @@ def assemble(partial, dst: h5py.File, compress: bool = False) -> None:
     runs = dst.require_group("runs")
     for index in run_indices(partial):
         _assemble_run(partial, run_folder(partial, index), runs.create_group(str(index)), compress)
+    _describe(dst)
 
 
 def root_scenario(partial) -> tuple[str, dict]:

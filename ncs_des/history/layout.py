@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import HistoryError
 from .assemble import H5_ERRORS, json_object, library_message, source_name
-from .schema import LOGGED
+from .schema import COORDINATES, LOGGED
 
 #: attributes the readers use, with the type each must have (others are not read)
 ROOT_ATTRIBUTES = {
@@ -205,11 +205,13 @@ def trial_datasets(g: h5py.Group) -> dict[str, h5py.Dataset]:
 
 
 def trial_arrays(g: h5py.Group) -> dict[str, h5py.Dataset]:
-    """A run's ``trial_arrays/`` datasets by name: numbers, ``(trials, ...)``; ``hidden_counts`` 2-D."""
+    """A run's ``trial_arrays/`` datasets by name: numbers, ``(trials, ...)``; ``hidden_counts`` 2-D
+    (its dimension scales, :data:`~.schema.COORDINATES`, are not among them)."""
     a = member(g, "trial_arrays", h5py.Group)
     if a is None:
         return {}
-    return {k: numbers(member(a, k, h5py.Dataset, listed=True), 2, at_least=k != "hidden_counts") for k in members(a)}
+    names = [k for k in members(a) if k not in COORDINATES]
+    return {k: numbers(member(a, k, h5py.Dataset, listed=True), 2, at_least=k != "hidden_counts") for k in names}
 
 
 def _collect(group: h5py.Group, prefix: str, out: dict) -> None:

@@ -189,11 +189,16 @@ def hidden_distribution(path, runs=None) -> np.ndarray:
 
 
 def snapshots(path, run: int) -> dict[str, np.ndarray]:
-    """Population snapshots of one run, keyed by dataset path (``trial``, ``fitness``, ``ids``, ``genes/w_hidden``, ...).
+    """Population snapshots of one run, keyed by their path under ``snapshots/``:
+    ``trial`` (trials done when it was taken) and ``step`` (decisions made), one
+    entry per snapshot; ``fitness``, ``mu``, ``psi``, ``omega``, ``hidden``,
+    ``ids``, ``parents`` (``(S, P, 2)``, -1: none) and ``birth`` (the step each
+    rule was written), ``(S, P)``; and the representation's genes,
+    ``genes/<name>`` (MLP: ``genes/w_hidden``, ``genes/w_out``; RBF:
+    ``genes/centres``, ``genes/spreads``, ``genes/w_out``), ``(S, P, ...)``.
+    Units and meanings: :data:`~ncs_des.history.names.NAMES` (docs/history.md).
 
     Empty dict when the run took none, so callers need not special-case it.
-    Otherwise every array has one entry per snapshot, and all but ``trial``
-    and ``step`` one per rule of ``fitness`` (see :func:`check_history`).
     """
     with opened(path) as f:
         found = snapshot_datasets(run_group(f, run))

@@ -1,4 +1,5 @@
-"""The history format: names, dtypes and the version.
+"""The history format: names, dtypes and the version (docs/history.md is the user's page;
+:mod:`.names` the units and description of every name).
 
 A finished history is one HDF5 file, ``OUT.h5``.  A history being written
 (or left by a killed run) is a folder, ``OUT.h5.partial/``, that the readers
@@ -7,7 +8,8 @@ read as the same layout::
     OUT.h5.partial/root.h5             the root attributes, /scenario, /scenario_resolved
     OUT.h5.partial/runs/<i>/run.json   the run's attributes from its start
     OUT.h5.partial/runs/<i>/seg-<t>.npz   the rows of trials t ..: trials/<name>, trial_arrays/<name>,
-                                       trajectories/<trial>, action_logs/<trial>, births/<field>,
+                                       trajectories/<trial>, action_logs/<trial>, births (one structured array of
+                                       ncs_des.learner.births.BIRTH_DTYPE; before 2026-12-17 births/<field>),
                                        and _segment = [first, next, steps so far]
     OUT.h5.partial/runs/<i>/snap-<t>.npz  a snapshot after t trials
     OUT.h5.partial/runs/<i>/checkpoint.npz  the run's whole state at its last checkpoint
@@ -25,8 +27,10 @@ Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the nam
     /runs/<i>               attrs: run_index, seed_entropy, spawn_key, wall_seconds, trials_done,
                                    steps_total, complete, sim_time (ticks), sim_seconds,
                                    and the world's optimum at the run's end (optimal_steps / optimal_time)
-    /runs/<i>/trials/<name> one entry per finished trial (kernel.trial.TrialStats.record), 1-D
-    /runs/<i>/trial_arrays/<name>  per-trial arrays, (trials, ...): hidden_counts (trials, hidden_max + 1)
+    /runs/<i>/trials/<name> one entry per finished trial (kernel.trial.TrialStats.record), 1-D;
+                                   trials/trial is the dimension scale of them all
+    /runs/<i>/trial_arrays/<name>  per-trial arrays, (trials, ...): hidden_counts (trials, hidden_max + 1),
+                                   and its dimension scales trial (a copy of trials/trial) and hidden (0 .. hidden_max)
     /runs/<i>/snapshots/    trial, step, fitness, mu, psi, omega, hidden, ids, parents, birth: (S, P[, 2])
     /runs/<i>/snapshots/genes/<name>   (S, P, ...) gene arrays of the representation
     /runs/<i>/trajectories/<trial>     robot arena: (n, 4) rows of (seconds into the trial, x, y,
@@ -48,8 +52,16 @@ Worlds whose actions last (``actions_last``, the robot arena) add to
 ended the trial), ``bumps``, ``timeouts``, ``drops``, ``samples``,
 ``actions``.
 
+Every dataset has ``units`` and ``description`` attributes (:mod:`.names`).
+``trials/trial`` is a dimension scale (HDF5's, as netCDF-4 reads them) that
+every dataset of ``trials/`` is attached to; ``trial_arrays/`` has a copy of
+it as its own ``trial`` scale, and ``hidden`` (0 .. hidden_max) scales the
+columns of ``hidden_counts``, so ``xarray.open_dataset(path,
+group="runs/0/trials", engine="h5netcdf")`` has a named ``trial`` dimension.
+
 Format versions: 1 (no world_kind / tick_seconds / actions_last / plugins
-attributes; plugin parameters still in ``[learner]``), 2 (this layout).
+attributes; plugin parameters still in ``[learner]``), 2 (no birth log, no
+units, descriptions or dimension scales), 3 (this layout).
 """
 
 from __future__ import annotations
@@ -60,9 +72,9 @@ import h5py
 import numpy as np
 
 FORMAT = "ncs-des-history"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 #: versions this code reads
-READABLE_VERSIONS = (1, 2)
+READABLE_VERSIONS = (1, 2, 3)
 
 #: dtypes of the per-trial datasets (anything else a record holds is float64)
 TRIAL_DTYPES = {
@@ -84,6 +96,8 @@ TRIAL_DTYPES = {
 
 #: per-trial record entries kept for some trials only, each in its own group: record key -> group
 LOGGED = {"trajectory": "trajectories", "action_log": "action_logs"}
+#: the dimension scales of trial_arrays/ (not per-trial arrays): the trial index and the hidden-node count
+COORDINATES = ("trial", "hidden")
 #: the group of the birth log (ncs_des.learner.births): one entry per rule written, a dataset per field
 BIRTHS = "births"
 

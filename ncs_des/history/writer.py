@@ -155,8 +155,8 @@ class RunWriter:
         arrays.update(self.logged)
         log = getattr(learner, "births", None)  # an agent that is not a Learner keeps none
         births = log.drain() if log is not None else ()
-        if len(births):  # a column per field: births/id, births/parents (n, 2), ...
-            arrays.update({f"{BIRTHS}/{name}": births[name] for name in births.dtype.names})
+        if len(births):  # one structured array (one entry of the .npz, not one per field): the assembler splits it
+            arrays[BIRTHS] = births
         write_arrays(self.folder / f"seg-{self.first:09d}.npz", arrays)
         self.buffer, self.logged = {}, {}
         self.first = self.done

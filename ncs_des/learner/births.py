@@ -19,9 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
+#: the longest operator name, in bytes of UTF-8 (``Learner.replace`` refuses a longer one)
+OPERATOR_BYTES = 32
 #: one birth: see the module docstring (``parents``: the ids of the rules it was copied from)
 BIRTH_DTYPE = np.dtype([
-    ("id", np.int64), ("parents", np.int64, (2,)), ("operator", "S32"), ("trial", np.int64), ("step", np.int64),
+    ("id", np.int64), ("parents", np.int64, (2,)), ("operator", f"S{OPERATOR_BYTES}"), ("trial", np.int64), ("step", np.int64),
     ("row", np.int64), ("replaced_id", np.int64), ("replaced_fitness", np.float64), ("fitness", np.float64),
     ("hidden", np.int64), ("mu", np.float64), ("psi", np.float64), ("omega", np.float64),
 ])  # fmt: skip

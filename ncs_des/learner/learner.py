@@ -15,7 +15,7 @@ import numpy as np
 
 from ..kernel.events import StepContext
 from ..plugins.manager import observer_caller, stage_callers
-from .births import BirthLog
+from .births import OPERATOR_BYTES, BirthLog
 from .matchcache import MatchCache
 from .population import Population, RuleBatch
 
@@ -102,7 +102,11 @@ class Learner:
         """Each rule of ``batch`` in turn overwrites a rule chosen by the
         deletion stage (so a later victim is drawn with the earlier newcomers
         already in place).  ``operator``: what made them, for the birth log
-        (``cover``, ``ga``; a plugin passes its own name).  Returns the rows written."""
+        (``cover``, ``ga``; a plugin passes its own name, at most
+        :data:`~.births.OPERATOR_BYTES` bytes of UTF-8, else a ValueError).  Returns the rows written."""
+        if len(operator.encode("utf-8")) > OPERATOR_BYTES:
+            raise ValueError(f"learner.replace: operator name {operator[:40]!r} is longer than {OPERATOR_BYTES} bytes "
+                             f"of UTF-8 (the birth log's operator field)")  # fmt: skip
         rows = self._select_deletion(learner=self, n=len(batch), incoming=batch)
         self._write(rows, batch, operator)  # a repeated row ends with its last newcomer
         # the old rules are gone: their cached answers are recomputed, and they

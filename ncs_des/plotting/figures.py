@@ -62,7 +62,7 @@ def _label(name: str) -> str:
     return LABELS.get(name, name)
 
 
-def _axes(title: str, ylabel: str):
+def new_axes(title: str, ylabel: str):
     fig = Figure(figsize=(7.0, 4.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
@@ -116,7 +116,7 @@ def _shade_exploit(ax, f) -> None:
         ax.axvspan(cols[0], cols[-1] + 1, color="0.88", zorder=0, label="exploit phase")
 
 
-def _mark_changes(ax, f) -> None:
+def mark_changes(ax, f) -> None:
     """Dotted vertical line at each non-stationary change (none if the scenario is missing)."""
     changes = sorted(set(an.change_trials(f))) if "scenario_resolved" in f else []
     for i, t in enumerate(changes):
@@ -129,22 +129,24 @@ def _scenario(f) -> dict:
     return an.resolved_scenario(f) if "scenario_resolved" in f else {}
 
 
-def _title(f, path, what: str) -> str:
+def title_of(f, path, what: str) -> str:
     title = _scenario(f).get("title") or history_stem(path)
     return f"{title}: {what}"
 
 
 def _history_axes(f, path, what: str, ylabel: str):
     """Axes of one history's figure: title, exploit shading and change lines in place."""
-    fig, ax = _axes(_title(f, path, what), ylabel)
+    fig, ax = new_axes(title_of(f, path, what), ylabel)
     _shade_exploit(ax, f)
-    _mark_changes(ax, f)
+    mark_changes(ax, f)
     return fig, ax
 
 
-def _finish(fig: Figure, ax, out: Path) -> Path:
+def finish(fig: Figure, ax, out: Path, outside: bool = False) -> Path:
+    """The legend (inside, upper right; ``outside``: to the right of the axes), then the PNG at ``out``."""
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper right", fontsize=8)
+        where = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0)} if outside else {"loc": "upper right"}
+        ax.legend(fontsize=8, **where)
     return _save(fig, out)
 
 
@@ -162,7 +164,7 @@ def _plot_steps(f, path, out: Path, window: int) -> Path:
     if np.isfinite(optimal):
         ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"optimum {optimal:.2f}")
     _clip_steps(ax, [mean], optimal)
-    return _finish(fig, ax, out)
+    return finish(fig, ax, out)
 
 
 def _constructivism_on(f) -> bool:
@@ -184,13 +186,13 @@ def _plot_rates(f, path, out: Path) -> Path:
     # log scale: mu falls over two decades, and a threefold rise after a change
     # (0.008 -> 0.024 in non-stationary Woods1) is invisible on a linear axis
     ax.set_yscale("log")
-    return _finish(fig, ax, out)
+    return finish(fig, ax, out)
 
 
 def _plot_match(f, path, out: Path, window: int) -> Path:
     fig, ax, _ = _averaged_figure(f, path, "mean_match_size", "match set size", window)
     ax.set_ylim(bottom=0.0)
-    return _finish(fig, ax, out)
+    return finish(fig, ax, out)
 
 
 def _plot_hidden(f, path, out: Path) -> Path:
@@ -199,7 +201,7 @@ def _plot_hidden(f, path, out: Path) -> Path:
     per_run = an.trials(f, "mean_hidden")
     _draw(ax, per_run, an.mean_over_runs(per_run), _label("mean_hidden"))
     ax.set_ylim(bottom=0.0)
-    return _finish(fig, ax, out)
+    return finish(fig, ax, out)
 
 
 def _plot_time(f, path, out: Path) -> Path:
@@ -217,7 +219,7 @@ def _plot_time(f, path, out: Path) -> Path:
     top = max(4 * optimal if np.isfinite(optimal) else 0.0, np.percentile(times, 90) if times.size else 0.0)
     if top > 0:
         ax.set_ylim(0.0, top)
-    return _finish(fig, ax, out)
+    return finish(fig, ax, out)
 
 
 def plot_history(path, out_dir=None, window: int = 50) -> list[Path]:
@@ -250,7 +252,7 @@ def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50,
     paths, labels = list(paths), list(labels)
     if len(paths) != len(labels):
         raise ValueError(f"plot_compare: {len(paths)} histories but {len(labels)} labels")
-    fig, ax = _axes(f"{_label(name)} ({window}-trial moving average, mean over runs)", _label(name))
+    fig, ax = new_axes(f"{_label(name)} ({window}-trial moving average, mean over runs)", _label(name))
     curves = []
     for path, label in zip(paths, labels):
         mean = an.run_mean_moving_average(path, name, window)[1]
@@ -261,7 +263,7 @@ def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50,
         _clip_steps(ax, curves)
     if trials is not None:
         ax.set_xlim(0, int(trials))
-    return _finish(fig, ax, out_path)
+    return finish(fig, ax, out_path)
 
 
 def _plot_arena_history(f, path, out: Path, stem: str) -> list[Path]:
