@@ -53,7 +53,7 @@ def rules(path, run: int = 0, snapshot: int = -1) -> pd.DataFrame:
 
     Columns: ``row``, ``fitness``, ``mu``, ``psi``, ``omega``, ``hidden``,
     ``parent``, ``parent2``, ``birth_step`` and ``age_steps`` (decisions since
-    its birth); from the birth log, when the run kept one (else ``<NA>``):
+    its birth), the plugins' declared traits by name (``prediction``...); from the birth log, when the run kept one (else ``<NA>``):
     ``operator``, ``birth_trial``, ``age`` (trials done since its birth trial
     began), ``generation`` (its GA depth) and ``founder``.  In a maze it adds,
     for each blank cell ``(r, c)``, ``act_r<r>c<c>``: the action the rule
@@ -81,6 +81,7 @@ def rules(path, run: int = 0, snapshot: int = -1) -> pd.DataFrame:
             "parent2": snaps["parents"][k][:, 1],
             "birth_step": snaps["birth"][k],
             "age_steps": step - snaps["birth"][k],
+            **{key.partition("/")[2]: snaps[key][k] for key in snaps if key.startswith("traits/")},
         },
         index=pd.Index(ids, name="id"),
     )

@@ -44,7 +44,7 @@ def param_lines(spec: PluginSpec, indent: str = "      ") -> list[str]:
     rows = []
     for key, field in model.model_fields.items():
         default = "(required)" if field.is_required() else _toml(field.get_default(call_default_factory=True))
-        rows.append((f"params.{spec.name}.{key}", f"{_type_name(field.annotation)} = {default}", field.description or ""))
+        rows.append((f"params.{spec.name}.{field.alias or key}", f"{_type_name(field.annotation)} = {default}", field.description or ""))
     width = max(len(r[0]) for r in rows)
     middle = max(len(r[1]) for r in rows)
     return [f"{indent}{a:<{width}}  {b:<{middle}}  {c}".rstrip() for a, b, c in rows]

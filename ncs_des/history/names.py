@@ -67,6 +67,13 @@ NAMES: dict[str, tuple[str, str]] = {
     "snapshots/genes/centres": ("1", "RBF centres in input space: (snapshots, rules, hidden_max, inputs)"),
     "snapshots/genes/spreads": ("1", "RBF widths: (snapshots, rules, hidden_max)"),
     "snapshots/genes/<name>": ("unknown", "a gene array of a third-party representation: (snapshots, rules, ...)"),
+    "snapshots/traits/prediction": ("1", "accuracy-based NCS: each rule's payoff prediction p: (snapshots, rules)"),
+    "snapshots/traits/error": ("1", "accuracy-based NCS: each rule's prediction error e: (snapshots, rules)"),
+    "snapshots/traits/accuracy": ("1", "accuracy-based NCS: each rule's accuracy k at its last update: (snapshots, rules)"),
+    "snapshots/traits/experience": ("1", "accuracy-based NCS: updates each rule has had: (snapshots, rules)"),
+    "snapshots/traits/as_size": ("1", "accuracy-based NCS: each rule's estimate of its action sets' size: (snapshots, rules)"),
+    "snapshots/traits/time_stamp": ("1", "accuracy-based NCS: the step of each rule's last GA: (snapshots, rules)"),
+    "snapshots/traits/<name>": ("unknown", "a per-rule value a plugin declared (ncs_rule_traits): (snapshots, rules)"),
     # logged trials (robot arena)
     "trajectories/<trial>": ("s, m, m, rad", "the robot's pose at each event of that trial: (n, 4) rows of (seconds into the trial, x, y, heading)"),
     "action_logs/<trial>": (

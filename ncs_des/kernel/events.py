@@ -67,7 +67,9 @@ class StepContext:
     ends; ``covered``: rules covering wrote; ``match_fitness``: the fitness of
     [M]'s members, gathered once by the learner for covering and selection
     (None when a context is built by hand: then read
-    ``learner.pop.fitness[ctx.match]``).
+    ``learner.pop.fitness[ctx.match]``); ``credited``: the sets of rows a
+    reinforcement stage updated this step, in order, if it says (the
+    accuracy-based NCS's GA runs in them; None otherwise).
 
     A fresh context per decision keeps hooks free of hidden state.
     """
@@ -87,6 +89,7 @@ class StepContext:
         "trial_end",
         "covered",
         "match_fitness",
+        "credited",
     )
 
     def __init__(self, x=None, explore: bool = True, step: int = 0, trial: int = 0, trial_time: int = 0):
@@ -104,3 +107,4 @@ class StepContext:
         self.trial_end = False
         self.covered = 0
         self.match_fitness = None
+        self.credited = None

@@ -62,7 +62,7 @@ class BirthLog:
         out["parents"], out["row"], out["hidden"] = np.concatenate(parents), np.concatenate(rows), np.concatenate(hidden)
         out["operator"] = np.array([op.encode() for op in operators], dtype=BIRTH_DTYPE["operator"])[event]
         out["trial"], out["step"] = np.asarray(trials)[event], np.asarray(steps)[event]
-        out["fitness"], out["mu"], out["psi"], out["omega"] = np.concatenate(traits, axis=1)
+        out["fitness"], out["mu"], out["psi"], out["omega"] = np.concatenate(traits, axis=1)[:4]
         seeded = (np.array(operators) == "init")[event]
         out["replaced_id"] = np.where(seeded, -1, np.concatenate(old_ids))
         out["replaced_fitness"] = np.where(seeded, np.nan, np.concatenate(old_fitness))

@@ -13,13 +13,36 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import NcsError
 from ..kernel.events import StepContext
 from ..plugins.manager import observer_caller, stage_callers
 from .births import OPERATOR_BYTES, BirthLog
 from .matchcache import MatchCache
-from .population import Population, RuleBatch
+from .population import RESERVED, Population, RuleBatch
 
 EMPTY = np.empty(0, dtype=np.int64)
+
+
+def declared_traits(pm, params) -> dict[str, float]:
+    """The per-rule traits the run's plugins declare (``ncs_rule_traits``):
+    name -> a fresh rule's value; an :class:`~ncs_des.errors.NcsError` naming
+    the plugin for a name that is taken, not an identifier, or a value that is
+    not a finite number."""
+    found: dict[str, tuple[float, str]] = {}
+    for impl in pm.hook.ncs_rule_traits.get_hookimpls():  # in registration order
+        declared = impl.function(**({"params": params} if "params" in impl.argnames else {}))
+        who = f"plugin {impl.plugin_name!r}: ncs_rule_traits"
+        if not isinstance(declared, dict):
+            raise NcsError(f"{who} returned {type(declared).__name__}, expected a dict of trait name -> initial value")
+        for name, value in declared.items():
+            if not isinstance(name, str) or not name.isidentifier() or name in RESERVED:
+                raise NcsError(f"{who}: {name!r} cannot name a trait (an identifier other than {', '.join(RESERVED)})")
+            if name in found:
+                raise NcsError(f"{who}: trait {name!r} is already declared by plugin {found[name][1]!r} (one owner per trait)")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+                raise NcsError(f"{who}: trait {name!r} starts at {value!r}, expected a finite number")
+            found[name] = (float(value), impl.plugin_name)
+    return {name: value for name, (value, _) in found.items()}
 
 
 class Learner:
@@ -55,7 +78,7 @@ class Learner:
 
         self.n_outputs = stage["ncs_n_outputs"](params=params, n_actions=n_actions)
         specs = stage["ncs_gene_specs"](params=params, n_inputs=n_inputs, n_outputs=self.n_outputs)
-        self.pop = Population(params.population, specs, params.hidden_max)
+        self.pop = Population(params.population, specs, params.hidden_max, declared_traits(pm, params))
         self.cache = MatchCache(self.advocacy, params.population, n_inputs, cache_capacity)
         self.prev_action_set = EMPTY
         self._gone = np.zeros(params.population, dtype=bool)  # scratch membership mask
@@ -77,9 +100,10 @@ class Learner:
                 rng.uniform(p.mu_init[0], p.mu_init[1], n),
                 rng.uniform(p.psi_init[0], p.psi_init[1], n),
                 rng.uniform(p.omega_init[0], p.omega_init[1], n),
+                *(np.full(n, value) for value in self.pop.declared.values()),
             ]
         )
-        return RuleBatch(self.pop.layout, genome, traits, np.full(n, p.hidden, dtype=np.int64))
+        return RuleBatch(self.pop.layout, genome, traits, np.full(n, p.hidden, dtype=np.int64), index=self.pop.index)
 
     def seed_population(self) -> None:
         """The initial rule-base: ``population`` random rules with fitness f0."""

@@ -29,6 +29,10 @@ TRAITS = ("fitness", "mu", "psi", "omega")  # fitness; self-adaptive mutation, c
 SCALARS = TRAITS + ("hidden",)
 #: Per-rule lineage: the rule's id, the ids it was copied from (-1: none), the step it was born
 LINEAGE = ("ids", "parents", "birth")
+#: names a plugin's declared trait (``ncs_rule_traits``) may not take
+RESERVED = SCALARS + LINEAGE + ("genes", "traits")
+#: a trait's row in ``traits``, for the four every rule has
+TRAIT_INDEX = {name: i for i, name in enumerate(TRAITS)}
 
 
 @dataclass(frozen=True)
@@ -104,16 +108,19 @@ class GeneLayout:
 
 class RuleBatch:
     """Rules outside the population: a ``genome`` matrix, the ``traits``
-    ``(4, n)`` (also as views ``fitness``, ``mu``, ``psi``, ``omega``), the
-    connected ``hidden`` counts and ``parents`` ids ``(n, 2)`` (-1: none)."""
+    ``(4 + declared, n)`` (also as views ``fitness``, ``mu``, ``psi``,
+    ``omega``, and :meth:`trait` for any by name), the connected ``hidden``
+    counts and ``parents`` ids ``(n, 2)`` (-1: none).  ``index``: each
+    trait's row (the population's; default the four every rule has)."""
 
-    def __init__(self, layout: GeneLayout, genome, traits, hidden, parents=None):
+    def __init__(self, layout: GeneLayout, genome, traits, hidden, parents=None, index=None):
         self.layout = layout
         self.genome = genome
         self.traits = traits
-        self.fitness, self.mu, self.psi, self.omega = traits
+        self.fitness, self.mu, self.psi, self.omega = traits[:4]
         self.hidden = hidden
         self.parents = parents if parents is not None else np.full((len(hidden), 2), -1, dtype=np.int64)
+        self.index = TRAIT_INDEX if index is None else index
 
     def __len__(self) -> int:
         return len(self.hidden)
@@ -122,9 +129,13 @@ class RuleBatch:
     def genes(self) -> dict:
         return self.layout.views(self.genome)
 
+    def trait(self, name: str) -> np.ndarray:
+        """The row of trait ``name`` (a view: writing it changes the batch)."""
+        return self.traits[self.index[name]]
+
     def select(self, idx) -> "RuleBatch":
         """A copy holding only the rules at positions ``idx``."""
-        return RuleBatch(self.layout, self.genome[idx], self.traits[:, idx], self.hidden[idx], self.parents[idx])
+        return RuleBatch(self.layout, self.genome[idx], self.traits[:, idx], self.hidden[idx], self.parents[idx], self.index)
 
 
 class Population:
@@ -136,14 +147,17 @@ class Population:
     through snapshots.
     """
 
-    def __init__(self, size: int, gene_specs: dict, hidden_max: int):
+    def __init__(self, size: int, gene_specs: dict, hidden_max: int, declared: dict | None = None):
         self.size = size
         self.hidden_max = hidden_max
         self.layout = GeneLayout(gene_specs, hidden_max)
         self.genome = np.zeros((size, self.layout.size))
         self.genes = self.layout.views(self.genome)
-        self.traits = np.zeros((len(TRAITS), size))
-        self.fitness, self.mu, self.psi, self.omega = self.traits  # row views: never rebind them
+        #: the plugins' declared traits (``ncs_rule_traits``): name -> a fresh rule's value, rows 4.. of ``traits``
+        self.declared = dict(declared or {})
+        self.index = {**TRAIT_INDEX, **{name: len(TRAITS) + i for i, name in enumerate(self.declared)}}
+        self.traits = np.zeros((len(self.index), size))
+        self.fitness, self.mu, self.psi, self.omega = self.traits[:4]  # row views: never rebind them
         self.hidden = np.zeros(size, dtype=np.int64)
         self.hidden_levels = np.arange(hidden_max + 1)  # 0 .. hidden_max, for averaging a count histogram
         self.ids = np.full(size, -1, dtype=np.int64)
@@ -156,7 +170,11 @@ class Population:
         rows = np.asarray(rows, dtype=np.int64)
         parents = np.full((len(rows), 2), -1, dtype=np.int64)
         parents[:, 0] = self.ids[rows]
-        return RuleBatch(self.layout, self.genome[rows], self.traits[:, rows], self.hidden[rows], parents)
+        return RuleBatch(self.layout, self.genome[rows], self.traits[:, rows], self.hidden[rows], parents, self.index)
+
+    def trait(self, name: str) -> np.ndarray:
+        """The row of trait ``name`` (``fitness`` ... or a declared one): a view, written in place."""
+        return self.traits[self.index[name]]
 
     def put(self, rows, batch: RuleBatch, step: int) -> None:
         """Overwrite ``rows`` with ``batch``; the newcomers get fresh ids.
@@ -177,9 +195,11 @@ class Population:
 
     def state(self) -> dict:
         """Every per-rule array by its snapshot name (``fitness`` ... ``birth``,
-        ``genes/<name>``): views, not copies.  :meth:`load` takes the same."""
+        ``genes/<name>``, ``traits/<name>`` of the declared traits): views, not
+        copies.  :meth:`load` takes the same."""
         out = {k: getattr(self, k) for k in SCALARS + LINEAGE}
         out.update({f"genes/{k}": v for k, v in self.genes.items()})
+        out.update({f"traits/{k}": self.trait(k) for k in self.declared})
         return out
 
     def load(self, state: dict) -> None:
@@ -195,7 +215,7 @@ class Population:
         """``mean_fitness``, ``mean_mu``, ``mean_psi``, ``mean_omega``,
         ``mean_hidden`` and ``hidden_counts`` (rules with 0 .. hidden_max
         connected hidden nodes) of the rule-base as it is now."""
-        fitness, mu, psi, omega = (self.traits.sum(axis=1) / self.size).tolist()
+        fitness, mu, psi, omega = (self.traits[:4].sum(axis=1) / self.size).tolist()
         hidden_counts = np.bincount(self.hidden, minlength=self.hidden_max + 1)
         return {
             "mean_mu": mu,

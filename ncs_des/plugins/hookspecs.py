@@ -47,6 +47,27 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 # --------------------------------------------------------------------------
 # Stage: representation (what a rule is and how it processes an input)
 # --------------------------------------------------------------------------
+@hookspec
+def ncs_rule_traits(params: LearnerConfig) -> dict[str, float]:
+    """Declare per-rule real values this plugin keeps (a prediction, an error,
+    a time stamp...) beside fitness, mu, psi and omega.  Any selected plugin
+    may implement it; called once, when the learner is built.
+
+    The rule-base stores each declared trait as one more row of its
+    ``traits`` array, so it is copied to offspring (``pop.take``: a child
+    starts with its parent's value), written with each rule, kept in
+    snapshots (``snapshots/traits/<name>``) and checkpoints, like mu.  Read
+    and write it as a whole array: ``learner.pop.trait(name)``, and on a
+    batch of new rules ``batch.trait(name)``.  A name is declared by one
+    plugin only (the one that changes it), is an identifier, and is none of
+    fitness, mu, psi, omega, hidden, ids, parents, birth.
+
+    :param params: the scenario's ``[learner]`` table.
+    :return: ``{name: value}``: each trait and the value a fresh rule (the
+        initial rule-base, covering) starts with.  Used.
+    """
+
+
 @hookspec(firstresult=True)
 def ncs_gene_specs(params: LearnerConfig, n_inputs: int, n_outputs: int) -> dict[str, GeneSpec]:
     """Declare the genome of a rule.

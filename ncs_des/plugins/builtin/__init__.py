@@ -18,6 +18,7 @@ plugin                          stage           module
 ``roulette``                    select_action   :mod:`.selection`
 ``zcs_bucket_brigade``          reinforce       :mod:`.zcs`
 ``tncs_semi_markov``            reinforce       :mod:`.tncs`
+``tncs_traces``                 reinforce       :mod:`.traces` (eligibility traces)
 ``tncs``                        continuation    :mod:`.tncs`
 ``zcs_ga``                      discover        :mod:`.ga`
 ``tncs_trial_end_ga``           discover        :mod:`.tncs`
@@ -26,6 +27,10 @@ plugin                          stage           module
 ``none``                        constructivism  :mod:`.constructivism`
 ``self_adaptive_constructivism`` constructivism :mod:`.constructivism`
 ``inverse_fitness_roulette``    delete          :mod:`.selection`
+``xcs_prediction_array``        select_action   :mod:`.xcs` (accuracy-based NCS)
+``xcs_reinforcement``           reinforce       :mod:`.xcs`
+``xcs_ga``                      discover        :mod:`.xcs`
+``xcs_deletion``                delete          :mod:`.xcs`
 ==============================  ==============  =======================================
 """
 
@@ -38,6 +43,8 @@ from .mutation import SelfAdaptiveMutation
 from .rbf import RBF
 from .selection import FitnessRouletteParents, InverseFitnessDeletion, RouletteActionSelection
 from .tncs import SemiMarkovReinforcement, TNCSContinuation, TrialEndGA
+from .traces import TraceReinforcement
+from .xcs import PredictionArraySelection, XCSDeletion, XCSGeneticAlgorithm, XCSReinforcement
 from .zcs import ZCSReinforcement
 
 BUILTINS = (
@@ -50,6 +57,7 @@ BUILTINS = (
     RouletteActionSelection,
     ZCSReinforcement,
     SemiMarkovReinforcement,
+    TraceReinforcement,
     TNCSContinuation,
     ZCSGeneticAlgorithm,
     TrialEndGA,
@@ -58,4 +66,8 @@ BUILTINS = (
     NoConstructivism,
     SelfAdaptiveConstructivism,
     InverseFitnessDeletion,
+    PredictionArraySelection,
+    XCSReinforcement,
+    XCSGeneticAlgorithm,
+    XCSDeletion,
 )

@@ -134,15 +134,20 @@ class SemiMarkovReinforcement(Plugin):
     def ncs_restore(self, learner, state):
         self.prev_duration = state["prev_duration"]
 
+    def timed(self, ctx) -> tuple[float, float]:
+        """``(seconds the action lasted, the reward discounted by the trial's time when it arrives)``."""
+        out, seconds = ctx.outcome, self.tick_seconds
+        duration = out.duration * seconds
+        reward = out.reward
+        if reward:
+            reward *= math.exp(-self.params.reward_discount * (ctx.trial_time * seconds + duration))
+        return duration, reward
+
     @hookimpl
     def ncs_reinforce(self, learner, ctx):
         p = self.params
         out = ctx.outcome
-        seconds = self.tick_seconds
-        duration = out.duration * seconds
-        reward = out.reward
-        if reward:
-            reward *= math.exp(-p.reward_discount * (ctx.trial_time * seconds + duration))
+        duration, reward = self.timed(ctx)
         pay_and_tax(learner, ctx, math.exp(-p.internal_discount * self.prev_duration), reward)
         if p.bump_tax and out.cause is Cause.BUMP:  # after [A] has paid its bucket to [A]-1
             tax(learner.pop.fitness, ctx.action_set, p.bump_tax)

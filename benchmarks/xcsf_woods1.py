@@ -1,0 +1,94 @@
+"""XCSF (the PyPI package ``xcsf``) with neural conditions on the same Woods1, beside the accuracy-based NCS.
+
+Usage: .venv/bin/python benchmarks/xcsf_woods1.py [TRIALS] [EXPLOIT]      (needs ``pip install xcsf``)
+
+XCSF runs on ncs-des's own Woods1 (``GridWorld``: the same 16-bit readings, moves, reward 1000 and
+random starts) for TRIALS trials (default 30,000), the last EXPLOIT (default 2,000) with explore off,
+with the accuracy-based NCS's population size (1,000) and XCS settings (beta 0.2, gamma 0.71,
+epsilon0 1% of the reward, theta_GA 25, theta_del 20, delta 0.1) and neural conditions: one logistic
+hidden layer of 4 nodes, as the NCS rules (XCSF's neural condition has a single output, which matches
+when above 0.5; its action is an integer, its prediction a constant, as XCS's).  Then the accuracy-based
+NCS's run 0 (``scenarios/woods1-accuracy.toml``) in the same minutes.  Prints for each: the mean steps
+to food over the exploit trials, and environment steps per second of wall time over the whole run.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ncs_des import analysis as an
+from ncs_des.worlds.grid import FOOD, GridWorld
+from ncs_des.worlds.grid.maps import parse_map, read_map_text
+
+REPO = Path(__file__).resolve().parents[1]
+MAX_STEPS = 10_000  # ncs-des's run.max_steps_per_trial default
+
+
+def xcsf_run(trials: int, exploit: int, seed: int = 1) -> tuple[float, float]:
+    import xcsf
+
+    world = GridWorld(parse_map(read_map_text("woods1", None), "woods1"), 1000.0, rng=np.random.default_rng(seed))
+    layers = {
+        "layer_0": {"type": "connected", "activation": "logistic", "n_init": 4, "evolve_weights": True},
+        "layer_1": {"type": "connected", "activation": "logistic", "n_init": 1, "evolve_weights": True},
+    }
+    xcs = xcsf.XCS(
+        x_dim=world.n_inputs, y_dim=1, n_actions=8, omp_num_threads=1, random_state=seed, pop_size=1000,
+        pop_init=True, beta=0.2, gamma=0.71, e0=10.0, alpha=0.1, nu=5, theta_del=20, delta=0.1,
+        init_fitness=0.01, init_error=0, p_explore=0.5, teletransportation=MAX_STEPS,
+        ea={"select_type": "roulette", "theta_ea": 25, "lambda": 2, "p_crossover": 0.0, "err_reduc": 0.25,
+            "fit_reduc": 0.1, "subsumption": False, "pred_reset": False},
+        condition={"type": "neural", "args": layers}, action={"type": "integer"}, prediction={"type": "constant"},
+    )  # fmt: skip
+    steps_total, exploit_steps = 0, []
+    start = time.perf_counter()
+    for t in range(trials):
+        explore = t < trials - exploit
+        x = world.reset()
+        xcs.init_trial()
+        for n in range(1, MAX_STEPS + 1):
+            xcs.init_step()
+            action = xcs.decision(x.astype(np.float64), explore)
+            target = world.target(world.pos, action)
+            done = world.grid[target] == FOOD
+            if not done:
+                world.pos = target
+            xcs.update(1000.0 if done else 0.0, bool(done))
+            xcs.end_step()
+            x = world.observe()
+            if done:
+                break
+        xcs.end_trial()
+        steps_total += n
+        if not explore:
+            exploit_steps.append(n)
+    wall = time.perf_counter() - start
+    return float(np.mean(exploit_steps)), steps_total / wall
+
+
+def ncs_run(trials: int, exploit: int, out: Path) -> tuple[float, float]:
+    import subprocess
+
+    sets = ["--set", f"run.trials={trials}", "--set", f"run.exploit_trials={exploit}", "--runs", "1", "--force", "--no-progress"]
+    subprocess.run([sys.executable, "-m", "ncs_des", "run", str(REPO / "scenarios" / "woods1-accuracy.toml"), "-o", str(out), *sets],
+                   check=True, capture_output=True)  # fmt: skip
+    steps, exploit_flag = an.trials(out, "steps")[0], an.trials(out, "exploit")[0] > 0
+    with an.opened(out) as f:
+        wall = float(f["runs/0"].attrs["wall_seconds"])
+    return float(steps[exploit_flag].mean()), float(steps.sum()) / wall
+
+
+if __name__ == "__main__":
+    trials = int(sys.argv[1]) if len(sys.argv) > 1 else 30_000
+    exploit = int(sys.argv[2]) if len(sys.argv) > 2 else 2_000
+    import tempfile
+
+    for name, run in (("xcsf (neural conditions)", lambda: xcsf_run(trials, exploit)),
+                      ("ncs-des accuracy-based NCS", lambda: ncs_run(trials, exploit, Path(tempfile.mkdtemp()) / "a.h5"))):  # fmt: skip
+        t = time.perf_counter()
+        steps, rate = run()
+        print(f"{name}: exploit steps {steps:.2f} (optimum 1.69), {rate:,.0f} steps/s, {time.perf_counter() - t:.0f} s wall")
