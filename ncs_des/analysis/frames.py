@@ -9,12 +9,14 @@ maze, what each rule does in each blank cell.
 
 from __future__ import annotations
 
+import h5py
 import numpy as np
 import pandas as pd
 
 from ..errors import HistoryError
-from ..history.layout import read_dataset, trial_arrays, trial_datasets
-from ..history.reader import births, name_of, opened, run_group, run_indices, snapshots, world_kind
+from ..history.layout import member, read_dataset, trial_arrays, trial_datasets
+from ..history.reader import name_of, opened, run_group, run_indices, snapshots, world_kind
+from ..history.schema import BIRTHS
 from .genealogy import genealogy
 
 
@@ -69,8 +71,8 @@ def rules(path, run: int = 0, snapshot: int = -1) -> pd.DataFrame:
             raise HistoryError(f"{name_of(f)}: snapshot {snapshot} is out of range: run {run} has {count} snapshots (0..{count - 1}, or negative from the end)")
         k = int(snapshot) % count
         trial, step = int(snaps["trial"][k]), int(snaps["step"][k])
-        has_births = bool(births(f, run))
-        lineage = genealogy(f, run) if has_births else None
+        logged = member(run_group(f, run), BIRTHS, h5py.Group) is not None  # read the log once, in genealogy
+        lineage = genealogy(f, run) if logged else None
         grid = world_kind(f) == "grid"
     ids = snaps["ids"][k]
     frame = pd.DataFrame(

@@ -56,8 +56,6 @@ from ..base import Plugin
 from ..hookspecs import hookimpl
 from .selection import TINY, roulette, spin
 
-EMPTY = np.empty(0, dtype=np.int64)
-
 
 def prediction_array(learner, ctx) -> np.ndarray:
     """PA(a) for every action: the fitness-weighted mean prediction of [M]'s
