@@ -28,22 +28,29 @@ REPO = Path(__file__).resolve().parents[1]
 MAX_STEPS = 10_000  # ncs-des's run.max_steps_per_trial default
 
 
-def xcsf_run(trials: int, exploit: int, seed: int = 1) -> tuple[float, float]:
+def make_xcs(x_dim: int, n_actions: int, pop_size: int, gamma: float, e0: float, seed: int, max_steps: int = MAX_STEPS):
+    """XCSF with the accuracy-based NCS's XCS settings (beta 0.2, theta_GA 25, theta_del 20, delta 0.1, no
+    crossover or subsumption) and neural conditions of 4 logistic hidden nodes; integer actions, constant
+    predictions; explores with probability 0.5 in an explore trial."""
     import xcsf
 
-    world = GridWorld(parse_map(read_map_text("woods1", None), "woods1"), 1000.0, rng=np.random.default_rng(seed))
     layers = {
         "layer_0": {"type": "connected", "activation": "logistic", "n_init": 4, "evolve_weights": True},
         "layer_1": {"type": "connected", "activation": "logistic", "n_init": 1, "evolve_weights": True},
     }
-    xcs = xcsf.XCS(
-        x_dim=world.n_inputs, y_dim=1, n_actions=8, omp_num_threads=1, random_state=seed, pop_size=1000,
-        pop_init=True, beta=0.2, gamma=0.71, e0=10.0, alpha=0.1, nu=5, theta_del=20, delta=0.1,
-        init_fitness=0.01, init_error=0, p_explore=0.5, teletransportation=MAX_STEPS,
+    return xcsf.XCS(
+        x_dim=x_dim, y_dim=1, n_actions=n_actions, omp_num_threads=1, random_state=seed, pop_size=pop_size,
+        pop_init=True, beta=0.2, gamma=gamma, e0=e0, alpha=0.1, nu=5, theta_del=20, delta=0.1,
+        init_fitness=0.01, init_error=0, p_explore=0.5, teletransportation=max_steps,
         ea={"select_type": "roulette", "theta_ea": 25, "lambda": 2, "p_crossover": 0.0, "err_reduc": 0.25,
             "fit_reduc": 0.1, "subsumption": False, "pred_reset": False},
         condition={"type": "neural", "args": layers}, action={"type": "integer"}, prediction={"type": "constant"},
     )  # fmt: skip
+
+
+def xcsf_run(trials: int, exploit: int, seed: int = 1) -> tuple[float, float]:
+    world = GridWorld(parse_map(read_map_text("woods1", None), "woods1"), 1000.0, rng=np.random.default_rng(seed))
+    xcs = make_xcs(world.n_inputs, 8, 1000, 0.71, 10.0, seed)
     steps_total, exploit_steps = 0, []
     start = time.perf_counter()
     for t in range(trials):

@@ -1,10 +1,13 @@
 """Print the numbers of docs/results.md, "Gymnasium environments" (issue 15), from histories:
 
     .venv/bin/python docs/gym_numbers.py NAME=FILE.h5 ...
+    .venv/bin/python docs/gym_numbers.py random=CartPole-v1      # uniform random actions, 10,000 episodes
 
-Per history and run: the share of exploit trials that reached the goal (reward > 0), the mean steps of
-the exploit trials and of those that reached it, against the declared optimum; and the share of learning
-trials reaching the goal per 500-trial block (mean of the runs).
+Per history and run, where the scenario declares an optimum (FrozenLake): the share of exploit trials that
+reached the goal (reward > 0), the mean steps of the exploit trials and of those that reached it, against
+the optimum; and the share of learning trials reaching the goal per 500-trial block (mean of the runs).
+Where it declares none (CartPole, where every step pays): the mean episode length over the learning
+trials per run and per 500-episode block (mean of the runs), and over the exploit trials per run.
 """
 
 import sys
@@ -18,6 +21,8 @@ def report(name: str, path: str) -> None:
     steps, reward = an.trials(path, "steps"), an.trials(path, "reward")
     exploit = an.trials(path, "exploit") > 0
     optimum = an.summary(path)["optimal_steps"]
+    if np.isnan(optimum):
+        return lengths(name, steps, exploit)
     ok = reward > 0
     share = [float(ok[r][exploit[r]].mean()) for r in range(len(steps))]
     mean = [float(steps[r][exploit[r]].mean()) for r in range(len(steps))]
@@ -30,7 +35,34 @@ def report(name: str, path: str) -> None:
           f"learning trials reaching the goal per 500 {np.round(blocks, 3).tolist()}")  # fmt: skip
 
 
+def lengths(name: str, steps: np.ndarray, exploit: np.ndarray) -> None:
+    learning = ~exploit[0]
+    per_run = steps[:, learning].mean(axis=1)
+    blocks = steps[:, learning].reshape(len(steps), -1, 500).mean(axis=(0, 2)) if learning.sum() % 500 == 0 else []
+    greedy = [float(steps[r][exploit[r]].mean()) for r in range(len(steps))] if exploit.any() else []
+    print(f"{name}: mean episode length over the learning trials, per run {np.round(per_run, 1).tolist()} "
+          f"(mean {per_run.mean():.1f}); per 500 {np.round(blocks, 1).tolist()}; exploit, per run "
+          f"{np.round(greedy, 1).tolist()} (mean {np.mean(greedy) if greedy else float('nan'):.1f})")  # fmt: skip
+
+
+def random_play(env_id: str, episodes: int = 10_000, seed: int = 0) -> None:
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    lengths = []
+    for _ in range(episodes):
+        n, done = 0, False
+        while not done:
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            n, done = n + 1, terminated or truncated
+        lengths.append(n)
+        env.reset()
+    print(f"random play on {env_id}: mean episode length {np.mean(lengths):.1f} over {episodes:,} episodes")
+
+
 if __name__ == "__main__":
     for pair in sys.argv[1:]:
         name, _, path = pair.partition("=")
-        report(name, path)
+        random_play(path) if name == "random" else report(name, path)

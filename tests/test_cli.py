@@ -369,15 +369,19 @@ def test_move_food_outside_the_map_is_rejected_before_running(tmp_path):
 
 # ----------------------------------------------------------- other commands
 def test_validate_shipped_scenarios():
+    """Every shipped scenario passes what ``validate`` checks (in this process: one interpreter start-up,
+    not one per file); the command itself on one of them."""
+    from ncs_des.config.loading import load
+    from ncs_des.runs.runner import validate
+
     shipped = sorted(SCENARIOS.glob("*.toml"))
     names = {p.name for p in shipped}
-    assert {"woods1.toml", "woods1-nonstationary.toml"} <= names
+    assert {"woods1.toml", "woods1-nonstationary.toml", "cartpole.toml"} <= names
     for p in shipped:
-        proc = cli(REPO, "validate", p)
-        assert proc.returncode == 0, (p, proc.stderr)
-        assert f"{p}: ok" in proc.stdout
+        validate(load(p))  # raises ScenarioError (the command's one line) on a bad scenario
     proc = cli(REPO, "validate", SCENARIOS / "woods1-nonstationary.toml")
-    assert "1 changes" in proc.stdout and "30000 trials" in proc.stdout
+    assert proc.returncode == 0, proc.stderr
+    assert f"{SCENARIOS / 'woods1-nonstationary.toml'}: ok (10 runs x 30000 trials, 1 changes)" in proc.stdout
 
 
 def test_validate_applies_overrides(tmp_path):

@@ -117,6 +117,8 @@ def test_ncs_solves_frozenlake_4x4_in_a_short_run(tmp_path):
     steps, reward = analysis.trials(tmp_path / "fl.h5", "steps"), analysis.trials(tmp_path / "fl.h5", "reward")
     exploit = analysis.trials(tmp_path / "fl.h5", "exploit") > 0
     assert (steps[exploit] == 6).all() and (reward[exploit] == 1000.0).all()
+    assert "steps per episode: learning" in done.stdout and "exploit 6.00, optimum 6.000" in done.stdout
+    assert "steps to food" not in done.stdout  # a Gymnasium world has no food
     again = cli(tmp_path, "run", REPO / "scenarios" / "frozenlake.toml", "-o", "again.h5", *sets)
     assert again.returncode == 0
     assert np.array_equal(analysis.trials(tmp_path / "again.h5", "steps"), steps)  # seeded: the same history

@@ -62,11 +62,12 @@ def per_run(path) -> list[dict[str, float]]:
 def summary(path) -> dict:
     """Headline numbers of a history, averaged over runs (what the CLI prints after a run).
 
-    ``exploit_steps``: mean steps to food over the exploit trials;
+    ``exploit_steps``: mean steps to food (per episode, in a Gymnasium world) over the exploit trials;
     ``learning_steps_ma50``: the 50-trial moving average of steps at the last
     learning trial; ``final_mean_mu`` / ``first_mean_mu``: mean mutation rate
     after the last / first trial; ``mean_match_size``: mean [M] size over the
     last 1000 learning trials.  Each is the mean over the runs that have it.
+    ``world_kind``: the world's ``kind`` ("" in a history that does not say).
     """
     with opened(path) as f:  # one open for all the reads below (a partial history is assembled at every open)
         groups = [g for _, g in run_groups(f)]
@@ -78,6 +79,7 @@ def summary(path) -> dict:
             "trials": max(done, default=0),
             "complete_runs": sum(attribute(g, "complete", bool, False) for g in groups),
             "optimal_steps": optimal[0] if optimal else math.nan,
+            "world_kind": attribute(f, "world_kind", str, ""),
         }
         keys = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "first_mean_mu", "mean_match_size")
         out.update({k: _mean([r[k] for r in per_run]) for k in keys})
@@ -195,8 +197,9 @@ def format_summary(summary: dict) -> str:
     if "arena" in s:
         performance = _format_arena(s["arena"])
     else:
+        measure = "steps per episode" if s.get("world_kind") == "gymnasium" else "steps to food"
         performance = (
-            f"steps to food: learning {_num(s.get('learning_steps_ma50'))} "
+            f"{measure}: learning {_num(s.get('learning_steps_ma50'))} "
             f"({SUMMARY_WINDOW}-trial moving average at the last learning trial), "
             f"exploit {_num(s.get('exploit_steps'))}, optimum {_num(s.get('optimal_steps'), '.3f')}"
         )
