@@ -35,16 +35,9 @@ import numpy as np
 from xcsf_woods1 import make_xcs
 
 from ncs_des import analysis as an
-from ncs_des.agent import NCSAgent
+from ncs_des.agent import NCSAgent, env_seed
 from ncs_des.config.loading import load
-from ncs_des.runs.build import run_seed
 from ncs_des.worlds.gymenv import Encoder, GymConfig, make_env
-
-
-def env_seed(seed: int, run: int) -> int:
-    """The first-reset seed the ``gymnasium`` world gives run ``run``'s environment."""
-    _, world_seq = run_seed(seed, run).spawn(2)
-    return int(np.random.default_rng(world_seq).integers(2**31 - 1))
 
 
 def episodes(env, seed: int, trials: int, exploit: int, act, learn, stepped=None, ended=None):

@@ -8,6 +8,7 @@ reached the goal (reward > 0), the mean steps of the exploit trials and of those
 the optimum; and the share of learning trials reaching the goal per 500-trial block (mean of the runs).
 Where it declares none (CartPole, where every step pays): the mean episode length over the learning
 trials per run and per 500-episode block (mean of the runs), and over the exploit trials per run.
+Then each history's run time: its runs' ``wall_seconds``, summed.
 """
 
 import sys
@@ -33,6 +34,12 @@ def report(name: str, path: str) -> None:
           f"(runs at 100%: {sum(s == 1.0 for s in share)} of {len(share)}); exploit steps per run "
           f"{np.round(mean, 2).tolist()}; of those reaching the goal {[None if g is None else round(g, 2) for g in goal]}; "
           f"learning trials reaching the goal per 500 {np.round(blocks, 3).tolist()}")  # fmt: skip
+
+
+def run_time(name: str, path: str) -> None:
+    with an.opened(path) as f:
+        walls = [float(f["runs"][r].attrs["wall_seconds"]) for r in f["runs"]]
+    print(f"{name}: run time {sum(walls):.1f} s (wall_seconds summed over {len(walls)} runs)")
 
 
 def lengths(name: str, steps: np.ndarray, exploit: np.ndarray) -> None:
@@ -65,4 +72,8 @@ def random_play(env_id: str, episodes: int = 10_000, seed: int = 0) -> None:
 if __name__ == "__main__":
     for pair in sys.argv[1:]:
         name, _, path = pair.partition("=")
-        random_play(path) if name == "random" else report(name, path)
+        if name == "random":
+            random_play(path)
+        else:
+            report(name, path)
+            run_time(name, path)

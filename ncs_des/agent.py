@@ -19,7 +19,8 @@ world encodes them (:class:`~ncs_des.worlds.gymenv.Encoder`).  One ``act``
 is one decision; ``learn`` reinforces it (and runs the GA, in the learning
 phase) and, when the episode ends, closes the trial.  ``explore = False`` is
 the exploit phase: no GA, deterministic selection.  Actions last one tick, so
-T-NCS's continuation does not apply.
+T-NCS's continuation does not apply.  A first ``env.reset(seed=env_seed(run.seed,
+r))`` makes the loop run ``r`` of ``ncs-des run`` on that scenario, bit for bit.
 """
 
 from __future__ import annotations
@@ -33,8 +34,16 @@ from .kernel.events import Cause, Outcome
 from .learner.learner import Learner
 from .plugins.manager import build_manager
 from .plugins.registry import select
-from .runs.build import run_seed
-from .worlds.gymenv import Encoder, GymConfig
+from .runs.build import run_streams
+from .worlds.gymenv import Encoder, GymConfig, first_reset_seed
+
+
+def env_seed(scenario_seed: int, run_index: int = 0) -> int:
+    """The seed a ``gymnasium`` world gives its environment's first reset in run ``run_index`` of a
+    scenario with ``run.seed = scenario_seed``.  A plain loop that seeds its first ``env.reset`` with it
+    (and resets unseeded after) gives the agent of that run the kernel's trials, bit for bit."""
+    _, world_seq = run_streams(scenario_seed, run_index)
+    return first_reset_seed(np.random.default_rng(world_seq))
 
 
 class _Spaces:
@@ -66,7 +75,7 @@ class NCSAgent:
         if not hasattr(action_space, "n"):
             raise ValueError(f"action_space: expected a Discrete space, got {action_space}")
         self._start = int(getattr(action_space, "start", 0))
-        learner_seq, _ = run_seed(cfg.run.seed, run_index).spawn(2)
+        learner_seq, _ = run_streams(cfg.run.seed, run_index)
         pm = build_manager(select(cfg))
         self.learner = Learner(cfg.learner, self.encode.width, int(action_space.n), pm, np.random.default_rng(learner_seq),
                                self.encode.distinct)  # fmt: skip

@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 
 from ncs_des import analysis
-from ncs_des.agent import NCSAgent
+from ncs_des.agent import NCSAgent, env_seed
 from ncs_des.config.loading import load
-from ncs_des.runs.build import run_seed
 from ncs_des.runs.runner import run_scenario
 
 REPO = Path(__file__).resolve().parents[1]
@@ -28,8 +27,7 @@ def test_the_agent_loop_is_the_kernels_run_bit_for_bit(tmp_path):
     path = run_scenario(load(SCENARIO, over), tmp_path / "fl.h5")
     kernel_steps = analysis.trials(path, "steps")[0]
     kernel_reward = analysis.trials(path, "reward")[0]
-    _, world_seq = run_seed(load(SCENARIO).config.run.seed, 0).spawn(2)
-    seed = int(np.random.default_rng(world_seq).integers(2**31 - 1))
+    seed = env_seed(load(SCENARIO).config.run.seed, 0)
     env = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=False)
     agent = NCSAgent(SCENARIO, env.observation_space, env.action_space)
     steps, rewards, n = [], [], 0

@@ -22,12 +22,18 @@ def run_seed(seed: int, index: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(seed, spawn_key=(index,))
 
 
+def run_streams(seed: int, index: int) -> tuple[np.random.SeedSequence, np.random.SeedSequence]:
+    """``(learner, world)``: the two seed sequences replicate ``index`` draws from."""
+    learner_seq, world_seq = run_seed(seed, index).spawn(2)
+    return learner_seq, world_seq
+
+
 def build_run(loaded, index: int, observers=(), births: bool = False):
     """``(world, pm, learner)`` of replicate ``index``, seeded; ``observers``:
     extra observer instances (the recorder, a progress bar); ``births``: the
     learner keeps a birth log (for a history writer to drain)."""
     cfg = loaded.config
-    learner_seq, world_seq = run_seed(cfg.run.seed, index).spawn(2)
+    learner_seq, world_seq = run_streams(cfg.run.seed, index)
     world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(world_seq))
     pm = build_manager(select(cfg), observers)
     cache = cfg.learner.match_cache if cfg.learner.match_cache is not None else world.default_cache

@@ -116,6 +116,11 @@ class Encoder:
         return x
 
 
+def first_reset_seed(rng) -> int:
+    """The seed of the environment's first reset, drawn from the run's world stream ``rng``."""
+    return int(rng.integers(2**31 - 1))
+
+
 class GymWorld(World):
     """World ``gymnasium``.  Public state: ``env`` (the Gymnasium environment) and ``cfg``."""
 
@@ -133,7 +138,7 @@ class GymWorld(World):
         self.n_actions = int(env.action_space.n)
         self._first_action = int(env.action_space.start)
         self.default_cache = self.encode.distinct  # few distinct inputs are worth caching
-        self._seed = int(rng.integers(2**31 - 1)) if rng is not None else None
+        self._seed = first_reset_seed(rng) if rng is not None else None
         self._x = None
 
     @classmethod
