@@ -40,10 +40,12 @@ def limited():
     resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
 
 
-def call(args, cwd, stdin=None) -> tuple[str, str]:
+def call(args, cwd, stdin=None, env=None) -> tuple[str, str]:
+    """Run ``ncs-des ARGS`` in ``cwd`` (``env``: variables added to this process's) and class what happened."""
     try:
         proc = subprocess.run([sys.executable, "-m", "ncs_des", *args], cwd=cwd, capture_output=True, text=True,
-                              timeout=60, preexec_fn=limited, errors="replace")  # fmt: skip
+                              timeout=60, preexec_fn=limited, errors="replace",
+                              env=None if env is None else {**os.environ, **env})  # fmt: skip
     except subprocess.TimeoutExpired:
         return "hang or memory", "timed out after 60 s"
     err = proc.stderr.strip().splitlines()
@@ -176,6 +178,23 @@ def damaged_histories(work: Path) -> dict[str, Path]:
     return out
 
 
+def probe_modules():
+    """The probe's further case families: every module of ``benchmarks/probes/``
+    has a docstring whose first line names its category and ``cases(folder)``,
+    a list of (label, argv, cwd) like :func:`scenario_cases`, or (label, argv,
+    cwd, env) with variables to add (e.g. PYTHONPATH for a third-party plugin);
+    ``folder`` is its own empty scratch folder."""
+    import importlib.util
+
+    found = []
+    for path in sorted((REPO / "benchmarks" / "probes").glob("[!_]*.py")):
+        spec = importlib.util.spec_from_file_location(f"probes.{path.stem}", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        found.append(module)
+    return found
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, help="also write the report here")
@@ -188,9 +207,14 @@ def main() -> int:
         for name, path in damaged_histories(work).items():
             for command in (["summary"], ["plot", "-o", str(work / "png")], ["cells"]):
                 cases.append(("damaged histories", f"{name} x {command[0]}", [command[0], str(path), *command[1:]], work))
+        for module in probe_modules():
+            category = (module.__doc__ or module.__name__).strip().splitlines()[0].rstrip(".")
+            folder = work / module.__name__.rsplit(".", 1)[-1]
+            folder.mkdir()
+            cases += [(category, *c) for c in module.cases(folder)]
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
-            results = pool.map(lambda c: call(c[2], c[3]), cases)
-            for (category, label, _, _), (kind, line) in zip(cases, results):
+            results = pool.map(lambda c: call(c[2], c[3], env=c[4] if len(c) > 4 else None), cases)
+            for (category, label, *_), (kind, line) in zip(cases, results):
                 rows.append((category, label, kind, line))
     finally:
         shutil.rmtree(work, ignore_errors=True)
