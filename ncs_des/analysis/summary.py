@@ -33,7 +33,21 @@ def _run_summary(g: h5py.Group) -> dict[str, float]:
         "final_mean_mu": float(mu[-1]) if mu.size else math.nan,
         "first_mean_mu": float(mu[0]) if mu.size else math.nan,
         "mean_match_size": _mean(match[learning[-LAST_LEARNING_TRIALS:]]) if learning.size else math.nan,
+        # the windows as this run fills them: a moving average at trial t spans at most t + 1 trials
+        "steps_window": min(SUMMARY_WINDOW, int(learning[-1]) + 1) if learning.size else 0,
+        "match_window": min(LAST_LEARNING_TRIALS, learning.size),
     }
+
+
+#: what a world's trials end at, by kind, for a history that does not say (written before ``goal_name``)
+GOAL_NAMES = {"": "food", "grid": "food"}
+
+
+def goal_name(f) -> str:
+    """The name of the world's goal (``World.goal_name``, stored as the root attribute ``goal_name``);
+    for an older history "food" in a grid world, else "goal"."""
+    kind = attribute(f, "world_kind", str, "")
+    return attribute(f, "goal_name", str, None) or GOAL_NAMES.get(kind, "goal")
 
 
 def per_run(path) -> list[dict[str, float]]:
@@ -67,7 +81,10 @@ def summary(path) -> dict:
     learning trial; ``final_mean_mu`` / ``first_mean_mu``: mean mutation rate
     after the last / first trial; ``mean_match_size``: mean [M] size over the
     last 1000 learning trials.  Each is the mean over the runs that have it.
-    ``world_kind``: the world's ``kind`` ("" in a history that does not say).
+    ``world_kind``: the world's ``kind`` ("" in a history that does not say);
+    ``goal_name``: what its trials end at (:func:`goal_name`, e.g. "food");
+    ``steps_window`` / ``match_window``: the windows those two averages
+    actually span (50 and 1000 capped at what the longest run has; 0: none).
     """
     with opened(path) as f:  # one open for all the reads below (a partial history is assembled at every open)
         groups = [g for _, g in run_groups(f)]
@@ -80,9 +97,11 @@ def summary(path) -> dict:
             "complete_runs": sum(attribute(g, "complete", bool, False) for g in groups),
             "optimal_steps": optimal[0] if optimal else math.nan,
             "world_kind": attribute(f, "world_kind", str, ""),
+            "goal_name": goal_name(f),
         }
         keys = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "first_mean_mu", "mean_match_size")
         out.update({k: _mean([r[k] for r in per_run]) for k in keys})
+        out.update({k: max((r[k] for r in per_run), default=0) for k in ("steps_window", "match_window")})
         if actions_last(f):
             out["arena"] = arena_summary(f)
             out["changes"] = [
@@ -197,22 +216,30 @@ def format_summary(summary: dict) -> str:
     if "arena" in s:
         performance = _format_arena(s["arena"])
     else:
-        measure = "steps per episode" if s.get("world_kind") == "gymnasium" else "steps to food"
+        measure = "steps per episode" if s.get("world_kind") == "gymnasium" else f"steps to {s.get('goal_name', 'food')}"
+        window = s.get("steps_window", SUMMARY_WINDOW)
         performance = (
             f"{measure}: learning {_num(s.get('learning_steps_ma50'))} "
-            f"({SUMMARY_WINDOW}-trial moving average at the last learning trial), "
-            f"exploit {_num(s.get('exploit_steps'))}, optimum {_num(s.get('optimal_steps'), '.3f')}"
+            + (f"({window}-trial moving average at the last learning trial), " if window else "(no learning trials), ")
+            + f"exploit {_num(s.get('exploit_steps'))}, optimum {_num(s.get('optimal_steps'), '.3f')}"
         )
+    runs, matched = s.get("runs", 0), s.get("match_window", LAST_LEARNING_TRIALS)
     return "\n".join(
         [
-            f"runs: {s.get('runs', 0)} ({s.get('complete_runs', 0)} complete), trials: {s.get('trials', 0)}",
+            f"runs: {runs} ({s.get('complete_runs', 0)} complete), trials: {s.get('trials', 0)}",
             performance,
             f"mean mu: first trial {_num(s.get('first_mean_mu'), '.3f')}, "
             f"last trial {_num(s.get('final_mean_mu'), '.3f')}",
-            f"mean [M] size: {_num(s.get('mean_match_size'), '.1f')} (last {LAST_LEARNING_TRIALS} learning trials)",
+            f"mean [M] size: {_num(s.get('mean_match_size'), '.1f')} "
+            + (f"(last {_plural(matched, 'learning trial')})" if matched else "(no learning trials)"),
         ]
         + [_format_change(c) for c in s.get("changes", [])]
     )
+
+
+def _plural(n: int, noun: str) -> str:
+    """``1 learning trial``, ``2 learning trials``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def _format_change(c: dict) -> str:

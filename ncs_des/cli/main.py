@@ -3,13 +3,13 @@
 ``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force | --resume]``
 ``ncs-des plot FILE.h5 [-o DIR] [--lineage [--run R] [--top N]]``, ``ncs-des plot STUDY_DIR --by KEY``
 ``ncs-des summary FILE.h5 | DIR [--csv]``
-``ncs-des cells FILE.h5 [--run N] [--snapshot K]``
+``ncs-des cells FILE.h5 [--run N] [--snapshot K] [--csv]``
 ``ncs-des rules FILE.h5 [--run N] [--snapshot K] [--top N] [--csv]``
 ``ncs-des trials FILE.h5 [--run N] [--slow F] [--csv]``
 ``ncs-des sweep STUDY.toml -o DIR [--jobs J] [--dask [ADDRESS]]``
 ``ncs-des validate SCENARIO.toml [--set ...]``
 ``ncs-des plugins``
-``ncs-des bench [--trials N] [--population P]``
+``ncs-des bench [--trials N] [--population P] [--seed S] [--repeat R] [--arena SCENARIO]``
 ``ncs-des --version``
 
 Errors the user can fix print one line (``ncs-des: error: ...``) and exit 2,
@@ -85,7 +85,7 @@ def _parser() -> argparse.ArgumentParser:
     scenario_args(v)
 
     pl = command("plot", help="draw a history's figures as PNG (several: also compared on one axes)")
-    pl.add_argument("history", nargs="+")
+    pl.add_argument("history", nargs="+", help="history files (several: their curves compared), or a study folder with --by")
     pl.add_argument("-o", "--output-dir", help="folder for the PNGs (default: next to the first history)")
     pl.add_argument("--labels", help="comma-separated curve labels for the comparison (default: file names)")
     pl.add_argument("--trials", type=int, help="comparison x range: the first N trials")
@@ -102,10 +102,10 @@ def _parser() -> argparse.ArgumentParser:
 
     s = command("summary", help="print a history's summary, or a study folder's table (one row per point)")
     s.add_argument("history", help="a history file, or a folder ncs-des sweep wrote")
-    s.add_argument("--csv", action="store_true", help="a study folder's table as CSV")
+    s.add_argument("--csv", action="store_true", help="as CSV: a history's headline numbers (one row), or a study folder's table")
 
     t = command("trials", help="one run's slow trials, and where their time went (bumps, time-outs, drops, circling, revisits)")
-    t.add_argument("history")
+    t.add_argument("history", help="history file (OUT.h5, or the OUT.h5.partial folder of a stopped run)")
     t.add_argument("--run", type=int, default=0, help="run index (default 0)")
     t.add_argument("--slow", type=float, default=1.5, metavar="F",
                    help="list the trials that took more than F times the optimum (default 1.5; 0: every trial)")  # fmt: skip
@@ -115,14 +115,17 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--csv", action="store_true", help="the table as CSV")
 
     c = command("cells", help="per maze cell: the final rule-base's action and its rules' hidden nodes")
-    c.add_argument("history")
+    c.add_argument("history", help="history file (OUT.h5, or the OUT.h5.partial folder of a stopped run)")
     c.add_argument("--run", type=int, default=0, help="run index (default 0)")
-    c.add_argument("--snapshot", type=int, default=-1, help="snapshot index, negative from the end (default -1: last)")
+    c.add_argument("--snapshot", type=int, default=-1, metavar="K",
+                   help="snapshot index from 0, or negative from the end (default -1: the last)")  # fmt: skip
+    c.add_argument("--csv", action="store_true", help="one row per blank cell as CSV")
 
     ru = command("rules", help="a snapshot's rule-base as a table, fittest first: rates, hidden nodes, age, generation, founder")
-    ru.add_argument("history")
+    ru.add_argument("history", help="history file (OUT.h5, or the OUT.h5.partial folder of a stopped run)")
     ru.add_argument("--run", type=int, default=0, help="run index (default 0)")
-    ru.add_argument("--snapshot", type=int, default=-1, help="snapshot index, negative from the end (default -1: last)")
+    ru.add_argument("--snapshot", type=int, default=-1, metavar="K",
+                    help="snapshot index from 0, or negative from the end (default -1: the last)")  # fmt: skip
     ru.add_argument("--top", type=int, metavar="N", help="only the N fittest (default: 20, or all with --csv)")
     ru.add_argument("--csv", action="store_true", help="every column as CSV (in a maze: the action advocated in each cell)")
 
@@ -131,7 +134,7 @@ def _parser() -> argparse.ArgumentParser:
     b = command("bench", help="measure environment steps per second (Woods1, GA on)")
     b.add_argument("--trials", type=int, default=4000, help="trials to time (default 4000)")
     b.add_argument("--population", type=int, default=1000, help="rule-base size (default 1000)")
-    b.add_argument("--seed", type=int, default=1)
+    b.add_argument("--seed", type=int, default=1, help="the benchmark scenario's run.seed (default 1)")
     b.add_argument("--repeat", type=int, default=3, help="timed repetitions; the best is reported")
     b.add_argument("--arena", metavar="SCENARIO", help="time this robot-arena scenario instead (simulated s per s)")
     return p
@@ -336,9 +339,13 @@ def cmd_summary(args) -> int:
         table = study_table(args.history)
         print(format_csv(*table) if args.csv else format_table(*table), end="\n" if not args.csv else "")
         return 0
+    s = summary(args.history)
     if args.csv:
-        raise NcsError(f"{args.history}: --csv is for a study folder (one that ncs-des sweep wrote)")
-    print(format_summary(summary(args.history)))
+        row = {k: v for k, v in s.items() if k not in ("arena", "changes")}
+        row.update({f"arena_{k}": v for k, v in s.get("arena", {}).items()})
+        print(format_csv(list(row), [[_rounded(v, None) for v in row.values()]]), end="")
+        return 0
+    print(format_summary(s))
     return 0
 
 
@@ -349,7 +356,11 @@ def cmd_trials(args) -> int:
     found = slow_trials(args.history, args.run, args.slow, args.optimum, args.radius, args.lag)
     columns, rows = found["columns"], found["rows"]
     if args.csv:
-        print(format_csv(columns, rows), end="")
+        from ..history.reader import tick_seconds
+
+        decimals = _decimals(tick_seconds(args.history))
+        places = [decimals if c == "time_s" or c.endswith("_s") else None for c in columns]
+        print(format_csv(columns, [[_rounded(v, d) for v, d in zip(row, places)] for row in rows]), end="")
         return 0
     unit = found["unit"]
     print(f"{args.history}: run {args.run}: {len(rows)} of {found['trials']} trials took more than {args.slow:g} x "
@@ -366,6 +377,19 @@ def cmd_trials(args) -> int:
     return 0
 
 
+def _decimals(tick: float) -> int:
+    """Decimal places that hold a multiple of ``tick`` seconds exactly (0.001 s: 3)."""
+    return max(0, -math.floor(math.log10(tick) + 1e-9)) if tick > 0 else 6
+
+
+def _rounded(value, decimals):
+    """A CSV value without float noise: seconds to the tick's ``decimals``, other floats to
+    9 significant digits (17.199999999999996 -> 17.2); whole numbers and NaN as they are."""
+    if not isinstance(value, float) or not math.isfinite(value):
+        return value
+    return round(value, decimals) if decimals is not None else float(f"{value:.9g}")
+
+
 def _cell(value) -> str:
     if isinstance(value, float):
         return "-" if math.isnan(value) else f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
@@ -374,11 +398,28 @@ def _cell(value) -> str:
 
 def cmd_cells(args) -> int:
     from ..analysis.cells import cell_report, format_grid, maze_at
+    from ..analysis.tables import format_csv
 
     world, learner, trial = maze_at(args.history, args.run, args.snapshot)
-    print(f"{args.history}: run {args.run}, snapshot {args.snapshot} (after trial {trial})")
-    print(format_grid(world, cell_report(world, learner)))
+    report = cell_report(world, learner)
+    if args.csv:
+        columns = ["row", "col", "action", "action_name", "match_size", "action_set_size", "mean_hidden",
+                   "fittest_hidden", "distance", "optimal"]  # fmt: skip
+        rows = [[*c["cell"], *(c[k] for k in columns[2:])] for c in report]
+        print(format_csv(columns, [[_value(v, None) for v in row] for row in rows]), end="")
+        return 0
+    k = _snapshot_position(args.history, args.run, args.snapshot)
+    print(f"{args.history}: run {args.run}, snapshot {k} (after trial {trial})")
+    print(format_grid(world, report))
     return 0
+
+
+def _snapshot_position(history, run: int, snapshot: int) -> int:
+    """Snapshot ``snapshot`` (negative: from the end) as its index from 0, as ``rules`` names it."""
+    from ..history.reader import opened, run_group
+
+    with opened(history) as f:
+        return int(snapshot) % len(run_group(f, run)["snapshots"]["trial"])
 
 
 def cmd_rules(args) -> int:

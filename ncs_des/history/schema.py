@@ -19,7 +19,7 @@ Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the nam
 
     /                       attrs: format, format_version, ncs_des_version, versions, scenario_path, overrides,
                                    runs_planned,
-                                   world_kind, tick_seconds, actions_last, plugins (JSON: which plugin,
+                                   world_kind, goal_name, tick_seconds, actions_last, plugins (JSON: which plugin,
                                    package and version served each stage, and the observers),
                                    and the fresh world's optimum (optimal_steps / optimal_time)
     /scenario               the scenario file's text (string dataset: attributes are limited to 64 KiB)

@@ -54,6 +54,7 @@ def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=No
         f.attrs["runs_planned"] = runs_planned
         if world is not None:
             f.attrs["world_kind"] = world.kind
+            f.attrs["goal_name"] = str(getattr(world, "goal_name", "goal"))
             f.attrs["tick_seconds"] = float(world.tick_seconds)
             f.attrs["actions_last"] = isinstance(world, TimedWorld)
             f.attrs.update(world.optimum())

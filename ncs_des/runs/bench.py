@@ -13,9 +13,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydantic import ValidationError
 
 from ..config.loading import Loaded, load
+from ..config.messages import format_validation
 from ..config.scenario import validate_scenario
+from ..errors import ScenarioError
 from ..plugins.hookspecs import hookimpl
 from .build import execute
 
@@ -42,14 +45,20 @@ class _Clock:
 
 
 def woods1(trials: int, population: int, seed: int) -> Loaded:
-    cfg = validate_scenario(
-        {
-            "title": "bench",
-            "world": {"kind": "grid", "map": "woods1"},
-            "learner": {"population": population},
-            "run": {"trials": trials, "exploit_trials": 0, "runs": 1, "seed": seed},
-        }
-    )
+    """The benchmark's scenario; a value it refuses is a :class:`ScenarioError` naming the option."""
+    options = {"learner.population": "--population", "run.trials": "--trials", "run.seed": "--seed"}
+    try:
+        cfg = validate_scenario(
+            {
+                "title": "bench",
+                "world": {"kind": "grid", "map": "woods1"},
+                "learner": {"population": population},
+                "run": {"trials": trials, "exploit_trials": 0, "runs": 1, "seed": seed},
+            }
+        )
+    except ValidationError as exc:
+        key = ".".join(str(p) for p in exc.errors()[0]["loc"])
+        raise ScenarioError(format_validation(exc, f"bench {options.get(key, key)}")) from None
     return Loaded(cfg, Path("bench.toml"), "", [])
 
 
@@ -67,23 +76,38 @@ def time_run(loaded: Loaded):
 
 
 def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int = 3) -> float:
+    """Print each run's steps per second, whole run and after the first :data:`TRANSIENT`
+    trials (that figure only when the run is longer than the transient), and the best; return
+    the best whole-run rate."""
+    if repeat < 1:
+        raise ScenarioError(f"bench --repeat: expected a whole number >= 1, got {repeat}")
     loaded = woods1(trials, population, seed)
     print(f"ncs-des bench: Woods1, P={population}, GA on (p={loaded.config.learner.ga_rate}), "
           f"{trials} trials, best of {repeat}; pid {os.getpid()}, numpy {np.__version__}")
-    best = best_steady = 0.0
+    steady_too = trials > TRANSIENT
+    best = 0.0
+    steadies = []
     for i in range(repeat):
         steps, secs, steady = time_run(loaded)
         rate = steps / secs
-        best, best_steady = max(best, rate), max(best_steady, steady)
-        print(f"  run {i + 1}: {steps} steps in {secs:.2f} s = {rate:,.0f} steps/s; "
-              f"after trial {TRANSIENT}: {steady:,.0f} steps/s")
+        best = max(best, rate)
+        steadies.append(steady)
+        after = f"; after trial {TRANSIENT}: {steady:,.0f} steps/s" if steady_too and np.isfinite(steady) else ""
+        print(f"  run {i + 1}: {steps} steps in {secs:.2f} s = {rate:,.0f} steps/s{after}")
     print(f"best: {best:,.0f} environment steps per second (one core), whole run")
-    print(f"best: {best_steady:,.0f} environment steps per second (one core), after the first {TRANSIENT} trials")
+    finite = [v for v in steadies if np.isfinite(v)]
+    if steady_too and finite:
+        print(f"best: {max(finite):,.0f} environment steps per second (one core), after the first {TRANSIENT} trials")
+    else:
+        print(f"(no figure after the first {TRANSIENT} trials, the rule-base's transient: the run has {trials}; "
+              f"--trials above {TRANSIENT} gives one)")
     return best
 
 
 def bench_arena(path, trials: int, repeat: int = 3, overrides=()) -> float:
     """Best simulated-to-wall-clock ratio of one run of an arena scenario, one core."""
+    if repeat < 1:
+        raise ScenarioError(f"bench --repeat: expected a whole number >= 1, got {repeat}")
     loaded = load(path, [f"run.trials={trials}", "run.runs=1", *overrides])
     print(f"ncs-des bench: {path}, {trials} trials, one run, best of {repeat}; pid {os.getpid()}")
     best = 0.0

@@ -45,6 +45,8 @@ class World:
     tick_seconds: ClassVar[float] = 1.0
     #: distinct inputs worth caching the rule-base's answers for (0: inputs never repeat)
     default_cache: ClassVar[int] = 0
+    #: what a trial ends at, as reports name it ("steps to food"; stored as the history's ``goal_name``)
+    goal_name: ClassVar[str] = "goal"
     #: input width and number of actions (set by each instance)
     n_inputs: int
     n_actions: int

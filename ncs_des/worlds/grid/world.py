@@ -37,6 +37,7 @@ class GridWorld(World):
     n_actions = len(MOVES)
     #: inputs are bit strings: few distinct values, worth caching
     default_cache = 256
+    goal_name = "food"
 
     def __init__(self, grid: np.ndarray, reward: float = 1000.0, toroidal: bool = True, rng=None):
         self.grid = np.array(grid, dtype=np.int64)
