@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .config.loading import Loaded, load
+from .errors import NcsError
 from .kernel.events import Cause, Outcome
 from .learner.learner import Learner
 from .plugins.manager import build_manager
@@ -44,6 +45,10 @@ def env_seed(scenario_seed: int, run_index: int = 0) -> int:
     (and resets unseeded after) gives the agent of that run the kernel's trials, bit for bit."""
     _, world_seq = run_streams(scenario_seed, run_index)
     return first_reset_seed(np.random.default_rng(world_seq))
+
+
+class AgentError(NcsError, RuntimeError):
+    """:class:`NCSAgent` called out of turn: ``act`` and ``learn`` alternate, one ``learn`` per ``act``."""
 
 
 class _Spaces:
@@ -86,7 +91,14 @@ class NCSAgent:
         self._ctx = None
 
     def act(self, obs) -> int:
-        """Decide on ``obs``: the action to take (in the action space's own numbering)."""
+        """Decide on ``obs``: the action to take (in the action space's own numbering).  A second
+        ``act`` before the first decision's ``learn`` is an :class:`AgentError` (nothing changes):
+        the learner would lose the decision it owes a reward."""
+        if self._ctx is not None:
+            raise AgentError(
+                "NCSAgent.act: the last decision has not been reinforced; call learn(reward, terminated, truncated) "
+                "after each act()"
+            )
         self._ctx = self.learner.decide(self.encode(obs), self.explore, self.trial, self.steps)
         return self._ctx.action + self._start
 
@@ -95,7 +107,7 @@ class NCSAgent:
         that ``terminated`` or was ``truncated`` closes the trial.  ``next_obs`` is not needed (the
         next ``act`` brings it) and is accepted for the usual loop's shape."""
         if self._ctx is None:
-            raise RuntimeError("NCSAgent.learn: call act() first")
+            raise AgentError("NCSAgent.learn: no decision to reinforce; call act(obs) first")
         cause = Cause.GOAL if terminated else Cause.STEP_LIMIT if truncated else Cause.ACTION_END
         self.learner.learn(self._ctx, Outcome(float(reward) * self.reward_scale, bool(terminated), 1, cause))
         self.steps += 1

@@ -12,6 +12,16 @@ id                                  environment                            argum
 ``ncs_des/PhototaxisObstacle-v0``   :class:`~.arena.ArenaEnv`, box and IR  the same
 ==================================  =====================================  ======================================
 
+The maze ids are registered with ``max_episode_steps`` = :data:`MAZE_MAX_STEPS`,
+the moves after which :class:`~.maze.MazeEnv` truncates by default, so
+``spec.max_episode_steps`` says so and ``gymnasium.make`` wraps them in a
+``TimeLimit`` at that same step (an episode still ends there, once; the one
+change: food found on exactly that step is terminated *and* truncated, as
+Gymnasium's wrapper makes it).  ``max_steps=N`` or ``gymnasium.make(...,
+max_episode_steps=N)`` ends an episode at the smaller of the two.  The arena
+ids truncate on simulated time (``max_episode_seconds``), not on a count of
+steps, so their ``max_episode_steps`` stays None.
+
 They are registered when Gymnasium is imported in a process that has
 imported ``ncs_des`` (in either order: :func:`install` hooks the import), or
 by ``gymnasium.make("ncs_des.envs:ncs_des/Woods1-v0")``, Gymnasium's own
@@ -25,6 +35,8 @@ from __future__ import annotations
 import importlib.util
 import sys
 
+#: moves after which a maze episode is truncated (``MazeEnv``'s default ``max_steps``)
+MAZE_MAX_STEPS = 10_000
 #: id -> (entry point, default kwargs)
 ENVS = {
     "ncs_des/Woods1-v0": ("ncs_des.envs.maze:MazeEnv", {"map": "woods1"}),
@@ -32,6 +44,8 @@ ENVS = {
     "ncs_des/Phototaxis-v0": ("ncs_des.envs.arena:ArenaEnv", {"box": False}),
     "ncs_des/PhototaxisObstacle-v0": ("ncs_des.envs.arena:ArenaEnv", {"box": True}),
 }
+#: id -> the ``max_episode_steps`` it is registered with (ids not named: None, no step limit)
+MAX_EPISODE_STEPS = {"ncs_des/Woods1-v0": MAZE_MAX_STEPS, "ncs_des/Maze-v0": MAZE_MAX_STEPS}
 
 
 def register() -> None:
@@ -40,7 +54,8 @@ def register() -> None:
 
     for env_id, (entry_point, kwargs) in ENVS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs))
+            gymnasium.register(id=env_id, entry_point=entry_point, kwargs=dict(kwargs),
+                               max_episode_steps=MAX_EPISODE_STEPS.get(env_id))  # fmt: skip
 
 
 class _RegisterAfterImport:

@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from ..worlds.grid import GridConfig, GridWorld
 from ..worlds.grid.maps import BLANK, FOOD, TREE
+from . import MAZE_MAX_STEPS
 
 #: RGB of each cell kind in ``render()``, and of the animat
 COLOURS = {BLANK: (255, 255, 255), TREE: (34, 120, 50), FOOD: (230, 160, 20)}
@@ -35,7 +36,7 @@ class MazeEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
-    def __init__(self, map: str = "woods1", reward: float = 1000.0, toroidal: bool = True, max_steps: int = 10000,
+    def __init__(self, map: str = "woods1", reward: float = 1000.0, toroidal: bool = True, max_steps: int = MAZE_MAX_STEPS,
                  render_mode: str | None = None):  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']} or None, got {render_mode!r}")
