@@ -411,8 +411,8 @@ def test_plugins_lists_every_stage_with_its_plugins_and_their_parameters():
         start = heads[stage.name]
         block = lines[start + 1 : start + 1 + next(i for i, ln in enumerate(lines[start + 1 :]) if not ln.startswith("    "))]
         assert any(ln.split()[:2] == [stage.default, "*"] for ln in block), (stage.name, block)
-    assert re.search(r"params\.rbf\.spread_min +float = 0\.01 +spreads are kept", proc.stdout)
-    assert re.search(r"params\.tncs_semi_markov\.reward_discount +float = 0\.01", proc.stdout)
+    assert re.search(r"params\.rbf\.spread_min +float > 0 = 0\.01 +spreads are kept", proc.stdout)
+    assert re.search(r"params\.tncs_semi_markov\.reward_discount +float >= 0 = 0\.01", proc.stdout)
 
 
 # ------------------------------------------------- commands on a real history

@@ -4,24 +4,73 @@ what cannot be used, and why."""
 
 from __future__ import annotations
 
+import textwrap
+import types
 import typing
+
+from pydantic import BaseModel
 
 from ..plugins.registry import PluginSpec, Registry
 from ..plugins.stages import STAGES
 
+#: a constraint's (attribute, symbol) in the order they are shown
+_BOUNDS = (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<"))
+_PLURAL = {"float": "floats", "int": "ints", "bool": "booleans", "str": "strings"}
+_NAMES = {"float": "float", "int": "int", "bool": "bool", "str": "text", "NoneType": "none", "Any": "any value"}
 
-def _type_name(annotation) -> str:
+
+def _bounds(metadata) -> str:
+    """``in [0, 1]``, ``> 0``, ``>= 1``... of annotated-types constraints (others, such as validators, say nothing)."""
+    found = {}
+    for item in metadata:
+        for attr, _ in _BOUNDS:
+            if getattr(item, attr, None) is not None:
+                found[attr] = getattr(item, attr)
+    low = next(((a, found[a]) for a in ("ge", "gt") if a in found), None)
+    high = next(((a, found[a]) for a in ("le", "lt") if a in found), None)
+    if low and high and abs(high[1]) < 1e15:  # (a top of 1e100 is an overflow guard, not a range)
+        return f"in {'[' if low[0] == 'ge' else '('}{low[1]:g}, {high[1]:g}{']' if high[0] == 'le' else ')'}"
+    shown = [low] if low else [high] if high and abs(high[1]) < 1e15 else []
+    return " ".join(f"{dict(_BOUNDS)[a]} {v:g}" for a, v in shown)
+
+
+def _type_name(annotation, metadata=()) -> str:
+    """A parameter's type for people: ``float in [0, 1]``, ``list of 2 floats``, ``'linear' | 'log'``,
+    ``whole number >= 1``, ``float | none``; pydantic's ``Annotated`` wrappers unwrapped."""
     origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        base, *extra = typing.get_args(annotation)
+        return _type_name(base, [*metadata, *extra])
+    bounds = _bounds(metadata)
     if origin is None:
-        return getattr(annotation, "__name__", str(annotation))
-    args = [_type_name(a) for a in typing.get_args(annotation)]
-    if origin is tuple:
-        return "[" + ", ".join(args) + "]"
+        name = getattr(annotation, "__name__", None) or str(annotation).removeprefix("typing.")
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            name = "table"
+        name = _NAMES.get(name, name)
+        return f"{name} {bounds}".strip()
+    args = typing.get_args(annotation)
     if origin is typing.Literal:
-        return " | ".join(repr(a) for a in typing.get_args(annotation))
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
-        return " | ".join(args)
-    return f"{getattr(origin, '__name__', origin)}[{', '.join(args)}]"
+        return " | ".join(repr(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join(_type_name(a, () if a is type(None) else metadata) for a in args)
+    if origin in (tuple, list):
+        if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+            return f"list of {_many(args[0])}"
+        if origin is list:
+            return f"list of {_many(args[0])}"
+        if len(set(map(str, args))) == 1:
+            return f"list of {len(args)} {_many(args[0])}"
+        return "[" + ", ".join(_type_name(a) for a in args) + "]"
+    if origin is dict:
+        return f"table of {_type_name(args[1])}" if args else "table"
+    return f"{getattr(origin, '__name__', origin)}[{', '.join(_type_name(a) for a in args)}]"
+
+
+def _many(annotation) -> str:
+    """The plural of an element type: ``floats``, ``floats in [0, 1]``."""
+    one = _type_name(annotation)
+    word, _, rest = one.partition(" ")
+    return f"{_PLURAL[word]} {rest}".strip() if word in _PLURAL else f"({one})"
 
 
 def _toml(value) -> str:
@@ -36,18 +85,40 @@ def _toml(value) -> str:
     return repr(value)
 
 
+#: a listing line longer than this puts its description on the lines below, wrapped
+LINE = 120
+
+
 def param_lines(spec: PluginSpec, indent: str = "      ") -> list[str]:
     """One line per parameter: ``params.NAME.KEY  TYPE = DEFAULT  doc``."""
-    model = spec.Params
+    return field_lines(spec.Params, f"params.{spec.name}.", indent)
+
+
+def field_lines(model, prefix: str, indent: str = "      ", skip=()) -> list[str]:
+    """One line per field of pydantic ``model``: ``PREFIX.KEY  TYPE = DEFAULT  doc``, columns aligned;
+    a line longer than :data:`LINE` has its doc wrapped on the lines below it."""
     if model is None:
         return []
     rows = []
     for key, field in model.model_fields.items():
+        if key in skip:
+            continue
         default = "(required)" if field.is_required() else _toml(field.get_default(call_default_factory=True))
-        rows.append((f"params.{spec.name}.{field.alias or key}", f"{_type_name(field.annotation)} = {default}", field.description or ""))
+        rows.append((f"{prefix}{field.alias or key}", f"{_type_name(field.annotation, field.metadata)} = {default}",
+                     field.description or ""))  # fmt: skip
+    if not rows:
+        return []
     width = max(len(r[0]) for r in rows)
     middle = max(len(r[1]) for r in rows)
-    return [f"{indent}{a:<{width}}  {b:<{middle}}  {c}".rstrip() for a, b, c in rows]
+    lines = []
+    for a, b, c in rows:
+        line = f"{indent}{a:<{width}}  {b:<{middle}}  {c}".rstrip()
+        if len(line) <= LINE:
+            lines.append(line)
+            continue
+        lines.append(f"{indent}{a:<{width}}  {b}")
+        lines += textwrap.wrap(c, LINE, initial_indent=indent + "    ", subsequent_indent=indent + "    ")
+    return lines
 
 
 def _change_kinds(cls) -> str:
@@ -82,6 +153,7 @@ def format_plugins(registry: Registry, worlds: dict | None = None) -> str:
         for w in found:
             if w.problem is None and len(found) == 1:
                 lines.append(f"    {kind} ({w.dist} {w.version}): {_change_kinds(w.cls)}")
+                lines += field_lines(getattr(w.cls, "Config", None), "world.", skip=("kind",))
     if shared:
         lines.append("Shared names (select one as DIST:NAME; the bare name is refused):")
         for name, specs in sorted(shared.items()):
