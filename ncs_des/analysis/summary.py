@@ -125,13 +125,14 @@ def arena_summary(path) -> dict:
     scripted controller's; ``bumps`` / ``timeouts`` per trial over the last
     window; ``reached``: share of all trials that ended at the goal;
     ``mean_hidden``: after the last trial; ``speedup``: simulated seconds per
-    wall-clock second of the whole run (``sim_time`` / ``wall_seconds``)."""
+    wall-clock second of the whole run (``sim_time`` / ``wall_seconds``); ``window``: the
+    trials those windows span (:data:`ARENA_WINDOW`, or fewer in a shorter run)."""
     with opened(path) as f:  # one open for all the reads below
         optimal = attribute(f, "optimal_time", float, math.nan)
         tick = tick_seconds(f)
         times = [(attribute(g, "sim_time", int), attribute(g, "wall_seconds", float)) for _, g in run_groups(f)]
         speedups = [sim * tick / wall for sim, wall in times if sim is not None and wall is not None and wall > 0]
-        w = ARENA_WINDOW
+        w = min(ARENA_WINDOW, max(1, trials(f, "time_to_goal").shape[1]))  # the window a shorter run fills
 
         def last(name):
             return _mean(np.nanmean(trials(f, name)[:, -w:], axis=1))
@@ -145,6 +146,7 @@ def arena_summary(path) -> dict:
             "reached": _mean(trials(f, "reached")),
             "mean_hidden": _mean(trials(f, "mean_hidden")[:, -1]),
             "speedup": _mean(speedups),
+            "window": w,
         }
 
 
@@ -199,7 +201,7 @@ def _num(value, fmt: str = ".2f") -> str:
 
 
 def _format_arena(a: dict) -> str:
-    w = ARENA_WINDOW
+    w = a.get("window", ARENA_WINDOW)
     return (
         f"time to goal: first {w} trials {_num(a['time_first'], '.1f')} s, last {w} trials "
         f"{_num(a['time_last'], '.1f')} s, scripted optimum {_num(a['optimal_time'], '.1f')} s; "

@@ -281,15 +281,32 @@ def _plot_study(args) -> list:
 
     folder = Path(args.history[0])
     out = Path(args.output_dir) if args.output_dir else folder
+    fixed = _fixed_settings(folder)
     written = []
     for number, (others, curves) in enumerate(groups_by(folder, args.by)):
         labels, paths = zip(*curves)
+        subtitle = "; ".join(filter(None, [others, fixed]))
         for name in compared(paths):
             target = out / f"by-{args.by}-{number}-{name}.png"
-            written.append(plot_compare(paths, labels, target, name, trials=args.trials))
+            written.append(plot_compare(paths, labels, target, name, trials=args.trials, title=folder.name,
+                                        subtitle=subtitle))  # fmt: skip
         if others:
             print(f"{out / f'by-{args.by}-{number}-*.png'}: {others}")
     return written
+
+
+def _fixed_settings(folder) -> str:
+    """The settings every point of a study shares beyond its grid (its ``[set]``), as ``key = value, ...``
+    (``run.runs``, the replicates, left out)."""
+    from ..studies.table import study_points
+
+    points, keys = study_points(folder)
+    shared = None
+    for point in points:
+        pairs = [tuple(o.split("=", 1)) for o in point.get("overrides", []) if "=" in o]
+        mine = [(k, v) for k, v in pairs if k not in keys and k != "run.runs"]
+        shared = mine if shared is None else [p for p in shared if p in mine]
+    return ", ".join(f"{k} = {v}" for k, v in shared or [])
 
 
 def cmd_plot(args) -> int:
@@ -302,6 +319,8 @@ def cmd_plot(args) -> int:
         for path in _plot_study(args):
             print(f"wrote {path}")
         return 0
+    for history in args.history:
+        _refuse_folder(history)
     if args.lineage:
         _check_top(args.top)
     written = []
@@ -328,6 +347,22 @@ def cmd_plot(args) -> int:
     for path in written:
         print(f"wrote {path}")
     return 0
+
+
+def _refuse_folder(history) -> None:
+    """``plot DIR`` of a study folder or of another folder: say what to do (a partial history is a folder too)."""
+    from ..history.schema import PARTIAL_SUFFIX
+    from ..studies.table import is_study_folder, study_points
+
+    path = Path(history)
+    if not path.is_dir() or path.name.endswith(PARTIAL_SUFFIX):
+        return
+    if is_study_folder(path):
+        _, keys = study_points(path)
+        raise NcsError(f"{history}: a study folder: plot its points with --by KEY (grid keys: {', '.join(keys) or 'none'}), "
+                       f"or name one of its histories (see {path / 'index.csv'})")  # fmt: skip
+    raise NcsError(f"{history}: a folder, not a history: name an OUT.h5 (or the OUT.h5.partial of a stopped run), "
+                   "or a study folder with --by KEY")  # fmt: skip
 
 
 def cmd_summary(args) -> int:

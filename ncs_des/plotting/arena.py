@@ -106,7 +106,7 @@ def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
     ax.plot(rows[-1, 1], rows[-1, 2], "s", color="tab:red", label=f"end ({rows[-1, 0]:.1f} s)")
     title = scenario.get("title") or Path(name).stem
     ax.set_title(f"{title}\nrun {run}, trial {trial}", fontsize=10)
-    ax.legend(loc="upper center", fontsize=8, ncol=4)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), fontsize=8, ncol=3)  # below the arena, off the path
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)

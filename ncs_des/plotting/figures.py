@@ -11,9 +11,15 @@ the curve) may run off the top, and a learner that never learns still gets an
 axis tall enough to show it.  (The 99th percentile was tried and kept the
 transient on the axis whenever it lasted more than 1% of the run.)
 
+Points above the top of the y axis are marked on it (triangles, with their
+count and highest value in the legend), so a clipped curve says so.
+
 The exploit phase (GA off, deterministic selection) is shaded and labelled;
-non-stationary changes are dotted vertical lines.  The x axis counts trials
-completed, so a change ``at_trial = k`` sits at x = k.
+non-stationary changes are dotted vertical lines.  The x axis is the trial's
+index from 0, as ``ncs-des trials`` and ``plot --trajectory`` number trials,
+so a change ``at_trial = k`` (applied before trial k) sits at x = k - 0.5.
+A moving average's title gives the window it spans (50, or the run's length
+when shorter).
 
 Figures are drawn on a :class:`~matplotlib.figure.Figure` with an explicit
 Agg canvas, never through ``pyplot``: rendering works headless and importing
@@ -28,8 +34,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from .. import analysis as an
+from ..analysis.summary import goal_name
 from ..errors import OutputError
 from ..history.reader import attribute
 
@@ -69,10 +77,11 @@ def new_axes(title: str, ylabel: str):
     fig = Figure(figsize=(7.0, 4.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    ax.set_xlabel("trials")
+    ax.set_xlabel("trial (from 0)")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # trials are whole numbers
     ax.set_ylabel(ylabel)
     if title:
-        ax.set_title("\n".join(textwrap.wrap(title, 70)), fontsize=11)
+        ax.set_title("\n".join(w for line in title.split("\n") for w in textwrap.wrap(line, 70)), fontsize=11)
     return fig, ax
 
 
@@ -89,8 +98,32 @@ def _save(fig: Figure, out: Path) -> Path:
 
 
 def _x(n: int) -> np.ndarray:
-    """Trial t (0-based) is drawn at t + 1, the number of trials completed."""
-    return np.arange(1, n + 1)
+    """Trial t is drawn at x = t (0-based, as ``ncs-des trials`` and ``--trajectory`` count)."""
+    return np.arange(n)
+
+
+def _runs(n: int) -> str:
+    return f"mean of {n} run" + ("s" if n != 1 else "")
+
+
+def _span(window: int, n: int) -> int:
+    """The trials a moving average of ``window`` spans in a run of ``n`` trials at most."""
+    return max(1, min(int(window), int(n)))
+
+
+def mark_clipped(ax, curves, top: float) -> None:
+    """Triangles on the top edge where ``curves`` (a list of 1-D arrays) run above ``top``;
+    the legend says how many points and the highest value."""
+    above = [(np.flatnonzero(np.isfinite(c) & (c > top)), c) for c in map(np.asarray, curves)]
+    count = sum(len(i) for i, _ in above)
+    if not count:
+        return
+    highest = max(float(np.max(c[i])) for i, c in above if len(i))
+    label = f"{count} curve point{'s' if count != 1 else ''} above the axis (up to {highest:.4g})"
+    for i, _ in above:
+        if len(i):
+            ax.plot(i, np.full(len(i), top), "^", color="tab:red", ms=4, clip_on=False, zorder=5, label=label)
+            label = None  # one legend entry for all
 
 
 def _draw(ax, per_run: np.ndarray, mean: np.ndarray, label: str) -> None:
@@ -102,12 +135,13 @@ def _draw(ax, per_run: np.ndarray, mean: np.ndarray, label: str) -> None:
 
 
 def _clip_steps(ax, curves, optimal: float = np.nan) -> None:
-    """Linear y axis from 0 to max(STEPS_FLOOR, 1.2 * p90 of the curves); see module doc."""
+    """Linear y axis from 0 to max(STEPS_FLOOR, 1.2 * p90 of the curves), points above marked; see module doc."""
     values = np.concatenate([np.ravel(c) for c in curves]) if curves else np.empty(0)
     values = values[np.isfinite(values)]
     top = STEPS_HEADROOM * np.percentile(values, STEPS_PERCENTILE) if values.size else 0.0
     top = max(STEPS_FLOOR, top, 1.2 * optimal if np.isfinite(optimal) else 0.0)
     ax.set_ylim(0.0, top)
+    mark_clipped(ax, curves, top)
 
 
 def _shade_exploit(ax, f) -> None:
@@ -116,14 +150,14 @@ def _shade_exploit(ax, f) -> None:
         return
     cols = np.flatnonzero(an.mean_over_runs(an.trials(f, "exploit")) > 0)
     if cols.size:
-        ax.axvspan(cols[0], cols[-1] + 1, color="0.88", zorder=0, label="exploit phase")
+        ax.axvspan(cols[0] - 0.5, cols[-1] + 0.5, color="0.88", zorder=0, label="exploit phase")
 
 
 def mark_changes(ax, f) -> None:
-    """Dotted vertical line at each non-stationary change (none if the scenario is missing)."""
+    """Dotted vertical line before the first trial of each non-stationary change (none if the scenario is missing)."""
     changes = sorted(set(an.change_trials(f))) if "scenario_resolved" in f else []
     for i, t in enumerate(changes):
-        ax.axvline(t, color="k", ls=":", lw=1.0, label="change" if i == 0 else None)
+        ax.axvline(t - 0.5, color="k", ls=":", lw=1.0, label="change" if i == 0 else None)
 
 
 def _scenario(f) -> dict:
@@ -153,16 +187,23 @@ def finish(fig: Figure, ax, out: Path, outside: bool = False) -> Path:
     return _save(fig, out)
 
 
-def _averaged_figure(f, path, name: str, what: str, window: int):
+def _averaged_figure(f, path, name: str, what: str, window: int, ylabel: str | None = None):
     """A history figure of the run-averaged moving average of ``name``: (fig, ax, mean curve)."""
     per_run, mean = an.run_mean_moving_average(f, name, window)
-    fig, ax = _history_axes(f, path, f"{what} ({window}-trial moving average)", _label(name))
-    _draw(ax, per_run, mean, f"mean of {per_run.shape[0]} runs")
+    span = _span(window, per_run.shape[1])
+    fig, ax = _history_axes(f, path, f"{what} ({span}-trial moving average)", ylabel or _label(name))
+    _draw(ax, per_run, mean, _runs(per_run.shape[0]))
     return fig, ax, mean
 
 
+def _steps_label(f) -> str:
+    """``steps to food``, or to the world's own goal (:func:`~ncs_des.analysis.summary.goal_name`)."""
+    return "steps per episode" if an.world_kind(f) == "gymnasium" else f"steps to {goal_name(f)}"
+
+
 def _plot_steps(f, path, out: Path, window: int) -> Path:
-    fig, ax, mean = _averaged_figure(f, path, "steps", "steps to food", window)
+    label = _steps_label(f)
+    fig, ax, mean = _averaged_figure(f, path, "steps", label, window, label)
     optimal = an.summary(f)["optimal_steps"]
     if np.isfinite(optimal):
         ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"optimum {optimal:.2f}")
@@ -211,10 +252,13 @@ def _plot_time(f, path, out: Path) -> Path:
     """Time to goal per trial (paper Figs 8-11: no moving average), the scripted optimum dashed."""
     fig, ax = _history_axes(f, path, "time to goal", "time to goal (simulated s)")
     per_run = an.trials(f, "time_to_goal")
-    _draw(ax, per_run, an.mean_over_runs(per_run), f"mean of {per_run.shape[0]} runs")
+    mean = an.mean_over_runs(per_run)
+    _draw(ax, per_run, mean, _runs(per_run.shape[0]))
+    curves = [mean]
     if per_run.shape[0] > 2:  # one long trial in one run dominates the mean: show the median too
         median = np.nanmedian(per_run, axis=0)
         ax.plot(_x(median.size), median, lw=1.2, color="tab:orange", label="median of runs")
+        curves.append(median)
     optimal = attribute(f, "optimal_time", float, np.nan)
     if np.isfinite(optimal):
         ax.axhline(optimal, color="k", ls="--", lw=1.0, label=f"scripted optimum {optimal:.1f} s")
@@ -222,7 +266,8 @@ def _plot_time(f, path, out: Path) -> Path:
     top = max(4 * optimal if np.isfinite(optimal) else 0.0, np.percentile(times, 90) if times.size else 0.0)
     if top > 0:
         ax.set_ylim(0.0, top)
-    return finish(fig, ax, out)
+        mark_clipped(ax, curves, top)
+    return finish(fig, ax, out, outside=True)  # inside, the legend hides the early peaks
 
 
 def plot_history(path, out_dir=None, window: int = 50) -> list[Path]:
@@ -253,26 +298,50 @@ def compared(paths) -> tuple[str, ...]:
     return COMPARED_ARENA if all(an.actions_last(p) for p in paths) else COMPARED
 
 
-def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50, trials=None) -> Path:
+#: the optimum attribute drawn on a comparison of each dataset
+OPTIMA = {"steps": ("optimal_steps", "optimum {:.2f}"), "time_to_goal": ("optimal_time", "scripted optimum {:.1f} s")}
+
+
+def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50, trials=None, title: str = "",
+                 subtitle: str = "") -> Path:  # fmt: skip
     """Several histories' run-averaged moving averages of one dataset on one axes (e.g. MLP vs RBF).
 
-    ``trials`` limits the x range to the first that many trials (Fig. 6 shows 1000).
+    ``trials`` limits the x range to the first that many trials (Fig. 6 shows 1000).  ``title``
+    goes before the dataset's name, ``subtitle`` (e.g. the settings the curves share) below it.
+    The first history's exploit phase is shaded, and the optimum is drawn when every history
+    records the same one.
     """
     paths, labels = list(paths), list(labels)
     if len(paths) != len(labels):
         raise ValueError(f"plot_compare: {len(paths)} histories but {len(labels)} labels")
-    fig, ax = new_axes(f"{_label(name)} ({window}-trial moving average, mean over runs)", _label(name))
-    curves = []
-    for path, label in zip(paths, labels):
-        mean = an.run_mean_moving_average(path, name, window)[1]
-        mean = mean if trials is None else mean[: int(trials)]
+    curves = [an.run_mean_moving_average(path, name, window)[1] for path in paths]
+    curves = [c if trials is None else c[: int(trials)] for c in curves]
+    span = _span(window, max((c.size for c in curves), default=window))
+    what = f"{_label(name)} ({span}-trial moving average, mean over runs)"
+    head = f"{title}: {what}" if title else what
+    fig, ax = new_axes(head + (f"\n{subtitle}" if subtitle else ""), _label(name))
+    with an.opened(paths[0]) as f:
+        _shade_exploit(ax, f)
+    for mean, label in zip(curves, labels):
         ax.plot(_x(mean.size), mean, lw=1.5, label=label)
-        curves.append(mean)
+    optimal = np.nan
+    if name in OPTIMA:
+        attr, text = OPTIMA[name]
+        found = {attribute_of(p, attr) for p in paths}
+        if len(found) == 1 and np.isfinite(value := found.pop()):
+            optimal = value
+            ax.axhline(optimal, color="k", ls="--", lw=1.0, label=text.format(optimal))
     if name == "steps":
-        _clip_steps(ax, curves)
+        _clip_steps(ax, curves, optimal)
     if trials is not None:
-        ax.set_xlim(0, int(trials))
-    return finish(fig, ax, out_path)
+        ax.set_xlim(-0.5, int(trials) - 0.5)
+    return finish(fig, ax, out_path, outside=len(labels) > 4)
+
+
+def attribute_of(path, name: str) -> float:
+    """Root attribute ``name`` of a history as a float (NaN if it has none)."""
+    with an.opened(path) as f:
+        return attribute(f, name, float, np.nan)
 
 
 def _plot_arena_history(f, path, out: Path, stem: str) -> list[Path]:
