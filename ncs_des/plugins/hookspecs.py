@@ -322,12 +322,19 @@ def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int) -
 @hookspec
 def ncs_checkpoint(learner: Learner) -> Any:
     """A checkpoint is being written, between two trials: return this plugin's
-    per-run state, anything picklable (None for nothing to save).  Stage
-    plugins and observers alike.
+    per-run state as data (None for nothing to save).  Stage plugins and
+    observers alike.
+
+    Data is what a checkpoint holds without running code when read
+    (:mod:`ncs_des.runs.statedata`): None, bools, ints, floats, strs, lists
+    and str-keyed dicts of them, and numpy arrays of numbers (not numpy
+    scalars: ``int(x)``, or a 0-d array).  Anything else (an object, a set, a
+    tuple key) stops the run at this checkpoint, in one line naming the
+    plugin and this hook.
 
     :param learner: the learner.
     :return: the state; given back to :func:`ncs_restore` of the same plugin
-        when the run resumes.  Used.
+        when the run resumes (tuples as lists).  Used.
     """
 
 
@@ -338,7 +345,10 @@ def ncs_restore(learner: Learner, state: Any) -> None:
     again; only for plugins that saved a state.
 
     :param learner: the learner, restored.
-    :param state: what this plugin's ``ncs_checkpoint`` returned.
+    :param state: what this plugin's ``ncs_checkpoint`` returned, read back
+        from the file as data (tuples as lists).  The file may have been
+        edited: raise ``ValueError``, ``KeyError`` or ``TypeError`` on a state
+        this plugin does not save, and the resume is refused in one line.
     """
 
 

@@ -129,13 +129,12 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     observers = [keeper] + ([Progress(report)] if report else [])
     world, pm, learner = build_run(loaded, index, observers, births=cfg.record.births)
     if saved is not None:
-        world = saved.world
-        learner.restore(saved.learner_arrays, saved.learner_values)
-    checkpoint.check_picklable(world)
+        checkpoint.restore(saved, world, learner, cfg.run.trials)
+    checkpoint.check_state(world, round_trip=False)
     state.update(world=world, pm=pm, learner=learner)
     pm.hook.ncs_run_start(learner=learner, world=world, run_index=index)
     if saved is not None:
-        checkpoint.restore_plugins(pm, learner, saved.plugins)
+        checkpoint.restore_plugins(pm, learner, saved)
     try:
         watch = Observers(trial_end=observer_caller(pm, "ncs_trial_end"), change=observer_caller(pm, "ncs_change"))
         simulate(world, learner, cfg.run, cfg.changes, watch, start, keeper.should_stop, env, cfg.record.actions_every > 0)

@@ -54,7 +54,7 @@ def validate(loaded: Loaded, parallel: int = 1) -> None:
     cfg = loaded.config
     try:
         world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(0))
-        checkpoint.check_picklable(world)
+        checkpoint.check_state(world)
         replay(world, cfg.changes)
         check_memory(cfg, world, parallel)
     except ScenarioError as exc:
@@ -151,6 +151,10 @@ def check_resumable(partial: Path, loaded: Loaded) -> None:
             raise OutputError(f"{where}: stage {stage} was served by {_served(was)}, now it would be by {_served(is_)}")
     if then.get("observers", []) != now["observers"]:
         raise OutputError(f"{where}: the observers were {[_served(o) for o in then.get('observers', [])]}, now {[_served(o) for o in now['observers']]}")
+    for i in range(loaded.config.run.runs):  # read as data before any run resumes: a bad one is refused now, in one line
+        saved = run_folder(partial, i) / CHECKPOINT_FILE
+        if saved.is_file():
+            checkpoint.load(saved)
 
 
 def _served(provenance: dict | None) -> str:

@@ -32,8 +32,11 @@ class WorldConfig(Strict):
 class World:
     """A world whose every action is one event (a grid move).
 
-    A world is checkpointed by pickling it whole between two trials: it must
-    pickle, and unpickle into a world that goes on exactly as the original."""
+    A world is checkpointed between two trials by :meth:`save_state` and
+    resumed by :meth:`load_state` on a world built afresh from the same
+    scenario and seed: the pair must give a world that goes on exactly as
+    the original.  The state is data, never objects (a checkpoint runs no
+    code when read)."""
 
     #: the ``[world] kind`` that selects it
     kind: ClassVar[str]
@@ -68,6 +71,25 @@ class World:
         loaded; ``base_dir`` None: no folder may be read (only built-ins).
         A world that reads no files returns ``cfg``."""
         return cfg
+
+    def save_state(self) -> dict:
+        """Everything of this world, between two trials, that the rest of the run
+        depends on and that a world built afresh by :meth:`from_config` (same
+        scenario, same run's world stream) does not already have: its random
+        stream's ``rng.bit_generator.state``, the changes applied, positions.
+
+        Returns a dict of data values only (:mod:`ncs_des.runs.statedata`):
+        ``None``, bools, ints, floats, strs, lists, str-keyed dicts and numpy
+        arrays of numbers; no objects.  A run refuses, before its first trial,
+        a world whose state does not round-trip through :meth:`load_state`."""
+        raise NotImplementedError
+
+    def load_state(self, state: dict) -> None:
+        """Take back a :meth:`save_state` (lists where it gave tuples) into this
+        world, freshly built from the same scenario and seed and not yet reset.
+        ``state`` comes from a file: raise ``ValueError`` (or ``KeyError``,
+        ``TypeError``) on anything but a state this world kind saves."""
+        raise NotImplementedError
 
     def reset(self) -> np.ndarray:
         """Start a trial; return the first input."""

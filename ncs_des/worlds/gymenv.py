@@ -116,6 +116,10 @@ class Encoder:
         return x
 
 
+#: the bit generators an environment's saved generator may name
+BIT_GENERATORS = ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64")
+
+
 def first_reset_seed(rng) -> int:
     """The seed of the environment's first reset, drawn from the run's world stream ``rng``."""
     return int(rng.integers(2**31 - 1))
@@ -144,6 +148,28 @@ class GymWorld(World):
     @classmethod
     def from_config(cls, cfg: GymConfig, base_dir=None, rng=None) -> "GymWorld":
         return cls(make_env(cfg), cfg, rng)
+
+    def save_state(self) -> dict:
+        """``seed``: the first reset's seed, None once it has been used; and
+        ``np_random``: the environment's generator's ``bit_generator.state``
+        (None while ``seed`` is still to come).  That is all a Gymnasium
+        environment carries from one episode to the next: ``reset`` starts an
+        episode afresh from its generator."""
+        generator = None if self._seed is not None else self.env.unwrapped.np_random.bit_generator.state
+        return {"seed": self._seed, "np_random": generator}
+
+    def load_state(self, state: dict) -> None:
+        seed, generator = state["seed"], state["np_random"]
+        if (seed is None) == (generator is None) or not (seed is None or type(seed) is int and 0 <= seed < 2**31):
+            raise ValueError("seed, np_random: expected a seed below 2**31 and no generator, or no seed and a generator's state")
+        if generator is not None:
+            kind = generator.get("bit_generator") if isinstance(generator, dict) else None
+            if kind not in BIT_GENERATORS:
+                raise ValueError(f"np_random: expected the state of one of numpy's {', '.join(BIT_GENERATORS)}")
+            restored = np.random.Generator(getattr(np.random, kind)())
+            restored.bit_generator.state = generator
+            self.env.unwrapped.np_random = restored
+        self._seed = seed
 
     def reset(self) -> np.ndarray:
         obs, _ = self.env.reset(seed=self._seed)

@@ -47,6 +47,16 @@ class Corridor(World):
     def from_config(cls, cfg, base_dir, rng=None):
         return cls(cfg.length, cfg.reward, rng if rng is not None else np.random.default_rng())
 
+    def save_state(self):
+        # what a corridor built afresh does not have: its random stream, and where the food is now
+        return {"rng": self.rng.bit_generator.state, "food": self.food}
+
+    def load_state(self, state):
+        if state["food"] not in (0, self.n_inputs - 1):
+            raise ValueError(f"food: expected 0 or {self.n_inputs - 1}")
+        self.food = state["food"]
+        self.rng.bit_generator.state = state["rng"]
+
     def reset(self):
         start = int(self.rng.integers(self.n_inputs - 1))
         self.pos = start if start < self.food else start + 1

@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk_cffi import lib as _cp  # the space's clock and cached contacts, as pymunk's own pickling reads them
+from pymunk.arbiter import _arbiter_from_dict, _arbiter_to_dict
 
 from ...kernel.events import Cause
 from .config import ArenaConfig
@@ -45,6 +47,41 @@ def _whole_steps(amount: float, rate: float, dt: float) -> int:
     return max(0, math.ceil(amount / (rate * dt) - 1e-9))
 
 
+def _floats(value, n: int) -> bool:
+    return isinstance(value, list) and len(value) == n and all(type(v) is float and math.isfinite(v) for v in value)
+
+
+def _count(value, key: str, bits: int = 63) -> int:
+    if type(value) is not int or not 0 <= value < 2**bits:
+        raise ValueError(f"{key}: expected an integer >= 0")
+    return value
+
+
+#: a saved arbiter's numbers ("a", "b": shape indices) and a contact's
+_ARBITER_FLOATS, _ARBITER_INTS = ("e", "u"), ("count", "swapped", "stamp", "state")
+_CONTACT_FLOATS = ("nMass", "tMass", "bounce", "jnAcc", "jtAcc", "jBias", "bias")
+
+
+def _arbiter_fields(d, shapes) -> dict:
+    """A saved arbiter checked field by field, with its shapes as pymunk objects
+    (``ValueError`` on anything else: pymunk would take it unchecked)."""
+    if not isinstance(d, dict) or set(d) != {"a", "b", "surface_vr", "n", "contacts", *_ARBITER_FLOATS, *_ARBITER_INTS}:
+        raise ValueError("space.arbiters: expected the fields of a cached contact")
+    for k in ("a", "b"):
+        if type(d[k]) is not int or not 0 <= d[k] < len(shapes):
+            raise ValueError(f"space.arbiters.{k}: expected a shape index below {len(shapes)}")
+    ok = all(type(d[k]) is float for k in _ARBITER_FLOATS) and all(type(d[k]) is int and 0 <= d[k] < 2**32 for k in _ARBITER_INTS)
+    ok = ok and _floats(d["surface_vr"], 2) and _floats(d["n"], 2) and isinstance(d["contacts"], list)
+    if not ok or d["count"] != len(d["contacts"]) or d["count"] > 2 or d["state"] > 4:
+        raise ValueError("space.arbiters: expected the numbers of a cached contact")
+    for c in d["contacts"]:
+        if not (isinstance(c, dict) and set(c) == {"r1", "r2", "hash", *_CONTACT_FLOATS} and _floats(c["r1"], 2)
+                and _floats(c["r2"], 2) and all(type(c[k]) is float for k in _CONTACT_FLOATS)
+                and type(c["hash"]) is int and 0 <= c["hash"] < 2**64):  # fmt: skip
+            raise ValueError("space.arbiters.contacts: expected the numbers of a contact point")
+    return {**d, "a": shapes[d["a"]], "b": shapes[d["b"]]}
+
+
 class Arena:
     """The arena's pymunk space, the robot, its sensors and its reflexes.
 
@@ -73,6 +110,7 @@ class Arena:
         self.box_present = False
         self.box_centre = tuple(cfg.box_centre) if cfg.box_centre is not None else (cfg.width / 2, cfg.height / 2)
         self._box_shape = None
+        self._box_log = []  # every set_box, in order: a resumed arena replays them (the same shapes, added alike)
         self.space, self._body = self._build_space()
         self.set_box(cfg.box)
         self.set_pose(*self.start_pose())
@@ -167,6 +205,7 @@ class Arena:
 
     def set_box(self, present: bool, centre=None) -> None:
         """Put the box in, take it out, or move it (``centre`` None: where it was)."""
+        self._box_log.append([bool(present), None if centre is None else [float(centre[0]), float(centre[1])]])
         if centre is not None:
             self.box_centre = (float(centre[0]), float(centre[1]))
         if self._box_shape is not None:
@@ -182,6 +221,63 @@ class Arena:
     def swap_inputs(self, i: int, j: int) -> None:
         """Swap what inputs ``i`` and ``j`` of ``sense()`` carry (section 9.4)."""
         self._perm[i], self._perm[j] = self._perm[j], self._perm[i]
+
+    # ------------------------------------------------------------ its state
+    def save_state(self) -> dict:
+        """The arena between two trials, as data: the robot's pose and
+        velocities, the lit light, the input permutation, every ``set_box`` so
+        far, the physics steps, and of the pymunk space what a step reads from
+        its past: its timestamp, the last step's dt (it scales the cached
+        impulses) and its cached contacts (arbiters, with shapes by their
+        index in ``space.shapes``)."""
+        body, shapes = self._body, {shape: k for k, shape in enumerate(self.space.shapes)}
+        arbiters = []
+        for arb in self.space._get_arbiters():
+            d = _arbiter_to_dict(arb, self.space)
+            d["a"], d["b"] = shapes[d["a"]], shapes[d["b"]]
+            arbiters.append(d)
+        return {
+            "position": list(body.position), "angle": body.angle,
+            "velocity": list(body.velocity), "angular_velocity": body.angular_velocity,
+            "lit": self.lit, "perm": list(self._perm), "box_log": [list(b) for b in self._box_log], "steps": self.steps,
+            "space": {"stamp": int(_cp.cpSpaceGetTimestamp(self.space._space)),
+                      "dt": float(_cp.cpSpaceGetCurrentTimeStep(self.space._space)),
+                      "shape_ids": int(_cp.cpSpaceGetShapeIDCounter(self.space._space)),
+                      "arbiters": arbiters},
+        }  # fmt: skip
+
+    def load_state(self, state: dict) -> None:
+        """Take back :meth:`save_state` into an arena built afresh from the same
+        config (raises ``ValueError`` on anything else)."""
+        box_log, perm = state["box_log"], state["perm"]
+        if not (isinstance(box_log, list) and box_log and box_log[0] == self._box_log[0] and len(self._box_log) == 1):
+            raise ValueError("box_log: expected the set_box calls since this config's own")
+        if not (isinstance(perm, list) and sorted(perm) == list(range(self.n_inputs)) and all(type(k) is int for k in perm)):
+            raise ValueError(f"perm: expected a permutation of 0..{self.n_inputs - 1}")
+        if state["lit"] not in (0, 1) or type(state["lit"]) is not int:
+            raise ValueError("lit: expected 0 or 1")
+        for present, centre in box_log[1:]:
+            if not isinstance(present, bool) or not (centre is None or _floats(centre, 2)):
+                raise ValueError("box_log: expected [present, null or [x, y]] entries")
+            self.set_box(present, centre)
+        self.lit, self._perm = state["lit"], list(perm)
+        self.steps = _count(state["steps"], "steps")
+        for key, n in (("position", 2), ("velocity", 2), ("angle", 0), ("angular_velocity", 0)):
+            if not (_floats(state[key], n) if n else type(state[key]) is float and math.isfinite(state[key])):
+                raise ValueError(f"{key}: expected {'two finite floats' if n else 'a finite float'}")
+        self.set_pose(*state["position"], state["angle"])
+        self._body.velocity = tuple(state["velocity"])
+        self._body.angular_velocity = state["angular_velocity"]
+        space, raw = state["space"], self.space._space
+        stamp, dt, ids = _count(space["stamp"], "space.stamp", 32), space["dt"], _count(space["shape_ids"], "space.shape_ids")
+        if type(dt) is not float or not math.isfinite(dt) or dt < 0:
+            raise ValueError("space.dt: expected a finite float >= 0")
+        _cp.cpSpaceSetTimestamp(raw, stamp)
+        _cp.cpSpaceSetCurrentTimeStep(raw, dt)
+        _cp.cpSpaceSetShapeIDCounter(raw, ids)
+        shapes = list(self.space.shapes)
+        for d in space["arbiters"]:
+            _cp.cpSpaceAddCachedArbiter(raw, _arbiter_from_dict(_arbiter_fields(d, shapes), self.space))
 
     # ------------------------------------------------------------- sensors
     # The _lights/_ir_* helpers work on plain floats: a sense() call builds one

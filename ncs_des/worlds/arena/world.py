@@ -59,6 +59,19 @@ class PhototaxisWorld(TimedWorld):
     def from_config(cls, cfg: ArenaConfig, base_dir=None, rng=None) -> "PhototaxisWorld":
         return cls(cfg)
 
+    # ------------------------------------------------------------ its state
+    def save_state(self) -> dict:
+        """``arena``: the physics (:meth:`~.physics.Arena.save_state`); ``placed``:
+        whether trial 0 has put the robot at its start pose.  The trial's own
+        log (poses, turning) starts afresh at every reset."""
+        return {"arena": self.arena.save_state(), "placed": self._placed}
+
+    def load_state(self, state: dict) -> None:
+        if not isinstance(state["placed"], bool):
+            raise ValueError("placed: expected true or false")
+        self.arena.load_state(state["arena"])
+        self._placed = state["placed"]
+
     # --------------------------------------------------------- the surface
     def reset(self) -> np.ndarray:
         if not self._placed:

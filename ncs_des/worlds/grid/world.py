@@ -99,10 +99,30 @@ class GridWorld(World):
             self._obs[(r, c)] = obs
             self._next[(r, c)] = targets
 
-    def __setstate__(self, state: dict) -> None:
-        """Unpickling (a checkpoint): the readings are rebuilt, read-only."""
-        self.__dict__.update(state)
-        self._rebuild()
+    def save_state(self) -> dict:
+        """``grid`` (the map as the changes left it), ``pos`` and ``rng`` (the
+        world stream's ``bit_generator.state``)."""
+        return {"grid": self.grid.copy(), "pos": None if self.pos is None else list(self.pos),
+                "rng": self.rng.bit_generator.state}  # fmt: skip
+
+    def load_state(self, state: dict) -> None:
+        grid, pos = state["grid"], state["pos"]
+        if not isinstance(grid, np.ndarray) or grid.dtype != self.grid.dtype or grid.shape != self.grid.shape:
+            raise ValueError(f"grid: expected a {self.grid.dtype} array of shape {self.grid.shape}")
+        old = self.grid
+        self.grid = grid.copy()
+        try:
+            self._rebuild()
+            self.check_reachable()
+        except ScenarioError as exc:
+            self.grid = old
+            self._rebuild()
+            raise ValueError(f"grid: {exc}") from None
+        cell = isinstance(pos, list) and all(type(v) is int for v in pos) and tuple(pos) in self._obs
+        if pos is not None and not cell:
+            raise ValueError(f"pos: expected None or the [row, column] of a blank cell, got {pos!r}")
+        self.pos = None if pos is None else tuple(pos)
+        self.rng.bit_generator.state = state["rng"]
 
     def sensor(self, cell) -> np.ndarray:
         """The 16-bit reading at a blank ``cell`` (row, col)."""
