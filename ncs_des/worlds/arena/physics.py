@@ -107,6 +107,9 @@ class Arena:
         self._ir_dirs = tuple(math.radians(a) for a in cfg.ir_angles)
         self._ray_filter = pymunk.ShapeFilter(mask=pymunk.ShapeFilter.ALL_MASKS() ^ ROBOT_CATEGORY)
         self._hits: set[int] = set()
+        #: a resumed arena's contacts of its last physics step, as (normal x, normal y, shape type), until it steps:
+        #: pymunk puts restored contacts back in its cache but not on the body, which is where _pressed looks
+        self._resumed_contacts: list = []
         self.box_present = False
         self.box_centre = tuple(cfg.box_centre) if cfg.box_centre is not None else (cfg.width / 2, cfg.height / 2)
         self._box_shape = None
@@ -231,6 +234,8 @@ class Arena:
         impulses) and its cached contacts (arbiters, with shapes by their
         index in ``space.shapes``)."""
         body, shapes = self._body, {shape: k for k, shape in enumerate(self.space.shapes)}
+        touching = []  # what _pressed reads: the contacts of the last step, on the robot's body
+        self._body.each_arbiter(lambda a: touching.append([a.normal.x, a.normal.y, a.shapes[1].collision_type]))
         arbiters = []
         for arb in self.space._get_arbiters():
             d = _arbiter_to_dict(arb, self.space)
@@ -243,7 +248,7 @@ class Arena:
             "space": {"stamp": int(_cp.cpSpaceGetTimestamp(self.space._space)),
                       "dt": float(_cp.cpSpaceGetCurrentTimeStep(self.space._space)),
                       "shape_ids": int(_cp.cpSpaceGetShapeIDCounter(self.space._space)),
-                      "arbiters": arbiters},
+                      "arbiters": arbiters, "touching": touching + self._resumed_contacts},
         }  # fmt: skip
 
     def load_state(self, state: dict) -> None:
@@ -278,6 +283,12 @@ class Arena:
         shapes = list(self.space.shapes)
         for d in space["arbiters"]:
             _cp.cpSpaceAddCachedArbiter(raw, _arbiter_from_dict(_arbiter_fields(d, shapes), self.space))
+        touching = space["touching"]
+        kinds = {shape.collision_type for shape in shapes}
+        if not (isinstance(touching, list) and all(isinstance(t, list) and len(t) == 3 and _floats(t[:2], 2)
+                                                   and type(t[2]) is int and t[2] in kinds for t in touching)):  # fmt: skip
+            raise ValueError("space.touching: expected [normal x, normal y, shape type] entries")
+        self._resumed_contacts = [list(t) for t in touching]
 
     # ------------------------------------------------------------- sensors
     # The _lights/_ir_* helpers work on plain floats: a sense() call builds one
@@ -338,6 +349,8 @@ class Arena:
         body, step, dt = self._body, self.space.step, self._dt
         hits = self._hits
         hits.clear()
+        if n:
+            self._resumed_contacts = []
         body.angular_velocity = turn
         half_turn = 0.5 * turn * dt
         cos, sin = math.cos, math.sin
@@ -367,6 +380,9 @@ class Arena:
                 pressed.add(arbiter.shapes[1].collision_type)
 
         self._body.each_arbiter(check)
+        for nx, ny, kind in self._resumed_contacts:
+            if nx * hx + ny * hy > 0.0:
+                pressed.add(kind)
         return pressed
 
     def motion(self, action: int, sharpness: float | None = None) -> tuple[float, float]:
