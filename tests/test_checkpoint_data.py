@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import assert_identical
 from ncs_des.cli.main import main
 from ncs_des.config.loading import load
 from ncs_des.errors import HistoryError, NcsError, RunFailed
@@ -33,6 +32,8 @@ from ncs_des.runs import checkpoint, statedata
 from ncs_des.runs.build import build_run
 from ncs_des.runs.keeper import record_run
 from ncs_des.worlds.base import World
+
+from helpers import assert_identical
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))

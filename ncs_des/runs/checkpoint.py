@@ -28,6 +28,7 @@ missing or an array of the wrong dtype or shape -- is refused in one line
 from __future__ import annotations
 
 import math
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -166,7 +167,11 @@ def _refuse(path, what: str) -> HistoryError:
 def _read(path: Path) -> dict:
     """The checkpoint's entries, by ``numpy.load(allow_pickle=False)``: data or a one-line refusal."""
     try:
+        if not zipfile.is_zipfile(path):
+            raise _refuse(path, "not an .npz file")
         arrays = read_arrays(path)
+    except HistoryError:
+        raise
     except ValueError as exc:
         if "pickle" in str(exc):
             raise _refuse(path, "it holds a pickled object, which is never loaded") from None
@@ -280,7 +285,7 @@ def restore(saved: Saved, world, learner, trials: int) -> None:
     try:
         world.load_state(saved.world)
     except REFUSALS as exc:
-        raise _refuse(path, f"the {world_label(world)}'s state: {_reason(exc)}") from None
+        raise _refuse(path, f"the state of {world_label(world)}: {_reason(exc)}") from None
 
 
 def restore_plugins(pm, learner, saved: Saved) -> None:
