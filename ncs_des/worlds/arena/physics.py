@@ -13,9 +13,7 @@ import math
 
 import numpy as np
 import pymunk
-from pymunk._chipmunk_cffi import (
-    lib as _cp,  # the space's clock and cached contacts, as pymunk's own pickling reads them
-)
+from pymunk._chipmunk_cffi import lib as _cp  # the space's clock and cached contacts, as pymunk's pickling does
 from pymunk.arbiter import _arbiter_from_dict, _arbiter_to_dict
 
 from ...kernel.events import Cause
