@@ -209,8 +209,13 @@ def _run_values(path, arrays: dict) -> dict:
 
 
 def saved_trial(path: Path) -> int:
-    """The trials a checkpoint had recorded."""
-    return _run_values(path, _read(path))["done"]
+    """The trials a checkpoint had recorded (reads only its ``run.json``)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {"run.json": data["run.json"]} if "run.json" in data.files else {}
+    except Exception as exc:  # noqa: BLE001 - as in _read
+        raise _refuse(path, _reason(exc)) from None
+    return _run_values(path, arrays)["done"]
 
 
 def load(path: Path) -> Saved:
