@@ -414,3 +414,27 @@ def test_a_checkpoint_file_has_no_pickle_in_it(stopped):
         assert all(data[k].dtype != object for k in data.files)
     with pytest.raises(HistoryError, match="not a checkpoint"):
         checkpoint.saved_trial(stopped / "w.toml")
+
+
+def test_an_arena_resumed_against_a_wall_goes_on_exactly():
+    """The robot driven into the west wall and stopped there (no reflex yet):
+    the state holds the contact on its body, and a resumed arena then drives,
+    bumps and reverses exactly as the original (without the contact, its
+    first drive into the wall would run a full stretch instead of one step)."""
+    from ncs_des.worlds.arena.physics import FORWARD, LEFT, RIGHT
+
+    scenario = ROOT / "scenarios" / "phototaxis-obstacle.toml"
+    world = fresh(scenario)
+    a = world.arena
+    a.set_pose(a.cfg.robot_radius + 0.05, 0.3, math.pi)
+    assert a.drive(FORWARD, 500)[1] is not None  # touching the wall now
+    state = round_trip(world.save_state())
+    assert len(state["arena"]["space"]["touching"]) == 1 and len(state["arena"]["space"]["arbiters"]) == 1
+    other = fresh(scenario)
+    other.load_state(state)
+    b = other.arena
+    for action, steps in ((FORWARD, 50), (LEFT, 30), (FORWARD, 400), (RIGHT, 80), (FORWARD, 400)):
+        assert a.drive(action, steps) == b.drive(action, steps)
+        assert a.pose == b.pose and a.steps == b.steps
+        assert a.bump_reflex() == b.bump_reflex()
+        assert a.pose == b.pose and np.array_equal(a.sense(), b.sense())
