@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import os
 import zipfile
 from pathlib import Path
@@ -27,6 +28,7 @@ import h5py
 import numpy as np
 
 from ..errors import HistoryError
+from . import checksum
 from .atomic import read_arrays, replacing
 from .names import describe
 from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
@@ -108,23 +110,38 @@ def _arrays(partial: Path, path: Path) -> dict:
         raise HistoryError(f"{where} cannot be read, it is damaged ({library_message(exc)})") from None
 
 
-def _joined(partial: Path, folder: Path, key: str, parts: list, join) -> np.ndarray:
-    """``join(parts)`` (concatenated segments, stacked snapshots), or a HistoryError if they do not fit."""
-    try:
-        return join(parts)
-    except ValueError:
-        shapes = " and ".join(map(str, sorted({np.shape(p) for p in parts})[:3]))
-        raise HistoryError(f"{_where(partial, folder)}: the files' {key} arrays do not fit together ({shapes})") from None
+def _filtered(shape: tuple, dtype: np.dtype, compress: bool) -> bool:
+    """Whether a dataset of ``shape`` and ``dtype`` is stored compressed and Fletcher-32 checksummed
+    (every one of ``OUT.h5`` but scalars, empty arrays and variable-length strings: those carry
+    a :mod:`.checksum` attribute instead)."""
+    return bool(compress and len(shape) and math.prod(shape) and dtype.kind not in "OU")
+
+
+def _create(group: h5py.Group, name: str, shape: tuple, dtype: np.dtype, compress: bool, chunks=True) -> h5py.Dataset:
+    """An empty dataset, filled part by part (:func:`_seal` it when full)."""
+    if _filtered(shape, dtype, compress):
+        return group.create_dataset(
+            name, shape=shape, dtype=dtype, chunks=chunks, compression="gzip", compression_opts=4, shuffle=True,
+            fletcher32=True,
+        )  # fmt: skip
+    return group.create_dataset(name, shape=shape, dtype=dtype)
+
+
+def _seal(ds: h5py.Dataset, compress: bool) -> None:
+    """A packed dataset without a Fletcher-32 filter gets its checksum attribute (:func:`.checksum.seal`)."""
+    if compress:
+        checksum.seal(ds)
 
 
 def _put(group: h5py.Group, name: str, values: np.ndarray, compress: bool) -> None:
     values = np.asarray(values)
-    if compress and values.ndim and values.size and values.dtype.kind not in "OSU":
-        group.create_dataset(
+    if _filtered(values.shape, values.dtype, compress):
+        ds = group.create_dataset(
             name, data=values, chunks=True, compression="gzip", compression_opts=4, shuffle=True, fletcher32=True
         )
     else:
-        group.create_dataset(name, data=values)
+        ds = group.create_dataset(name, data=values)
+    _seal(ds, compress)
 
 
 def _copy_root(src: h5py.Group, dst: h5py.Group, compress: bool) -> None:
@@ -137,59 +154,252 @@ def _copy_root(src: h5py.Group, dst: h5py.Group, compress: bool) -> None:
         elif not isinstance(obj, h5py.Dataset):
             raise ValueError(f"{name!r} is neither a group nor a dataset")
         elif obj.dtype.kind in "OSU" or not compress:
-            dst.create_dataset(name, data=obj[()], dtype=obj.dtype)
+            _seal(dst.create_dataset(name, data=obj[()], dtype=obj.dtype), compress)
         else:
             _put(dst, name, obj[()], compress)
 
 
-def _segments(partial: Path, folder: Path) -> tuple[dict, dict, int, int]:
-    """The run's rows, concatenated: ``(columns, logged, trials, steps)``
-    (``logged``: the trajectories and action logs, by ``group/trial``).
-    Segments are read from trial 0 while they follow on from each other."""
-    columns, logged = {}, {}
+# ------------------------------------------------ packing by streaming
+# A run is packed in two passes over its files.  The first reads what the
+# datasets' final shapes need: each segment's member names, its _segment
+# (its trials) and its births' count, and the header (shape, dtype) of an
+# array the first time its name is met.  The second creates each dataset at
+# its final shape and writes the files into it as they are read, a bounded
+# buffer at a time (:data:`ROWS_BUFFER`, :data:`SNAPSHOT_BUFFER`), checking
+# that each file's arrays fit the plan.  So memory does not grow with the
+# number of segments or snapshots, and the datasets are those of
+# concatenating and stacking the files whole (same names, shapes, dtypes,
+# maxshape, values and attributes).
+
+#: the most bytes of per-trial rows and births packing buffers before writing them (default 16 MiB)
+ROWS_BUFFER = 16 << 20
+#: the most bytes of snapshots packing buffers at once (a run's snapshot arrays are written in blocks
+#: of snapshots, as many as fit in this, whole chunks at a time; default 64 MiB)
+SNAPSHOT_BUFFER = 64 << 20
+#: HDF5's largest chunk (h5py's ``chunks=True``): an array whose chunk-deep block of snapshots is no
+#: larger keeps its chunks as they are
+CHUNK_MAX = 1 << 20
+
+
+def _header(fp) -> tuple[tuple, np.dtype] | None:
+    """``(shape, dtype)`` from an ``.npy`` member's header (None: a header version read only by loading)."""
+    version = np.lib.format.read_magic(fp)
+    read = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+    if read is None:
+        return None
+    shape, _, dtype = read(fp)
+    return tuple(shape), dtype
+
+
+def _headers(partial: Path, path: Path, wanted) -> dict[str, tuple[tuple, np.dtype] | None]:
+    """``{name: (shape, dtype)}`` of the arrays of a segment or snapshot file, read from the headers of
+    those in ``wanted(name)`` (the others: None), without loading any; the errors of :func:`_arrays`."""
+    where = _where(partial, path)
+    try:
+        if not zipfile.is_zipfile(path):
+            raise HistoryError(f"{where} is not an .npz file (it is damaged)")
+        out = {}
+        with zipfile.ZipFile(path) as z:
+            for info in z.infolist():
+                name = info.filename.removesuffix(".npy")
+                found = None
+                if wanted(name):
+                    with z.open(info) as fp:
+                        found = _header(fp)
+                    if found is None:  # a rare header version: load the array to learn its shape
+                        a = _arrays(partial, path)[name]
+                        found = a.shape, a.dtype
+                    if found[1].hasobject:
+                        raise ValueError("Object arrays cannot be loaded when allow_pickle=False")
+                out[name] = found
+        return out
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise HistoryError(f"{where} cannot be read, it is damaged ({library_message(exc)})") from None
+
+
+def _segment_range(partial: Path, path: Path) -> tuple[int, int, int]:
+    """``(first, next, steps)`` of a segment: its ``_segment`` array."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            segment = np.asarray(data["_segment"]) if "_segment" in data.files else np.asarray(None)
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise HistoryError(f"{_where(partial, path)} cannot be read, it is damaged ({library_message(exc)})") from None
+    if segment.shape != (3,) or segment.dtype.kind not in "iu":
+        raise HistoryError(f"{_where(partial, path)} has no _segment = [first, next, steps]")
+    first, done, steps = (int(v) for v in segment)
+    return first, done, steps
+
+
+def _births_fields(partial: Path, path: Path, dtype: np.dtype) -> tuple:
+    if dtype.names is None:
+        raise HistoryError(f"{_where(partial, path)}: its {BIRTHS!r} array has no fields (the file is damaged)")
+    return dtype.names
+
+
+def _misfit(partial: Path, folder: Path, key: str, shapes) -> HistoryError:
+    shown = " and ".join(map(str, sorted(set(shapes))[:3]))
+    return HistoryError(f"{_where(partial, folder)}: the files' {key} arrays do not fit together ({shown})")
+
+
+class _Column:
+    """One dataset filled from the files in order: its plan (``rows`` per file, the ``row`` shape and
+    ``dtype`` of its first file), then its dataset and the parts buffered for it."""
+
+    def __init__(self, row: tuple, dtype: np.dtype):
+        self.row, self.dtype, self.rows = row, dtype, []
+        self.ds, self.filled, self.parts = None, 0, []
+
+
+def _segments(partial: Path, folder: Path) -> tuple[list, dict, dict, int, int]:
+    """The first pass over a run's segments: ``(paths, columns, logged, trials, steps)``:
+    ``paths`` of the segments read, from trial 0 while they follow on from each other;
+    ``columns``: ``{key: _Column}`` of the per-trial arrays and births; ``logged``: the names
+    ``group/trial`` of the trajectories and action logs."""
+    paths, columns, logged = [], {}, set()
     done = steps = 0
     for first, path in segment_files(folder):
         if first != done:
             break
-        arrays = _arrays(partial, path)
-        segment = np.asarray(arrays.pop("_segment", None))
-        if segment.shape != (3,) or segment.dtype.kind not in "iu":
-            raise HistoryError(f"{_where(partial, path)} has no _segment = [first, next, steps]")
-        _, done, steps = (int(v) for v in segment)
-        log = arrays.pop(BIRTHS, None)  # the segment's births, one structured array: a column per field
+        headers = _headers(partial, path, lambda name: name == BIRTHS or name not in columns)
+        headers.pop("_segment", None)
+        start, done, steps = _segment_range(partial, path)
+        rows = {}
+        log = headers.pop(BIRTHS, None)
         if log is not None:
-            if log.dtype.names is None:
-                raise HistoryError(f"{_where(partial, path)}: its {BIRTHS!r} array has no fields (the file is damaged)")
-            arrays.update({f"{BIRTHS}/{name}": log[name] for name in log.dtype.names})
+            shape, dtype = log
+            for field in _births_fields(partial, path, dtype):
+                key = f"{BIRTHS}/{field}"
+                rows[key] = shape[0] if shape else -1
+                if key not in columns:
+                    columns[key] = _Column(shape[1:] + dtype[field].shape, dtype[field].base)
+        for key, header in headers.items():
+            group, _, name = key.partition("/")
+            if group in LOGGED_GROUPS:
+                if key in logged:
+                    raise HistoryError(f"{_where(partial, path)}: {key!r} is in two segments of the run")
+                logged.add(key)
+                continue
+            if group not in ("trials", "trial_arrays", BIRTHS) or not name:
+                raise HistoryError(f"{_where(partial, folder)}: the segments hold an unknown array {key!r}")
+            if group == "trial_arrays" and name in COORDINATES:
+                raise HistoryError(f"{_where(partial, folder)}: a per-trial array is named {name!r}, the name of a dimension scale")
+            if key not in columns:
+                shape, dtype = header
+                if not shape:
+                    raise _misfit(partial, folder, key, [shape])
+                columns[key] = _Column(shape[1:], dtype)
+            rows[key] = done - start
+        for key, n in rows.items():
+            columns[key].rows.append((len(paths), n))
+        paths.append(path)
+    return paths, columns, logged, done, steps
+
+
+def _flush(columns: dict) -> None:
+    """Write the parts buffered for each column, each as one block."""
+    for c in columns.values():
+        if c.parts:
+            block = c.parts[0] if len(c.parts) == 1 else np.concatenate(c.parts)
+            c.ds[c.filled : c.filled + len(block)] = block
+            c.filled += len(block)
+            c.parts = []
+
+
+def _pack_segments(partial: Path, folder: Path, g: h5py.Group, compress: bool) -> tuple[int, int]:
+    """The run's rows into ``g``, a segment at a time: ``(trials, steps)``."""
+    paths, columns, logged, done, steps = _segments(partial, folder)
+    g.create_group("trials")
+    for key, c in columns.items():
+        if any(n < 0 for _, n in c.rows):
+            raise _misfit(partial, folder, key, [()])
+        group, _, name = key.partition("/")
+        c.ds = _create(g.require_group(group), name, (sum(n for _, n in c.rows), *c.row), c.dtype, compress)
+    expected = {}  # segment index -> {key: rows}
+    for key, c in columns.items():
+        for i, n in c.rows:
+            expected.setdefault(i, {})[key] = n
+    buffered = 0
+    for i, path in enumerate(paths):
+        arrays = _arrays(partial, path)
+        arrays.pop("_segment", None)
+        log = arrays.pop(BIRTHS, None)
+        if log is not None:
+            arrays.update({f"{BIRTHS}/{field}": log[field] for field in _births_fields(partial, path, log.dtype)})
         for key, value in arrays.items():
-            (logged if key.partition("/")[0] in LOGGED_GROUPS else columns).setdefault(key, []).append(value)
-    return columns, logged, done, steps
+            group, _, name = key.partition("/")
+            if group in LOGGED_GROUPS:
+                _put(g.require_group(group), name, value, compress)
+                continue
+            c = columns.get(key)
+            if c is None or value.ndim == 0 or value.shape != (expected[i].get(key), *c.row) or value.dtype != c.dtype:
+                raise _misfit(partial, folder, key, [value.shape, (expected[i].get(key, 0), *c.row) if c else ()])
+            c.parts.append(value)
+            buffered += value.nbytes
+        del arrays, log
+        if buffered > ROWS_BUFFER:
+            _flush(columns)
+            buffered = 0
+    _flush(columns)
+    for c in columns.values():
+        _seal(c.ds, compress)
+    return done, steps
+
+
+def _guessed_chunks(shape: tuple, dtype: np.dtype) -> tuple:
+    """The chunks HDF5 (h5py's ``chunks=True``) gives a dataset of ``shape`` and ``dtype``."""
+    with h5py.File(f"chunks-{os.getpid()}-{next(_memory)}", "w", driver="core", backing_store=False) as probe:
+        return probe.create_dataset("x", shape=shape, dtype=dtype, chunks=True).chunks
+
+
+def _pack_snapshots(partial: Path, folder: Path, g: h5py.Group, done: int, compress: bool) -> None:
+    """The run's snapshots (those of trials up to ``done``) stacked into ``g/snapshots``, read a file at a time.
+
+    The arrays are those of the first snapshot file (each later one must hold them, alike in shape
+    and dtype).  A compressed array is chunked as ``chunks=True`` would chunk it, but no deeper than
+    as many snapshots as fit in :data:`SNAPSHOT_BUFFER` (unless its chunk-deep block is at most
+    :data:`CHUNK_MAX`), and buffered a chunk deep, so that each write covers whole chunks: the memory
+    used is bounded, however many snapshots there are."""
+    paths = [path for trial, path in snapshot_files(folder) if trial <= done]
+    if not paths:
+        return
+    plan = _headers(partial, paths[0], lambda name: True)
+    snapshot_bytes = sum(math.prod(shape) * dtype.itemsize for shape, dtype in plan.values())
+    block = max(1, SNAPSHOT_BUFFER // max(1, snapshot_bytes))
+    snapshots = g.create_group("snapshots")
+    datasets, buffers = {}, {}
+    for key, (row, dtype) in plan.items():
+        group, _, name = key.rpartition("/")
+        parent = snapshots.require_group(group) if group else snapshots
+        shape, depth, chunks = (len(paths), *row), 1, True
+        if _filtered(shape, dtype, compress):
+            chunks = _guessed_chunks(shape, dtype)
+            if chunks[0] * math.prod(row) * dtype.itemsize > CHUNK_MAX:
+                chunks = (min(chunks[0], block), *chunks[1:])
+            depth = chunks[0]
+        datasets[key] = _create(parent, name, shape, dtype, compress, chunks)
+        buffers[key] = np.empty((depth, *row), dtype=dtype)
+    for i, path in enumerate(paths):
+        arrays = _arrays(partial, path)
+        for key, ds in datasets.items():
+            value, (row, dtype) = arrays.get(key), plan[key]
+            if value is None:
+                raise HistoryError(f"{_where(partial, folder)}: a snapshot file lacks the {key!r} array")
+            if value.shape != row or value.dtype != dtype:
+                raise _misfit(partial, folder, key, [row, value.shape])
+            buffer = buffers[key]
+            j = i % len(buffer)
+            buffer[j] = value
+            if j == len(buffer) - 1 or i == len(paths) - 1:
+                ds[i - j : i + 1] = buffer[: j + 1]
+        del arrays
+    for ds in datasets.values():
+        _seal(ds, compress)
 
 
 def _assemble_run(partial: Path, folder: Path, g: h5py.Group, compress: bool) -> None:
     g.attrs.update(_attributes(partial, folder / RUN_FILE) if (folder / RUN_FILE).is_file() else {})
-    columns, logged, done, steps = _segments(partial, folder)
-    g.create_group("trials")
-    for key, parts in columns.items():
-        group, _, name = key.partition("/")
-        if group not in ("trials", "trial_arrays", BIRTHS) or not name:
-            raise HistoryError(f"{_where(partial, folder)}: the segments hold an unknown array {key!r}")
-        if group == "trial_arrays" and name in COORDINATES:
-            raise HistoryError(f"{_where(partial, folder)}: a per-trial array is named {name!r}, the name of a dimension scale")
-        _put(g.require_group(group), name, _joined(partial, folder, key, parts, np.concatenate), compress)
-    for key, (value,) in logged.items():
-        group, _, trial = key.partition("/")
-        _put(g.require_group(group), trial, value, compress)
-    snaps = [_arrays(partial, path) for trial, path in snapshot_files(folder) if trial <= done]
-    if snaps:
-        snapshots = g.create_group("snapshots")
-        for key in snaps[0]:
-            group, _, name = key.rpartition("/")
-            parts = [s.get(key) for s in snaps]
-            if any(p is None for p in parts):
-                raise HistoryError(f"{_where(partial, folder)}: a snapshot file lacks the {key!r} array")
-            parent = snapshots.require_group(group) if group else snapshots
-            _put(parent, name, _joined(partial, folder, key, parts, np.stack), compress)
+    done, steps = _pack_segments(partial, folder, g, compress)
+    _pack_snapshots(partial, folder, g, done, compress)
     _scales(g, compress)
     g.attrs["trials_done"] = done
     g.attrs["steps_total"] = steps
