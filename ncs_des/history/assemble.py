@@ -176,9 +176,6 @@ ROWS_BUFFER = 16 << 20
 #: the most bytes of snapshots packing buffers at once (a run's snapshot arrays are written in blocks
 #: of snapshots, as many as fit in this, whole chunks at a time; default 64 MiB)
 SNAPSHOT_BUFFER = 64 << 20
-#: HDF5's largest chunk (h5py's ``chunks=True``): an array whose chunk-deep block of snapshots is no
-#: larger keeps its chunks as they are
-CHUNK_MAX = 1 << 20
 
 
 def _header(fp) -> tuple[tuple, np.dtype] | None:
@@ -356,9 +353,9 @@ def _pack_snapshots(partial: Path, folder: Path, g: h5py.Group, done: int, compr
 
     The arrays are those of the first snapshot file (each later one must hold them, alike in shape
     and dtype).  A compressed array is chunked as ``chunks=True`` would chunk it, but no deeper than
-    as many snapshots as fit in :data:`SNAPSHOT_BUFFER` (unless its chunk-deep block is at most
-    :data:`CHUNK_MAX`), and buffered a chunk deep, so that each write covers whole chunks: the memory
-    used is bounded, however many snapshots there are."""
+    as many snapshots as fit in :data:`SNAPSHOT_BUFFER` (but ``trial`` and ``step``, 1-D, whose chunks
+    h5py keeps under 1 MiB), and buffered a chunk deep, so that each write covers whole chunks: the
+    memory used is bounded, however many snapshots there are."""
     paths = [path for trial, path in snapshot_files(folder) if trial <= done]
     if not paths:
         return
@@ -373,7 +370,7 @@ def _pack_snapshots(partial: Path, folder: Path, g: h5py.Group, done: int, compr
         shape, depth, chunks = (len(paths), *row), 1, True
         if _filtered(shape, dtype, compress):
             chunks = _guessed_chunks(shape, dtype)
-            if chunks[0] * math.prod(row) * dtype.itemsize > CHUNK_MAX:
+            if row:  # a 1-D array (trial, step) keeps its chunks (h5py keeps them under 1 MiB)
                 chunks = (min(chunks[0], block), *chunks[1:])
             depth = chunks[0]
         datasets[key] = _create(parent, name, shape, dtype, compress, chunks)

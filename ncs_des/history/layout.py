@@ -20,6 +20,7 @@ import h5py
 import numpy as np
 
 from ..errors import HistoryError
+from . import checksum
 from .assemble import H5_ERRORS, json_object, library_message, source_name
 from .schema import COORDINATES, LOGGED
 
@@ -113,7 +114,7 @@ def read_dataset(ds: h5py.Dataset) -> np.ndarray:
     read error of the HDF5 library (a chunk that fails its checksum, a
     damaged file) is a :class:`HistoryError` naming the file and the dataset."""
     with _reading(ds):
-        return ds[()]
+        return checksum.checked(ds, ds[()], source_name(ds.file))
 
 
 def _holds(dtype: np.dtype) -> str:
