@@ -85,8 +85,8 @@ def test_peak_memory_of_packing_does_not_grow_with_the_number_of_snapshots(tmp_p
     monkeypatch.setattr(assemble, "ROWS_BUFFER", 1, raising=False)  # rows written segment by segment
     peaks = {n: _peak(p, tmp_path / f"p{n}.h5") for n, p in ((10, small), (40, large))}
     # whole stacks (before): 40 snapshots need 4 times the memory of 10; streamed, about the same
-    assert 40 * one > 2 * peaks[10], (peaks, one)
     assert peaks[40] < 1.3 * peaks[10] + 100_000, (peaks, one)
+    assert 40 * one > 2 * peaks[10], (peaks, one)  # the stack of 40 would not fit in what packing used
     with h5py.File(tmp_path / "p40.h5", "r") as f:
         assert f["runs/0/snapshots/fitness"].shape == (40, 30)
 

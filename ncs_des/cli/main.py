@@ -167,8 +167,8 @@ def cmd_run(args) -> int:
         raise NcsError("-o: expected a history file name, got an empty one")
     args.jobs = _jobs(args)
     loaded = _load(args)
-    validate(loaded, parallel=min(args.jobs, loaded.config.run.runs))
     out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
+    validate(loaded, parallel=min(args.jobs, loaded.config.run.runs), folder=out.parent)
     check_output(out, args.force, args.resume, loaded)  # refuse before the progress bar starts
     args.partial = partial_path(out)  # named if the run fails
     _one_blas_thread(args.jobs)
@@ -265,9 +265,9 @@ def cmd_validate(args) -> int:
     from ..runs.runner import validate
 
     loaded = _load(args)
-    validate(loaded)
+    disk = validate(loaded, folder=Path.cwd())  # where `run` writes without -o
     cfg = loaded.config
-    print(f"{args.scenario}: ok ({cfg.run.runs} runs x {cfg.run.trials} trials, {len(cfg.changes)} changes)")
+    print(f"{args.scenario}: ok ({cfg.run.runs} runs x {cfg.run.trials} trials, {len(cfg.changes)} changes); {disk}")
     return 0
 
 

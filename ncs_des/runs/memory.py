@@ -9,16 +9,31 @@ refuses a scenario whose replicates, as many at once as run in parallel,
 would not fit in the memory available (RAM, a cgroup limit, an address-space
 limit), in one line naming the key that dominates.  The estimate errs high
 (every cache slot filled, two extra copies of the genome); a run that fits
-it fits.
+it fits.  Packing the history at the end adds no more than its buffers
+(:data:`~ncs_des.history.assemble.SNAPSHOT_BUFFER` and ``ROWS_BUFFER``):
+it streams, whatever the number of snapshots.
+
+The history's size on disk is estimated too (:func:`disk_estimate`), from the
+record options: the snapshots (``record.snapshot_every``, exact: a rule-base
+each), the per-trial rows (exact), the birth log (``record.births``:
+:data:`BIRTHS_PER_TRIAL` a trial, typical of the shipped scenarios), the
+trajectories and action logs (``record.trajectory_every`` /
+``record.actions_every``: ``run.max_steps_per_trial`` rows each, high), as the
+partial folder holds them (uncompressed; ``OUT.h5`` is compressed, and is
+written beside the folder before it is removed).  :func:`check_disk`
+refuses a scenario whose snapshots and rows alone -- what the partial folder
+surely holds -- exceed the free space of the output's folder.
 """
 
 from __future__ import annotations
 
 import math
 import resource
+import shutil
 from pathlib import Path
 
 from ..errors import ScenarioError
+from ..learner.births import BIRTH_DTYPE
 from ..plugins.manager import build_manager, stage_callers
 from ..plugins.registry import select
 
@@ -30,6 +45,14 @@ GENOME_COPIES = 4
 TRAITS = 9
 #: the interpreter, numpy, pymunk and the kernel, before any rule exists
 BASE_BYTES = 100 << 20
+#: per rule of a snapshot besides its genes: fitness, mu, psi, omega, hidden, ids, two parents, birth
+SNAPSHOT_TRAITS = 9
+#: numbers of a trial's row besides its hidden-node counts (the robot arena's has the most)
+TRIAL_COLUMNS = 22
+#: births a trial logs, typically (Woods1: 2,972 in its first 400 trials with 1,000 rules; fewer later)
+BIRTHS_PER_TRIAL = 8
+#: numbers of a row of a trajectory / an action log (schema: (n, 4) and (n, 8))
+TRAJECTORY_COLUMNS, ACTION_LOG_COLUMNS = 4, 8
 
 
 def estimate(cfg, n_inputs: int, n_actions: int, default_cache: int = 0) -> dict[str, int]:
@@ -37,10 +60,7 @@ def estimate(cfg, n_inputs: int, n_actions: int, default_cache: int = 0) -> dict
     forward pass), its ``match cache`` (``default_cache``: the world's, when
     the scenario sets none) and its buffered ``hidden-node counts``."""
     learner = cfg.learner
-    stage = stage_callers(build_manager(select(cfg)))
-    n_outputs = stage["ncs_n_outputs"](params=learner, n_actions=n_actions)
-    specs = stage["ncs_gene_specs"](params=learner, n_inputs=n_inputs, n_outputs=n_outputs)
-    genes = sum(math.prod(spec.shape) for spec in specs.values())
+    genes, n_outputs = _genes(cfg, n_inputs, n_actions)
     P, H = learner.population, learner.hidden_max
     cache = learner.match_cache if learner.match_cache is not None else default_cache
     return {
@@ -48,6 +68,87 @@ def estimate(cfg, n_inputs: int, n_actions: int, default_cache: int = 0) -> dict
         "match cache": WORD * cache * (P + n_inputs),
         "hidden-node counts": WORD * (H + 1) * cfg.record.flush_every,
     }
+
+
+def _genes(cfg, n_inputs: int, n_actions: int) -> tuple[int, int]:
+    """``(numbers of one rule's genes, outputs)`` of the selected representation."""
+    stage = stage_callers(build_manager(select(cfg)))
+    n_outputs = stage["ncs_n_outputs"](params=cfg.learner, n_actions=n_actions)
+    specs = stage["ncs_gene_specs"](params=cfg.learner, n_inputs=n_inputs, n_outputs=n_outputs)
+    return sum(math.prod(spec.shape) for spec in specs.values()), n_outputs
+
+
+def _logged(every: int, trials: int) -> int:
+    """How many trials of ``trials`` log a record kept every ``every`` trials and the last (0: none)."""
+    return 0 if not every else -(-trials // every) + (1 if (trials - 1) % every else 0)
+
+
+def disk_estimate(cfg, n_inputs: int, n_actions: int) -> dict[str, int]:
+    """Bytes of the history of every run of ``cfg``, by record, as the partial folder holds them:
+    ``snapshots``, ``trial rows``, ``births``, ``trajectories``, ``action logs`` (see the module)."""
+    rec, run, learner = cfg.record, cfg.run, cfg.learner
+    genes, _ = _genes(cfg, n_inputs, n_actions)
+    P, T = learner.population, run.trials
+    snapshots = (T // rec.snapshot_every if rec.snapshot_every else 0) + (
+        1 if rec.snapshot_final and not (rec.snapshot_every and T % rec.snapshot_every == 0) else 0
+    )
+    actions = _logged(rec.actions_every, T)
+    trajectories = max(actions, _logged(rec.trajectory_every, T))
+    rows = run.max_steps_per_trial
+    per_run = {
+        "snapshots": snapshots * WORD * P * (genes + SNAPSHOT_TRAITS),
+        "trial rows": T * WORD * (TRIAL_COLUMNS + learner.hidden_max + 1),
+        "births": (P + BIRTHS_PER_TRIAL * T) * BIRTH_DTYPE.itemsize if rec.births else 0,
+        "trajectories": trajectories * rows * WORD * TRAJECTORY_COLUMNS,
+        "action logs": actions * rows * WORD * ACTION_LOG_COLUMNS,
+    }
+    return {part: run.runs * n for part, n in per_run.items()}
+
+
+#: the key each record of :func:`disk_estimate` grows with
+DISK_KEYS = {
+    "snapshots": "record.snapshot_every", "trial rows": "run.trials", "births": "record.births",
+    "trajectories": "record.trajectory_every", "action logs": "record.actions_every",
+}  # fmt: skip
+#: the records the partial folder surely holds as estimated (the others' sizes are guesses)
+SURE = ("snapshots", "trial rows")
+
+
+def free_disk(folder) -> int | None:
+    """Bytes free on the disk of ``folder`` (or of its nearest existing parent; None: unknown)."""
+    folder = Path(folder).absolute()
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        return shutil.disk_usage(folder).free
+    except OSError:
+        return None
+
+
+def describe_disk(parts: dict[str, int], free: int | None, folder) -> str:
+    """``history about 1.2 GiB on disk (snapshots 1.1 GiB, ...), 50.3 GiB free in FOLDER``."""
+    shown = ", ".join(f"{part} {size(n)}" for part, n in parts.items() if n)
+    where = f", {size(free)} free in {folder}" if free is not None else ""
+    return f"history about {size(sum(parts.values()))} on disk ({shown}){where}"
+
+
+def check_disk(cfg, world, folder, free: int | None = None) -> tuple[dict[str, int], int | None]:
+    """``(disk_estimate, free bytes)`` for a history written in ``folder``; a :class:`ScenarioError`
+    naming the key of the largest sure record if the sure records (:data:`SURE`) exceed ``free``
+    (default: :func:`free_disk` of ``folder``)."""
+    parts = disk_estimate(cfg, world.n_inputs, world.n_actions)
+    free = free_disk(folder) if free is None else free
+    sure = sum(parts[p] for p in SURE)
+    if free is not None and sure > free:
+        part = max(SURE, key=parts.get)
+        key = DISK_KEYS[part]
+        section, _, name = key.partition(".")
+        value = getattr(getattr(cfg, section), name)
+        raise ScenarioError(
+            f"{key}: with {value:,}, the history needs at least {size(sure)} on disk "
+            f"(the {part}: {size(parts[part])}), more than the {size(free)} free in {folder}"
+        )
+    return parts, free
 
 
 def _cause(cfg, part: str) -> str:
@@ -89,6 +190,14 @@ def gigabytes(n: int) -> str:
     return f"{n / (1 << 30):,.1f} GiB"
 
 
+def size(n: int) -> str:
+    """``n`` bytes in GiB, MiB or KiB, whichever shows it best (``1.2 GiB``, ``35.0 MiB``, ``4.0 KiB``)."""
+    for unit, shift in (("GiB", 30), ("MiB", 20)):
+        if n >= 1 << shift:
+            return f"{n / (1 << shift):,.1f} {unit}"
+    return f"{n / 1024:,.1f} KiB"
+
+
 def check_memory(cfg, world, parallel: int = 1, free: int | None = None) -> int:
     """The estimated bytes of ``parallel`` replicates of ``cfg`` in ``world``
     at once; a :class:`ScenarioError` naming the dominant key if they exceed
@@ -108,4 +217,4 @@ def check_memory(cfg, world, parallel: int = 1, free: int | None = None) -> int:
     return total
 
 
-__all__ = ["available", "check_memory", "estimate"]
+__all__ = ["available", "check_disk", "check_memory", "describe_disk", "disk_estimate", "estimate", "free_disk"]

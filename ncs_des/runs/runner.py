@@ -40,23 +40,28 @@ from ..worlds.registry import make_world, world_class
 from . import checkpoint
 from .keeper import record_run
 from .lock import OutputLock, lock_path, refuse_if_held
-from .memory import check_memory
+from .memory import check_disk, check_memory, describe_disk
 from .signals import Aborted, Interrupted, Stopper
 from .worker import EXIT_STOPPED, STOP_SIGNAL
 
 
-def validate(loaded: Loaded, parallel: int = 1) -> None:
+def validate(loaded: Loaded, parallel: int = 1, folder=None) -> str | None:
     """Check what loading cannot: the world (its map), that it can be
-    checkpointed, every change, applied in order to a scratch world, and that
-    ``parallel`` replicates at once fit in memory (:mod:`.memory`), before any
-    output exists.  (Loading checked every key, and every selected plugin
-    against the hooks.)  Errors name the scenario file and the key."""
+    checkpointed, every change, applied in order to a scratch world, that
+    ``parallel`` replicates at once fit in memory, and (``folder``: where the
+    history will be written) that its history fits on that disk (:mod:`.memory`),
+    before any output exists.  (Loading checked every key, and every selected plugin
+    against the hooks.)  Errors name the scenario file and the key.  Returns the
+    history's estimated size against the free disk, as text (None without ``folder``)."""
     cfg = loaded.config
     try:
         world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(0))
         checkpoint.check_picklable(world)
         replay(world, cfg.changes)
         check_memory(cfg, world, parallel)
+        if folder is not None:
+            return describe_disk(*check_disk(cfg, world, folder), folder)
+        return None
     except ScenarioError as exc:
         raise ScenarioError(f"{loaded.path}: {exc}") from None
     except NcsError as exc:
@@ -217,8 +222,8 @@ def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progre
     ``progress(n)`` is called with counts of finished trials; ``say(text)``
     with notes for the user (a stale lock taken over).  A signal raises
     :class:`Interrupted` once every run in flight has checkpointed."""
-    validate(loaded)
     out = Path(out)
+    validate(loaded, folder=out.parent)
     check_output(out, force, resume, loaded)
     runs = loaded.config.run.runs
     with OutputLock(out) as lock:
