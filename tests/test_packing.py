@@ -18,6 +18,7 @@ from ncs_des.errors import HistoryError
 from ncs_des.history import assemble, checksum
 from ncs_des.history.assemble import pack
 from ncs_des.history.reader import births
+from ncs_des.runs import memory
 
 #: a small Woods1 scenario: every trial a snapshot (and a segment)
 SCENARIO = """\
@@ -178,3 +179,44 @@ def test_checksum_digest_is_of_the_value():
     assert checksum.digest(np.arange(3)) != checksum.digest(np.arange(3).reshape(3, 1))
     assert checksum.digest(np.arange(3, dtype=">i8")) == checksum.digest(np.arange(3, dtype="<i8"))
 
+
+
+# ---------------------------------------------------- the disk estimate
+def _estimate(scenario: Path, *sets) -> dict:
+    from ncs_des.worlds.registry import make_world
+
+    loaded = load(scenario, list(sets))
+    world = make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0))
+    return memory.disk_estimate(loaded.config, world.n_inputs, world.n_actions)
+
+
+def test_the_disk_estimate_is_within_a_factor_of_the_real_history(tmp_path, folder12):
+    parts = _estimate(folder12.parent / "s12.toml")
+    real = sum(p.stat().st_size for p in folder12.glob("runs/*/*.npz"))  # segments and snapshots
+    assert 0.8 * real < sum(parts.values()) < 1.5 * real, (parts, real)
+    packed = pack(folder12, tmp_path / "out.h5").stat().st_size
+    assert packed < sum(parts.values()), (packed, parts)  # OUT.h5 is compressed
+    one = sum(a.nbytes for a in np.load(sorted(folder12.glob("runs/0/snap-*.npz"))[0]).values())
+    assert parts["snapshots"] == 12 * (one - 2 * 8 + memory.SNAPSHOT_FILE_BYTES)  # trial and step aside: exact
+
+
+def test_validate_states_the_history_size_against_the_free_disk(tmp_path, capsys, monkeypatch):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(SCENARIO.format(trials=400, population=1000), encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    assert main(["validate", str(scenario)]) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n") == 1 and "; history about 376.5 MiB on disk (snapshots 373.5 MiB" in out, out
+    assert f"free in {tmp_path}" in out, out
+
+
+def test_a_history_that_cannot_fit_on_the_disk_is_refused_before_anything_is_written(tmp_path, capsys, monkeypatch):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(SCENARIO.format(trials=400, population=1000), encoding="utf-8")
+    monkeypatch.setattr(memory, "free_disk", lambda folder: 100 << 20)  # 100 MiB free
+    for argv in (["validate", str(scenario)], ["run", str(scenario), "-o", str(tmp_path / "out.h5")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"ncs-des: error: {scenario}: record.snapshot_every: with 1, "), err
+        assert "needs at least 375.9 MiB on disk (the snapshots: 373.5 MiB), more than the 100.0 MiB free" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]

@@ -53,6 +53,8 @@ TRIAL_COLUMNS = 22
 BIRTHS_PER_TRIAL = 8
 #: numbers of a row of a trajectory / an action log (schema: (n, 4) and (n, 8))
 TRAJECTORY_COLUMNS, ACTION_LOG_COLUMNS = 4, 8
+#: bytes of a snapshot file / a segment file besides its numbers (the .npz's headers: about 250 a member)
+SNAPSHOT_FILE_BYTES, SEGMENT_FILE_BYTES = 3 << 10, 6 << 10
 
 
 def estimate(cfg, n_inputs: int, n_actions: int, default_cache: int = 0) -> dict[str, int]:
@@ -95,9 +97,10 @@ def disk_estimate(cfg, n_inputs: int, n_actions: int) -> dict[str, int]:
     actions = _logged(rec.actions_every, T)
     trajectories = max(actions, _logged(rec.trajectory_every, T))
     rows = run.max_steps_per_trial
+    segments = -(-T // rec.flush_every) + (T // rec.snapshot_every if rec.snapshot_every else 0)  # a flush per snapshot
     per_run = {
-        "snapshots": snapshots * WORD * P * (genes + SNAPSHOT_TRAITS),
-        "trial rows": T * WORD * (TRIAL_COLUMNS + learner.hidden_max + 1),
+        "snapshots": snapshots * (WORD * P * (genes + SNAPSHOT_TRAITS) + SNAPSHOT_FILE_BYTES),
+        "trial rows": T * WORD * (TRIAL_COLUMNS + learner.hidden_max + 1) + segments * SEGMENT_FILE_BYTES,
         "births": (P + BIRTHS_PER_TRIAL * T) * BIRTH_DTYPE.itemsize if rec.births else 0,
         "trajectories": trajectories * rows * WORD * TRAJECTORY_COLUMNS,
         "action logs": actions * rows * WORD * ACTION_LOG_COLUMNS,
