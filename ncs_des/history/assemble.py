@@ -7,8 +7,13 @@ concatenated in trial order, its snapshots stacked, and its attributes from
 ``steps_total``, ``complete``).  Readers assemble into an in-memory file;
 :func:`pack` assembles, compressed, into ``OUT.h5`` (written under another
 name and renamed into place, so a kill while packing leaves the partial
-folder as it was).  Compressed datasets carry a Fletcher-32 checksum, so a
-damaged chunk is found when it is read.
+folder as it was).  Assembling streams: each run's files are read one at a
+time into datasets created at their final shape, so memory stays within
+:data:`ROWS_BUFFER` and :data:`SNAPSHOT_BUFFER` however many segments and
+snapshots a run holds.  Every dataset of ``OUT.h5`` is checksummed
+(:mod:`.checksum`): compressed ones carry a Fletcher-32 checksum, so a
+damaged chunk is found when it is read; the others (scalars, strings, empty
+arrays) a ``sha256`` attribute.
 
 A folder that cannot be read as a history (a damaged ``root.h5``, a
 ``run.json`` that is not a JSON object, segments that do not fit together)
