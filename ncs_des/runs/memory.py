@@ -16,7 +16,7 @@ it streams, whatever the number of snapshots.
 The history's size on disk is estimated too (:func:`disk_estimate`), from the
 record options: the snapshots (``record.snapshot_every``, exact: a rule-base
 each), the per-trial rows (exact), the birth log (``record.births``:
-:data:`BIRTHS_PER_TRIAL` a trial, typical of the shipped scenarios), the
+:data:`BIRTHS_PER_TRIAL` a trial, high for a long run), the
 trajectories and action logs (``record.trajectory_every`` /
 ``record.actions_every``: ``run.max_steps_per_trial`` rows each, high), as the
 partial folder holds them (uncompressed; ``OUT.h5`` is compressed, and is
@@ -49,7 +49,7 @@ BASE_BYTES = 100 << 20
 SNAPSHOT_TRAITS = 9
 #: numbers of a trial's row besides its hidden-node counts (the robot arena's has the most)
 TRIAL_COLUMNS = 22
-#: births a trial logs, typically (Woods1: 2,972 in its first 400 trials with 1,000 rules; fewer later)
+#: births a trial logs (Woods1: 2,972 in its first 400 trials with 1,000 rules; far fewer once it has learnt: high)
 BIRTHS_PER_TRIAL = 8
 #: numbers of a row of a trajectory / an action log (schema: (n, 4) and (n, 8))
 TRAJECTORY_COLUMNS, ACTION_LOG_COLUMNS = 4, 8
