@@ -126,6 +126,17 @@ def test_a_snapshot_file_that_does_not_fit_is_refused_in_one_line(tmp_path, fold
     assert not (tmp_path / "out.h5").exists()
 
 
+def test_a_segment_whose_rows_are_not_its_trials_is_refused_in_one_line(tmp_path, folder12):
+    partial = Path(shutil.copytree(folder12, tmp_path / "copy.h5.partial"))
+    seg = sorted(partial.glob("runs/0/seg-*.npz"))[3]
+    arrays = dict(np.load(seg))
+    arrays["trials/steps"] = np.concatenate([arrays["trials/steps"]] * 2)  # two rows for its one trial
+    np.savez(seg, **arrays)
+    with pytest.raises(HistoryError, match="trials/steps arrays do not fit together"):
+        pack(partial, tmp_path / "out.h5")
+    assert not (tmp_path / "out.h5").exists()
+
+
 # ------------------------------------------------------------- checksums
 def test_every_dataset_of_a_packed_history_is_checksummed(tmp_path, folder12):
     out = pack(folder12, tmp_path / "out.h5")
