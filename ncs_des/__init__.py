@@ -41,10 +41,13 @@ def load_scenario(path, overrides=()):
 
 
 def validate(loaded) -> None:
-    """Everything ``ncs-des validate`` checks beyond loading (the world, every change)."""
+    """Everything ``ncs-des validate`` checks beyond loading (the world, every change, the memory,
+    and the history's size against the free disk of the current folder)."""
+    from pathlib import Path
+
     from .runs.runner import validate as check
 
-    check(loaded)
+    check(loaded, folder=Path.cwd())
 
 
 def run(loaded, out, force: bool = False, jobs: int = 1, progress=None, resume: bool = False):
