@@ -332,9 +332,9 @@ def _pack_segments(partial: Path, folder: Path, g: h5py.Group, compress: bool) -
             if group in LOGGED_GROUPS:
                 _put(g.require_group(group), name, value, compress)
                 continue
-            c = columns.get(key)
-            if c is None or value.ndim == 0 or value.shape != (expected[i].get(key), *c.row) or value.dtype != c.dtype:
-                raise _misfit(partial, folder, key, [value.shape, (expected[i].get(key, 0), *c.row) if c else ()])
+            c, rows = columns.get(key), expected.get(i, {}).get(key)
+            if c is None or value.ndim == 0 or value.shape != (rows, *c.row) or value.dtype != c.dtype:
+                raise _misfit(partial, folder, key, [value.shape, (rows or 0, *c.row) if c else ()])
             c.parts.append(value)
             buffered += value.nbytes
         del arrays, log
@@ -342,7 +342,9 @@ def _pack_segments(partial: Path, folder: Path, g: h5py.Group, compress: bool) -
             _flush(columns)
             buffered = 0
     _flush(columns)
-    for c in columns.values():
+    for key, c in columns.items():
+        if c.filled != len(c.ds):  # a file changed between the passes
+            raise _misfit(partial, folder, key, [(c.filled, *c.row), c.ds.shape])
         _seal(c.ds, compress)
     return done, steps
 
