@@ -28,6 +28,7 @@ import math
 import os
 import zipfile
 from pathlib import Path
+from typing import NamedTuple
 
 import h5py
 import numpy as np
@@ -244,20 +245,34 @@ def _misfit(partial: Path, folder: Path, key: str, shapes) -> HistoryError:
 
 
 class _Column:
-    """One dataset filled from the files in order: its plan (``rows`` per file, the ``row`` shape and
-    ``dtype`` of its first file), then its dataset and the parts buffered for it."""
+    """One dataset filled from the files in order: its plan (the ``row`` shape and ``dtype`` of its
+    first file, its ``total`` rows), then its dataset, the rows written and the parts buffered."""
 
     def __init__(self, row: tuple, dtype: np.dtype):
-        self.row, self.dtype, self.rows = row, dtype, []
+        self.row, self.dtype, self.total = row, dtype, 0
         self.ds, self.filled, self.parts = None, 0, []
 
 
-def _segments(partial: Path, folder: Path) -> tuple[list, dict, dict, int, int]:
-    """The first pass over a run's segments: ``(paths, columns, logged, trials, steps)``:
-    ``paths`` of the segments read, from trial 0 while they follow on from each other;
-    ``columns``: ``{key: _Column}`` of the per-trial arrays and births; ``logged``: the names
-    ``group/trial`` of the trajectories and action logs."""
-    paths, columns, logged = [], {}, set()
+class _Plan(NamedTuple):
+    """The first pass over a run's segments: the ``paths`` read (from trial 0 while they follow on
+    from each other); for each, its ``trials`` and ``births`` counts and the set of its ``names``
+    (the same set object for segments alike: the plan grows by a few words a segment); the
+    ``columns`` (``{key: _Column}``: per-trial arrays and births); the run's trials and steps."""
+
+    paths: list
+    trials: list
+    births: list
+    names: list
+    columns: dict
+    done: int
+    steps: int
+
+
+def _segments(partial: Path, folder: Path) -> _Plan:
+    """:class:`_Plan` of a run's segments, from their member names, ``_segment`` and births' header
+    (and an array's header the first time its name is met)."""
+    plan = _Plan([], [], [], [], {}, 0, 0)
+    columns, logged, alike = plan.columns, set(), {}
     done = steps = 0
     for first, path in segment_files(folder):
         if first != done:
@@ -265,13 +280,16 @@ def _segments(partial: Path, folder: Path) -> tuple[list, dict, dict, int, int]:
         headers = _headers(partial, path, lambda name: name == BIRTHS or name not in columns)
         headers.pop("_segment", None)
         start, done, steps = _segment_range(partial, path)
-        rows = {}
+        names, births = [], 0
         log = headers.pop(BIRTHS, None)
         if log is not None:
             shape, dtype = log
+            if not shape:
+                raise _misfit(partial, folder, BIRTHS, [shape])
+            births = shape[0]
             for field in _births_fields(partial, path, dtype):
                 key = f"{BIRTHS}/{field}"
-                rows[key] = shape[0] if shape else -1
+                names.append(key)
                 if key not in columns:
                     columns[key] = _Column(shape[1:] + dtype[field].shape, dtype[field].base)
         for key, header in headers.items():
@@ -290,11 +308,15 @@ def _segments(partial: Path, folder: Path) -> tuple[list, dict, dict, int, int]:
                 if not shape:
                     raise _misfit(partial, folder, key, [shape])
                 columns[key] = _Column(shape[1:], dtype)
-            rows[key] = done - start
-        for key, n in rows.items():
-            columns[key].rows.append((len(paths), n))
-        paths.append(path)
-    return paths, columns, logged, done, steps
+            names.append(key)
+        names = frozenset(names)
+        for key in names:
+            columns[key].total += births if key.startswith(f"{BIRTHS}/") else done - start
+        plan.paths.append(path)
+        plan.trials.append(done - start)
+        plan.births.append(births)
+        plan.names.append(alike.setdefault(names, names))
+    return plan._replace(done=done, steps=steps)
 
 
 def _flush(columns: dict) -> None:
@@ -309,19 +331,14 @@ def _flush(columns: dict) -> None:
 
 def _pack_segments(partial: Path, folder: Path, g: h5py.Group, compress: bool) -> tuple[int, int]:
     """The run's rows into ``g``, a segment at a time: ``(trials, steps)``."""
-    paths, columns, logged, done, steps = _segments(partial, folder)
+    plan = _segments(partial, folder)
+    columns = plan.columns
     g.create_group("trials")
     for key, c in columns.items():
-        if any(n < 0 for _, n in c.rows):
-            raise _misfit(partial, folder, key, [()])
         group, _, name = key.partition("/")
-        c.ds = _create(g.require_group(group), name, (sum(n for _, n in c.rows), *c.row), c.dtype, compress)
-    expected = {}  # segment index -> {key: rows}
-    for key, c in columns.items():
-        for i, n in c.rows:
-            expected.setdefault(i, {})[key] = n
+        c.ds = _create(g.require_group(group), name, (c.total, *c.row), c.dtype, compress)
     buffered = 0
-    for i, path in enumerate(paths):
+    for i, path in enumerate(plan.paths):
         arrays = _arrays(partial, path)
         arrays.pop("_segment", None)
         log = arrays.pop(BIRTHS, None)
@@ -332,9 +349,10 @@ def _pack_segments(partial: Path, folder: Path, g: h5py.Group, compress: bool) -
             if group in LOGGED_GROUPS:
                 _put(g.require_group(group), name, value, compress)
                 continue
-            c, rows = columns.get(key), expected.get(i, {}).get(key)
+            c = columns.get(key) if key in plan.names[i] else None
+            rows = plan.births[i] if group == BIRTHS else plan.trials[i]
             if c is None or value.ndim == 0 or value.shape != (rows, *c.row) or value.dtype != c.dtype:
-                raise _misfit(partial, folder, key, [value.shape, (rows or 0, *c.row) if c else ()])
+                raise _misfit(partial, folder, key, [value.shape, (rows, *c.row) if c else ()])
             c.parts.append(value)
             buffered += value.nbytes
         del arrays, log
@@ -346,7 +364,7 @@ def _pack_segments(partial: Path, folder: Path, g: h5py.Group, compress: bool) -
         if c.filled != len(c.ds):  # a file changed between the passes
             raise _misfit(partial, folder, key, [(c.filled, *c.row), c.ds.shape])
         _seal(c.ds, compress)
-    return done, steps
+    return plan.done, plan.steps
 
 
 def _guessed_chunks(shape: tuple, dtype: np.dtype) -> tuple:
