@@ -92,11 +92,22 @@ def write_arena(folder: Path) -> Path:
     return folder / "a.toml"
 
 
-def start(cwd: Path, *args) -> subprocess.Popen:
+def start(cwd: Path, *args, pause: str | None = None) -> subprocess.Popen:
+    """``ncs-des ARGS`` in a session of its own; ``pause``: ``MOMENT:FILE`` for
+    the test-only ``NCS_DES_TEST_PAUSE_AT`` (ncs_des.runs.signals)."""
+    env = {**os.environ, "NCS_DES_TEST_PAUSE_AT": pause} if pause else None
     return subprocess.Popen(
         [sys.executable, "-m", "ncs_des", *map(str, args)],
-        cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env,
     )  # fmt: skip
+
+
+def wait_for_file(path: Path, proc, timeout: float = 120) -> None:
+    """Until ``path`` exists (a state, not a time; ``timeout`` only bounds a failure)."""
+    deadline = time.monotonic() + timeout
+    while not path.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert path.exists(), proc.communicate()
 
 
 def group_members(pgid: int) -> list[int]:
@@ -113,6 +124,25 @@ def group_members(pgid: int) -> list[int]:
         if fields[0] != "Z" and int(fields[2]) == pgid:
             members.append(int(entry.name))
     return members
+
+
+def children(pid: int) -> list[int]:
+    """Live (not zombie) processes whose parent is ``pid`` (workers run in process groups of their own)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            stat = (entry / "stat").read_text() if entry.name.isdigit() else ""
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split() if stat else []
+        if fields and fields[0] != "Z" and int(fields[1]) == pid:
+            found.append(int(entry.name))
+    return found
+
+
+def alive(pids) -> list[int]:
+    return [pid for pid in pids if Path(f"/proc/{pid}").exists() and not (Path(f"/proc/{pid}/stat").read_text()
+                                                                          .rsplit(")", 1)[1].split()[0] == "Z")]
 
 
 def assert_readable_prefix(partial: Path, reference: Path) -> int:
@@ -220,13 +250,14 @@ def test_workers_die_with_their_parent(tmp_path):
     write_maze(tmp_path)
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--jobs", 2, "--set", "run.trials=100000", *QUIET)
     wait_for_a_segment(tmp_path, proc)
-    assert len(group_members(proc.pid)) == 3  # the main process and two workers
+    workers = children(proc.pid)
+    assert len(workers) == 2
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=30)
     deadline = time.monotonic() + 1
-    while group_members(proc.pid) and time.monotonic() < deadline:
+    while alive(workers) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert group_members(proc.pid) == []
+    assert alive(workers) == []
     files = sorted((p, p.stat().st_mtime_ns) for p in (tmp_path / "k.h5.partial").rglob("*"))
     time.sleep(1.0)
     assert sorted((p, p.stat().st_mtime_ns) for p in (tmp_path / "k.h5.partial").rglob("*")) == files  # nobody writes
@@ -238,6 +269,7 @@ def test_a_signal_stops_gracefully_in_one_line_with_nothing_left_running(maze, t
     write_maze(tmp_path)
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--jobs", jobs, *QUIET)
     wait_for_a_segment(tmp_path, proc)
+    workers = children(proc.pid)
     # to the group, as a terminal or a scheduler sends it; or to the main pid only (`kill PID`)
     (os.killpg if to == "group" else os.kill)(proc.pid, sig)
     sent = time.monotonic()
@@ -251,9 +283,9 @@ def test_a_signal_stops_gracefully_in_one_line_with_nothing_left_running(maze, t
     assert lines[0].endswith("--resume"), lines[0]
     assert took < 5, f"took {took:.1f} s to stop"
     deadline = time.monotonic() + 5
-    while group_members(proc.pid) and time.monotonic() < deadline:
+    while (group_members(proc.pid) or alive(workers)) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert group_members(proc.pid) == []
+    assert group_members(proc.pid) == [] and alive(workers) == []
     kept = assert_readable_prefix(tmp_path / "k.h5.partial", maze)
     assert kept > 0
     assert not (tmp_path / "k.h5.lock").exists()
@@ -278,16 +310,16 @@ def test_a_second_ctrl_c_stops_at_once_and_leaves_readable_files(maze, tmp_path)
 
 def test_a_second_writer_is_refused_while_the_first_finishes_intact(maze, tmp_path):
     write_maze(tmp_path)
-    first = start(tmp_path, "run", "m.toml", "-o", "k.h5", *QUIET)
-    deadline = time.monotonic() + 20
-    while not (tmp_path / "k.h5.lock").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
+    paused = tmp_path / "paused"
+    first = start(tmp_path, "run", "m.toml", "-o", "k.h5", *QUIET, pause=f"prepare:{paused}")
+    wait_for_file(paused, first)  # the first holds the lock, and waits until the file is removed
     for extra in ([], ["--force"], ["--resume"]):
         line = assert_usage_error(cli(tmp_path, "run", "m.toml", "-o", "k.h5", *QUIET, *extra))
         assert line == (
             f"ncs-des: error: k.h5: another ncs-des run (pid {first.pid}) is writing this history; "
             "wait for it to finish, or choose another -o"
         )
+    paused.unlink()
     out, err = first.communicate(timeout=120)
     assert first.returncode == 0, err
     assert_identical(tmp_path / "k.h5", maze)
@@ -320,13 +352,9 @@ def test_a_kill_while_packing_leaves_the_partial_and_resume_packs_it(tmp_path):
     big = (MAZE.replace("population = 150", "population = 1500").replace("trials = 1200", "trials = 160")
            .replace("snapshot_every = 300", "snapshot_every = 4").replace("exploit_trials = 100", "exploit_trials = 0"))
     (tmp_path / "m.toml").write_text(big, encoding="utf-8")
-    proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--runs", 1, *QUIET)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if any(p.name.startswith(".k.h5.") and p.name.endswith(".tmp") and "partial" not in p.name for p in tmp_path.iterdir()):
-            break  # packing has begun (.k.h5.PID.tmp; .k.h5.partial.PID.tmp is the partial folder being made)
-        time.sleep(0.002)
-    assert proc.poll() is None, "the run ended before packing could be caught"
+    paused = tmp_path / "paused"
+    proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--runs", 1, *QUIET, pause=f"packing:{paused}")
+    wait_for_file(paused, proc)  # packed into k.h5.partial/packed.h5, not yet renamed to k.h5
     os.killpg(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=30)
     assert not (tmp_path / "k.h5").exists()

@@ -146,8 +146,8 @@ def _load(args):
     return load(args.scenario, overrides)
 
 
-def _resume_command(args, out: Path) -> str:
-    """The command that continues this run."""
+def _resume_command(args, out: Path, resume: bool = True) -> str:
+    """The command that continues this run (``resume``), or that starts it again."""
     words = ["ncs-des", "run", args.scenario, "-o", str(out)]
     for item in args.overrides:
         words += ["--set", item]
@@ -155,6 +155,8 @@ def _resume_command(args, out: Path) -> str:
         words += ["--runs", str(args.runs)]
     if args.jobs > 1:
         words += ["--jobs", str(args.jobs)]
+    if not resume:
+        return shlex.join(words + ["--force"] * args.force + ["--resume"] * args.resume)
     return shlex.join(words + ["--resume"])
 
 
@@ -166,21 +168,28 @@ def cmd_run(args) -> int:
     if args.output is not None and not args.output.strip():
         raise NcsError("-o: expected a history file name, got an empty one")
     args.jobs = _jobs(args)
+    out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
+    args.stopped = f": before the run started; nothing was written; run again with: {_resume_command(args, out, False)}"
     loaded = _load(args)
     validate(loaded, parallel=min(args.jobs, loaded.config.run.runs))
-    out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
-    check_output(out, args.force, args.resume, loaded)  # refuse before the progress bar starts
+    check_output(out, args.force, args.resume, loaded, start_if_none=False)  # refuse before the progress bar starts
     args.partial = partial_path(out)  # named if the run fails
     _one_blas_thread(args.jobs)
     cfg = loaded.config
     total = cfg.run.runs * cfg.run.trials
+    complete = []
     path, status = _stoppable(
         args, total, f"{Path(args.scenario).stem} ({cfg.run.runs} runs)", lambda progress: run_scenario(
-            loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume, say=_note),
-        lambda: _resume_command(args, out),
+            loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume, say=_note,
+            complete=complete.append),
+        lambda: _resume_command(args, out), lambda: _resume_command(args, out, False),
     )  # fmt: skip
     if status is not None:
         return status
+    args.stopped = f" after {path} was complete"
+    if complete:  # --resume found it finished: one line
+        print(complete[0])
+        return 0
     print(f"wrote {path}")
     print(format_summary(summary(path)))
     return 0
@@ -216,17 +225,22 @@ def _progress_bar(args, total: int, desc: str):
     return tqdm(total=total, unit="trial", desc=desc, file=sys.stderr)
 
 
-def _stoppable(args, total: int, desc: str, work, resume_with):
+def _stoppable(args, total: int, desc: str, work, resume_with, again_with=None):
     """``(work(progress), None)`` under a progress bar, or ``(None, status)``
     when a signal stopped it: one line saying what was kept and the command
-    that continues (``resume_with()``)."""
+    that continues (``resume_with()``; ``again_with()`` when nothing was kept)."""
     from ..runs.signals import Interrupted, name
 
     bar = _progress_bar(args, total, desc)
     try:
         return work(bar.update if bar is not None else None), None
     except Interrupted as exc:
-        print(f"ncs-des: stopped by {name(exc.signum)}: {exc}; resume with: {resume_with()}", file=sys.stderr)
+        if bar is not None:
+            bar.close()
+            bar = None
+        then = {"resume": f"; resume with: {resume_with()}", "nothing": "",
+                "again": f"; run again with: {(again_with or resume_with)()}"}[exc.then]  # fmt: skip
+        print(f"ncs-des: stopped by {name(exc.signum)}: {exc}{then}", file=sys.stderr)
         return None, exc.status
     finally:
         if bar is not None:
@@ -243,13 +257,14 @@ def cmd_sweep(args) -> int:
         args.jobs = 1
     else:
         args.jobs = _jobs(args)
+    rerun = ["ncs-des", "sweep", args.study, "-o", args.output] + (["--jobs", str(args.jobs)] if args.jobs > 1 else [])
+    rerun += ["--dask", args.dask] if args.dask else ["--dask"] if args.dask == "" else []
+    args.stopped = f": before the sweep started; nothing was written; run again with: {shlex.join(rerun)}"
     # each point validated as if --jobs of its replicates ran at once here (a conservative memory check)
     study = load_study(args.study, lambda loaded: validate(loaded, parallel=args.jobs))
     args.partial, args.continue_with = Path(args.output), "the same command continues it"  # named if the sweep fails
     _one_blas_thread(args.jobs)
     total = sum(p.loaded.config.run.trials for p in study.points) * study.config.replicates
-    rerun = ["ncs-des", "sweep", args.study, "-o", args.output] + (["--jobs", str(args.jobs)] if args.jobs > 1 else [])
-    rerun += ["--dask", args.dask] if args.dask else ["--dask"] if args.dask == "" else []
     out, status = _stoppable(
         args, total, f"{Path(args.study).stem} ({len(study.points)} points x {study.config.replicates})",
         lambda progress: sweep(study, Path(args.output), jobs=args.jobs, progress=progress, dask=args.dask),
@@ -257,6 +272,7 @@ def cmd_sweep(args) -> int:
     )
     if status is not None:
         return status
+    args.stopped = f" after {out} was complete"
     print(f"wrote {out}: {len(study.points)} points x {study.config.replicates} replicates (index.csv)")
     return 0
 
@@ -474,12 +490,21 @@ def _failed(exc: Exception, args) -> int:
 
 
 def main(argv=None) -> int:
+    from contextlib import nullcontext
+
+    from ..runs.signals import Aborted, at_once, name
+
     args = _parser().parse_args(argv)
     debug = args.debug or bool(os.environ.get("NCS_DES_DEBUG"))
     if debug:
         os.environ["NCS_DES_DEBUG"] = "1"  # replicate processes inherit it
     try:
-        return COMMANDS[args.command](args)
+        # run and sweep: a signal outside the run's own handling (start-up, the last lines) stops at once, in one line
+        with at_once() if args.command in ("run", "sweep") else nullcontext():
+            return COMMANDS[args.command](args)
+    except Aborted as exc:
+        print(f"ncs-des: stopped by {name(exc.signum)}{getattr(args, 'stopped', '')}", file=sys.stderr)
+        return 128 + exc.signum
     except BrokenPipeError:  # `ncs-des plugins | head -3`: the reader has gone; say nothing more
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so that the flush at exit does not fail again

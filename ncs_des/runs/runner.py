@@ -9,7 +9,11 @@ and SIGTERM stop it gracefully (:mod:`.signals`): every run in flight
 checkpoints at its next trial boundary and nothing more starts;
 ``resume=True`` (``--resume``) then carries on, and refuses a scenario, a
 ``--set`` value, an input file or a package version that is not the one the
-partial history ran with.
+partial history ran with.  Outside the trial loop a signal stops at once
+(:func:`.signals.at_once`): in start-up nothing is left half made, in packing
+the packed file is removed and the partial folder kept.  The partial folder is
+made with a marker (:mod:`.partial`); ``--force`` deletes and ``--resume``
+continues only a folder ncs-des wrote.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ import numpy as np
 from ..config.loading import Loaded
 from ..errors import NcsError, OutputError, RunFailed, ScenarioError, one_line
 from ..history.assemble import is_partial, pack, run_complete
-from ..history.atomic import TMP_SUFFIX, fsync_path
+from ..history.atomic import TMP_SUFFIX, fsync_path, read_json, write_json
 from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, PARTIAL_SUFFIX, ROOT_FILE, partial_path, run_folder
 from ..history.writer import versions, write_root
 from ..plugins.registry import select as select_plugins
@@ -41,7 +45,8 @@ from . import checkpoint
 from .keeper import record_run
 from .lock import OutputLock, lock_path, refuse_if_held
 from .memory import check_memory
-from .signals import Aborted, Interrupted, Stopper
+from .partial import MARKER, PACKED, STAMP, check_ours, made_here, mark, stamp_of
+from .signals import Aborted, Interrupted, Stopper, at_once, deferred, pause_at
 from .worker import EXIT_STOPPED, STOP_SIGNAL
 
 
@@ -80,16 +85,20 @@ def _same_file(a: Path, b: Path) -> bool:
         return False
 
 
-def check_output(out: Path, force: bool = False, resume: bool = False, loaded: Loaded | None = None) -> None:
+def check_output(out: Path, force: bool = False, resume: bool = False, loaded: Loaded | None = None,
+                 start_if_none: bool = True) -> None:
     """Refuse, before anything is written, an output the run may not write:
     an input of the run, a folder, an existing history (without ``--force``),
-    a partial history (without ``--resume`` or ``--force``), a missing or
-    unwritable folder."""
+    a partial history (without ``--resume`` or ``--force``), a folder named
+    like the partial history that ncs-des did not write (:mod:`.partial`), a
+    missing or unwritable folder; and ``--resume`` with nothing to resume
+    unless ``start_if_none`` (a sweep's points start when they are new)."""
     out = Path(out)
     partial = partial_path(out)
     refuse_if_held(out)
+    inputs = input_files(loaded) if loaded is not None else []
     if loaded is not None:
-        for source in input_files(loaded):
+        for source in inputs:
             for target in (out, partial, lock_path(out)):
                 if _same_file(target, Path(source)) or Path(os.path.abspath(target)) == Path(os.path.abspath(source)):
                     raise OutputError(f"{out}: {target.name} would overwrite {source}, an input of this run; choose another -o")
@@ -101,9 +110,13 @@ def check_output(out: Path, force: bool = False, resume: bool = False, loaded: L
         raise OutputError(f"{out}: --force discards what --resume would continue; give one of them")
     if out.exists() and not force and not resume:
         raise OutputError(f"{out}: exists; pass --force to replace it (it is kept until the new run finishes)")
-    if partial.exists() and not is_partial(partial) and not force:
-        raise OutputError(f"{partial}: is not a partial history of this ncs-des version; pass --force to discard it")
-    if is_partial(partial) and not force and not resume:
+    if os.path.lexists(partial):
+        check_ours(partial, inputs, "continue" if resume else "discard" if force else "touch")
+    if resume:
+        resume_state(out, loaded, start_if_none)
+    elif os.path.lexists(partial) and not force:
+        if not is_partial(partial):
+            raise OutputError(f"{partial}: is not a whole partial history (it has no {ROOT_FILE}); pass --force to discard it")
         raise OutputError(
             f"{partial}: a partial history from an unfinished run is there; "
             f"pass --resume to continue it or --force to discard it"
@@ -114,6 +127,40 @@ def check_output(out: Path, force: bool = False, resume: bool = False, loaded: L
         raise OutputError(f"{out}: folder {str(out.parent)!r} does not exist")
     if not os.access(out.parent, os.W_OK):
         raise OutputError(f"{out}: folder {str(out.parent)!r} is not writable")
+
+
+def resume_state(out: Path, loaded: Loaded | None, start_if_none: bool = True) -> str:
+    """What ``--resume`` finds at ``out``: ``"continue"`` (a partial history),
+    ``"finished"`` (``out`` complete beside the partial folder it was packed
+    from: a stop or a kill came while the run finished), ``"complete"``
+    (``out`` and no partial folder), ``"fresh"`` (nothing, and
+    ``start_if_none``); anything else is refused in one line."""
+    out, partial = Path(out), partial_path(out)
+    there = os.path.lexists(partial)
+    if out.is_file() and (not there or _packed_from(partial, out, loaded)):
+        return "finished" if there else "complete"
+    if is_partial(partial):
+        return "continue"
+    if there:
+        raise OutputError(f"{partial}: cannot resume: it has no {ROOT_FILE} (half deleted?); pass --force to discard it")
+    if start_if_none:
+        return "fresh"
+    raise OutputError(f"{out}: nothing to resume (neither {partial.name} nor {out.name} is there); run without --resume")
+
+
+def _packed_from(partial: Path, out: Path, loaded: Loaded | None) -> bool:
+    """Whether history ``out`` is the packing of ``partial``: the file its stamp
+    names; or, for a partial folder half deleted before stamps existed (no root
+    file left), a history of the same scenario text and ``--set`` values."""
+    try:
+        if (partial / STAMP).is_file():
+            return read_json(partial / STAMP) == stamp_of(out)
+        if (partial / ROOT_FILE).exists() or loaded is None:
+            return False
+        with h5py.File(out, "r") as f:
+            return f["scenario"].asstr()[()] == loaded.text and json.loads(f.attrs.get("overrides", "[]")) == list(loaded.raw_overrides)
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
 
 
 def _first_line_difference(a: str, b: str) -> str:
@@ -159,30 +206,43 @@ def _served(provenance: dict | None) -> str:
     return f"{provenance['plugin']} ({provenance['package']} {provenance['version']})"
 
 
-def prepare(out: Path, loaded: Loaded, force: bool, resume: bool) -> Path | None:
+def prepare(out: Path, loaded: Loaded, force: bool, resume: bool, say=None) -> Path | None:
     """Under the output's lock: the partial folder to write (made afresh, or
-    checked for resuming); None when ``resume`` finds the history complete already."""
+    checked for resuming); None when ``resume`` finds the history complete
+    already (``say(text)`` is told which: complete, or complete beside the
+    partial folder a stop left while finishing, which is then removed)."""
+    out = Path(out)
     partial = partial_path(out)
     for left in out.parent.glob(f".{out.name}.*{TMP_SUFFIX}"):  # a killed packing's or start's (we hold the lock)
         if left.is_dir():
             shutil.rmtree(left)
         else:
             left.unlink()
-    if resume and is_partial(partial):
+    if os.path.lexists(partial):  # again, under the lock: the folder may have changed since check_output
+        check_ours(partial, input_files(loaded), "continue" if resume else "discard")
+    state = resume_state(out, loaded) if resume else None
+    if state == "continue":
         check_resumable(partial, loaded)
         return partial
-    if resume and out.is_file():
+    if state == "finished":
+        remove(partial)
+        if say is not None:
+            say(f"{out}: complete already (a stop came while it was put in place); removed {partial.name}")
         return None
-    if partial.is_dir():
-        shutil.rmtree(partial)
-    elif partial.exists():
-        partial.unlink()
-    # made under another name and renamed: the folder appears with its root file, or not at all
+    if state == "complete":
+        if say is not None:
+            say(f"{out}: complete already; nothing to resume")
+        return None
+    if os.path.lexists(partial):  # --force, on a folder check_output accepted as ncs-des's
+        remove(partial)
+    # made under another name and renamed: the folder appears with its root file and marker, or not at all
     fresh = partial.with_name(f".{partial.name}.{os.getpid()}{TMP_SUFFIX}")
     world = make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0))
     try:
         fresh.mkdir()
+        mark(fresh)
         write_root(fresh, loaded, loaded.config.run.runs, world, select_plugins(loaded.config), _digests(loaded))
+        pause_at("prepare")
         os.rename(fresh, partial)
         fsync_path(partial.parent)
     except OSError as exc:
@@ -191,6 +251,18 @@ def prepare(out: Path, loaded: Loaded, force: bool, resume: bool) -> Path | None
         if fresh.exists():
             shutil.rmtree(fresh)
     return partial
+
+
+def remove(partial: Path) -> None:
+    """Delete a partial folder: renamed away first (one step), so a stop or a
+    kill while it is deleted leaves a temporary name the next run removes,
+    not a half-deleted partial history."""
+    gone = partial.with_name(f".{partial.name}.{os.getpid()}{TMP_SUFFIX}")
+    if os.path.lexists(gone):
+        shutil.rmtree(gone)
+    os.rename(partial, gone)
+    fsync_path(partial.parent)
+    shutil.rmtree(gone)
 
 
 def _kept(partial: Path, runs: int) -> str:
@@ -204,6 +276,8 @@ def _kept(partial: Path, runs: int) -> str:
             saved.append(f"run {i} checkpointed after trial {checkpoint.saved_trial(ckpt):,}")
         else:
             fresh.append(str(i))
+    if len(complete) == runs:
+        return f"every run complete, not yet packed into {partial.name.removesuffix(PARTIAL_SUFFIX)}"
     parts = [f"run{'s' if len(complete) > 1 else ''} {', '.join(complete)} complete"] if complete else []
     parts += saved
     if fresh:
@@ -211,36 +285,75 @@ def _kept(partial: Path, runs: int) -> str:
     return "; ".join(parts)
 
 
-def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progress=None, resume: bool = False, say=None) -> Path:
+def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progress=None, resume: bool = False, say=None,
+                 complete=None) -> Path:
     """Run every replicate of ``loaded`` into history file ``out``; return its path.
 
     ``progress(n)`` is called with counts of finished trials; ``say(text)``
-    with notes for the user (a stale lock taken over).  A signal raises
-    :class:`Interrupted` once every run in flight has checkpointed."""
-    validate(loaded)
+    with notes for the user (a stale lock taken over); ``complete(text)``
+    (else ``say``) when ``resume`` finds the history complete already.
+    ``resume`` with nothing to resume is refused.  A signal raises
+    :class:`Interrupted`: in the trial loop once every run in flight has
+    checkpointed, elsewhere at once (its ``then`` says what continues it)."""
     out = Path(out)
-    check_output(out, force, resume, loaded)
     runs = loaded.config.run.runs
-    with OutputLock(out) as lock:
-        if lock.stale is not None and say is not None:
-            say(f"took over the lock of {out} left by pid {lock.stale}, which is no longer running")
-        partial = prepare(out, loaded, force, resume)
-        if partial is None:
-            return out
-        todo = [Task(loaded, partial, i) for i in range(runs) if not run_complete(partial, i)]
-        if progress is not None and len(todo) < runs:
-            progress((runs - len(todo)) * loaded.config.run.trials)
-        signum = run_tasks(todo, jobs, progress)
-        if signum is not None:
-            raise Interrupted(f"{_kept(partial, runs)}; kept in {partial}", signum)
-        finish(partial, out)
+    made = {"partial": None, "finished": False}
+    with at_once():
+        try:
+            validate(loaded)
+            check_output(out, force, resume, loaded, start_if_none=False)
+            with OutputLock(out) as lock:
+                if lock.stale is not None and say is not None:
+                    say(f"took over the lock of {out} left by pid {lock.stale}, which is no longer running")
+                partial = made["partial"] = prepare(out, loaded, force, resume, complete or say)
+                if partial is None:
+                    return out
+                todo = [Task(loaded, partial, i) for i in range(runs) if not run_complete(partial, i)]
+                if progress is not None and len(todo) < runs:
+                    progress((runs - len(todo)) * loaded.config.run.trials)
+                signum = run_tasks(todo, jobs, progress)
+                if signum is not None:
+                    raise Interrupted(f"{_kept(partial, runs)}; kept in {partial}", signum)
+                finish(partial, out, made)
+        except Aborted as exc:
+            raise _stopped(exc.signum, out, made, resume, runs) from None
     return out
 
 
-def finish(partial: Path, out: Path) -> None:
-    """Pack a partial folder whose runs are all complete into ``out``, then remove it."""
-    pack(partial, out)
-    shutil.rmtree(partial)
+def _stopped(signum: int, out: Path, made: dict, resume: bool, runs: int) -> Interrupted:
+    """A signal outside the trial loop, as an :class:`Interrupted` saying what is left."""
+    partial = partial_path(out)
+    if made["finished"]:
+        return Interrupted(f"the run had finished: {out} is complete", signum, then="nothing")
+    if made["partial"] is not None or (is_partial(partial) and (resume or made_here(partial))):
+        return Interrupted(f"{_kept(partial, runs)}; kept in {partial}", signum)
+    return Interrupted("before the run started; nothing was written", signum, then="again")
+
+
+def finish(partial: Path, out: Path, made: dict | None = None) -> None:
+    """Pack a partial folder whose runs are all complete into ``out``, then
+    remove it.  The packed file is made inside the folder, stamped, renamed to
+    ``out``, and the folder is then removed (:func:`remove`): a stop or a kill
+    at any moment leaves the partial folder (``--resume`` packs it again), or
+    ``out`` beside the folder it was packed from (``--resume`` knows it by the
+    stamp, and removes the folder), or ``out`` alone.  A signal while packing
+    removes the packed file and is raised; one after ``out`` is in place is held
+    until the folder is gone (``made["finished"]`` is then True)."""
+    packed = partial / PACKED
+    try:
+        pack(partial, packed)
+        write_json(partial / STAMP, stamp_of(packed))
+        pause_at("packing")
+    except BaseException:
+        packed.unlink(missing_ok=True)
+        raise
+    with deferred():
+        os.replace(packed, out)
+        fsync_path(out.parent)
+        if made is not None:
+            made["finished"] = True
+        pause_at("finishing")
+        remove(partial)
 
 
 class Task(NamedTuple):
@@ -301,6 +414,7 @@ def _start_worker(task: Task, report: bool) -> subprocess.Popen:
     proc = subprocess.Popen(  # -P: no working directory before them, so a folder holding another ncs_des is not read
         [sys.executable, "-P", "-m", "ncs_des.runs.worker", json.dumps(spec)],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, env=env,
+        process_group=0,  # its own group: a Ctrl-C at the terminal is the parent's to pass on, even as the worker starts
     )
     os.set_blocking(proc.stdout.fileno(), False)
     return proc
@@ -369,9 +483,16 @@ def _run_parallel(tasks, jobs, progress, done, named) -> int | None:
             for proc in running.values():
                 proc.wait()
             return exc.signum
+        except BaseException:  # an error of this process (a progress callback's): no worker is left writing
+            kill_all()
+            for proc in running.values():
+                proc.wait()
+                proc.stdout.close()
+            raise
     if errors:
         raise errors[0]
     return stopper.signum
 
 
-__all__ = ["Task", "check_output", "check_resumable", "finish", "input_files", "prepare", "run_scenario", "run_tasks", "validate"]
+__all__ = ["MARKER", "Task", "check_output", "check_resumable", "finish", "input_files", "prepare", "remove", "resume_state",
+           "run_scenario", "run_tasks", "validate"]

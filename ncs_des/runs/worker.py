@@ -13,8 +13,10 @@ completed, 3 when it stopped at a checkpoint, 2 on an error the user can fix,
 1 on any other exception (one line; with ``NCS_DES_DEBUG=1`` its traceback on
 stderr instead).
 
-Signals: SIGINT is the parent's to answer (a Ctrl-C reaches the whole process
-group); SIGUSR1 (from the parent) and SIGTERM (from the parent's owner, e.g.
+Signals: SIGINT is the parent's to answer: the worker runs in a process group
+of its own, so a Ctrl-C at the terminal reaches only the parent (even while the
+worker's interpreter starts, before any handler of its own), and the worker
+ignores SIGINT anyway; SIGUSR1 (from the parent) and SIGTERM (from the parent's owner, e.g.
 a batch scheduler) stop the run at its next trial boundary, after a
 checkpoint; a second SIGTERM stops it at once.  The handlers are in place
 before anything heavy is imported.
@@ -91,6 +93,9 @@ def main(spec: dict) -> int:
 if __name__ == "__main__":
     import json
 
+    from .signals import pause_at
+
     _spec = json.loads(sys.argv[1])
+    pause_at("worker")  # test-only (ncs_des.runs.signals): a worker caught as it starts
     _install(_spec["parent"])
     sys.exit(main(_spec))

@@ -24,7 +24,7 @@ from ..history.atomic import replacing
 from ..history.schema import partial_path
 from ..runs.lock import OutputLock
 from ..runs.runner import Task, check_output, finish, prepare, run_tasks
-from ..runs.signals import Interrupted
+from ..runs.signals import Aborted, Interrupted, at_once
 from .study import Study
 
 RECORD = "study.json"
@@ -90,16 +90,24 @@ def sweep(study: Study, out_dir, jobs: int = 1, progress=None, dask: str | None 
     replicates run in up to ``jobs`` processes, or (``dask`` not None) on Dask:
     ``""`` a new ``LocalCluster`` of ``jobs`` workers, else the scheduler at
     that address (:mod:`.on_dask`).  A signal raises :class:`Interrupted`
-    once every task in flight has checkpointed (on Dask: has been cancelled)."""
+    once every task in flight has checkpointed (on Dask: has been cancelled);
+    outside the tasks (start-up, packing a point) it stops at once, leaving
+    nothing half made (:func:`ncs_des.runs.signals.at_once`)."""
     out_dir = Path(out_dir)
     check_folder(out_dir, study)
-    with ExitStack() as stack:
-        client = None
-        if dask is not None:  # connected before anything is written
-            from .on_dask import dask_client
+    with at_once():
+        try:
+            with ExitStack() as stack:
+                client = None
+                if dask is not None:  # connected before anything is written
+                    from .on_dask import dask_client
 
-            client = stack.enter_context(dask_client(dask or None, jobs))
-        signum = _sweep(study, out_dir, jobs, progress, stack, client)
+                    client = stack.enter_context(dask_client(dask or None, jobs))
+                signum = _sweep(study, out_dir, jobs, progress, stack, client)
+        except Aborted as exc:
+            signum = exc.signum
+    if signum is not None and not out_dir.is_dir():
+        raise Interrupted("before the sweep started; nothing was written", signum, then="again")
     if signum is not None:
         done = sum(replicates_done(out_dir / p.file, study.config.replicates) for p in study.points)
         total = len(study.points) * study.config.replicates
