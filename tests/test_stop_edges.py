@@ -315,3 +315,24 @@ def test_bad_arguments_of_run_speak_python_and_write_nothing(tmp_path, kwargs, e
         ncs_des.run(loaded, tmp_path / "k.h5", **kwargs)
     assert expected in str(exc.value) and " --" not in str(exc.value), str(exc.value)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.toml", "maze.txt"]
+
+
+def test_sigterm_stops_a_dask_sweep_in_one_line_without_dask_logs(tmp_path):
+    pytest.importorskip("distributed")
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_studies import STUDY, write_study
+
+    write_study(tmp_path, STUDY.replace('"run.trials" = 80', '"run.trials" = 400'))
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2",
+                             "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.monotonic() + 120  # a bound on a failure
+    while not (tmp_path / "out" / "index.csv").is_file() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)  # the cluster up, the tasks being submitted
+    os.killpg(proc.pid, signal.SIGTERM)  # as a batch scheduler: the client, the nannies' worker processes
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143
+    line = one_line(err)
+    assert line.startswith("ncs-des: stopped by SIGTERM: ") and line.endswith(
+        "resume with: ncs-des sweep study.toml -o out --jobs 2 --dask"), line
+    assert "distributed" not in err

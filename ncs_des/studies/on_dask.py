@@ -73,7 +73,10 @@ def dask_client(address: str | None, jobs: int):
     processes, or of the scheduler at ``address``; both closed afterwards.
     The local workers log only critical messages (their warnings and
     tracebacks when a stopped sweep cancels their tasks are Dask's, not the
-    user's); the client's own logging is quiet while it closes."""
+    user's), and so does this process's ``distributed`` logger while the
+    local cluster lives (its nannies are here: a worker lost to a signal would
+    be "Restarting worker"); with a scheduler's address, only while closing.
+    The local cluster's processes ignore SIGINT and SIGTERM (:func:`_without_stop_signals`)."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -87,7 +90,9 @@ def dask_client(address: str | None, jobs: int):
                 raise NcsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
         else:
             stack.enter_context(_environment(DASK_LOGGING__DISTRIBUTED="critical"))  # read by each worker process at its start
-            cluster = _without_sigint(LocalCluster, n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
+            stack.enter_context(_quiet(logging.getLogger("distributed")))
+            cluster = _without_stop_signals(LocalCluster, n_workers=jobs, threads_per_worker=1, processes=True,
+                                            dashboard_address=None)  # fmt: skip
             client = Client(cluster)
         try:
             yield client
@@ -122,15 +127,24 @@ def _quiet(logger):
         logger.setLevel(level)
 
 
-def _without_sigint(start, *args, **kwargs):
-    """``start(...)`` with SIGINT ignored, so the processes it starts inherit
-    that: Ctrl-C, sent to the whole process group, stops the sweep through
-    the client (which cancels the tasks) and not the workers in a traceback."""
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _without_stop_signals(start, *args, **kwargs):
+    """``start(...)`` with SIGINT ignored and SIGTERM blocked, so that the
+    processes it starts inherit that: Ctrl-C, or a batch scheduler's SIGTERM,
+    sent to the whole process group, stops the sweep through the client (which
+    cancels the tasks and closes the cluster, its nannies stopping their workers
+    by message), not the workers in a traceback.  A SIGTERM that came meanwhile
+    is pending, and delivered here once the block is lifted; a Ctrl-C in those
+    moments is lost (the cluster's start, a second or two).  Where a worker
+    still gets a SIGTERM (the block is per thread, and Dask starts its processes
+    from threads of its own), its nanny's "Restarting worker" is kept quiet
+    (:func:`dask_client`)."""
+    previous_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
     try:
         return start(*args, **kwargs)
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGINT, previous_int)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous_mask)
 
 
 def run_on_dask(client, tasks, progress=None, done=None) -> int | None:
