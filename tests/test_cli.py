@@ -319,7 +319,8 @@ def test_stale_partial_refused_without_force(tmp_path):
     partial.write_bytes(b"stale")
     proc = cli(tmp_path, "run", "scen.toml", "-o", "out.h5", "--no-progress")
     line = assert_usage_error(proc)
-    assert "out.h5.partial" in line and "--force" in line
+    # not a folder ncs-des wrote: --force would not delete it either (issue 25)
+    assert "out.h5.partial: is not a partial history ncs-des wrote (it is not a folder)" in line
     assert partial.read_bytes() == b"stale"
     assert not (tmp_path / "out.h5").exists()
 

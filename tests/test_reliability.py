@@ -141,8 +141,16 @@ def children(pid: int) -> list[int]:
 
 
 def alive(pids) -> list[int]:
-    return [pid for pid in pids if Path(f"/proc/{pid}").exists() and not (Path(f"/proc/{pid}/stat").read_text()
-                                                                          .rsplit(")", 1)[1].split()[0] == "Z")]
+    """Those of ``pids`` still running (not gone, not zombies)."""
+    found = []
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            continue
+        if state != "Z":
+            found.append(pid)
+    return found
 
 
 def assert_readable_prefix(partial: Path, reference: Path) -> int:
