@@ -471,7 +471,8 @@ def _run_parallel(tasks, jobs, progress, done, named) -> int | None:
                         read(index, proc)
                         proc.stdout.close()
                         del running[index]
-                        stopped = state["stopping"] and proc.returncode in (-STOP_SIGNAL, -signal.SIGTERM)  # before its handlers
+                        stopped = (state["stopping"] or stopper.requested()) and proc.returncode in (-STOP_SIGNAL, -signal.SIGTERM)
+                        # ^ a worker stopped before its handlers were in place (a SIGTERM to every process of a job)
                         if proc.returncode == 0:
                             done(tasks[index])
                         elif proc.returncode not in (2, EXIT_STOPPED) and not stopped:
