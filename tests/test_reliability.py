@@ -3,7 +3,8 @@
 Every run here is a real ``ncs-des run`` subprocess in a session of its own,
 so that a signal can go to its whole process group (as a terminal's Ctrl-C or
 a batch scheduler's SIGTERM does) and the test can check that no process of
-the group outlives it.  The reference for "bit for bit" is the same run,
+the group outlives it; the workers run in process groups of their own (a
+Ctrl-C is the parent's to pass on), so they are found as its children.  The reference for "bit for bit" is the same run,
 uninterrupted.
 """
 
