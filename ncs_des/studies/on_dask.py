@@ -92,7 +92,7 @@ def dask_client(address: str | None, jobs: int):
             stack.enter_context(_environment(DASK_LOGGING__DISTRIBUTED="critical"))  # read by each worker process at its start
             stack.enter_context(_quiet(logging.getLogger("distributed")))
             cluster = _without_stop_signals(LocalCluster, n_workers=jobs, threads_per_worker=1, processes=True,
-                                            dashboard_address=None)  # fmt: skip
+                                            dashboard_address=":0")  # fmt: skip  # any free port: no "8787 is in use" warning
             client = Client(cluster)
         try:
             yield client
