@@ -349,7 +349,7 @@ def test_a_package_name_shadowing_a_builtin_is_refused_until_qualified(tmp_path,
     source = PLUGIN_SRC.replace('name = "always_north"', 'name = "roulette"')
     install(tmp_path, monkeypatch, "shadow_mod", source, "shadow_pkg", "roulette = shadow_mod:AlwaysNorth\n")
     try:
-        msg = refused(scenario())  # the default select_action is 'roulette'
+        msg = refused(scenario(learner={"plugins": {"select_action": "roulette"}}))  # named: ambiguous (unnamed: the built-in)
         version = ncs_des.__version__
         assert msg == (
             "s.toml: learner.plugins.select_action: plugin name 'roulette' is ambiguous: "
@@ -384,7 +384,7 @@ def test_resolved_scenario_holds_every_selected_plugins_params():
     "params, expected",
     [
         ({"mlp": {"weight_init": [1, -1]}}, "params.mlp.weight_init: range [low, high] needs low <= high (got [1, -1])"),
-        ({"mlp": {"bais": False}}, "params.mlp.bais: unknown key"),
+        ({"mlp": {"bais": False}}, "params.mlp.bais: unknown key (did you mean 'bias'?)"),
         ({"self_adaptive": {"step": 0}}, "params.self_adaptive.step: Input should be greater than 0 (got 0)"),
         ({"rbf": {"spread_min": 1}}, "params.rbf: no selected plugin is named 'rbf' (selected: extra_node, fitness_roulette, "
                                      "inverse_fitness_roulette, mlp, none, random_matching, roulette, self_adaptive, "

@@ -206,7 +206,7 @@ def test_a_world_kind_from_a_package_runs_with_its_own_keys_and_changes(site, tm
     assert steps[-20:].mean() < 4  # the exploit phase finds the food after the flip
     bad_key = CORRIDOR.replace("length = 5", "lenght = 5")
     (tmp_path / "c.toml").write_text(bad_key, encoding="utf-8")
-    assert assert_usage_error(cli(tmp_path, "validate", "c.toml", path=site)) == "ncs-des: error: c.toml: world.lenght: unknown key"
+    assert assert_usage_error(cli(tmp_path, "validate", "c.toml", path=site)) == "ncs-des: error: c.toml: world.lenght: unknown key (did you mean 'length'?)"
     wrong_change = CORRIDOR.replace('kind = "flip_food"', 'kind = "move_food"\nto = [0, 0]')
     (tmp_path / "c.toml").write_text(wrong_change, encoding="utf-8")
     assert assert_usage_error(cli(tmp_path, "validate", "c.toml", path=site)) == (

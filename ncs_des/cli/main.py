@@ -168,6 +168,8 @@ def cmd_run(args) -> int:
     args.jobs = _jobs(args)
     loaded = _load(args)
     validate(loaded, parallel=min(args.jobs, loaded.config.run.runs))
+    for note in loaded.notes:
+        _note(note)
     out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
     check_output(out, args.force, args.resume, loaded)  # refuse before the progress bar starts
     args.partial = partial_path(out)  # named if the run fails
@@ -266,6 +268,8 @@ def cmd_validate(args) -> int:
 
     loaded = _load(args)
     validate(loaded)
+    for note in loaded.notes:
+        _note(note)
     cfg = loaded.config
     print(f"{args.scenario}: ok ({cfg.run.runs} runs x {cfg.run.trials} trials, {len(cfg.changes)} changes)")
     return 0

@@ -23,11 +23,13 @@ class Loaded:
     ``KEY=VALUE`` strings as given (a replicate process loads the file again
     with them); ``base_dir``: where relative paths (maps) are resolved.
     The world's files are read in here (``World.embed``), so ``config``
-    holds all a run reads and an error names the scenario file.
+    holds all a run reads and an error names the scenario file.  ``notes``:
+    lines for the user that validation found and that are not errors.
     """
 
-    def __init__(self, config: Scenario, path: Path, text: str, raw_overrides=()):
+    def __init__(self, config: Scenario, path: Path, text: str, raw_overrides=(), notes=()):
         self.path = Path(path)
+        self.notes = list(notes)
         self.text = text
         self.raw_overrides = list(raw_overrides)
         self.base_dir = self.path.parent
@@ -41,10 +43,11 @@ class Loaded:
         return json.dumps(self.config.model_dump(mode="json"), indent=1, sort_keys=True)
 
 
-def scenario_from_dict(data: dict, source: str) -> Scenario:
-    """Validate ``data``; a problem is a :class:`ScenarioError` naming ``source`` and the key."""
+def scenario_from_dict(data: dict, source: str, notes: list | None = None) -> Scenario:
+    """Validate ``data``; a problem is a :class:`ScenarioError` naming ``source`` and the key
+    (notes are appended to ``notes``)."""
     try:
-        return validate_scenario(data)
+        return validate_scenario(data, notes)
     except ValidationError as exc:
         raise ScenarioError(format_validation(exc, source)) from None
 
@@ -81,4 +84,6 @@ def load(path, overrides=()) -> Loaded:
             raise ScenarioError(f"--set {key}: no such list item in {path}") from None
         pairs.append((key, value))
     source = str(path) + (" (with --set " + ", ".join(k for k, _ in pairs) + ")" if pairs else "")
-    return Loaded(scenario_from_dict(data, source), path, text, overrides)
+    notes = []
+    config = scenario_from_dict(data, source, notes)
+    return Loaded(config, path, text, overrides, [f"{path}: {n}" for n in notes])

@@ -12,7 +12,7 @@ def format_validation(err: ValidationError, source: str) -> str:
     """The first error of ``err`` as one line, with a count of the others."""
     e = err.errors(include_url=False)[0]
     msg = e["msg"].removeprefix("Value error, ")
-    if e["type"] == "extra_forbidden":
+    if e["type"] == "extra_forbidden" and not msg.startswith("unknown key"):
         msg = "unknown key"
     got = ""
     if e["type"] not in OWN_MESSAGES and "input" in e and not isinstance(e["input"], dict):

@@ -33,13 +33,19 @@ from pydantic import (
     model_validator,
 )
 
-from ..plugins.registry import ChoiceError, Registry, by_name, choose_observers, choose_stages, discover
+from ..plugins.registry import BUILTIN_DIST, ChoiceError, Registry, by_name, choose_observers, choose_stages, discover
 from ..plugins.stages import STAGES
 from ..worlds.base import WorldConfig
 from ..worlds.changes import ChangeBase
 from ..worlds.registry import world_class
-from .base import Range, Strict, invalid
+from .base import Range, Strict, invalid, known_keys, unknown_key, unknown_keys
 from .moved import MOVED
+
+
+def notes_of(info: ValidationInfo | None) -> list:
+    """Where one validation collects its notes (lines for the user that are not errors)."""
+    context = info.context if info is not None else None
+    return context.setdefault("notes", []) if isinstance(context, dict) else []
 
 
 def registry_of(info: ValidationInfo | None) -> Registry:
@@ -54,7 +60,33 @@ def registry_of(info: ValidationInfo | None) -> Registry:
 
 # ----------------------------------------------------------------- learner
 class _Choice(Strict):
-    """Which plugin serves each stage (``ncs-des plugins`` lists them)."""
+    """Which plugin serves each stage (``ncs-des plugins`` lists them).
+
+    A stage the scenario does not name is served by its built-in default,
+    even when an installed package provides a plugin of the same name: the
+    default is then resolved as ``ncs-des:NAME`` (so the resolved scenario
+    says which one ran) and a note names the package (the validation
+    context's ``notes``).  A stage the scenario names by an ambiguous bare
+    name is an error: it must say ``DIST:NAME``."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _builtin_defaults(cls, data, info: ValidationInfo):
+        if not isinstance(data, dict):
+            return data
+        registry, notes = registry_of(info), notes_of(info)
+        data = dict(data)
+        for stage in STAGES:
+            if stage.name in data:
+                continue
+            others = [s for s in registry.named(stage.default) if s.dist != BUILTIN_DIST]
+            if others:
+                data[stage.name] = f"{BUILTIN_DIST}:{stage.default}"
+                packages = " and ".join(f"{s.dist} {s.version}" for s in others)
+                notes.append(f"learner.plugins.{stage.name} is not named, so the built-in {stage.default!r} serves it; "
+                             f"{packages} also provide{'s' if len(others) == 1 else ''} a plugin {stage.default!r} "
+                             f"(select it as {others[0].ref!r})")  # fmt: skip
+        return data
 
     @model_validator(mode="after")
     def _resolve(self, info: ValidationInfo):
@@ -285,6 +317,9 @@ class Scenario(Strict):
                 raise invalid((name,), f"{spec.label} takes no parameters")
             if not isinstance(table, dict):
                 raise invalid((name,), f"expected a table of {name}'s parameters, got {table!r}")
+            extra = unknown_keys(spec.Params, table)  # whatever the model's own ``extra``: a typo is never dropped
+            if extra:
+                raise invalid((name, extra[0]), unknown_key(extra[0], known_keys(spec.Params)))
         models = {name: spec.Params for name, spec in selected.items() if spec.Params is not None}
         fields = {f"p{i}": (model, Field(alias=name)) for i, (name, model) in enumerate(models.items())}
         validated = create_model("params", __base__=Strict, **fields).model_validate({n: v.get(n, {}) for n in models})
@@ -301,6 +336,9 @@ class Scenario(Strict):
         return self
 
 
-def validate_scenario(data: dict) -> Scenario:
-    """Validate a scenario dict (one plugin discovery for the whole validation)."""
-    return Scenario.model_validate(data, context={})
+def validate_scenario(data: dict, notes: list | None = None) -> Scenario:
+    """Validate a scenario dict (one plugin discovery for the whole validation);
+    notes for the user (a built-in default another package shadows) are
+    appended to ``notes``."""
+    context = {"notes": notes if notes is not None else []}
+    return Scenario.model_validate(data, context=context)
