@@ -38,6 +38,7 @@ from ..plugins.stages import STAGES
 from ..worlds.base import WorldConfig
 from ..worlds.changes import ChangeBase
 from ..worlds.registry import world_class
+from . import limits
 from .base import Range, Strict, invalid, known_keys, unknown_key, unknown_keys
 from .moved import MOVED
 
@@ -109,20 +110,20 @@ class LearnerConfig(Strict):
     them; the rest are the documented choices of docs/parameters.md.  A
     scheme's own parameters are its plugin's (``[params.NAME]``)."""
 
-    population: int = Field(1000, ge=2, description="P, rules in the rule-base")
+    population: int = Field(1000, ge=2, le=limits.MAX_POPULATION, description="P, rules in the rule-base")
     f0: float = Field(20.0, gt=0, le=1e100, description="initial fitness (at most 1e100: sums of fitness stay finite)")
     beta: float = Field(0.9, gt=0, le=1, description="learning rate")
     gamma: float = Field(0.3, ge=0, le=1, description="discount factor")
     phi: float = Field(0.5, ge=0, description="covering trigger: [M] fitness < phi * mean fitness")
     tau: float = Field(0.1, ge=0, lt=1, description="tax on [M] - [A] (ZCS; not given in the paper)")
     ga_rate: float = Field(0.25, ge=0, le=1, description="p, GA invocation probability per step")
-    hidden: int = Field(4, ge=1, description="connected hidden nodes of seeded and covering rules")
-    hidden_max: int = Field(4, ge=1, description="H_max, hidden nodes a rule can have")
+    hidden: int = Field(4, ge=1, le=limits.MAX_HIDDEN, description="connected hidden nodes of seeded and covering rules")
+    hidden_max: int = Field(4, ge=1, le=limits.MAX_HIDDEN, description="H_max, hidden nodes a rule can have")
     mu_init: Range = Field((0.0, 1.0), description="mutation rate: uniform seeding range, or one value")
     psi_init: Range = Field((0.0, 1.0), description="constructivism rate: uniform seeding range, or one value")
     omega_init: Range = Field((0.0, 1.0), description="node-addition rate: uniform seeding range, or one value")
     match_cache: int | None = Field(
-        None, ge=0, description="distinct inputs cached; default: the world's own choice (0 disables)"
+        None, ge=0, le=limits.MAX_MATCH_CACHE, description="distinct inputs cached; default: the world's own choice (0 disables)"
     )
     plugins: PluginChoice
 
@@ -158,12 +159,12 @@ class LearnerConfig(Strict):
 
 # --------------------------------------------------------------------- run
 class RunConfig(Strict):
-    trials: int = Field(30000, ge=1, description="trials per run")
-    exploit_trials: int = Field(2000, ge=0, description="the last trials run with GA off and deterministic selection")
-    runs: int = Field(10, ge=1, description="independent replicates (the paper averages 10)")
+    trials: int = Field(30000, ge=1, le=limits.MAX_TRIALS, description="trials per run")
+    exploit_trials: int = Field(2000, ge=0, le=limits.MAX_TRIALS, description="the last trials run with GA off and deterministic selection")
+    runs: int = Field(10, ge=1, le=limits.MAX_RUNS, description="independent replicates (the paper averages 10)")
     seed: int = Field(0, ge=0, description="root seed; run i uses SeedSequence(seed).spawn(runs)[i]")
     max_steps_per_trial: int = Field(
-        10000, ge=1, description="a trial that has not reached food after this many steps ends unrewarded"
+        10000, ge=1, le=limits.MAX_STEPS_PER_TRIAL, description="a trial that has not reached food after this many steps ends unrewarded"
     )
 
     @model_validator(mode="after")
@@ -175,21 +176,21 @@ class RunConfig(Strict):
 
 class RecordConfig(Strict):
     snapshot_every: int = Field(
-        5000, ge=0, description="population snapshot every N trials (0: none but the final one)"
+        5000, ge=0, le=limits.MAX_TRIALS, description="population snapshot every N trials (0: none but the final one)"
     )
     snapshot_final: bool = Field(True, description="snapshot the population after the last trial")
-    flush_every: int = Field(500, ge=1, description="trials buffered before each write of their rows (a segment file)")
+    flush_every: int = Field(500, ge=1, le=limits.MAX_FLUSH_EVERY, description="trials buffered before each write of their rows (a segment file)")
     checkpoint_every: int = Field(
-        0, ge=0, description="checkpoint a run every N trials; 0: by wall time instead (checkpoint_seconds)"
+        0, ge=0, le=limits.MAX_TRIALS, description="checkpoint a run every N trials; 0: by wall time instead (checkpoint_seconds)"
     )
     checkpoint_seconds: float = Field(
-        30.0, gt=0, description="with checkpoint_every = 0: checkpoint at the first trial end this long after the last"
+        30.0, gt=0, le=limits.MAX_CHECKPOINT_SECONDS, description="with checkpoint_every = 0: checkpoint at the first trial end this long after the last"
     )
     trajectory_every: int = Field(
-        0, ge=0, description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
+        0, ge=0, le=limits.MAX_TRIALS, description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
     )
     actions_every: int = Field(
-        0, ge=0, description="log each action of every Nth trial and the last, and (robot arena) its trajectory (0: none)"
+        0, ge=0, le=limits.MAX_TRIALS, description="log each action of every Nth trial and the last, and (robot arena) its trajectory (0: none)"
     )
     births: bool = Field(
         True, description="log every rule written into the rule-base, one row each, under runs/<i>/births (false: none)"

@@ -35,12 +35,14 @@ named by its grid values and the key.
 from __future__ import annotations
 
 import itertools
+import math
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import AfterValidator, Field, ValidationError, field_validator, model_validator
 
+from ..config import limits
 from ..config.base import Strict
 from ..config.files import read_text
 from ..config.loading import Loaded, load
@@ -73,7 +75,7 @@ class StudyConfig(Strict):
     title: str = ""
     description: str = ""
     scenario: str = Field(description="the base scenario, relative to the study file")
-    replicates: int = Field(ge=1, description="run.runs of every point")
+    replicates: int = Field(ge=1, le=limits.MAX_RUNS, description="run.runs of every point")
     set: Settings = Field({}, description="dotted scenario keys set in every point")
     grid: Annotated[dict[str, list], AfterValidator(_no_runs)] = Field({}, description="dotted scenario keys and the values each takes (a cartesian product)")
     points: list[Listed] = Field([], description="points listed by name (with a grid: the product of both)")
@@ -102,6 +104,21 @@ class StudyConfig(Strict):
         if "name" in self.grid:
             raise ValueError("grid: 'name' is the column of listed points; it is not a scenario key")
         return self
+
+    @model_validator(mode="after")
+    def _point_count(self):
+        """The number of points, computed before any is built, at most ``limits.MAX_POINTS``."""
+        count = self.point_count
+        if count > limits.MAX_POINTS:
+            sizes = " x ".join(str(n) for n in ([len(self.points)] if self.points else []) + [len(v) for v in self.grid.values()])
+            raise ValueError(f"{sizes} = {count:,} points, more than the {limits.MAX_POINTS:,} a study may have "
+                             f"(docs/parameters.md): split it")  # fmt: skip
+        return self
+
+    @property
+    def point_count(self) -> int:
+        """Listed points (or 1) times each grid key's number of values."""
+        return math.prod([len(self.points) or 1, *(len(v) for v in self.grid.values())])
 
 
 class Point:

@@ -13,6 +13,15 @@ from .geometry import problems
 
 Point = tuple[float, float]
 
+#: the largest arena side, metres
+MAX_SIZE = 1000.0
+#: the largest physics step and sample period, milliseconds
+MAX_PERIOD_MS = 60_000
+#: the longest action, milliseconds (an hour)
+MAX_ACTION_MS = 3_600_000
+#: the longest trial, simulated seconds (about 11.6 days: 10^9 kernel ticks)
+MAX_TRIAL_SECONDS = 1e6
+
 
 class ArenaConfig(WorldConfig):
     """The robot arena of paper sections 7-9 on pymunk (metres, seconds, radians
@@ -21,8 +30,8 @@ class ArenaConfig(WorldConfig):
     Values the paper gives are marked (paper); the rest are ours (docs/parameters.md)."""
 
     kind: Literal["arena"]
-    width: float = Field(2.2, gt=0, description="arena size x, metres (paper: 2.2)")
-    height: float = Field(1.7, gt=0, description="arena size y, metres (paper: 1.7)")
+    width: float = Field(2.2, gt=0, le=MAX_SIZE, description="arena size x, metres (paper: 2.2)")
+    height: float = Field(1.7, gt=0, le=MAX_SIZE, description="arena size y, metres (paper: 1.7)")
     box: bool = Field(False, description="the 0.4 m x 0.5 m box in the centre (paper: the obstacle task)")
     box_size: Point = Field((0.4, 0.5), description="box extent x, y in metres (paper: 0.4 x 0.5)")
     box_centre: Point | None = Field(None, description="box centre, metres; default the arena's centre")
@@ -48,11 +57,11 @@ class ArenaConfig(WorldConfig):
         "linear",
         description="IR reading between the range ends: linear in the distance, or in log(distance) (finer when near)",
     )
-    physics_dt_ms: int = Field(10, ge=1, description="fixed physics step, milliseconds (one kernel tick is 1 ms)")
-    sample_period_ms: int = Field(100, ge=1, description="sensors are sampled this often while an action runs")
-    max_action_ms: int = Field(5000, ge=1, description="an action running this long times out")
-    bump_reverse: float = Field(0.10, ge=0, description="after a bump the robot reverses this far, metres (paper: 10 cm)")
-    max_trial_seconds: float = Field(300.0, gt=0, description="a trial not at the goal after this long ends unrewarded")
+    physics_dt_ms: int = Field(10, ge=1, le=MAX_PERIOD_MS, description="fixed physics step, milliseconds (one kernel tick is 1 ms)")
+    sample_period_ms: int = Field(100, ge=1, le=MAX_PERIOD_MS, description="sensors are sampled this often while an action runs")
+    max_action_ms: int = Field(5000, ge=1, le=MAX_ACTION_MS, description="an action running this long times out")
+    bump_reverse: float = Field(0.10, ge=0, le=MAX_SIZE, description="after a bump the robot reverses this far, metres (paper: 10 cm)")
+    max_trial_seconds: float = Field(300.0, gt=0, le=MAX_TRIAL_SECONDS, description="a trial not at the goal after this long ends unrewarded")
     reward: float = Field(1000.0, gt=0, le=1e100, description="external reward at the lit bumper (at most 1e100)")
     turn: Literal["fixed", "controlled"] = Field(
         "fixed",

@@ -16,6 +16,41 @@ import math
 LIGHT_MARGIN = 0.0
 #: the default start's gap between the robot and the unlit light's bumper, metres
 START_CLEARANCE = 0.05
+#: the most physics steps one reflex (a bump's reversal, the goal's half turn) may take
+MAX_REFLEX_STEPS = 1_000_000
+
+
+def step_problem(cfg) -> tuple[str, str] | None:
+    """Why the robot could pass through a wall, a bumper or the box in one physics
+    step, or a reflex would take too many steps (or None).
+
+    Contacts are found after each step's move (pymunk is not continuous), and
+    pushed apart along the normal from the nearest point of the other shape to
+    the robot's centre.  Walls and bumpers are segments of no thickness, so a
+    robot whose centre crosses one in a step is pushed out on the far side, or
+    not seen at all.  The robot's centre moves at most ``speed x dt`` in a step
+    (forward runs at ``speed``; a turn's forward speed and a reversal's are
+    lower; turning on the spot does not move it).  A robot that starts a step
+    touching nothing is more than ``robot_radius`` from every shape; one that
+    already touches what it faces (left so by the step that made the contact)
+    is at least ``robot_radius - speed x dt`` from it.  So with
+    ``speed x dt <= robot_radius / 2`` its centre, after one more step, is
+    still on the near side of every segment and outside the box: each contact
+    is seen and pushed back the right way.  The defaults move 1.22 mm a step
+    against a radius of 120 mm."""
+    dt = cfg.physics_dt_ms / 1000.0
+    step = cfg.speed * dt
+    if step > cfg.robot_radius / 2:
+        return ("speed", f"{cfg.speed} m/s moves the robot {step:g} m in a physics step of {cfg.physics_dt_ms} ms, more than "
+                         f"half its radius ({cfg.robot_radius / 2:g} m): it could pass a wall or the box unseen; "
+                         f"need speed x physics_dt_ms / 1000 <= robot_radius / 2")  # fmt: skip
+    reverse = cfg.bump_reverse / step
+    half_turn = math.pi * cfg.wheel_base / (2.0 * step)
+    if max(reverse, half_turn) > MAX_REFLEX_STEPS:
+        key = "bump_reverse" if reverse >= half_turn else "speed"
+        return (key, f"a reflex would take {max(reverse, half_turn):,.0f} physics steps at {cfg.speed} m/s (a reversal of "
+                     f"{cfg.bump_reverse} m, a half turn on a wheel base of {cfg.wheel_base} m), more than {MAX_REFLEX_STEPS:,}")  # fmt: skip
+    return None
 
 
 def light_positions(width: float, height: float) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -63,6 +98,9 @@ def problems(cfg) -> list[tuple[str, str]]:
         found.append(("box_centre" if cfg.box_centre is not None else "box_size", box))
     if found:
         return found
+    stepping = step_problem(cfg)
+    if stepping is not None:
+        return [stepping]
     if cfg.start_pose is None:
         return found
     x, y, _ = cfg.start_pose
