@@ -239,6 +239,10 @@ def cmd_sweep(args) -> int:
     from ..runs.runner import validate
     from ..studies import load_study, sweep
 
+    if args.dask:
+        from ..studies.dask_address import check_address
+
+        check_address(args.dask)
     if args.dask:  # a scheduler's own workers run the replicates, not this machine's CPUs
         if args.jobs != 1:
             _note(f"--jobs {args.jobs} is not used with --dask {args.dask}: the scheduler's workers run the replicates")

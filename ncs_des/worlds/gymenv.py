@@ -25,14 +25,18 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
+from ..config.base import invalid
+from ..config.limits import MAX_STEPS_PER_TRIAL
 from ..errors import ScenarioError
 from ..kernel.events import Cause, Outcome
 from .base import World, WorldConfig
 
 #: one-line names of the spaces this world takes
 SUPPORTED = "observations Discrete, MultiBinary or Box; actions Discrete"
+#: the render modes a run may make an environment with (they draw only when asked to)
+RENDER_MODES = ("rgb_array", "ansi")
 
 
 class GymConfig(WorldConfig):
@@ -46,6 +50,22 @@ class GymConfig(WorldConfig):
         None, description="a Box observation's [low, high] (one pair for all, or one per value) in place of its bounds"
     )
     optimal_steps: float | None = Field(None, gt=0, description="the optimum's steps per trial, if known (a yardstick)")
+
+    @field_validator("kwargs")
+    @classmethod
+    def _make_kwargs(cls, kwargs: dict) -> dict:
+        """The keys ``gymnasium.make`` itself takes, checked here (the environment's own are
+        checked when it is made): a time limit of 1 to ``MAX_STEPS_PER_TRIAL`` steps, and no
+        render mode that draws while the run steps (a window: ``"human"``)."""
+        steps = kwargs.get("max_episode_steps")
+        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= MAX_STEPS_PER_TRIAL):
+            raise invalid(("max_episode_steps",), f"expected a whole number of steps from 1 to {MAX_STEPS_PER_TRIAL:,} "
+                                                  f"(got {steps!r})")  # fmt: skip
+        mode = kwargs.get("render_mode")
+        if mode is not None and mode not in RENDER_MODES:
+            raise invalid(("render_mode",), f"a run draws nothing: expected none, or one of {', '.join(map(repr, RENDER_MODES))} "
+                                            f"(got {mode!r})")  # fmt: skip
+        return kwargs
 
 
 def _gymnasium():
@@ -69,6 +89,8 @@ def make_env(cfg: GymConfig):
         raise ScenarioError(f"id: {cfg.id!r} is not a registered Gymnasium environment ({_line(exc)})") from None
     except TypeError as exc:
         raise ScenarioError(f"kwargs: {cfg.id!r} does not take them ({_line(exc)})") from None
+    except Exception as exc:  # noqa: BLE001 - the environment's own constructor refused its arguments (third-party code)
+        raise ScenarioError(f"kwargs: {cfg.id!r} refused them ({type(exc).__name__}: {_line(exc)})") from None
 
 
 def _line(exc: BaseException) -> str:
