@@ -36,7 +36,7 @@ import pluggy
 if TYPE_CHECKING:
     import numpy as np
 
-    from ..config.scenario import LearnerConfig
+    from ..config.scenario import LearnerConfig, Scenario
     from ..kernel.events import StepContext
     from ..learner.learner import Learner
     from ..learner.population import GeneSpec, RuleBatch
@@ -269,6 +269,34 @@ def ncs_select_deletion(learner: Learner, n: int, incoming: RuleBatch | None) ->
         rows drawn before it as already holding incoming rules ``0 .. j-1``
         (a later newcomer may overwrite an earlier one).
     :return: ``n`` rows (an int array).  Used.
+    """
+
+
+# --------------------------------------------------------------------------
+# Validation: every selected plugin that implements it is called.
+# --------------------------------------------------------------------------
+@hookspec
+def ncs_validate(scenario: Scenario, world: World, n_outputs: int, genes: Mapping[str, GeneSpec]) -> str | None:
+    """Say whether this plugin can run with the rest of the scenario: the
+    world, the other stages' plugins, the parameters.  Called by
+    ``ncs-des validate`` (and before ``run`` and every point of a ``sweep``
+    writes anything), on an instance made with this plugin's validated
+    ``Params``, once per scenario; not called during a run.  Any selected
+    plugin may implement it (stage plugins and observers alike).
+
+    A scenario this refuses is one line, with status 2, naming the scenario
+    file and this plugin (and its package), and no output is written.
+
+    :param scenario: the validated scenario (read only).
+    :param world: a world built from ``[world]`` (its ``n_inputs``,
+        ``n_actions``, ``controls``...), seeded with 0; never run.
+    :param n_outputs: output nodes per rule, as the match stage declares.
+    :param genes: the genome the representation stage declares
+        (``{gene_name: GeneSpec}``).
+    :return: None if the combination works; else one line saying what was
+        expected and what the scenario gives, naming the keys to change
+        (e.g. ``learner.plugins.reinforce = "x": needs representation = "rbf"``).
+        Used.
     """
 
 

@@ -35,6 +35,7 @@ from ..history.atomic import TMP_SUFFIX, fsync_path
 from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, PARTIAL_SUFFIX, ROOT_FILE, partial_path, run_folder
 from ..history.writer import versions, write_root
 from ..plugins.registry import select as select_plugins
+from ..plugins.validation import check_combination
 from ..worlds.changes import replay
 from ..worlds.registry import make_world, world_class
 from . import checkpoint
@@ -54,6 +55,7 @@ def validate(loaded: Loaded, parallel: int = 1) -> None:
     cfg = loaded.config
     try:
         world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(0))
+        check_combination(cfg, world)  # each plugin's ncs_validate
         checkpoint.check_picklable(world)
         replay(world, cfg.changes)
         check_memory(cfg, world, parallel)

@@ -56,13 +56,26 @@ class RouletteControls(RouletteActionSelection):
     name = "roulette_controls"
     Params = ControlParams
 
+    @staticmethod
+    def problem(world, n_outputs: int) -> str | None:
+        """Why the world's controls and the rules' control outputs do not agree (or None)."""
+        wanted, extra = getattr(world, "controls", 0), n_outputs - world.n_actions
+        if not wanted or extra != wanted:
+            return (f"learner.plugins.select_action = \"roulette_controls\": the world takes {wanted} controls "
+                    f"(world.turn = \"controlled\": 1) and the rules have {extra} control outputs "
+                    f"(params.any_positive.controls); expected the same number, at least 1")  # fmt: skip
+        return None
+
+    @hookimpl
+    def ncs_validate(self, world, n_outputs):
+        return self.problem(world, n_outputs)
+
     @hookimpl
     def ncs_run_start(self, learner, world, run_index):
-        wanted, extra = getattr(world, "controls", 0), learner.n_outputs - learner.n_actions
-        if not wanted or extra != wanted:
-            raise NcsError(f"learner.plugins.select_action = \"roulette_controls\": the world takes {wanted} controls "
-                           f"(world.turn = \"controlled\": 1) and the rules have {extra} control outputs "
-                           f"(params.any_positive.controls); expected the same number, at least 1")  # fmt: skip
+        """The same check, for callers that build a run without validating it (``NCSAgent``, ``execute``)."""
+        problem = self.problem(world, learner.n_outputs)
+        if problem is not None:
+            raise NcsError(problem)
 
     @hookimpl
     def ncs_select_action(self, learner, ctx):

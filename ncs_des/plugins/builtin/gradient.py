@@ -109,11 +109,23 @@ class GradientStep:
         super().__init__(params)
         self.pending = None  # (x, action, summed fitness, reward) of the set carried as [A]-1
 
-    def check_rules(self, learner) -> None:
-        missing = [g for g in RBF_GENES if g not in learner.pop.genes]
+    def problem(self, genes) -> str | None:
+        """Why rules of genome ``genes`` cannot take the gradient step (or None)."""
+        missing = [g for g in RBF_GENES if g not in genes]
         if missing:
-            raise NcsError(f"learner.plugins.reinforce = {self.name!r}: needs representation = \"rbf\" "
-                           f"(genes {', '.join(RBF_GENES)}); the rules have no {', '.join(missing)}")  # fmt: skip
+            return (f"learner.plugins.reinforce = {self.name!r}: needs representation = \"rbf\" "
+                    f"(genes {', '.join(RBF_GENES)}); the rules have no {', '.join(missing)}")  # fmt: skip
+        return None
+
+    @hookimpl
+    def ncs_validate(self, genes):
+        return self.problem(genes)
+
+    def check_rules(self, learner) -> None:
+        """The same check at run start, for callers that build a run without validating it."""
+        problem = self.problem(learner.pop.genes)
+        if problem is not None:
+            raise NcsError(problem)
 
     def settle(self, learner, ctx, reinforce, discount: float, reward: float):
         """Run ``reinforce()`` (the bucket brigade; returns the set to carry),
