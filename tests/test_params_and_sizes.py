@@ -178,3 +178,254 @@ def test_without_a_shadowing_package_the_resolved_default_is_the_bare_name(capsy
     assert load(SCENARIOS / "woods1.toml").config.learner.plugins.select_action == "roulette"
     assert main(["validate", str(SCENARIOS / "woods1.toml")]) == 0
     assert capsys.readouterr().err == ""
+
+
+# ======================================================= section 4: combination checks at validate
+def shipped_with(name, *sets) -> str:
+    """A shipped scenario's text with ``KEY=VALUE`` lines appended to their tables."""
+    text = (SCENARIOS / f"{name}.toml").read_text()
+    for item in sets:
+        key, value = item.split("=", 1)
+        table, leaf = key.rsplit(".", 1)
+        text = text.replace(f"[{table}]\n", f"[{table}]\n{leaf} = {value}\n", 1)
+    return text
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (shipped_with("woods1", 'learner.plugins.select_action="roulette_controls"'),
+         "plugin 'roulette_controls' (package ncs-des): learner.plugins.select_action = \"roulette_controls\": the world takes 0 controls"),
+        ((SCENARIOS / "phototaxis-continuous.toml").read_text().replace('turn = "controlled"', 'turn = "fixed"'),
+         "the world takes 0 controls"),
+        (shipped_with("woods1", 'learner.plugins.reinforce="zcs_rbf_gradient"'), 'needs representation = "rbf"'),
+        ('[world]\nkind = "arena"\n[learner.plugins]\nreinforce = "tncs_rbf_gradient"\n',
+         "plugin 'tncs_rbf_gradient' (package ncs-des): learner.plugins.reinforce = 'tncs_rbf_gradient': needs representation"),
+    ],
+)  # fmt: skip
+def test_a_combination_is_refused_at_validate_naming_the_file_and_leaving_nothing(tmp_path, capsys, monkeypatch, text, expected):
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    line = one_error(capsys, ["validate", path])
+    assert line.startswith(f"ncs-des: error: {path}: ") and expected in line, line
+    assert one_error(capsys, ["run", path, "-o", "out.h5", "--no-progress"]) == line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # no history, no partial folder, no lock
+
+
+CHECKED = """
+    from ncs_des.plugins import Plugin, hookimpl
+
+    class Picky(Plugin):
+        name = "picky"
+
+        @hookimpl
+        def ncs_select_action(self, learner, ctx):
+            return 0
+
+        @hookimpl
+        def ncs_validate(self, scenario, world, n_outputs, genes):
+            if world.n_actions != 8:
+                return f"expected a world of 8 actions, got {world.n_actions} (n_outputs {n_outputs}, genes {sorted(genes)})"
+            return None
+
+    class Crashing(Plugin):
+        name = "crashing"
+
+        @hookimpl
+        def ncs_trial_end(self, learner, record):
+            pass
+
+        @hookimpl
+        def ncs_validate(self, world):
+            raise RuntimeError("boom")
+"""
+
+
+@pytest.fixture
+def checked(tmp_path, monkeypatch):
+    install(tmp_path, monkeypatch, "checked_mod", CHECKED, "ncs_checked", "picky = checked_mod:Picky\ncrashing = checked_mod:Crashing\n")
+    yield
+    sys.modules.pop("checked_mod", None)
+
+
+def test_any_plugin_can_refuse_a_combination_through_ncs_validate(checked, capsys):
+    woods1, arena = SCENARIOS / "woods1.toml", SCENARIOS / "phototaxis.toml"
+    assert main(["validate", str(woods1), "--set", "learner.plugins.select_action=picky"]) == 0  # Woods1: 8 actions
+    capsys.readouterr()
+    line = one_error(capsys, ["validate", arena, "--set", "learner.plugins.select_action=picky"])
+    assert line == (f"ncs-des: error: {arena}: plugin 'picky' (package ncs-checked): expected a world of 8 actions, "
+                    f"got 3 (n_outputs 3, genes ['centres', 'spreads', 'w_out'])")  # fmt: skip
+    line = one_error(capsys, ["validate", woods1, "--set", 'record.observers=["crashing"]'])
+    assert line.startswith(f"ncs-des: error: {woods1}: plugin 'crashing' (package ncs-checked): ncs_validate failed: "
+                           "RuntimeError: boom"), line  # fmt: skip
+
+
+# ================================================================ section 6: counts
+HUGE = 2**70
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "expected"),
+    [
+        ("run.runs", 1_000_000_000, "run.runs: Input should be less than or equal to 10000"),
+        ("run.runs", HUGE, "run.runs: Input should be less than or equal to 10000"),
+        ("run.trials", HUGE, "run.trials: Input should be less than or equal to 1000000000"),
+        ("run.max_steps_per_trial", HUGE, "run.max_steps_per_trial: Input should be less than or equal to 1000000000"),
+        ("record.flush_every", HUGE, "record.flush_every: Input should be less than or equal to 1000000"),
+        ("record.snapshot_every", HUGE, "record.snapshot_every: Input should be less than or equal to 1000000000"),
+        ("record.checkpoint_seconds", 1e308, "record.checkpoint_seconds: Input should be less than or equal to 1000000000"),
+        ("learner.hidden_max", HUGE, "learner.hidden_max: Input should be less than or equal to 10000"),
+        ("world.max_trial_seconds", 1e308, "world.max_trial_seconds: Input should be less than or equal to 1000000"),
+        ("world.width", 1e308, "world.width: Input should be less than or equal to 1000"),
+        ("world.bump_reverse", 1e308, "world.bump_reverse: Input should be less than or equal to 1000"),
+        ("world.max_action_ms", HUGE, "world.max_action_ms: Input should be less than or equal to 3600000"),
+    ],
+)
+def test_every_count_has_a_maximum_checked_at_validate_in_under_a_second(capsys, key, value, expected):
+    start = time.process_time()
+    line = one_error(capsys, ["validate", SCENARIOS / "phototaxis.toml", "--set", f"{key}={value}"])
+    assert time.process_time() - start < 1.0
+    assert f": {expected} " in line, line
+
+
+def test_runs_from_the_command_line_have_the_same_maximum(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    line = one_error(capsys, ["run", SCENARIOS / "woods1.toml", "-o", "x.h5", "--runs", "1000000000", "--no-progress"])
+    assert "run.runs: Input should be less than or equal to 10000" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def study(tmp_path, replicates, grid) -> Path:
+    lines = [f'scenario = "{SCENARIOS / "woods1.toml"}"', f"replicates = {replicates}", "[grid]"]
+    lines += [f'"{k}" = {v}' for k, v in grid.items()]
+    path = tmp_path / "study.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_a_studys_replicates_and_point_count_are_checked_before_any_point_is_built(tmp_path, capsys, monkeypatch):
+    import ncs_des.studies.study as study_module
+
+    built = []
+    monkeypatch.setattr(study_module, "load", lambda *a, **k: built.append(a) or pytest.fail("a point was built"))
+    values = "[" + ", ".join(f"{0.5 + i / 2000}" for i in range(1000)) + "]"
+    start = time.process_time()
+    line = one_error(capsys, ["sweep", study(tmp_path, 3, {"learner.tau": values, "learner.beta": values}), "-o", tmp_path / "out"])
+    assert time.process_time() - start < 1.0 and not built
+    assert line.endswith("study.toml: 1000 x 1000 = 1,000,000 points, more than the 10,000 a study may have "
+                         "(docs/parameters.md): split it"), line  # fmt: skip
+    line = one_error(capsys, ["sweep", study(tmp_path, 1_000_000_000, {"learner.tau": "[0.1]"}), "-o", tmp_path / "out"])
+    assert line.endswith("study.toml: replicates: Input should be less than or equal to 10000 (got 1000000000)"), line
+    assert not (tmp_path / "out").exists()
+
+
+# ========================================================= section 6: gymnasium and --dask
+@pytest.mark.parametrize(
+    ("value", "expected"),
+    [
+        ('world.kwargs.map_name="9x9"', "kwargs: 'FrozenLake-v1' refused them (KeyError: '9x9')"),
+        ('world.kwargs.desc=["SFF", "FG"]', "kwargs: 'FrozenLake-v1' refused them (ValueError: "),
+        ("world.kwargs.max_episode_steps=0", "world.kwargs.max_episode_steps: expected a whole number of steps from 1 to 1,000,000,000 (got 0)"),
+        ("world.kwargs.max_episode_steps=1.5", "world.kwargs.max_episode_steps: expected a whole number of steps"),
+        ('world.kwargs.render_mode="human"', "world.kwargs.render_mode: a run draws nothing: expected none, or one of "
+                                             "'rgb_array', 'ansi' (got 'human')"),
+    ],
+)  # fmt: skip
+def test_gymnasium_arguments_are_refused_at_validate(capsys, value, expected):
+    line = one_error(capsys, ["validate", SCENARIOS / "frozenlake.toml", "--set", value])
+    assert expected in line, line
+
+
+def test_gymnasium_arguments_that_make_do_take_still_validate(capsys):
+    sets = ["--set", "world.kwargs.max_episode_steps=50", "--set", 'world.kwargs.render_mode="rgb_array"']
+    assert main(["validate", str(SCENARIOS / "frozenlake.toml"), *sets]) == 0
+
+
+@pytest.mark.parametrize(
+    ("address", "why"),
+    [("not a url", "no host and port"), ("tcp://10.0.0.1", "no host and port"), ("http://h:8786", "not 'http'"),
+     ("tcp://h:0", "not '0'"), ("h:70000", "not '70000'")],
+)  # fmt: skip
+def test_a_dask_address_is_checked_before_the_study_is_read(tmp_path, capsys, address, why):
+    line = one_error(capsys, ["sweep", tmp_path / "missing.toml", "-o", tmp_path / "out", "--dask", address])
+    assert line == (f"ncs-des: error: --dask {address!r}: expected a scheduler address [SCHEME://]HOST:PORT, "
+                    f"e.g. tcp://127.0.0.1:8786 ({why})") or why in line, line  # fmt: skip
+    assert why in line and not (tmp_path / "out").exists()
+
+
+def test_a_well_formed_dask_address_passes_the_check():
+    from ncs_des.studies.dask_address import check_address
+
+    for address in ("tcp://127.0.0.1:8786", "localhost:8786", "tls://sched.example.org:8786", "tcp://[::1]:8786"):
+        check_address(address)
+
+
+# ============================================================ section 6: arena physics
+@pytest.mark.parametrize(("speed", "ok"), [(0.122, True), (0.36, True), (0.37, False), (20.0, False), (1e6, False)])
+def test_a_speed_that_could_pass_a_wall_is_refused(capsys, speed, ok):
+    """The bound: speed <= robot_radius / 2 x (1 - 0.9^(60 dt)) / dt, 0.368 m/s with the defaults."""
+    argv = ["validate", SCENARIOS / "phototaxis-obstacle.toml", "--set", f"world.speed={speed}"]
+    if ok:
+        assert main([str(a) for a in argv]) == 0
+        return
+    line = one_error(capsys, argv)
+    assert f"world.speed: {speed} m/s moves the robot" in line and "need speed <= 0.368 m/s" in line, line
+
+
+def test_a_reflex_of_too_many_physics_steps_is_refused(capsys):
+    line = one_error(capsys, ["validate", SCENARIOS / "phototaxis.toml", "--set", "world.speed=1e-9"])
+    assert "world.speed: a reflex would take 15,707,963,268 physics steps" in line, line
+
+
+from hypothesis import HealthCheck, assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    speed_share=st.floats(0.05, 1.0),
+    reverse=st.sampled_from([0.0, 0.1]),
+    radius=st.floats(0.05, 0.3),
+    dt_ms=st.sampled_from([1, 5, 10, 20]),
+    width=st.floats(1.2, 3.0),
+    height=st.floats(1.0, 2.5),
+    box=st.booleans(),
+    turn=st.sampled_from(["fixed", "controlled"]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_every_logged_trajectory_stays_inside_the_arena(speed_share, reverse, radius, dt_ms, width, height, box, turn, seed):
+    """Over valid settings up to the speed bound (``speed_share`` of it), with and
+    without a reversal after a bump, drives chosen at random: every logged pose
+    keeps the robot's centre inside the walls and outside the box, less half its
+    radius (the most overlap the bound allows)."""
+    import numpy as np
+    import simpy
+    from pydantic import ValidationError
+
+    from ncs_des.worlds.arena.config import ArenaConfig
+    from ncs_des.worlds.arena.geometry import max_speed
+    from ncs_des.worlds.arena.world import PhototaxisWorld
+
+    speed = speed_share * max_speed(radius, dt_ms)
+    try:
+        cfg = ArenaConfig(kind="arena", speed=speed, bump_reverse=reverse, robot_radius=radius, physics_dt_ms=dt_ms, width=width, height=height,
+                          box=box, box_size=(0.3, 0.3), turn=turn, sample_period_ms=100 * dt_ms, max_action_ms=200 * dt_ms)  # fmt: skip
+    except ValidationError:
+        assume(False)
+    world, env, rng = PhototaxisWorld(cfg), simpy.Environment(), np.random.default_rng(seed)
+    slack = radius / 2  # the most a contact may overlap (the bound's margin)
+    cx, cy = width / 2, height / 2
+    for _trial in range(2):
+        world.reset()
+        for _ in range(40):
+            action = int(rng.integers(3))
+            controls = (float(rng.random()),) if turn == "controlled" else None
+            world.advance(env, action, int(rng.integers(1, 201)) * dt_ms, controls=controls)
+        path = world.trial_extras()["trajectory"]
+        x, y = path[:, 1], path[:, 2]
+        assert (x >= radius - slack).all() and (x <= width - radius + slack).all(), (x.min(), x.max())
+        assert (y >= radius - slack).all() and (y <= height - radius + slack).all(), (y.min(), y.max())
+        if box:
+            dx, dy = np.maximum(np.abs(x - cx) - 0.15, 0), np.maximum(np.abs(y - cy) - 0.15, 0)
+            assert (np.hypot(dx, dy) >= radius - slack).all()

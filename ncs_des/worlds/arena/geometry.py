@@ -16,34 +16,51 @@ import math
 LIGHT_MARGIN = 0.0
 #: the default start's gap between the robot and the unlit light's bumper, metres
 START_CLEARANCE = 0.05
+#: pymunk's ``Space.collision_bias`` (its default, which the arena keeps): the share of an
+#: overlap left after one second of pymunk's correction, ``(1 - 0.1) ^ 60``
+COLLISION_BIAS = (1.0 - 0.1) ** 60.0
 #: the most physics steps one reflex (a bump's reversal, the goal's half turn) may take
 MAX_REFLEX_STEPS = 1_000_000
 
 
-def step_problem(cfg) -> tuple[str, str] | None:
-    """Why the robot could pass through a wall, a bumper or the box in one physics
-    step, or a reflex would take too many steps (or None).
+def max_speed(robot_radius: float, physics_dt_ms: int) -> float:
+    """The fastest ``speed`` (m/s) at which the robot cannot pass a wall, a bumper or
+    the box (see :func:`step_problem`): ``robot_radius / 2 x (1 - COLLISION_BIAS^dt) / dt``."""
+    dt = physics_dt_ms / 1000.0
+    return robot_radius / 2 * (1.0 - COLLISION_BIAS**dt) / dt
 
-    Contacts are found after each step's move (pymunk is not continuous), and
+
+def step_problem(cfg) -> tuple[str, str] | None:
+    """Why the robot could pass through a wall, a bumper or the box, or a reflex
+    would take too many steps (or None).
+
+    Contacts are found after each step's move (pymunk is not continuous) and
     pushed apart along the normal from the nearest point of the other shape to
     the robot's centre.  Walls and bumpers are segments of no thickness, so a
-    robot whose centre crosses one in a step is pushed out on the far side, or
-    not seen at all.  The robot's centre moves at most ``speed x dt`` in a step
+    robot whose centre crosses one is pushed out on the far side, or not seen
+    at all.  The robot's centre moves at most ``d = speed x dt`` in a step
     (forward runs at ``speed``; a turn's forward speed and a reversal's are
-    lower; turning on the spot does not move it).  A robot that starts a step
-    touching nothing is more than ``robot_radius`` from every shape; one that
-    already touches what it faces (left so by the step that made the contact)
-    is at least ``robot_radius - speed x dt`` from it.  So with
-    ``speed x dt <= robot_radius / 2`` its centre, after one more step, is
-    still on the near side of every segment and outside the box: each contact
-    is seen and pushed back the right way.  The defaults move 1.22 mm a step
-    against a radius of 120 mm."""
+    lower; turning on the spot does not move it).  A drive stops after the
+    step in which a contact begins, so one drive overlaps a wall by at most
+    ``d``; but a robot already touching what it faces (its reversal blocked,
+    or ``bump_reverse`` shorter than ``d``) steps into it once more at every
+    action, and pymunk takes back only the share ``1 - COLLISION_BIAS^dt`` of
+    an overlap per step.  Pushed so step after step, the overlap grows towards
+    ``d / (1 - COLLISION_BIAS^dt)`` (measured: 21 mm with the defaults and no
+    reversal, against 20 mm so derived).  Keeping that within half the radius
+    keeps the centre on the near side of every segment and outside the box:
+    ``speed <= robot_radius / 2 x (1 - COLLISION_BIAS^dt) / dt``, about
+    ``3.16 x robot_radius`` per second whatever the step (0.368 m/s for the
+    default 0.12 m radius at 10 ms; the default speed is 0.122 m/s)."""
     dt = cfg.physics_dt_ms / 1000.0
     step = cfg.speed * dt
-    if step > cfg.robot_radius / 2:
-        return ("speed", f"{cfg.speed} m/s moves the robot {step:g} m in a physics step of {cfg.physics_dt_ms} ms, more than "
-                         f"half its radius ({cfg.robot_radius / 2:g} m): it could pass a wall or the box unseen; "
-                         f"need speed x physics_dt_ms / 1000 <= robot_radius / 2")  # fmt: skip
+    fastest = max_speed(cfg.robot_radius, cfg.physics_dt_ms)
+    if cfg.speed > fastest:
+        overlap = step / (1.0 - COLLISION_BIAS**dt)
+        return ("speed", f"{cfg.speed} m/s moves the robot {step:.3g} m in a physics step of {cfg.physics_dt_ms} ms; pushed "
+                         f"into a wall step after step it could overlap it by {overlap:.3g} m, more than half its radius "
+                         f"({cfg.robot_radius / 2:g} m), and pass through: need speed <= {fastest:.3g} m/s "
+                         f"(robot_radius / 2 x (1 - 0.9^(60 dt)) / dt, docs/arena.md)")  # fmt: skip
     reverse = cfg.bump_reverse / step
     half_turn = math.pi * cfg.wheel_base / (2.0 * step)
     if max(reverse, half_turn) > MAX_REFLEX_STEPS:
@@ -102,6 +119,10 @@ def problems(cfg) -> list[tuple[str, str]]:
     if stepping is not None:
         return [stepping]
     if cfg.start_pose is None:
+        x, y, _ = default_start(w, h, b, r, cfg.first_lit)
+        if cfg.box and _disc_meets_box(x, y, r, centre, cfg.box_size):
+            found.append(("box_size" if cfg.box_centre is None else "box_centre",
+                          f"the robot's default start [{x:g}, {y:g}] overlaps the box; move the box or give start_pose"))  # fmt: skip
         return found
     x, y, _ = cfg.start_pose
     if not (r <= x <= w - r and r <= y <= h - r):
