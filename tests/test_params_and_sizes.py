@@ -275,7 +275,7 @@ HUGE = 2**70
         ("record.flush_every", HUGE, "record.flush_every: Input should be less than or equal to 1000000"),
         ("record.snapshot_every", HUGE, "record.snapshot_every: Input should be less than or equal to 1000000000"),
         ("record.checkpoint_seconds", 1e308, "record.checkpoint_seconds: Input should be less than or equal to 1000000000"),
-        ("learner.hidden_max", HUGE, "learner.hidden_max: Input should be less than or equal to 10000"),
+        ("learner.hidden_max", HUGE, "learner.hidden_max: with 1,180,591,620,717,411,303,424, a run needs about"),
         ("world.max_trial_seconds", 1e308, "world.max_trial_seconds: Input should be less than or equal to 1000000"),
         ("world.width", 1e308, "world.width: Input should be less than or equal to 1000"),
         ("world.bump_reverse", 1e308, "world.bump_reverse: Input should be less than or equal to 1000"),

@@ -5,8 +5,10 @@ second), and documented in docs/parameters.md.
 Each bound is far above any run this project makes (the paper's longest is
 10 runs of 30,000 trials) and far below where a count would overflow a 64-bit
 integer, exhaust memory while the run is only being set up, or keep a sweep
-busy for hours before its first message.  The memory a valid count needs is
-estimated apart (:mod:`ncs_des.runs.memory`).
+busy for hours before its first message.  The sizes of the rule-base
+(``learner.population``, ``hidden_max``, ``match_cache``) have as their
+maximum the memory estimate (:mod:`ncs_des.runs.memory`), which names the key
+and what it would need against what is available.
 """
 
 from __future__ import annotations
@@ -19,12 +21,6 @@ MAX_TRIALS = 1_000_000_000
 MAX_STEPS_PER_TRIAL = 1_000_000_000
 #: record.flush_every: trials buffered in memory before a write
 MAX_FLUSH_EVERY = 1_000_000
-#: learner.population: rules in the rule-base (memory is estimated apart)
-MAX_POPULATION = 100_000_000
-#: learner.hidden_max: hidden nodes a rule can have
-MAX_HIDDEN = 10_000
-#: learner.match_cache: distinct inputs cached
-MAX_MATCH_CACHE = 100_000_000
 #: record.checkpoint_seconds
 MAX_CHECKPOINT_SECONDS = 1e9
 #: the points of a study: listed points times every grid key's number of values

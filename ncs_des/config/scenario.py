@@ -110,20 +110,20 @@ class LearnerConfig(Strict):
     them; the rest are the documented choices of docs/parameters.md.  A
     scheme's own parameters are its plugin's (``[params.NAME]``)."""
 
-    population: int = Field(1000, ge=2, le=limits.MAX_POPULATION, description="P, rules in the rule-base")
+    population: int = Field(1000, ge=2, description="P, rules in the rule-base")
     f0: float = Field(20.0, gt=0, le=1e100, description="initial fitness (at most 1e100: sums of fitness stay finite)")
     beta: float = Field(0.9, gt=0, le=1, description="learning rate")
     gamma: float = Field(0.3, ge=0, le=1, description="discount factor")
     phi: float = Field(0.5, ge=0, description="covering trigger: [M] fitness < phi * mean fitness")
     tau: float = Field(0.1, ge=0, lt=1, description="tax on [M] - [A] (ZCS; not given in the paper)")
     ga_rate: float = Field(0.25, ge=0, le=1, description="p, GA invocation probability per step")
-    hidden: int = Field(4, ge=1, le=limits.MAX_HIDDEN, description="connected hidden nodes of seeded and covering rules")
-    hidden_max: int = Field(4, ge=1, le=limits.MAX_HIDDEN, description="H_max, hidden nodes a rule can have")
+    hidden: int = Field(4, ge=1, description="connected hidden nodes of seeded and covering rules")
+    hidden_max: int = Field(4, ge=1, description="H_max, hidden nodes a rule can have")
     mu_init: Range = Field((0.0, 1.0), description="mutation rate: uniform seeding range, or one value")
     psi_init: Range = Field((0.0, 1.0), description="constructivism rate: uniform seeding range, or one value")
     omega_init: Range = Field((0.0, 1.0), description="node-addition rate: uniform seeding range, or one value")
     match_cache: int | None = Field(
-        None, ge=0, le=limits.MAX_MATCH_CACHE, description="distinct inputs cached; default: the world's own choice (0 disables)"
+        None, ge=0, description="distinct inputs cached; default: the world's own choice (0 disables)"
     )
     plugins: PluginChoice
 
