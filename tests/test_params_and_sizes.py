@@ -113,6 +113,7 @@ def test_an_unknown_key_is_refused_whatever_extra_the_params_allow(loose):
     assert refused(woods(choice, {"allowing": {"learning_rat": 0.1}})) == (
         "s.toml: params.allowing.learning_rat: unknown key (did you mean 'learning_rate'?)")
     assert refused(woods(choice, {"allowing": {"colour": 1}})) == "s.toml: params.allowing.colour: unknown key"
+    assert refused(woods(choice, {"allowing": {"rate": 0.1}})).startswith("s.toml: params.allowing.rate: unknown key")  # the alias only
     cfg = scenario_from_dict(woods(choice, {"allowing": {"learning_rate": 0.1}}), "s.toml")
     assert cfg.params["allowing"].rate == 0.1
 

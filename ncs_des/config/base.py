@@ -24,15 +24,19 @@ UNKNOWN_KEY = "unknown key"
 
 
 def known_keys(model: type[BaseModel]) -> list[str]:
-    """The keys ``model`` takes in a table: each field's name and its aliases."""
+    """The keys ``model`` takes in a table: each field's aliases, and its name
+    where it has none or the model validates by name too."""
+    config = model.model_config
+    by_name = bool(config.get("populate_by_name") or config.get("validate_by_name"))
     keys = []
     for name, field in model.model_fields.items():
-        keys += [name, *(a for a in (field.alias,) if isinstance(a, str))]
+        aliases = [field.alias] if isinstance(field.alias, str) else []
         alias = field.validation_alias
         if isinstance(alias, str):
-            keys.append(alias)
+            aliases.append(alias)
         elif isinstance(alias, AliasChoices):
-            keys += [c for c in alias.choices if isinstance(c, str)]
+            aliases += [c for c in alias.choices if isinstance(c, str)]
+        keys += ([name] if by_name or not aliases else []) + aliases
     return list(dict.fromkeys(keys))
 
 
