@@ -154,7 +154,7 @@ def shadow(tmp_path, monkeypatch):
     sys.modules.pop("shadow_mod", None)
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.toml") if "gym" not in p.stem))
+@pytest.mark.parametrize("name", sorted(p.stem for p in SCENARIOS.glob("*.toml")))
 def test_a_package_shadowing_a_default_leaves_every_shipped_scenario_valid(shadow, capsys, name):
     text = (SCENARIOS / f"{name}.toml").read_text()
     if "select_action" in text:  # names another plugin: nothing to note
