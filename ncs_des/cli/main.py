@@ -175,6 +175,8 @@ def cmd_run(args) -> int:
     args.stopped = f": before the run started; nothing was written; run again with: {_resume_command(args, out, False)}"
     loaded = _load(args)
     validate(loaded, parallel=min(args.jobs, loaded.config.run.runs), folder=out.parent)
+    for note in loaded.notes:
+        _note(note)
     check_output(out, args.force, args.resume, loaded, start_if_none=False)  # refuse before the progress bar starts
     args.partial = partial_path(out)  # named if the run fails
     _one_blas_thread(args.jobs)
@@ -254,6 +256,10 @@ def cmd_sweep(args) -> int:
     from ..runs.runner import validate
     from ..studies import load_study, sweep
 
+    if args.dask:
+        from ..studies.dask_address import check_address
+
+        check_address(args.dask)
     if args.dask:  # a scheduler's own workers run the replicates, not this machine's CPUs
         if args.jobs != 1:
             _note(f"--jobs {args.jobs} is not used with --dask {args.dask}: the scheduler's workers run the replicates")
@@ -285,6 +291,8 @@ def cmd_validate(args) -> int:
 
     loaded = _load(args)
     disk = validate(loaded, folder=Path.cwd())  # where `run` writes without -o
+    for note in loaded.notes:
+        _note(note)
     cfg = loaded.config
     print(f"{args.scenario}: ok ({cfg.run.runs} runs x {cfg.run.trials} trials, {len(cfg.changes)} changes); {disk}")
     return 0

@@ -33,13 +33,20 @@ from pydantic import (
     model_validator,
 )
 
-from ..plugins.registry import ChoiceError, Registry, by_name, choose_observers, choose_stages, discover
+from ..plugins.registry import BUILTIN_DIST, ChoiceError, Registry, by_name, choose_observers, choose_stages, discover
 from ..plugins.stages import STAGES
 from ..worlds.base import WorldConfig
 from ..worlds.changes import ChangeBase
 from ..worlds.registry import world_class
-from .base import Range, Strict, invalid
+from . import limits
+from .base import Range, Strict, invalid, known_keys, unknown_key, unknown_keys
 from .moved import MOVED
+
+
+def notes_of(info: ValidationInfo | None) -> list:
+    """Where one validation collects its notes (lines for the user that are not errors)."""
+    context = info.context if info is not None else None
+    return context.setdefault("notes", []) if isinstance(context, dict) else []
 
 
 def registry_of(info: ValidationInfo | None) -> Registry:
@@ -54,7 +61,33 @@ def registry_of(info: ValidationInfo | None) -> Registry:
 
 # ----------------------------------------------------------------- learner
 class _Choice(Strict):
-    """Which plugin serves each stage (``ncs-des plugins`` lists them)."""
+    """Which plugin serves each stage (``ncs-des plugins`` lists them).
+
+    A stage the scenario does not name is served by its built-in default,
+    even when an installed package provides a plugin of the same name: the
+    default is then resolved as ``ncs-des:NAME`` (so the resolved scenario
+    says which one ran) and a note names the package (the validation
+    context's ``notes``).  A stage the scenario names by an ambiguous bare
+    name is an error: it must say ``DIST:NAME``."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _builtin_defaults(cls, data, info: ValidationInfo):
+        if not isinstance(data, dict):
+            return data
+        registry, notes = registry_of(info), notes_of(info)
+        data = dict(data)
+        for stage in STAGES:
+            if stage.name in data:
+                continue
+            others = [s for s in registry.named(stage.default) if s.dist != BUILTIN_DIST]
+            if others:
+                data[stage.name] = f"{BUILTIN_DIST}:{stage.default}"
+                packages = " and ".join(f"{s.dist} {s.version}" for s in others)
+                notes.append(f"learner.plugins.{stage.name} is not named, so the built-in {stage.default!r} serves it; "
+                             f"{packages} also provide{'s' if len(others) == 1 else ''} a plugin {stage.default!r} "
+                             f"(select it as {others[0].ref!r})")  # fmt: skip
+        return data
 
     @model_validator(mode="after")
     def _resolve(self, info: ValidationInfo):
@@ -126,12 +159,12 @@ class LearnerConfig(Strict):
 
 # --------------------------------------------------------------------- run
 class RunConfig(Strict):
-    trials: int = Field(30000, ge=1, description="trials per run")
-    exploit_trials: int = Field(2000, ge=0, description="the last trials run with GA off and deterministic selection")
-    runs: int = Field(10, ge=1, description="independent replicates (the paper averages 10)")
+    trials: int = Field(30000, ge=1, le=limits.MAX_TRIALS, description="trials per run")
+    exploit_trials: int = Field(2000, ge=0, le=limits.MAX_TRIALS, description="the last trials run with GA off and deterministic selection")
+    runs: int = Field(10, ge=1, le=limits.MAX_RUNS, description="independent replicates (the paper averages 10)")
     seed: int = Field(0, ge=0, description="root seed; run i uses SeedSequence(seed).spawn(runs)[i]")
     max_steps_per_trial: int = Field(
-        10000, ge=1, description="a trial that has not reached food after this many steps ends unrewarded"
+        10000, ge=1, le=limits.MAX_STEPS_PER_TRIAL, description="a trial that has not reached food after this many steps ends unrewarded"
     )
 
     @model_validator(mode="after")
@@ -143,21 +176,21 @@ class RunConfig(Strict):
 
 class RecordConfig(Strict):
     snapshot_every: int = Field(
-        5000, ge=0, description="population snapshot every N trials (0: none but the final one)"
+        5000, ge=0, le=limits.MAX_TRIALS, description="population snapshot every N trials (0: none but the final one)"
     )
     snapshot_final: bool = Field(True, description="snapshot the population after the last trial")
-    flush_every: int = Field(500, ge=1, description="trials buffered before each write of their rows (a segment file)")
+    flush_every: int = Field(500, ge=1, le=limits.MAX_FLUSH_EVERY, description="trials buffered before each write of their rows (a segment file)")
     checkpoint_every: int = Field(
-        0, ge=0, description="checkpoint a run every N trials; 0: by wall time instead (checkpoint_seconds)"
+        0, ge=0, le=limits.MAX_TRIALS, description="checkpoint a run every N trials; 0: by wall time instead (checkpoint_seconds)"
     )
     checkpoint_seconds: float = Field(
-        30.0, gt=0, description="with checkpoint_every = 0: checkpoint at the first trial end this long after the last"
+        30.0, gt=0, le=limits.MAX_CHECKPOINT_SECONDS, description="with checkpoint_every = 0: checkpoint at the first trial end this long after the last"
     )
     trajectory_every: int = Field(
-        0, ge=0, description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
+        0, ge=0, le=limits.MAX_TRIALS, description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
     )
     actions_every: int = Field(
-        0, ge=0, description="log each action of every Nth trial and the last, and (robot arena) its trajectory (0: none)"
+        0, ge=0, le=limits.MAX_TRIALS, description="log each action of every Nth trial and the last, and (robot arena) its trajectory (0: none)"
     )
     births: bool = Field(
         True, description="log every rule written into the rule-base, one row each, under runs/<i>/births (false: none)"
@@ -285,6 +318,9 @@ class Scenario(Strict):
                 raise invalid((name,), f"{spec.label} takes no parameters")
             if not isinstance(table, dict):
                 raise invalid((name,), f"expected a table of {name}'s parameters, got {table!r}")
+            extra = unknown_keys(spec.Params, table)  # whatever the model's own ``extra``: a typo is never dropped
+            if extra:
+                raise invalid((name, extra[0]), unknown_key(extra[0], known_keys(spec.Params)))
         models = {name: spec.Params for name, spec in selected.items() if spec.Params is not None}
         fields = {f"p{i}": (model, Field(alias=name)) for i, (name, model) in enumerate(models.items())}
         validated = create_model("params", __base__=Strict, **fields).model_validate({n: v.get(n, {}) for n in models})
@@ -301,6 +337,9 @@ class Scenario(Strict):
         return self
 
 
-def validate_scenario(data: dict) -> Scenario:
-    """Validate a scenario dict (one plugin discovery for the whole validation)."""
-    return Scenario.model_validate(data, context={})
+def validate_scenario(data: dict, notes: list | None = None) -> Scenario:
+    """Validate a scenario dict (one plugin discovery for the whole validation);
+    notes for the user (a built-in default another package shadows) are
+    appended to ``notes``."""
+    context = {"notes": notes if notes is not None else []}
+    return Scenario.model_validate(data, context=context)
