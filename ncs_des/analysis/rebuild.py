@@ -11,6 +11,7 @@ from ..history.reader import name_of, opened, resolved_scenario, scenario_path, 
 from ..plugins.registry import discover
 from ..runs.build import build_run
 from ..worlds.changes import replay
+from ..worlds.gymenv import GymConfig, GymWorld
 from ..worlds.registry import world_class
 
 
@@ -58,14 +59,16 @@ def rebuild(path, run: int = 0, snapshot: int = -1):
     k = snapshot_index(snaps, snapshot, run, path)
     trial = int(snaps["trial"][k])
 
-    # the world's files come from the history (a map named in it is never read from a path)
+    # the world's files come from the history (a map named in it is never read from a path), and a
+    # gymnasium world is its embedded spaces (the module of its id is never imported)
     try:
         world_cfg = world_class(config.world.kind).embed(config.world, None)
+        world = GymWorld.from_embedded(world_cfg) if isinstance(world_cfg, GymConfig) else None
     except ScenarioError as exc:
         raise HistoryError(f"{path}: cannot rebuild the run: {exc}") from None
     loaded = Loaded(config.model_copy(update={"world": world_cfg}), Path(scenario_file), text, [])
     try:
-        world, _pm, learner = build_run(loaded, int(run))
+        world, _pm, learner = build_run(loaded, int(run), world=world)
         replay(world, config.changes, trial - 1)
     except ScenarioError as exc:
         raise HistoryError(f"{path}: cannot rebuild the run: {exc}") from None

@@ -28,13 +28,15 @@ def run_streams(seed: int, index: int) -> tuple[np.random.SeedSequence, np.rando
     return learner_seq, world_seq
 
 
-def build_run(loaded, index: int, observers=(), births: bool = False):
+def build_run(loaded, index: int, observers=(), births: bool = False, world=None):
     """``(world, pm, learner)`` of replicate ``index``, seeded; ``observers``:
     extra observer instances (the recorder, a progress bar); ``births``: the
-    learner keeps a birth log (for a history writer to drain)."""
+    learner keeps a birth log (for a history writer to drain); ``world``: one
+    already made, in place of the scenario's (a reader's, rebuilt from a history)."""
     cfg = loaded.config
     learner_seq, world_seq = run_streams(cfg.run.seed, index)
-    world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(world_seq))
+    if world is None:
+        world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(world_seq))
     pm = build_manager(select(cfg), observers)
     cache = cfg.learner.match_cache if cfg.learner.match_cache is not None else world.default_cache
     rng = np.random.default_rng(learner_seq)

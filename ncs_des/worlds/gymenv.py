@@ -46,6 +46,10 @@ class GymConfig(WorldConfig):
         None, description="a Box observation's [low, high] (one pair for all, or one per value) in place of its bounds"
     )
     optimal_steps: float | None = Field(None, gt=0, description="the optimum's steps per trial, if known (a yardstick)")
+    spaces: dict[str, dict[str, Any]] | None = Field(
+        None, description="the environment's observation and action spaces, embedded when the scenario is loaded "
+        "(World.embed): a history's readers rebuild the world from them and never import or make the id",
+    )  # fmt: skip
 
 
 def _gymnasium():
@@ -69,6 +73,47 @@ def make_env(cfg: GymConfig):
         raise ScenarioError(f"id: {cfg.id!r} is not a registered Gymnasium environment ({_line(exc)})") from None
     except TypeError as exc:
         raise ScenarioError(f"kwargs: {cfg.id!r} does not take them ({_line(exc)})") from None
+
+
+def describe_space(space) -> dict[str, Any]:
+    """A Discrete, MultiBinary or Box space as JSON-able values (Box bounds as exact
+    ``repr`` text, so that infinite ones survive JSON); :func:`space_from` inverts it."""
+    spaces = _gymnasium().spaces
+    if isinstance(space, spaces.Discrete):
+        return {"type": "Discrete", "n": int(space.n), "start": int(space.start)}
+    if isinstance(space, spaces.MultiBinary):
+        return {"type": "MultiBinary", "shape": [int(v) for v in space.shape]}
+    if isinstance(space, spaces.Box):
+        return {"type": "Box", "shape": [int(v) for v in space.shape], "dtype": space.dtype.name,
+                "low": [repr(float(v)) for v in space.low.ravel()], "high": [repr(float(v)) for v in space.high.ravel()]}  # fmt: skip
+    return {"type": type(space).__name__}  # refused by GymWorld as it is made
+
+
+def space_from(spec: dict, key: str):
+    """The space :func:`describe_space` described; a :class:`ScenarioError` on ``spaces.<key>`` if it is not one."""
+    spaces = _gymnasium().spaces
+    try:
+        kind = spec["type"]
+        if kind == "Discrete":
+            return spaces.Discrete(int(spec["n"]), start=int(spec["start"]))
+        if kind == "MultiBinary":
+            return spaces.MultiBinary([int(v) for v in spec["shape"]])
+        if kind == "Box":
+            shape = tuple(int(v) for v in spec["shape"])
+            low, high = (np.array([float(v) for v in spec[b]], dtype=np.float64).reshape(shape) for b in ("low", "high"))
+            return spaces.Box(low=low, high=high, shape=shape, dtype=np.dtype(spec["dtype"]))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ScenarioError(f"spaces.{key}: not a space description ({_line(exc)})") from None
+    raise ScenarioError(f"spaces.{key}: a {spec.get('type')!r} space is not supported ({SUPPORTED})")
+
+
+class EmbeddedSpaces:
+    """What a reader makes of a gymnasium world: its spaces from the history, no environment
+    (``reset`` and ``step`` are not there: a rebuilt world is not run)."""
+
+    def __init__(self, spaces: dict):
+        self.observation_space = space_from(spaces.get("observation", {}), "observation")
+        self.action_space = space_from(spaces.get("action", {}), "action")
 
 
 def _line(exc: BaseException) -> str:
@@ -116,6 +161,10 @@ class Encoder:
         return x
 
 
+def _spaces_of(env) -> dict:
+    return {"observation": describe_space(env.observation_space), "action": describe_space(env.action_space)}
+
+
 def first_reset_seed(rng) -> int:
     """The seed of the environment's first reset, drawn from the run's world stream ``rng``."""
     return int(rng.integers(2**31 - 1))
@@ -143,7 +192,34 @@ class GymWorld(World):
 
     @classmethod
     def from_config(cls, cfg: GymConfig, base_dir=None, rng=None) -> "GymWorld":
-        return cls(make_env(cfg), cfg, rng)
+        """The environment ``cfg.id`` made, its spaces checked against those embedded."""
+        env = make_env(cfg)
+        if cfg.spaces is not None and cfg.spaces != _spaces_of(env):
+            raise ScenarioError(f"spaces: {cfg.id!r} does not have the spaces the scenario holds ({_spaces_of(env)})")
+        return cls(env, cfg, rng)
+
+    @classmethod
+    def from_embedded(cls, cfg: GymConfig, rng=None) -> "GymWorld":
+        """A reader's world (rebuilding a history's run): the spaces ``cfg`` embeds, no environment
+        (nothing is imported or made; it cannot be run); a :class:`ScenarioError` if it embeds none."""
+        return cls(EmbeddedSpaces(cls.embed(cfg, None).spaces), cfg, rng)
+
+    @classmethod
+    def embed(cls, cfg: GymConfig, base_dir) -> GymConfig:
+        """``cfg`` with the environment's spaces (:func:`describe_space`) held in ``spaces``, made
+        once to read them; ``base_dir`` None (a reader): never made, so a history without them is refused."""
+        if cfg.spaces is not None:
+            return cfg
+        if base_dir is None:
+            raise ScenarioError(
+                f"world.spaces: the history does not hold the spaces of gymnasium world {cfg.id!r} (it is older "
+                f"than histories that do), and a reader never imports or makes an environment a history names"
+            )
+        env = make_env(cfg)
+        try:
+            return cfg.model_copy(update={"spaces": _spaces_of(env)})
+        finally:
+            env.close()
 
     def reset(self) -> np.ndarray:
         obs, _ = self.env.reset(seed=self._seed)

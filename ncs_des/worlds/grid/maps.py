@@ -25,14 +25,22 @@ def builtin_maps() -> list:
     return sorted(p.stem for p in MAPS_DIR.glob("*.txt"))
 
 
-def map_path(name: str, base_dir) -> Path:
+def builtin_map(name: str) -> Path | None:
+    """The file of built-in map ``name`` (``woods1``), None if ``name`` is not
+    one: a name holding a folder separator, ``..`` or an absolute path is
+    never one (``MAPS_DIR / "/abs"`` would be ``/abs``)."""
+    return MAPS_DIR / f"{name}.txt" if name in builtin_maps() else None
+
+
+def map_path(name: str, base_dir) -> Path | None:
     """A map given as a path relative to the scenario's folder, or by the
-    name of a built-in map (``woods1``); ``base_dir`` None: built-in maps only."""
-    builtin = MAPS_DIR / f"{name}.txt"
+    name of a built-in map (``woods1``); ``base_dir`` None: built-in maps only
+    (None if ``name`` is not one: a reader never reads a path a history names)."""
+    builtin = builtin_map(name)
     if base_dir is None:
         return builtin
     path = Path(base_dir) / name
-    if not path.exists() and builtin.exists():
+    if not path.exists() and builtin is not None:
         return builtin
     return path
 
@@ -40,7 +48,7 @@ def map_path(name: str, base_dir) -> Path:
 def read_map_text(name: str, base_dir) -> str:
     """The text of map ``name`` (see :func:`map_path`); errors name ``world.map``."""
     path = map_path(name, base_dir)
-    if base_dir is None and not path.is_file():
+    if path is None:
         raise ScenarioError(
             f"world.map: {name!r} is not a built-in map ({', '.join(builtin_maps())}), and a map a history "
             f"names is never read from a path (this history is older than histories holding their map)"
