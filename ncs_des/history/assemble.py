@@ -30,7 +30,7 @@ from ..errors import HistoryError
 from .atomic import read_arrays, replacing
 from .names import describe
 from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
-from .writer import segment_files, snapshot_files
+from .writer import ORIGIN, segment_files, snapshot_files
 
 LOGGED_GROUPS = frozenset(LOGGED.values())
 
@@ -153,6 +153,7 @@ def _segments(partial: Path, folder: Path) -> tuple[dict, dict, int, int]:
             break
         arrays = _arrays(partial, path)
         segment = np.asarray(arrays.pop("_segment", None))
+        arrays.pop(ORIGIN, None)  # the run it belongs to: checked by .folder before the readers assemble
         if segment.shape != (3,) or segment.dtype.kind not in "iu":
             raise HistoryError(f"{_where(partial, path)} has no _segment = [first, next, steps]")
         _, done, steps = (int(v) for v in segment)

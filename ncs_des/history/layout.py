@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import HistoryError
 from .assemble import H5_ERRORS, json_object, library_message, source_name
-from .schema import COORDINATES, LOGGED
+from .schema import COORDINATES, LOGGED, TRIAL_DTYPES
 
 #: attributes the readers use, with the type each must have (others are not read)
 ROOT_ATTRIBUTES = {
@@ -289,15 +289,75 @@ def check_history(f: h5py.File) -> None:
     for key, kind in ROOT_ATTRIBUTES.items():
         attribute(f, key, kind)
     text_dataset(f, "scenario")
-    resolved_json(f)
-    for _, g in run_groups(f):
+    planned = attribute(f, "runs_planned", int)
+    resolved = resolved_json(f)
+    trials = resolved.get("run", {}).get("trials") if resolved is not None else None
+    names = {}  # the per-trial names of the runs with rows, by run
+    for index, g in run_groups(f):
+        if planned is not None and index >= planned:
+            raise HistoryError(f"{source_name(f)}: /runs/{index} is a run beyond the {planned} the history was "
+                               f"written with (runs 0..{planned - 1})")  # fmt: skip
         for key, kind in RUN_ATTRIBUTES.items():
             attribute(g, key, kind)
-        trial_datasets(g)
-        trial_arrays(g)
+        data = trial_datasets(g)
+        check_rows(g, index, data, trial_arrays(g), trials if isinstance(trials, int) else None)
+        if data:
+            names[index] = set(data)
         snapshot_datasets(g)
         for group in LOGGED.values():
             member(g, group, h5py.Group)
+    for index, found in names.items():
+        first, expected = next(iter(names.items()))
+        if found != expected:
+            lacking, other = (index, first) if expected - found else (first, index)
+            missing = sorted(names[other] - names[lacking])[0]
+            raise HistoryError(f"{source_name(f)}: /runs/{lacking}/trials has no {missing!r}, which "
+                               f"/runs/{other}/trials holds (the file is damaged)")  # fmt: skip
+
+
+def check_rows(g: h5py.Group, index: int, data: dict, arrays: dict, trials: int | None) -> None:
+    """One run's rows against its attributes (:class:`HistoryError` if not): ``run_index`` is
+    its group's; with ``trials_done`` n > 0, ``trials/trial`` and ``trials/steps`` are there;
+    every per-trial dataset has n entries (``trial_arrays``: n rows), whole numbers where
+    :data:`~.schema.TRIAL_DTYPES` says so; ``trial`` is 0 .. n-1; ``steps`` are >= 0 and sum to
+    ``steps_total``; a ``complete`` run did its ``trials`` (the scenario's ``run.trials``).
+    Reads ``trial`` and ``steps`` only."""
+    name, where = source_name(g.file), object_path(g)
+    own = attribute(g, "run_index", int)
+    if own is not None and own != index:
+        raise HistoryError(f"{name}: {where} holds run {own} (attribute run_index), not run {index} (copied from another run?)")
+    done = attribute(g, "trials_done", int)
+    if done is None:
+        done = len(data["trial"]) if "trial" in data else 0
+    if done < 0:
+        raise HistoryError(f"{name}: {where} attribute trials_done is {done}, expected a count")
+    if done > 0:
+        for required in ("trial", "steps"):
+            if required not in data:
+                raise HistoryError(f"{name}: {where} did {done} trials but has no trials/{required} (the file is damaged)")
+    for key, ds in {**data, **arrays}.items():
+        length = ds.shape[0]
+        if length != done:
+            raise HistoryError(f"{name}: {object_path(ds)} has {length} entries, expected one per trial: "
+                               f"{done} (attribute trials_done)")  # fmt: skip
+        wanted = TRIAL_DTYPES.get(key)
+        if wanted is not None and np.dtype(wanted).kind in "iu" and ds.dtype.kind not in "biu":
+            raise HistoryError(f"{name}: {object_path(ds)} holds values of type {ds.dtype}, expected whole numbers")
+    if done > 0:
+        trial = read_dataset(data["trial"])
+        if not np.array_equal(trial, np.arange(done)):
+            bad = int(np.flatnonzero(trial != np.arange(done))[0])
+            raise HistoryError(f"{name}: {object_path(data['trial'])}[{bad}] is {trial[bad]}, expected {bad} (trials count from 0)")
+        steps = read_dataset(data["steps"])
+        if steps.min() < 0:
+            bad = int(np.argmin(steps))
+            raise HistoryError(f"{name}: {object_path(data['steps'])}[{bad}] is {steps[bad]}, expected a count >= 0")
+        total = attribute(g, "steps_total", int)
+        if total is not None and int(steps.sum()) != total:
+            raise HistoryError(f"{name}: {object_path(data['steps'])} sums to {int(steps.sum())}, but the run's "
+                               f"steps_total is {total} (the file is damaged)")  # fmt: skip
+    if attribute(g, "complete", bool) and trials is not None and done != trials:
+        raise HistoryError(f"{name}: {where} is marked complete after {done} of its {trials} trials (the history is damaged)")
 
 
 def run_groups(f: h5py.File) -> list[tuple[int, h5py.Group]]:

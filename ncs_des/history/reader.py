@@ -39,6 +39,7 @@ from ..errors import HistoryError
 from ..kernel.events import CAUSE_CODES
 from ..kernel.trial import ACTION_LOG_COLUMNS
 from .assemble import H5_ERRORS, in_memory, is_partial, library_message, source_name
+from .folder import check_folder
 from .layout import (
     as_text,  # noqa: F401 - part of the reader's API, as before
     attribute,
@@ -68,6 +69,7 @@ def open_history(path) -> h5py.File:
     """
     p = Path(path)
     if is_partial(p):
+        check_folder(p)  # its own regular files only, segments that follow on and are the run's own
         f = in_memory(p)
     else:
         if not p.is_file():
@@ -91,7 +93,7 @@ def open_history(path) -> h5py.File:
         check_history(f)
         if not is_partial(p) and version >= 2:  # packed only once every run was complete
             planned, found = attribute(f, "runs_planned", int, 0), len(run_groups(f))
-            if found < planned:
+            if found < planned:  # (check_history refused a run beyond them: one is missing)
                 raise HistoryError(f"{p}: holds {found} of the {planned} runs it was written with (the file is damaged)")
     except BaseException:
         f.close()

@@ -24,7 +24,7 @@ import h5py
 import numpy as np
 
 from ..worlds.base import TimedWorld
-from .atomic import TMP_SUFFIX, replacing, write_arrays, write_json
+from .atomic import TMP_SUFFIX, read_json, replacing, write_arrays, write_json
 from .schema import BIRTHS, END_FILE, FORMAT, FORMAT_VERSION, LOGGED, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
 
 
@@ -63,6 +63,18 @@ def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=No
             f.attrs["inputs"] = json.dumps(inputs, sort_keys=True)
         f.create_dataset("scenario", data=loaded.text, dtype=STRING)
         f.create_dataset("scenario_resolved", data=loaded.resolved_json(), dtype=STRING)
+
+
+#: the entry of a segment naming the run it belongs to (:func:`run_origin`), beside ``_segment``
+ORIGIN = "_origin"
+#: the attributes of ``run.json`` that tell one run from another
+IDENTITY = ("run_index", "seed_entropy", "spawn_key")
+
+
+def run_origin(attrs: dict) -> str:
+    """The identity of a run (its index and seed, from its ``run.json`` attributes) as
+    one JSON text: each segment holds it, so a segment of another run is refused."""
+    return json.dumps({k: attrs.get(k) for k in IDENTITY}, sort_keys=True)
 
 
 SEGMENT = re.compile(r"^seg-(\d+)\.npz$")
@@ -109,6 +121,8 @@ class RunWriter:
         if attrs is not None:  # a fresh start
             cut(self.folder, 0)
             write_json(self.folder / RUN_FILE, attrs)
+        known = self.folder / RUN_FILE
+        self.origin = run_origin(attrs if attrs is not None else read_json(known) if known.is_file() else {})
         self.cfg = record_cfg
         self.last_trial = last_trial
         self.buffer = {}
@@ -146,7 +160,7 @@ class RunWriter:
         births since the last (its birth log is drained)."""
         if self.done == self.first:
             return
-        arrays = {"_segment": np.array([self.first, self.done, self.steps], dtype=np.int64)}
+        arrays = {"_segment": np.array([self.first, self.done, self.steps], dtype=np.int64), ORIGIN: np.array(self.origin)}
         for k, rows in self.buffer.items():
             values = np.asarray(rows, dtype=TRIAL_DTYPES.get(k, np.float64))
             # trials/ holds 1-D datasets only (scripts rely on it); a record entry
@@ -181,4 +195,4 @@ class RunWriter:
         write_json(self.folder / END_FILE, {**attrs, "complete": True})
 
 
-__all__ = ["RunWriter", "cut", "segment_files", "snapshot_files", "versions", "write_root"]
+__all__ = ["ORIGIN", "RunWriter", "cut", "run_origin", "segment_files", "snapshot_files", "versions", "write_root"]
