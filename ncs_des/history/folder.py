@@ -125,6 +125,13 @@ def check_segments(partial: Path, folder: Path) -> None:
         segment, origin = _head(partial, path)
         if segment is None or segment.shape != (3,) or segment.dtype.kind not in "iu":
             raise HistoryError(f"{where} has no _segment = [first, next, steps]")
+        origins.add(origin is not None)
+        if len(origins) > 1:
+            raise HistoryError(f"{where}: some of the run's segments say which run they belong to, others do not "
+                               f"(a segment was copied in)")  # fmt: skip
+        if origin is not None and identity is not None and origin != identity:
+            raise HistoryError(f"{where} belongs to {_shown(origin)}, not to this run ({_shown(identity)}): "
+                               f"a segment was copied from another run")  # fmt: skip
         start, end, total = (int(v) for v in segment)
         if start != first:
             raise HistoryError(f"{where} holds trials from {start}, but its name says from {first} (the folder is damaged)")
@@ -137,13 +144,6 @@ def check_segments(partial: Path, folder: Path) -> None:
         if end <= start or total < steps:
             raise HistoryError(f"{where}: _segment is {segment.tolist()}, expected [first, next > first, steps "
                                f"at least the {steps} before it]")  # fmt: skip
-        origins.add(origin is not None)
-        if len(origins) > 1:
-            raise HistoryError(f"{where}: some of the run's segments say which run they belong to, others do not "
-                               f"(a segment was copied in)")  # fmt: skip
-        if origin is not None and identity is not None and origin != identity:
-            raise HistoryError(f"{where} belongs to {_shown(origin)}, not to this run ({_shown(identity)}): "
-                               f"a segment was copied from another run")  # fmt: skip
         expected, steps = end, total
 
 
