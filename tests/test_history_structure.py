@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import subprocess
 import sys
 import threading
 from pathlib import Path
@@ -251,9 +252,11 @@ def _fifo(partial):
     os.mkfifo(_segment(partial, 0, 5))
 
 
-def _dev_zero(partial):
-    _segment(partial, 0, 5).unlink()
-    os.symlink("/dev/zero", _segment(partial, 0, 5))
+def _symlink_out(partial):
+    """The segment moved out of the folder and linked to (a reader opens only the history's own files)."""
+    outside = partial.parent / "outside.npz"
+    shutil.move(_segment(partial, 0, 5), outside)
+    os.symlink(outside, _segment(partial, 0, 5))
 
 
 PARTIAL = {
@@ -266,7 +269,7 @@ PARTIAL = {
     "run-folder-a-file": (lambda p: (shutil.rmtree(run_folder(p, 0)), run_folder(p, 0).write_text("x")),
                           "runs/0 is a file, expected a folder of the history"),
     "fifo-segment": (_fifo, "runs/0/seg-000000005.npz is a FIFO, expected a regular file"),
-    "dev-zero-segment": (_dev_zero, "runs/0/seg-000000005.npz is a symbolic link, expected a regular file"),
+    "symlinked-segment": (_symlink_out, "runs/0/seg-000000005.npz is a symbolic link, expected a regular file"),
 }  # fmt: skip
 
 
@@ -313,12 +316,25 @@ READERS = {
 }
 
 
-@pytest.mark.parametrize("damage", ["fifo-segment", "dev-zero-segment", "run-folder-a-file"])
+@pytest.mark.parametrize("damage", ["fifo-segment", "symlinked-segment", "run-folder-a-file"])
 @pytest.mark.parametrize("name", list(READERS))
 def test_every_reader_refuses_a_partial_with_other_than_its_own_files(partial_copy, name, damage):
     PARTIAL[damage][0](partial_copy)
     result = within(lambda: READERS[name](partial_copy), partial_copy)
     assert isinstance(result, HistoryError), repr(result)
+
+
+def test_a_segment_linked_to_dev_zero_is_refused_without_reading_it(partial_copy):
+    """In a process whose memory is capped (before this check, ``/dev/zero`` was read until
+    memory ran out: a MemoryError, or the machine's OOM killer)."""
+    _segment(partial_copy, 0, 5).unlink()
+    os.symlink("/dev/zero", _segment(partial_copy, 0, 5))
+    cap = "import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30)); "
+    code = cap + "from ncs_des.cli.main import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.run([sys.executable, "-c", code, "summary", str(partial_copy)], capture_output=True, text=True, timeout=300)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr[-500:]
+    assert "runs/0/seg-000000005.npz is a symbolic link, expected a regular file" in lines[0]
 
 
 def test_trials_frame_raises_only_history_errors_for_rows_that_do_not_fit(file_copy):
