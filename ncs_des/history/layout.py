@@ -297,10 +297,9 @@ def check_history(f: h5py.File) -> None:
         if planned is not None and index >= planned:
             raise HistoryError(f"{source_name(f)}: /runs/{index} is a run beyond the {planned} the history was "
                                f"written with (runs 0..{planned - 1})")  # fmt: skip
-        for key, kind in RUN_ATTRIBUTES.items():
-            attribute(g, key, kind)
+        attrs = {key: attribute(g, key, kind) for key, kind in RUN_ATTRIBUTES.items()}
         data = trial_datasets(g)
-        check_rows(g, index, data, trial_arrays(g), trials if isinstance(trials, int) else None)
+        check_rows(g, index, attrs, data, trial_arrays(g), trials if isinstance(trials, int) else None)
         if data:
             names[index] = set(data)
         snapshot_datasets(g)
@@ -315,18 +314,19 @@ def check_history(f: h5py.File) -> None:
                                f"/runs/{other}/trials holds (the file is damaged)")  # fmt: skip
 
 
-def check_rows(g: h5py.Group, index: int, data: dict, arrays: dict, trials: int | None) -> None:
-    """One run's rows against its attributes (:class:`HistoryError` if not): ``run_index`` is
+def check_rows(g: h5py.Group, index: int, attrs: dict, data: dict, arrays: dict, trials: int | None) -> None:
+    """One run's rows against its attributes ``attrs`` (:data:`RUN_ATTRIBUTES` as :func:`attribute`
+    gives them; :class:`HistoryError` if not): ``run_index`` is
     its group's; with ``trials_done`` n > 0, ``trials/trial`` and ``trials/steps`` are there;
     every per-trial dataset has n entries (``trial_arrays``: n rows), whole numbers where
     :data:`~.schema.TRIAL_DTYPES` says so; ``trial`` is 0 .. n-1; ``steps`` are >= 0 and sum to
     ``steps_total``; a ``complete`` run did its ``trials`` (the scenario's ``run.trials``).
     Reads ``trial`` and ``steps`` only."""
     name, where = source_name(g.file), object_path(g)
-    own = attribute(g, "run_index", int)
+    own = attrs["run_index"]
     if own is not None and own != index:
         raise HistoryError(f"{name}: {where} holds run {own} (attribute run_index), not run {index} (copied from another run?)")
-    done = attribute(g, "trials_done", int)
+    done = attrs["trials_done"]
     if done is None:
         done = len(data["trial"]) if "trial" in data else 0
     if done < 0:
@@ -352,11 +352,11 @@ def check_rows(g: h5py.Group, index: int, data: dict, arrays: dict, trials: int 
         if steps.min() < 0:
             bad = int(np.argmin(steps))
             raise HistoryError(f"{name}: {object_path(data['steps'])}[{bad}] is {steps[bad]}, expected a count >= 0")
-        total = attribute(g, "steps_total", int)
+        total = attrs["steps_total"]
         if total is not None and int(steps.sum()) != total:
             raise HistoryError(f"{name}: {object_path(data['steps'])} sums to {int(steps.sum())}, but the run's "
                                f"steps_total is {total} (the file is damaged)")  # fmt: skip
-    if attribute(g, "complete", bool) and trials is not None and done != trials:
+    if attrs["complete"] and trials is not None and done != trials:
         raise HistoryError(f"{name}: {where} is marked complete after {done} of its {trials} trials (the history is damaged)")
 
 
