@@ -129,8 +129,8 @@ def test_rebuild_non_grid_world(hist, monkeypatch):
 
     real = rebuilding.build_run
 
-    def no_cells(loaded, index, observers=()):
-        world, pm, learner = real(loaded, index, observers)
+    def no_cells(loaded, index, observers=(), **kw):
+        world, pm, learner = real(loaded, index, observers, **kw)
         return object(), pm, learner
 
     monkeypatch.setattr(rebuilding, "build_run", no_cells)

@@ -292,6 +292,8 @@ def check_history(f: h5py.File) -> None:
     planned = attribute(f, "runs_planned", int)
     resolved = resolved_json(f)
     trials = resolved.get("run", {}).get("trials") if resolved is not None else None
+    if attribute(f, "format_version", int, 1) < 2:  # format 1: its complete flag is not checked against run.trials
+        trials = None
     names = {}  # the per-trial names of the runs with rows, by run
     for index, g in run_groups(f):
         if planned is not None and index >= planned:
@@ -320,7 +322,8 @@ def check_rows(g: h5py.Group, index: int, attrs: dict, data: dict, arrays: dict,
     its group's; with ``trials_done`` n > 0, ``trials/trial`` and ``trials/steps`` are there;
     every per-trial dataset has n entries (``trial_arrays``: n rows), whole numbers where
     :data:`~.schema.TRIAL_DTYPES` says so; ``trial`` is 0 .. n-1; ``steps`` are >= 0 and sum to
-    ``steps_total``; a ``complete`` run did its ``trials`` (the scenario's ``run.trials``).
+    ``steps_total``; a ``complete`` run did its ``trials`` (the scenario's ``run.trials``; None: not checked,
+    as in a format 1 history).
     Reads ``trial`` and ``steps`` only."""
     name, where = source_name(g.file), object_path(g)
     own = attrs["run_index"]
