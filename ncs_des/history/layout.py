@@ -5,7 +5,9 @@ Every access to the file goes through one guard (``_reading``, used by
 that turns the HDF5 library's errors into one :class:`~ncs_des.errors.HistoryError`
 line naming the file and the object; :func:`check_history` checks the
 layout and the types the readers rely on (the kinds of the objects, the
-dtypes and dimensions of the datasets, the attributes, the JSON), so that a
+dtypes and dimensions of the datasets, the attributes, the JSON) and the
+structure (lengths against ``trials_done``, runs against ``runs_planned``:
+:func:`check_rows`), so that a
 damaged history is refused when it is opened, whatever is read from it.
 Data is read only through :func:`read_dataset`, which reports a chunk that
 fails its checksum the same way.
@@ -284,8 +286,11 @@ def check_history(f: h5py.File) -> None:
     latter a JSON object; ``runs``, ``runs/<i>``, ``trials``,
     ``trial_arrays``, ``snapshots``, ``trajectories`` and ``action_logs`` are groups; the
     per-trial datasets hold numbers, 1-D (``trial_arrays``: 2-D or more);
-    the snapshot arrays agree in their snapshots and rules.  Data is not read
-    (but the scenario's): a damaged chunk is found by :func:`read_dataset`."""
+    the snapshot arrays agree in their snapshots and rules.  And the structure:
+    no run beyond ``runs_planned``, each run's rows as :func:`check_rows` says,
+    the same per-trial names in every run with rows.  Data is not read (but
+    the scenario's, and each run's ``trial`` and ``steps``): a damaged chunk
+    elsewhere is found by :func:`read_dataset`."""
     for key, kind in ROOT_ATTRIBUTES.items():
         attribute(f, key, kind)
     text_dataset(f, "scenario")
@@ -307,8 +312,15 @@ def check_history(f: h5py.File) -> None:
         snapshot_datasets(g)
         for group in LOGGED.values():
             member(g, group, h5py.Group)
+    _same_names(f, names)
+
+
+def _same_names(f: h5py.File, names: dict[int, set]) -> None:
+    """Every run with rows has the same per-trial names (``names``: by run)."""
+    if not names:
+        return
+    first, expected = next(iter(names.items()))
     for index, found in names.items():
-        first, expected = next(iter(names.items()))
         if found != expected:
             lacking, other = (index, first) if expected - found else (first, index)
             missing = sorted(names[other] - names[lacking])[0]

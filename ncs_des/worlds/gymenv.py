@@ -195,7 +195,7 @@ class GymWorld(World):
         """The environment ``cfg.id`` made, its spaces checked against those embedded."""
         env = make_env(cfg)
         if cfg.spaces is not None and cfg.spaces != _spaces_of(env):
-            raise ScenarioError(f"spaces: {cfg.id!r} does not have the spaces the scenario holds ({_spaces_of(env)})")
+            raise ScenarioError(f"spaces: {cfg.id!r} does not have the spaces the scenario holds ({str(_spaces_of(env))[:200]})")
         return cls(env, cfg, rng)
 
     @classmethod
