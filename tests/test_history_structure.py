@@ -230,6 +230,47 @@ def test_a_structurally_wrong_history_file_is_refused(file_copy, capsys, case):
     assert says in line and str(file_copy) in line
 
 
+def _external_link(path, trap):
+    with h5py.File(trap, "w") as t:
+        t["steps"] = _steps(path)
+    with h5py.File(path, "r+") as f:
+        del f["runs/0/trials/steps"]
+        f["runs/0/trials/steps"] = h5py.ExternalLink(str(trap), "/steps")
+
+
+def _external_storage(path, trap):
+    steps = _steps(path)
+    trap.write_bytes(steps.tobytes())
+    with h5py.File(path, "r+") as f:
+        del f["runs/0/trials/steps"]
+        f.create_dataset("runs/0/trials/steps", shape=steps.shape, dtype=steps.dtype, external=[(str(trap), 0, steps.nbytes)])
+
+
+def _virtual(path, trap):
+    steps = _steps(path)
+    with h5py.File(trap, "w") as t:
+        t["steps"] = steps
+    layout = h5py.VirtualLayout(shape=steps.shape, dtype=steps.dtype)
+    layout[:] = h5py.VirtualSource(str(trap), "steps", shape=steps.shape)
+    with h5py.File(path, "r+") as f:
+        del f["runs/0/trials/steps"]
+        f["runs/0/trials"].create_virtual_dataset("steps", layout)
+
+
+@pytest.mark.parametrize(("damage", "says"), [(_external_link, "is a link to another file"),
+                                              (_external_storage, "holds data stored in other files"),
+                                              (_virtual, "holds data stored in other files")],
+                         ids=["external-link", "external-storage", "virtual-dataset"])  # fmt: skip
+def test_a_history_file_never_opens_another_file(file_copy, tmp_path, capsys, damage, says):
+    """(HDF5 opens the other file in C, unseen by the audit hook: before this check, the
+    history was read, steps and all, from the other file.)"""
+    trap = tmp_path / "elsewhere.bin"
+    damage(file_copy, trap)
+    with pytest.raises(HistoryError, match=f"/runs/0/trials/steps {says}"):
+        an.summary(file_copy)
+    assert says in one_line(capsys, 2, ["summary", file_copy])
+
+
 def test_a_complete_partial_is_read_whole(woods):
     assert an.summary(woods["partial"])["runs"] == 2
     assert reader.trials(woods["partial"], "steps").shape == (2, 20)
