@@ -6,7 +6,8 @@ a map path (absolute, ``../``) or a gymnasium ``module:id`` written into
 ``/scenario_resolved`` (the module writes ``<module>.imported`` into the
 scratch folder if it is imported: none may be there after the probe); rows deleted, short, negative,
 NaN or float ``steps``, a run beyond those planned, a run copied over
-another; in the partial folder a missing, overlapping or foreign segment,
+another, ``steps`` stored in another file (an external link,
+external storage, a virtual dataset); in the partial folder a missing, overlapping or foreign segment,
 an ``end.json`` on an unfinished run, a run folder that is a file, a FIFO, a
 segment linked out of the folder or to ``/dev/zero``.  Each is read by the
 commands that read histories; each must be one clean line (status 2).
@@ -78,6 +79,28 @@ def _swap(f):
     f.copy(f["runs/1"], "runs/0")
 
 
+def _outside(kind):
+    """``runs/0/trials/steps`` stored in another file: an external link, external storage, a virtual dataset."""
+
+    def damage(f):
+        steps, trap = _steps(f), f"{f.filename}-outside.bin"
+        del f["runs/0/trials/steps"]
+        if kind == "storage":
+            Path(trap).write_bytes(steps.tobytes())
+            f.create_dataset("runs/0/trials/steps", shape=steps.shape, dtype=steps.dtype, external=[(trap, 0, steps.nbytes)])
+            return
+        with h5py.File(trap, "w") as t:
+            t["steps"] = steps
+        if kind == "link":
+            f["runs/0/trials/steps"] = h5py.ExternalLink(trap, "/steps")
+        else:
+            layout = h5py.VirtualLayout(shape=steps.shape, dtype=steps.dtype)
+            layout[:] = h5py.VirtualSource(trap, "steps", shape=steps.shape)
+            f["runs/0/trials"].create_virtual_dataset("steps", layout)
+
+    return _h5(damage)
+
+
 PACKED = {
     "deleted runs/0/trials": _h5(lambda f: f.__delitem__("runs/0/trials")),
     "deleted runs/0/trials/steps": _h5(lambda f: f.__delitem__("runs/0/trials/steps")),
@@ -87,6 +110,9 @@ PACKED = {
     "float steps": _h5(lambda f: _put(f, "runs/0/trials/steps", _steps(f) + 0.5)),
     "an extra runs/7": _h5(lambda f: f.copy(f["runs/1"], "runs/7")),
     "runs/1 copied over runs/0": _h5(_swap),
+    "steps an external link to another file": _outside("link"),
+    "steps in external storage": _outside("storage"),
+    "steps a virtual dataset of another file": _outside("virtual"),
 }
 
 

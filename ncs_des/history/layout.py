@@ -99,12 +99,25 @@ def member(group: h5py.Group, name: str, kind, listed: bool = False):
     or a tuple of them), None if there is no ``name`` (``listed``: a name
     :func:`members` gave, which must be there); a :class:`HistoryError` if
     it is of another kind (``out.h5: /runs/0 is a dataset, expected a
-    group``) or cannot be opened."""
+    group``) or cannot be opened.  Only the history's own objects are
+    opened: an external link, or a dataset whose data is stored in other
+    files (external storage, a virtual dataset), is a :class:`HistoryError`
+    before anything outside the file is opened."""
     path = _join(group, name)
     with _reading(group, path):
-        if not listed and name not in group:
+        link = group.get(name, getlink=True)  # the link itself: an external one is not followed
+        if link is None:
+            if listed:
+                raise HistoryError(f"{source_name(group.file)}: {path} is listed but cannot be opened (the file is damaged)")
             return None
+        if isinstance(link, h5py.ExternalLink):
+            raise HistoryError(f"{source_name(group.file)}: {path} is a link to another file ({link.filename!r}), "
+                               f"expected an object of the history (a reader opens only the history's own objects)")  # fmt: skip
         obj = group[name]
+        outside = isinstance(obj, h5py.Dataset) and (obj.is_virtual or obj.external is not None)
+    if outside:
+        raise HistoryError(f"{source_name(group.file)}: {path} holds data stored in other files, expected data "
+                           f"of the history (a reader opens only the history's own objects)")  # fmt: skip
     if not isinstance(obj, kind):
         raise HistoryError(f"{source_name(group.file)}: {path} is {_a(obj)}, expected {_a(kind)}")
     return obj
