@@ -347,6 +347,24 @@ def test_a_structurally_wrong_partial_is_refused(partial_copy, capsys, case):
     assert says in line
 
 
+def _strip_origin(partial, run, first):
+    path = _segment(partial, run, first)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k != "_origin"}
+    np.savez(path, **arrays)
+
+
+def test_segments_without_origin_come_only_first(partial_copy):
+    """A run begun by an older ncs-des (no ``_origin``) and resumed by this one reads; a
+    segment without ``_origin`` after ones with it (copied in) is refused."""
+    for first in (0, 5):
+        _strip_origin(partial_copy, 0, first)
+    assert reader.trials(partial_copy, "steps").shape == (2, 20)
+    _strip_origin(partial_copy, 1, 10)
+    with pytest.raises(HistoryError, match="seg-000000010.npz does not say which run it belongs to, but the segments before it do"):
+        an.summary(partial_copy)
+
+
 READERS = {
     "summary": an.summary,
     "trials": lambda p: reader.trials(p, "steps"),

@@ -16,7 +16,8 @@
 * each segment belongs to its run: its ``_origin`` (the writer's
   :func:`~.writer.run_origin`, the run's index and seed) is that of the
   folder's ``run.json`` (segments written before ``_origin`` existed have
-  none: a run's segments all have one or none).
+  none: such segments may only come first, as in a run begun by an older
+  ncs-des and resumed by this one).
 
 Every failure is one :class:`~ncs_des.errors.HistoryError` line naming the
 folder and the file.  Only ``_segment`` and ``_origin`` are read from each
@@ -119,16 +120,17 @@ def check_segments(partial: Path, folder: Path) -> None:
     """A run's segments follow on from trial 0 and belong to the run (see the module's docstring)."""
     identity = _identity(partial, folder) if (folder / RUN_FILE).is_file() else None
     expected = steps = 0
-    origins = set()
+    origins = set()  # the origins seen so far
     for first, path in segment_files(folder):
         where = _where(partial, path)
         segment, origin = _head(partial, path)
         if segment is None or segment.shape != (3,) or segment.dtype.kind not in "iu":
             raise HistoryError(f"{where} has no _segment = [first, next, steps]")
-        origins.add(origin is not None)
-        if len(origins) > 1:
-            raise HistoryError(f"{where}: some of the run's segments say which run they belong to, others do not "
+        if origin is None and origins:
+            raise HistoryError(f"{where} does not say which run it belongs to, but the segments before it do "
                                f"(a segment was copied in)")  # fmt: skip
+        if origin is not None:
+            origins.add(origin)
         if origin is not None and identity is not None and origin != identity:
             raise HistoryError(f"{where} belongs to {_shown(origin)}, not to this run ({_shown(identity)}): "
                                f"a segment was copied from another run")  # fmt: skip
