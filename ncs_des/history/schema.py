@@ -10,7 +10,8 @@ read as the same layout::
     OUT.h5.partial/runs/<i>/seg-<t>.npz   the rows of trials t ..: trials/<name>, trial_arrays/<name>,
                                        trajectories/<trial>, action_logs/<trial>, births (one structured array of
                                        ncs_des.learner.births.BIRTH_DTYPE; before 2026-12-17 births/<field>),
-                                       and _segment = [first, next, steps so far]
+                                       and _segment = [first, next, steps so far], _origin (the run's
+                                       index and seed as JSON text: writer.run_origin; not before 2026-12-20)
     OUT.h5.partial/runs/<i>/snap-<t>.npz  a snapshot after t trials
     OUT.h5.partial/runs/<i>/checkpoint.npz  the run's whole state at its last checkpoint
     OUT.h5.partial/runs/<i>/end.json   the run is complete: its final attributes
