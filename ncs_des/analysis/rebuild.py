@@ -66,7 +66,10 @@ def rebuild(path, run: int = 0, snapshot: int = -1):
         world = GymWorld.from_embedded(world_cfg) if isinstance(world_cfg, GymConfig) else None
     except ScenarioError as exc:
         raise HistoryError(f"{path}: cannot rebuild the run: {exc}") from None
-    loaded = Loaded(config.model_copy(update={"world": world_cfg}), Path(scenario_file), text, [])
+    # named beside the history, not where the history says its scenario was: no folder a history names
+    # reaches world code, and the world is made with base_dir None (nothing may be read)
+    loaded = Loaded(config.model_copy(update={"world": world_cfg}), path.parent / Path(scenario_file).name, text, [])
+    loaded.base_dir = None
     try:
         world, _pm, learner = build_run(loaded, int(run), world=world)
         replay(world, config.changes, trial - 1)
