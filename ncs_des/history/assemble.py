@@ -38,7 +38,7 @@ from . import checksum
 from .atomic import read_arrays, replacing
 from .names import describe
 from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
-from .writer import segment_files, snapshot_files
+from .writer import ORIGIN, segment_files, snapshot_files
 
 LOGGED_GROUPS = frozenset(LOGGED.values())
 
@@ -279,6 +279,7 @@ def _segments(partial: Path, folder: Path) -> _Plan:
             break
         headers = _headers(partial, path, lambda name: name == BIRTHS or name not in columns)
         headers.pop("_segment", None)
+        headers.pop(ORIGIN, None)  # the run it belongs to: checked by .folder before the readers assemble
         start, done, steps = _segment_range(partial, path)
         names, births = [], 0
         log = headers.pop(BIRTHS, None)
@@ -341,6 +342,7 @@ def _pack_segments(partial: Path, folder: Path, g: h5py.Group, compress: bool) -
     for i, path in enumerate(plan.paths):
         arrays = _arrays(partial, path)
         arrays.pop("_segment", None)
+        arrays.pop(ORIGIN, None)
         log = arrays.pop(BIRTHS, None)
         if log is not None:
             arrays.update({f"{BIRTHS}/{field}": log[field] for field in _births_fields(partial, path, log.dtype)})

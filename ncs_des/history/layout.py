@@ -5,7 +5,9 @@ Every access to the file goes through one guard (``_reading``, used by
 that turns the HDF5 library's errors into one :class:`~ncs_des.errors.HistoryError`
 line naming the file and the object; :func:`check_history` checks the
 layout and the types the readers rely on (the kinds of the objects, the
-dtypes and dimensions of the datasets, the attributes, the JSON), so that a
+dtypes and dimensions of the datasets, the attributes, the JSON) and the
+structure (lengths against ``trials_done``, runs against ``runs_planned``:
+:func:`check_rows`), so that a
 damaged history is refused when it is opened, whatever is read from it.
 Data is read only through :func:`read_dataset`, which reports a chunk that
 fails its checksum the same way.
@@ -22,7 +24,7 @@ import numpy as np
 from ..errors import HistoryError
 from . import checksum
 from .assemble import H5_ERRORS, json_object, library_message, source_name
-from .schema import COORDINATES, LOGGED
+from .schema import COORDINATES, LOGGED, TRIAL_DTYPES
 
 #: attributes the readers use, with the type each must have (others are not read)
 ROOT_ATTRIBUTES = {
@@ -98,12 +100,25 @@ def member(group: h5py.Group, name: str, kind, listed: bool = False):
     or a tuple of them), None if there is no ``name`` (``listed``: a name
     :func:`members` gave, which must be there); a :class:`HistoryError` if
     it is of another kind (``out.h5: /runs/0 is a dataset, expected a
-    group``) or cannot be opened."""
+    group``) or cannot be opened.  Only the history's own objects are
+    opened: an external link, or a dataset whose data is stored in other
+    files (external storage, a virtual dataset), is a :class:`HistoryError`
+    before anything outside the file is opened."""
     path = _join(group, name)
     with _reading(group, path):
-        if not listed and name not in group:
+        link = group.get(name, getlink=True)  # the link itself: an external one is not followed
+        if link is None:
+            if listed:
+                raise HistoryError(f"{source_name(group.file)}: {path} is listed but cannot be opened (the file is damaged)")
             return None
+        if isinstance(link, h5py.ExternalLink):
+            raise HistoryError(f"{source_name(group.file)}: {path} is a link to another file ({link.filename!r}), "
+                               f"expected an object of the history (a reader opens only the history's own objects)")  # fmt: skip
         obj = group[name]
+        outside = isinstance(obj, h5py.Dataset) and (obj.is_virtual or obj.external is not None)
+    if outside:
+        raise HistoryError(f"{source_name(group.file)}: {path} holds data stored in other files, expected data "
+                           f"of the history (a reader opens only the history's own objects)")  # fmt: skip
     if not isinstance(obj, kind):
         raise HistoryError(f"{source_name(group.file)}: {path} is {_a(obj)}, expected {_a(kind)}")
     return obj
@@ -285,20 +300,93 @@ def check_history(f: h5py.File) -> None:
     latter a JSON object; ``runs``, ``runs/<i>``, ``trials``,
     ``trial_arrays``, ``snapshots``, ``trajectories`` and ``action_logs`` are groups; the
     per-trial datasets hold numbers, 1-D (``trial_arrays``: 2-D or more);
-    the snapshot arrays agree in their snapshots and rules.  Data is not read
-    (but the scenario's): a damaged chunk is found by :func:`read_dataset`."""
+    the snapshot arrays agree in their snapshots and rules.  And the structure:
+    no run beyond ``runs_planned``, each run's rows as :func:`check_rows` says,
+    the same per-trial names in every run with rows.  Data is not read (but
+    the scenario's, and each run's ``trial`` and ``steps``): a damaged chunk
+    elsewhere is found by :func:`read_dataset`."""
     for key, kind in ROOT_ATTRIBUTES.items():
         attribute(f, key, kind)
     text_dataset(f, "scenario")
-    resolved_json(f)
-    for _, g in run_groups(f):
-        for key, kind in RUN_ATTRIBUTES.items():
-            attribute(g, key, kind)
-        trial_datasets(g)
-        trial_arrays(g)
+    planned = attribute(f, "runs_planned", int)
+    resolved = resolved_json(f)
+    trials = resolved.get("run", {}).get("trials") if resolved is not None else None
+    if attribute(f, "format_version", int, 1) < 2:  # format 1: its complete flag is not checked against run.trials
+        trials = None
+    names = {}  # the per-trial names of the runs with rows, by run
+    for index, g in run_groups(f):
+        if planned is not None and index >= planned:
+            raise HistoryError(f"{source_name(f)}: /runs/{index} is a run beyond the {planned} the history was "
+                               f"written with (runs 0..{planned - 1})")  # fmt: skip
+        attrs = {key: attribute(g, key, kind) for key, kind in RUN_ATTRIBUTES.items()}
+        data = trial_datasets(g)
+        check_rows(g, index, attrs, data, trial_arrays(g), trials if isinstance(trials, int) else None)
+        if data:
+            names[index] = set(data)
         snapshot_datasets(g)
         for group in LOGGED.values():
             member(g, group, h5py.Group)
+    _same_names(f, names)
+
+
+def _same_names(f: h5py.File, names: dict[int, set]) -> None:
+    """Every run with rows has the same per-trial names (``names``: by run)."""
+    if not names:
+        return
+    first, expected = next(iter(names.items()))
+    for index, found in names.items():
+        if found != expected:
+            lacking, other = (index, first) if expected - found else (first, index)
+            missing = sorted(names[other] - names[lacking])[0]
+            raise HistoryError(f"{source_name(f)}: /runs/{lacking}/trials has no {missing!r}, which "
+                               f"/runs/{other}/trials holds (the file is damaged)")  # fmt: skip
+
+
+def check_rows(g: h5py.Group, index: int, attrs: dict, data: dict, arrays: dict, trials: int | None) -> None:
+    """One run's rows against its attributes ``attrs`` (:data:`RUN_ATTRIBUTES` as :func:`attribute`
+    gives them; :class:`HistoryError` if not): ``run_index`` is
+    its group's; with ``trials_done`` n > 0, ``trials/trial`` and ``trials/steps`` are there;
+    every per-trial dataset has n entries (``trial_arrays``: n rows), whole numbers where
+    :data:`~.schema.TRIAL_DTYPES` says so; ``trial`` is 0 .. n-1; ``steps`` are >= 0 and sum to
+    ``steps_total``; a ``complete`` run did its ``trials`` (the scenario's ``run.trials``; None: not checked,
+    as in a format 1 history).
+    Reads ``trial`` and ``steps`` only."""
+    name, where = source_name(g.file), object_path(g)
+    own = attrs["run_index"]
+    if own is not None and own != index:
+        raise HistoryError(f"{name}: {where} holds run {own} (attribute run_index), not run {index} (copied from another run?)")
+    done = attrs["trials_done"]
+    if done is None:
+        done = len(data["trial"]) if "trial" in data else 0
+    if done < 0:
+        raise HistoryError(f"{name}: {where} attribute trials_done is {done}, expected a count")
+    if done > 0:
+        for required in ("trial", "steps"):
+            if required not in data:
+                raise HistoryError(f"{name}: {where} did {done} trials but has no trials/{required} (the file is damaged)")
+    for key, ds in {**data, **arrays}.items():
+        length = ds.shape[0]
+        if length != done:
+            raise HistoryError(f"{name}: {object_path(ds)} has {length} entries, expected one per trial: "
+                               f"{done} (attribute trials_done)")  # fmt: skip
+        wanted = TRIAL_DTYPES.get(key)
+        if wanted is not None and np.dtype(wanted).kind in "iu" and ds.dtype.kind not in "biu":
+            raise HistoryError(f"{name}: {object_path(ds)} holds values of type {ds.dtype}, expected whole numbers")
+    if done > 0:
+        trial = read_dataset(data["trial"])
+        if not np.array_equal(trial, np.arange(done)):
+            bad = int(np.flatnonzero(trial != np.arange(done))[0])
+            raise HistoryError(f"{name}: {object_path(data['trial'])}[{bad}] is {trial[bad]}, expected {bad} (trials count from 0)")
+        steps = read_dataset(data["steps"])
+        if steps.min() < 0:
+            bad = int(np.argmin(steps))
+            raise HistoryError(f"{name}: {object_path(data['steps'])}[{bad}] is {steps[bad]}, expected a count >= 0")
+        total = attrs["steps_total"]
+        if total is not None and int(steps.sum()) != total:
+            raise HistoryError(f"{name}: {object_path(data['steps'])} sums to {int(steps.sum())}, but the run's "
+                               f"steps_total is {total} (the file is damaged)")  # fmt: skip
+    if attrs["complete"] and trials is not None and done != trials:
+        raise HistoryError(f"{name}: {where} is marked complete after {done} of its {trials} trials (the history is damaged)")
 
 
 def run_groups(f: h5py.File) -> list[tuple[int, h5py.Group]]:
