@@ -51,7 +51,7 @@ def _partial(folder: Path, trials: int, population: int = 30) -> Path:
     """A complete, unpacked partial folder of ``trials`` trials, a snapshot each."""
     out = folder / f"h{trials}.h5"
     with pytest.MonkeyPatch.context() as m:
-        m.setattr(runner, "finish", lambda partial, out: None)
+        m.setattr(runner, "finish", lambda partial, out, made=None: None)
         runner.run_scenario(_loaded(folder, trials, population), out)
     return out.with_name(out.name + ".partial")
 
