@@ -31,6 +31,23 @@ class RunFailed(Exception):
     (its message is already one line, as :func:`one_line` makes it)."""
 
 
+class ContractBroken(RunFailed):
+    """A world's or a plugin's output broke its contract during a run (a NaN
+    reward, an observation of the wrong shape, an action out of range...).
+
+    ``what``: what was expected and what came; ``who``: the world or the
+    plugin and hook it came from (None until the kernel names the world);
+    ``where``: the trial and step (set by the kernel).  Status 1 at the
+    command line: the run stops, its partial history is kept."""
+
+    def __init__(self, what: str, who: str | None = None, where: str = ""):
+        super().__init__(what, who, where)
+        self.what, self.who, self.where = what, who, where
+
+    def __str__(self) -> str:
+        return f"{self.who or 'a world or plugin'}{self.where}: {self.what}"
+
+
 def one_line(exc: BaseException) -> str:
     """``Type: message (at file:line)`` of an unexpected exception, on one line;
     the place is the innermost frame of the first cause (SimPy re-raises a

@@ -95,11 +95,11 @@ def grid(cls, seed=0):
 @pytest.mark.parametrize(
     "world, twin, message",
     [
-        (grid(Shortsighted), None, r"Shortsighted\.observe\(\) returned shape \(14,\), expected \(n_inputs,\) = \(16,\)"),
-        (grid(Clockless), None, r"Clockless\.perform\(\): Outcome\.duration must be a whole number of ticks >= 1, got 0"),
+        (grid(Shortsighted), None, r"Shortsighted\.observe\(\) returned a bad observation: expected shape \(16,\) \(n_inputs\), got shape \(14,\)"),
+        (grid(Clockless), None, r"Clockless\.perform\(\) answered a bad outcome: expected Outcome\.duration a whole number of ticks >= 1, got 0"),
         (grid(Rewriting), None, r"Rewriting: an input array changed after it was returned"),
-        (grid(DoneWithoutGoal), None, r"DoneWithoutGoal\.perform\(\): done must be True exactly when the cause is GOAL"),
-        (grid(Sampling), None, r"Sampling\.perform\(\): Outcome\.cause must be one of"),
+        (grid(DoneWithoutGoal), None, r"DoneWithoutGoal\.perform\(\) answered a bad outcome: expected done True exactly when the cause is goal"),
+        (grid(Sampling), None, r"Sampling\.perform\(\) answered a bad outcome: expected Outcome\.cause one of"),
         (grid(Unseeded), grid(Unseeded), r"Unseeded: not deterministic: the twin.s"),
         (NoKind(), None, r"NoKind\.kind must be a non-empty string, got ''"),
         (object(), None, r"is not an ncs_des\.worlds\.World"),

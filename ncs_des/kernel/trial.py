@@ -14,6 +14,13 @@ bumps, the goal, time-outs and the trial's time limit.  :class:`TrialStats`
 counts what happened and builds the per-trial record (with ``log_actions``,
 a row per action too: :data:`ACTION_LOG_COLUMNS`).
 
+Every answer of the world is checked as it comes (:mod:`.guard`: an input's
+type, shape and dtype, its finiteness when the learner first sees it, each
+event and :class:`Outcome`, each trial's extras), and so is every stage's
+return (by the learner); a breach stops the run with
+:class:`~ncs_des.errors.ContractBroken` naming the world, or the plugin and
+its hook, and the trial and step.
+
 The agent is a :class:`~ncs_des.learner.Learner` or anything with the same
 ``decide``, ``continue_action``, ``learn``, ``end_trial`` and
 ``trial_fields`` methods and ``covers`` / ``ga_events`` counters (the arena's
@@ -25,9 +32,12 @@ from __future__ import annotations
 from types import MappingProxyType
 
 import numpy as np
+import simpy
 
+from ..errors import ContractBroken
 from ..worlds.base import TimedWorld
 from .events import CAUSE_CODES, Cause, Outcome
+from .guard import WorldGuard, extras_problem, placed
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
 NO_CAUSES = dict.fromkeys(Cause, 0)
@@ -126,16 +136,33 @@ class TrialStats:
                 samples=causes[Cause.SENSOR_SAMPLE],
                 actions=steps,
             )
-        record.update(world.trial_extras())
+        extras = world.trial_extras()
+        if type(extras) is not dict and extras_problem(extras) is not None:
+            raise ContractBroken(f"trial_extras() returned a bad value: {extras_problem(extras)}")
+        record.update(extras)
         return record
 
 
-def perform_move(env, world, agent, ctx, stats):
-    """Perform ``ctx.action`` as the world's one event; return its outcome."""
-    return (yield world.perform(env, ctx.action))
+def _event(event, method: str):
+    """``event`` if it is a SimPy event (else a breach: SimPy would blame the kernel)."""
+    if not isinstance(event, simpy.Event):
+        raise ContractBroken(f"{method}() returned {type(event).__name__}, expected a SimPy event (e.g. env.timeout)")
+    return event
 
 
-def perform_lasting(env, world, agent, ctx, stats):
+def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
+    """Perform ``ctx.action`` as the world's one event; return its outcome,
+    checked by ``guard`` (None: unchecked)."""
+    if guard is None:
+        return (yield world.perform(env, ctx.action))
+    start = env.now
+    out = yield _event(world.perform(env, ctx.action), "perform")
+    if out is not guard.ok or env.now - start < out.duration:
+        guard.outcome(out, "perform", env.now - start)
+    return out
+
+
+def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
     """Run ``ctx.action`` until it ends; return its :class:`Outcome`, whose
     ``duration`` is the action's whole length in ticks.
 
@@ -143,13 +170,20 @@ def perform_lasting(env, world, agent, ctx, stats):
     action's or the trial's time limit).  At a sample the continuation stage
     keeps or drops the action (it may change ``ctx.action`` and
     ``ctx.action_set`` on the way); a bump or the goal ends it.  A world with
-    ``controls`` gets ``ctx.controls``, as the decision set them."""
+    ``controls`` gets ``ctx.controls``, as the decision set them.  ``guard``:
+    checks each stretch's event and outcome and each sampled input (None:
+    unchecked)."""
     duration = 0
     in_trial = stats.elapsed
     controls = {"controls": ctx.controls} if world.controls else {}  # set at the decision, kept while it runs
     while True:
         horizon = min(world.sample_ticks, world.max_action_ticks - duration, world.max_trial_ticks - in_trial - duration)
-        answer = yield world.advance(env, ctx.action, horizon, **controls)
+        if guard is None:
+            answer = yield world.advance(env, ctx.action, horizon, **controls)
+        else:
+            start = env.now
+            answer = yield _event(world.advance(env, ctx.action, horizon, **controls), "advance")
+            guard.outcome(answer, "advance", env.now - start, horizon)
         duration += answer.duration
         cause = answer.cause
         if cause is not SENSOR_SAMPLE:  # BUMP or GOAL: the world's own events
@@ -161,7 +195,8 @@ def perform_lasting(env, world, agent, ctx, stats):
             cause = Cause.TIMEOUT
             break
         stats.causes[SENSOR_SAMPLE] += 1
-        if not agent.continue_action(ctx, world.observe()):
+        x = world.observe() if guard is None else guard.observation(world.observe(), "observe")
+        if not agent.continue_action(ctx, x):
             cause = Cause.DROPPED
             break
     return Outcome(answer.reward, answer.done, duration, cause)
@@ -178,7 +213,10 @@ def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, sto
     each record carries the trial's ``action_log``.  A trial is
     truncated (``Cause.STEP_LIMIT``) after ``max_steps_per_trial`` decisions
     or, in a timed world, ``world.max_trial_ticks`` without the goal."""
-    perform = perform_lasting if isinstance(world, TimedWorld) else perform_move
+    timed = isinstance(world, TimedWorld)
+    perform = perform_lasting if timed else perform_move
+    guard = WorldGuard(world, timed)
+    shape, f64, ndarray = guard.shape, guard.dtype, np.ndarray
     exploit_from = plan.trials - plan.exploit_trials
     max_steps = plan.max_steps_per_trial
     trial_end, change = observers.trial_end, observers.change
@@ -186,22 +224,32 @@ def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, sto
     for trial in range(first, plan.trials):
         schedule.apply_due(world, trial, announce)
         explore = trial < exploit_from
-        x = world.reset()
-        stats = TrialStats(trial, explore, env.now, agent, log_actions)
-        while True:
-            ctx = agent.decide(x, explore, trial, stats.elapsed)
-            stats.decided(ctx)
-            outcome = yield from perform(env, world, agent, ctx, stats)
-            if not outcome.done and stats.steps + 1 >= max_steps:
-                outcome = outcome._replace(cause=STEP_LIMIT)
-            stats.performed(outcome, ctx)
-            agent.learn(ctx, outcome)
-            if outcome.done or outcome.cause is STEP_LIMIT:
-                break
-            x = world.observe()
-        agent.end_trial(ctx)
-        if trial_end is not None:
-            trial_end(learner=agent, record=frozen(stats.record(agent, world)))
+        stats = None
+        try:  # free until something raises: a breach gets its trial and step
+            x = world.reset()
+            if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
+                guard.observation(x, "reset")
+            stats = TrialStats(trial, explore, env.now, agent, log_actions)
+            while True:
+                ctx = agent.decide(x, explore, trial, stats.elapsed)
+                stats.decided(ctx)
+                outcome = yield from perform(env, world, agent, ctx, stats, guard)
+                if not outcome.done and stats.steps + 1 >= max_steps:
+                    outcome = outcome._replace(cause=STEP_LIMIT)
+                stats.performed(outcome, ctx)
+                agent.learn(ctx, outcome)
+                if outcome.done or outcome.cause is STEP_LIMIT:
+                    break
+                x = world.observe()
+                if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
+                    guard.observation(x, "observe")
+            agent.end_trial(ctx)
+            if trial_end is not None:
+                trial_end(learner=agent, record=frozen(stats.record(agent, world)))
+        except ContractBroken as exc:
+            if exc.where:
+                raise
+            raise placed(exc, world, trial, 0 if stats is None else stats.steps) from exc
         if stop is not None and stop():
             return
 

@@ -7,20 +7,30 @@ the population, the per-input match cache, the previous action set [A]-1 (set
 from what the reinforcement stage returns, cleaned of overwritten rules,
 cleared between trials), the step counter and the event counters the history
 records.
+
+It also checks what each stage returns before anything uses it (an action
+in ``0 .. n_actions - 1``, rows of the rule-base, ``n`` parents or victims,
+arrays of the shapes the hooks promise; :mod:`ncs_des.kernel.guard`), and
+each new input's finiteness as the match cache first sees it: a breach is
+:class:`~ncs_des.errors.ContractBroken` naming the plugin, its package and
+its hook.  The checks are cheap tests first (a type and a range, an
+identity) and the full check only when one fails.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..errors import NcsError
+from ..errors import ContractBroken, NcsError
+from ..kernel import guard
 from ..kernel.events import StepContext
-from ..plugins.manager import observer_caller, stage_callers
+from ..plugins.manager import observer_caller, serving, stage_callers
 from .births import OPERATOR_BYTES, BirthLog
 from .matchcache import MatchCache
 from .population import RESERVED, Population, RuleBatch
 
 EMPTY = np.empty(0, dtype=np.int64)
+ndarray = np.ndarray
 
 
 def declared_traits(pm, params) -> dict[str, float]:
@@ -77,9 +87,11 @@ class Learner:
         self._observe_step = observer_caller(pm, "ncs_step")
 
         self.n_outputs = stage["ncs_n_outputs"](params=params, n_actions=n_actions)
+        if guard.count_problem(self.n_outputs) is not None or not self.n_outputs:
+            self._check("ncs_n_outputs", f"expected a whole number of output nodes >= 1, got {self.n_outputs!r}")
         specs = stage["ncs_gene_specs"](params=params, n_inputs=n_inputs, n_outputs=self.n_outputs)
         self.pop = Population(params.population, specs, params.hidden_max, declared_traits(pm, params))
-        self.cache = MatchCache(self.advocacy, params.population, n_inputs, cache_capacity)
+        self.cache = MatchCache(self._advocacy_of_new, params.population, n_inputs, cache_capacity)
         self.prev_action_set = EMPTY
         self._gone = np.zeros(params.population, dtype=bool)  # scratch membership mask
         self.step_count = 0
@@ -88,6 +100,25 @@ class Learner:
         self.trial = 0  # the trial of the last decision: the birth log's trial
         self.births = BirthLog(births)
         self.seed_population()
+
+    # ------------------------------------------------------------ checks
+    def _check(self, hook: str, problem: str | None) -> None:
+        """Raise :class:`~ncs_des.errors.ContractBroken` blaming ``hook``'s plugin for ``problem``, if any."""
+        if problem is not None:
+            raise ContractBroken(f"returned a bad value: {problem}", serving(self.pm, hook))
+
+    def _rows(self, hook: str, rows, n: int | None = None):
+        """``rows`` returned by ``hook``, checked: ``n`` (if given) rows of the rule-base."""
+        self._check(hook, guard.rows_problem(rows, self.pop.size, n))
+        return rows
+
+    def _advocacy_of_new(self, rows, inputs) -> np.ndarray:
+        """The match cache's ``compute``: :meth:`advocacy`; ``rows`` None is an
+        input the cache has not seen (or has dropped), whose values are checked
+        finite first (an input seen before is byte for byte one checked)."""
+        if rows is None and not np.isfinite(inputs).all():
+            raise ContractBroken(f"the world's observation: {guard.observation_problem(inputs[0], self.n_inputs)}")
+        return self.advocacy(rows, inputs)
 
     # ------------------------------------------------------------ rule-base
     def new_rules(self, n: int) -> RuleBatch:
@@ -131,7 +162,7 @@ class Learner:
         if len(operator.encode("utf-8")) > OPERATOR_BYTES:
             raise ValueError(f"learner.replace: operator name {operator[:40]!r} is longer than {OPERATOR_BYTES} bytes "
                              f"of UTF-8 (the birth log's operator field)")  # fmt: skip
-        rows = self._select_deletion(learner=self, n=len(batch), incoming=batch)
+        rows = self._rows("ncs_select_deletion", self._select_deletion(learner=self, n=len(batch), incoming=batch), len(batch))
         self._write(rows, batch, operator)  # a repeated row ends with its last newcomer
         # the old rules are gone: their cached answers are recomputed, and they
         # leave the previous action set (not paid for what their predecessors did)
@@ -171,7 +202,12 @@ class Learner:
     def advocacy_of(self, genes: dict, hidden, inputs) -> np.ndarray:
         """As :meth:`advocacy`, for rules given by their genes (e.g. a batch)."""
         out = self._forward(learner=self, genes=genes, hidden=hidden, inputs=inputs)
-        return self._match(learner=self, outputs=out)
+        shape = (len(inputs), len(hidden), self.n_outputs)
+        if type(out) is not ndarray or out.shape != shape:
+            self._check("ncs_forward", guard.array_problem(out, shape, "fiub", "activations (inputs, rules, outputs)"))
+        acts = self._match(learner=self, outputs=out)
+        self._check("ncs_match", guard.advocacy_problem(acts, shape[:2], self.n_actions))
+        return acts
 
     def outputs(self, rows, inputs) -> np.ndarray:
         """The networks' raw outputs of rules ``rows`` for each of ``inputs``:
@@ -180,17 +216,31 @@ class Learner:
 
     # ------------------------------------------------------ stage shortcuts
     def select_action(self, ctx: StepContext) -> int:
-        return self._select_action(learner=self, ctx=ctx)
+        action = self._select_action(learner=self, ctx=ctx)
+        if type(action) is not int or not 0 <= action < self.n_actions:
+            self._check("ncs_select_action", guard.action_problem(action, self.n_actions))
+        return action
 
     def continue_action(self, ctx: StepContext, x) -> bool:
-        """The continuation stage on a sensor sample of the running action."""
-        return self._continue(learner=self, ctx=ctx, x=x)
+        """The continuation stage on a sensor sample of the running action
+        (checked: a bool, and the action and [A] it may have changed)."""
+        action, chosen = ctx.action, ctx.action_set
+        keep = self._continue(learner=self, ctx=ctx, x=x)
+        if type(keep) is not bool:
+            self._check("ncs_continue", guard.flag_problem(keep))
+        if ctx.action is not action:
+            self._check("ncs_continue", guard.action_problem(ctx.action, self.n_actions) and
+                        f"ctx.action: {guard.action_problem(ctx.action, self.n_actions)}")  # fmt: skip
+        if ctx.action_set is not chosen:
+            self._check("ncs_continue", guard.rows_problem(ctx.action_set, self.pop.size) and
+                        f"ctx.action_set: {guard.rows_problem(ctx.action_set, self.pop.size)}")  # fmt: skip
+        return keep
 
     def select_parents(self, n: int):
-        return self._select_parents(learner=self, n=n)
+        return self._rows("ncs_select_parents", self._select_parents(learner=self, n=n), n)
 
     def select_deletion(self, n: int, incoming=None):
-        return self._select_deletion(learner=self, n=n, incoming=incoming)
+        return self._rows("ncs_select_deletion", self._select_deletion(learner=self, n=n, incoming=incoming), n)
 
     def mutate(self, batch: RuleBatch) -> None:
         self._mutate(learner=self, batch=batch)
@@ -206,12 +256,14 @@ class Learner:
         ctx.match, ctx.match_actions = self.cache.lookup(x)
         ctx.match_fitness = self.pop.fitness[ctx.match]
         covered = self._cover(learner=self, ctx=ctx)
-        if covered is not None and len(covered):
+        if covered is not None and len(self._rows("ncs_cover", covered)):
             self.covers += 1
             ctx.covered = len(covered)
             ctx.match, ctx.match_actions = self.cache.lookup(x)
             ctx.match_fitness = self.pop.fitness[ctx.match]
         action = self._select_action(learner=self, ctx=ctx)
+        if type(action) is not int or not 0 <= action < self.n_actions:
+            self._check("ncs_select_action", guard.action_problem(action, self.n_actions))
         ctx.action = action
         ctx.in_action_set = ctx.match_actions == action
         ctx.action_set = ctx.match[ctx.in_action_set]
@@ -222,9 +274,14 @@ class Learner:
         (in the learning phase only)."""
         ctx.outcome = outcome
         carried = self._reinforce(learner=self, ctx=ctx)
+        if carried is not None and carried is not ctx.action_set:
+            self._rows("ncs_reinforce", carried)
         self.prev_action_set = EMPTY if carried is None else carried
         if ctx.explore:
-            self.ga_events += self._discover(learner=self, ctx=ctx) or 0
+            events = self._discover(learner=self, ctx=ctx)
+            if type(events) is not int or events < 0:
+                self._check("ncs_discover", guard.count_problem(events))
+            self.ga_events += events or 0
         self.step_count += 1
         if self._observe_step is not None:
             self._observe_step(learner=self, ctx=ctx)
@@ -235,7 +292,10 @@ class Learner:
         state)."""
         if ctx is not None and ctx.explore:
             ctx.trial_end = True
-            self.ga_events += self._discover(learner=self, ctx=ctx) or 0
+            events = self._discover(learner=self, ctx=ctx)
+            if type(events) is not int or events < 0:
+                self._check("ncs_discover", guard.count_problem(events))
+            self.ga_events += events or 0
         self.prev_action_set = EMPTY
 
     # ------------------------------------------------------ save and load

@@ -16,14 +16,24 @@ from .registry import Selection
 from .stages import STAGES
 
 
+class RunManager(pluggy.PluginManager):
+    """A run's plugin manager: also knows, for :func:`serving`, the package
+    each registered plugin came from (``labels``: name -> ``plugin 'x' (package P)``)."""
+
+    def __init__(self, project_name: str):
+        super().__init__(project_name)
+        self.labels: dict[str, str] = {}
+
+
 def build_manager(selection: Selection | None = None, observers=()) -> pluggy.PluginManager:
     """A fresh manager with new instances of the selected plugins, and the
     given observer objects (already instances)."""
-    pm = pluggy.PluginManager(hookspecs.PROJECT)
+    pm = RunManager(hookspecs.PROJECT)
     pm.add_hookspecs(hookspecs)
     if selection is not None:
         for chosen in selection.unique():
             pm.register(chosen.instantiate(), name=chosen.spec.name)
+            pm.labels[chosen.spec.name] = chosen.spec.label
     for obs in observers:
         pm.register(obs, name=getattr(obs, "name", None))
     pm.check_pending()
@@ -79,3 +89,18 @@ def observer_caller(pm, hook_name: str):
         return [fn(**kwargs) for fn in functions]
 
     return call
+
+
+def serving(pm, hook_name: str) -> str:
+    """Who answers stage ``hook_name``: ``plugin 'x' (package P), hook
+    ncs_...``, to blame a bad return on (a manager not built by
+    :func:`build_manager` names the plugin and its class)."""
+    impls = [i for i in getattr(pm.hook, hook_name).get_hookimpls() if not (i.hookwrapper or i.wrapper)]
+    if not impls:
+        return f"hook {hook_name}"
+    impl = impls[-1]  # the one a firstresult call asks first
+    label = getattr(pm, "labels", {}).get(impl.plugin_name)
+    if label is None:
+        cls = type(impl.plugin)
+        label = f"plugin {impl.plugin_name!r} ({cls.__module__}.{cls.__qualname__})"
+    return f"{label}, hook {hook_name}"

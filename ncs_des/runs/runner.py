@@ -36,6 +36,7 @@ from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, PARTIAL_SUFFIX, RO
 from ..history.writer import versions, write_root
 from ..plugins.registry import select as select_plugins
 from ..worlds.changes import replay
+from ..worlds.check import check_third_party
 from ..worlds.registry import make_world, world_class
 from . import checkpoint
 from .keeper import record_run
@@ -48,7 +49,8 @@ from .worker import EXIT_STOPPED, STOP_SIGNAL
 def validate(loaded: Loaded, parallel: int = 1) -> None:
     """Check what loading cannot: the world (its map), that it can be
     checkpointed, every change, applied in order to a scratch world, and that
-    ``parallel`` replicates at once fit in memory (:mod:`.memory`), before any
+    ``parallel`` replicates at once fit in memory (:mod:`.memory`), and a
+    package's world kind its short check_world, before any
     output exists.  (Loading checked every key, and every selected plugin
     against the hooks.)  Errors name the scenario file and the key."""
     cfg = loaded.config
@@ -57,6 +59,7 @@ def validate(loaded: Loaded, parallel: int = 1) -> None:
         checkpoint.check_picklable(world)
         replay(world, cfg.changes)
         check_memory(cfg, world, parallel)
+        check_third_party(cfg.world, loaded.base_dir)  # a package's world kind: a short seeded check_world
     except ScenarioError as exc:
         raise ScenarioError(f"{loaded.path}: {exc}") from None
     except NcsError as exc:

@@ -13,24 +13,29 @@ the same way (same config, same seed), it also checks that the same actions
 give the same inputs and outcomes, bit for bit.  The first breach raises
 :class:`WorldCheckError` with a message naming the method and what was
 expected.
+
+The checks of each input and each outcome are the very functions a run
+applies to every answer (:mod:`ncs_des.kernel.guard`): what ``check_world``
+refuses, a run refuses, and the reverse.  :func:`check_third_party` is the
+short seeded check ``ncs-des validate`` (and so every run) gives a world
+kind that is not a built-in.
 """
 
 from __future__ import annotations
 
 import math
+import time
 import typing
 
 import numpy as np
 import simpy
 from pydantic import BaseModel
 
-from ..kernel.events import Cause, Outcome
+from ..kernel.guard import MOVE_CAUSES, STRETCH_CAUSES, extras_problem, observation_problem, outcome_problem
 from .base import TimedWorld, World, WorldConfig
 from .changes import ChangeBase
 
-#: causes a world may answer with (the others are the kernel's or the learner's)
-MOVE_CAUSES = frozenset({Cause.ACTION_END, Cause.GOAL, Cause.BUMP, Cause.TIMEOUT})
-STRETCH_CAUSES = frozenset({Cause.SENSOR_SAMPLE, Cause.BUMP, Cause.GOAL})
+__all__ = ["MOVE_CAUSES", "STRETCH_CAUSES", "WorldCheckError", "check_third_party", "check_world"]
 
 
 class WorldCheckError(AssertionError):
@@ -95,39 +100,24 @@ def _check_surface(world) -> str:
 
 
 def _check_input(name: str, method: str, x, n_inputs: int) -> np.ndarray:
-    _require(isinstance(x, np.ndarray), f"{name}.{method}() must return a numpy array, got {type(x).__name__}")
-    _require(x.shape == (n_inputs,), f"{name}.{method}() returned shape {x.shape}, expected (n_inputs,) = ({n_inputs},)")
-    _require(x.dtype.kind == "f", f"{name}.{method}() returned dtype {x.dtype}, expected a float array")
-    _require(bool(np.isfinite(x).all()), f"{name}.{method}() returned non-finite values {x}")
+    problem = observation_problem(x, n_inputs)
+    _require(problem is None, f"{name}.{method}() returned a bad observation: {problem}")
     return x
 
 
-def _check_outcome(name: str, method: str, event, env, start, allowed, ticks=None) -> Outcome:
+def _check_outcome(name: str, method: str, event, env, start, allowed, ticks=None):
     _require(isinstance(event, simpy.Event), f"{name}.{method}() must return a SimPy event, got {type(event).__name__}")
     env.run(until=event)
     out = event.value
-    _require(isinstance(out, Outcome), f"{name}.{method}()'s event value must be an Outcome, got {out!r}")
-    _require(
-        isinstance(out.reward, (int, float)) and math.isfinite(out.reward),
-        f"{name}.{method}(): Outcome.reward must be a finite number, got {out.reward!r}",
-    )
-    _require(isinstance(out.done, (bool, np.bool_)), f"{name}.{method}(): Outcome.done must be a bool, got {out.done!r}")
-    _require(
-        isinstance(out.duration, (int, np.integer)) and out.duration >= 1,
-        f"{name}.{method}(): Outcome.duration must be a whole number of ticks >= 1, got {out.duration!r}",
-    )
-    _require(isinstance(out.cause, Cause) and out.cause in allowed,
-             f"{name}.{method}(): Outcome.cause must be one of {sorted(allowed)}, got {out.cause!r}")  # fmt: skip
-    _require(bool(out.done) == (out.cause is Cause.GOAL), f"{name}.{method}(): done must be True exactly when the cause is GOAL, got {out}")
-    _require(env.now >= start + out.duration, f"{name}.{method}(): the event fired at {env.now}, before start + duration = {start + out.duration}")
-    if ticks is not None and out.cause is Cause.SENSOR_SAMPLE:
-        _require(out.duration <= ticks, f"{name}.{method}(): a SENSOR_SAMPLE stretch lasted {out.duration} ticks, more than the {ticks} asked for")
+    problem = outcome_problem(out, allowed, env.now - start, ticks)
+    _require(problem is None, f"{name}.{method}() answered a bad outcome: {problem}")
     return out
 
 
-def _rollout(world, steps: int, seed: int) -> list:
+def _rollout(world, steps: int, seed: int, deadline: float = math.inf) -> list:
     """Drive random actions; check each answer; return what happened: the
-    first input, then per step (action, outcome, next input)."""
+    first input, then per step (action, outcome, next input).  Stops early at
+    ``deadline`` (a ``time.monotonic()`` value)."""
     name = type(world).__name__
     rng = np.random.default_rng(seed)
     env = simpy.Environment()
@@ -137,6 +127,8 @@ def _rollout(world, steps: int, seed: int) -> list:
     again = _check_input(name, "observe", world.observe(), world.n_inputs)
     _require(np.array_equal(x, again), f"{name}.observe() right after reset() differs from what reset() returned")
     for _ in range(steps):
+        if time.monotonic() > deadline:
+            break
         previous, kept = x, x.copy()
         action = int(rng.integers(world.n_actions))
         start = env.now
@@ -149,8 +141,8 @@ def _rollout(world, steps: int, seed: int) -> list:
         else:
             out = _check_outcome(name, "perform", world.perform(env, action), env, start, MOVE_CAUSES)
         if out.done:
-            extras = world.trial_extras()
-            _require(isinstance(extras, dict), f"{name}.trial_extras() must return a dict, got {type(extras).__name__}")
+            problem = extras_problem(world.trial_extras())
+            _require(problem is None, f"{name}.trial_extras() returned a bad value: {problem}")
             x = _check_input(name, "reset", world.reset(), world.n_inputs)
         else:
             x = _check_input(name, "observe", world.observe(), world.n_inputs)
@@ -162,12 +154,14 @@ def _rollout(world, steps: int, seed: int) -> list:
     return trace
 
 
-def check_world(world, twin=None, steps: int = 200, seed: int = 0) -> None:
+def check_world(world, twin=None, steps: int = 200, seed: int = 0, seconds: float | None = None) -> None:
     """Raise :class:`WorldCheckError` unless ``world`` keeps the world contract.
 
     ``twin``: a second instance built exactly like ``world`` (same config,
     same seed); the same random actions must then give the same inputs and
-    outcomes.  ``steps``: actions (or stretches of actions) to drive.
+    outcomes.  ``steps``: actions (or stretches of actions) to drive;
+    ``seconds``: stop driving each instance after this much wall time
+    (None: no limit), the twin then compared over the steps both made.
     """
     name = _check_surface(world)
     optimum = world.optimum()
@@ -176,11 +170,45 @@ def check_world(world, twin=None, steps: int = 200, seed: int = 0) -> None:
         f"{name}.optimum() must return a dict of names to numbers, got {optimum!r}",
     )
     _require(isinstance(world.Config, type) and issubclass(world.Config, BaseModel), f"{name}.Config is not a pydantic model")
-    trace = _rollout(world, steps, seed)
+    trace = _rollout(world, steps, seed, math.inf if seconds is None else time.monotonic() + seconds)
     if twin is not None:
         _check_surface(twin)
-        other = _rollout(twin, steps, seed)
+        other = _rollout(twin, len(trace) - 1, seed)
         _require(trace[0] == other[0], f"{name}: not deterministic: the twin's first input differs")
         for k, (a, b) in enumerate(zip(trace[1:], other[1:])):
             _require(a[:2] == b[:2], f"{name}: not deterministic: the twin's outcome differs at step {k} ({a[1]} vs {b[1]})")
             _require(a[2] == b[2], f"{name}: not deterministic: the twin's input differs after step {k}")
+
+
+#: the automatic check of a third-party world kind at ``validate``: actions driven, and the wall time allowed per instance
+THIRD_PARTY_STEPS = 100
+THIRD_PARTY_SECONDS = 0.4
+
+
+def check_third_party(cfg, base_dir) -> None:
+    """The short seeded :func:`check_world` (world and twin from the world
+    stream ``default_rng(0)``, :data:`THIRD_PARTY_STEPS` actions, at most
+    :data:`THIRD_PARTY_SECONDS` of wall time each) of a world kind that a
+    package provides; nothing for a built-in kind.  A breach, or an exception
+    from the world's code, is a :class:`~ncs_des.errors.ScenarioError`
+    naming the kind, its class and its package."""
+    from ..distributions import OWN_DIST
+    from ..errors import ScenarioError
+    from .registry import world_class, world_kinds
+
+    cls = world_class(cfg.kind)
+    dists = {k.dist for k in world_kinds().get(cfg.kind, ()) if k.cls is cls}
+    if OWN_DIST in dists:
+        return
+    who = f"world kind {cfg.kind!r} ({cls.__module__}.{cls.__qualname__}, package {', '.join(sorted(dists)) or '?'})"
+    try:
+        world = cls.from_config(cfg, base_dir, np.random.default_rng(0))
+        twin = cls.from_config(cfg, base_dir, np.random.default_rng(0))
+        check_world(world, twin, steps=THIRD_PARTY_STEPS, seed=0, seconds=THIRD_PARTY_SECONDS)
+    except WorldCheckError as exc:
+        raise ScenarioError(f"world: {who} fails its check: {str(exc).removeprefix('check_world: ')}") from None
+    except ScenarioError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a package's code: its failure is one line naming it
+        text = " ".join(str(exc).split())[:200]
+        raise ScenarioError(f"world: {who} fails its check: {type(exc).__name__}: {text}") from None

@@ -1,0 +1,206 @@
+"""What a world and a plugin hand the kernel, checked: one set of checks for
+:func:`~ncs_des.worlds.check_world` and for every run.
+
+Each ``*_problem`` function returns None when a value keeps its contract,
+else what was expected and what came (``"expected ..., got ..."``);
+``check_world`` raises :class:`~ncs_des.worlds.WorldCheckError` with it and
+a run stops with :class:`~ncs_des.errors.ContractBroken` (status 1, the
+partial history kept), so what one refuses the other refuses.
+
+A run calls them only when a cheap test fails (``type(a) is int`` and a
+range for an action; the very ``Outcome`` object accepted last; an input's
+type, shape and dtype by attribute), so a world or a plugin that keeps the
+contract costs a few comparisons a step.  An input's finiteness is checked
+when the match cache first sees it (:class:`~ncs_des.learner.Learner`): an
+input it has seen is byte for byte one already checked.
+
+:class:`WorldGuard` is the kernel's side: it names the world when a check
+fails; :func:`placed` adds the trial and the step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ContractBroken
+from .events import Cause, Outcome
+
+#: causes a world's ``perform`` may answer with (``STEP_LIMIT``: the world truncated the trial, as a Gymnasium
+#: env does); the others are the kernel's or the learner's
+MOVE_CAUSES = frozenset({Cause.ACTION_END, Cause.GOAL, Cause.BUMP, Cause.TIMEOUT, Cause.STEP_LIMIT})
+#: causes a timed world's ``advance`` may answer with
+STRETCH_CAUSES = frozenset({Cause.SENSOR_SAMPLE, Cause.BUMP, Cause.GOAL})
+F64 = np.dtype(np.float64)
+
+
+def _show(value) -> str:
+    if isinstance(value, np.ndarray):
+        return np.array2string(value, threshold=8, edgeitems=3, max_line_width=10**6)
+    text = repr(value)
+    return text if len(text) <= 80 else text[:80] + "..."
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+# ---------------------------------------------------------------- a world's outputs
+def observation_problem(x, n_inputs: int) -> str | None:
+    """An input: a 1-D float numpy array of ``n_inputs`` finite values."""
+    if not isinstance(x, np.ndarray):
+        return f"expected a numpy array of shape ({n_inputs},), got {type(x).__name__} {_show(x)}"
+    if x.shape != (n_inputs,):
+        return f"expected shape ({n_inputs},) (n_inputs), got shape {x.shape}"
+    if x.dtype.kind != "f":
+        return f"expected a float array, got dtype {x.dtype}"
+    if not np.isfinite(x).all():
+        return f"expected finite values, got {_show(x)}"
+    return None
+
+
+def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
+    """An :class:`~ncs_des.kernel.events.Outcome`: a finite reward, a bool
+    ``done`` exactly when the cause is ``GOAL``, a duration of a whole number
+    of ticks >= 1, a cause in ``allowed``.  ``elapsed``: ticks from the
+    action's start to the event (None: not checked), at least the duration;
+    ``ticks``: the stretch asked for, which a ``SENSOR_SAMPLE`` may not exceed
+    (when it is >= 1: the kernel asks for less at a trial's time limit, and
+    the world then ends the stretch as it sees fit)."""
+    if not isinstance(out, Outcome):
+        return f"expected an Outcome as the event's value, got {_show(out)}"
+    reward, done, duration, cause = out
+    if isinstance(reward, (bool, np.bool_)) or not isinstance(reward, (int, float)) or not math.isfinite(reward):
+        return f"expected Outcome.reward a finite number, got {_show(reward)}"
+    if not isinstance(done, (bool, np.bool_)):
+        return f"expected Outcome.done a bool, got {_show(done)}"
+    if not _is_int(duration) or duration < 1:
+        return f"expected Outcome.duration a whole number of ticks >= 1, got {_show(duration)}"
+    if not isinstance(cause, Cause) or cause not in allowed:
+        return f"expected Outcome.cause one of {', '.join(sorted(allowed))}, got {_show(cause)}"
+    if bool(done) != (cause is Cause.GOAL):
+        return f"expected done True exactly when the cause is goal, got done {done} with cause {cause}"
+    if elapsed is not None and elapsed < duration:
+        return f"expected the event to fire at least duration = {duration} ticks after the action started, got {elapsed}"
+    if ticks is not None and cause is Cause.SENSOR_SAMPLE and duration > ticks >= 1:
+        return f"expected a sensor_sample stretch of at most the {ticks} ticks asked for, got {duration}"
+    return None
+
+
+def extras_problem(extras) -> str | None:
+    """``trial_extras()``: a dict."""
+    return None if isinstance(extras, dict) else f"expected a dict, got {type(extras).__name__}"
+
+
+# ---------------------------------------------------------------- a plugin's outputs
+def action_problem(action, n_actions: int) -> str | None:
+    """An action: an integer ``0 .. n_actions - 1`` (a Python or numpy int, not a bool)."""
+    if not _is_int(action) or not 0 <= action < n_actions:
+        return f"expected an action, an integer 0 .. {n_actions - 1}, got {_show(action)}"
+    return None
+
+
+def rows_problem(rows, size: int, n: int | None = None) -> str | None:
+    """Rows of the rule-base: a 1-D integer array of values ``0 .. size - 1``
+    (``n`` of them when given)."""
+    if not isinstance(rows, np.ndarray) or rows.ndim != 1 or (rows.dtype.kind not in "iu" and len(rows)):
+        shape = f" of shape {rows.shape} and dtype {rows.dtype}" if isinstance(rows, np.ndarray) else ""
+        return f"expected a 1-D integer array of rows, got {type(rows).__name__}{shape} {_show(rows)}"
+    if n is not None and len(rows) != n:
+        return f"expected {n} rows, got {len(rows)}"
+    if len(rows) and (rows.min() < 0 or rows.max() >= size):
+        return f"expected rows 0 .. {size - 1} (the rule-base), got {_show(rows)}"
+    return None
+
+
+def count_problem(value) -> str | None:
+    """A count (``ncs_discover``'s GA invocations): None or an integer >= 0."""
+    if value is not None and (not _is_int(value) or value < 0):
+        return f"expected a whole number >= 0 (or None), got {_show(value)}"
+    return None
+
+
+def flag_problem(value) -> str | None:
+    """A yes or no (``ncs_continue``): a bool."""
+    return None if isinstance(value, (bool, np.bool_)) else f"expected True or False, got {_show(value)}"
+
+
+def array_problem(value, shape: tuple, kinds: str, what: str) -> str | None:
+    """A numpy array of ``shape`` whose dtype kind is one of ``kinds``."""
+    if not isinstance(value, np.ndarray):
+        return f"expected {what}, a numpy array of shape {shape}, got {type(value).__name__} {_show(value)}"
+    if value.shape != shape:
+        return f"expected {what} of shape {shape}, got shape {value.shape}"
+    if value.dtype.kind not in kinds:
+        return f"expected {what} of an {'integer' if kinds == 'iu' else 'float'} dtype, got dtype {value.dtype}"
+    return None
+
+
+def advocacy_problem(acts, shape: tuple, n_actions: int) -> str | None:
+    """``ncs_match``'s answer: an integer array of ``shape``, values ``-1 .. n_actions - 1``."""
+    problem = array_problem(acts, shape, "iu", "advocated actions")
+    if problem is None and acts.size and (acts.min() < -1 or acts.max() >= n_actions):
+        lo, hi = acts.min(), acts.max()
+        return f"expected advocated actions -1 .. {n_actions - 1}, got values from {lo} to {hi}"
+    return problem
+
+
+def refuse(problem: str | None, who: str | None = None) -> None:
+    """Raise :class:`~ncs_des.errors.ContractBroken` for ``problem``, if any."""
+    if problem is not None:
+        raise ContractBroken(problem, who)
+
+
+# ---------------------------------------------------------------- the kernel's side
+def world_label(world) -> str:
+    """``world 'kind' (module.Class, package P)``: who a world's breach is blamed on."""
+    cls = type(world)
+    kind = getattr(world, "kind", "?")
+    package = ""
+    try:
+        from ..worlds.registry import world_kinds
+
+        dists = {k.dist for k in world_kinds().get(kind, ()) if k.cls is cls}
+        package = f", package {dists.pop()}" if len(dists) == 1 else ""
+    except Exception:  # noqa: BLE001 - naming the culprit must not hide the breach
+        pass
+    return f"world {kind!r} ({cls.__module__}.{cls.__qualname__}{package})"
+
+
+def placed(exc: ContractBroken, world, trial: int, step: int) -> ContractBroken:
+    """``exc`` with its trial and step (0-based, the step within the trial),
+    blamed on ``world`` when no plugin is named."""
+    if exc.where:
+        return exc
+    return ContractBroken(exc.what, exc.who or world_label(world), f" at trial {trial}, step {step}")
+
+
+class WorldGuard:
+    """The run's check of one world's answers.  The kernel tests the cheap
+    part inline (``shape``, ``dtype``, the last accepted outcome ``ok``) and
+    calls :meth:`observation` / :meth:`outcome` when it fails."""
+
+    __slots__ = ("n_inputs", "shape", "dtype", "allowed", "ok")
+
+    def __init__(self, world, timed: bool):
+        self.n_inputs = world.n_inputs
+        self.shape = (world.n_inputs,)
+        self.dtype = F64
+        self.allowed = STRETCH_CAUSES if timed else MOVE_CAUSES
+        self.ok = None  # the last Outcome accepted: immutable, so the same object is the same answer
+
+    def observation(self, x, method: str):
+        """``x`` from ``world.<method>()``, checked in full (finiteness included); returned."""
+        problem = observation_problem(x, self.n_inputs)
+        if problem is not None:
+            raise ContractBroken(f"{method}() returned a bad observation: {problem}")
+        return x
+
+    def outcome(self, out, method: str, elapsed=None, ticks=None):
+        """``out`` from ``world.<method>()``'s event, checked in full; returned."""
+        problem = outcome_problem(out, self.allowed, elapsed, ticks)
+        if problem is not None:
+            raise ContractBroken(f"{method}() answered a bad outcome: {problem}")
+        self.ok = out
+        return out
