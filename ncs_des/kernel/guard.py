@@ -169,11 +169,12 @@ def world_label(world) -> str:
 
 
 def placed(exc: ContractBroken, world, trial: int, step: int) -> ContractBroken:
-    """``exc`` with its trial and step (0-based, the step within the trial),
-    blamed on ``world`` when no plugin is named."""
+    """``exc`` with where it happened: ``at trial T after S steps`` (the trial
+    0-based, S the steps the world had answered in it), blamed on ``world``
+    when no plugin is named."""
     if exc.where:
         return exc
-    return ContractBroken(exc.what, exc.who or world_label(world), f" at trial {trial}, step {step}")
+    return ContractBroken(exc.what, exc.who or world_label(world), f" at trial {trial} after {step} steps")
 
 
 class WorldGuard:

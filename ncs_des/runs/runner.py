@@ -29,7 +29,7 @@ import h5py
 import numpy as np
 
 from ..config.loading import Loaded
-from ..errors import NcsError, OutputError, RunFailed, ScenarioError, one_line
+from ..errors import ContractBroken, NcsError, OutputError, RunFailed, ScenarioError, one_line
 from ..history.assemble import is_partial, pack, run_complete
 from ..history.atomic import TMP_SUFFIX, fsync_path
 from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, PARTIAL_SUFFIX, ROOT_FILE, partial_path, run_folder
@@ -287,9 +287,9 @@ def _run_here(tasks, progress, done, named) -> int | None:
                 try:
                     finished = record_run(task.loaded, task.index, task.partial, progress, stopper.requested)
                 except Exception as exc:
-                    if not named:
+                    if not named and not isinstance(exc, ContractBroken):  # a breach names its run, as a worker's does
                         raise
-                    raise task.failed(exc) from exc
+                    raise task.failed(exc, history=named) from exc
                 if finished:
                     done(task)
         except Aborted as exc:
