@@ -205,7 +205,7 @@ def assert_stopped(folder, status, err, *parts):
 WORLD_CASES = [
     (NanReward, "perform() answered a bad outcome: expected Outcome.reward a finite number, got nan"),
     (ZeroDuration, "perform() answered a bad outcome: expected Outcome.duration a whole number of ticks >= 1, got 0"),
-    (NanObservation, "the world's observation: expected finite values, got ["),
+    (NanObservation, "the world's observation: expected finite values, got nan at index 3 (1 of 16 not finite)"),
     (IntObservation, "observe() returned a bad observation: expected a float array, got dtype int64"),
     (WrongShape, "observe() returned a bad observation: expected shape (16,) (n_inputs), got shape (14,)"),
 ]

@@ -56,7 +56,8 @@ def observation_problem(x, n_inputs: int) -> str | None:
     if x.dtype.kind != "f":
         return f"expected a float array, got dtype {x.dtype}"
     if not np.isfinite(x).all():
-        return f"expected finite values, got {_show(x)}"
+        where = np.flatnonzero(~np.isfinite(x))
+        return f"expected finite values, got {x[where[0]]} at index {where[0]} ({len(where)} of {n_inputs} not finite)"
     return None
 
 
