@@ -102,16 +102,28 @@ def action_problem(action, n_actions: int) -> str | None:
     return None
 
 
+def _bounds(values: np.ndarray) -> tuple:
+    """``(min, max)`` of a non-empty integer array: in Python for a few values
+    (a GA's two parents: a third of numpy's two reductions), else numpy's."""
+    if values.size <= 64:
+        listed = values.ravel().tolist()
+        return min(listed), max(listed)
+    return values.min(), values.max()
+
+
 def rows_problem(rows, size: int, n: int | None = None) -> str | None:
     """Rows of the rule-base: a 1-D integer array of values ``0 .. size - 1``
     (``n`` of them when given)."""
     if not isinstance(rows, np.ndarray) or rows.ndim != 1 or (rows.dtype.kind not in "iu" and len(rows)):
         shape = f" of shape {rows.shape} and dtype {rows.dtype}" if isinstance(rows, np.ndarray) else ""
         return f"expected a 1-D integer array of rows, got {type(rows).__name__}{shape} {_show(rows)}"
-    if n is not None and len(rows) != n:
-        return f"expected {n} rows, got {len(rows)}"
-    if len(rows) and (rows.min() < 0 or rows.max() >= size):
-        return f"expected rows 0 .. {size - 1} (the rule-base), got {_show(rows)}"
+    count = len(rows)
+    if n is not None and count != n:
+        return f"expected {n} rows, got {count}"
+    if count:
+        low, high = _bounds(rows)
+        if low < 0 or high >= size:
+            return f"expected rows 0 .. {size - 1} (the rule-base), got {_show(rows)}"
     return None
 
 
@@ -141,9 +153,10 @@ def array_problem(value, shape: tuple, kinds: str, what: str) -> str | None:
 def advocacy_problem(acts, shape: tuple, n_actions: int) -> str | None:
     """``ncs_match``'s answer: an integer array of ``shape``, values ``-1 .. n_actions - 1``."""
     problem = array_problem(acts, shape, "iu", "advocated actions")
-    if problem is None and acts.size and (acts.min() < -1 or acts.max() >= n_actions):
-        lo, hi = acts.min(), acts.max()
-        return f"expected advocated actions -1 .. {n_actions - 1}, got values from {lo} to {hi}"
+    if problem is None and acts.size:
+        low, high = _bounds(acts)
+        if low < -1 or high >= n_actions:
+            return f"expected advocated actions -1 .. {n_actions - 1}, got values from {low} to {high}"
     return problem
 
 
@@ -180,17 +193,19 @@ def placed(exc: ContractBroken, world, trial: int, step: int) -> ContractBroken:
 
 class WorldGuard:
     """The run's check of one world's answers.  The kernel tests the cheap
-    part inline (``shape``, ``dtype``, the last accepted outcome ``ok``) and
+    part inline (``shape``, ``dtype``, the last two accepted outcomes ``ok``
+    and ``ok_before``) and
     calls :meth:`observation` / :meth:`outcome` when it fails."""
 
-    __slots__ = ("n_inputs", "shape", "dtype", "allowed", "ok")
+    __slots__ = ("n_inputs", "shape", "dtype", "allowed", "ok", "ok_before")
 
     def __init__(self, world, timed: bool):
         self.n_inputs = world.n_inputs
         self.shape = (world.n_inputs,)
         self.dtype = F64
         self.allowed = STRETCH_CAUSES if timed else MOVE_CAUSES
-        self.ok = None  # the last Outcome accepted: immutable, so the same object is the same answer
+        # the last two Outcome objects accepted (a maze's move and its meal): immutable, so the same object is the same answer
+        self.ok = self.ok_before = None
 
     def observation(self, x, method: str):
         """``x`` from ``world.<method>()``, checked in full (finiteness included); returned."""
@@ -204,5 +219,6 @@ class WorldGuard:
         problem = outcome_problem(out, self.allowed, elapsed, ticks)
         if problem is not None:
             raise ContractBroken(f"{method}() answered a bad outcome: {problem}")
-        self.ok = out
+        if out is not self.ok:
+            self.ok, self.ok_before = out, self.ok
         return out

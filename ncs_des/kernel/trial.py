@@ -157,7 +157,7 @@ def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None)
         return (yield world.perform(env, ctx.action))
     start = env.now
     out = yield _event(world.perform(env, ctx.action), "perform")
-    if out is not guard.ok or env.now - start < out.duration:
+    if (out is not guard.ok and out is not guard.ok_before) or env.now - start < out.duration:
         guard.outcome(out, "perform", env.now - start)
     return out
 

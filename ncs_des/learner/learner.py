@@ -274,8 +274,9 @@ class Learner:
         (in the learning phase only)."""
         ctx.outcome = outcome
         carried = self._reinforce(learner=self, ctx=ctx)
-        if carried is not None and carried is not ctx.action_set:
-            self._rows("ncs_reinforce", carried)
+        if carried is not None and carried is not ctx.action_set and (type(carried) is not ndarray or len(carried)
+                                                                        or carried.dtype.kind not in "iu"):
+            self._rows("ncs_reinforce", carried)  # (an empty integer array, the end of a chain, needs no more)
         self.prev_action_set = EMPTY if carried is None else carried
         if ctx.explore:
             events = self._discover(learner=self, ctx=ctx)
