@@ -32,7 +32,7 @@ from __future__ import annotations
 from types import MappingProxyType
 
 import numpy as np
-import simpy
+from simpy import Event
 
 from ..errors import ContractBroken
 from ..worlds.base import TimedWorld
@@ -143,11 +143,9 @@ class TrialStats:
         return record
 
 
-def _event(event, method: str):
-    """``event`` if it is a SimPy event (else a breach: SimPy would blame the kernel)."""
-    if not isinstance(event, simpy.Event):
-        raise ContractBroken(f"{method}() returned {type(event).__name__}, expected a SimPy event (e.g. env.timeout)")
-    return event
+def _not_an_event(event, method: str) -> ContractBroken:
+    """The breach of a world method that did not return a SimPy event (SimPy would blame the kernel)."""
+    return ContractBroken(f"{method}() returned {type(event).__name__}, expected a SimPy event (e.g. env.timeout)")
 
 
 def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
@@ -156,7 +154,10 @@ def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None)
     if guard is None:
         return (yield world.perform(env, ctx.action))
     start = env.now
-    out = yield _event(world.perform(env, ctx.action), "perform")
+    event = world.perform(env, ctx.action)
+    if not isinstance(event, Event):
+        raise _not_an_event(event, "perform")
+    out = yield event
     if (out is not guard.ok and out is not guard.ok_before) or env.now - start < out.duration:
         guard.outcome(out, "perform", env.now - start)
     return out
@@ -182,7 +183,10 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
             answer = yield world.advance(env, ctx.action, horizon, **controls)
         else:
             start = env.now
-            answer = yield _event(world.advance(env, ctx.action, horizon, **controls), "advance")
+            event = world.advance(env, ctx.action, horizon, **controls)
+            if not isinstance(event, Event):
+                raise _not_an_event(event, "advance")
+            answer = yield event
             guard.outcome(answer, "advance", env.now - start, horizon)
         duration += answer.duration
         cause = answer.cause
