@@ -321,7 +321,7 @@ def test_check_world_catches_a_broken_world(example_modules):
         def observe(self):
             return self._inputs[self.pos][:-1]  # one input short
 
-    with pytest.raises(WorldCheckError, match=r"Leaky\.observe\(\) returned shape \(6,\), expected \(n_inputs,\) = \(7,\)"):
+    with pytest.raises(WorldCheckError, match=r"Leaky\.observe\(\) returned a bad observation: expected shape \(7,\) \(n_inputs\), got shape \(6,\)"):
         check_world(Leaky.from_config(CorridorConfig(kind="corridor", length=7), ".", np.random.default_rng(0)))
 
 

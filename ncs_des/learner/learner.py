@@ -108,7 +108,13 @@ class Learner:
             raise ContractBroken(f"returned a bad value: {problem}", serving(self.pm, hook))
 
     def _rows(self, hook: str, rows, n: int | None = None):
-        """``rows`` returned by ``hook``, checked: ``n`` (if given) rows of the rule-base."""
+        """``rows`` returned by ``hook``, checked: ``n`` (if given) rows of the rule-base
+        (a few rows of an integer array, the GA's, pass a cheap test; else :func:`~.guard.rows_problem`)."""
+        if type(rows) is ndarray and rows.ndim == 1 and rows.dtype.kind in "iu" and len(rows) <= 64 and (
+                n is None or len(rows) == n):  # fmt: skip
+            listed = rows.tolist()
+            if not listed or (min(listed) >= 0 and max(listed) < self.pop.size):
+                return rows
         self._check(hook, guard.rows_problem(rows, self.pop.size, n))
         return rows
 
@@ -206,6 +212,10 @@ class Learner:
         if type(out) is not ndarray or out.shape != shape:
             self._check("ncs_forward", guard.array_problem(out, shape, "fiub", "activations (inputs, rules, outputs)"))
         acts = self._match(learner=self, outputs=out)
+        if type(acts) is ndarray and acts.shape == shape[:2] and acts.dtype.kind in "iu" and acts.size <= 64:
+            listed = acts.ravel().tolist()  # a GA's offspring over the cached inputs: a cheap test
+            if not listed or (min(listed) >= -1 and max(listed) < self.n_actions):
+                return acts
         self._check("ncs_match", guard.advocacy_problem(acts, shape[:2], self.n_actions))
         return acts
 
