@@ -45,7 +45,7 @@ class ContractBroken(RunFailed):
         self.what, self.who, self.where = what, who, where
 
     def __str__(self) -> str:
-        return f"{self.who or 'a world or plugin'}{self.where}: {self.what}"
+        return f"{self.who}{self.where}: {self.what}" if self.who else f"{self.what}{self.where}"
 
 
 def one_line(exc: BaseException) -> str:
