@@ -360,3 +360,19 @@ def test_a_builtin_world_is_not_rechecked(monkeypatch):
     monkeypatch.setattr(check, "check_world", lambda *a, **k: pytest.fail("a built-in kind was checked"))
     loaded = make_loaded()
     check.check_third_party(loaded.config.world, loaded.base_dir)
+
+
+class Hasty(GridWorld):
+    """Its moves last one tick but their events fire at once."""
+
+    def perform(self, env, action):
+        return env.timeout(0, value=super().perform(env, action).value)
+
+
+def test_a_world_whose_events_fire_before_their_durations_is_refused_by_both(build):
+    with pytest.raises(WorldCheckError, match=r"expected the event to fire at least duration = 1 ticks after the action started, got 0"):
+        check_world(grid(Hasty), steps=20)
+    _, _, learner = build(learner={"population": 50})
+    with pytest.raises(ContractBroken, match=r"world 'grid' \(test_runtime_checks\.Hasty\) at trial 0 after \d+ steps: "
+                                             r"perform\(\) fired events before their durations: the trial's clock ran 0 ticks"):
+        simulate(grid(Hasty), learner, Plan(trials=3, max_steps_per_trial=50))

@@ -150,16 +150,16 @@ def _not_an_event(event, method: str) -> ContractBroken:
 
 def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
     """Perform ``ctx.action`` as the world's one event; return its outcome,
-    checked by ``guard`` (None: unchecked)."""
+    checked by ``guard`` (None: unchecked; the clock is checked per trial,
+    by :func:`run_trials`)."""
     if guard is None:
         return (yield world.perform(env, ctx.action))
-    start = env.now
     event = world.perform(env, ctx.action)
     if not isinstance(event, Event):
         raise _not_an_event(event, "perform")
     out = yield event
-    if (out is not guard.ok and out is not guard.ok_before) or env.now - start < out.duration:
-        guard.outcome(out, "perform", env.now - start)
+    if out is not guard.ok and out is not guard.ok_before:
+        guard.outcome(out, "perform")
     return out
 
 
@@ -247,6 +247,9 @@ def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, sto
                 x = world.observe()
                 if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
                     guard.observation(x, "observe")
+            if env.now - stats.start < stats.elapsed:
+                raise ContractBroken(f"{'advance' if timed else 'perform'}() fired events before their durations: the "
+                                     f"trial's clock ran {env.now - stats.start} ticks for {stats.elapsed} of actions")
             agent.end_trial(ctx)
             if trial_end is not None:
                 trial_end(learner=agent, record=frozen(stats.record(agent, world)))

@@ -122,9 +122,11 @@ class Learner:
         """The match cache's ``compute``: :meth:`advocacy`; ``rows`` None is an
         input the cache has not seen (or has dropped), whose values are checked
         finite first (an input seen before is byte for byte one checked)."""
-        if rows is None and not np.isfinite(inputs).all():
-            raise ContractBroken(f"the world's observation: {guard.observation_problem(inputs[0], self.n_inputs)}")
-        return self.advocacy(rows, inputs)
+        if rows is None:
+            if not np.isfinite(inputs).all():
+                raise ContractBroken(f"the world's observation: {guard.observation_problem(inputs[0], self.n_inputs)}")
+            return self.advocacy_of(self.pop.genes, self.pop.hidden, inputs)
+        return self.advocacy_of(self.pop.genes_of(rows), self.pop.hidden[rows], inputs, cached=True)
 
     # ------------------------------------------------------------ rule-base
     def new_rules(self, n: int) -> RuleBatch:
@@ -205,17 +207,19 @@ class Learner:
             hidden = pop.hidden[rows]
         return self.advocacy_of(genes, hidden, inputs)
 
-    def advocacy_of(self, genes: dict, hidden, inputs) -> np.ndarray:
-        """As :meth:`advocacy`, for rules given by their genes (e.g. a batch)."""
+    def advocacy_of(self, genes: dict, hidden, inputs, cached: bool = False) -> np.ndarray:
+        """As :meth:`advocacy`, for rules given by their genes (e.g. a batch).
+        ``cached``: the match cache recomputing overwritten rules over the
+        inputs it holds (the advocated values are then not range-checked:
+        each input's values for the whole rule-base were, when it was first
+        seen)."""
         out = self._forward(learner=self, genes=genes, hidden=hidden, inputs=inputs)
         shape = (len(inputs), len(hidden), self.n_outputs)
         if type(out) is not ndarray or out.shape != shape:
             self._check("ncs_forward", guard.array_problem(out, shape, "fiub", "activations (inputs, rules, outputs)"))
         acts = self._match(learner=self, outputs=out)
-        if type(acts) is ndarray and acts.shape == shape[:2] and acts.dtype.kind in "iu" and acts.size <= 64:
-            listed = acts.ravel().tolist()  # a GA's offspring over the cached inputs: a cheap test
-            if not listed or (min(listed) >= -1 and max(listed) < self.n_actions):
-                return acts
+        if type(acts) is ndarray and acts.shape == shape[:2] and acts.dtype.kind in "iu" and not cached:
+            return acts  # the match cache's recomputation of a GA's offspring: shape and dtype only
         self._check("ncs_match", guard.advocacy_problem(acts, shape[:2], self.n_actions))
         return acts
 
