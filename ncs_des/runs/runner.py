@@ -33,7 +33,7 @@ import h5py
 import numpy as np
 
 from ..config.loading import Loaded
-from ..errors import NcsError, OutputError, RunFailed, ScenarioError, one_line
+from ..errors import ContractBroken, NcsError, OutputError, RunFailed, ScenarioError, one_line
 from ..history.assemble import is_partial, pack, run_complete
 from ..history.atomic import TMP_SUFFIX, fsync_path, read_json, write_json
 from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, PARTIAL_SUFFIX, ROOT_FILE, partial_path, run_folder
@@ -41,6 +41,7 @@ from ..history.writer import versions, write_root
 from ..plugins.registry import select as select_plugins
 from ..plugins.validation import check_combination
 from ..worlds.changes import replay
+from ..worlds.check import check_third_party
 from ..worlds.registry import make_world, world_class
 from . import checkpoint
 from .keeper import record_run
@@ -54,11 +55,12 @@ from .worker import EXIT_STOPPED, STOP_SIGNAL
 def validate(loaded: Loaded, parallel: int = 1, folder=None) -> str | None:
     """Check what loading cannot: the world (its map), that it can be
     checkpointed, every change, applied in order to a scratch world, that
-    ``parallel`` replicates at once fit in memory, and (``folder``: where the
-    history will be written) that its history fits on that disk (:mod:`.memory`),
-    before any output exists.  (Loading checked every key, and every selected plugin
-    against the hooks.)  Errors name the scenario file and the key.  Returns the
-    history's estimated size against the free disk, as text (None without ``folder``)."""
+    ``parallel`` replicates at once fit in memory, a package's world kind its
+    short check_world, and (``folder``: where the history will be written) that
+    its history fits on that disk (:mod:`.memory`), before any output exists.
+    (Loading checked every key, and every selected plugin against the hooks.)
+    Errors name the scenario file and the key.  Returns the history's
+    estimated size against the free disk, as text (None without ``folder``)."""
     cfg = loaded.config
     try:
         world = make_world(cfg.world, loaded.base_dir, np.random.default_rng(0))
@@ -66,6 +68,7 @@ def validate(loaded: Loaded, parallel: int = 1, folder=None) -> str | None:
         checkpoint.check_state(world)
         replay(world, cfg.changes)
         check_memory(cfg, world, parallel)
+        check_third_party(cfg.world, loaded.base_dir)  # a package's world kind: a short seeded check_world
         if folder is not None:
             return describe_disk(*check_disk(cfg, world, folder), folder)
         return None
@@ -408,9 +411,9 @@ def _run_here(tasks, progress, done, named) -> int | None:
                 try:
                     finished = record_run(task.loaded, task.index, task.partial, progress, stopper.requested)
                 except Exception as exc:
-                    if not named:
+                    if not named and not isinstance(exc, ContractBroken):  # a breach names its run, as a worker's does
                         raise
-                    raise task.failed(exc) from exc
+                    raise task.failed(exc, history=named) from exc
                 if finished:
                     done(task)
         except Aborted as exc:
