@@ -382,7 +382,7 @@ def test_validate_shipped_scenarios():
         validate(load(p))  # raises ScenarioError (the command's one line) on a bad scenario
     proc = cli(REPO, "validate", SCENARIOS / "woods1-nonstationary.toml")
     assert proc.returncode == 0, proc.stderr
-    assert f"{SCENARIOS / 'woods1-nonstationary.toml'}: ok (10 runs x 30000 trials, 1 changes)" in proc.stdout
+    assert f"{SCENARIOS / 'woods1-nonstationary.toml'}: ok (10 runs x 30000 trials, 1 change)" in proc.stdout
 
 
 def test_validate_applies_overrides(tmp_path):

@@ -233,13 +233,13 @@ def format_summary(summary: dict) -> str:
             f"mean mu: first trial {_num(s.get('first_mean_mu'), '.3f')}, "
             f"last trial {_num(s.get('final_mean_mu'), '.3f')}",
             f"mean [M] size: {_num(s.get('mean_match_size'), '.1f')} "
-            + (f"(last {_plural(matched, 'learning trial')})" if matched else "(no learning trials)"),
+            + (f"(last {plural(matched, 'learning trial')})" if matched else "(no learning trials)"),
         ]
         + [_format_change(c) for c in s.get("changes", [])]
     )
 
 
-def _plural(n: int, noun: str) -> str:
+def plural(n: int, noun: str) -> str:
     """``1 learning trial``, ``2 learning trials``."""
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 

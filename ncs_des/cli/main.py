@@ -165,6 +165,7 @@ def _resume_command(args, out: Path, resume: bool = True) -> str:
 
 def cmd_run(args) -> int:
     from ..analysis import format_summary, summary
+    from ..analysis.summary import plural
     from ..history.schema import partial_path
     from ..runs.runner import check_output, run_scenario, validate
 
@@ -184,7 +185,7 @@ def cmd_run(args) -> int:
     total = cfg.run.runs * cfg.run.trials
     complete = []
     path, status = _stoppable(
-        args, total, f"{Path(args.scenario).stem} ({cfg.run.runs} runs)", lambda progress: run_scenario(
+        args, total, f"{Path(args.scenario).stem} ({plural(cfg.run.runs, 'run')})", lambda progress: run_scenario(
             loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume, say=_note,
             complete=complete.append),
         lambda: _resume_command(args, out), lambda: _resume_command(args, out, False),
@@ -287,6 +288,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from ..analysis.summary import plural
     from ..runs.runner import validate
 
     loaded = _load(args)
@@ -294,7 +296,8 @@ def cmd_validate(args) -> int:
     for note in loaded.notes:
         _note(note)
     cfg = loaded.config
-    print(f"{args.scenario}: ok ({cfg.run.runs} runs x {cfg.run.trials} trials, {len(cfg.changes)} changes); {disk}")
+    print(f"{args.scenario}: ok ({plural(cfg.run.runs, 'run')} x {plural(cfg.run.trials, 'trial')}, "
+          f"{plural(len(cfg.changes), 'change')}); {disk}")
     return 0
 
 

@@ -102,7 +102,7 @@ def action_problem(action, n_actions: int) -> str | None:
     return None
 
 
-def _bounds(values: np.ndarray) -> tuple:
+def bounds(values: np.ndarray) -> tuple:
     """``(min, max)`` of a non-empty integer array: in Python for a few values
     (a GA's two parents: a third of numpy's two reductions), else numpy's."""
     if values.size <= 64:
@@ -121,7 +121,7 @@ def rows_problem(rows, size: int, n: int | None = None) -> str | None:
     if n is not None and count != n:
         return f"expected {n} rows, got {count}"
     if count:
-        low, high = _bounds(rows)
+        low, high = bounds(rows)
         if low < 0 or high >= size:
             return f"expected rows 0 .. {size - 1} (the rule-base), got {_show(rows)}"
     return None
@@ -154,7 +154,7 @@ def advocacy_problem(acts, shape: tuple, n_actions: int) -> str | None:
     """``ncs_match``'s answer: an integer array of ``shape``, values ``-1 .. n_actions - 1``."""
     problem = array_problem(acts, shape, "iu", "advocated actions")
     if problem is None and acts.size:
-        low, high = _bounds(acts)
+        low, high = bounds(acts)
         if low < -1 or high >= n_actions:
             return f"expected advocated actions -1 .. {n_actions - 1}, got values from {low} to {high}"
     return problem

@@ -29,6 +29,7 @@ scripted controller is one).
 
 from __future__ import annotations
 
+from math import isfinite
 from types import MappingProxyType
 
 import numpy as np
@@ -41,6 +42,7 @@ from .guard import WorldGuard, extras_problem, placed
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
 NO_CAUSES = dict.fromkeys(Cause, 0)
+ndarray = np.ndarray
 #: the causes the loops test on every step, as module names (an enum member
 #: lookup on the class costs ~90 ns, a module global ~20 ns)
 SENSOR_SAMPLE, STEP_LIMIT = Cause.SENSOR_SAMPLE, Cause.STEP_LIMIT
@@ -187,7 +189,15 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
             if not isinstance(event, Event):
                 raise _not_an_event(event, "advance")
             answer = yield event
-            guard.outcome(answer, "advance", env.now - start, horizon)
+            # the common stretch tested inline, the full check only when this fails: a sample, not done, a whole
+            # duration within the ticks asked for and those the clock ran, a finite reward (r - r is 0 for no other)
+            d = answer.duration if type(answer) is Outcome else None
+            r = answer.reward if d is not None else None
+            ran = env.now - start
+            if not (type(d) is int and 1 <= d <= ran and (d <= horizon or horizon < 1)
+                    and answer.cause is SENSOR_SAMPLE and answer.done is False
+                    and (type(r) is float or type(r) is int) and r - r == 0):  # fmt: skip
+                guard.outcome(answer, "advance", ran, horizon)
         duration += answer.duration
         cause = answer.cause
         if cause is not SENSOR_SAMPLE:  # BUMP or GOAL: the world's own events
@@ -199,7 +209,10 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
             cause = Cause.TIMEOUT
             break
         stats.causes[SENSOR_SAMPLE] += 1
-        x = world.observe() if guard is None else guard.observation(world.observe(), "observe")
+        x = world.observe()
+        if guard is not None and not (type(x) is ndarray and x.shape == guard.shape and x.dtype is guard.dtype
+                                      and isfinite(sum(x.tolist()))):  # fmt: skip
+            guard.observation(x, "observe")  # (a sum of finite values may overflow: the full check then passes it)
         if not agent.continue_action(ctx, x):
             cause = Cause.DROPPED
             break

@@ -107,15 +107,20 @@ class Learner:
         if problem is not None:
             raise ContractBroken(f"returned a bad value: {problem}", serving(self.pm, hook))
 
+    def _rows_ok(self, rows, n: int | None = None) -> bool:
+        """The cheap test of rows a stage returned: a 1-D integer array of ``n``
+        (if given) rows of the rule-base.  False: ask :func:`~.guard.rows_problem`."""
+        if type(rows) is ndarray and rows.ndim == 1 and rows.dtype.kind in "iu" and (n is None or len(rows) == n):
+            if not len(rows):
+                return True
+            low, high = guard.bounds(rows)
+            return low >= 0 and high < self.pop.size
+        return False
+
     def _rows(self, hook: str, rows, n: int | None = None):
-        """``rows`` returned by ``hook``, checked: ``n`` (if given) rows of the rule-base
-        (a few rows of an integer array, the GA's, pass a cheap test; else :func:`~.guard.rows_problem`)."""
-        if type(rows) is ndarray and rows.ndim == 1 and rows.dtype.kind in "iu" and len(rows) <= 64 and (
-                n is None or len(rows) == n):  # fmt: skip
-            listed = rows.tolist()
-            if not listed or (min(listed) >= 0 and max(listed) < self.pop.size):
-                return rows
-        self._check(hook, guard.rows_problem(rows, self.pop.size, n))
+        """``rows`` returned by ``hook``, checked: ``n`` (if given) rows of the rule-base."""
+        if not self._rows_ok(rows, n):
+            self._check(hook, guard.rows_problem(rows, self.pop.size, n))
         return rows
 
     def _advocacy_of_new(self, rows, inputs) -> np.ndarray:
@@ -125,8 +130,8 @@ class Learner:
         if rows is None:
             if not np.isfinite(inputs).all():
                 raise ContractBroken(f"the world's observation: {guard.observation_problem(inputs[0], self.n_inputs)}")
-            return self.advocacy_of(self.pop.genes, self.pop.hidden, inputs)
-        return self.advocacy_of(self.pop.genes_of(rows), self.pop.hidden[rows], inputs, cached=True)
+            return self.advocacy_of(self.pop.genes, self.pop.hidden, inputs, check_range=True)
+        return self.advocacy_of(self.pop.genes_of(rows), self.pop.hidden[rows], inputs)
 
     # ------------------------------------------------------------ rule-base
     def new_rules(self, n: int) -> RuleBatch:
@@ -207,19 +212,26 @@ class Learner:
             hidden = pop.hidden[rows]
         return self.advocacy_of(genes, hidden, inputs)
 
-    def advocacy_of(self, genes: dict, hidden, inputs, cached: bool = False) -> np.ndarray:
+    def advocacy_of(self, genes: dict, hidden, inputs, check_range: bool = False) -> np.ndarray:
         """As :meth:`advocacy`, for rules given by their genes (e.g. a batch).
-        ``cached``: the match cache recomputing overwritten rules over the
-        inputs it holds (the advocated values are then not range-checked:
-        each input's values for the whole rule-base were, when it was first
-        seen)."""
+        The stages' answers are checked for shape and dtype; ``check_range``:
+        the advocated values too (``-1 .. n_actions - 1``), as the match cache
+        asks for the whole rule-base's answers to an input it has not seen
+        (a few rows' answers -- a GA's offspring in the cache, [A] at a
+        sensor sample, a covering candidate -- are not range-checked)."""
         out = self._forward(learner=self, genes=genes, hidden=hidden, inputs=inputs)
         shape = (len(inputs), len(hidden), self.n_outputs)
         if type(out) is not ndarray or out.shape != shape:
             self._check("ncs_forward", guard.array_problem(out, shape, "fiub", "activations (inputs, rules, outputs)"))
         acts = self._match(learner=self, outputs=out)
-        if type(acts) is ndarray and acts.shape == shape[:2] and acts.dtype.kind in "iu" and not cached:
-            return acts  # the match cache's recomputation of a GA's offspring: shape and dtype only
+        if type(acts) is ndarray and acts.shape == shape[:2] and acts.dtype.kind in "iu":
+            if not check_range or not acts.size:
+                return acts
+            low, high = guard.bounds(acts)
+            if low >= -1 and high < self.n_actions:
+                return acts
+        self._check("ncs_match", guard.advocacy_problem(acts, shape[:2], self.n_actions))
+        return acts
         self._check("ncs_match", guard.advocacy_problem(acts, shape[:2], self.n_actions))
         return acts
 
@@ -245,7 +257,7 @@ class Learner:
         if ctx.action is not action:
             self._check("ncs_continue", guard.action_problem(ctx.action, self.n_actions) and
                         f"ctx.action: {guard.action_problem(ctx.action, self.n_actions)}")  # fmt: skip
-        if ctx.action_set is not chosen:
+        if ctx.action_set is not chosen and not self._rows_ok(ctx.action_set):
             self._check("ncs_continue", guard.rows_problem(ctx.action_set, self.pop.size) and
                         f"ctx.action_set: {guard.rows_problem(ctx.action_set, self.pop.size)}")  # fmt: skip
         return keep
