@@ -10,7 +10,6 @@ Packages are distributions on ``sys.path`` (a module and its ``.dist-info``), wh
 from __future__ import annotations
 
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -20,21 +19,10 @@ from ncs_des.cli import main
 from ncs_des.config.loading import load, scenario_from_dict
 from ncs_des.errors import ScenarioError
 
+from test_plugins import install
+
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
-
-
-def install(tmp_path, monkeypatch, module, source, dist, entry_points, group="ncs_des.plugins"):
-    """A module plus an installed distribution ``dist`` 0.1 declaring ``entry_points``."""
-    root = tmp_path / dist
-    root.mkdir()
-    (root / f"{module}.py").write_text(textwrap.dedent(source), encoding="utf-8")
-    info = root / f"{dist}-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist.replace('_', '-')}\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text(f"[{group}]\n" + entry_points)
-    sys.modules.pop(module, None)
-    monkeypatch.syspath_prepend(str(root))
 
 
 def refused(data) -> str:

@@ -49,7 +49,7 @@ def install(tmp_path, monkeypatch, module, source, dist, entry_points, group="nc
     """A module plus an installed distribution ``dist`` 0.1 declaring ``entry_points``."""
     root = tmp_path / dist
     root.mkdir()
-    (root / f"{module}.py").write_text(source, encoding="utf-8")
+    (root / f"{module}.py").write_text(textwrap.dedent(source), encoding="utf-8")
     info = root / f"{dist}-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist.replace('_', '-')}\nVersion: 0.1\n")

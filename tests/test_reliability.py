@@ -220,7 +220,8 @@ def kill_and_resume(folder: Path, scenario: str, reference: Path, jobs: int, del
                 and proc.poll() is None and time.monotonic() < deadline:  # fmt: skip
             time.sleep(0.01)
         time.sleep(delay if n < len(delays) - 1 else delay / 10)
-        os.killpg(proc.pid, signal.SIGKILL)
+        if proc.poll() is None:  # (a run that has ended, and been reaped by poll, has no group left to kill)
+            os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
         proc.communicate()
         if (folder / "k.h5").exists():  # it finished before the kill
