@@ -208,11 +208,12 @@ def kill_and_resume(folder: Path, scenario: str, reference: Path, jobs: int, del
     interpreter's start, which a busy machine stretches); the last one from
     the run's first new flushed segment (and a tenth as long), so that one
     kill at least finds flushed trials however slowly the workers start."""
-    kept = []
+    kept, started = [], []
     args = ("run", scenario, "-o", "k.h5", "--jobs", jobs, *QUIET)
     for n, delay in enumerate(delays):
         segments = len(list(folder.glob("k.h5.partial/runs/*/seg-*")))
         proc = start(folder, *args, *(["--resume"] if n else []))
+        started.append(proc.pid)
         deadline = time.monotonic() + 60
         while lock_pid(folder) != str(proc.pid) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.01)
@@ -227,13 +228,17 @@ def kill_and_resume(folder: Path, scenario: str, reference: Path, jobs: int, del
         if (folder / "k.h5").exists():  # it finished before the kill
             break
         if not (folder / "k.h5.partial").exists() and not any(kept):  # killed while starting: nothing written yet
-            assert [p.name for p in folder.iterdir() if p.name.startswith(".k.h5")] in ([], [".k.h5.partial.{}.tmp".format(proc.pid)])
+            # at most the folders these runs were making when killed (a kill inside the next run's clean-up of an
+            # earlier one's leaves that too); the next run that gets under the lock removes them
+            left = {p.name for p in folder.iterdir() if p.name.startswith(".k.h5")}
+            assert left <= {f".k.h5.partial.{pid}.tmp" for pid in started}, left
             kept.append(0)
             continue
         kept.append(assert_readable_prefix(folder / "k.h5.partial", reference))
     proc = cli(folder, *args, "--resume")
     assert proc.returncode == 0, proc.stderr
     assert not (folder / "k.h5.partial").exists() and not (folder / "k.h5.lock").exists()
+    assert not [p.name for p in folder.iterdir() if p.name.startswith(".k.h5")]  # nothing left behind
     assert_identical(folder / "k.h5", reference)
     return kept
 
