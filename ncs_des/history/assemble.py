@@ -37,7 +37,7 @@ from ..errors import HistoryError
 from . import checksum
 from .atomic import read_arrays, replacing
 from .names import describe
-from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder
+from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder, where_in
 from .writer import ORIGIN, segment_files, snapshot_files
 
 LOGGED_GROUPS = frozenset(LOGGED.values())
@@ -86,14 +86,9 @@ def json_object(text: str, where: str) -> dict:
     return value
 
 
-def _where(partial: Path, path: Path) -> str:
-    """How errors name a file of the folder: ``OUT.h5.partial: runs/0/run.json``."""
-    return f"{partial}: {path.relative_to(partial)}"
-
-
 def _attributes(partial: Path, path: Path) -> dict:
     """A run's ``run.json`` / ``end.json``: a JSON object of text, numbers and booleans (HDF5 attributes)."""
-    where = _where(partial, path)
+    where = where_in(partial, path)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -107,7 +102,7 @@ def _attributes(partial: Path, path: Path) -> dict:
 
 def _arrays(partial: Path, path: Path) -> dict:
     """A segment or snapshot file of the folder (``.npz``)."""
-    where = _where(partial, path)
+    where = where_in(partial, path)
     try:
         if not zipfile.is_zipfile(path):
             raise HistoryError(f"{where} is not an .npz file (it is damaged)")
@@ -197,7 +192,7 @@ def _header(fp) -> tuple[tuple, np.dtype] | None:
 def _headers(partial: Path, path: Path, wanted) -> dict[str, tuple[tuple, np.dtype] | None]:
     """``{name: (shape, dtype)}`` of the arrays of a segment or snapshot file, read from the headers of
     those in ``wanted(name)`` (the others: None), without loading any; the errors of :func:`_arrays`."""
-    where = _where(partial, path)
+    where = where_in(partial, path)
     try:
         if not zipfile.is_zipfile(path):
             raise HistoryError(f"{where} is not an .npz file (it is damaged)")
@@ -226,22 +221,22 @@ def _segment_range(partial: Path, path: Path) -> tuple[int, int, int]:
         with np.load(path, allow_pickle=False) as data:
             segment = np.asarray(data["_segment"]) if "_segment" in data.files else np.asarray(None)
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-        raise HistoryError(f"{_where(partial, path)} cannot be read, it is damaged ({library_message(exc)})") from None
+        raise HistoryError(f"{where_in(partial, path)} cannot be read, it is damaged ({library_message(exc)})") from None
     if segment.shape != (3,) or segment.dtype.kind not in "iu":
-        raise HistoryError(f"{_where(partial, path)} has no _segment = [first, next, steps]")
+        raise HistoryError(f"{where_in(partial, path)} has no _segment = [first, next, steps]")
     first, done, steps = (int(v) for v in segment)
     return first, done, steps
 
 
 def _births_fields(partial: Path, path: Path, dtype: np.dtype) -> tuple:
     if dtype.names is None:
-        raise HistoryError(f"{_where(partial, path)}: its {BIRTHS!r} array has no fields (the file is damaged)")
+        raise HistoryError(f"{where_in(partial, path)}: its {BIRTHS!r} array has no fields (the file is damaged)")
     return dtype.names
 
 
 def _misfit(partial: Path, folder: Path, key: str, shapes) -> HistoryError:
     shown = " and ".join(map(str, sorted(set(shapes))[:3]))
-    return HistoryError(f"{_where(partial, folder)}: the files' {key} arrays do not fit together ({shown})")
+    return HistoryError(f"{where_in(partial, folder)}: the files' {key} arrays do not fit together ({shown})")
 
 
 class _Column:
@@ -297,13 +292,13 @@ def _segments(partial: Path, folder: Path) -> _Plan:
             group, _, name = key.partition("/")
             if group in LOGGED_GROUPS:
                 if key in logged:
-                    raise HistoryError(f"{_where(partial, path)}: {key!r} is in two segments of the run")
+                    raise HistoryError(f"{where_in(partial, path)}: {key!r} is in two segments of the run")
                 logged.add(key)
                 continue
             if group not in ("trials", "trial_arrays", BIRTHS) or not name:
-                raise HistoryError(f"{_where(partial, folder)}: the segments hold an unknown array {key!r}")
+                raise HistoryError(f"{where_in(partial, folder)}: the segments hold an unknown array {key!r}")
             if group == "trial_arrays" and name in COORDINATES:
-                raise HistoryError(f"{_where(partial, folder)}: a per-trial array is named {name!r}, the name of a dimension scale")
+                raise HistoryError(f"{where_in(partial, folder)}: a per-trial array is named {name!r}, the name of a dimension scale")
             if key not in columns:
                 shape, dtype = header
                 if not shape:
@@ -407,7 +402,7 @@ def _pack_snapshots(partial: Path, folder: Path, g: h5py.Group, done: int, compr
         for key, ds in datasets.items():
             value, (row, dtype) = arrays.get(key), plan[key]
             if value is None:
-                raise HistoryError(f"{_where(partial, folder)}: a snapshot file lacks the {key!r} array")
+                raise HistoryError(f"{where_in(partial, folder)}: a snapshot file lacks the {key!r} array")
             if value.shape != row or value.dtype != dtype:
                 raise _misfit(partial, folder, key, [row, value.shape])
             buffer = buffers[key]

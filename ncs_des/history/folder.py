@@ -35,15 +35,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import HistoryError
-from .schema import END_FILE, ROOT_FILE, RUN_FILE
+from .schema import END_FILE, ROOT_FILE, RUN_FILE, where_in
 from .writer import ORIGIN, SEGMENT, SNAPSHOT, run_origin, segment_files
 
 _TYPES = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a device"),
           (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket"), (stat.S_ISDIR, "a folder"))  # fmt: skip
-
-
-def _where(partial: Path, path: Path) -> str:
-    return f"{partial}: {path.relative_to(partial)}"
 
 
 def _kind(mode: int) -> str:
@@ -56,14 +52,14 @@ def _lstat(partial: Path, path: Path) -> os.stat_result | None:
     except FileNotFoundError:
         return None
     except OSError as exc:
-        raise HistoryError(f"{_where(partial, path)} cannot be read ({exc.strerror})") from None
+        raise HistoryError(f"{where_in(partial, path)} cannot be read ({exc.strerror})") from None
 
 
 def _regular(partial: Path, path: Path) -> bool:
     """Whether ``path`` is there; a :class:`HistoryError` if it is there but not a regular file."""
     st = _lstat(partial, path)
     if st is not None and not stat.S_ISREG(st.st_mode):
-        raise HistoryError(f"{_where(partial, path)} is {_kind(st.st_mode)}, expected a regular file of the history "
+        raise HistoryError(f"{where_in(partial, path)} is {_kind(st.st_mode)}, expected a regular file of the history "
                            f"(a reader opens only the history's own files)")  # fmt: skip
     return st is not None
 
@@ -73,7 +69,7 @@ def _folder(partial: Path, path: Path) -> bool:
     st = _lstat(partial, path)
     if st is not None and not stat.S_ISDIR(st.st_mode):
         kind = "a symbolic link" if stat.S_ISLNK(st.st_mode) else "a file" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode)
-        raise HistoryError(f"{_where(partial, path)} is {kind}, expected a folder of the history")
+        raise HistoryError(f"{where_in(partial, path)} is {kind}, expected a folder of the history")
     return st is not None
 
 
@@ -81,12 +77,12 @@ def _entries(partial: Path, folder: Path) -> list[str]:
     try:
         return sorted(os.listdir(folder))
     except OSError as exc:
-        raise HistoryError(f"{_where(partial, folder)} cannot be listed ({exc.strerror})") from None
+        raise HistoryError(f"{where_in(partial, folder)} cannot be listed ({exc.strerror})") from None
 
 
 def _head(partial: Path, path: Path) -> tuple[np.ndarray | None, str | None]:
     """``_segment`` and ``_origin`` of a segment (None where absent)."""
-    where = _where(partial, path)
+    where = where_in(partial, path)
     try:
         if not zipfile.is_zipfile(path):
             raise HistoryError(f"{where} is not an .npz file (it is damaged)")
@@ -122,7 +118,7 @@ def check_segments(partial: Path, folder: Path) -> None:
     expected = steps = 0
     origins = set()  # the origins seen so far
     for first, path in segment_files(folder):
-        where = _where(partial, path)
+        where = where_in(partial, path)
         segment, origin = _head(partial, path)
         if segment is None or segment.shape != (3,) or segment.dtype.kind not in "iu":
             raise HistoryError(f"{where} has no _segment = [first, next, steps]")

@@ -119,3 +119,8 @@ def partial_path(out) -> Path:
 
 def run_folder(partial, index: int) -> Path:
     return Path(partial) / "runs" / str(int(index))
+
+
+def where_in(partial: Path, path: Path) -> str:
+    """How errors name a file of a partial folder: ``OUT.h5.partial: runs/0/run.json``."""
+    return f"{partial}: {path.relative_to(partial)}"

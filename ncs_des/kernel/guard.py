@@ -160,12 +160,6 @@ def advocacy_problem(acts, shape: tuple, n_actions: int) -> str | None:
     return problem
 
 
-def refuse(problem: str | None, who: str | None = None) -> None:
-    """Raise :class:`~ncs_des.errors.ContractBroken` for ``problem``, if any."""
-    if problem is not None:
-        raise ContractBroken(problem, who)
-
-
 # ---------------------------------------------------------------- the kernel's side
 def world_label(world) -> str:
     """``world 'kind' (module.Class, package P)``: who a world's breach is blamed on."""
