@@ -1,1 +1,0 @@
-"""Case families of benchmarks/bad_input_probe.py, one module each (see ``probe_modules`` there)."""
