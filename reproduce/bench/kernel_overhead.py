@@ -1,14 +1,22 @@
 """The trial loop's own cost per step: Woods1 with a no-op agent that picks random
 moves, 4,000 trials, best of 5.  Runs on this checkout ("new") or on a checkout
-from before the one trial loop ("old", kernel/process.py).
+from before the one trial loop ("old", kernel/process.py, before f5884ad: run
+this file with that checkout's .venv, from its root).
 Usage: python reproduce/bench/kernel_overhead.py new|old   (from the checkout's root)
 """
+import argparse
+import importlib.util
 import sys
 import time
 
 import numpy as np
 
-new = sys.argv[1] == "new"
+ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+ap.add_argument("which", choices=["new", "old"], help="new: this checkout's trial loop; old: kernel/process.py's")
+new = ap.parse_args().which == "new"
+if not new and importlib.util.find_spec("ncs_des.kernel.process") is None:
+    sys.exit("kernel_overhead.py: old: this ncs_des has no kernel/process.py; "
+             "run it with a checkout from before f5884ad (its .venv, from its root)")
 if new:
     from ncs_des.kernel.events import StepContext
     from ncs_des.kernel.simulation import Observers, simulate
