@@ -1,5 +1,5 @@
-"""Print the numbers docs/results.md quotes in "Why the mean mutation rate
-rises" (issue 12): each T-NCS history's mean and median mu against what the
+"""Print the numbers reproduce/arena/NOTES.md quotes in "The mutation rate's
+allowed range" (why the mean mutation rate rises): each T-NCS history's mean and median mu against what the
 GA's own operators give when selection ignores mu (neutral drift).
 
     .venv/bin/python reproduce/woods1/mu_drift.py HISTORY.h5 [MORE.h5 ...]
