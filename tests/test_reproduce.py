@@ -107,8 +107,9 @@ def test_user_documentation_cites_no_tracker_numbers(page):
     assert found == [], f"{page}: tracker numbers mean nothing to a user (line, text): {found}"
 
 
-def test_docs_links_to_the_evidence_resolve():
-    """Every relative link of docs/*.md and README.md into reproduce/ names a file or folder that exists."""
-    for page in [REPO / "README.md", *(REPO / "docs").glob("*.md")]:
-        for target in re.findall(r"\]\(([^)#\s]*reproduce/[^)#\s]*)\)", page.read_text(encoding="utf-8")):
-            assert (page.parent / target).exists(), f"{page.relative_to(REPO)}: {target}"
+def test_relative_links_of_the_docs_and_the_evidence_resolve():
+    """Every relative link of README.md, docs/*.md and reproduce/**/*.md names a file or folder that exists."""
+    for page in [REPO / "README.md", *(REPO / "docs").glob("*.md"), *EVIDENCE.rglob("*.md")]:
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", page.read_text(encoding="utf-8")):
+            if "://" not in target and not target.startswith("mailto:"):
+                assert (page.parent / target).exists(), f"{page.relative_to(REPO)}: {target}"
