@@ -15,7 +15,7 @@ them: ``params.any_positive.controls``), and this stage sets them:
   the decision's input, clipped to [0, 1] (the plain mean if their fitness
   sums to 0).  The default offset 0.25 is the arena's fixed turn, so a rule
   whose control output is 0 turns as the paper's robot does (with offset 0,
-  half the seeded rules would not turn at all: measured, docs/results.md).
+  half the seeded rules would not turn at all: measured, reproduce/beyond/NOTES.md).
 
 The value holds while the action runs (the continuation stage may shrink [A]
 or change the action at a sensor sample; the control stays as decided).  So

@@ -9,7 +9,7 @@ action sets instead, the share of a set k actions back in proportion to
 discount of the time since its action began.  The split keeps the bucket
 brigade's conservation: what is paid out is what T-NCS would pay in all (a
 first version that paid every earlier set on top of T-NCS's payment made
-fitness out of nothing, and every trial ran to its time limit: docs/results.md).
+fitness out of nothing, and every trial ran to its time limit: reproduce/beyond/NOTES.md).
 
 At step t, with A_t, A_t-1, ..., A_t-K the trial's action sets (K at most
 ``max_age``, and only those whose weight ``lambda^k`` is at least
