@@ -9,7 +9,6 @@ action switched the running action; and the size of [A] at the samples.
 """
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np

@@ -11,7 +11,6 @@ was logged what fills them, and how often covering fires in them.
 """
 
 import argparse
-import sys
 
 import numpy as np
 

@@ -12,7 +12,6 @@ Then each history's run time: its runs' ``wall_seconds``, summed.
 """
 
 import argparse
-import sys
 
 import numpy as np
 

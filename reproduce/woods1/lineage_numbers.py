@@ -12,7 +12,6 @@ definitions (founder, alive after a trial, lineage) are docs/history.md's.
 """
 
 import argparse
-import sys
 
 import numpy as np
 import pandas as pd

@@ -15,7 +15,6 @@ rules, and its median not at all: mu's log only diffuses.
 """
 
 import argparse
-import sys
 
 import numpy as np
 

@@ -8,7 +8,6 @@ random-walk level of the first 50 trials, and each change's response.
 """
 
 import argparse
-import sys
 
 import numpy as np
 
