@@ -1,4 +1,4 @@
-"""Print the numbers of docs/results.md, "Beyond the paper" (issue 14), from histories:
+"""Print the numbers of docs/beyond.md (issue 14), from histories:
 
     .venv/bin/python reproduce/beyond/beyond_numbers.py maze NAME=FILE.h5 ...      # Woods1: exploit, learning, [M], hidden
     .venv/bin/python reproduce/beyond/beyond_numbers.py arena NAME=FILE.h5 ...     # T-NCS: convergence, goals, late times

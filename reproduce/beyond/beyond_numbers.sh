@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# Write reproduce/beyond/beyond-numbers.txt (docs/results.md, "Beyond the paper") from the
+# Write reproduce/beyond/beyond-numbers.txt (docs/beyond.md) from the
 # histories its commands make, all in folder $1 under the names used there:
 #   woods1.h5 woods1-constructivism.h5 woods1-accuracy/ phototaxis.h5
 #   phototaxis-obstacle.h5 tncs-traces/ tncs-traces-lambda/ woods1-rbf.h5
 #   woods1-rbf-gradient/ tncs-rbf-gradient/ phototaxis-continuous.h5
 # The two lines on the first, inflating traces formulation are kept from the
-# file as it is: that code was never committed (docs/results.md says so).
+# file as it is: that code was never committed (reproduce/beyond/NOTES.md says so).
 # Usage: bash reproduce/beyond/beyond_numbers.sh DIR   (from the checkout)
 set -euo pipefail
 d=$1

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The single-run variants behind scenarios/cartpole.toml's gamma and tau (docs/results.md, "Gymnasium
+# The single-run variants behind scenarios/cartpole.toml's gamma and tau (docs/beyond.md, "Gymnasium
 # environments"): each is run 0 of cartpole.toml with 4,000 episodes, the last 200 greedy, and prints the
 # mean episode length per block of 475 learning episodes and over the exploit episodes.
 #     bash reproduce/gym/cartpole_sweep.sh [DIR]      (DIR: where the histories go; default a temporary one)

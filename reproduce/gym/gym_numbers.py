@@ -1,4 +1,4 @@
-"""Print the numbers of docs/results.md, "Gymnasium environments" (issue 15), from histories:
+"""Print the numbers of docs/beyond.md, "Gymnasium environments" (issue 15), from histories:
 
     .venv/bin/python reproduce/gym/gym_numbers.py NAME=FILE.h5 ...
     .venv/bin/python reproduce/gym/gym_numbers.py random=CartPole-v1      # uniform random actions, 10,000 episodes

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Write reproduce/gym/gym-numbers.txt (docs/results.md, "Gymnasium environments") from the histories its commands
+# Write reproduce/gym/gym-numbers.txt (docs/beyond.md, "Gymnasium environments") from the histories its commands
 # make, all in folder $1 under the names used there:
 #   frozenlake.h5 frozenlake8x8.h5 cartpole.h5 fl-071.h5 fl-03.h5 fl8-g09.h5 fl8-g09-long.h5
 #   fl8-constructivism.h5 fl8-constructivism-20000.h5 cartpole-20000.h5

@@ -40,7 +40,7 @@ better than its fitness predicted advocates its action on x more strongly
 matching x, or come to advocate another action.  The rules keep their ids
 (a step is not a birth) and their cached match answers are recomputed.
 
-docs/results.md says how this relates to O'Hara & Bull's backpropagation.
+docs/beyond.md says how this relates to O'Hara & Bull's backpropagation.
 """
 
 from __future__ import annotations
