@@ -8,6 +8,8 @@ import importlib.metadata
 from typing import NamedTuple
 
 OWN_DIST = "ncs-des"
+#: the entry-point group of world kinds (``ncs_des.worlds.registry``)
+WORLD_GROUP = "ncs_des.worlds"
 
 
 @functools.cache

@@ -8,9 +8,9 @@ from ..config.loading import Loaded, scenario_from_dict
 from ..config.moved import migrate_v1
 from ..errors import HistoryError, ScenarioError
 from ..history.reader import name_of, opened, resolved_scenario, scenario_path, scenario_text, snapshot_index, snapshots
+from ..kernel.changes import replay
 from ..plugins.registry import discover
 from ..runs.build import build_run
-from ..worlds.changes import replay
 from ..worlds.gymenv import GymConfig, GymWorld
 from ..worlds.registry import world_class
 

@@ -9,8 +9,8 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ..errors import ScenarioError
+from ..textfiles import read_text
 from ..worlds.registry import world_class
-from .files import read_text
 from .messages import format_validation
 from .overrides import apply_override, parse_value
 from .scenario import Scenario, validate_scenario

@@ -33,13 +33,13 @@ from pydantic import (
     model_validator,
 )
 
+from .. import limits
+from ..kernel.changes import ChangeBase
+from ..kernel.world import WorldConfig
 from ..plugins.registry import BUILTIN_DIST, ChoiceError, Registry, by_name, choose_observers, choose_stages, discover
 from ..plugins.stages import STAGES
-from ..worlds.base import WorldConfig
-from ..worlds.changes import ChangeBase
+from ..strict import Range, Strict, invalid, known_keys, unknown_key, unknown_keys
 from ..worlds.registry import world_class
-from . import limits
-from .base import Range, Strict, invalid, known_keys, unknown_key, unknown_keys
 from .moved import MOVED
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..worlds.base import TimedWorld
+from ..kernel.world import TimedWorld
 from .atomic import TMP_SUFFIX, read_json, replacing, write_arrays, write_json
 from .schema import BIRTHS, END_FILE, FORMAT, FORMAT_VERSION, LOGGED, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
 

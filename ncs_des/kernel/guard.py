@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from ..distributions import OWN_DIST, WORLD_GROUP, entry_points
 from ..errors import ContractBroken
 from .events import Cause, Outcome
 
@@ -167,9 +168,9 @@ def world_label(world) -> str:
     kind = getattr(world, "kind", "?")
     package = ""
     try:
-        from ..worlds.registry import world_kinds
-
-        dists = {k.dist for k in world_kinds().get(kind, ()) if k.cls is cls}
+        dists = {d.dist for d in entry_points(WORLD_GROUP) if d.name == kind and d.obj is cls}
+        if cls.__module__.startswith("ncs_des.") and getattr(cls, "kind", None) == kind:
+            dists.add(OWN_DIST)  # a built-in kind (the world registry's table)
         package = f", package {dists.pop()}" if len(dists) == 1 else ""
     except Exception:  # noqa: BLE001 - naming the culprit must not hide the breach
         pass

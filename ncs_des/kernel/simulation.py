@@ -6,7 +6,7 @@ from typing import Callable, NamedTuple
 
 import simpy
 
-from ..worlds.changes import ChangeSchedule
+from .changes import ChangeSchedule
 from .trial import run_trials
 
 

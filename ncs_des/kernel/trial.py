@@ -36,9 +36,9 @@ import numpy as np
 from simpy import Event
 
 from ..errors import ContractBroken
-from ..worlds.base import TimedWorld
 from .events import CAUSE_CODES, Cause, Outcome
 from .guard import WorldGuard, extras_problem, placed
+from .world import TimedWorld
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
 NO_CAUSES = dict.fromkeys(Cause, 0)
@@ -224,7 +224,7 @@ def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, sto
 
     ``plan``: ``trials``, ``exploit_trials`` and ``max_steps_per_trial`` (a
     scenario's ``[run]``); ``schedule``: a
-    :class:`~ncs_des.worlds.changes.ChangeSchedule`; ``observers``: an
+    :class:`~ncs_des.kernel.changes.ChangeSchedule`; ``observers``: an
     :class:`~ncs_des.kernel.simulation.Observers`; ``stop``: a callable asked
     after each trial's observers, True to end the run there; ``log_actions``:
     each record carries the trial's ``action_log``.  A trial is

@@ -2,7 +2,7 @@
 bookkeeping they share), ``population`` (the rule-base as a struct of arrays)
 and ``matchcache`` (the per-input cache of what every rule advocates)."""
 
+from ..rulebase import GeneLayout, GeneSpec, Population, RuleBatch
 from .learner import Learner
-from .population import GeneLayout, GeneSpec, Population, RuleBatch
 
 __all__ = ["GeneLayout", "GeneSpec", "Learner", "Population", "RuleBatch"]

@@ -25,9 +25,9 @@ from ..errors import ContractBroken, NcsError
 from ..kernel import guard
 from ..kernel.events import StepContext
 from ..plugins.manager import observer_caller, serving, stage_callers
+from ..rulebase import RESERVED, Population, RuleBatch
 from .births import OPERATOR_BYTES, BirthLog
 from .matchcache import MatchCache
-from .population import RESERVED, Population, RuleBatch
 
 EMPTY = np.empty(0, dtype=np.int64)
 ndarray = np.ndarray

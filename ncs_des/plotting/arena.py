@@ -21,8 +21,8 @@ from .. import analysis as an
 from ..config.messages import format_validation
 from ..config.scenario import change_list, world_config
 from ..errors import HistoryError
+from ..kernel.changes import replay
 from ..worlds.arena import BOX, BUMPERS, Arena, PhototaxisWorld
-from ..worlds.changes import replay
 
 COLOURS = {BOX: "saddlebrown"}
 

@@ -37,11 +37,11 @@ if TYPE_CHECKING:
     import numpy as np
 
     from ..config.scenario import LearnerConfig, Scenario
+    from ..kernel.changes import ChangeBase
     from ..kernel.events import StepContext
+    from ..kernel.world import World
     from ..learner.learner import Learner
-    from ..learner.population import GeneSpec, RuleBatch
-    from ..worlds.base import World
-    from ..worlds.changes import ChangeBase
+    from ..rulebase import GeneSpec, RuleBatch
 
 PROJECT = "ncs_des"
 hookspec = pluggy.HookspecMarker(PROJECT)

@@ -30,7 +30,9 @@ import pluggy
 from pydantic import BaseModel
 
 from ..distributions import OWN_DIST, entry_points, own_version
+from ..errors import NcsError
 from . import hookspecs
+from .builtin import BUILTINS
 from .stages import OBSERVER_HOOKS, STAGE_HOOKS, STAGES
 
 ENTRY_POINT_GROUP = "ncs_des.plugins"
@@ -92,8 +94,6 @@ class PluginSpec:
         try:
             return self.obj(params) if self.Params is not None else self.obj()
         except Exception as exc:  # noqa: BLE001 - a plugin's constructor is third-party code
-            from ..errors import NcsError
-
             raise NcsError(f"{self.label}: could not be created: {type(exc).__name__}: {exc}") from None
 
 
@@ -194,8 +194,6 @@ class Registry:
 @functools.cache
 def _builtin_specs() -> tuple:
     """The built-ins, inspected once per process (they cannot change)."""
-    from .builtin import BUILTINS
-
     return tuple(inspect_plugin(cls.name, BUILTIN_DIST, own_version(), cls) for cls in BUILTINS)
 
 

@@ -6,7 +6,7 @@ A checkpoint holds everything the rest of the run depends on, as data only
 * the learner (:meth:`~ncs_des.learner.Learner.checkpoint`): the rule-base
   arrays, the match cache, [A]-1, the counters, the random generator's
   ``bit_generator.state``;
-* the world, by its :meth:`~ncs_des.worlds.base.World.save_state` (its random
+* the world, by its :meth:`~ncs_des.kernel.world.World.save_state` (its random
   stream's ``bit_generator.state``, the applied changes, the arena's pose and
   the pymunk space's clock and cached contacts);
 * each plugin's per-run state, from its ``ncs_checkpoint`` hook (data too);

@@ -1,6 +1,6 @@
 """State as data: arrays and JSON values, never objects.
 
-A world's :meth:`~ncs_des.worlds.base.World.save_state` and a plugin's
+A world's :meth:`~ncs_des.kernel.world.World.save_state` and a plugin's
 ``ncs_checkpoint`` return a *data value*, one of:
 
 * ``None``, ``bool``, ``int`` (any size), ``float`` (NaN and infinities too), ``str``;

@@ -43,12 +43,12 @@ from typing import Annotated, Any
 from pydantic import AfterValidator, Field, ValidationError, field_validator, model_validator
 
 from ..config import limits
-from ..config.base import Strict
-from ..config.files import read_text
 from ..config.loading import Loaded, load
 from ..config.messages import format_validation
 from ..config.overrides import format_value
 from ..errors import NcsError, ScenarioError
+from ..strict import Strict
+from ..textfiles import read_text
 
 
 def _no_runs(table: dict) -> dict:

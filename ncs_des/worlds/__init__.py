@@ -10,8 +10,8 @@ Gymnasium environment, :mod:`.gymenv`).  The other way round, the worlds as
 Gymnasium environments, is :mod:`ncs_des.envs`.
 """
 
-from .base import TimedWorld, World, WorldConfig
-from .changes import ChangeBase, ChangeSchedule, replay
+from ..kernel.changes import ChangeBase, ChangeSchedule, replay
+from ..kernel.world import TimedWorld, World, WorldConfig
 from .check import WorldCheckError, check_world
 from .registry import ENTRY_POINT_GROUP, make_world, world_class, world_kinds
 

@@ -1,4 +1,4 @@
-"""``check_world``: does a world keep the contract of :mod:`ncs_des.worlds.base`?
+"""``check_world``: does a world keep the contract of :mod:`ncs_des.kernel.world`?
 
 Library code any world author can run (like Gymnasium's ``check_env``)::
 
@@ -31,9 +31,12 @@ import numpy as np
 import simpy
 from pydantic import BaseModel
 
+from ..distributions import OWN_DIST
+from ..errors import ScenarioError
+from ..kernel.changes import ChangeBase
 from ..kernel.guard import MOVE_CAUSES, STRETCH_CAUSES, extras_problem, observation_problem, outcome_problem
-from .base import TimedWorld, World, WorldConfig
-from .changes import ChangeBase
+from ..kernel.world import TimedWorld, World, WorldConfig
+from .registry import world_class, world_kinds
 
 __all__ = ["MOVE_CAUSES", "STRETCH_CAUSES", "WorldCheckError", "check_third_party", "check_world"]
 
@@ -192,12 +195,8 @@ def check_third_party(cfg, base_dir) -> None:
     package provides; nothing for a built-in kind.  A breach, or an exception
     from the world's code, is a :class:`~ncs_des.errors.ScenarioError`
     naming the kind, its class and its package."""
-    from ..distributions import OWN_DIST
-    from ..errors import ScenarioError
-    from .registry import world_class, world_kinds
-
     cls = world_class(cfg.kind)
-    dists = {k.dist for k in world_kinds().get(cfg.kind, ()) if k.cls is cls}
+    dists = {k.dist for k in world_kinds(kind=cfg.kind).get(cfg.kind, ()) if k.cls is cls}
     if OWN_DIST in dists:
         return
     who = f"world kind {cfg.kind!r} ({cls.__module__}.{cls.__qualname__}, package {', '.join(sorted(dists)) or '?'})"

@@ -27,11 +27,11 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field, field_validator
 
-from ..config.base import invalid
-from ..config.limits import MAX_STEPS_PER_TRIAL
 from ..errors import ScenarioError
 from ..kernel.events import Cause, Outcome
-from .base import World, WorldConfig
+from ..kernel.world import World, WorldConfig
+from ..limits import MAX_STEPS_PER_TRIAL
+from ..strict import invalid
 
 #: one-line names of the spaces this world takes
 SUPPORTED = "observations Discrete, MultiBinary or Box; actions Discrete"

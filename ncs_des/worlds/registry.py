@@ -2,7 +2,7 @@
 
 A package adds a world kind through the ``ncs_des.worlds`` entry-point group:
 the entry point's name is the kind and its object a
-:class:`~ncs_des.worlds.base.World` subclass whose ``kind`` is that name.  Its
+:class:`~ncs_des.kernel.world.World` subclass whose ``kind`` is that name.  Its
 ``Config`` model validates the scenario's ``[world]`` table and its
 ``changes`` the ``[[changes]]`` entries.  A kind that two sources provide, or
 an entry point that fails to load, is reported when a scenario selects it.
@@ -10,12 +10,13 @@ an entry point that fails to load, is reported when a scenario selects it.
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 
-from ..distributions import OWN_DIST, entry_points, own_version
-from .base import World
+from ..distributions import OWN_DIST, WORLD_GROUP, entry_points, own_version
+from ..kernel.world import World
 
-ENTRY_POINT_GROUP = "ncs_des.worlds"
+ENTRY_POINT_GROUP = WORLD_GROUP
 
 
 @dataclass(frozen=True)
@@ -30,12 +31,17 @@ class WorldKind:
     problem: str | None = None
 
 
-def _builtins() -> list:
-    from .arena import PhototaxisWorld
-    from .grid import GridWorld
-    from .gymenv import GymWorld
+#: the built-in kinds: name -> ``"module:attr"``, imported only when a scenario (or a listing) asks for the kind
+BUILTIN_KINDS = {
+    "grid": "ncs_des.worlds.grid:GridWorld",
+    "arena": "ncs_des.worlds.arena:PhototaxisWorld",
+    "gymnasium": "ncs_des.worlds.gymenv:GymWorld",
+}
 
-    return [GridWorld, PhototaxisWorld, GymWorld]
+
+def _builtin(kind: str) -> type[World]:
+    module, attr = BUILTIN_KINDS[kind].split(":")
+    return getattr(importlib.import_module(module), attr)
 
 
 def _check_kind(ep) -> WorldKind:
@@ -49,11 +55,12 @@ def _check_kind(ep) -> WorldKind:
     return WorldKind(ep.name, cls, ep.dist, ep.version)
 
 
-def world_kinds(installed: bool = True) -> dict[str, list[WorldKind]]:
-    """``{kind: [WorldKind, ...]}``: more than one entry is a collision."""
+def world_kinds(installed: bool = True, kind: str | None = None) -> dict[str, list[WorldKind]]:
+    """``{kind: [WorldKind, ...]}``: more than one entry is a collision.  ``kind``: import
+    only that built-in kind (the others are left out); every installed entry point is loaded."""
     found: dict[str, list[WorldKind]] = {}
-    for cls in _builtins():
-        found.setdefault(cls.kind, []).append(WorldKind(cls.kind, cls, OWN_DIST, own_version()))
+    for name in BUILTIN_KINDS if kind is None else [k for k in BUILTIN_KINDS if k == kind]:
+        found.setdefault(name, []).append(WorldKind(name, _builtin(name), OWN_DIST, own_version()))
     if installed:
         for ep in entry_points(ENTRY_POINT_GROUP):
             found.setdefault(ep.name, []).append(_check_kind(ep))
@@ -62,7 +69,7 @@ def world_kinds(installed: bool = True) -> dict[str, list[WorldKind]]:
 
 def world_class(kind: str) -> type[World]:
     """The class of world ``kind``; ``LookupError`` says why there is none."""
-    candidates = world_kinds().get(kind)
+    candidates = world_kinds(kind=kind).get(kind)
     if not candidates:
         raise LookupError(f"unknown world kind {kind!r} (known: {', '.join(sorted(world_kinds()))})")
     if len(candidates) > 1:

@@ -29,8 +29,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Strict
 from ...errors import NcsError
+from ...strict import Strict
 from ..hookspecs import hookimpl
 from .selection import RouletteActionSelection, match_fitness
 

@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Strict
 from ...errors import NcsError
+from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
 from .selection import match_fitness

@@ -50,8 +50,8 @@ import math
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Strict
 from ...errors import NcsError
+from ...strict import Strict
 from ..hookspecs import hookimpl
 from .mlp import hidden_mask
 from .tncs import SemiMarkovParams, SemiMarkovReinforcement

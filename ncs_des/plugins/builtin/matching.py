@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Strict
+from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
 

@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Bounds, Range, Strict
-from ...learner.population import GeneSpec
+from ...rulebase import GeneSpec
+from ...strict import Bounds, Range, Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
 

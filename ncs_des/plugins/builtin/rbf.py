@@ -29,8 +29,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field, field_validator
 
-from ...config.base import Range
-from ...learner.population import GeneSpec
+from ...rulebase import GeneSpec
+from ...strict import Range
 from ..base import Plugin
 from ..hookspecs import hookimpl
 from .mlp import WeightParams, hidden_mask, output_layer

@@ -43,8 +43,8 @@ import math
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Strict
 from ...kernel.events import Cause
+from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
 from .ga import reproduce

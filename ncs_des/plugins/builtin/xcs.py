@@ -51,7 +51,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Strict
+from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
 from .selection import TINY, one_after_another, roulette

@@ -6,9 +6,9 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from ...config.base import invalid
-from ..base import WorldConfig
-from ..changes import ChangeBase
+from ...kernel.changes import ChangeBase
+from ...kernel.world import WorldConfig
+from ...strict import invalid
 from .geometry import problems
 
 Point = tuple[float, float]

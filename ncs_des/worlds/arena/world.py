@@ -1,7 +1,7 @@
 """The phototaxis task on the robot arena: what a trial is, for the kernel.
 
 :class:`~ncs_des.worlds.arena.physics.Arena` is the physics and the sensors;
-this module makes it a :class:`~ncs_des.worlds.base.TimedWorld`: one tick is a
+this module makes it a :class:`~ncs_des.kernel.world.TimedWorld`: one tick is a
 millisecond, a running action is advanced to the next sensor sample, bump or
 goal, and each of those is one SimPy event carrying an :class:`Outcome`.
 
@@ -23,7 +23,7 @@ import numpy as np
 
 from ...errors import NcsError, ScenarioError
 from ...kernel.events import Cause, Outcome
-from ..base import TimedWorld
+from ...kernel.world import TimedWorld
 from .config import ArenaConfig, SetBox, SetLit, SwapInputs
 from .geometry import box_problem
 from .physics import FORWARD, Arena, clip_sharpness

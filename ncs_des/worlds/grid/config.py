@@ -6,8 +6,8 @@ from typing import Literal
 
 from pydantic import Field
 
-from ..base import WorldConfig
-from ..changes import ChangeBase
+from ...kernel.changes import ChangeBase
+from ...kernel.world import WorldConfig
 
 
 class GridConfig(WorldConfig):

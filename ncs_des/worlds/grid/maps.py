@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...config.files import read_text
 from ...errors import ScenarioError
+from ...textfiles import read_text
 
 BLANK, TREE, FOOD = 0, 1, 2
 CHARS = {".": BLANK, "T": TREE, "O": TREE, "F": FOOD}
