@@ -21,7 +21,7 @@ and ``envs`` (the worlds as Gymnasium environments: ``gymnasium.make("ncs_des/Wo
 
 from __future__ import annotations
 
-__version__ = "0.2.0"
+from .version import __version__
 
 __all__ = ["__version__", "analysis", "load_scenario", "run", "validate"]
 

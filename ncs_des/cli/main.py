@@ -27,8 +27,8 @@ import shlex
 import sys
 from pathlib import Path
 
-from .. import __version__
 from ..errors import NcsError, one_line
+from ..version import __version__
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2

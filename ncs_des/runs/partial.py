@@ -21,10 +21,10 @@ import os
 import re
 from pathlib import Path
 
-from .. import __version__
 from ..errors import OutputError
 from ..history.atomic import TMP_SUFFIX, read_json, write_json
 from ..history.schema import CHECKPOINT_FILE, END_FILE, ROOT_FILE, RUN_FILE
+from ..version import __version__
 
 #: the marker file ncs-des writes into every partial folder it makes
 MARKER = "ncs-des-partial.json"

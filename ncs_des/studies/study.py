@@ -42,7 +42,7 @@ from typing import Annotated, Any
 
 from pydantic import AfterValidator, Field, ValidationError, field_validator, model_validator
 
-from ..config import limits
+from .. import limits
 from ..config.loading import Loaded, load
 from ..config.messages import format_validation
 from ..config.overrides import format_value

@@ -1,21 +1,19 @@
-"""The yardstick for "near-optimal": a hand-written controller, and its mean
-time to goal run through the kernel's own trial loop.
+"""The yardstick for "near-optimal": a hand-written controller (its mean time
+to goal through the kernel's own trial loop is the world's ``optimal_time``).
 
 :func:`scripted_action` is stateless and reactive: phototaxis from the light
 sensors and, with the box, avoidance from the IR rays.  :class:`ScriptedAgent`
 plays it as an agent of :func:`ncs_des.kernel.simulation.simulate` that
-chooses afresh at every sensor sample, and :func:`optimal_time` averages its
-trial times.
+chooses afresh at every sensor sample, and
+:func:`ncs_des.worlds.arena.world.optimal_time` averages its trial times (it
+lives with the world it builds: this module does not import the world).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ...kernel.events import StepContext
-from .config import ArenaConfig
 from .physics import FIXED_SHARPNESS, FORWARD, LEFT, RIGHT, Arena
 
 #: the centre IR ray seeing something this near (metres from the robot's
@@ -99,27 +97,3 @@ class ScriptedAgent:
 
     def trial_fields(self) -> dict:
         return {}
-
-
-def optimal_time(cfg: ArenaConfig, trials: int = 20, skip: int = 1) -> float:
-    """Mean simulated seconds from a trial's start to the goal under
-    :class:`ScriptedAgent` in a fresh arena of ``cfg``, through the kernel's
-    trial loop: a bump costs its reflex, the goal's turnaround (not counted)
-    starts the next trial from where the robot is, and trial 0 starts at the
-    start pose.  A trial cut at ``cfg.max_trial_seconds`` makes the result inf.
-
-    The mean is over trials ``skip .. trials - 1``: trial 0's start is set by
-    hand (head-on and symmetric, which costs the reactive controller ~49 s of
-    bumping at a box corner), while every later trial starts from a goal
-    turnaround, which is how every trial of the paper's robot starts."""
-    from ...kernel.simulation import Observers, Plan, simulate
-    from .world import PhototaxisWorld
-
-    world = PhototaxisWorld(cfg)
-    ends = []
-    observers = Observers(trial_end=lambda learner, record: ends.append((record["duration"], record["reached"])))
-    simulate(world, ScriptedAgent(world.arena), Plan(trials=trials, max_steps_per_trial=2**62), observers=observers)
-    if not all(reached for _, reached in ends):
-        return math.inf
-    total = sum(ticks for ticks, _ in ends[skip:])
-    return total / PhototaxisWorld.TICKS_PER_SECOND / (trials - skip)

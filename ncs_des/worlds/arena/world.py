@@ -19,14 +19,18 @@ trajectory log (``record.trajectory_every``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...errors import NcsError, ScenarioError
 from ...kernel.events import Cause, Outcome
+from ...kernel.simulation import Observers, Plan, simulate
 from ...kernel.world import TimedWorld
 from .config import ArenaConfig, SetBox, SetLit, SwapInputs
 from .geometry import box_problem
 from .physics import FORWARD, Arena, clip_sharpness
+from .scripted import ScriptedAgent
 
 
 class PhototaxisWorld(TimedWorld):
@@ -151,7 +155,26 @@ class PhototaxisWorld(TimedWorld):
     def optimum(self) -> dict[str, float]:
         """``optimal_time``: the scripted controller's mean time to goal (seconds)
         in this arena with the box as it is now."""
-        from .scripted import optimal_time
-
         now = self.cfg.model_copy(update={"box": self.arena.box_present, "box_centre": self.arena.box_centre})
         return {"optimal_time": optimal_time(now)}
+
+
+def optimal_time(cfg: ArenaConfig, trials: int = 20, skip: int = 1) -> float:
+    """Mean simulated seconds from a trial's start to the goal under
+    :class:`ScriptedAgent` in a fresh arena of ``cfg``, through the kernel's
+    trial loop: a bump costs its reflex, the goal's turnaround (not counted)
+    starts the next trial from where the robot is, and trial 0 starts at the
+    start pose.  A trial cut at ``cfg.max_trial_seconds`` makes the result inf.
+
+    The mean is over trials ``skip .. trials - 1``: trial 0's start is set by
+    hand (head-on and symmetric, which costs the reactive controller ~49 s of
+    bumping at a box corner), while every later trial starts from a goal
+    turnaround, which is how every trial of the paper's robot starts."""
+    world = PhototaxisWorld(cfg)
+    ends = []
+    observers = Observers(trial_end=lambda learner, record: ends.append((record["duration"], record["reached"])))
+    simulate(world, ScriptedAgent(world.arena), Plan(trials=trials, max_steps_per_trial=2**62), observers=observers)
+    if not all(reached for _, reached in ends):
+        return math.inf
+    total = sum(ticks for ticks, _ in ends[skip:])
+    return total / PhototaxisWorld.TICKS_PER_SECOND / (trials - skip)
