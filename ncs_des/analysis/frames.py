@@ -103,7 +103,7 @@ def advocacy(path, run: int = 0, snapshot: int = -1) -> pd.DataFrame:
     on that cell's input (-1: no match) -- the scenario's own representation
     and matching stages on the rebuilt rule-base -- and ``matched``, the
     blank cells it matches."""
-    from .cells import maze_at  # builds a learner: imported when asked for
+    from .cells import maze_at  # lazy: builds a learner (runs, plugins), imported when asked for
 
     world, learner, _ = maze_at(path, run, snapshot)
     cells = list(world.blank_cells)

@@ -50,7 +50,7 @@ MAX_EPISODE_STEPS = {"ncs_des/Woods1-v0": MAZE_MAX_STEPS, "ncs_des/Maze-v0": MAZ
 
 def register() -> None:
     """Register every id of :data:`ENVS` with Gymnasium (again: a no-op)."""
-    import gymnasium
+    import gymnasium  # lazy: Gymnasium is imported only when it registers
 
     for env_id, (entry_point, kwargs) in ENVS.items():
         if env_id not in gymnasium.registry:

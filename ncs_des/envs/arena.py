@@ -118,7 +118,7 @@ class ArenaEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from ..plotting.arena import draw_arena
+        from ..plotting.arena import draw_arena  # lazy: matplotlib and pymunk drawing, only when rendering
 
         fig = Figure(figsize=(4.4, 3.4), dpi=100)
         canvas = FigureCanvasAgg(fig)

@@ -347,7 +347,7 @@ def attribute_of(path, name: str) -> float:
 def _plot_arena_history(f, path, out: Path, stem: str) -> list[Path]:
     """A robot-arena history: time to goal, rates, [M] size, hidden nodes, and
     the path of run 0's last logged trial (when trajectories were logged)."""
-    from .arena import plot_trajectory
+    from .arena import plot_trajectory  # lazy: pymunk, only for an arena history
 
     written = [
         _plot_time(f, path, out / f"{stem}-time.png"),

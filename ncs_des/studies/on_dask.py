@@ -78,7 +78,7 @@ def dask_client(address: str | None, jobs: int):
     be "Restarting worker"); with a scheduler's address, only while closing.
     The local cluster's processes ignore SIGINT and SIGTERM (:func:`_without_stop_signals`)."""
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client, LocalCluster  # lazy: dask is an optional dependency
     except ImportError:
         raise NcsError("--dask: Dask is not installed (pip install 'ncs-des[dask]')") from None
     cluster = None

@@ -100,7 +100,7 @@ def sweep(study: Study, out_dir, jobs: int = 1, progress=None, dask: str | None 
             with ExitStack() as stack:
                 client = None
                 if dask is not None:  # connected before anything is written
-                    from .on_dask import dask_client
+                    from .on_dask import dask_client  # lazy: dask is an optional dependency
 
                     client = stack.enter_context(dask_client(dask or None, jobs))
                 signum = _sweep(study, out_dir, jobs, progress, stack, client)
@@ -150,7 +150,7 @@ def _sweep(study: Study, out_dir: Path, jobs: int, progress, stack: ExitStack, c
     if client is None:
         signum = run_tasks(tasks, jobs, progress, done, named=True)
     else:
-        from .on_dask import run_on_dask
+        from .on_dask import run_on_dask  # lazy: dask is an optional dependency
 
         signum = run_on_dask(client, tasks, progress, done)
     for partial, out in open_points:

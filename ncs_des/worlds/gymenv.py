@@ -74,7 +74,7 @@ class GymConfig(WorldConfig):
 
 def _gymnasium():
     try:
-        import gymnasium
+        import gymnasium  # lazy: only a gymnasium world imports Gymnasium
     except ImportError:
         raise ScenarioError('kind: "gymnasium" needs the gymnasium package (pip install gymnasium)') from None
     return gymnasium

@@ -1,0 +1,181 @@
+"""The package's layers hold (docs/architecture.md): import-linter's contracts pass, every
+subpackage imports on its own, a scenario imports only the world kind it names, a
+function-level import says why it is late, and the old import paths of moved names still
+work, with a DeprecationWarning."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "ncs_des"
+
+#: modules whose function-level imports need no ``# lazy:`` comment each, and why
+LATE_BY_DESIGN = {
+    "ncs_des": "the API functions import their packages when called: `import ncs_des` stays cheap",
+    "ncs_des.cli.main": "each command imports its own modules when it runs: `ncs-des --help` starts fast",
+    "ncs_des.runs.worker": "a worker process installs its signal handlers before importing the run's modules",
+}
+
+
+def _run(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+
+
+def test_the_import_contracts_hold():
+    pytest.importorskip("importlinter")
+    lint = Path(sys.executable).with_name("lint-imports")
+    if not lint.exists():
+        pytest.skip("lint-imports is not installed beside this Python")
+    done = subprocess.run([str(lint), "--no-cache"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    assert "2 kept, 0 broken" in done.stdout
+
+
+def _subpackages() -> list[str]:
+    names = [p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()]
+    names += [p.parent.name + "." + p.name for p in PACKAGE.glob("*/*") if (p / "__init__.py").exists()]
+    return sorted(names)
+
+
+def test_there_are_subpackages_to_import():
+    assert {"kernel", "learner", "plugins", "worlds", "config", "worlds.arena", "plugins.builtin"} <= set(_subpackages())
+
+
+@pytest.mark.parametrize("name", _subpackages())
+def test_every_subpackage_imports_alone(name):
+    done = _run(f"import warnings; warnings.simplefilter('error', DeprecationWarning); import ncs_des.{name}")
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_loading_woods1_imports_no_other_world_kind():
+    done = _run("import sys\n"
+                "from ncs_des.config.loading import load\n"
+                "loaded = load('scenarios/woods1.toml', [])\n"
+                "assert loaded.config.world.kind == 'grid'\n"
+                "print(sorted(m for m in ('pymunk', 'gymnasium', 'ncs_des.worlds.arena', 'ncs_des.worlds.gymenv') "
+                "if m in sys.modules))")  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "[]"
+
+
+def test_a_world_kind_is_imported_when_it_is_asked_for():
+    done = _run("import sys\n"
+                "from ncs_des.worlds.registry import world_class\n"
+                "cls = world_class('arena')\n"
+                "print(cls.__name__, 'pymunk' in sys.modules, 'ncs_des.worlds.gymenv' in sys.modules)")  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["PhototaxisWorld", "True", "False"]
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _late_imports(path: Path):
+    """(line, imported module) of each import statement inside a function of ``path``."""
+    tree = ast.parse(path.read_text())
+    module = _module_name(path)
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    for fn in ast.walk(tree):
+        if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Import):
+                for alias in node.names:
+                    yield node, alias.name
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    yield node, ".".join(base + ([node.module] if node.module else []))
+                else:
+                    yield node, node.module or ""
+
+
+def _counts(name: str) -> bool:
+    """An import that must say why it is late: one of ncs_des, or of a package outside the standard library."""
+    top = name.partition(".")[0]
+    return top == "ncs_des" or top not in sys.stdlib_module_names
+
+
+def test_every_function_level_import_says_why_it_is_late():
+    unexplained = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if _module_name(path) in LATE_BY_DESIGN:
+            continue
+        lines = path.read_text().splitlines()
+        for node, name in _late_imports(path):
+            if not _counts(name):
+                continue
+            near = lines[node.lineno - 2 : node.end_lineno]  # the line above and the statement's own
+            if not any("# lazy:" in line for line in near):
+                unexplained.append(f"{path.relative_to(ROOT)}:{node.lineno} imports {name}")
+    assert unexplained == [], "function-level imports without a '# lazy:' reason:\n" + "\n".join(unexplained)
+
+
+def test_the_scan_sees_a_late_import():
+    found = {name for _, name in _late_imports(PACKAGE / "envs" / "arena.py")}
+    assert "ncs_des.plotting.arena" in found
+
+
+def test_the_late_by_design_modules_exist():
+    for name in LATE_BY_DESIGN:
+        importlib.import_module(name)
+
+
+#: old path, name, new path: each moved name is the same object at both
+MOVED = [
+    ("ncs_des.config.base", "Strict", "ncs_des.strict"),
+    ("ncs_des.config.base", "invalid", "ncs_des.strict"),
+    ("ncs_des.config.limits", "MAX_STEPS_PER_TRIAL", "ncs_des.limits"),
+    ("ncs_des.config.files", "read_text", "ncs_des.textfiles"),
+    ("ncs_des.learner.population", "GeneSpec", "ncs_des.rulebase"),
+    ("ncs_des.learner.population", "Population", "ncs_des.rulebase"),
+    ("ncs_des.worlds.base", "TimedWorld", "ncs_des.kernel.world"),
+    ("ncs_des.worlds.base", "WorldConfig", "ncs_des.kernel.world"),
+    ("ncs_des.worlds.changes", "ChangeSchedule", "ncs_des.kernel.changes"),
+    ("ncs_des.worlds.changes", "replay", "ncs_des.kernel.changes"),
+]
+
+
+@pytest.mark.parametrize("old, name, new", MOVED, ids=[f"{o}.{n}" for o, n, _ in MOVED])
+def test_an_old_import_path_still_works_and_warns(old, name, new):
+    module = importlib.import_module(old)
+    with pytest.warns(DeprecationWarning, match=f"{old} moved to {new}"):
+        value = getattr(module, name)
+    assert value is getattr(importlib.import_module(new), name)
+
+
+def test_an_old_path_answers_an_unknown_name_with_attribute_error():
+    module = importlib.import_module("ncs_des.config.base")
+    with pytest.raises(AttributeError, match="ncs_des.config.base"):
+        module.no_such_name  # noqa: B018
+
+
+def test_from_import_of_an_old_path_works():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        from ncs_des.config.base import Strict
+    from ncs_des.strict import Strict as new
+
+    assert Strict is new
+    assert any(issubclass(w.category, DeprecationWarning) for w in caught)
+
+
+def test_the_package_level_world_names_do_not_warn():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        from ncs_des.kernel.world import World
+        from ncs_des.worlds import ChangeBase
+        from ncs_des.worlds import World as same
+        from ncs_des.worlds.arena import PhototaxisWorld, optimal_time
+    assert same is World and ChangeBase.__module__ == "ncs_des.kernel.changes"
+    assert optimal_time.__module__ == PhototaxisWorld.__module__
