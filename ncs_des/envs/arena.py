@@ -113,7 +113,7 @@ class ArenaEnv(gym.Env):
         seconds = self.world.tick_seconds
         info = {"time": trial.elapsed * seconds, "duration": out.duration * seconds, "cause": str(out.cause)}
         truncated = out.cause is Cause.STEP_LIMIT
-        return self._obs(), float(out.reward), bool(out.done), truncated, info
+        return self._obs(), float(out.reward), bool(out.terminated), truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -78,8 +78,8 @@ class MazeEnv(gym.Env):
             raise ValueError(f"action: expected an integer in 0..{self.action_space.n - 1}, got {action!r}")
         out = self.world.move(int(action))
         self._steps += 1
-        truncated = not out.done and self._steps >= self.max_steps
-        return self._obs(), float(out.reward), bool(out.done), truncated, self._info()
+        truncated = not out.terminated and self._steps >= self.max_steps
+        return self._obs(), float(out.reward), bool(out.terminated), truncated, self._info()
 
     def render(self):
         if self.render_mode != "rgb_array":

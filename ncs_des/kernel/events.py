@@ -10,6 +10,7 @@ returns), and the learner sees the decision through a :class:`StepContext`.
 
 from __future__ import annotations
 
+import warnings
 from enum import StrEnum
 from typing import NamedTuple
 
@@ -33,19 +34,41 @@ class Cause(StrEnum):
 CAUSE_CODES = tuple(Cause)
 
 
-class Outcome(NamedTuple):
+class _OutcomeFields(NamedTuple):
+    reward: float = 0.0
+    terminated: bool = False
+    duration: int = 1
+    cause: Cause = Cause.ACTION_END
+
+
+class Outcome(_OutcomeFields):
     """What the world answered for one action (immutable; the kernel makes a
     new one when it truncates a trial).
 
-    ``reward``: the external reward; ``done``: the trial terminated at the goal
-    (Gymnasium's ``terminated``; truncation is ``cause == Cause.STEP_LIMIT``);
+    ``reward``: the external reward; ``terminated``: the trial terminated at the
+    goal (Gymnasium's ``terminated``; truncation is ``cause == Cause.STEP_LIMIT``);
     ``duration``: ticks the action lasted; ``cause``: a :class:`Cause`.
+
+    ``terminated`` was called ``done``: ``Outcome(done=...)`` and ``outcome.done``
+    still work, with a :class:`DeprecationWarning`.
     """
 
-    reward: float = 0.0
-    done: bool = False
-    duration: int = 1
-    cause: Cause = Cause.ACTION_END
+    __slots__ = ()
+
+    def __new__(cls, reward: float = 0.0, terminated: bool = False, duration: int = 1, cause: Cause = Cause.ACTION_END,
+                **old):
+        if old:
+            if set(old) != {"done"}:
+                raise TypeError(f"Outcome() got an unexpected keyword argument {next(k for k in old if k != 'done')!r}")
+            warnings.warn("Outcome(done=...) is now Outcome(terminated=...)", DeprecationWarning, stacklevel=2)
+            terminated = old["done"]
+        return tuple.__new__(cls, (reward, terminated, duration, cause))
+
+    @property
+    def done(self) -> bool:
+        """The old name of :attr:`terminated` (deprecated)."""
+        warnings.warn("Outcome.done is now Outcome.terminated", DeprecationWarning, stacklevel=2)
+        return self.terminated
 
     @property
     def truncated(self) -> bool:

@@ -64,7 +64,7 @@ def observation_problem(x, n_inputs: int) -> str | None:
 
 def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
     """An :class:`~ncs_des.kernel.events.Outcome`: a finite reward, a bool
-    ``done`` exactly when the cause is ``GOAL``, a duration of a whole number
+    ``terminated`` exactly when the cause is ``GOAL``, a duration of a whole number
     of ticks >= 1, a cause in ``allowed``.  ``elapsed``: ticks from the
     action's start to the event (None: not checked), at least the duration;
     ``ticks``: the stretch asked for, which a ``SENSOR_SAMPLE`` may not exceed
@@ -76,13 +76,13 @@ def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
     if isinstance(reward, (bool, np.bool_)) or not isinstance(reward, (int, float)) or not math.isfinite(reward):
         return f"expected Outcome.reward a finite number, got {_show(reward)}"
     if not isinstance(done, (bool, np.bool_)):
-        return f"expected Outcome.done a bool, got {_show(done)}"
+        return f"expected Outcome.terminated a bool, got {_show(done)}"
     if not _is_int(duration) or duration < 1:
         return f"expected Outcome.duration a whole number of ticks >= 1, got {_show(duration)}"
     if not isinstance(cause, Cause) or cause not in allowed:
         return f"expected Outcome.cause one of {', '.join(sorted(allowed))}, got {_show(cause)}"
     if bool(done) != (cause is Cause.GOAL):
-        return f"expected done True exactly when the cause is goal, got done {done} with cause {cause}"
+        return f"expected terminated True exactly when the cause is goal, got terminated {done} with cause {cause}"
     if elapsed is not None and elapsed < duration:
         return f"expected the event to fire at least duration = {duration} ticks after the action started, got {elapsed}"
     if ticks is not None and cause is Cause.SENSOR_SAMPLE and duration > ticks >= 1:

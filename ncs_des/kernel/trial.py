@@ -102,7 +102,7 @@ class TrialStats:
         self.elapsed += outcome.duration
         self.reward += outcome.reward
         self.causes[outcome.cause] += 1
-        self.reached = outcome.done
+        self.reached = outcome.terminated
 
     def record(self, agent, world) -> dict:
         """The per-trial record (what the history stores under ``trials/``):
@@ -195,7 +195,7 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
             r = answer.reward if d is not None else None
             ran = env.now - start
             if not (type(d) is int and 1 <= d <= ran and (d <= horizon or horizon < 1)
-                    and answer.cause is SENSOR_SAMPLE and answer.done is False
+                    and answer.cause is SENSOR_SAMPLE and answer.terminated is False
                     and (type(r) is float or type(r) is int) and r - r == 0):  # fmt: skip
                 guard.outcome(answer, "advance", ran, horizon)
         duration += answer.duration
@@ -216,7 +216,7 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
         if not agent.continue_action(ctx, x):
             cause = Cause.DROPPED
             break
-    return Outcome(answer.reward, answer.done, duration, cause)
+    return Outcome(answer.reward, answer.terminated, duration, cause)
 
 
 def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, stop=None, log_actions: bool = False):
@@ -251,11 +251,11 @@ def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, sto
                 ctx = agent.decide(x, explore, trial, stats.elapsed)
                 stats.decided(ctx)
                 outcome = yield from perform(env, world, agent, ctx, stats, guard)
-                if not outcome.done and stats.steps + 1 >= max_steps:
+                if not outcome.terminated and stats.steps + 1 >= max_steps:
                     outcome = outcome._replace(cause=STEP_LIMIT)
                 stats.performed(outcome, ctx)
                 agent.learn(ctx, outcome)
-                if outcome.done or outcome.cause is STEP_LIMIT:
+                if outcome.terminated or outcome.cause is STEP_LIMIT:
                     break
                 x = world.observe()
                 if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:

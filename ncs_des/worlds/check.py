@@ -143,7 +143,7 @@ def _rollout(world, steps: int, seed: int, deadline: float = math.inf) -> list:
                                  STRETCH_CAUSES, world.sample_ticks)  # fmt: skip
         else:
             out = _check_outcome(name, "perform", world.perform(env, action), env, start, MOVE_CAUSES)
-        if out.done:
+        if out.terminated:
             problem = extras_problem(world.trial_extras())
             _require(problem is None, f"{name}.trial_extras() returned a bad value: {problem}")
             x = _check_input(name, "reset", world.reset(), world.n_inputs)

@@ -151,7 +151,7 @@ class SemiMarkovReinforcement(Plugin):
         pay_and_tax(learner, ctx, math.exp(-p.internal_discount * self.prev_duration), reward)
         if p.bump_tax and out.cause is Cause.BUMP:  # after [A] has paid its bucket to [A]-1
             tax(learner.pop.fitness, ctx.action_set, p.bump_tax)
-        if out.done or (p.bump_ends_chain and out.cause is Cause.BUMP):
+        if out.terminated or (p.bump_ends_chain and out.cause is Cause.BUMP):
             self.prev_duration = 0.0
             return EMPTY
         self.prev_duration = duration

@@ -92,7 +92,7 @@ class TraceReinforcement(SemiMarkovReinforcement):
                 pay_earlier(f, earlier, ids, learner.params.beta * reward, v[1:] * decay[1:])
         if p.bump_tax and out.cause is Cause.BUMP:
             tax(f, ctx.action_set, p.bump_tax)
-        if out.done or (p.bump_ends_chain and out.cause is Cause.BUMP):
+        if out.terminated or (p.bump_ends_chain and out.cause is Cause.BUMP):
             self.prev_duration = 0.0
             self.history = []
             return EMPTY

@@ -146,7 +146,7 @@ class XCSReinforcement(Plugin):
             update_set(pop, previous, self.last_reward + p.gamma * best, p)
             credited = (previous,)
         reward = float(ctx.outcome.reward)
-        if ctx.outcome.done:
+        if ctx.outcome.terminated:
             update_set(pop, ctx.action_set, reward, p)
             ctx.credited = (*credited, ctx.action_set)
             return ctx.action_set[:0]

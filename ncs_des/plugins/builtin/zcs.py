@@ -61,4 +61,4 @@ class ZCSReinforcement(Plugin):
     def ncs_reinforce(self, learner, ctx) -> np.ndarray:
         pay_and_tax(learner, ctx, learner.params.gamma, ctx.outcome.reward)
         A = ctx.action_set
-        return A[:0] if ctx.outcome.done else A
+        return A[:0] if ctx.outcome.terminated else A
