@@ -9,7 +9,7 @@ from ..config.moved import migrate_v1
 from ..errors import HistoryError, ScenarioError
 from ..history.reader import name_of, opened, resolved_scenario, scenario_path, scenario_text, snapshot_index, snapshots
 from ..kernel.changes import replay
-from ..plugins.registry import discover
+from ..plugins.registry import find_plugins
 from ..runs.build import build_run
 from ..worlds.gymenv import GymConfig, GymWorld
 from ..worlds.registry import world_class
@@ -34,7 +34,7 @@ def resolved_config(path):
         version = int(f.attrs.get("format_version", 1))
         name = name_of(f)
     if version == 1:
-        resolved = migrate_v1(resolved, _takes(discover()))
+        resolved = migrate_v1(resolved, _takes(find_plugins()))
     try:
         return scenario_from_dict(resolved, f"{name}: /scenario_resolved")
     except ScenarioError as exc:

@@ -533,11 +533,11 @@ def _value(value, missing):
 
 
 def cmd_plugins(args) -> int:
-    from ..plugins.registry import discover
+    from ..plugins.registry import find_plugins
     from ..worlds.registry import world_kinds
     from .listing import format_plugins
 
-    print(format_plugins(discover(), world_kinds()))
+    print(format_plugins(find_plugins(), world_kinds()))
     return 0
 
 

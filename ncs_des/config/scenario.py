@@ -36,7 +36,15 @@ from pydantic import (
 from .. import limits
 from ..kernel.changes import ChangeBase
 from ..kernel.world import WorldConfig
-from ..plugins.registry import BUILTIN_DIST, ChoiceError, Registry, by_name, choose_observers, choose_stages, discover
+from ..plugins.registry import (
+    BUILTIN_DIST,
+    ChoiceError,
+    Registry,
+    by_name,
+    choose_observers,
+    choose_stages,
+    find_plugins,
+)
 from ..plugins.stages import STAGES
 from ..strict import Range, Strict, invalid, known_keys, unknown_key, unknown_keys
 from ..worlds.registry import world_class
@@ -54,9 +62,9 @@ def registry_of(info: ValidationInfo | None) -> Registry:
     context = info.context if info is not None else None
     if isinstance(context, dict):
         if "registry" not in context:
-            context["registry"] = discover()
+            context["registry"] = find_plugins()
         return context["registry"]
-    return discover()
+    return find_plugins()
 
 
 # ----------------------------------------------------------------- learner

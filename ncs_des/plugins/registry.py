@@ -4,7 +4,7 @@ choosing the ones a scenario selects.
 Plugins come from two places: the built-ins (:data:`ncs_des.plugins.builtin.BUILTINS`,
 distribution ``ncs-des``) and the ``ncs_des.plugins`` entry-point group, where
 the entry point's name is the plugin's name and its object a plugin class (or
-a module of hook functions).  :func:`discover` inspects each one into a
+a module of hook functions).  :func:`find_plugins` inspects each one into a
 :class:`PluginSpec` without creating an instance: the hooks it implements,
 and any problem that makes it unusable -- an import that fails, a hook name
 that is not a hook, an argument a hook's specification does not have, a
@@ -24,6 +24,7 @@ import difflib
 import functools
 import inspect
 import re
+import warnings
 from dataclasses import dataclass
 
 import pluggy
@@ -197,7 +198,7 @@ def _builtin_specs() -> tuple:
     return tuple(inspect_plugin(cls.name, BUILTIN_DIST, own_version(), cls) for cls in BUILTINS)
 
 
-def discover(installed: bool = True) -> Registry:
+def find_plugins(installed: bool = True) -> Registry:
     """The built-ins and, optionally, every installed entry point, each inspected
     (entry points afresh at every call: a package installed since is seen)."""
     specs = list(_builtin_specs())
@@ -327,7 +328,7 @@ class Selection:
 def select(scenario, registry: Registry | None = None) -> Selection:
     """The :class:`Selection` of a validated scenario (its choices are
     already checked; the registry is looked up again)."""
-    registry = registry or discover()
+    registry = registry or find_plugins()
     stages = choose_stages(scenario.learner.plugins.model_dump(), registry)
     observers = choose_observers(scenario.record.observers, registry, stages)
     params = scenario.params
@@ -336,3 +337,10 @@ def select(scenario, registry: Registry | None = None) -> Selection:
         return Chosen(spec, params.get(spec.name))
 
     return Selection({s: chosen(spec) for s, spec in stages.items()}, tuple(chosen(spec) for spec in observers))
+
+
+def __getattr__(name: str):
+    if name == "discover":  # its old name, against the ``discover`` stage (the GA)
+        warnings.warn("ncs_des.plugins.registry.discover is now find_plugins", DeprecationWarning, stacklevel=2)
+        return find_plugins
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
