@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from ncs_des.config.loading import load
-from ncs_des.history import assemble, atomic, writer
+from ncs_des.history import assemble, atomic
+from ncs_des.history import segments as writer
 from ncs_des.learner import births as births_module
 from ncs_des.learner.learner import Learner
 from ncs_des.learner.population import Population

@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 from ncs_des.config.loading import load
-from ncs_des.history import writer
-from ncs_des.history.writer import write_root
+from ncs_des.history import segments as writer
+from ncs_des.history.segments import write_root
 from ncs_des.runs import checkpoint, keeper
 
 SETTINGS = {

@@ -31,7 +31,7 @@ import numpy as np
 
 from .config.loading import Loaded, load
 from .errors import NcsError
-from .kernel.events import Cause, Outcome
+from .kernel.outcomes import Cause, Outcome
 from .learner.learner import Learner
 from .plugins.manager import build_manager
 from .plugins.registry import select

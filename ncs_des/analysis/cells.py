@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from ..errors import HistoryError
-from ..kernel.events import StepContext
+from ..kernel.outcomes import StepContext
 from ..worlds.grid import FOOD, MOVE_NAMES, TREE, GridWorld
 from .rebuild import rebuild
 

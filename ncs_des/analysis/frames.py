@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from ..history.layout import member, read_dataset, trial_arrays, trial_datasets
+from ..history.guarded import member, read_dataset, trial_arrays, trial_datasets
 from ..history.reader import name_of, opened, run_group, run_indices, snapshot_index, snapshots, world_kind
 from ..history.schema import BIRTHS
 from .genealogy import genealogy

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import HistoryError
-from ..history.layout import attribute
+from ..history.guarded import attribute
 from ..history.reader import births, name_of, opened, run_group
 
 NO_ID = -1

@@ -27,9 +27,9 @@ import numpy as np
 
 from ..errors import NcsError
 from ..history.assemble import source_name
-from ..history.layout import attribute
+from ..history.guarded import attribute
 from ..history.reader import action_log, actions_last, logged_trials, opened, run_group, trajectory, trials
-from ..kernel.events import Cause
+from ..kernel.outcomes import Cause
 
 #: a full turn, radians
 FULL_TURN = 2 * math.pi

@@ -14,7 +14,7 @@ from matplotlib.patches import Circle
 from pydantic import ValidationError
 
 from ..config.messages import format_validation
-from ..kernel.events import Cause, StepContext
+from ..kernel.outcomes import Cause, StepContext
 from ..kernel.trial import NO_CAUSES, perform_lasting
 from ..worlds.arena import ArenaConfig, PhototaxisWorld
 

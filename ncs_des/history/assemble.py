@@ -26,6 +26,7 @@ import itertools
 import json
 import math
 import os
+import warnings
 import zipfile
 from pathlib import Path
 from typing import NamedTuple
@@ -38,7 +39,7 @@ from . import checksum
 from .atomic import read_arrays, replacing
 from .names import describe
 from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder, where_in
-from .writer import ORIGIN, segment_files, snapshot_files
+from .segments import ORIGIN, segment_files, snapshot_files
 
 LOGGED_GROUPS = frozenset(LOGGED.values())
 
@@ -52,7 +53,9 @@ def is_partial(path) -> bool:
     return path.is_dir() and (path / ROOT_FILE).is_file()
 
 
-def run_indices(partial) -> list[int]:
+def started_runs(partial) -> list[int]:
+    """The runs of a partial folder that have begun (a ``runs/<i>/`` folder), sorted; not
+    :func:`ncs_des.history.reader.run_indices`, the runs a history holds."""
     runs = Path(partial) / "runs"
     return sorted(int(p.name) for p in runs.iterdir() if p.name.isdigit()) if runs.is_dir() else []
 
@@ -474,7 +477,7 @@ def assemble(partial, dst: h5py.File, compress: bool = False) -> None:
     except H5_ERRORS as exc:
         raise HistoryError(f"{partial}: {ROOT_FILE} cannot be read, it is damaged ({library_message(exc)})") from None
     runs = dst.require_group("runs")
-    for index in run_indices(partial):
+    for index in started_runs(partial):
         _assemble_run(partial, run_folder(partial, index), runs.create_group(str(index)), compress)
     _describe(dst)
 
@@ -515,3 +518,10 @@ def pack(partial, out) -> Path:
         with h5py.File(tmp, "w") as f:
             assemble(partial, f, compress=True)
     return out
+
+
+def __getattr__(name: str):
+    if name == "run_indices":  # its old name, which reader.run_indices (the runs a history holds) also has
+        warnings.warn("ncs_des.history.assemble.run_indices is now started_runs", DeprecationWarning, stacklevel=2)
+        return started_runs
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import HistoryError
 from .schema import END_FILE, ROOT_FILE, RUN_FILE, where_in
-from .writer import ORIGIN, SEGMENT, SNAPSHOT, run_origin, segment_files
+from .segments import ORIGIN, SEGMENT, SNAPSHOT, run_origin, segment_files
 
 _TYPES = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a device"),
           (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket"), (stat.S_ISDIR, "a folder"))  # fmt: skip

@@ -36,11 +36,11 @@ import h5py
 import numpy as np
 
 from ..errors import HistoryError
-from ..kernel.events import CAUSE_CODES
+from ..kernel.outcomes import CAUSE_CODES
 from ..kernel.trial import ACTION_LOG_COLUMNS
 from .assemble import H5_ERRORS, in_memory, is_partial, library_message, source_name
 from .folder import check_folder
-from .layout import (
+from .guarded import (
     as_text,  # noqa: F401 - part of the reader's API, as before
     attribute,
     check_history,
@@ -279,7 +279,7 @@ def action_log(path, run: int, trial: int) -> dict[str, np.ndarray]:
     name of :data:`~ncs_des.kernel.trial.ACTION_LOG_COLUMNS`: ``start`` and
     ``duration`` in seconds, ``action`` / ``action_end`` / ``match_size`` /
     ``action_set_size`` whole numbers, ``reward``, and ``cause`` as the
-    :class:`~ncs_des.kernel.events.Cause` strings (``"bump"``...)."""
+    :class:`~ncs_des.kernel.outcomes.Cause` strings (``"bump"``...)."""
     with opened(path) as f:
         rows = _logged(f, run, "action_logs", trial, "action log", len(ACTION_LOG_COLUMNS), ", ".join(ACTION_LOG_COLUMNS))
         codes = rows[:, ACTION_LOG_COLUMNS.index("cause")].astype(np.int64)

@@ -1,6 +1,6 @@
 """The discrete-event kernel: SimPy processes that drive an agent against a world.
 
-``events`` is the vocabulary (:class:`Cause`, :class:`Outcome`,
+``outcomes`` (formerly ``events``) is the vocabulary (:class:`Cause`, :class:`Outcome`,
 :class:`StepContext`); ``trial`` is the one trial loop every world runs
 through, with one sub-generator per way of performing an action;
 ``simulation`` builds the SimPy environment for one run; ``world`` is the
@@ -10,6 +10,6 @@ world kind and no learner (docs/architecture.md).  Only the vocabulary is
 imported here.
 """
 
-from .events import Cause, Outcome, StepContext
+from .outcomes import Cause, Outcome, StepContext
 
 __all__ = ["Cause", "Outcome", "StepContext"]

@@ -24,9 +24,9 @@ import math
 
 import numpy as np
 
-from ..distributions import OWN_DIST, WORLD_GROUP, entry_points
+from ..entrypoints import OWN_DIST, WORLD_GROUP, entry_points
 from ..errors import ContractBroken
-from .events import Cause, Outcome
+from .outcomes import Cause, Outcome
 
 #: causes a world's ``perform`` may answer with (``STEP_LIMIT``: the world truncated the trial, as a Gymnasium
 #: env does); the others are the kernel's or the learner's
@@ -63,7 +63,7 @@ def observation_problem(x, n_inputs: int) -> str | None:
 
 
 def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
-    """An :class:`~ncs_des.kernel.events.Outcome`: a finite reward, a bool
+    """An :class:`~ncs_des.kernel.outcomes.Outcome`: a finite reward, a bool
     ``terminated`` exactly when the cause is ``GOAL``, a duration of a whole number
     of ticks >= 1, a cause in ``allowed``.  ``elapsed``: ticks from the
     action's start to the event (None: not checked), at least the duration;

@@ -36,8 +36,8 @@ import numpy as np
 from simpy import Event
 
 from ..errors import ContractBroken
-from .events import CAUSE_CODES, Cause, Outcome
 from .guard import WorldGuard, extras_problem, placed
+from .outcomes import CAUSE_CODES, Cause, Outcome
 from .world import TimedWorld
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
@@ -50,7 +50,7 @@ SENSOR_SAMPLE, STEP_LIMIT = Cause.SENSOR_SAMPLE, Cause.STEP_LIMIT
 #: and how long it lasted (seconds into the trial: ticks x ``tick_seconds``),
 #: the action chosen and the one running when it ended (the continuation
 #: stage may change it), why it ended (an index into
-#: :data:`~ncs_des.kernel.events.CAUSE_CODES`), the reward it was paid, and
+#: :data:`~ncs_des.kernel.outcomes.CAUSE_CODES`), the reward it was paid, and
 #: the sizes of [M] and [A] when it was chosen
 ACTION_LOG_COLUMNS = ("start", "duration", "action", "action_end", "cause", "reward", "match_size", "action_set_size")
 CAUSE_CODE = {cause: code for code, cause in enumerate(CAUSE_CODES)}

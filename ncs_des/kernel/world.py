@@ -103,7 +103,7 @@ class World:
 
     def perform(self, env, action: int):
         """Perform ``action``: a SimPy event whose value is an
-        :class:`~ncs_des.kernel.events.Outcome` and which fires ``duration``
+        :class:`~ncs_des.kernel.outcomes.Outcome` and which fires ``duration``
         ticks later."""
         raise NotImplementedError
 
@@ -140,7 +140,7 @@ class TimedWorld(World):
 
     def advance(self, env, action: int, ticks: int, controls=None):
         """Run ``action`` for up to ``ticks``: a SimPy event whose value is an
-        :class:`~ncs_des.kernel.events.Outcome` for the stretch, with cause
+        :class:`~ncs_des.kernel.outcomes.Outcome` for the stretch, with cause
         ``SENSOR_SAMPLE`` (the stretch ran out), ``BUMP`` or ``GOAL``.  A
         bump's reflex time is inside ``duration``; time the goal's reflex
         takes is on the event but in no trial.  ``controls``: the action's

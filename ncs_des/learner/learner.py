@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import ContractBroken, NcsError
 from ..kernel import guard
-from ..kernel.events import StepContext
+from ..kernel.outcomes import StepContext
 from ..plugins.manager import observer_caller, serving, stage_callers
 from ..rulebase import RESERVED, Population, RuleBatch
 from .births import OPERATOR_BYTES, BirthLog

@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 
     from ..config.scenario import LearnerConfig, Scenario
     from ..kernel.changes import ChangeBase
-    from ..kernel.events import StepContext
+    from ..kernel.outcomes import StepContext
     from ..kernel.world import World
     from ..learner.learner import Learner
     from ..rulebase import GeneSpec, RuleBatch

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import pluggy
 from pydantic import BaseModel
 
-from ..distributions import OWN_DIST, entry_points, own_version
+from ..entrypoints import OWN_DIST, entry_points, own_version
 from ..errors import NcsError
 from . import hookspecs
 from .builtin import BUILTINS

@@ -4,7 +4,7 @@
 partial history.  If the folder holds a checkpoint, the run resumes from it
 (the rows and snapshots after it are dropped first); otherwise it starts
 afresh.  Its :class:`RunKeeper` observer, called last at every trial's end,
-hands the record to the run's :class:`~ncs_des.history.writer.RunWriter`,
+hands the record to the run's :class:`~ncs_des.history.segments.RunWriter`,
 writes a checkpoint when one is due (``record.checkpoint_every`` trials, or
 ``record.checkpoint_seconds`` of wall time) or when the run is asked to stop,
 and then tells the kernel to stop.
@@ -17,7 +17,7 @@ import time
 import simpy
 
 from ..history.schema import CHECKPOINT_FILE, run_folder
-from ..history.writer import RunWriter, cut
+from ..history.segments import RunWriter, cut
 from ..kernel.simulation import Observers, Start, simulate
 from ..plugins.hookspecs import hookimpl
 from ..plugins.manager import observer_caller

@@ -37,7 +37,7 @@ from ..errors import ContractBroken, NcsError, OutputError, RunFailed, ScenarioE
 from ..history.assemble import is_partial, pack, run_complete
 from ..history.atomic import TMP_SUFFIX, fsync_path, read_json, write_json
 from ..history.schema import CHECKPOINT_FILE, FORMAT_VERSION, PARTIAL_SUFFIX, ROOT_FILE, partial_path, run_folder
-from ..history.writer import versions, write_root
+from ..history.segments import versions, write_root
 from ..kernel.changes import replay
 from ..plugins.registry import select as select_plugins
 from ..plugins.validation import check_combination

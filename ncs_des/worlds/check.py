@@ -8,7 +8,7 @@ Library code any world author can run (like Gymnasium's ``check_env``)::
 It checks the declared surface (kind, Config, change models, tick, sizes),
 then drives random actions through the world's own ``reset`` / ``observe`` /
 ``perform`` (or ``advance``) on a private SimPy clock, checking every input
-and every :class:`~ncs_des.kernel.events.Outcome`.  Given a ``twin`` built
+and every :class:`~ncs_des.kernel.outcomes.Outcome`.  Given a ``twin`` built
 the same way (same config, same seed), it also checks that the same actions
 give the same inputs and outcomes, bit for bit.  The first breach raises
 :class:`WorldCheckError` with a message naming the method and what was
@@ -31,7 +31,7 @@ import numpy as np
 import simpy
 from pydantic import BaseModel
 
-from ..distributions import OWN_DIST
+from ..entrypoints import OWN_DIST
 from ..errors import ScenarioError
 from ..kernel.changes import ChangeBase
 from ..kernel.guard import MOVE_CAUSES, STRETCH_CAUSES, extras_problem, observation_problem, outcome_problem

@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ..errors import ScenarioError
-from ..kernel.events import Cause, Outcome
+from ..kernel.outcomes import Cause, Outcome
 from ..kernel.world import World, WorldConfig
 from ..limits import MAX_STEPS_PER_TRIAL
 from ..strict import invalid

@@ -13,7 +13,7 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-from ..distributions import OWN_DIST, WORLD_GROUP, entry_points, own_version
+from ..entrypoints import OWN_DIST, WORLD_GROUP, entry_points, own_version
 from ..kernel.world import World
 
 ENTRY_POINT_GROUP = WORLD_GROUP

@@ -43,7 +43,7 @@ import math
 import numpy as np
 from pydantic import Field
 
-from ...kernel.events import Cause
+from ...kernel.outcomes import Cause
 from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl

@@ -34,7 +34,7 @@ import math
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from ...kernel.events import Cause
+from ...kernel.outcomes import Cause
 from ..hookspecs import hookimpl
 from .tncs import EMPTY, SemiMarkovParams, SemiMarkovReinforcement
 from .zcs import pay_and_tax, tax

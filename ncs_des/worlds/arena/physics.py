@@ -16,7 +16,7 @@ import pymunk
 from pymunk._chipmunk_cffi import lib as _cp  # the space's clock and cached contacts, as pymunk's pickling does
 from pymunk.arbiter import _arbiter_from_dict, _arbiter_to_dict
 
-from ...kernel.events import Cause
+from ...kernel.outcomes import Cause
 from .config import ArenaConfig
 from .geometry import default_start, light_positions
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...kernel.events import StepContext
+from ...kernel.outcomes import StepContext
 from .physics import FIXED_SHARPNESS, FORWARD, LEFT, RIGHT, Arena
 
 #: the centre IR ray seeing something this near (metres from the robot's

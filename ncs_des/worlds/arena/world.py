@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from ...errors import NcsError, ScenarioError
-from ...kernel.events import Cause, Outcome
+from ...kernel.outcomes import Cause, Outcome
 from ...kernel.simulation import Observers, Plan, simulate
 from ...kernel.world import TimedWorld
 from .config import ArenaConfig, SetBox, SetLit, SwapInputs

@@ -16,7 +16,7 @@ from collections import deque
 import numpy as np
 
 from ...errors import ScenarioError
-from ...kernel.events import Cause, Outcome
+from ...kernel.outcomes import Cause, Outcome
 from ...kernel.world import World
 from .config import GridConfig, MoveFood, SetCell
 from .maps import BLANK, FOOD, NAMES, TREE, check_grid, map_path, parse_map, read_map_text
