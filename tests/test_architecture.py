@@ -143,6 +143,13 @@ MOVED = [
     ("ncs_des.worlds.base", "WorldConfig", "ncs_des.kernel.world"),
     ("ncs_des.worlds.changes", "ChangeSchedule", "ncs_des.kernel.changes"),
     ("ncs_des.worlds.changes", "replay", "ncs_des.kernel.changes"),
+    ("ncs_des.distributions", "entry_points", "ncs_des.entrypoints"),
+    ("ncs_des.distributions", "OWN_DIST", "ncs_des.entrypoints"),
+    ("ncs_des.kernel.events", "Outcome", "ncs_des.kernel.outcomes"),
+    ("ncs_des.kernel.events", "StepContext", "ncs_des.kernel.outcomes"),
+    ("ncs_des.history.writer", "RunWriter", "ncs_des.history.segments"),
+    ("ncs_des.history.writer", "write_root", "ncs_des.history.segments"),
+    ("ncs_des.history.layout", "read_dataset", "ncs_des.history.guarded"),
 ]
 
 
@@ -179,3 +186,60 @@ def test_the_package_level_world_names_do_not_warn():
         from ncs_des.worlds.arena import PhototaxisWorld, optimal_time
     assert same is World and ChangeBase.__module__ == "ncs_des.kernel.changes"
     assert optimal_time.__module__ == PhototaxisWorld.__module__
+
+
+def test_outcome_done_is_terminated_and_the_old_name_warns():
+    from ncs_des.kernel.outcomes import Cause, Outcome
+
+    goal = Outcome(1000.0, True, 1, Cause.GOAL)
+    assert goal.terminated is True and goal._fields == ("reward", "terminated", "duration", "cause")
+    with pytest.warns(DeprecationWarning, match="Outcome.done is now Outcome.terminated"):
+        assert goal.done is True
+    with pytest.warns(DeprecationWarning, match=r"Outcome\(done=...\) is now Outcome\(terminated=...\)"):
+        old = Outcome(reward=1000.0, done=True, duration=1, cause=Cause.GOAL)
+    assert old == goal and type(old) is Outcome
+    assert Outcome(terminated=True) == Outcome(0.0, True)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'finished'"):
+        Outcome(finished=True)
+
+
+def test_outcome_keeps_its_tuple_behaviour():
+    import pickle
+
+    from ncs_des.kernel.outcomes import Cause, Outcome
+
+    out = Outcome(0.5, False, 3, Cause.BUMP)
+    reward, terminated, duration, cause = out
+    assert (reward, terminated, duration, cause) == (0.5, False, 3, Cause.BUMP)
+    assert type(out._replace(duration=4)) is Outcome and out._replace(duration=4).duration == 4
+    assert pickle.loads(pickle.dumps(out)) == out and not out.truncated
+
+
+def test_a_third_party_world_answering_done_still_runs():
+    """A world written against the old name: ``Outcome(done=True)`` at the goal is accepted by the kernel's check."""
+    from ncs_des.kernel.guard import outcome_problem
+    from ncs_des.kernel.outcomes import Cause, Outcome
+
+    with pytest.warns(DeprecationWarning):
+        out = Outcome(reward=1.0, done=True, duration=1, cause=Cause.GOAL)
+    assert outcome_problem(out, {Cause.GOAL, Cause.ACTION_END}) is None
+
+
+def test_plugin_discovery_is_find_plugins_and_discover_still_works():
+    from ncs_des.plugins import registry
+
+    with pytest.warns(DeprecationWarning, match="discover is now find_plugins"):
+        old = registry.discover
+    assert old is registry.find_plugins
+    assert "zcs_bucket_brigade" in {s.name for s in registry.find_plugins(installed=False).specs}
+
+
+def test_the_two_run_indices_have_two_names(tmp_path):
+    from ncs_des.history import assemble, reader
+
+    (tmp_path / "runs" / "3").mkdir(parents=True)
+    (tmp_path / "runs" / "1").mkdir()
+    assert assemble.started_runs(tmp_path) == [1, 3]
+    with pytest.warns(DeprecationWarning, match="run_indices is now started_runs"):
+        assert assemble.run_indices is assemble.started_runs
+    assert reader.run_indices.__module__ == "ncs_des.history.reader"
