@@ -9,6 +9,7 @@ the shim imports at its top (so the layers check sees the dependency).
 
 from __future__ import annotations
 
+import sys
 import warnings
 from types import ModuleType
 
@@ -25,5 +26,19 @@ def forward(old: str, new: ModuleType):
             raise AttributeError(f"module {old!r} has no attribute {name!r}") from None
         warnings.warn(f"{old} moved to {new.__name__}: import {name} from {new.__name__}", DeprecationWarning, stacklevel=2)
         return value
+
+    return __getattr__
+
+
+def renamed(module: str, names: dict[str, str]):
+    """A module ``__getattr__`` for names that were renamed within ``module``:
+    ``names`` maps each old name to the new one, answered (the same object)
+    with a :class:`DeprecationWarning`."""
+
+    def __getattr__(name: str):
+        if name not in names:
+            raise AttributeError(f"module {module!r} has no attribute {name!r}")
+        warnings.warn(f"{module}.{name} is now {names[name]}", DeprecationWarning, stacklevel=2)
+        return getattr(sys.modules[module], names[name])
 
     return __getattr__

@@ -243,3 +243,37 @@ def test_the_two_run_indices_have_two_names(tmp_path):
     with pytest.warns(DeprecationWarning, match="run_indices is now started_runs"):
         assert assemble.run_indices is assemble.started_runs
     assert reader.run_indices.__module__ == "ncs_des.history.reader"
+
+
+#: built-in plugin classes renamed after their plugins: (module, old, new)
+RENAMED_CLASSES = [
+    ("zcs", "ZCSReinforcement", "ZCSBucketBrigade"),
+    ("tncs", "SemiMarkovReinforcement", "TNCSSemiMarkov"),
+    ("tncs", "TrialEndGA", "TNCSTrialEndGA"),
+    ("traces", "TraceReinforcement", "TNCSTraces"),
+    ("gradient", "ZCSGradientReinforcement", "ZCSRBFGradient"),
+    ("gradient", "SemiMarkovGradientReinforcement", "TNCSRBFGradient"),
+    ("selection", "InverseFitnessDeletion", "InverseFitnessRouletteDeletion"),
+    ("xcs", "PredictionArraySelection", "XCSPredictionArray"),
+]
+
+
+@pytest.mark.parametrize("module, old, new", RENAMED_CLASSES, ids=[o for _, o, _ in RENAMED_CLASSES])
+def test_a_renamed_plugin_class_answers_to_its_old_name_with_a_warning(module, old, new):
+    where = importlib.import_module(f"ncs_des.plugins.builtin.{module}")
+    package = importlib.import_module("ncs_des.plugins.builtin")
+    with pytest.warns(DeprecationWarning, match=f"{old} is now {new}"):
+        assert getattr(where, old) is getattr(where, new)
+    with pytest.warns(DeprecationWarning, match=f"{old} is now {new}"):
+        assert getattr(package, old) is getattr(where, new)
+
+
+def test_every_builtin_class_is_named_after_its_plugin():
+    """The class name holds the plugin name's words (``zcs_bucket_brigade``: ``ZCSBucketBrigade``;
+    ``ga``: ``GA`` or ``GeneticAlgorithm``), but for ``none`` (``NoConstructivism``)."""
+    from ncs_des.plugins.builtin import BUILTINS
+
+    loose = {"none"}  # NoConstructivism
+    for cls in BUILTINS:
+        squashed, name = cls.name.replace("_", ""), cls.__name__.lower()
+        assert cls.name in loose or squashed in name or squashed.replace("ga", "geneticalgorithm") in name, cls

@@ -37,20 +37,21 @@ plugin                          stage           module
 ==============================  ==============  =======================================
 """
 
+from ...oldpaths import renamed
 from .constructivism import NoConstructivism, SelfAdaptiveConstructivism
 from .controls import RouletteControls
 from .covering import CentredRandomCover, RandomMatchingCover
 from .ga import ZCSGeneticAlgorithm
-from .gradient import SemiMarkovGradientReinforcement, ZCSGradientReinforcement
+from .gradient import TNCSRBFGradient, ZCSRBFGradient
 from .matching import AnyPositiveMatch, ExtraNodeMatch
 from .mlp import MLP
 from .mutation import SelfAdaptiveMutation
 from .rbf import RBF
-from .selection import FitnessRouletteParents, InverseFitnessDeletion, RouletteActionSelection
-from .tncs import SemiMarkovReinforcement, TNCSContinuation, TrialEndGA
-from .traces import TraceReinforcement
-from .xcs import PredictionArraySelection, XCSDeletion, XCSGeneticAlgorithm, XCSReinforcement
-from .zcs import ZCSReinforcement
+from .selection import FitnessRouletteParents, InverseFitnessRouletteDeletion, RouletteActionSelection
+from .tncs import TNCSContinuation, TNCSSemiMarkov, TNCSTrialEndGA
+from .traces import TNCSTraces
+from .xcs import XCSDeletion, XCSGeneticAlgorithm, XCSPredictionArray, XCSReinforcement
+from .zcs import ZCSBucketBrigade
 
 BUILTINS = (
     MLP,
@@ -61,21 +62,33 @@ BUILTINS = (
     CentredRandomCover,
     RouletteActionSelection,
     RouletteControls,
-    ZCSReinforcement,
-    SemiMarkovReinforcement,
-    TraceReinforcement,
-    ZCSGradientReinforcement,
-    SemiMarkovGradientReinforcement,
+    ZCSBucketBrigade,
+    TNCSSemiMarkov,
+    TNCSTraces,
+    ZCSRBFGradient,
+    TNCSRBFGradient,
     TNCSContinuation,
     ZCSGeneticAlgorithm,
-    TrialEndGA,
+    TNCSTrialEndGA,
     FitnessRouletteParents,
     SelfAdaptiveMutation,
     NoConstructivism,
     SelfAdaptiveConstructivism,
-    InverseFitnessDeletion,
-    PredictionArraySelection,
+    InverseFitnessRouletteDeletion,
+    XCSPredictionArray,
     XCSReinforcement,
     XCSGeneticAlgorithm,
     XCSDeletion,
 )
+
+#: the classes' old names, still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {
+    "ZCSReinforcement": "ZCSBucketBrigade",
+    "SemiMarkovReinforcement": "TNCSSemiMarkov",
+    "TrialEndGA": "TNCSTrialEndGA",
+    "TraceReinforcement": "TNCSTraces",
+    "ZCSGradientReinforcement": "ZCSRBFGradient",
+    "SemiMarkovGradientReinforcement": "TNCSRBFGradient",
+    "InverseFitnessDeletion": "InverseFitnessRouletteDeletion",
+    "PredictionArraySelection": "XCSPredictionArray",
+})

@@ -51,11 +51,12 @@ import numpy as np
 from pydantic import Field
 
 from ...errors import NcsError
+from ...oldpaths import renamed
 from ...strict import Strict
 from ..hookspecs import hookimpl
 from .mlp import hidden_mask
-from .tncs import SemiMarkovParams, SemiMarkovReinforcement
-from .zcs import ZCSReinforcement
+from .tncs import SemiMarkovParams, TNCSSemiMarkov
+from .zcs import ZCSBucketBrigade
 
 #: the genes of an RBF rule (``ncs_des.plugins.builtin.rbf``) a step reads
 RBF_GENES = ("centres", "spreads", "w_out")
@@ -154,7 +155,7 @@ class GradientStep:
         learner.adjust(rows, {name: np.clip(scale * g, -p.max_step, p.max_step) for name, g in grads.items()})
 
 
-class ZCSGradientReinforcement(GradientStep, ZCSReinforcement):
+class ZCSRBFGradient(GradientStep, ZCSBucketBrigade):
     """Reinforcement ``zcs_rbf_gradient``: the ZCS bucket brigade and a gradient step on RBF rules."""
 
     name = "zcs_rbf_gradient"
@@ -170,7 +171,7 @@ class ZCSGradientReinforcement(GradientStep, ZCSReinforcement):
         return self.settle(learner, ctx, lambda: reinforce(learner, ctx), learner.params.gamma, ctx.outcome.reward)
 
 
-class SemiMarkovGradientReinforcement(GradientStep, SemiMarkovReinforcement):
+class TNCSRBFGradient(GradientStep, TNCSSemiMarkov):
     """Reinforcement ``tncs_rbf_gradient``: the semi-Markov bucket brigade and a gradient step on RBF rules."""
 
     name = "tncs_rbf_gradient"
@@ -187,3 +188,6 @@ class SemiMarkovGradientReinforcement(GradientStep, SemiMarkovReinforcement):
         reward = self.timed(ctx)[1]
         reinforce = super().ncs_reinforce
         return self.settle(learner, ctx, lambda: reinforce(learner, ctx), discount, reward)
+
+#: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {"ZCSGradientReinforcement": "ZCSRBFGradient", "SemiMarkovGradientReinforcement": "TNCSRBFGradient"})

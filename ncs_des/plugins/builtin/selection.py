@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...oldpaths import renamed
 from ..base import Plugin
 from ..hookspecs import hookimpl
 
@@ -97,7 +98,7 @@ class FitnessRouletteParents(Plugin):
         return roulette(learner.pop.fitness, learner.rng, n)
 
 
-class InverseFitnessDeletion(Plugin):
+class InverseFitnessRouletteDeletion(Plugin):
     """Deletion ``inverse_fitness_roulette``: roulette on 1/f over the whole
     rule-base."""
 
@@ -109,3 +110,6 @@ class InverseFitnessDeletion(Plugin):
         if incoming is None:
             return roulette(w, learner.rng, n)
         return one_after_another(w, 1.0 / np.maximum(incoming.fitness, TINY), learner.rng)
+
+#: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {"InverseFitnessDeletion": "InverseFitnessRouletteDeletion"})

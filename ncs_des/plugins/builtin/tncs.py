@@ -44,6 +44,7 @@ import numpy as np
 from pydantic import Field
 
 from ...kernel.outcomes import Cause
+from ...oldpaths import renamed
 from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
@@ -107,7 +108,7 @@ class SemiMarkovParams(Strict):
     )
 
 
-class SemiMarkovReinforcement(Plugin):
+class TNCSSemiMarkov(Plugin):
     """Reinforcement ``tncs_semi_markov``: time-discounted bucket brigade (section 8.2).
 
     Per run it keeps the world's ``tick_seconds`` and ``prev_duration``, the
@@ -162,7 +163,7 @@ class TrialEndParams(Strict):
     per_trial: int = Field(2, ge=0, description="GA invocations at the end of each trial (paper: twice)")
 
 
-class TrialEndGA(Plugin):
+class TNCSTrialEndGA(Plugin):
     """Discovery ``tncs_trial_end_ga``: ``per_trial`` GA invocations at trial end only."""
 
     name = "tncs_trial_end_ga"
@@ -176,3 +177,6 @@ class TrialEndGA(Plugin):
         for _ in range(n):
             reproduce(learner, 2)
         return n
+
+#: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {"SemiMarkovReinforcement": "TNCSSemiMarkov", "TrialEndGA": "TNCSTrialEndGA"})

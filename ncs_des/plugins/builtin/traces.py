@@ -35,8 +35,9 @@ import numpy as np
 from pydantic import ConfigDict, Field
 
 from ...kernel.outcomes import Cause
+from ...oldpaths import renamed
 from ..hookspecs import hookimpl
-from .tncs import EMPTY, SemiMarkovParams, SemiMarkovReinforcement
+from .tncs import EMPTY, SemiMarkovParams, TNCSSemiMarkov
 from .zcs import pay_and_tax, tax
 
 
@@ -56,7 +57,7 @@ def pay_earlier(f, sets, ids_now, amount: float, weights) -> None:
             f[alive] += amount * w / len(alive)
 
 
-class TraceReinforcement(SemiMarkovReinforcement):
+class TNCSTraces(TNCSSemiMarkov):
     """Reinforcement ``tncs_traces``: the semi-Markov bucket brigade with eligibility traces."""
 
     name = "tncs_traces"
@@ -103,3 +104,6 @@ class TraceReinforcement(SemiMarkovReinforcement):
         keep = min(p.max_age, int(np.sum(weight >= p.min_weight))) if p.lambda_ else 1
         del self.history[max(keep, 1) :]
         return A
+
+#: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {"TraceReinforcement": "TNCSTraces"})

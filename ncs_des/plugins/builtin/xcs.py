@@ -51,6 +51,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from ...oldpaths import renamed
 from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
@@ -75,7 +76,7 @@ class PredictionArrayParams(Strict):
     p_explore: float = Field(0.5, ge=0, le=1, description="learning: chance of an advocated action drawn uniformly instead of the best")
 
 
-class PredictionArraySelection(Plugin):
+class XCSPredictionArray(Plugin):
     """Action selection ``xcs_prediction_array``."""
 
     name = "xcs_prediction_array"
@@ -222,3 +223,6 @@ class XCSDeletion(Plugin):
             return roulette(w, learner.rng, n)
         arriving = deletion_votes(pop, incoming.fitness, incoming.trait("as_size"), incoming.trait("experience"), p)
         return one_after_another(w, arriving, learner.rng)
+
+#: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {"PredictionArraySelection": "XCSPredictionArray"})

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...oldpaths import renamed
 from ..base import Plugin
 from ..hookspecs import hookimpl
 
@@ -52,7 +53,7 @@ def pay_and_tax(learner, ctx, gamma: float, reward: float) -> None:
     tax(f, ctx.match[~ctx.in_action_set], p.tau)
 
 
-class ZCSReinforcement(Plugin):
+class ZCSBucketBrigade(Plugin):
     """Reinforcement ``zcs_bucket_brigade``."""
 
     name = "zcs_bucket_brigade"
@@ -62,3 +63,6 @@ class ZCSReinforcement(Plugin):
         pay_and_tax(learner, ctx, learner.params.gamma, ctx.outcome.reward)
         A = ctx.action_set
         return A[:0] if ctx.outcome.terminated else A
+
+#: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {"ZCSReinforcement": "ZCSBucketBrigade"})
