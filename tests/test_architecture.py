@@ -42,11 +42,12 @@ def test_the_import_contracts_hold():
 def _subpackages() -> list[str]:
     names = [p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()]
     names += [p.parent.name + "." + p.name for p in PACKAGE.glob("*/*") if (p / "__init__.py").exists()]
+    names += [p.stem for p in PACKAGE.glob("*.py") if p.stem not in ("__init__", "__main__")]  # the leaves, agent
     return sorted(names)
 
 
 def test_there_are_subpackages_to_import():
-    assert {"kernel", "learner", "plugins", "worlds", "config", "worlds.arena", "plugins.builtin"} <= set(_subpackages())
+    assert {"kernel", "learner", "plugins", "worlds", "config", "worlds.arena", "plugins.builtin", "strict"} <= set(_subpackages())
 
 
 @pytest.mark.parametrize("name", _subpackages())
