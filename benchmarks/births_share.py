@@ -27,7 +27,7 @@ from ncs_des.history import assemble, atomic
 from ncs_des.history import segments as writer
 from ncs_des.learner import births as births_module
 from ncs_des.learner.learner import Learner
-from ncs_des.learner.population import Population
+from ncs_des.rulebase import Population
 from ncs_des.runs.keeper import record_run
 
 spent = {"write copies": 0.0, "add": 0.0, "drain": 0.0, "segment bytes": 0.0}
