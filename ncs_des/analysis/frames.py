@@ -13,7 +13,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from ..history.layout import member, read_dataset, trial_arrays, trial_datasets
+from ..history.guarded import member, read_dataset, trial_arrays, trial_datasets
 from ..history.reader import name_of, opened, run_group, run_indices, snapshot_index, snapshots, world_kind
 from ..history.schema import BIRTHS
 from .genealogy import genealogy
@@ -103,7 +103,7 @@ def advocacy(path, run: int = 0, snapshot: int = -1) -> pd.DataFrame:
     on that cell's input (-1: no match) -- the scenario's own representation
     and matching stages on the rebuilt rule-base -- and ``matched``, the
     blank cells it matches."""
-    from .cells import maze_at  # builds a learner: imported when asked for
+    from .cells import maze_at  # lazy: builds a learner (runs, plugins), imported when asked for
 
     world, learner, _ = maze_at(path, run, snapshot)
     cells = list(world.blank_cells)

@@ -27,8 +27,8 @@ import shlex
 import sys
 from pathlib import Path
 
-from .. import __version__
 from ..errors import NcsError, one_line
+from ..version import __version__
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -533,11 +533,11 @@ def _value(value, missing):
 
 
 def cmd_plugins(args) -> int:
-    from ..plugins.registry import discover
+    from ..plugins.registry import find_plugins
     from ..worlds.registry import world_kinds
     from .listing import format_plugins
 
-    print(format_plugins(discover(), world_kinds()))
+    print(format_plugins(find_plugins(), world_kinds()))
     return 0
 
 

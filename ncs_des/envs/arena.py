@@ -14,7 +14,7 @@ from matplotlib.patches import Circle
 from pydantic import ValidationError
 
 from ..config.messages import format_validation
-from ..kernel.events import Cause, StepContext
+from ..kernel.outcomes import Cause, StepContext
 from ..kernel.trial import NO_CAUSES, perform_lasting
 from ..worlds.arena import ArenaConfig, PhototaxisWorld
 
@@ -113,12 +113,12 @@ class ArenaEnv(gym.Env):
         seconds = self.world.tick_seconds
         info = {"time": trial.elapsed * seconds, "duration": out.duration * seconds, "cause": str(out.cause)}
         truncated = out.cause is Cause.STEP_LIMIT
-        return self._obs(), float(out.reward), bool(out.done), truncated, info
+        return self._obs(), float(out.reward), bool(out.terminated), truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from ..plotting.arena import draw_arena
+        from ..plotting.arena import draw_arena  # lazy: matplotlib and pymunk drawing, only when rendering
 
         fig = Figure(figsize=(4.4, 3.4), dpi=100)
         canvas = FigureCanvasAgg(fig)

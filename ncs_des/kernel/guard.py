@@ -24,8 +24,9 @@ import math
 
 import numpy as np
 
+from ..entrypoints import OWN_DIST, WORLD_GROUP, entry_points
 from ..errors import ContractBroken
-from .events import Cause, Outcome
+from .outcomes import Cause, Outcome
 
 #: causes a world's ``perform`` may answer with (``STEP_LIMIT``: the world truncated the trial, as a Gymnasium
 #: env does); the others are the kernel's or the learner's
@@ -62,8 +63,8 @@ def observation_problem(x, n_inputs: int) -> str | None:
 
 
 def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
-    """An :class:`~ncs_des.kernel.events.Outcome`: a finite reward, a bool
-    ``done`` exactly when the cause is ``GOAL``, a duration of a whole number
+    """An :class:`~ncs_des.kernel.outcomes.Outcome`: a finite reward, a bool
+    ``terminated`` exactly when the cause is ``GOAL``, a duration of a whole number
     of ticks >= 1, a cause in ``allowed``.  ``elapsed``: ticks from the
     action's start to the event (None: not checked), at least the duration;
     ``ticks``: the stretch asked for, which a ``SENSOR_SAMPLE`` may not exceed
@@ -75,13 +76,13 @@ def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
     if isinstance(reward, (bool, np.bool_)) or not isinstance(reward, (int, float)) or not math.isfinite(reward):
         return f"expected Outcome.reward a finite number, got {_show(reward)}"
     if not isinstance(done, (bool, np.bool_)):
-        return f"expected Outcome.done a bool, got {_show(done)}"
+        return f"expected Outcome.terminated a bool, got {_show(done)}"
     if not _is_int(duration) or duration < 1:
         return f"expected Outcome.duration a whole number of ticks >= 1, got {_show(duration)}"
     if not isinstance(cause, Cause) or cause not in allowed:
         return f"expected Outcome.cause one of {', '.join(sorted(allowed))}, got {_show(cause)}"
     if bool(done) != (cause is Cause.GOAL):
-        return f"expected done True exactly when the cause is goal, got done {done} with cause {cause}"
+        return f"expected terminated True exactly when the cause is goal, got terminated {done} with cause {cause}"
     if elapsed is not None and elapsed < duration:
         return f"expected the event to fire at least duration = {duration} ticks after the action started, got {elapsed}"
     if ticks is not None and cause is Cause.SENSOR_SAMPLE and duration > ticks >= 1:
@@ -167,9 +168,9 @@ def world_label(world) -> str:
     kind = getattr(world, "kind", "?")
     package = ""
     try:
-        from ..worlds.registry import world_kinds
-
-        dists = {k.dist for k in world_kinds().get(kind, ()) if k.cls is cls}
+        dists = {d.dist for d in entry_points(WORLD_GROUP) if d.name == kind and d.obj is cls}
+        if cls.__module__.startswith("ncs_des.") and getattr(cls, "kind", None) == kind:
+            dists.add(OWN_DIST)  # a built-in kind (the world registry's table)
         package = f", package {dists.pop()}" if len(dists) == 1 else ""
     except Exception:  # noqa: BLE001 - naming the culprit must not hide the breach
         pass

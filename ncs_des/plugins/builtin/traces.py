@@ -34,9 +34,10 @@ import math
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from ...kernel.events import Cause
+from ...kernel.outcomes import Cause
+from ...oldpaths import renamed
 from ..hookspecs import hookimpl
-from .tncs import EMPTY, SemiMarkovParams, SemiMarkovReinforcement
+from .tncs import EMPTY, SemiMarkovParams, TNCSSemiMarkov
 from .zcs import pay_and_tax, tax
 
 
@@ -56,7 +57,7 @@ def pay_earlier(f, sets, ids_now, amount: float, weights) -> None:
             f[alive] += amount * w / len(alive)
 
 
-class TraceReinforcement(SemiMarkovReinforcement):
+class TNCSTraces(TNCSSemiMarkov):
     """Reinforcement ``tncs_traces``: the semi-Markov bucket brigade with eligibility traces."""
 
     name = "tncs_traces"
@@ -92,7 +93,7 @@ class TraceReinforcement(SemiMarkovReinforcement):
                 pay_earlier(f, earlier, ids, learner.params.beta * reward, v[1:] * decay[1:])
         if p.bump_tax and out.cause is Cause.BUMP:
             tax(f, ctx.action_set, p.bump_tax)
-        if out.done or (p.bump_ends_chain and out.cause is Cause.BUMP):
+        if out.terminated or (p.bump_ends_chain and out.cause is Cause.BUMP):
             self.prev_duration = 0.0
             self.history = []
             return EMPTY
@@ -103,3 +104,6 @@ class TraceReinforcement(SemiMarkovReinforcement):
         keep = min(p.max_age, int(np.sum(weight >= p.min_weight))) if p.lambda_ else 1
         del self.history[max(keep, 1) :]
         return A
+
+#: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {"TraceReinforcement": "TNCSTraces"})

@@ -51,7 +51,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from ...config.base import Strict
+from ...oldpaths import renamed
+from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
 from .selection import TINY, one_after_another, roulette
@@ -75,7 +76,7 @@ class PredictionArrayParams(Strict):
     p_explore: float = Field(0.5, ge=0, le=1, description="learning: chance of an advocated action drawn uniformly instead of the best")
 
 
-class PredictionArraySelection(Plugin):
+class XCSPredictionArray(Plugin):
     """Action selection ``xcs_prediction_array``."""
 
     name = "xcs_prediction_array"
@@ -146,7 +147,7 @@ class XCSReinforcement(Plugin):
             update_set(pop, previous, self.last_reward + p.gamma * best, p)
             credited = (previous,)
         reward = float(ctx.outcome.reward)
-        if ctx.outcome.done:
+        if ctx.outcome.terminated:
             update_set(pop, ctx.action_set, reward, p)
             ctx.credited = (*credited, ctx.action_set)
             return ctx.action_set[:0]
@@ -222,3 +223,6 @@ class XCSDeletion(Plugin):
             return roulette(w, learner.rng, n)
         arriving = deletion_votes(pop, incoming.fitness, incoming.trait("as_size"), incoming.trait("experience"), p)
         return one_after_another(w, arriving, learner.rng)
+
+#: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
+__getattr__ = renamed(__name__, {"PredictionArraySelection": "XCSPredictionArray"})
