@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Callable, NamedTuple
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 import simpy
 
 from ..worlds.changes import ChangeSchedule
 from .trial import run_trials
+
+if TYPE_CHECKING:
+    from .agent import Agent
 
 
 class Plan(NamedTuple):
@@ -37,7 +40,7 @@ class Start(NamedTuple):
     now: int = 0
 
 
-def simulate(world, agent, plan, changes=(), observers: Observers = Observers(), start: Start = Start(), stop=None, env=None,
+def simulate(world, agent: Agent, plan, changes=(), observers: Observers = Observers(), start: Start = Start(), stop=None, env=None,
              log_actions: bool = False):
     """Run the agent process from ``start`` to the end of the plan, or until
     ``stop()`` says so after a trial; return the environment (its ``now`` is

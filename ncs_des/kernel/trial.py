@@ -24,13 +24,14 @@ its hook, and the trial and step.
 The agent is a :class:`~ncs_des.learner.Learner` or anything with the same
 ``decide``, ``continue_action``, ``learn``, ``end_trial`` and
 ``trial_fields`` methods and ``covers`` / ``ga_events`` counters (the arena's
-scripted controller is one).
+scripted controller is one): an :class:`~ncs_des.kernel.agent.Agent`.
 """
 
 from __future__ import annotations
 
 from math import isfinite
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 import numpy as np
 from simpy import Event
@@ -39,6 +40,9 @@ from ..errors import ContractBroken
 from ..worlds.base import TimedWorld
 from .events import CAUSE_CODES, Cause, Outcome
 from .guard import WorldGuard, extras_problem, placed
+
+if TYPE_CHECKING:
+    from .agent import Agent
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
 NO_CAUSES = dict.fromkeys(Cause, 0)
@@ -68,7 +72,7 @@ class TrialStats:
         "log", "_covers", "_ga_events", "_chosen",
     )  # fmt: skip
 
-    def __init__(self, trial: int, explore: bool, start: int, agent, log_actions: bool = False):
+    def __init__(self, trial: int, explore: bool, start: int, agent: Agent, log_actions: bool = False):
         self.trial = trial
         self.explore = explore
         self.start = start
@@ -104,7 +108,7 @@ class TrialStats:
         self.causes[outcome.cause] += 1
         self.reached = outcome.done
 
-    def record(self, agent, world) -> dict:
+    def record(self, agent: Agent, world) -> dict:
         """The per-trial record (what the history stores under ``trials/``):
         the kernel's counts, the agent's ``trial_fields()`` and the world's
         ``trial_extras()``; worlds whose actions last add their time and the
@@ -150,7 +154,7 @@ def _not_an_event(event, method: str) -> ContractBroken:
     return ContractBroken(f"{method}() returned {type(event).__name__}, expected a SimPy event (e.g. env.timeout)")
 
 
-def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
+def perform_move(env, world, agent: Agent, ctx, stats, guard: WorldGuard | None = None):
     """Perform ``ctx.action`` as the world's one event; return its outcome,
     checked by ``guard`` (None: unchecked; the clock is checked per trial,
     by :func:`run_trials`)."""
@@ -165,7 +169,7 @@ def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None)
     return out
 
 
-def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
+def perform_lasting(env, world, agent: Agent, ctx, stats, guard: WorldGuard | None = None):
     """Run ``ctx.action`` until it ends; return its :class:`Outcome`, whose
     ``duration`` is the action's whole length in ticks.
 
@@ -219,7 +223,7 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
     return Outcome(answer.reward, answer.done, duration, cause)
 
 
-def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, stop=None, log_actions: bool = False):
+def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int = 0, stop=None, log_actions: bool = False):
     """Run trials ``first .. plan.trials - 1`` of ``agent`` in ``world``.
 
     ``plan``: ``trials``, ``exploit_trials`` and ``max_steps_per_trial`` (a

@@ -14,23 +14,40 @@ own instance, so an instance may hold per-run state:
 4. **run end**: ``ncs_run_end(learner, world, run_index)``, if implemented.
 
 :class:`Plugin` only stores ``params``; subclassing it is not required.
+
+For type checkers :class:`Plugin` is generic in its parameters' model: a
+plugin with parameters derives from ``Plugin[ItsParams]`` (and sets
+``Params = ItsParams``), one without from ``Plugin[None]``, so that
+``self.params.x`` is checked.  A base class that subclasses reuse with a
+wider model stays generic (``class Base(Plugin[P])``, with ``P`` from here or
+a type variable bound to its own model).
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar, Generic, TypeVar, overload
 
 from pydantic import BaseModel
 
+#: a plugin's parameters: its ``Params`` model, or None for a plugin without
+P = TypeVar("P", bound="BaseModel | None")
 
-class Plugin:
+
+class Plugin(Generic[P]):
     """Base of the built-in plugins: ``self.params`` is the validated ``Params``
     (``None`` for a plugin without parameters)."""
 
     #: the name scenarios select it by (an entry point's name overrides it)
     name: ClassVar[str]
     #: the model of ``[params.NAME]``, or None for a plugin without parameters
+    #: (the class that ``P`` stands for; a ClassVar cannot name a type variable)
     Params: ClassVar[type[BaseModel] | None] = None
+    #: the validated ``[params.NAME]`` (None without ``Params``)
+    params: P
 
-    def __init__(self, params: BaseModel | None = None):
+    @overload
+    def __init__(self: Plugin[None]) -> None: ...
+    @overload
+    def __init__(self, params: P) -> None: ...
+    def __init__(self, params: Any = None) -> None:
         self.params = params

@@ -14,7 +14,7 @@ actions are integers ``0 .. n_actions - 1``.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, Generic, Self, TypeVar
 
 import numpy as np
 
@@ -29,8 +29,16 @@ class WorldConfig(Strict):
     kind: str
 
 
-class World:
+#: a world kind's ``Config`` (for type checkers: ``class GridWorld(World[GridConfig])``)
+C = TypeVar("C", bound=WorldConfig)
+
+
+class World(Generic[C]):
     """A world whose every action is one event (a grid move).
+
+    Generic in its ``Config`` for type checkers: a kind derives from
+    ``World[ItsConfig]`` (and sets ``Config = ItsConfig``), so that the
+    class methods take that model.
 
     A world is checkpointed between two trials by :meth:`save_state` and
     resumed by :meth:`load_state` on a world built afresh from the same
@@ -40,7 +48,7 @@ class World:
 
     #: the ``[world] kind`` that selects it
     kind: ClassVar[str]
-    #: the model of its ``[world]`` table (a :class:`WorldConfig`)
+    #: the model of its ``[world]`` table (a :class:`WorldConfig`; the class ``C`` stands for)
     Config: ClassVar[type[WorldConfig]]
     #: the change kinds it accepts in ``[[changes]]`` (:class:`ChangeBase` models)
     changes: ClassVar[tuple[type[ChangeBase], ...]] = ()
@@ -55,18 +63,18 @@ class World:
     n_actions: int
 
     @classmethod
-    def from_config(cls, cfg: WorldConfig, base_dir, rng: np.random.Generator) -> "World":
+    def from_config(cls, cfg: C, base_dir, rng: np.random.Generator) -> Self:
         """A world from its validated ``[world]`` table; ``base_dir`` resolves
         relative paths, ``rng`` is the run's world stream."""
         raise NotImplementedError
 
     @classmethod
-    def input_files(cls, cfg: WorldConfig, base_dir) -> list:
+    def input_files(cls, cfg: C, base_dir) -> list:
         """The files a world of ``cfg`` reads (a run refuses to write over them)."""
         return []
 
     @classmethod
-    def embed(cls, cfg: WorldConfig, base_dir) -> WorldConfig:
+    def embed(cls, cfg: C, base_dir) -> C:
         """``cfg`` with the content of every file it names held in it, so that
         the validated scenario (a history's ``/scenario_resolved``) rebuilds
         the world without reading a path.  Called once, when a scenario is
@@ -124,7 +132,7 @@ class World:
         return {}
 
 
-class TimedWorld(World):
+class TimedWorld(World[C]):
     """A world whose actions last (the robot arena): the kernel runs an action
     stretch by stretch, each stretch one event ending at the next sensor
     sample, bump or goal, until the action ends."""

@@ -196,7 +196,7 @@ def first_reset_seed(rng) -> int:
     return int(rng.integers(2**31 - 1))
 
 
-class GymWorld(World):
+class GymWorld(World[GymConfig]):
     """World ``gymnasium``.  Public state: ``env`` (the Gymnasium environment) and ``cfg``."""
 
     kind = "gymnasium"

@@ -22,7 +22,7 @@ from ..hookspecs import hookimpl
 from .mutation import RateCap, self_adapt
 
 
-class NoConstructivism(Plugin):
+class NoConstructivism(Plugin[None]):
     """Constructivism ``none``: the hidden layer never changes."""
 
     name = "none"
@@ -51,7 +51,7 @@ def construct(batch, rng, rate_max: float) -> None:
     batch.hidden[shrink] -= 1
 
 
-class SelfAdaptiveConstructivism(Plugin):
+class SelfAdaptiveConstructivism(Plugin[RateCap]):
     """Constructivism ``self_adaptive_constructivism``: grow or prune hidden nodes at self-adapted rates."""
 
     name = "self_adaptive_constructivism"

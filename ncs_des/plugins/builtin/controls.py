@@ -50,7 +50,7 @@ def controls_of(learner, rows, x, fitness, offset: float = 0.0) -> tuple[float, 
     return tuple(np.clip(offset + mean, 0.0, 1.0).tolist())
 
 
-class RouletteControls(RouletteActionSelection):
+class RouletteControls(RouletteActionSelection[ControlParams]):
     """Action selection ``roulette_controls``: ``roulette``, and the action's real-valued controls from [A]."""
 
     name = "roulette_controls"

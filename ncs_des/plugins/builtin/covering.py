@@ -67,7 +67,7 @@ def matching_random_rule(learner, x, p: CoverParams, draw=None, name: str = "ran
     )
 
 
-class RandomMatchingCover(Plugin):
+class RandomMatchingCover(Plugin[CoverParams]):
     """Covering ``random_matching``: a matching rule when [M] is empty or weak."""
 
     name = "random_matching"

@@ -29,7 +29,7 @@ def reproduce(learner, n_offspring: int = 2) -> None:
     learner.replace(batch, "ga")
 
 
-class ZCSGeneticAlgorithm(Plugin):
+class ZCSGeneticAlgorithm(Plugin[None]):
     """Discovery ``zcs_ga``: ``reproduce`` with probability ``ga_rate`` each step."""
 
     name = "zcs_ga"

@@ -46,12 +46,14 @@ docs/results.md says how this relates to O'Hara & Bull's backpropagation.
 from __future__ import annotations
 
 import math
+from typing import TypeVar
 
 import numpy as np
 from pydantic import Field
 
 from ...config.base import Strict
 from ...errors import NcsError
+from ..base import Plugin
 from ..hookspecs import hookimpl
 from .mlp import hidden_mask
 from .tncs import SemiMarkovParams, SemiMarkovReinforcement
@@ -69,6 +71,10 @@ class GradientParams(Strict):
 
 class SemiMarkovGradientParams(SemiMarkovParams, GradientParams):
     pass
+
+
+#: the parameters of a reinforcement taking the gradient step
+GP = TypeVar("GP", bound=GradientParams)
 
 
 def relative_error(payoff: float, strength: float) -> float:
@@ -96,16 +102,13 @@ def advocated_gradient(genes: dict, hidden, x, action: int, centres_and_spreads:
     return out
 
 
-class GradientStep:
+class GradientStep(Plugin[GP]):
     """The step of this module, for a reinforcement plugin: call :meth:`settle`
     around the bucket brigade.  Keeps the set carried as [A]-1 (its input,
     action, summed fitness and reward) until the next step settles it; a
     checkpoint falls between trials, when there is none."""
 
-    params: GradientParams
-    name: str
-
-    def __init__(self, params):
+    def __init__(self, params: GP) -> None:
         super().__init__(params)
         self.pending = None  # (x, action, summed fitness, reward) of the set carried as [A]-1
 
@@ -154,7 +157,7 @@ class GradientStep:
         learner.adjust(rows, {name: np.clip(scale * g, -p.max_step, p.max_step) for name, g in grads.items()})
 
 
-class ZCSGradientReinforcement(GradientStep, ZCSReinforcement):
+class ZCSGradientReinforcement(GradientStep[GradientParams], ZCSReinforcement[GradientParams]):
     """Reinforcement ``zcs_rbf_gradient``: the ZCS bucket brigade and a gradient step on RBF rules."""
 
     name = "zcs_rbf_gradient"
@@ -170,7 +173,7 @@ class ZCSGradientReinforcement(GradientStep, ZCSReinforcement):
         return self.settle(learner, ctx, lambda: reinforce(learner, ctx), learner.params.gamma, ctx.outcome.reward)
 
 
-class SemiMarkovGradientReinforcement(GradientStep, SemiMarkovReinforcement):
+class SemiMarkovGradientReinforcement(GradientStep[SemiMarkovGradientParams], SemiMarkovReinforcement[SemiMarkovGradientParams]):
     """Reinforcement ``tncs_rbf_gradient``: the semi-Markov bucket brigade and a gradient step on RBF rules."""
 
     name = "tncs_rbf_gradient"

@@ -36,7 +36,7 @@ class MatchParams(Strict):
     )
 
 
-class ExtraNodeMatch(Plugin):
+class ExtraNodeMatch(Plugin[MatchParams]):
     """Matching ``extra_node``: ``n_actions + 1`` outputs, the last says "not for me"."""
 
     name = "extra_node"
@@ -62,7 +62,7 @@ class AnyPositiveParams(MatchParams):
     )
 
 
-class AnyPositiveMatch(Plugin):
+class AnyPositiveMatch(Plugin[AnyPositiveParams]):
     """Matching ``any_positive``: ``n_actions`` outputs (then ``controls``
     more, which matching ignores); match if any action's is > 0."""
 

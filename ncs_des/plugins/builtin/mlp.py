@@ -61,7 +61,7 @@ def hidden_mask(hidden, hidden_max: int) -> np.ndarray:
     return (np.arange(hidden_max) < np.asarray(hidden)[:, None]).astype(np.float64)[:, :, None]
 
 
-class MLP(Plugin):
+class MLP(Plugin[WeightParams]):
     """Representation ``mlp``."""
 
     name = "mlp"

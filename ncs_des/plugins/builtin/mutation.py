@@ -49,7 +49,7 @@ def mutate_genes(batch, rate: np.ndarray, rng, step: float) -> None:
     g[where] = values
 
 
-class SelfAdaptiveMutation(Plugin):
+class SelfAdaptiveMutation(Plugin[MutationParams]):
     """Mutation ``self_adaptive``."""
 
     name = "self_adaptive"

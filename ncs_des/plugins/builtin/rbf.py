@@ -49,7 +49,7 @@ class RBFParams(WeightParams):
         return v
 
 
-class RBF(Plugin):
+class RBF(Plugin[RBFParams]):
     """Representation ``rbf``."""
 
     name = "rbf"

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..base import Plugin
+from ..base import P, Plugin
 from ..hookspecs import hookimpl
 
 #: fitness floor for the reciprocal in deletion (a zero-fitness rule is then
@@ -66,7 +66,7 @@ def action_fitness(learner, ctx) -> np.ndarray:
     return np.bincount(ctx.match_actions, weights=match_fitness(learner, ctx), minlength=learner.n_actions)
 
 
-class RouletteActionSelection(Plugin):
+class RouletteActionSelection(Plugin[P]):
     """Action selection ``roulette`` (paper section 2): explore by roulette over
     actions weighted by their summed fitness in [M]; exploit (``ctx.explore``
     False) takes the largest sum.  Only actions advocated in [M] are eligible."""
@@ -86,7 +86,7 @@ class RouletteActionSelection(Plugin):
         return spin(cum, learner.rng)
 
 
-class FitnessRouletteParents(Plugin):
+class FitnessRouletteParents(Plugin[None]):
     """Parent selection ``fitness_roulette``: roulette on fitness over the
     whole rule-base (panmictic, with replacement)."""
 
@@ -97,7 +97,7 @@ class FitnessRouletteParents(Plugin):
         return roulette(learner.pop.fitness, learner.rng, n)
 
 
-class InverseFitnessDeletion(Plugin):
+class InverseFitnessDeletion(Plugin[None]):
     """Deletion ``inverse_fitness_roulette``: roulette on 1/f over the whole
     rule-base."""
 

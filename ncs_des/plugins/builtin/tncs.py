@@ -39,6 +39,7 @@ paper: two, four offspring) when a trial ends.
 from __future__ import annotations
 
 import math
+from typing import TypeVar
 
 import numpy as np
 from pydantic import Field
@@ -82,7 +83,7 @@ def continue_or_drop(learner, ctx, x) -> bool:
     return True
 
 
-class TNCSContinuation(Plugin):
+class TNCSContinuation(Plugin[None]):
     """Continuation ``tncs``: continue or drop a running action (section 8.1)."""
 
     name = "tncs"
@@ -107,7 +108,11 @@ class SemiMarkovParams(Strict):
     )
 
 
-class SemiMarkovReinforcement(Plugin):
+#: the parameters of a semi-Markov reinforcement (subclasses add their own)
+SP = TypeVar("SP", bound=SemiMarkovParams)
+
+
+class SemiMarkovReinforcement(Plugin[SP]):
     """Reinforcement ``tncs_semi_markov``: time-discounted bucket brigade (section 8.2).
 
     Per run it keeps the world's ``tick_seconds`` and ``prev_duration``, the
@@ -117,7 +122,7 @@ class SemiMarkovReinforcement(Plugin):
     name = "tncs_semi_markov"
     Params = SemiMarkovParams
 
-    def __init__(self, params: SemiMarkovParams):
+    def __init__(self, params: SP) -> None:
         super().__init__(params)
         self.tick_seconds = None  # set at run start
         self.prev_duration = 0.0
@@ -162,7 +167,7 @@ class TrialEndParams(Strict):
     per_trial: int = Field(2, ge=0, description="GA invocations at the end of each trial (paper: twice)")
 
 
-class TrialEndGA(Plugin):
+class TrialEndGA(Plugin[TrialEndParams]):
     """Discovery ``tncs_trial_end_ga``: ``per_trial`` GA invocations at trial end only."""
 
     name = "tncs_trial_end_ga"

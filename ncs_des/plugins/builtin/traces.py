@@ -56,13 +56,13 @@ def pay_earlier(f, sets, ids_now, amount: float, weights) -> None:
             f[alive] += amount * w / len(alive)
 
 
-class TraceReinforcement(SemiMarkovReinforcement):
+class TraceReinforcement(SemiMarkovReinforcement[TraceParams]):
     """Reinforcement ``tncs_traces``: the semi-Markov bucket brigade with eligibility traces."""
 
     name = "tncs_traces"
     Params = TraceParams
 
-    def __init__(self, params: TraceParams):
+    def __init__(self, params: TraceParams) -> None:
         super().__init__(params)
         self.history: list[tuple[np.ndarray, np.ndarray, float]] = []  # earlier sets: (rows, their ids, seconds), newest first
 

@@ -75,7 +75,7 @@ class PredictionArrayParams(Strict):
     p_explore: float = Field(0.5, ge=0, le=1, description="learning: chance of an advocated action drawn uniformly instead of the best")
 
 
-class PredictionArraySelection(Plugin):
+class PredictionArraySelection(Plugin[PredictionArrayParams]):
     """Action selection ``xcs_prediction_array``."""
 
     name = "xcs_prediction_array"
@@ -119,7 +119,7 @@ def update_set(pop, rows: np.ndarray, payoff: float, p: ReinforcementParams) -> 
     fit[rows] += p.beta * (kappa / kappa.sum() - fit[rows])
 
 
-class XCSReinforcement(Plugin):
+class XCSReinforcement(Plugin[ReinforcementParams]):
     """Reinforcement ``xcs_reinforcement``: Q-learning-style credit of [A]-1, and of [A] when the trial ends."""
 
     name = "xcs_reinforcement"
@@ -161,7 +161,7 @@ class GAParams(Strict):
     error_reduction: float = Field(0.25, ge=0, le=1, description="an offspring's error: its parent's times this (Wilson 1995)")
 
 
-class XCSGeneticAlgorithm(Plugin):
+class XCSGeneticAlgorithm(Plugin[GAParams]):
     """Discovery ``xcs_ga``: the GA in the set the reinforcement stage just credited."""
 
     name = "xcs_ga"
@@ -208,7 +208,7 @@ def deletion_votes(pop, fitness, size, experience, p: DeletionParams) -> np.ndar
     return np.where(weak, size * mean / np.maximum(fitness, TINY), size)
 
 
-class XCSDeletion(Plugin):
+class XCSDeletion(Plugin[DeletionParams]):
     """Deletion ``xcs_deletion``: roulette on the action-set-size estimate, raised for experienced unfit rules."""
 
     name = "xcs_deletion"

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..base import Plugin
+from ..base import P, Plugin
 from ..hookspecs import hookimpl
 
 
@@ -52,7 +52,7 @@ def pay_and_tax(learner, ctx, gamma: float, reward: float) -> None:
     tax(f, ctx.match[~ctx.in_action_set], p.tau)
 
 
-class ZCSReinforcement(Plugin):
+class ZCSReinforcement(Plugin[P]):
     """Reinforcement ``zcs_bucket_brigade``."""
 
     name = "zcs_bucket_brigade"

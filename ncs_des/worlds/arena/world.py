@@ -29,7 +29,7 @@ from .geometry import box_problem
 from .physics import FORWARD, Arena, clip_sharpness
 
 
-class PhototaxisWorld(TimedWorld):
+class PhototaxisWorld(TimedWorld[ArenaConfig]):
     """World ``arena``: the paper's robot tasks (phototaxis, with the box).
     Public state: ``cfg`` and ``arena`` (the physics, e.g. for drawing)."""
 

@@ -27,7 +27,7 @@ MOVES = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
 MOVE_NAMES = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
 
 
-class GridWorld(World):
+class GridWorld(World[GridConfig]):
     """World ``grid``: a maze.  Public state: ``grid`` (the cells),
     ``blank_cells``, ``pos`` (the animat's cell during a trial)."""
 
