@@ -84,6 +84,6 @@ def load(path, overrides=()) -> Loaded:
             raise ScenarioError(f"--set {key}: no such list item in {path}") from None
         pairs.append((key, value))
     source = str(path) + (" (with --set " + ", ".join(k for k, _ in pairs) + ")" if pairs else "")
-    notes = []
+    notes: list[str] = []
     config = scenario_from_dict(data, source, notes)
     return Loaded(config, path, text, overrides, [f"{path}: {n}" for n in notes])

@@ -98,11 +98,8 @@ class _Choice(Strict):
         return self
 
 
-PluginChoice = create_model(
-    "PluginChoice",
-    __base__=_Choice,
-    **{s.name: (str, Field(s.default, description=s.doc)) for s in STAGES},
-)
+_choices: dict[str, Any] = {s.name: (str, Field(s.default, description=s.doc)) for s in STAGES}
+PluginChoice = create_model("PluginChoice", __base__=_Choice, **_choices)
 
 
 class LearnerConfig(Strict):
@@ -322,7 +319,7 @@ class Scenario(Strict):
             if extra:
                 raise invalid((name, extra[0]), unknown_key(extra[0], known_keys(spec.Params)))
         models = {name: spec.Params for name, spec in selected.items() if spec.Params is not None}
-        fields = {f"p{i}": (model, Field(alias=name)) for i, (name, model) in enumerate(models.items())}
+        fields: dict[str, Any] = {f"p{i}": (model, Field(alias=name)) for i, (name, model) in enumerate(models.items())}
         validated = create_model("params", __base__=Strict, **fields).model_validate({n: v.get(n, {}) for n in models})
         return {name: getattr(validated, f"p{i}") for i, name in enumerate(models)}
 

@@ -28,7 +28,7 @@ import math
 import os
 import zipfile
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple, cast
 
 import h5py
 import numpy as np
@@ -243,6 +243,9 @@ class _Column:
     """One dataset filled from the files in order: its plan (the ``row`` shape and ``dtype`` of its
     first file, its ``total`` rows), then its dataset, the rows written and the parts buffered."""
 
+    ds: Any  # an h5py.Dataset, once created
+    parts: list[np.ndarray]
+
     def __init__(self, row: tuple, dtype: np.dtype):
         self.row, self.dtype, self.total = row, dtype, 0
         self.ds, self.filled, self.parts = None, 0, []
@@ -267,7 +270,9 @@ def _segments(partial: Path, folder: Path) -> _Plan:
     """:class:`_Plan` of a run's segments, from their member names, ``_segment`` and births' header
     (and an array's header the first time its name is met)."""
     plan = _Plan([], [], [], [], {}, 0, 0)
-    columns, logged, alike = plan.columns, set(), {}
+    columns = plan.columns
+    logged: set[str] = set()
+    alike: dict[frozenset[str], frozenset[str]] = {}  # one set object for segments alike
     done = steps = 0
     for first, path in segment_files(folder):
         if first != done:
@@ -276,7 +281,8 @@ def _segments(partial: Path, folder: Path) -> _Plan:
         headers.pop("_segment", None)
         headers.pop(ORIGIN, None)  # the run it belongs to: checked by .folder before the readers assemble
         start, done, steps = _segment_range(partial, path)
-        names, births = [], 0
+        named: list[str] = []
+        births = 0
         log = headers.pop(BIRTHS, None)
         if log is not None:
             shape, dtype = log
@@ -285,7 +291,7 @@ def _segments(partial: Path, folder: Path) -> _Plan:
             births = shape[0]
             for field in _births_fields(partial, path, dtype):
                 key = f"{BIRTHS}/{field}"
-                names.append(key)
+                named.append(key)
                 if key not in columns:
                     columns[key] = _Column(shape[1:] + dtype[field].shape, dtype[field].base)
         for key, header in headers.items():
@@ -300,12 +306,12 @@ def _segments(partial: Path, folder: Path) -> _Plan:
             if group == "trial_arrays" and name in COORDINATES:
                 raise HistoryError(f"{where_in(partial, folder)}: a per-trial array is named {name!r}, the name of a dimension scale")
             if key not in columns:
-                shape, dtype = header
+                shape, dtype = cast("tuple[tuple, np.dtype]", header)  # (wanted: a name not met before)
                 if not shape:
                     raise _misfit(partial, folder, key, [shape])
                 columns[key] = _Column(shape[1:], dtype)
-            names.append(key)
-        names = frozenset(names)
+            named.append(key)
+        names = frozenset(named)
         for key in names:
             columns[key].total += births if key.startswith(f"{BIRTHS}/") else done - start
         plan.paths.append(path)
@@ -381,11 +387,12 @@ def _pack_snapshots(partial: Path, folder: Path, g: h5py.Group, done: int, compr
     paths = [path for trial, path in snapshot_files(folder) if trial <= done]
     if not paths:
         return
-    plan = _headers(partial, paths[0], lambda name: True)
+    plan = cast(dict[str, tuple[tuple, np.dtype]], _headers(partial, paths[0], lambda name: True))  # every header
     snapshot_bytes = sum(math.prod(shape) * dtype.itemsize for shape, dtype in plan.values())
     block = max(1, SNAPSHOT_BUFFER // max(1, snapshot_bytes))
     snapshots = g.create_group("snapshots")
     datasets, buffers = {}, {}
+    chunks: tuple | bool
     for key, (row, dtype) in plan.items():
         group, _, name = key.rpartition("/")
         parent = snapshots.require_group(group) if group else snapshots

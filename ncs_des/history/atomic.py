@@ -13,6 +13,7 @@ import json
 import os
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -48,7 +49,8 @@ def write_arrays(path: Path, arrays: dict) -> None:
     """``{name: array}`` as an ``.npz`` file (no pickles), atomically."""
     with replacing(path) as tmp:
         with open(tmp, "wb") as fh:
-            np.savez(fh, **{k: np.asarray(v) for k, v in arrays.items()})
+            named: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}  # (not savez's own keywords)
+            np.savez(fh, **named)
 
 
 def read_arrays(path: Path) -> dict:

@@ -116,7 +116,7 @@ def check_segments(partial: Path, folder: Path) -> None:
     """A run's segments follow on from trial 0 and belong to the run (see the module's docstring)."""
     identity = _identity(partial, folder) if (folder / RUN_FILE).is_file() else None
     expected = steps = 0
-    origins = set()  # the origins seen so far
+    origins: set[str] = set()  # the origins seen so far
     for first, path in segment_files(folder):
         where = where_in(partial, path)
         segment, origin = _head(partial, path)

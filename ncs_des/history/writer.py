@@ -19,6 +19,7 @@ import re
 import sys
 from importlib import metadata
 from pathlib import Path
+from typing import Any
 
 import h5py
 import numpy as np
@@ -126,8 +127,8 @@ class RunWriter:
         self.origin = run_origin(attrs if attrs is not None else read_json(known) if known.is_file() else {})
         self.cfg = record_cfg
         self.last_trial = last_trial
-        self.buffer = {}
-        self.logged = {}  # "trajectories/<trial>" and "action_logs/<trial>" of the trials buffered
+        self.buffer: dict[str, list] = {}
+        self.logged: dict[str, np.ndarray] = {}  # "trajectories/<trial>" and "action_logs/<trial>" of the trials buffered
         self.done = done
         self.steps = steps
         self.first = done  # the first trial of the rows buffered
@@ -161,7 +162,7 @@ class RunWriter:
         births since the last (its birth log is drained)."""
         if self.done == self.first:
             return
-        arrays = {"_segment": np.array([self.first, self.done, self.steps], dtype=np.int64), ORIGIN: np.array(self.origin)}
+        arrays: dict[str, Any] = {"_segment": np.array([self.first, self.done, self.steps], dtype=np.int64), ORIGIN: np.array(self.origin)}
         for k, rows in self.buffer.items():
             values = np.asarray(rows, dtype=TRIAL_DTYPES.get(k, np.float64))
             # trials/ holds 1-D datasets only (scripts rely on it); a record entry
