@@ -31,7 +31,7 @@ import numpy as np
 
 from .config.loading import Loaded, load
 from .errors import NcsError
-from .kernel.events import Cause, Outcome
+from .kernel.events import Cause, Outcome, StepContext
 from .learner.learner import Learner
 from .plugins.manager import build_manager
 from .plugins.registry import select
@@ -88,7 +88,7 @@ class NCSAgent:
         self.explore = explore
         self.trial = 0
         self.steps = 0
-        self._ctx = None
+        self._ctx: StepContext | None = None
 
     def act(self, obs) -> int:
         """Decide on ``obs``: the action to take (in the action space's own numbering).  A second

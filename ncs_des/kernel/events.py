@@ -11,7 +11,7 @@ returns), and the learner sees the decision through a :class:`StepContext`.
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 
 class Cause(StrEnum):
@@ -94,6 +94,24 @@ class StepContext:
         "credited",
         "controls",
     )
+
+    # (for type checkers: the slots the decision fills in are Any, None until it has)
+    x: Any  # np.ndarray
+    match: Any  # np.ndarray of row indices
+    match_actions: Any  # np.ndarray of actions
+    action: int
+    action_set: Any  # np.ndarray of row indices
+    in_action_set: Any  # np.ndarray of bools
+    outcome: Any  # Outcome
+    explore: bool
+    step: int
+    trial: int
+    trial_time: int
+    trial_end: bool
+    covered: int
+    match_fitness: Any  # np.ndarray, or None
+    credited: Any  # a tuple of np.ndarray, or None
+    controls: Any  # tuple of floats, or None
 
     def __init__(self, x=None, explore: bool = True, step: int = 0, trial: int = 0, trial_time: int = 0):
         self.x = x

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from math import isfinite
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from simpy import Event
@@ -71,6 +71,9 @@ class TrialStats:
         "trial", "explore", "start", "steps", "reward", "elapsed", "match_sum", "action_sum", "causes", "reached",
         "log", "_covers", "_ga_events", "_chosen",
     )  # fmt: skip
+
+    log: list[tuple] | None
+    _chosen: Any  # (action, |[M]|, |[A]|), once a logged decision is made
 
     def __init__(self, trial: int, explore: bool, start: int, agent: Agent, log_actions: bool = False):
         self.trial = trial
@@ -114,7 +117,7 @@ class TrialStats:
         ``trial_extras()``; worlds whose actions last add their time and the
         causes that ended actions; with the action log, ``action_log``."""
         steps = self.steps
-        record = {
+        record: dict[str, Any] = {
             "trial": self.trial,
             "steps": steps,
             "reward": self.reward,

@@ -27,11 +27,11 @@ class MatchCache:
     def __init__(self, compute, population_size: int, input_width: int, capacity: int):
         self._compute = compute
         self.capacity = capacity
-        self._slot = {}  # input bytes -> table row
+        self._slot: dict[bytes, int] = {}  # input bytes -> table row
         self._table = np.empty((max(capacity, 1), population_size), dtype=np.int64)
         self._inputs = np.empty((max(capacity, 1), input_width))
-        self._sets = []  # per slot: (match rows, their actions) or None when stale
-        self._pending = []  # overwritten rows not yet recomputed
+        self._sets: list[tuple[np.ndarray, np.ndarray] | None] = []  # per slot: (match rows, their actions) or None when stale
+        self._pending: list[int] = []  # overwritten rows not yet recomputed
         self.misses = 0
 
     def clear(self) -> None:

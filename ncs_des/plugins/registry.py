@@ -23,6 +23,7 @@ from __future__ import annotations
 import difflib
 import functools
 import inspect
+from typing import Any
 import re
 from dataclasses import dataclass
 
@@ -55,7 +56,7 @@ class PluginSpec:
     name: str
     dist: str
     version: str
-    obj: object = None
+    obj: Any = None
     hooks: frozenset = frozenset()
     wrappers: frozenset = frozenset()
     problem: str | None = None
@@ -122,7 +123,9 @@ def inspect_plugin(name: str, dist: str, version: str, obj) -> PluginSpec:
             f"the entry point gives a {type(obj).__name__} object, not a class or a module: "
             f"point it at the class, so that each run gets its own instance"))  # fmt: skip
     pm = _scratch_manager()
-    hooks, wrappers, problems = set(), set(), []
+    hooks: set[str] = set()
+    wrappers: set[str] = set()
+    problems: list[str] = []
     for attr in dir(obj):
         opts = pm.parse_hookimpl_opts(obj, attr)
         if opts is None:
@@ -169,7 +172,7 @@ class Registry:
 
     def collisions(self) -> dict[str, list[PluginSpec]]:
         """Names that more than one distribution provides."""
-        out = {}
+        out: dict[str, list[PluginSpec]] = {}
         for s in self.specs:
             out.setdefault(s.name, []).append(s)
         return {n: v for n, v in out.items() if len(v) > 1}
@@ -231,7 +234,7 @@ def _find(registry: Registry, ref: str, key, unknown: str) -> PluginSpec:
 
 def choose_stages(choice: dict, registry: Registry) -> dict[str, PluginSpec]:
     """``{stage: plugin name}`` -> ``{stage: PluginSpec}``, checked."""
-    chosen = {}
+    chosen: dict[str, PluginSpec] = {}
     for stage in STAGES:
         ref = choice[stage.name]
         able = sorted(registry.ref_of(s) for s in registry.specs if not s.problem and stage.name in s.stages)
@@ -243,11 +246,11 @@ def choose_stages(choice: dict, registry: Registry) -> dict[str, PluginSpec]:
                 f"{spec.label}: does not serve stage {stage.name!r} (it lacks {missing}); "
                 f"plugins for this stage: {listed}"))  # fmt: skip
         chosen[stage.name] = spec
-    for stage, spec in chosen.items():
+    for name, spec in chosen.items():
         for other in spec.stages:
             if chosen[other] is not spec:
-                mine, theirs = choice[stage], choice[other]
-                raise ChoiceError(stage, (
+                mine, theirs = choice[name], choice[other]
+                raise ChoiceError(name, (
                     f"{spec.label}: also implements stage {other!r}, which is served by {theirs!r}; "
                     f"choose {mine!r} for both or split the plugin"))  # fmt: skip
     return chosen
@@ -257,7 +260,7 @@ def choose_observers(names, registry: Registry, stage_specs=None) -> list[Plugin
     """``[record] observers`` -> their PluginSpecs, checked (``stage_specs``:
     the stage choice, which an observer must not repeat)."""
     staged = {id(s): stage for stage, s in (stage_specs or {}).items()}
-    chosen = []
+    chosen: list[PluginSpec] = []
     for i, ref in enumerate(names):
         able = sorted(registry.ref_of(s) for s in registry.specs if not s.problem and s.is_observer)
         spec = _find(registry, ref, i, f"unknown observer plugin {ref!r}; available: {', '.join(able) or 'none'}")
@@ -279,7 +282,7 @@ def by_name(specs) -> dict[str, PluginSpec]:
     """``{name: spec}`` of the selected plugins (each once); ``ChoiceError`` if
     two different selected plugins share a name (their ``[params.NAME]``
     tables would clash)."""
-    out = {}
+    out: dict[str, PluginSpec] = {}
     for key, spec in specs:
         other = out.get(spec.name)
         if other is not None and other is not spec:

@@ -19,6 +19,8 @@ whenever one of that node's output weights clears the matching threshold.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 from pydantic import Field
 
@@ -74,7 +76,7 @@ class RandomMatchingCover(Plugin[CoverParams]):
     Params = CoverParams
 
     #: how candidates are made: ``draw(learner, x, n)``, None for fresh random rules
-    draw = None
+    draw: Callable | None = None
 
     @hookimpl
     def ncs_cover(self, learner, ctx):

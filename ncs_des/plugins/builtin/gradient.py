@@ -110,7 +110,7 @@ class GradientStep(Plugin[GP]):
 
     def __init__(self, params: GP) -> None:
         super().__init__(params)
-        self.pending = None  # (x, action, summed fitness, reward) of the set carried as [A]-1
+        self.pending: tuple[np.ndarray, int, float, float] | None = None  # (x, action, summed fitness, reward) of the set carried as [A]-1
 
     def problem(self, genes) -> str | None:
         """Why rules of genome ``genes`` cannot take the gradient step (or None)."""

@@ -140,7 +140,7 @@ class XCSReinforcement(Plugin[ReinforcementParams]):
     def ncs_reinforce(self, learner, ctx):
         p, pop = self.params, learner.pop
         previous = learner.prev_action_set
-        credited = ()
+        credited: tuple[np.ndarray, ...] = ()
         if len(previous):
             best = np.nanmax(prediction_array(learner, ctx)) if len(ctx.match) else 0.0
             update_set(pop, previous, self.last_reward + p.gamma * best, p)
