@@ -23,9 +23,9 @@ from __future__ import annotations
 import difflib
 import functools
 import inspect
-from typing import Any
 import re
 from dataclasses import dataclass
+from typing import Any
 
 import pluggy
 from pydantic import BaseModel
