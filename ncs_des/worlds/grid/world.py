@@ -12,6 +12,7 @@ as a tree.  One move is one kernel tick.
 from __future__ import annotations
 
 from collections import deque
+from typing import Any, cast
 
 import numpy as np
 
@@ -39,6 +40,11 @@ class GridWorld(World[GridConfig]):
     default_cache = 256
     goal_name = "food"
 
+    pos: Any  # (row, column) during a trial, None before the first
+    blank_cells: list[tuple[int, ...]]
+    _obs: dict[tuple[int, ...], np.ndarray]
+    _next: dict[tuple[int, ...], list]
+
     def __init__(self, grid: np.ndarray, reward: float = 1000.0, toroidal: bool = True, rng=None):
         self.grid = np.array(grid, dtype=np.int64)
         self.reward = float(reward)
@@ -56,7 +62,7 @@ class GridWorld(World[GridConfig]):
         """The maze of ``cfg.map_text`` (or, not yet embedded, of the file
         ``cfg.map``); refused if the food cannot be reached from every blank cell."""
         cfg = cls.embed(cfg, base_dir)
-        world = cls(parse_map(cfg.map_text, f"world.map {cfg.map!r}"), cfg.reward, cfg.toroidal, rng)
+        world = cls(parse_map(cast(str, cfg.map_text), f"world.map {cfg.map!r}"), cfg.reward, cfg.toroidal, rng)
         world.check_reachable("world.map: ")
         return world
 
@@ -88,7 +94,7 @@ class GridWorld(World[GridConfig]):
         self._obs = {}
         self._next = {}
         for r, c in self.blank_cells:
-            bits = []
+            bits: list[int] = []
             targets = []
             for k in range(len(MOVES)):
                 nb = self._neighbour(r, c, k)
@@ -165,13 +171,13 @@ class GridWorld(World[GridConfig]):
             r, c = change.to
             if not (0 <= r < R and 0 <= c < C):
                 raise ScenarioError(f"to: {[r, c]} is outside the {R}x{C} map (rows and columns count from 0)")
-            old = [tuple(int(v) for v in rc) for rc in np.argwhere(grid == FOOD)]
-            if len(old) != 1:
-                raise ScenarioError(f"kind: move_food needs exactly one food cell, the map has {len(old)}")
+            foods = [tuple(int(v) for v in rc) for rc in np.argwhere(grid == FOOD)]
+            if len(foods) != 1:
+                raise ScenarioError(f"kind: move_food needs exactly one food cell, the map has {len(foods)}")
             displaced = grid[r, c]
             grid[r, c] = FOOD
-            if old[0] != (r, c):
-                grid[old[0]] = displaced if change.vacated == "swap" else BLANK
+            if foods[0] != (r, c):
+                grid[foods[0]] = displaced if change.vacated == "swap" else BLANK
         else:
             key = "cell"
             r, c = change.cell
@@ -208,13 +214,13 @@ class GridWorld(World[GridConfig]):
         """Shortest number of moves to food from each blank cell (BFS)."""
         dist = {}
         food = {tuple(int(v) for v in rc) for rc in np.argwhere(self.grid == FOOD)}
-        frontier = deque()
+        frontier: deque[tuple[int, ...]] = deque()
         for cell in self.blank_cells:
             if any(t in food for t in self._next[cell]):
                 dist[cell] = 1
                 frontier.append(cell)
         # reverse BFS: predecessors of a cell are blank cells whose move reaches it
-        preds = {cell: [] for cell in self.blank_cells}
+        preds: dict[tuple[int, ...], list[tuple[int, ...]]] = {cell: [] for cell in self.blank_cells}
         for cell in self.blank_cells:
             for t in self._next[cell]:
                 if t in preds and t != cell:
