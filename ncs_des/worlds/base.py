@@ -54,8 +54,8 @@ class World(Generic[C]):
     changes: ClassVar[tuple[type[ChangeBase], ...]] = ()
     #: simulated seconds per kernel tick
     tick_seconds: ClassVar[float] = 1.0
-    #: distinct inputs worth caching the rule-base's answers for (0: inputs never repeat)
-    default_cache: ClassVar[int] = 0
+    #: distinct inputs worth caching the rule-base's answers for (0: inputs never repeat; an instance may set its own)
+    default_cache: int = 0
     #: what a trial ends at, as reports name it ("steps to food"; stored as the history's ``goal_name``)
     goal_name: ClassVar[str] = "goal"
     #: input width and number of actions (set by each instance)

@@ -33,7 +33,7 @@ class ChangeSchedule:
         ordered = sorted(enumerate(changes), key=lambda item: item[1].at_trial)
         self._pending = [item for item in ordered if item[1].at_trial >= after]
 
-    def apply_due(self, world, trial: int, announce=None) -> None:
+    def apply_due(self, world, trial: float, announce=None) -> None:
         """Apply every pending change with ``at_trial <= trial``, in order, and
         call ``announce(change, trial)`` after each.  A change the world refuses is a
         :class:`ScenarioError` whose key starts ``changes.<i>.``."""

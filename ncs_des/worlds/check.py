@@ -42,7 +42,7 @@ class WorldCheckError(AssertionError):
     """A world does not keep the contract; the message says where and how."""
 
 
-def _require(ok: bool, message: str) -> None:
+def _require(ok: bool | np.bool_, message: str) -> None:
     if not ok:
         raise WorldCheckError(f"check_world: {message}")
 
@@ -69,7 +69,7 @@ def _check_surface(world) -> str:
     changes = getattr(world, "changes", None)
     _require(isinstance(changes, tuple), f"{name}.changes must be a tuple of change models, got {changes!r}")
     seen = set()
-    for model in changes:
+    for model in typing.cast(tuple, changes):  # (a tuple: required above)
         _require(
             isinstance(model, type) and issubclass(model, ChangeBase),
             f"{name}.changes: {model!r} is not a subclass of ncs_des.worlds.ChangeBase",
@@ -123,7 +123,7 @@ def _rollout(world, steps: int, seed: int, deadline: float = math.inf) -> list:
     env = simpy.Environment()
     timed = isinstance(world, TimedWorld)
     x = _check_input(name, "reset", world.reset(), world.n_inputs)
-    trace = [x.tobytes()]
+    trace: list = [x.tobytes()]  # the first input, then (action, outcome, input) per step
     again = _check_input(name, "observe", world.observe(), world.n_inputs)
     _require(np.array_equal(x, again), f"{name}.observe() right after reset() differs from what reset() returned")
     for _ in range(steps):

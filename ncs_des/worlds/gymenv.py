@@ -22,7 +22,7 @@ only when such a world is made.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -214,7 +214,7 @@ class GymWorld(World[GymConfig]):
         self._first_action = int(env.action_space.start)
         self.default_cache = self.encode.distinct  # few distinct inputs are worth caching
         self._seed = first_reset_seed(rng) if rng is not None else None
-        self._x = None
+        self._x: Any = None  # the last input (an np.ndarray once reset)
 
     @classmethod
     def from_config(cls, cfg: GymConfig, base_dir=None, rng=None) -> "GymWorld":
@@ -228,7 +228,7 @@ class GymWorld(World[GymConfig]):
     def from_embedded(cls, cfg: GymConfig, rng=None) -> "GymWorld":
         """A reader's world (rebuilding a history's run): the spaces ``cfg`` embeds, no environment
         (nothing is imported or made; it cannot be run); a :class:`ScenarioError` if it embeds none."""
-        return cls(EmbeddedSpaces(cls.embed(cfg, None).spaces), cfg, rng)
+        return cls(EmbeddedSpaces(cast(dict, cls.embed(cfg, None).spaces)), cfg, rng)  # (embed refuses None)
 
     @classmethod
     def embed(cls, cfg: GymConfig, base_dir) -> GymConfig:

@@ -11,6 +11,7 @@ an entry point that fails to load, is reported when a scenario selects it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 from ..distributions import OWN_DIST, entry_points, own_version
 from .base import World
@@ -24,7 +25,7 @@ class WorldKind:
     distribution that provides it, and why it cannot be used (or None)."""
 
     kind: str
-    cls: type | None
+    cls: type[World] | None
     dist: str
     version: str
     problem: str | None = None
@@ -71,7 +72,7 @@ def world_class(kind: str) -> type[World]:
     (only,) = candidates
     if only.problem:
         raise LookupError(f"world kind {kind!r} (package {only.dist}): {only.problem}")
-    return only.cls
+    return cast("type[World]", only.cls)  # (one that failed to load has a problem)
 
 
 def make_world(cfg, base_dir, rng=None) -> World:
