@@ -10,6 +10,7 @@ The modelling choices, and why, are in docs/arena.md.
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 import pymunk
@@ -96,7 +97,7 @@ class Arena:
         self.n_inputs = 6 if cfg.ir else 3
         self.dt_ms = cfg.physics_dt_ms
         self.steps = 0
-        self.lit = cfg.first_lit
+        self.lit: int = cfg.first_lit
         self._dt = cfg.physics_dt_ms / 1000.0
         self._perm = list(range(self.n_inputs))
         self.light_positions = light_positions(cfg.width, cfg.height)
@@ -112,8 +113,8 @@ class Arena:
         self._resumed_contacts: list = []
         self.box_present = False
         self.box_centre = tuple(cfg.box_centre) if cfg.box_centre is not None else (cfg.width / 2, cfg.height / 2)
-        self._box_shape = None
-        self._box_log = []  # every set_box, in order: a resumed arena replays them (the same shapes, added alike)
+        self._box_shape: pymunk.Poly | None = None
+        self._box_log: list[list] = []  # every set_box, in order: a resumed arena replays them (the same shapes, added alike)
         self.space, self._body = self._build_space()
         self.set_box(cfg.box)
         self.set_pose(*self.start_pose())
@@ -270,7 +271,7 @@ class Arena:
         for key, n in (("position", 2), ("velocity", 2), ("angle", 0), ("angular_velocity", 0)):
             if not (_floats(state[key], n) if n else type(state[key]) is float and math.isfinite(state[key])):
                 raise ValueError(f"{key}: expected {'two finite floats' if n else 'a finite float'}")
-        self.set_pose(*state["position"], state["angle"])
+        self.set_pose(*cast("tuple[float, float]", state["position"]), state["angle"])
         self._body.velocity = tuple(state["velocity"])
         self._body.angular_velocity = state["angular_velocity"]
         space, raw = state["space"], self.space._space

@@ -19,6 +19,8 @@ trajectory log (``record.trajectory_every``).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ...errors import NcsError, ScenarioError
@@ -51,7 +53,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         self.max_action_ticks = cfg.max_action_ms
         self.max_trial_ticks = int(round(cfg.max_trial_seconds * self.TICKS_PER_SECOND))
         self._placed = False
-        self._poses = []
+        self._poses: list[tuple] = []
         self._clock = 0  # ticks of the poses logged
         self._turning = [0, 0.0]  # with turn = "controlled": the trial's ticks of turning, and of sharpness x ticks
 
@@ -119,7 +121,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         """The trajectory: ``(n, 4)`` rows of (seconds into the trial, x, y, heading); with
         ``turn = "controlled"``, ``turn_sharpness``: the time-weighted mean sharpness of the
         trial's left and right turns (NaN if it made none)."""
-        extras = {"trajectory": np.array(self._poses, dtype=np.float64)}
+        extras: dict[str, Any] = {"trajectory": np.array(self._poses, dtype=np.float64)}
         if self.controls:
             ticks, weighted = self._turning
             extras["turn_sharpness"] = weighted / ticks if ticks else float("nan")
