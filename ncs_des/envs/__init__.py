@@ -38,7 +38,7 @@ import sys
 #: moves after which a maze episode is truncated (``MazeEnv``'s default ``max_steps``)
 MAZE_MAX_STEPS = 10_000
 #: id -> (entry point, default kwargs)
-ENVS = {
+ENVS: dict[str, tuple[str, dict]] = {
     "ncs_des/Woods1-v0": ("ncs_des.envs.maze:MazeEnv", {"map": "woods1"}),
     "ncs_des/Maze-v0": ("ncs_des.envs.maze:MazeEnv", {}),
     "ncs_des/Phototaxis-v0": ("ncs_des.envs.arena:ArenaEnv", {"box": False}),
@@ -75,7 +75,7 @@ class _RegisterAfterImport:
             original(module)
             register()
 
-        loader.exec_module = exec_module
+        loader.exec_module = exec_module  # type: ignore[method-assign]  # the loader's own, wrapped once
         return spec
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import gymnasium as gym
 import numpy as np
@@ -14,7 +15,7 @@ from matplotlib.patches import Circle
 from pydantic import ValidationError
 
 from ..config.messages import format_validation
-from ..kernel.events import Cause, StepContext
+from ..kernel.events import Cause, Outcome, StepContext
 from ..kernel.trial import NO_CAUSES, perform_lasting
 from ..worlds.arena import ArenaConfig, PhototaxisWorld
 
@@ -58,6 +59,7 @@ class ArenaEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    action_space: spaces.Discrete
 
     def __init__(self, box: bool = False, max_action_seconds: float = 5.0, max_episode_seconds: float = 300.0,
                  render_mode: str | None = None, arena: dict | None = None):  # fmt: skip
@@ -108,7 +110,7 @@ class ArenaEnv(gym.Env):
         trial = self._trial
         run = self.clock.process(perform_lasting(self.clock, self.world, trial, ctx, trial))
         self.clock.run(until=run)
-        out = run.value
+        out = cast(Outcome, run.value)  # (the process has ended)
         trial.elapsed += out.duration
         seconds = self.world.tick_seconds
         info = {"time": trial.elapsed * seconds, "duration": out.duration * seconds, "cause": str(out.cause)}

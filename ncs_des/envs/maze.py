@@ -35,6 +35,7 @@ class MazeEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    action_space: spaces.Discrete
 
     def __init__(self, map: str = "woods1", reward: float = 1000.0, toroidal: bool = True, max_steps: int = MAZE_MAX_STEPS,
                  render_mode: str | None = None):  # fmt: skip

@@ -157,7 +157,7 @@ def _not_an_event(event, method: str) -> ContractBroken:
     return ContractBroken(f"{method}() returned {type(event).__name__}, expected a SimPy event (e.g. env.timeout)")
 
 
-def perform_move(env, world, agent: Agent, ctx, stats, guard: WorldGuard | None = None):
+def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
     """Perform ``ctx.action`` as the world's one event; return its outcome,
     checked by ``guard`` (None: unchecked; the clock is checked per trial,
     by :func:`run_trials`)."""
@@ -172,7 +172,7 @@ def perform_move(env, world, agent: Agent, ctx, stats, guard: WorldGuard | None 
     return out
 
 
-def perform_lasting(env, world, agent: Agent, ctx, stats, guard: WorldGuard | None = None):
+def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
     """Run ``ctx.action`` until it ends; return its :class:`Outcome`, whose
     ``duration`` is the action's whole length in ticks.
 
