@@ -31,6 +31,7 @@ import math
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +62,7 @@ def _reason(exc: BaseException) -> str:
 
 
 def _as_data(value, prefix: str) -> tuple[str, dict]:
-    arrays = {}
+    arrays: dict[str, np.ndarray] = {}
     return statedata.dumps(statedata.pack(value, prefix, arrays)), arrays
 
 
@@ -108,7 +109,8 @@ def plugin_states(pm, learner) -> tuple[str, dict]:
     """``(JSON text, arrays)`` of ``{plugin name: state}``, every plugin whose
     ``ncs_checkpoint`` returned one; :class:`~ncs_des.errors.RunFailed`
     naming the plugin and the hook if a state is not data."""
-    states, arrays = {}, {}
+    states: dict[str, Any] = {}
+    arrays: dict[str, np.ndarray] = {}
     for impl in pm.hook.ncs_checkpoint.get_hookimpls():
         state = impl.function(**_args(impl, learner=learner))
         if state is None:

@@ -13,6 +13,7 @@ and then tells the kernel to stop.
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import simpy
 
@@ -118,7 +119,7 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
         start, spent = Start(saved.next_trial, saved.now), saved.wall_seconds
     t0 = time.perf_counter()
     env = simpy.Environment(initial_time=start.now)
-    state = {}
+    state: dict[str, Any] = {}
 
     def save(next_trial):
         checkpoint.save(saved_file, learner=state["learner"], world=state["world"], pm=state["pm"],

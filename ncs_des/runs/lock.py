@@ -12,6 +12,7 @@ from __future__ import annotations
 import fcntl
 import os
 from pathlib import Path
+from typing import cast
 
 from ..errors import OutputError
 
@@ -99,5 +100,5 @@ class OutputLock:
             self.path.unlink()  # while still held: a waiting run then sees a fresh file
         except FileNotFoundError:
             pass
-        os.close(self.fd)
+        os.close(cast(int, self.fd))  # (held: opened by __enter__)
         self.fd = None

@@ -143,7 +143,7 @@ def check_disk(cfg, world, folder, free: int | None = None) -> tuple[dict[str, i
     free = free_disk(folder) if free is None else free
     sure = sum(parts[p] for p in SURE)
     if free is not None and sure > free:
-        part = max(SURE, key=parts.get)
+        part = max(SURE, key=parts.get)  # type: ignore[arg-type]  # (every part is in parts: never None)
         key = DISK_KEYS[part]
         section, _, name = key.partition(".")
         value = getattr(getattr(cfg, section), name)
@@ -209,7 +209,7 @@ def check_memory(cfg, world, parallel: int = 1, free: int | None = None) -> int:
     total = parallel * (BASE_BYTES + sum(parts.values()))
     free = available() if free is None else free
     if free is not None and total > free:
-        part = max(parts, key=parts.get)
+        part = max(parts, key=parts.get)  # type: ignore[arg-type]  # (a key of parts: never None)
         key = _cause(cfg, part)
         value = getattr(cfg.learner, key.removeprefix("learner."))
         at_once = f"{parallel} replicates at once need" if parallel > 1 else "a run needs"

@@ -34,7 +34,7 @@ import sys
 
 EXIT_STOPPED = 3
 STOP_SIGNAL = signal.SIGUSR1
-_stops = []
+_stops: list[int] = []
 
 
 def _on_stop(signum, frame):
