@@ -27,7 +27,7 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
-from typing import NamedTuple
+from typing import IO, Any, NamedTuple, cast
 
 import h5py
 import numpy as np
@@ -311,7 +311,7 @@ def run_scenario(loaded: Loaded, out, force: bool = False, jobs: int = 1, progre
     checkpointed, elsewhere at once (its ``then`` says what continues it)."""
     out = Path(out)
     runs = loaded.config.run.runs
-    made = {"partial": None, "finished": False}
+    made: dict[str, Any] = {"partial": None, "finished": False}
     with at_once():
         try:
             validate(loaded, folder=out.parent)
@@ -375,7 +375,7 @@ class Task(NamedTuple):
 
     loaded: Loaded
     partial: Path
-    index: int
+    index: int  # type: ignore[assignment]  # (a field shadowing tuple.index; its name is kept)
 
     def failed(self, exc: BaseException, history: bool = True) -> Exception:
         """``exc``, raised by this task, as an error whose message begins with
@@ -430,7 +430,7 @@ def _start_worker(task: Task, report: bool) -> subprocess.Popen:
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, env=env,
         process_group=0,  # its own group: a Ctrl-C at the terminal is the parent's to pass on, even as the worker starts
     )
-    os.set_blocking(proc.stdout.fileno(), False)
+    os.set_blocking(cast(IO[bytes], proc.stdout).fileno(), False)  # (a pipe: stdout=PIPE)
     return proc
 
 
@@ -439,6 +439,8 @@ def _run_parallel(tasks, jobs, progress, done, named) -> int | None:
     (:mod:`ncs_des.runs.worker`), each reporting on its stdout; the signal that
     stopped them, or None.  A worker's error stops the others at their next
     checkpoint and is raised once they are gone."""
+    running: dict[int, Any]  # subprocess.Popen, their stdout a pipe
+    lines: dict[int, bytes]
     running, pending, errors, lines = {}, list(enumerate(tasks)), [], {}  # running: task number -> process
     state = {"stopping": False}
 
