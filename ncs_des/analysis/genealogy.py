@@ -21,6 +21,8 @@ raises :class:`~ncs_des.errors.HistoryError` for a run without a birth log
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import pandas as pd
 
@@ -162,7 +164,7 @@ def descendants(path, run: int, rule_id: int) -> pd.DataFrame:
         found.append(frontier)
     rows = np.sort(np.concatenate(found))
     out = g.iloc[rows].copy()
-    out["generations"] = out["generation"] - int(g.at[rule_id, "generation"])
+    out["generations"] = out["generation"] - int(cast(int, g.at[rule_id, "generation"]))
     return out
 
 

@@ -53,7 +53,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def command(name: str, **kw) -> argparse.ArgumentParser:
-        return sub.add_parser(name, parents=[common], **kw)
+        return sub.add_parser(name, parents=[common], **kw)  # type: ignore[list-item]  # (any parser can be a parent)
 
     def scenario_args(sp):
         sp.add_argument("scenario", help="scenario TOML file")
@@ -183,7 +183,7 @@ def cmd_run(args) -> int:
     _one_blas_thread(args.jobs)
     cfg = loaded.config
     total = cfg.run.runs * cfg.run.trials
-    complete = []
+    complete: list[str] = []
     path, status = _stoppable(
         args, total, f"{Path(args.scenario).stem} ({plural(cfg.run.runs, 'run')})", lambda progress: run_scenario(
             loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume, say=_note,

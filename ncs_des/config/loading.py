@@ -32,7 +32,7 @@ class Loaded:
         self.notes = list(notes)
         self.text = text
         self.raw_overrides = list(raw_overrides)
-        self.base_dir = self.path.parent
+        self.base_dir: Path | None = self.path.parent  # (None: a reader, no folder may be read)
         try:
             world = world_class(config.world.kind).embed(config.world, self.base_dir)
         except ScenarioError as exc:

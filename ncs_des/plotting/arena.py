@@ -10,6 +10,7 @@ path ends at (the lights alternate with every goal, so it is not a setting).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pymunk
@@ -21,7 +22,7 @@ from .. import analysis as an
 from ..config.messages import format_validation
 from ..config.scenario import change_list, world_config
 from ..errors import HistoryError
-from ..worlds.arena import BOX, BUMPERS, Arena, PhototaxisWorld
+from ..worlds.arena import BOX, BUMPERS, Arena, ArenaConfig, PhototaxisWorld
 from ..worlds.changes import replay
 
 COLOURS = {BOX: "saddlebrown"}
@@ -29,7 +30,7 @@ COLOURS = {BOX: "saddlebrown"}
 
 def arena_at(scenario: dict, trial: int) -> Arena:
     """The arena of a resolved scenario as it stood during ``trial`` (its changes replayed)."""
-    world_cfg = world_config(scenario["world"])
+    world_cfg = cast(ArenaConfig, world_config(scenario["world"]))  # (an arena's scenario)
     world = PhototaxisWorld(world_cfg)
     replay(world, change_list(scenario.get("changes", []), world_cfg), trial)
     return world.arena

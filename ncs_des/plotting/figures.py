@@ -119,7 +119,7 @@ def mark_clipped(ax, curves, top: float) -> None:
     if not count:
         return
     highest = max(float(np.max(c[i])) for i, c in above if len(i))
-    label = f"{count} curve point{'s' if count != 1 else ''} above the axis (up to {highest:.4g})"
+    label: str | None = f"{count} curve point{'s' if count != 1 else ''} above the axis (up to {highest:.4g})"
     for i, _ in above:
         if len(i):
             ax.plot(i, np.full(len(i), top), "^", color="tab:red", ms=4, clip_on=False, zorder=5, label=label)
