@@ -30,7 +30,7 @@ class MatchCache:
         self._slot: dict[bytes, int] = {}  # input bytes -> table row
         self._table = np.empty((max(capacity, 1), population_size), dtype=np.int64)
         self._inputs = np.empty((max(capacity, 1), input_width))
-        self._sets: list[tuple[np.ndarray, np.ndarray] | None] = []  # per slot: (match rows, their actions) or None when stale
+        self._sets: list[tuple | None] = []  # per slot: (match rows, their actions) or None when stale
         self._pending: list[int] = []  # overwritten rows not yet recomputed
         self.misses = 0
 

@@ -30,7 +30,7 @@ from typing import Any, ClassVar, Generic, TypeVar, overload
 from pydantic import BaseModel
 
 #: a plugin's parameters: its ``Params`` model, or None for a plugin without
-P = TypeVar("P", bound="BaseModel | None")
+P = TypeVar("P", bound=BaseModel | None)
 
 
 class Plugin(Generic[P]):

@@ -110,7 +110,8 @@ class GradientStep(Plugin[GP]):
 
     def __init__(self, params: GP) -> None:
         super().__init__(params)
-        self.pending: tuple[np.ndarray, int, float, float] | None = None  # (x, action, summed fitness, reward) of the set carried as [A]-1
+        # (x, action, summed fitness, reward) of the set carried as [A]-1
+        self.pending: tuple[np.ndarray, int, float, float] | None = None
 
     def problem(self, genes) -> str | None:
         """Why rules of genome ``genes`` cannot take the gradient step (or None)."""
@@ -173,7 +174,9 @@ class ZCSGradientReinforcement(GradientStep[GradientParams], ZCSReinforcement[Gr
         return self.settle(learner, ctx, lambda: reinforce(learner, ctx), learner.params.gamma, ctx.outcome.reward)
 
 
-class SemiMarkovGradientReinforcement(GradientStep[SemiMarkovGradientParams], SemiMarkovReinforcement[SemiMarkovGradientParams]):
+class SemiMarkovGradientReinforcement(
+    GradientStep[SemiMarkovGradientParams], SemiMarkovReinforcement[SemiMarkovGradientParams]
+):
     """Reinforcement ``tncs_rbf_gradient``: the semi-Markov bucket brigade and a gradient step on RBF rules."""
 
     name = "tncs_rbf_gradient"

@@ -114,7 +114,7 @@ class Arena:
         self.box_present = False
         self.box_centre = tuple(cfg.box_centre) if cfg.box_centre is not None else (cfg.width / 2, cfg.height / 2)
         self._box_shape: pymunk.Poly | None = None
-        self._box_log: list[list] = []  # every set_box, in order: a resumed arena replays them (the same shapes, added alike)
+        self._box_log: list = []  # every set_box, in order: a resumed arena replays them (the same shapes, added alike)
         self.space, self._body = self._build_space()
         self.set_box(cfg.box)
         self.set_pose(*self.start_pose())
