@@ -32,7 +32,7 @@ class Loaded:
         self.notes = list(notes)
         self.text = text
         self.raw_overrides = list(raw_overrides)
-        self.base_dir = self.path.parent
+        self.base_dir: Path | None = self.path.parent  # (None: a reader, no folder may be read)
         try:
             world = world_class(config.world.kind).embed(config.world, self.base_dir)
         except ScenarioError as exc:
@@ -84,6 +84,6 @@ def load(path, overrides=()) -> Loaded:
             raise ScenarioError(f"--set {key}: no such list item in {path}") from None
         pairs.append((key, value))
     source = str(path) + (" (with --set " + ", ".join(k for k, _ in pairs) + ")" if pairs else "")
-    notes = []
+    notes: list[str] = []
     config = scenario_from_dict(data, source, notes)
     return Loaded(config, path, text, overrides, [f"{path}: {n}" for n in notes])

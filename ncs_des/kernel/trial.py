@@ -24,13 +24,14 @@ its hook, and the trial and step.
 The agent is a :class:`~ncs_des.learner.Learner` or anything with the same
 ``decide``, ``continue_action``, ``learn``, ``end_trial`` and
 ``trial_fields`` methods and ``covers`` / ``ga_events`` counters (the arena's
-scripted controller is one).
+scripted controller is one): an :class:`~ncs_des.kernel.agent.Agent`.
 """
 
 from __future__ import annotations
 
 from math import isfinite
 from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from simpy import Event
@@ -39,6 +40,9 @@ from ..errors import ContractBroken
 from .guard import WorldGuard, extras_problem, placed
 from .outcomes import CAUSE_CODES, Cause, Outcome
 from .world import TimedWorld
+
+if TYPE_CHECKING:
+    from .agent import Agent
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
 NO_CAUSES = dict.fromkeys(Cause, 0)
@@ -68,7 +72,10 @@ class TrialStats:
         "log", "_covers", "_ga_events", "_chosen",
     )  # fmt: skip
 
-    def __init__(self, trial: int, explore: bool, start: int, agent, log_actions: bool = False):
+    log: list[tuple] | None
+    _chosen: Any  # (action, |[M]|, |[A]|), once a logged decision is made
+
+    def __init__(self, trial: int, explore: bool, start: int, agent: Agent, log_actions: bool = False):
         self.trial = trial
         self.explore = explore
         self.start = start
@@ -104,13 +111,13 @@ class TrialStats:
         self.causes[outcome.cause] += 1
         self.reached = outcome.terminated
 
-    def record(self, agent, world) -> dict:
+    def record(self, agent: Agent, world) -> dict:
         """The per-trial record (what the history stores under ``trials/``):
         the kernel's counts, the agent's ``trial_fields()`` and the world's
         ``trial_extras()``; worlds whose actions last add their time and the
         causes that ended actions; with the action log, ``action_log``."""
         steps = self.steps
-        record = {
+        record: dict[str, Any] = {
             "trial": self.trial,
             "steps": steps,
             "reward": self.reward,
@@ -219,7 +226,7 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
     return Outcome(answer.reward, answer.terminated, duration, cause)
 
 
-def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, stop=None, log_actions: bool = False):
+def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int = 0, stop=None, log_actions: bool = False):
     """Run trials ``first .. plan.trials - 1`` of ``agent`` in ``world``.
 
     ``plan``: ``trials``, ``exploit_trials`` and ``max_steps_per_trial`` (a

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from typing import cast
 
 from ..entrypoints import OWN_DIST, WORLD_GROUP, entry_points, own_version
 from ..kernel.world import World
@@ -25,7 +26,7 @@ class WorldKind:
     distribution that provides it, and why it cannot be used (or None)."""
 
     kind: str
-    cls: type | None
+    cls: type[World] | None
     dist: str
     version: str
     problem: str | None = None
@@ -78,7 +79,7 @@ def world_class(kind: str) -> type[World]:
     (only,) = candidates
     if only.problem:
         raise LookupError(f"world kind {kind!r} (package {only.dist}): {only.problem}")
-    return only.cls
+    return cast("type[World]", only.cls)  # (one that failed to load has a problem)
 
 
 def make_world(cfg, base_dir, rng=None) -> World:

@@ -19,6 +19,8 @@ whenever one of that node's output weights clears the matching threshold.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 from pydantic import Field
 
@@ -67,14 +69,14 @@ def matching_random_rule(learner, x, p: CoverParams, draw=None, name: str = "ran
     )
 
 
-class RandomMatchingCover(Plugin):
+class RandomMatchingCover(Plugin[CoverParams]):
     """Covering ``random_matching``: a matching rule when [M] is empty or weak."""
 
     name = "random_matching"
     Params = CoverParams
 
     #: how candidates are made: ``draw(learner, x, n)``, None for fresh random rules
-    draw = None
+    draw: Callable | None = None
 
     @hookimpl
     def ncs_cover(self, learner, ctx):

@@ -46,6 +46,7 @@ docs/beyond.md says how this relates to O'Hara & Bull's backpropagation.
 from __future__ import annotations
 
 import math
+from typing import TypeVar
 
 import numpy as np
 from pydantic import Field
@@ -53,6 +54,7 @@ from pydantic import Field
 from ...errors import NcsError
 from ...oldpaths import renamed
 from ...strict import Strict
+from ..base import Plugin
 from ..hookspecs import hookimpl
 from .mlp import hidden_mask
 from .tncs import SemiMarkovParams, TNCSSemiMarkov
@@ -70,6 +72,10 @@ class GradientParams(Strict):
 
 class SemiMarkovGradientParams(SemiMarkovParams, GradientParams):
     pass
+
+
+#: the parameters of a reinforcement taking the gradient step
+GP = TypeVar("GP", bound=GradientParams)
 
 
 def relative_error(payoff: float, strength: float) -> float:
@@ -97,18 +103,16 @@ def advocated_gradient(genes: dict, hidden, x, action: int, centres_and_spreads:
     return out
 
 
-class GradientStep:
+class GradientStep(Plugin[GP]):
     """The step of this module, for a reinforcement plugin: call :meth:`settle`
     around the bucket brigade.  Keeps the set carried as [A]-1 (its input,
     action, summed fitness and reward) until the next step settles it; a
     checkpoint falls between trials, when there is none."""
 
-    params: GradientParams
-    name: str
-
-    def __init__(self, params):
+    def __init__(self, params: GP) -> None:
         super().__init__(params)
-        self.pending = None  # (x, action, summed fitness, reward) of the set carried as [A]-1
+        # (x, action, summed fitness, reward) of the set carried as [A]-1
+        self.pending: tuple[np.ndarray, int, float, float] | None = None
 
     def problem(self, genes) -> str | None:
         """Why rules of genome ``genes`` cannot take the gradient step (or None)."""
@@ -155,7 +159,7 @@ class GradientStep:
         learner.adjust(rows, {name: np.clip(scale * g, -p.max_step, p.max_step) for name, g in grads.items()})
 
 
-class ZCSRBFGradient(GradientStep, ZCSBucketBrigade):
+class ZCSRBFGradient(GradientStep[GradientParams], ZCSBucketBrigade[GradientParams]):
     """Reinforcement ``zcs_rbf_gradient``: the ZCS bucket brigade and a gradient step on RBF rules."""
 
     name = "zcs_rbf_gradient"
@@ -171,7 +175,7 @@ class ZCSRBFGradient(GradientStep, ZCSBucketBrigade):
         return self.settle(learner, ctx, lambda: reinforce(learner, ctx), learner.params.gamma, ctx.outcome.reward)
 
 
-class TNCSRBFGradient(GradientStep, TNCSSemiMarkov):
+class TNCSRBFGradient(GradientStep[SemiMarkovGradientParams], TNCSSemiMarkov[SemiMarkovGradientParams]):
     """Reinforcement ``tncs_rbf_gradient``: the semi-Markov bucket brigade and a gradient step on RBF rules."""
 
     name = "tncs_rbf_gradient"

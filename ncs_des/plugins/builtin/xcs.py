@@ -76,7 +76,7 @@ class PredictionArrayParams(Strict):
     p_explore: float = Field(0.5, ge=0, le=1, description="learning: chance of an advocated action drawn uniformly instead of the best")
 
 
-class XCSPredictionArray(Plugin):
+class XCSPredictionArray(Plugin[PredictionArrayParams]):
     """Action selection ``xcs_prediction_array``."""
 
     name = "xcs_prediction_array"
@@ -120,7 +120,7 @@ def update_set(pop, rows: np.ndarray, payoff: float, p: ReinforcementParams) -> 
     fit[rows] += p.beta * (kappa / kappa.sum() - fit[rows])
 
 
-class XCSReinforcement(Plugin):
+class XCSReinforcement(Plugin[ReinforcementParams]):
     """Reinforcement ``xcs_reinforcement``: Q-learning-style credit of [A]-1, and of [A] when the trial ends."""
 
     name = "xcs_reinforcement"
@@ -141,7 +141,7 @@ class XCSReinforcement(Plugin):
     def ncs_reinforce(self, learner, ctx):
         p, pop = self.params, learner.pop
         previous = learner.prev_action_set
-        credited = ()
+        credited: tuple[np.ndarray, ...] = ()
         if len(previous):
             best = np.nanmax(prediction_array(learner, ctx)) if len(ctx.match) else 0.0
             update_set(pop, previous, self.last_reward + p.gamma * best, p)
@@ -162,7 +162,7 @@ class GAParams(Strict):
     error_reduction: float = Field(0.25, ge=0, le=1, description="an offspring's error: its parent's times this (Wilson 1995)")
 
 
-class XCSGeneticAlgorithm(Plugin):
+class XCSGeneticAlgorithm(Plugin[GAParams]):
     """Discovery ``xcs_ga``: the GA in the set the reinforcement stage just credited."""
 
     name = "xcs_ga"
@@ -209,7 +209,7 @@ def deletion_votes(pop, fitness, size, experience, p: DeletionParams) -> np.ndar
     return np.where(weak, size * mean / np.maximum(fitness, TINY), size)
 
 
-class XCSDeletion(Plugin):
+class XCSDeletion(Plugin[DeletionParams]):
     """Deletion ``xcs_deletion``: roulette on the action-set-size estimate, raised for experienced unfit rules."""
 
     name = "xcs_deletion"

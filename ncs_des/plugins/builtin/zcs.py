@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...oldpaths import renamed
-from ..base import Plugin
+from ..base import P, Plugin
 from ..hookspecs import hookimpl
 
 
@@ -53,7 +53,7 @@ def pay_and_tax(learner, ctx, gamma: float, reward: float) -> None:
     tax(f, ctx.match[~ctx.in_action_set], p.tau)
 
 
-class ZCSBucketBrigade(Plugin):
+class ZCSBucketBrigade(Plugin[P]):
     """Reinforcement ``zcs_bucket_brigade``."""
 
     name = "zcs_bucket_brigade"

@@ -20,6 +20,7 @@ trajectory log (``record.trajectory_every``).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +34,7 @@ from .physics import FORWARD, Arena, clip_sharpness
 from .scripted import ScriptedAgent
 
 
-class PhototaxisWorld(TimedWorld):
+class PhototaxisWorld(TimedWorld[ArenaConfig]):
     """World ``arena``: the paper's robot tasks (phototaxis, with the box).
     Public state: ``cfg`` and ``arena`` (the physics, e.g. for drawing)."""
 
@@ -55,7 +56,7 @@ class PhototaxisWorld(TimedWorld):
         self.max_action_ticks = cfg.max_action_ms
         self.max_trial_ticks = int(round(cfg.max_trial_seconds * self.TICKS_PER_SECOND))
         self._placed = False
-        self._poses = []
+        self._poses: list[tuple] = []
         self._clock = 0  # ticks of the poses logged
         self._turning = [0, 0.0]  # with turn = "controlled": the trial's ticks of turning, and of sharpness x ticks
 
@@ -123,7 +124,7 @@ class PhototaxisWorld(TimedWorld):
         """The trajectory: ``(n, 4)`` rows of (seconds into the trial, x, y, heading); with
         ``turn = "controlled"``, ``turn_sharpness``: the time-weighted mean sharpness of the
         trial's left and right turns (NaN if it made none)."""
-        extras = {"trajectory": np.array(self._poses, dtype=np.float64)}
+        extras: dict[str, Any] = {"trajectory": np.array(self._poses, dtype=np.float64)}
         if self.controls:
             ticks, weighted = self._turning
             extras["turn_sharpness"] = weighted / ticks if ticks else float("nan")
