@@ -84,7 +84,7 @@ class NCSAgent:
         pm = build_manager(select(cfg))
         self.learner = Learner(cfg.learner, self.encode.width, int(action_space.n), pm, np.random.default_rng(learner_seq),
                                self.encode.distinct)  # fmt: skip
-        pm.hook.ncs_run_start(learner=self.learner, world=_Spaces(self.encode.width, int(action_space.n)), run_index=run_index)
+        self.learner.hooks.notify("ncs_run_start", learner=self.learner, world=_Spaces(self.encode.width, int(action_space.n)), run_index=run_index)
         self.explore = explore
         self.trial = 0
         self.steps = 0

@@ -22,7 +22,8 @@ from ncs_des.errors import ScenarioError
 from ncs_des.kernel.events import StepContext
 from ncs_des.plugins import hookimpl
 from ncs_des.plugins.builtin.selection import RouletteActionSelection
-from ncs_des.plugins.manager import build_manager, stage_caller
+from ncs_des.plugins.calling import Hooks
+from ncs_des.plugins.manager import build_manager
 from ncs_des.plugins.registry import ChoiceError, Registry, choose_stages, discover, inspect_plugin
 from ncs_des.plugins.stages import DEFAULTS, STAGES
 from ncs_des.runs.build import build_run, execute
@@ -505,7 +506,7 @@ def test_stage_caller_single_implementation_is_the_function(build):
     _, pm, learner = build()
     plugin = pm.get_plugin("roulette")
     assert isinstance(plugin, RouletteActionSelection)
-    fn = stage_caller(pm, "ncs_select_action")
+    fn = Hooks(pm).stage("ncs_select_action")
     assert fn == plugin.ncs_select_action
     assert not isinstance(fn, pluggy.HookCaller)
 
@@ -521,7 +522,7 @@ class CtxOnly:
 
 
 def test_stage_caller_passes_only_the_arguments_an_impl_takes():
-    call = stage_caller(build_manager(None, [CtxOnly()]), "ncs_select_action")
+    call = Hooks(build_manager(None, [CtxOnly()])).stage("ncs_select_action")
     assert call(learner=object(), ctx=StepContext(explore=True)) == 7
     assert call(learner=object(), ctx=StepContext(explore=False)) == 6
 
@@ -559,8 +560,8 @@ def test_wrapper_keeps_the_pluggy_path_and_runs(counter_cls):
     log = StepLog()
     loaded = make_loaded(learner={"population": 30}, run={"trials": 4, "max_steps_per_trial": 40})
     world, learner, _ = execute(loaded, 0, [counter, log])
-    assert isinstance(stage_caller(learner.pm, "ncs_select_action"), pluggy.HookCaller)
-    fast = stage_caller(learner.pm, "ncs_reinforce")
+    assert isinstance(Hooks(learner.pm).stage("ncs_select_action"), pluggy.HookCaller)
+    fast = Hooks(learner.pm).stage("ncs_reinforce")
     assert fast == learner.pm.get_plugin("zcs_bucket_brigade").ncs_reinforce  # others stay fast
     assert counter.calls == learner.step_count == len(log.steps) > 4
     # the wrapped path chooses exactly what the fast path chooses (same seed)
@@ -571,7 +572,7 @@ def test_wrapper_keeps_the_pluggy_path_and_runs(counter_cls):
 
 def test_wrapper_alone_keeps_the_pluggy_path():
     pm = build_manager(None, [NewStyleCounter()])
-    assert stage_caller(pm, "ncs_select_action") is pm.hook.ncs_select_action
+    assert Hooks(pm).stage("ncs_select_action") is pm.hook.ncs_select_action
 
 
 # ============================================================ trial records

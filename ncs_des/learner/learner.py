@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import ContractBroken, NcsError
 from ..kernel import guard
 from ..kernel.events import StepContext
-from ..plugins.manager import observer_caller, serving, stage_callers
+from ..plugins.calling import Hooks
 from .births import OPERATOR_BYTES, BirthLog
 from .matchcache import MatchCache
 from .population import RESERVED, Population, RuleBatch
@@ -37,11 +37,12 @@ def declared_traits(pm, params) -> dict[str, float]:
     """The per-rule traits the run's plugins declare (``ncs_rule_traits``):
     name -> a fresh rule's value; an :class:`~ncs_des.errors.NcsError` naming
     the plugin for a name that is taken, not an identifier, or a value that is
-    not a finite number."""
+    not a finite number.  ``pm``: the run's plugin manager (or its :class:`Hooks`)."""
+    hooks = pm if isinstance(pm, Hooks) else Hooks(pm)
     found: dict[str, tuple[float, str]] = {}
-    for impl in pm.hook.ncs_rule_traits.get_hookimpls():  # in registration order
-        declared = impl.function(**({"params": params} if "params" in impl.argnames else {}))
-        who = f"plugin {impl.plugin_name!r}: ncs_rule_traits"
+    for call in hooks.each("ncs_rule_traits"):  # in registration order
+        declared = call(params=params)
+        who = f"plugin {call.name!r}: ncs_rule_traits"
         if not isinstance(declared, dict):
             raise NcsError(f"{who} returned {type(declared).__name__}, expected a dict of trait name -> initial value")
         for name, value in declared.items():
@@ -51,7 +52,7 @@ def declared_traits(pm, params) -> dict[str, float]:
                 raise NcsError(f"{who}: trait {name!r} is already declared by plugin {found[name][1]!r} (one owner per trait)")
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
                 raise NcsError(f"{who}: trait {name!r} starts at {value!r}, expected a finite number")
-            found[name] = (float(value), impl.plugin_name)
+            found[name] = (float(value), call.name)
     return {name: value for name, (value, _) in found.items()}
 
 
@@ -72,25 +73,17 @@ class Learner:
         self.n_actions = n_actions
         self.rng = rng
         self.pm = pm
-        stage = stage_callers(pm)
-        self._forward = stage["ncs_forward"]
-        self._match = stage["ncs_match"]
-        self._cover = stage["ncs_cover"]
-        self._select_action = stage["ncs_select_action"]
-        self._continue = stage["ncs_continue"]
-        self._reinforce = stage["ncs_reinforce"]
-        self._discover = stage["ncs_discover"]
-        self._select_parents = stage["ncs_select_parents"]
-        self._mutate = stage["ncs_mutate"]
-        self._construct = stage["ncs_construct"]
-        self._select_deletion = stage["ncs_select_deletion"]
-        self._observe_step = observer_caller(pm, "ncs_step")
+        self.hooks = hooks = Hooks(pm)
+        stage = hooks.stages()
+        for hook, call in stage.items():  # every stage hook: self._forward (ncs_forward), self._match...
+            setattr(self, "_" + hook.removeprefix("ncs_"), call)
+        self._observe_step = hooks.observer("ncs_step")
 
         self.n_outputs = stage["ncs_n_outputs"](params=params, n_actions=n_actions)
         if guard.count_problem(self.n_outputs) is not None or not self.n_outputs:
             self._check("ncs_n_outputs", f"expected a whole number of output nodes >= 1, got {self.n_outputs!r}")
         specs = stage["ncs_gene_specs"](params=params, n_inputs=n_inputs, n_outputs=self.n_outputs)
-        self.pop = Population(params.population, specs, params.hidden_max, declared_traits(pm, params))
+        self.pop = Population(params.population, specs, params.hidden_max, declared_traits(hooks, params))
         self.cache = MatchCache(self._advocacy_of_new, params.population, n_inputs, cache_capacity)
         self.prev_action_set = EMPTY
         self._gone = np.zeros(params.population, dtype=bool)  # scratch membership mask
@@ -105,7 +98,7 @@ class Learner:
     def _check(self, hook: str, problem: str | None) -> None:
         """Raise :class:`~ncs_des.errors.ContractBroken` blaming ``hook``'s plugin for ``problem``, if any."""
         if problem is not None:
-            raise ContractBroken(f"returned a bad value: {problem}", serving(self.pm, hook))
+            raise ContractBroken(f"returned a bad value: {problem}", self.hooks.serving(hook))
 
     def _rows_ok(self, rows, n: int | None = None) -> bool:
         """The cheap test of rows a stage returned: a 1-D integer array of ``n``

@@ -6,7 +6,11 @@ scenario names, for each stage, which plugin serves it (``[learner.plugins]``,
 the stages are :data:`ncs_des.plugins.stages.STAGES`); only the chosen plugins
 are registered for a run, so a stage hook has exactly one implementation
 (plus any wrappers) and is ``firstresult``.  Observer hooks are called on every
-registered plugin that implements them.
+registered plugin that implements them.  Each hook's category (stage,
+observer, state, traits, validation) is written once, by the decorator that
+declares it (:func:`stage_hook`, :data:`observer_hook`...); :data:`CATEGORY`,
+:data:`STAGE_OF` and every list of hooks elsewhere are derived from it, and
+:class:`ncs_des.plugins.calling.Hooks` calls each category its own way.
 
 Stage hooks are called **once per step on whole arrays**, never once per rule:
 the rule-base is a struct of arrays (:class:`ncs_des.learner.Population`) and
@@ -47,11 +51,54 @@ PROJECT = "ncs_des"
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
 
+# --------------------------------------------------------------------------
+# Categories: written once, on each hookspec, by the decorator that declares it.
+# --------------------------------------------------------------------------
+#: a stage: one implementation (the plugin the scenario chose for the stage),
+#: ``firstresult``, its answer used
+STAGE = "stage"
+#: called on every registered plugin that implements it, last registered
+#: first; answers ignored
+OBSERVER = "observer"
+#: a plugin's per-run state across a checkpoint: called plugin by plugin,
+#: each answer kept apart
+STATE = "state"
+#: the per-rule values a plugin declares, plugin by plugin, when the learner is built
+TRAITS = "traits"
+#: a plugin's check of the scenario, plugin by plugin, at validation
+VALIDATION = "validation"
+CATEGORIES: tuple[str, ...] = (STAGE, OBSERVER, STATE, TRAITS, VALIDATION)
+
+
+def _declare(category: str, stage: str | None = None):
+    """A hookspec decorator recording ``category`` (and a stage hook's
+    ``stage``, a name of :data:`ncs_des.plugins.stages.STAGES`) on the
+    function as ``ncs_category`` / ``ncs_stage``; a stage hook is
+    ``firstresult``, no other hook is."""
+
+    def declare(function):
+        function.ncs_category = category
+        function.ncs_stage = stage
+        return hookspec(firstresult=category == STAGE)(function)
+
+    return declare
+
+
+def stage_hook(stage: str):
+    """Declare a hook of stage ``stage`` (category :data:`STAGE`)."""
+    return _declare(STAGE, stage)
+
+
+observer_hook = _declare(OBSERVER)
+state_hook = _declare(STATE)
+traits_hook = _declare(TRAITS)
+validation_hook = _declare(VALIDATION)
+
 
 # --------------------------------------------------------------------------
 # Stage: representation (what a rule is and how it processes an input)
 # --------------------------------------------------------------------------
-@hookspec
+@traits_hook
 def ncs_rule_traits(params: LearnerConfig) -> dict[str, float]:
     """Declare per-rule real values this plugin keeps (a prediction, an error,
     a time stamp...) beside fitness, mu, psi and omega.  Any selected plugin
@@ -72,7 +119,7 @@ def ncs_rule_traits(params: LearnerConfig) -> dict[str, float]:
     """
 
 
-@hookspec(firstresult=True)
+@stage_hook("representation")
 def ncs_gene_specs(params: LearnerConfig, n_inputs: int, n_outputs: int) -> dict[str, GeneSpec]:
     """Declare the genome of a rule.
 
@@ -92,7 +139,7 @@ def ncs_gene_specs(params: LearnerConfig, n_inputs: int, n_outputs: int) -> dict
     """
 
 
-@hookspec(firstresult=True)
+@stage_hook("representation")
 def ncs_forward(learner: Learner, genes: dict[str, np.ndarray], hidden: np.ndarray, inputs: np.ndarray) -> np.ndarray:
     """Compute the output activations of some rules for some inputs.
 
@@ -110,18 +157,7 @@ def ncs_forward(learner: Learner, genes: dict[str, np.ndarray], hidden: np.ndarr
 # --------------------------------------------------------------------------
 # Stage: matching
 # --------------------------------------------------------------------------
-@hookspec(firstresult=True)
-def ncs_n_outputs(params: LearnerConfig, n_actions: int) -> int:
-    """Say how many output nodes a rule needs under this matching rule.
-
-    :param params: the scenario's ``[learner]`` table.
-    :param n_actions: the world's number of actions.
-    :return: output nodes per rule (e.g. ``n_actions + 1`` for an extra "not
-        for me" node).  Used.
-    """
-
-
-@hookspec(firstresult=True)
+@stage_hook("match")
 def ncs_match(learner: Learner, outputs: np.ndarray) -> np.ndarray:
     """Turn output activations into advocated actions.
 
@@ -134,10 +170,21 @@ def ncs_match(learner: Learner, outputs: np.ndarray) -> np.ndarray:
     """
 
 
+@stage_hook("match")
+def ncs_n_outputs(params: LearnerConfig, n_actions: int) -> int:
+    """Say how many output nodes a rule needs under this matching rule.
+
+    :param params: the scenario's ``[learner]`` table.
+    :param n_actions: the world's number of actions.
+    :return: output nodes per rule (e.g. ``n_actions + 1`` for an extra "not
+        for me" node).  Used.
+    """
+
+
 # --------------------------------------------------------------------------
 # Stage: covering
 # --------------------------------------------------------------------------
-@hookspec(firstresult=True)
+@stage_hook("cover")
 def ncs_cover(learner: Learner, ctx: StepContext) -> np.ndarray | None:
     """Decide whether [M] needs covering and, if so, write new rule(s) that
     match ``ctx.x`` (through ``learner.replace``).
@@ -153,7 +200,7 @@ def ncs_cover(learner: Learner, ctx: StepContext) -> np.ndarray | None:
 # --------------------------------------------------------------------------
 # Stage: action selection
 # --------------------------------------------------------------------------
-@hookspec(firstresult=True)
+@stage_hook("select_action")
 def ncs_select_action(learner: Learner, ctx: StepContext) -> int:
     """Choose the action to perform from [M].
 
@@ -168,7 +215,7 @@ def ncs_select_action(learner: Learner, ctx: StepContext) -> int:
 # --------------------------------------------------------------------------
 # Stage: continuation (worlds whose actions last; T-NCS, paper section 8.1)
 # --------------------------------------------------------------------------
-@hookspec(firstresult=True)
+@stage_hook("continuation")
 def ncs_continue(learner: Learner, ctx: StepContext, x: np.ndarray) -> bool:
     """Keep or drop the running action at a sensor sample.
 
@@ -188,7 +235,7 @@ def ncs_continue(learner: Learner, ctx: StepContext, x: np.ndarray) -> bool:
 # --------------------------------------------------------------------------
 # Stage: reinforcement
 # --------------------------------------------------------------------------
-@hookspec(firstresult=True)
+@stage_hook("reinforce")
 def ncs_reinforce(learner: Learner, ctx: StepContext) -> np.ndarray | None:
     """Update fitness after the world answered ``ctx.outcome``.
 
@@ -209,7 +256,7 @@ def ncs_reinforce(learner: Learner, ctx: StepContext) -> np.ndarray | None:
 # --------------------------------------------------------------------------
 # Stage: discovery (the genetic algorithm) and its sub-stages
 # --------------------------------------------------------------------------
-@hookspec(firstresult=True)
+@stage_hook("discover")
 def ncs_discover(learner: Learner, ctx: StepContext) -> int | None:
     """Decide whether to run the GA now and run it (through the parent
     selection, mutation, constructivism and deletion stages:
@@ -227,7 +274,7 @@ def ncs_discover(learner: Learner, ctx: StepContext) -> int | None:
     """
 
 
-@hookspec(firstresult=True)
+@stage_hook("select_parents")
 def ncs_select_parents(learner: Learner, n: int) -> np.ndarray:
     """Choose GA parents over the whole rule-base.
 
@@ -237,7 +284,7 @@ def ncs_select_parents(learner: Learner, n: int) -> np.ndarray:
     """
 
 
-@hookspec(firstresult=True)
+@stage_hook("mutate")
 def ncs_mutate(learner: Learner, batch: RuleBatch) -> None:
     """Mutate offspring in place, including any self-adaptive rates they carry.
 
@@ -247,7 +294,7 @@ def ncs_mutate(learner: Learner, batch: RuleBatch) -> None:
     """
 
 
-@hookspec(firstresult=True)
+@stage_hook("constructivism")
 def ncs_construct(learner: Learner, batch: RuleBatch) -> None:
     """Apply constructivism to offspring in place (connect or disconnect hidden nodes).
 
@@ -257,7 +304,7 @@ def ncs_construct(learner: Learner, batch: RuleBatch) -> None:
     """
 
 
-@hookspec(firstresult=True)
+@stage_hook("delete")
 def ncs_select_deletion(learner: Learner, n: int, incoming: RuleBatch | None) -> np.ndarray:
     """Choose the rows new rules overwrite.
 
@@ -275,7 +322,7 @@ def ncs_select_deletion(learner: Learner, n: int, incoming: RuleBatch | None) ->
 # --------------------------------------------------------------------------
 # Validation: every selected plugin that implements it is called.
 # --------------------------------------------------------------------------
-@hookspec
+@validation_hook
 def ncs_validate(scenario: Scenario, world: World, n_outputs: int, genes: Mapping[str, GeneSpec]) -> str | None:
     """Say whether this plugin can run with the rest of the scenario: the
     world, the other stages' plugins, the parameters.  Called by
@@ -303,7 +350,7 @@ def ncs_validate(scenario: Scenario, world: World, n_outputs: int, genes: Mappin
 # --------------------------------------------------------------------------
 # Observers and the life cycle: every registered implementation is called.
 # --------------------------------------------------------------------------
-@hookspec
+@observer_hook
 def ncs_run_start(learner: Learner, world: World, run_index: int) -> None:
     """A run is about to start: the population is seeded, nothing has acted.
     Per-run set-up that needs the world (e.g. its ``tick_seconds``) goes here.
@@ -311,20 +358,22 @@ def ncs_run_start(learner: Learner, world: World, run_index: int) -> None:
     :param learner: the learner.
     :param world: the run's world.
     :param run_index: the replicate, ``0 .. run.runs - 1``.
+    :return: nothing; ignored.
     """
 
 
-@hookspec
+@observer_hook
 def ncs_step(learner: Learner, ctx: StepContext) -> None:
     """A decision step finished (reinforcement and discovery done).  Keep it
     cheap: it runs every step.
 
     :param learner: the learner.
     :param ctx: the step's decision, with its outcome.
+    :return: nothing; ignored.
     """
 
 
-@hookspec
+@observer_hook
 def ncs_trial_end(learner: Learner, record: Mapping[str, Any]) -> None:
     """A trial ended.
 
@@ -333,10 +382,11 @@ def ncs_trial_end(learner: Learner, record: Mapping[str, Any]) -> None:
         ``runs/<i>/trials/`` (and ``trial_arrays/``, ``trajectories/``, and with
         ``record.actions_every`` set, every trial's ``action_log``); a
         read-only mapping whose arrays are read-only, the same for every observer.
+    :return: nothing; ignored.
     """
 
 
-@hookspec
+@observer_hook
 def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int) -> None:
     """A scheduled non-stationary change was applied.
 
@@ -344,10 +394,11 @@ def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int) -
     :param world: the world, changed.
     :param change: the change (its ``kind`` and keys).
     :param trial: the trial it was applied before.
+    :return: nothing; ignored.
     """
 
 
-@hookspec
+@state_hook
 def ncs_checkpoint(learner: Learner) -> Any:
     """A checkpoint is being written, between two trials: return this plugin's
     per-run state as data (None for nothing to save).  Stage plugins and
@@ -366,7 +417,7 @@ def ncs_checkpoint(learner: Learner) -> Any:
     """
 
 
-@hookspec
+@state_hook
 def ncs_restore(learner: Learner, state: Any) -> None:
     """A run resumes from a checkpoint: take back what :func:`ncs_checkpoint`
     returned.  Called after ``ncs_run_start``, before the first trial run
@@ -377,14 +428,34 @@ def ncs_restore(learner: Learner, state: Any) -> None:
         from the file as data (tuples as lists).  The file may have been
         edited: raise ``ValueError``, ``KeyError`` or ``TypeError`` on a state
         this plugin does not save, and the resume is refused in one line.
+    :return: nothing; ignored.
     """
 
 
-@hookspec
+@observer_hook
 def ncs_run_end(learner: Learner, world: World, run_index: int) -> None:
     """The run finished (or was stopped by an error); flush what you hold.
 
     :param learner: the learner.
     :param world: the run's world.
     :param run_index: the replicate.
+    :return: nothing; ignored.
     """
+
+
+# --------------------------------------------------------------------------
+# The tables every list of hooks is derived from.
+# --------------------------------------------------------------------------
+#: ``{hook name: category}`` of every hookspec above, in the order of this file
+CATEGORY: dict[str, str] = {
+    name: getattr(function, "ncs_category", None)
+    for name, function in list(globals().items())
+    if name.startswith("ncs_") and hasattr(function, PROJECT + "_spec")
+}
+#: ``{hook name: stage name}`` of every stage hook, in the order of this file
+STAGE_OF: dict[str, str] = {name: globals()[name].ncs_stage for name, category in CATEGORY.items() if category == STAGE}
+
+
+def hooks_of(category: str) -> tuple[str, ...]:
+    """The hooks of ``category``, in the order of this file."""
+    return tuple(name for name, c in CATEGORY.items() if c == category)

@@ -36,7 +36,7 @@ from .stages import OBSERVER_HOOKS, STAGE_HOOKS, STAGES
 ENTRY_POINT_GROUP = "ncs_des.plugins"
 BUILTIN_DIST = OWN_DIST
 #: every hook name of the contract
-ALL_HOOKS = tuple(sorted(n for n in vars(hookspecs) if n.startswith("ncs_") and callable(getattr(hookspecs, n))))
+ALL_HOOKS = tuple(sorted(hookspecs.CATEGORY))
 
 
 def _normal(dist: str) -> str:
@@ -103,16 +103,25 @@ def _scratch_manager() -> pluggy.PluginManager:
     return pm
 
 
-def _required_args(function, is_class: bool) -> list[str]:
-    """The arguments pluggy passes a hook implementation by name: its
-    positional parameters without a default (``self`` dropped for a method)."""
-    try:
-        params = list(inspect.signature(function).parameters.values())
-    except (TypeError, ValueError):
-        return []
-    kinds = (inspect.Parameter.POSITIONAL_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD)
-    names = [p.name for p in params if p.kind in kinds and p.default is inspect.Parameter.empty]
-    return names[1:] if is_class and names[:1] == ["self"] else names
+def _refusal(exc: pluggy.PluginValidationError, pm: pluggy.PluginManager, attrs: dict[str, str], obj) -> str:
+    """pluggy's refusal to register ``obj`` as one line naming the hook: for
+    arguments the specification does not have, ``HOOK(ARGS): argument 'x' not
+    in the hook's specification HOOK(SPEC ARGS)``; for anything else, pluggy's
+    own words after the hook's name.  ``attrs``: hook name -> attribute."""
+    text = str(exc)
+    found = re.search(r"for hook '(\w+)'", text)
+    hook = found.group(1) if found else None
+    why = " ".join(text.splitlines()[1:] if found else text.split())
+    caller = getattr(pm.hook, hook, None) if hook else None
+    if caller is None or caller.spec is None or hook not in attrs:
+        return " ".join(why.split()) or text
+    opts = pm.parse_hookimpl_opts(obj, attrs[hook]) or {}
+    impl = pluggy.HookImpl(obj, hook, getattr(obj, attrs[hook]), opts)  # pluggy's reading of its arguments
+    extra = [a for a in impl.argnames if a not in caller.spec.argnames]
+    if extra:
+        return (f"{hook}({', '.join(impl.argnames)}): {'arguments' if len(extra) > 1 else 'argument'} "
+                f"{', '.join(map(repr, extra))} not in the hook's specification {hook}({', '.join(caller.spec.argnames)})")  # fmt: skip
+    return f"{hook}: {' '.join(why.split())}"
 
 
 def inspect_plugin(name: str, dist: str, version: str, obj) -> PluginSpec:
@@ -122,7 +131,7 @@ def inspect_plugin(name: str, dist: str, version: str, obj) -> PluginSpec:
             f"the entry point gives a {type(obj).__name__} object, not a class or a module: "
             f"point it at the class, so that each run gets its own instance"))  # fmt: skip
     pm = _scratch_manager()
-    hooks, wrappers, problems = set(), set(), []
+    hooks, wrappers, problems, attrs = set(), set(), [], {}
     for attr in dir(obj):
         opts = pm.parse_hookimpl_opts(obj, attr)
         if opts is None:
@@ -133,19 +142,14 @@ def inspect_plugin(name: str, dist: str, version: str, obj) -> PluginSpec:
             close = difflib.get_close_matches(hook, ALL_HOOKS, n=1)
             problems.append(f"{attr!r} is not an ncs-des hook" + (f" (did you mean {close[0]!r}?)" if close else ""))
             continue
-        args = _required_args(getattr(obj, attr), inspect.isclass(obj))
-        extra = [a for a in args if a not in caller.spec.argnames]
-        if extra:
-            problems.append(
-                f"{hook}({', '.join(args)}): {'arguments' if len(extra) > 1 else 'argument'} "
-                f"{', '.join(map(repr, extra))} not in the hook's specification {hook}({', '.join(caller.spec.argnames)})"
-            )
-            continue
+        attrs[hook] = attr
         (wrappers if opts.get("wrapper") or opts.get("hookwrapper") else hooks).add(hook)
     if not problems:
-        try:  # pluggy's own checks of what is left (e.g. a wrapper that is not a generator)
+        try:  # the one check of the hooks' arguments and kinds: pluggy's own, at registration
             pm.register(obj, name=f"{dist}:{name}")
-        except (pluggy.PluginValidationError, ValueError) as exc:
+        except pluggy.PluginValidationError as exc:
+            problems.append(_refusal(exc, pm, attrs, obj))
+        except ValueError as exc:
             problems.append(" ".join(str(exc).split()))
     declared = getattr(obj, "Params", None)
     if declared is not None:

@@ -10,7 +10,8 @@ line naming the plugin and its package; the caller names the scenario file.
 from __future__ import annotations
 
 from ..errors import NcsError, one_line
-from .manager import build_manager, stage_callers
+from .calling import Hooks
+from .manager import build_manager
 from .registry import select
 
 
@@ -18,18 +19,17 @@ def check_combination(scenario, world) -> None:
     """Call ``ncs_validate`` of every selected plugin (stages first, then the
     observers); raise :class:`NcsError` with the first refusal."""
     selection = select(scenario)
-    pm = build_manager(selection)
-    stage = stage_callers(pm)
+    hooks = Hooks(build_manager(selection))
+    stage = hooks.stages()
     n_outputs = stage["ncs_n_outputs"](params=scenario.learner, n_actions=world.n_actions)
     genes = stage["ncs_gene_specs"](params=scenario.learner, n_inputs=world.n_inputs, n_outputs=n_outputs)
     labels = {c.spec.name: c.spec.label for c in selection.unique()}
     order = list(labels)
-    impls = sorted(pm.hook.ncs_validate.get_hookimpls(), key=lambda i: order.index(i.plugin_name) if i.plugin_name in order else len(order))
-    given = {"scenario": scenario, "world": world, "n_outputs": n_outputs, "genes": genes}
-    for impl in impls:
-        label = labels.get(impl.plugin_name, f"plugin {impl.plugin_name!r}")
+    calls = sorted(hooks.each("ncs_validate"), key=lambda c: order.index(c.name) if c.name in order else len(order))
+    for call in calls:
+        label = labels.get(call.name, f"plugin {call.name!r}")
         try:
-            problem = impl.function(**{a: given[a] for a in impl.argnames})
+            problem = call(scenario=scenario, world=world, n_outputs=n_outputs, genes=genes)
         except Exception as exc:  # noqa: BLE001 - a plugin's check is third-party code: blame it
             raise NcsError(f"{label}: ncs_validate failed: {one_line(exc)}") from None
         if problem is not None:

@@ -12,7 +12,8 @@ import numpy as np
 
 from ..kernel.simulation import Observers, simulate
 from ..learner.learner import Learner
-from ..plugins.manager import build_manager, observer_caller
+from ..plugins.calling import Hooks
+from ..plugins.manager import build_manager
 from ..plugins.registry import select
 from ..worlds.registry import make_world
 
@@ -47,10 +48,11 @@ def build_run(loaded, index: int, observers=(), births: bool = False, world=None
 def execute(loaded, index: int, observers=()):
     """Run replicate ``index`` to the end; ``(world, learner, env)``."""
     world, pm, learner = build_run(loaded, index, observers)
-    pm.hook.ncs_run_start(learner=learner, world=world, run_index=index)
+    hooks = Hooks(pm)
+    hooks.notify("ncs_run_start", learner=learner, world=world, run_index=index)
     try:
-        watch = Observers(trial_end=observer_caller(pm, "ncs_trial_end"), change=observer_caller(pm, "ncs_change"))
+        watch = Observers(trial_end=hooks.observer("ncs_trial_end"), change=hooks.observer("ncs_change"))
         env = simulate(world, learner, loaded.config.run, loaded.config.changes, watch)
     finally:
-        pm.hook.ncs_run_end(learner=learner, world=world, run_index=index)
+        hooks.notify("ncs_run_end", learner=learner, world=world, run_index=index)
     return world, learner, env

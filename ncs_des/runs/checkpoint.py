@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import HistoryError, NcsError, RunFailed
 from ..history.atomic import read_arrays, write_arrays
+from ..plugins.calling import Hooks
 from . import statedata
 from .statedata import NotData
 
@@ -109,21 +110,16 @@ def plugin_states(pm, learner) -> tuple[str, dict]:
     ``ncs_checkpoint`` returned one; :class:`~ncs_des.errors.RunFailed`
     naming the plugin and the hook if a state is not data."""
     states, arrays = {}, {}
-    for impl in pm.hook.ncs_checkpoint.get_hookimpls():
-        state = impl.function(**_args(impl, learner=learner))
+    for call in Hooks(pm).each("ncs_checkpoint"):
+        state = call(learner=learner)
         if state is None:
             continue
         try:
-            states[impl.plugin_name] = statedata.pack(state, "plugins/", arrays)
+            states[call.name] = statedata.pack(state, "plugins/", arrays)
         except NotData as exc:
-            raise RunFailed(f"{plugin_label(impl.plugin, impl.plugin_name)}: ncs_checkpoint returned something that is "
+            raise RunFailed(f"{plugin_label(call.plugin, call.name)}: ncs_checkpoint returned something that is "
                             f"not data, {exc}; a plugin's state must be arrays and JSON values (docs/plugins.md)") from None  # fmt: skip
     return statedata.dumps(states), arrays
-
-
-def _args(impl, **available) -> dict:
-    """The arguments an implementation takes (pluggy's rule: any subset of the spec's)."""
-    return {k: v for k, v in available.items() if k in impl.argnames}
 
 
 @dataclass
@@ -296,12 +292,12 @@ def restore(saved: Saved, world, learner, trials: int) -> None:
 def restore_plugins(pm, learner, saved: Saved) -> None:
     """Hand each plugin the state it saved (a plugin that refuses it, or a
     state of a plugin the run does not have, is a one-line refusal)."""
-    impls = {impl.plugin_name: impl for impl in pm.hook.ncs_restore.get_hookimpls()}
+    calls = {call.name: call for call in Hooks(pm).each("ncs_restore")}
     for name, state in saved.plugins.items():
-        impl = impls.get(name)
-        if impl is None:
+        call = calls.get(name)
+        if call is None:
             raise _refuse(saved.path, f"a state of plugin {name!r}, which this run has no ncs_restore of")
         try:
-            impl.function(**_args(impl, learner=learner, state=state))
+            call(learner=learner, state=state)
         except REFUSALS as exc:
-            raise _refuse(saved.path, f"{plugin_label(impl.plugin, name)}: ncs_restore refused its state ({_reason(exc)})") from None
+            raise _refuse(saved.path, f"{plugin_label(call.plugin, name)}: ncs_restore refused its state ({_reason(exc)})") from None

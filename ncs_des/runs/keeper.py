@@ -20,7 +20,7 @@ from ..history.schema import CHECKPOINT_FILE, run_folder
 from ..history.writer import RunWriter, cut
 from ..kernel.simulation import Observers, Start, simulate
 from ..plugins.hookspecs import hookimpl
-from ..plugins.manager import observer_caller
+from ..plugins.calling import Hooks
 from . import checkpoint
 from .build import build_run, run_seed
 
@@ -132,14 +132,15 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
         checkpoint.restore(saved, world, learner, cfg.run.trials)
     checkpoint.check_state(world, round_trip=False)
     state.update(world=world, pm=pm, learner=learner)
-    pm.hook.ncs_run_start(learner=learner, world=world, run_index=index)
+    hooks = Hooks(pm)
+    hooks.notify("ncs_run_start", learner=learner, world=world, run_index=index)
     if saved is not None:
         checkpoint.restore_plugins(pm, learner, saved)
     try:
-        watch = Observers(trial_end=observer_caller(pm, "ncs_trial_end"), change=observer_caller(pm, "ncs_change"))
+        watch = Observers(trial_end=hooks.observer("ncs_trial_end"), change=hooks.observer("ncs_change"))
         simulate(world, learner, cfg.run, cfg.changes, watch, start, keeper.should_stop, env, cfg.record.actions_every > 0)
     finally:
-        pm.hook.ncs_run_end(learner=learner, world=world, run_index=index)
+        hooks.notify("ncs_run_end", learner=learner, world=world, run_index=index)
     if keeper.stopped:
         return False
     wall = spent + time.perf_counter() - t0
