@@ -105,6 +105,10 @@ class Plain:
     def ncs_restore(self, learner, state):
         self.seen.append(("restore", state))
 
+    @hookimpl
+    def ncs_rule_traits(self):
+        return {"mine": 1.5}
+
 
 class Silent:
     name = "silent"
@@ -208,6 +212,7 @@ def test_a_wrapped_restore_and_traits_hook_reach_the_plugins(build, tmp_path):
     plain, wrapping = Plain(), Wrapping()
     _, pm, learner = build(observers=[plain, wrapping])
     assert wrapping.calls == ["traits"]  # the learner asked each plugin's traits through pluggy, wrapped
+    assert learner.pop.declared == {"mine": 1.5}
     saved = checkpoint.Saved(path=tmp_path / "c.npz", next_trial=0, now=0, done=0, steps=0, wall_seconds=0.0,
                              learner_arrays={}, learner_values={}, world={}, plugins={"plain": {"n": 3}})  # fmt: skip
     checkpoint.restore_plugins(pm, learner, saved)
