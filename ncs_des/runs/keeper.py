@@ -19,8 +19,8 @@ import simpy
 from ..history.schema import CHECKPOINT_FILE, run_folder
 from ..history.writer import RunWriter, cut
 from ..kernel.simulation import Observers, Start, simulate
-from ..plugins.hookspecs import hookimpl
 from ..plugins.calling import Hooks
+from ..plugins.hookspecs import hookimpl
 from . import checkpoint
 from .build import build_run, run_seed
 
