@@ -67,6 +67,8 @@ def test_the_learner_has_a_caller_for_every_stage_hook(build):
     _, pm, learner = build()
     for hook in hookspecs.hooks_of(hookspecs.STAGE):
         assert getattr(learner, "_" + hook.removeprefix("ncs_")) == Hooks(pm).stage(hook)
+    declared = {name for name in vars(type(learner)).get("__annotations__", {}) if name.startswith("_")}
+    assert declared == {"_" + hook.removeprefix("ncs_") for hook in hookspecs.hooks_of(hookspecs.STAGE)}
 
 
 @pytest.mark.parametrize("name", sorted(hookspecs.CATEGORY))

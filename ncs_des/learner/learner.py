@@ -19,6 +19,9 @@ identity) and the full check only when one fails.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from ..errors import ContractBroken, NcsError
@@ -66,6 +69,22 @@ class Learner:
     ``pop``, ``rng``, ``params``, ``n_actions`` and ``prev_action_set``; only
     the learner writes them.
     """
+
+    # one caller per stage hook, set in __init__ from the hookspecs (``_`` + the
+    # hook's name without ``ncs_``); declared here for type checkers only
+    _gene_specs: Callable[..., Any]
+    _forward: Callable[..., Any]
+    _match: Callable[..., Any]
+    _n_outputs: Callable[..., Any]
+    _cover: Callable[..., Any]
+    _select_action: Callable[..., Any]
+    _continue: Callable[..., Any]
+    _reinforce: Callable[..., Any]
+    _discover: Callable[..., Any]
+    _select_parents: Callable[..., Any]
+    _mutate: Callable[..., Any]
+    _construct: Callable[..., Any]
+    _select_deletion: Callable[..., Any]
 
     def __init__(self, params, n_inputs: int, n_actions: int, pm, rng, cache_capacity: int = 0, births: bool = False):
         self.params = params

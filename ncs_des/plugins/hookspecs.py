@@ -448,7 +448,7 @@ def ncs_run_end(learner: Learner, world: World, run_index: int) -> None:
 # --------------------------------------------------------------------------
 #: ``{hook name: category}`` of every hookspec above, in the order of this file
 CATEGORY: dict[str, str] = {
-    name: getattr(function, "ncs_category", None)
+    name: getattr(function, "ncs_category", "")  # "": declared without a category (a test finds it)
     for name, function in list(globals().items())
     if name.startswith("ncs_") and hasattr(function, PROJECT + "_spec")
 }

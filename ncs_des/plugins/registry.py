@@ -113,9 +113,9 @@ def _refusal(exc: pluggy.PluginValidationError, pm: pluggy.PluginManager, attrs:
     hook = found.group(1) if found else None
     why = " ".join(text.splitlines()[1:] if found else text.split())
     caller = getattr(pm.hook, hook, None) if hook else None
-    if caller is None or caller.spec is None or hook not in attrs:
+    opts = pm.parse_hookimpl_opts(obj, attrs[hook]) if hook in attrs else None
+    if hook is None or caller is None or caller.spec is None or opts is None:
         return " ".join(why.split()) or text
-    opts = pm.parse_hookimpl_opts(obj, attrs[hook]) or {}
     impl = pluggy.HookImpl(obj, hook, getattr(obj, attrs[hook]), opts)  # pluggy's reading of its arguments
     extra = [a for a in impl.argnames if a not in caller.spec.argnames]
     if extra:
@@ -131,7 +131,10 @@ def inspect_plugin(name: str, dist: str, version: str, obj) -> PluginSpec:
             f"the entry point gives a {type(obj).__name__} object, not a class or a module: "
             f"point it at the class, so that each run gets its own instance"))  # fmt: skip
     pm = _scratch_manager()
-    hooks, wrappers, problems, attrs = set(), set(), [], {}
+    hooks: set[str] = set()
+    wrappers: set[str] = set()
+    problems: list[str] = []
+    attrs: dict[str, str] = {}  # hook name -> the attribute implementing it
     for attr in dir(obj):
         opts = pm.parse_hookimpl_opts(obj, attr)
         if opts is None:
