@@ -7,8 +7,10 @@ the entry point's name is the plugin's name and its object a plugin class (or
 a module of hook functions).  :func:`discover` inspects each one into a
 :class:`PluginSpec` without creating an instance: the hooks it implements,
 and any problem that makes it unusable -- an import that fails, a hook name
-that is not a hook, an argument a hook's specification does not have, a
-``Params`` that is not a pydantic model, no hook at all.
+that is not a hook, an argument a hook's specification does not have (or a
+wrapper that is not a generator: pluggy's own check, at registration, told in
+one line naming the hook), a ``Params`` that is not a pydantic model, no hook
+at all.
 
 A scenario selects a plugin by name, or as ``DIST:NAME`` when two
 distributions provide the same name (selecting an ambiguous bare name is an
