@@ -4,6 +4,7 @@
 ``stages`` the one table of stages and their defaults, ``registry`` finds
 and checks plugins (built-ins and the ``ncs_des.plugins`` entry points) and
 resolves a scenario's selection, ``manager`` builds a run's plugin manager,
+``calling`` calls its hooks (each category its own way),
 ``base`` holds the plugin life cycle, and ``builtin`` the paper's NCS and
 T-NCS as ordinary plugins.  docs/plugins.md is the guide for plugin authors.
 
