@@ -162,6 +162,19 @@ class OldWrapping:
         yield
 
 
+def test_each_category_has_its_own_way_of_calling(build):
+    _, pm, _ = build()
+    hooks = Hooks(pm)
+    with pytest.raises(ValueError, match="ncs_step is of category 'observer'; this way calls 'stage' hooks"):
+        hooks.stage("ncs_step")
+    with pytest.raises(ValueError, match="ncs_select_action is of category 'stage'"):
+        hooks.observer("ncs_select_action")
+    with pytest.raises(ValueError, match="calls 'state' or 'traits' or 'validation' hooks"):
+        hooks.each("ncs_trial_end")
+    with pytest.raises(ValueError, match="ncs_nope is not an ncs-des hook"):
+        hooks.stage("ncs_nope")
+
+
 def test_a_plain_stage_is_its_function_and_plain_observers_are_called_directly():
     plain = Plain()
     pm = build_manager(None, [plain])

@@ -39,6 +39,9 @@ import pluggy
 
 from . import hookspecs
 
+#: the categories called plugin by plugin (:meth:`Hooks.each`)
+_APART = (hookspecs.STATE, hookspecs.TRAITS, hookspecs.VALIDATION)
+
 
 def _plain(impls) -> list:
     """The implementations that are not wrappers (in pluggy's list order)."""
@@ -74,14 +77,19 @@ class Hooks:
     def __init__(self, pm: pluggy.PluginManager):
         self.pm = pm
 
-    def _caller(self, hook_name: str) -> pluggy.HookCaller:
+    def _caller(self, hook_name: str, *categories: str) -> pluggy.HookCaller:
+        """pluggy's caller of ``hook_name``; a ValueError if the hook is not of one of ``categories``."""
+        category = hookspecs.CATEGORY.get(hook_name)
+        if category not in categories:
+            what = f"of category {category!r}" if category else "not an ncs-des hook"
+            raise ValueError(f"{hook_name} is {what}; this way calls {' or '.join(map(repr, categories))} hooks")
         return getattr(self.pm.hook, hook_name)
 
     def stage(self, hook_name: str) -> Callable[..., Any]:
         """A callable equivalent to ``pm.hook.<hook_name>`` for a stage hook
         (arguments by keyword): the implementation's own function when it is
         the only one and nothing wraps it, else pluggy's caller."""
-        caller = self._caller(hook_name)
+        caller = self._caller(hook_name, hookspecs.STAGE)
         impls = caller.get_hookimpls()
         if len(impls) != 1 or impls[0].hookwrapper or impls[0].wrapper:
             return caller
@@ -104,7 +112,7 @@ class Hooks:
         call order); calling them directly in that order is the same, minus
         pluggy's per-call overhead.  With a wrapper, or an implementation
         taking only some of the arguments, pluggy's caller is returned."""
-        caller = self._caller(hook_name)
+        caller = self._caller(hook_name, hookspecs.OBSERVER)
         impls = caller.get_hookimpls()
         if not impls:
             return None
@@ -129,15 +137,17 @@ class Hooks:
     def each(self, hook_name: str) -> list[PluginCall]:
         """One :class:`PluginCall` per plugin implementing ``hook_name``
         (wrappers aside), in pluggy's list order: registration order, with
-        ``tryfirst`` ones last and ``trylast`` ones first."""
-        return [PluginCall(self.pm, hook_name, impl) for impl in _plain(self._caller(hook_name).get_hookimpls())]
+        ``tryfirst`` ones last and ``trylast`` ones first.  For a state,
+        traits or validation hook."""
+        caller = self._caller(hook_name, *_APART)
+        return [PluginCall(self.pm, hook_name, impl) for impl in _plain(caller.get_hookimpls())]
 
     def serving(self, hook_name: str) -> str:
         """Who answers stage ``hook_name``: ``plugin 'x' (package P), hook
         ncs_...``, to blame a bad return on (a manager without ``labels``,
         i.e. not built by :func:`~.manager.build_manager`, names the plugin
         and its class)."""
-        impls = _plain(self._caller(hook_name).get_hookimpls())
+        impls = _plain(self._caller(hook_name, hookspecs.STAGE).get_hookimpls())
         if not impls:
             return f"hook {hook_name}"
         impl = impls[-1]  # the one a firstresult call asks first
