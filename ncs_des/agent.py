@@ -31,7 +31,8 @@ import numpy as np
 
 from .config.loading import Loaded, load
 from .errors import NcsError
-from .kernel.events import Cause, Outcome
+from .kernel.events import step_outcome
+from .kernel.trial import Trial
 from .learner.learner import Learner
 from .plugins.manager import build_manager
 from .plugins.registry import select
@@ -87,8 +88,13 @@ class NCSAgent:
         pm.hook.ncs_run_start(learner=self.learner, world=_Spaces(self.encode.width, int(action_space.n)), run_index=run_index)
         self.explore = explore
         self.trial = 0
-        self.steps = 0
+        self._taken = None  # the trial in progress (kernel.trial.Trial), made at its first act
         self._ctx = None
+
+    @property
+    def steps(self) -> int:
+        """Decisions reinforced so far in this episode."""
+        return 0 if self._taken is None else self._taken.stats.steps
 
     def act(self, obs) -> int:
         """Decide on ``obs``: the action to take (in the action space's own numbering).  A second
@@ -99,7 +105,10 @@ class NCSAgent:
                 "NCSAgent.act: the last decision has not been reinforced; call learn(reward, terminated, truncated) "
                 "after each act()"
             )
-        self._ctx = self.learner.decide(self.encode(obs), self.explore, self.trial, self.steps)
+        if self._taken is None:
+            self._taken = Trial(self.learner, self.trial, self.explore, 0)
+        self._taken.explore = self.explore  # public state: a change takes effect at the next decision
+        self._ctx = self._taken.decide(self.encode(obs))
         return self._ctx.action + self._start
 
     def learn(self, reward: float, terminated: bool, truncated: bool, next_obs=None) -> None:
@@ -108,11 +117,8 @@ class NCSAgent:
         next ``act`` brings it) and is accepted for the usual loop's shape."""
         if self._ctx is None:
             raise AgentError("NCSAgent.learn: no decision to reinforce; call act(obs) first")
-        cause = Cause.GOAL if terminated else Cause.STEP_LIMIT if truncated else Cause.ACTION_END
-        self.learner.learn(self._ctx, Outcome(float(reward) * self.reward_scale, bool(terminated), 1, cause))
-        self.steps += 1
-        if terminated or truncated:
-            self.learner.end_trial(self._ctx)
+        if self._taken.learn(self._ctx, step_outcome(float(reward) * self.reward_scale, bool(terminated), bool(truncated))):
+            self._taken.end(self._ctx)
             self.trial += 1
-            self.steps = 0
+            self._taken = None
         self._ctx = None

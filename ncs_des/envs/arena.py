@@ -15,20 +15,8 @@ from pydantic import ValidationError
 
 from ..config.messages import format_validation
 from ..kernel.events import Cause, StepContext
-from ..kernel.trial import NO_CAUSES, perform_lasting
+from ..kernel.trial import TrialStats, perform_action
 from ..worlds.arena import ArenaConfig, PhototaxisWorld
-
-
-class _Runs:
-    """What :func:`~ncs_des.kernel.trial.perform_lasting` asks of a learner and a trial:
-    the action always continues (sensor-driven dropping is the learner's business)."""
-
-    def __init__(self):
-        self.elapsed = 0
-        self.causes = NO_CAUSES.copy()
-
-    def continue_action(self, ctx, x) -> bool:
-        return True
 
 
 class ArenaEnv(gym.Env):
@@ -95,7 +83,7 @@ class ArenaEnv(gym.Env):
             x, y, heading = (float(v) for v in pose)
             self.world.arena.set_pose(x, y, math.radians(heading))
         self._started = True
-        self._trial = _Runs()
+        self._trial = TrialStats(0, True, 0, None)  # the episode: no learner (an action always continues)
         return self._obs(), {"time": 0.0, "duration": 0.0, "cause": None}
 
     def step(self, action):
@@ -106,10 +94,8 @@ class ArenaEnv(gym.Env):
         ctx = StepContext(None)
         ctx.action = int(action)
         trial = self._trial
-        run = self.clock.process(perform_lasting(self.clock, self.world, trial, ctx, trial))
-        self.clock.run(until=run)
-        out = run.value
-        trial.elapsed += out.duration
+        out = perform_action(self.clock, self.world, ctx, trial)
+        trial.performed(out, ctx)
         seconds = self.world.tick_seconds
         info = {"time": trial.elapsed * seconds, "duration": out.duration * seconds, "cause": str(out.cause)}
         truncated = out.cause is Cause.STEP_LIMIT

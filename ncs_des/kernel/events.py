@@ -53,6 +53,15 @@ class Outcome(NamedTuple):
         return self.cause is Cause.STEP_LIMIT
 
 
+def step_outcome(reward: float, terminated: bool, truncated: bool, duration: int = 1) -> Outcome:
+    """A Gymnasium step's answer as the kernel's :class:`Outcome`: ``terminated``
+    is the goal (``Cause.GOAL``, done), else ``truncated`` is ``Cause.STEP_LIMIT``,
+    else the action ended on its own (``Cause.ACTION_END``)."""
+    if terminated:
+        return Outcome(reward, True, duration, Cause.GOAL)
+    return Outcome(reward, False, duration, Cause.STEP_LIMIT if truncated else Cause.ACTION_END)
+
+
 class StepContext:
     """One decision: the input, [M], the chosen action and [A], and the outcome.
 

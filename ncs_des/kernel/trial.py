@@ -61,7 +61,9 @@ class TrialStats:
     causes that ended its actions (``causes[Cause.BUMP]``...; ``SENSOR_SAMPLE``
     counts the samples at which the continuation stage was asked).  With
     ``log_actions``, ``log`` holds a row per action (:data:`ACTION_LOG_COLUMNS`,
-    times in ticks until :meth:`record`); else it is None."""
+    times in ticks until :meth:`record`); else it is None.  ``agent`` None: a
+    trial with no learner to count covers and GA events of (an environment's
+    own episode, :mod:`ncs_des.envs.arena`)."""
 
     __slots__ = (
         "trial", "explore", "start", "steps", "reward", "elapsed", "match_sum", "action_sum", "causes", "reached",
@@ -81,8 +83,8 @@ class TrialStats:
         self.reached = False
         self.log = [] if log_actions else None
         self._chosen = None  # (action, |[M]|, |[A]|) of the decision being performed, when logging
-        self._covers = agent.covers
-        self._ga_events = agent.ga_events
+        self._covers = agent.covers if agent is not None else 0
+        self._ga_events = agent.ga_events if agent is not None else 0
 
     def decided(self, ctx) -> None:
         """A decision was made: count the sizes of its [M] and [A] (before a
@@ -219,6 +221,71 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
     return Outcome(answer.reward, answer.done, duration, cause)
 
 
+class _Continues:
+    """The agent of an action performed without a learner: the action runs to its end."""
+
+    @staticmethod
+    def continue_action(ctx, x) -> bool:
+        return True
+
+
+def perform_action(env, world, ctx, stats: TrialStats, agent=None) -> Outcome:
+    """Take one action outside the trial loop: run ``ctx.action`` on ``env``'s
+    clock until it ends (:func:`perform_lasting` for a :class:`TimedWorld`,
+    :func:`perform_move` otherwise) and return its :class:`Outcome`.
+    ``stats``: the trial it belongs to (its time so far; the sensor samples
+    are counted into it); ``agent``: whose ``continue_action`` keeps or drops
+    a lasting action at each sample (None: it runs to its end).  The caller
+    records the outcome (:meth:`TrialStats.performed`)."""
+    perform = perform_lasting if isinstance(world, TimedWorld) else perform_move
+    process = env.process(perform(env, world, _Continues if agent is None else agent, ctx, stats))
+    env.run(until=process)
+    return process.value
+
+
+class Trial:
+    """One trial's decisions, taken one at a time: the bookkeeping shared by
+    every driver of a learner (the kernel's :func:`run_trials`, and
+    :class:`ncs_des.agent.NCSAgent` in a user's loop).
+
+    ``decide(x)`` asks the agent for a decision and counts it; the driver
+    performs the action; ``learn(ctx, outcome)`` truncates the trial at the
+    decision cap ``max_steps`` (None: no cap), counts the outcome, reinforces
+    the decision and says whether the trial ended (the goal, or
+    ``Cause.STEP_LIMIT``); ``end(ctx)`` closes the trial in the agent.
+    ``stats``: its :class:`TrialStats` (its ``record`` is the trial's row)."""
+
+    __slots__ = ("agent", "number", "explore", "max_steps", "stats")
+
+    def __init__(self, agent, number: int, explore: bool, start: int, log_actions: bool = False, max_steps: int | None = None):
+        self.agent = agent
+        self.number = number
+        self.explore = explore
+        self.max_steps = max_steps
+        self.stats = TrialStats(number, explore, start, agent, log_actions)
+
+    def decide(self, x):
+        """The agent's decision on input ``x`` (a :class:`~.events.StepContext`), counted."""
+        ctx = self.agent.decide(x, self.explore, self.number, self.stats.elapsed)
+        self.stats.decided(ctx)
+        return ctx
+
+    def learn(self, ctx, outcome: Outcome) -> bool:
+        """The decision ``ctx`` was performed with ``outcome``: counted and
+        reinforced (as ``Cause.STEP_LIMIT`` when it reached the decision cap
+        without the goal); True when the trial ended."""
+        stats = self.stats
+        if not outcome.done and self.max_steps is not None and stats.steps + 1 >= self.max_steps:
+            outcome = outcome._replace(cause=STEP_LIMIT)
+        stats.performed(outcome, ctx)
+        self.agent.learn(ctx, outcome)
+        return outcome.done or outcome.cause is STEP_LIMIT
+
+    def end(self, ctx) -> None:
+        """Close the trial in the agent (its last decision: ``ctx``)."""
+        self.agent.end_trial(ctx)
+
+
 def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, stop=None, log_actions: bool = False):
     """Run trials ``first .. plan.trials - 1`` of ``agent`` in ``world``.
 
@@ -246,16 +313,12 @@ def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, sto
             x = world.reset()
             if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
                 guard.observation(x, "reset")
-            stats = TrialStats(trial, explore, env.now, agent, log_actions)
+            taken = Trial(agent, trial, explore, env.now, log_actions, max_steps)
+            stats = taken.stats
             while True:
-                ctx = agent.decide(x, explore, trial, stats.elapsed)
-                stats.decided(ctx)
+                ctx = taken.decide(x)
                 outcome = yield from perform(env, world, agent, ctx, stats, guard)
-                if not outcome.done and stats.steps + 1 >= max_steps:
-                    outcome = outcome._replace(cause=STEP_LIMIT)
-                stats.performed(outcome, ctx)
-                agent.learn(ctx, outcome)
-                if outcome.done or outcome.cause is STEP_LIMIT:
+                if taken.learn(ctx, outcome):
                     break
                 x = world.observe()
                 if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
@@ -263,7 +326,7 @@ def run_trials(env, world, agent, plan, schedule, observers, first: int = 0, sto
             if env.now - stats.start < stats.elapsed:
                 raise ContractBroken(f"{'advance' if timed else 'perform'}() fired events before their durations: the "
                                      f"trial's clock ran {env.now - stats.start} ticks for {stats.elapsed} of actions")
-            agent.end_trial(ctx)
+            taken.end(ctx)
             if trial_end is not None:
                 trial_end(learner=agent, record=frozen(stats.record(agent, world)))
         except ContractBroken as exc:

@@ -8,9 +8,11 @@ not on how many jobs ran it, or in which order.
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import numpy as np
 
-from ..kernel.simulation import Observers, simulate
+from ..kernel.simulation import Observers, Start, simulate
 from ..learner.learner import Learner
 from ..plugins.manager import build_manager, observer_caller
 from ..plugins.registry import select
@@ -28,7 +30,15 @@ def run_streams(seed: int, index: int) -> tuple[np.random.SeedSequence, np.rando
     return learner_seq, world_seq
 
 
-def build_run(loaded, index: int, observers=(), births: bool = False, world=None):
+class Replicate(NamedTuple):
+    """One replicate, built (:func:`build_run`): its world, plugin manager and learner."""
+
+    world: Any
+    pm: Any
+    learner: Learner
+
+
+def build_run(loaded, index: int, observers=(), births: bool = False, world=None) -> Replicate:
     """``(world, pm, learner)`` of replicate ``index``, seeded; ``observers``:
     extra observer instances (the recorder, a progress bar); ``births``: the
     learner keeps a birth log (for a history writer to drain); ``world``: one
@@ -41,16 +51,33 @@ def build_run(loaded, index: int, observers=(), births: bool = False, world=None
     cache = cfg.learner.match_cache if cfg.learner.match_cache is not None else world.default_cache
     rng = np.random.default_rng(learner_seq)
     learner = Learner(cfg.learner, world.n_inputs, world.n_actions, pm, rng, cache, births=births)
-    return world, pm, learner
+    return Replicate(world, pm, learner)
+
+
+def run_replicate(loaded, index: int, replicate: Replicate, start: Start = Start(), stop=None, env=None,
+                  log_actions: bool = False, started=None):
+    """Run replicate ``index`` of ``loaded``, built (:func:`build_run`), from
+    ``start`` to the end of its plan or until ``stop()`` says so after a trial
+    (:func:`~ncs_des.kernel.simulation.simulate`); return the SimPy
+    environment.  The one driver of a replicate: the plugins' ``ncs_run_start``
+    first, then ``started()`` (a resumed run restores its plugins' state
+    there), the trial loop with the observers' ``ncs_trial_end`` and
+    ``ncs_change``, and ``ncs_run_end`` however the loop ends.  ``env``: an
+    environment to run in (its clock at ``start.now``); ``log_actions``: the
+    records carry their action logs."""
+    world, pm, learner = replicate
+    pm.hook.ncs_run_start(learner=learner, world=world, run_index=index)
+    if started is not None:
+        started()
+    try:
+        watch = Observers(trial_end=observer_caller(pm, "ncs_trial_end"), change=observer_caller(pm, "ncs_change"))
+        return simulate(world, learner, loaded.config.run, loaded.config.changes, watch, start, stop, env, log_actions)
+    finally:
+        pm.hook.ncs_run_end(learner=learner, world=world, run_index=index)
 
 
 def execute(loaded, index: int, observers=()):
     """Run replicate ``index`` to the end; ``(world, learner, env)``."""
-    world, pm, learner = build_run(loaded, index, observers)
-    pm.hook.ncs_run_start(learner=learner, world=world, run_index=index)
-    try:
-        watch = Observers(trial_end=observer_caller(pm, "ncs_trial_end"), change=observer_caller(pm, "ncs_change"))
-        env = simulate(world, learner, loaded.config.run, loaded.config.changes, watch)
-    finally:
-        pm.hook.ncs_run_end(learner=learner, world=world, run_index=index)
-    return world, learner, env
+    replicate = build_run(loaded, index, observers)
+    env = run_replicate(loaded, index, replicate)
+    return replicate.world, replicate.learner, env

@@ -18,11 +18,10 @@ import simpy
 
 from ..history.schema import CHECKPOINT_FILE, run_folder
 from ..history.writer import RunWriter, cut
-from ..kernel.simulation import Observers, Start, simulate
+from ..kernel.simulation import Start
 from ..plugins.hookspecs import hookimpl
-from ..plugins.manager import observer_caller
 from . import checkpoint
-from .build import build_run, run_seed
+from .build import build_run, run_replicate, run_seed
 
 
 class RunKeeper:
@@ -127,19 +126,14 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
 
     keeper = RunKeeper(writer, cfg.record, last, save, stop_requested or (lambda: False))
     observers = [keeper] + ([Progress(report)] if report else [])
-    world, pm, learner = build_run(loaded, index, observers, births=cfg.record.births)
+    replicate = build_run(loaded, index, observers, births=cfg.record.births)
+    world, pm, learner = replicate
     if saved is not None:
         checkpoint.restore(saved, world, learner, cfg.run.trials)
     checkpoint.check_state(world, round_trip=False)
     state.update(world=world, pm=pm, learner=learner)
-    pm.hook.ncs_run_start(learner=learner, world=world, run_index=index)
-    if saved is not None:
-        checkpoint.restore_plugins(pm, learner, saved)
-    try:
-        watch = Observers(trial_end=observer_caller(pm, "ncs_trial_end"), change=observer_caller(pm, "ncs_change"))
-        simulate(world, learner, cfg.run, cfg.changes, watch, start, keeper.should_stop, env, cfg.record.actions_every > 0)
-    finally:
-        pm.hook.ncs_run_end(learner=learner, world=world, run_index=index)
+    started = (lambda: checkpoint.restore_plugins(pm, learner, saved)) if saved is not None else None
+    run_replicate(loaded, index, replicate, start, keeper.should_stop, env, cfg.record.actions_every > 0, started)
     if keeper.stopped:
         return False
     wall = spent + time.perf_counter() - t0

@@ -30,7 +30,7 @@ from pydantic import Field, field_validator
 from ..config.base import invalid
 from ..config.limits import MAX_STEPS_PER_TRIAL
 from ..errors import ScenarioError
-from ..kernel.events import Cause, Outcome
+from ..kernel.events import step_outcome
 from .base import World, WorldConfig
 
 #: one-line names of the spaces this world takes
@@ -282,11 +282,7 @@ class GymWorld(World):
         obs, reward, terminated, truncated, _ = self.env.step(int(action) + self._first_action)
         self._x = self.encode(obs)
         reward = float(reward) * self.cfg.reward_scale
-        if terminated:
-            out = Outcome(reward, True, 1, Cause.GOAL)
-        else:
-            out = Outcome(reward, False, 1, Cause.STEP_LIMIT if truncated else Cause.ACTION_END)
-        return env.timeout(1, out)
+        return env.timeout(1, step_outcome(reward, terminated, truncated))
 
     def optimum(self) -> dict[str, float]:
         return {} if self.cfg.optimal_steps is None else {"optimal_steps": float(self.cfg.optimal_steps)}
