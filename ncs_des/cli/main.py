@@ -167,7 +167,8 @@ def cmd_run(args) -> int:
     from ..analysis import format_summary, summary
     from ..analysis.summary import plural
     from ..history.schema import partial_path
-    from ..runs.runner import check_output, run_scenario, validate
+    from ..runs.runner import get_ready, run_scenario
+    from ..runs.validation import check
 
     if args.output is not None and not args.output.strip():
         raise NcsError("-o: expected a history file name, got an empty one")
@@ -175,10 +176,10 @@ def cmd_run(args) -> int:
     out = Path(args.output) if args.output else Path.cwd() / (Path(args.scenario).stem + ".h5")
     args.stopped = f": before the run started; nothing was written; run again with: {_resume_command(args, out, False)}"
     loaded = _load(args)
-    validate(loaded, parallel=min(args.jobs, loaded.config.run.runs), folder=out.parent)
+    checked = check(loaded, parallel=min(args.jobs, loaded.config.run.runs), folder=out.parent, root=not args.resume)
     for note in loaded.notes:
         _note(note)
-    check_output(out, args.force, args.resume, loaded, start_if_none=False)  # refuse before the progress bar starts
+    ready = get_ready(checked, out, args.force, args.resume)  # refuse before the progress bar starts; run_scenario checks no more
     args.partial = partial_path(out)  # named if the run fails
     _one_blas_thread(args.jobs)
     cfg = loaded.config
@@ -187,7 +188,7 @@ def cmd_run(args) -> int:
     path, status = _stoppable(
         args, total, f"{Path(args.scenario).stem} ({plural(cfg.run.runs, 'run')})", lambda progress: run_scenario(
             loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume, say=_note,
-            complete=complete.append),
+            complete=complete.append, ready=ready),
         lambda: _resume_command(args, out), lambda: _resume_command(args, out, False),
     )  # fmt: skip
     if status is not None:

@@ -38,11 +38,24 @@ def versions() -> dict:
     return out
 
 
-def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=None, inputs=None) -> None:
+def world_attrs(world) -> dict:
+    """What the root of a history records of a fresh world of its scenario:
+    its kind, goal's name, tick, whether its actions last, and its optimum."""
+    return {
+        "world_kind": world.kind,
+        "goal_name": str(getattr(world, "goal_name", "goal")),
+        "tick_seconds": float(world.tick_seconds),
+        "actions_last": isinstance(world, TimedWorld),
+        **world.optimum(),
+    }
+
+
+def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=None, inputs=None, attrs=None) -> None:
     """The root of a new partial history: attributes, the scenario text, the
     resolved scenario.  ``world``: a fresh world of the scenario (its kind,
-    tick and optimum); ``selection``: the plugins that serve the run;
-    ``inputs``: ``{path: sha256}`` of the files the run reads."""
+    tick and optimum), or ``attrs``: :func:`world_attrs` of one, taken
+    already; ``selection``: the plugins that serve the run; ``inputs``:
+    ``{path: sha256}`` of the files the run reads."""
     v = versions()
     with replacing(Path(folder) / ROOT_FILE) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["format"] = FORMAT
@@ -52,12 +65,10 @@ def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=No
         f.attrs["scenario_path"] = str(loaded.path)
         f.attrs["overrides"] = json.dumps(list(loaded.raw_overrides))
         f.attrs["runs_planned"] = runs_planned
-        if world is not None:
-            f.attrs["world_kind"] = world.kind
-            f.attrs["goal_name"] = str(getattr(world, "goal_name", "goal"))
-            f.attrs["tick_seconds"] = float(world.tick_seconds)
-            f.attrs["actions_last"] = isinstance(world, TimedWorld)
-            f.attrs.update(world.optimum())
+        if attrs is None and world is not None:
+            attrs = world_attrs(world)
+        if attrs is not None:
+            f.attrs.update(attrs)
         if selection is not None:
             f.attrs["plugins"] = json.dumps(selection.provenance(), sort_keys=True)
         if inputs is not None:
@@ -196,4 +207,5 @@ class RunWriter:
         write_json(self.folder / END_FILE, {**attrs, "complete": True})
 
 
-__all__ = ["ORIGIN", "RunWriter", "cut", "run_origin", "segment_files", "snapshot_files", "versions", "write_root"]
+__all__ = ["ORIGIN", "RunWriter", "cut", "run_origin", "segment_files", "snapshot_files", "versions", "world_attrs",
+           "write_root"]

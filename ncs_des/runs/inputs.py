@@ -1,0 +1,25 @@
+"""The files a run reads, and their contents' digests.
+
+:func:`input_files` names them (the scenario, and the world's own: a maze's
+map); :func:`digests` hashes them, for the root of a partial history, so that
+``--resume`` refuses one whose input has changed (:mod:`.resume`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from ..config.loading import Loaded
+from ..worlds.registry import world_class
+
+
+def input_files(loaded: Loaded) -> list[Path]:
+    """The files a run reads: the scenario, and the world's own (a maze's map)."""
+    cfg = loaded.config.world
+    return [loaded.path, *world_class(cfg.kind).input_files(cfg, loaded.base_dir)]
+
+
+def digests(loaded: Loaded) -> dict:
+    """``{path: sha256}`` of the files the run reads (:func:`input_files`) that are files."""
+    return {str(p): hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in input_files(loaded) if Path(p).is_file()}

@@ -1,0 +1,28 @@
+"""One replicate to run, as the runner and a study hand it out (:mod:`.runner`, :mod:`.pool`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import NamedTuple
+
+from ..config.loading import Loaded
+from ..errors import NcsError, RunFailed, one_line
+from ..history.schema import PARTIAL_SUFFIX
+
+
+class Task(NamedTuple):
+    """One replicate to run: replicate ``index`` of ``loaded`` into the partial folder ``partial``."""
+
+    loaded: Loaded
+    partial: Path
+    index: int
+
+    def failed(self, exc: BaseException, history: bool = True) -> Exception:
+        """``exc``, raised by this task, as an error whose message begins with
+        the run it came from, and its history (a study's tasks write many)."""
+        where = f"run {self.index}"
+        if history:
+            where = f"{self.partial.name.removesuffix(PARTIAL_SUFFIX)} {where}"
+        if isinstance(exc, NcsError):
+            return NcsError(f"{where}: {exc}")
+        return RunFailed(f"{where}: {one_line(exc)}")
