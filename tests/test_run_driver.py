@@ -130,8 +130,20 @@ def test_the_root_records_the_fresh_world_not_the_one_the_checks_changed(tmp_pat
 
 
 def test_the_old_runner_names_are_still_importable():
-    from ncs_des.runs.runner import (MARKER, Task, check_output, check_resumable, finish, input_files, prepare,  # noqa: F401
-                                     remove, resume_state, run_scenario, run_tasks, validate)
+    from ncs_des.runs.runner import (  # noqa: F401
+        MARKER,
+        Task,
+        check_output,
+        check_resumable,
+        finish,
+        input_files,
+        prepare,
+        remove,
+        resume_state,
+        run_scenario,
+        run_tasks,
+        validate,
+    )
 
     assert runner.prepare.__module__ == "ncs_des.runs.prepare" and runner.Task.__module__ == "ncs_des.runs.task"
 
