@@ -70,4 +70,3 @@ def validate(loaded: Loaded, parallel: int = 1, folder=None) -> str | None:
     """:func:`check`, answering the history's estimated size against the free
     disk of ``folder``, as text (None without ``folder``)."""
     return check(loaded, parallel, folder).disk
-
