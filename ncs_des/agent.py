@@ -88,7 +88,7 @@ class NCSAgent:
         pm.hook.ncs_run_start(learner=self.learner, world=_Spaces(self.encode.width, int(action_space.n)), run_index=run_index)
         self.explore = explore
         self.trial = 0
-        self._taken = None  # the trial in progress (kernel.trial.Trial), made at its first act
+        self._taken: Trial | None = None  # the trial in progress, made at its first act
         self._ctx = None
 
     @property

@@ -50,7 +50,7 @@ class Pool:
         self.errors: list[Exception] = []
         self.lines: dict[int, bytes] = {}  # task number -> its unfinished line
         self.stopping = False
-        self.stopper: Stopper | None = None
+        self.stopper = Stopper(on_second=self.kill_all)  # the handler only notes a signal; each turn passes it on
 
     def kill_all(self) -> None:
         for proc in self.running.values():
@@ -113,9 +113,7 @@ class Pool:
     def run(self) -> int | None:
         """Run every task; the signal that stopped them, or None.  The first
         error is raised once every worker is gone."""
-        # the handler only notes the signal; the loop, awake every POLL_SECONDS, passes it on
-        with Stopper(on_second=self.kill_all) as stopper:
-            self.stopper = stopper
+        with self.stopper as stopper:
             try:
                 while self.pending or self.running:
                     self.turn()
