@@ -12,7 +12,10 @@ move); :func:`perform_lasting` runs a :class:`TimedWorld` action stretch by
 stretch -- sensor samples (where the continuation stage keeps or drops it),
 bumps, the goal, time-outs and the trial's time limit.  :class:`TrialStats`
 counts what happened and builds the per-trial record (with ``log_actions``,
-a row per action too: :data:`ACTION_LOG_COLUMNS`).
+a row per action too: :data:`ACTION_LOG_COLUMNS`).  :class:`Trial` takes one
+decision at a time (decide, then learn from the outcome, and close the trial):
+the loop drives it, and so does a user's own loop (:class:`ncs_des.agent.NCSAgent`);
+:func:`perform_action` performs one action outside the loop (an environment's step).
 
 Every answer of the world is checked as it comes (:mod:`.guard`: an input's
 type, shape and dtype, its finiteness when the learner first sees it, each
