@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Protocol
 if TYPE_CHECKING:
     import numpy as np
 
-    from .events import Outcome, StepContext
+    from .outcomes import Outcome, StepContext
 
 
 class Agent(Protocol):

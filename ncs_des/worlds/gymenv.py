@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ..errors import ScenarioError
-from ..kernel.outcomes import Cause, Outcome
+from ..kernel.outcomes import Cause, Outcome, step_outcome
 from ..kernel.world import World, WorldConfig
 from ..limits import MAX_STEPS_PER_TRIAL
 from ..strict import invalid
@@ -282,11 +282,7 @@ class GymWorld(World[GymConfig]):
         obs, reward, terminated, truncated, _ = self.env.step(int(action) + self._first_action)
         self._x = self.encode(obs)
         reward = float(reward) * self.cfg.reward_scale
-        if terminated:
-            out = Outcome(reward, True, 1, Cause.GOAL)
-        else:
-            out = Outcome(reward, False, 1, Cause.STEP_LIMIT if truncated else Cause.ACTION_END)
-        return env.timeout(1, out)
+        return env.timeout(1, step_outcome(reward, terminated, truncated))
 
     def optimum(self) -> dict[str, float]:
         return {} if self.cfg.optimal_steps is None else {"optimal_steps": float(self.cfg.optimal_steps)}
