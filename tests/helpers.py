@@ -1,17 +1,27 @@
 """Helpers shared by the tests."""
 
+import contextlib
+import io
 import os
 import re
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import h5py
 
 
-def cli(cwd, *args, timeout=180, path=None):
-    """Run ``python -m ncs_des ARGS`` in ``cwd``; return the completed process.
+def cli(cwd, *args, timeout=180, path=None, process=False):
+    """Run ``ncs-des ARGS`` in ``cwd``; return a :class:`subprocess.CompletedProcess`
+    (``returncode``, ``stdout``, ``stderr``).
+
+    In this process (:func:`in_process`) unless ``process`` is true or ``path``
+    is given: a real ``python -m ncs_des`` is for tests of what only a process
+    shows (a signal, a kill, a fresh interpreter, its environment).
     ``path``: a folder of installed packages to put first on ``PYTHONPATH``."""
+    if not process and path is None:
+        return in_process(cwd, *args)
     env = None
     if path is not None:
         env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(path), *filter(None, [os.environ.get("PYTHONPATH")])])}
@@ -23,6 +33,47 @@ def cli(cwd, *args, timeout=180, path=None):
         timeout=timeout,
         env=env,
     )
+
+
+def _python_warning_filters() -> None:
+    """The warning filters of a plain ``python`` (not pytest's), so that what a
+    user would see on stderr is what is captured."""
+    warnings.resetwarnings()
+    warnings.filterwarnings("default", category=DeprecationWarning, module="__main__")
+    for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+        warnings.filterwarnings("ignore", category=category, append=True)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def in_process(cwd, *args):
+    """``ncs-des ARGS`` as :func:`ncs_des.cli.main.main` in this process, in
+    folder ``cwd``: what a process would return (status, stdout, stderr), without
+    the second or so that starting one costs. Warnings go to stderr as in a
+    plain interpreter; ``NCS_DES_DEBUG`` is restored after."""
+    from ncs_des.cli.main import main
+
+    argv = [str(a) for a in args]
+    out, err = io.StringIO(), io.StringIO()
+    debug = os.environ.get("NCS_DES_DEBUG")
+    try:
+        with contextlib.chdir(cwd), warnings.catch_warnings(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            _python_warning_filters()
+            warnings.showwarning = _show_warning
+            try:
+                status = main(argv)
+            except SystemExit as exc:  # argparse: --help, a usage error
+                status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+                if isinstance(exc.code, str):
+                    err.write(exc.code + "\n")
+    finally:
+        if debug is None:
+            os.environ.pop("NCS_DES_DEBUG", None)
+        else:
+            os.environ["NCS_DES_DEBUG"] = debug
+    return subprocess.CompletedProcess(["ncs-des", *argv], status, out.getvalue(), err.getvalue())
 
 
 def pip_install(source, target) -> None:

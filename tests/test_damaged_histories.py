@@ -4,9 +4,9 @@ One small real history (and one partial folder) is made per module; each
 damage case damages a copy of it (with h5py, or by flipping a bit of the
 file) and every command that reads the damaged part must refuse it: its
 library function raises :class:`HistoryError` with one line naming the file
-and the object, and the CLI (a real process) exits 2 with that line after
-``ncs-des: error:`` and no traceback -- every command for the damages the
-probe found, ``summary`` for the others (a process costs a second).  A
+and the object, and the CLI (``main``, in this process) exits 2 with that
+line after ``ncs-des: error:`` and no traceback -- every command for the
+damages the probe found, ``summary`` for the others.  A
 property test overwrites or truncates the file at random: ``summary`` reads
 it or raises HistoryError, nothing else (and never crashes the process).
 
@@ -22,7 +22,6 @@ import random
 import shutil
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Callable, NamedTuple
 
@@ -225,16 +224,14 @@ def damaged(sources, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def cli_results(damaged, tmp_path_factory):
-    """(case, command) -> the finished ``ncs-des`` process, run two at a time."""
+    """(case, command) -> what ``ncs-des`` returned (status, stdout, stderr),
+    run in this process (a crash of HDF5 is what the probe below looks for)."""
     figures = tmp_path_factory.mktemp("figures")
-
-    def run(pair):
-        case, command = pair
+    out = {}
+    for case, command in CLI_PAIRS:
         extra = ("-o", figures / case) if command == "plot" else ()
-        return pair, cli(REPO, command, damaged[case], *extra)
-
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        return dict(pool.map(run, CLI_PAIRS))
+        out[case, command] = cli(REPO, command, damaged[case], *extra)
+    return out
 
 
 # ------------------------------------------------------------- the cases
