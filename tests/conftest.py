@@ -32,3 +32,77 @@ def build():
         return build_run(make_loaded(learner, run, world, changes, params), 0, observers)
 
     return _build
+
+
+# ------------------------------------------------------------- the test tiers
+#: what a test not marked ``slow`` may not start: a process of a learning run or
+#: sweep (``ncs-des run``/``sweep``, a run's worker) or a pip install
+RUN_COMMANDS = ("run", "sweep")
+
+
+def launches_slow_work(argv) -> str | None:
+    """What is slow about starting the process ``argv`` (None: nothing): an
+    ``ncs-des run``/``sweep`` process, a run's worker, or a pip install."""
+    words = [str(a) for a in ([argv] if isinstance(argv, (str, bytes)) else argv)]
+    if len(words) == 1:
+        words = words[0].split()
+    names = [Path(w).name for w in words]
+    for at, word in enumerate(words):
+        if word == "-m" and at + 1 < len(words):
+            module = words[at + 1]
+            if module.startswith("ncs_des.runs.worker"):
+                return "a run's worker process"
+            if module in ("ncs_des", "ncs_des.cli") and any(w in RUN_COMMANDS for w in words[at + 2 :]):
+                return f"an `ncs-des {next(w for w in words[at + 2:] if w in RUN_COMMANDS)}` process"
+            if module == "pip" and "install" in words[at + 2 :]:
+                return "a pip install"
+    if names and names[0] in ("ncs-des", "ncs_des") and any(w in RUN_COMMANDS for w in words[1:]):
+        return "an `ncs-des` run process"
+    if names and names[0].startswith("pip") and "install" in words[1:]:
+        return "a pip install"
+    return None
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item):
+    with _tier_guard(item):
+        return (yield)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    with _tier_guard(item):
+        return (yield)
+
+
+class SlowWorkInFastTest(AssertionError):
+    """A test not marked ``slow`` started what only a slow test may."""
+
+
+def _tier_guard(item):
+    """While a test not marked ``slow`` is set up or called (its module
+    fixtures included), starting a process :func:`launches_slow_work` names
+    fails it: mark it ``@pytest.mark.slow`` (or the module, ``pytestmark``)."""
+    import contextlib
+    import subprocess
+
+    if item.get_closest_marker("slow") is not None:
+        return contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def guard():
+        original = subprocess.Popen._execute_child
+
+        def refuse(self, args, *rest, **kwargs):
+            what = launches_slow_work(args)
+            if what is not None:
+                raise SlowWorkInFastTest(f"{item.nodeid} starts {what} ({args!r}) but is not marked slow")
+            return original(self, args, *rest, **kwargs)
+
+        subprocess.Popen._execute_child = refuse
+        try:
+            yield
+        finally:
+            subprocess.Popen._execute_child = original
+
+    return guard()

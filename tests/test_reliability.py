@@ -27,6 +27,8 @@ from ncs_des import analysis
 
 from helpers import assert_identical, assert_usage_error, cli
 
+pytestmark = pytest.mark.slow  # real run processes, killed and signalled
+
 MAZE = """\
 [world]
 kind = "grid"

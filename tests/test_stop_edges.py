@@ -92,6 +92,7 @@ def leftovers(folder: Path) -> list[str]:
 
 
 # ------------------------------------------------------------ section 5: the edges of a stop
+@pytest.mark.slow
 def test_resume_recognises_a_history_finished_when_a_kill_came_and_cleans_up(reference, tmp_path, capsys):
     write_maze(tmp_path)
     proc, _ = paused(tmp_path, "finishing")  # k.h5 in place, the partial folder not yet removed
@@ -109,6 +110,7 @@ def test_resume_recognises_a_history_finished_when_a_kill_came_and_cleans_up(ref
     assert_identical(out, reference)
 
 
+@pytest.mark.slow
 def test_resume_recognises_a_finished_history_beside_a_half_deleted_partial(reference, tmp_path, capsys):
     """As the code before issue 25 left it: the partial folder half deleted, its root file gone."""
     write_maze(tmp_path)
@@ -127,6 +129,7 @@ def test_resume_recognises_a_finished_history_beside_a_half_deleted_partial(refe
     assert_identical(tmp_path / "k.h5", reference)
 
 
+@pytest.mark.slow
 def test_a_signal_while_finishing_lets_it_finish_and_says_so(reference, tmp_path):
     write_maze(tmp_path)
     proc, _ = paused(tmp_path, "finishing")
@@ -138,6 +141,7 @@ def test_a_signal_while_finishing_lets_it_finish_and_says_so(reference, tmp_path
     assert_identical(tmp_path / "k.h5", reference)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_during_start_up_leaves_nothing_and_gives_the_command(tmp_path, sig, status):
     write_maze(tmp_path)
@@ -152,6 +156,7 @@ def test_a_signal_during_start_up_leaves_nothing_and_gives_the_command(tmp_path,
     assert leftovers(tmp_path) == [] and not (tmp_path / "k.h5.partial").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_during_packing_keeps_the_partial_and_gives_the_resume_command(reference, tmp_path, sig, status, capsys):
     write_maze(tmp_path)
@@ -169,6 +174,7 @@ def test_a_signal_during_packing_keeps_the_partial_and_gives_the_resume_command(
     assert_identical(tmp_path / "k.h5", reference)
 
 
+@pytest.mark.slow
 def test_ctrl_c_as_a_worker_starts_stops_in_one_line(reference, tmp_path):
     write_maze(tmp_path)
     proc, _ = paused(tmp_path, "worker", "--jobs", "2")  # a worker's interpreter up, its own handlers not yet in place
@@ -317,6 +323,7 @@ def test_bad_arguments_of_run_speak_python_and_write_nothing(tmp_path, kwargs, e
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.toml", "maze.txt"]
 
 
+@pytest.mark.slow
 def test_sigterm_stops_a_dask_sweep_in_one_line_without_dask_logs(tmp_path):
     pytest.importorskip("distributed")
     sys.path.insert(0, str(Path(__file__).parent))

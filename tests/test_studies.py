@@ -46,6 +46,7 @@ def swept(tmp_path_factory):
     return folder / "out"
 
 
+@pytest.mark.slow
 def test_the_index_has_a_row_per_point_in_grid_order(swept):
     rows = list(csv.reader((swept / "index.csv").read_text().splitlines()))
     assert rows[0] == ["point", "learner.tau", "params.mlp.weight_bounds", "file", "replicates_done"]
@@ -53,6 +54,7 @@ def test_the_index_has_a_row_per_point_in_grid_order(swept):
     assert listing(swept) == ["index.csv", "point-000.h5", "point-001.h5", "point-002.h5", "point-003.h5", "study.json"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("number", [0, 3])
 def test_each_point_is_the_history_ncs_des_run_writes(swept, tmp_path, number):
     tau, bounds = POINTS[number]
@@ -63,6 +65,7 @@ def test_each_point_is_the_history_ncs_des_run_writes(swept, tmp_path, number):
     assert_identical(swept / f"point-{number:03d}.h5", tmp_path / "alone.h5")
 
 
+@pytest.mark.slow
 def test_points_differ_only_in_their_settings(swept):
     """Common random numbers: the same seed everywhere, so tau changes the steps, the seed does not."""
     import h5py
@@ -72,6 +75,7 @@ def test_points_differ_only_in_their_settings(swept):
         assert a["runs/0/trials/steps"][()].tolist() != b["runs/0/trials/steps"][()].tolist()
 
 
+@pytest.mark.slow
 def test_the_process_pool_and_one_process_give_the_same_files(swept, tmp_path):
     proc = cli(tmp_path, "sweep", write_study(tmp_path), "-o", "one", "--no-progress")
     assert proc.returncode == 0, proc.stderr
@@ -79,6 +83,7 @@ def test_the_process_pool_and_one_process_give_the_same_files(swept, tmp_path):
         assert_identical(tmp_path / "one" / f"point-{i:03d}.h5", swept / f"point-{i:03d}.h5")
 
 
+@pytest.mark.slow
 def test_rerunning_a_finished_sweep_runs_nothing(swept, tmp_path):
     before = {p.name: p.stat().st_mtime_ns for p in swept.glob("point-*.h5")}
     proc = cli(swept.parent, "sweep", "study.toml", "-o", "out", "--no-progress")
@@ -86,6 +91,7 @@ def test_rerunning_a_finished_sweep_runs_nothing(swept, tmp_path):
     assert {p.name: p.stat().st_mtime_ns for p in swept.glob("point-*.h5")} == before
 
 
+@pytest.mark.slow
 def test_the_same_study_named_by_another_path_resumes_and_another_scenario_is_refused(tmp_path):
     """Compared by scenario text, replicates and settings, not by the paths they were named by."""
     (tmp_path / "a").mkdir()
@@ -104,6 +110,7 @@ def test_the_same_study_named_by_another_path_resumes_and_another_scenario_is_re
     assert "holds a study with another scenario; use another -o" in line, line
 
 
+@pytest.mark.slow
 def test_a_killed_sweep_rerun_finishes_with_identical_files(swept, tmp_path):
     """SIGKILL of the whole sweep (its workers too) mid-way; the same command again resumes it."""
     text = (STUDY.replace('"run.trials" = 80', '"run.trials" = 800').replace("[set]", '[set]\n"record.checkpoint_every" = 100')
@@ -128,6 +135,7 @@ def test_a_killed_sweep_rerun_finishes_with_identical_files(swept, tmp_path):
         assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", reference / "out" / f"point-{i:03d}.h5")
 
 
+@pytest.mark.slow
 def test_a_changed_study_is_refused_not_mixed_in(swept):
     changed = swept.parent / "changed"
     changed.mkdir()
@@ -166,6 +174,7 @@ def test_a_folder_of_other_files_is_refused(tmp_path):
     assert "holds files but no study.json" in line, line
 
 
+@pytest.mark.slow
 def test_the_study_summary_is_mean_and_t_interval_over_replicates(swept):
     """Point 1's exploit steps, by hand from its per-trial rows: the mean over
     replicates of each replicate's mean exploit steps, +- t(0.975, 1) s / sqrt(2)."""
@@ -186,6 +195,7 @@ def test_the_study_summary_is_mean_and_t_interval_over_replicates(swept):
     assert text.returncode == 0 and text.stdout.splitlines()[0].split()[:4] == ["point", "learner.tau", "params.mlp.weight_bounds", "replicates"]
 
 
+@pytest.mark.slow
 def test_plot_by_a_grid_key_draws_one_line_per_value(swept, tmp_path):
     proc = cli(swept.parent, "plot", "out", "--by", "learner.tau", "-o", tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -225,6 +235,7 @@ def listed(tmp_path_factory):
     return folder / "out"
 
 
+@pytest.mark.slow
 def test_listed_points_times_the_grid_in_list_order(listed):
     rows = list(csv.reader((listed / "index.csv").read_text().splitlines()))
     assert rows[0] == ["point", "name", "learner.tau", "file", "replicates_done"]
@@ -234,6 +245,7 @@ def test_listed_points_times_the_grid_in_list_order(listed):
     assert summary.returncode == 0 and summary.stdout.splitlines()[4].split()[:4] == ["3", "beta05", "0.1", "1"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "number, scenario, sets",
     [
@@ -266,6 +278,7 @@ def test_a_bad_listed_point_is_one_line(tmp_path, edit, expected):
 
 
 # ------------------------------------------------------------------ Dask
+@pytest.mark.slow
 def test_a_local_dask_cluster_gives_the_files_of_the_process_pool(swept, tmp_path):
     proc = cli(tmp_path, "sweep", write_study(tmp_path), "-o", "dk", "--dask", "--jobs", "2", "--no-progress")
     assert proc.returncode == 0, proc.stderr
@@ -274,6 +287,7 @@ def test_a_local_dask_cluster_gives_the_files_of_the_process_pool(swept, tmp_pat
     assert (tmp_path / "dk" / "index.csv").read_text() == (swept / "index.csv").read_text()
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_dask_sweep_keeping_what_finished_and_the_rerun_is_identical(tmp_path):
     """SIGINT to the sweep's process group, as Ctrl-C sends it (the LocalCluster's
     processes get it too): status 130, one line, no traceback; the same command
@@ -308,6 +322,7 @@ def cluster():
             yield c, client
 
 
+@pytest.mark.slow
 def test_a_worker_killed_during_a_task_is_retried_and_the_files_are_the_same(cluster, tmp_path):
     """An existing scheduler (--dask ADDRESS); one worker SIGKILLed while it runs a
     replicate: Dask reruns the task, the sweep finishes, its files those of a sweep on the pool."""

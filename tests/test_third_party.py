@@ -26,6 +26,8 @@ from ncs_des.worlds import WorldCheckError, check_world
 
 from helpers import assert_usage_error, cli, pip_install, write_package
 
+pytestmark = pytest.mark.slow  # pip installs packages and runs them in real processes
+
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "examples" / "ncs-plugin-example"
 
