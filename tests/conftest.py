@@ -10,6 +10,8 @@ from ncs_des.config.loading import Loaded
 from ncs_des.config.scenario import validate_scenario
 from ncs_des.runs.build import build_run
 
+from helpers import launches_slow_work
+
 
 def make_loaded(learner=None, run=None, world=None, changes=(), params=None, record=None):
     """A :class:`Loaded` Woods1 scenario with small defaults, overridable per key."""
@@ -35,34 +37,6 @@ def build():
 
 
 # ------------------------------------------------------------- the test tiers
-#: what a test not marked ``slow`` may not start: a process of a learning run or
-#: sweep (``ncs-des run``/``sweep``, a run's worker) or a pip install
-RUN_COMMANDS = ("run", "sweep")
-
-
-def launches_slow_work(argv) -> str | None:
-    """What is slow about starting the process ``argv`` (None: nothing): an
-    ``ncs-des run``/``sweep`` process, a run's worker, or a pip install."""
-    words = [str(a) for a in ([argv] if isinstance(argv, (str, bytes)) else argv)]
-    if len(words) == 1:
-        words = words[0].split()
-    names = [Path(w).name for w in words]
-    for at, word in enumerate(words):
-        if word == "-m" and at + 1 < len(words):
-            module = words[at + 1]
-            if module.startswith("ncs_des.runs.worker"):
-                return "a run's worker process"
-            if module in ("ncs_des", "ncs_des.cli") and any(w in RUN_COMMANDS for w in words[at + 2 :]):
-                return f"an `ncs-des {next(w for w in words[at + 2:] if w in RUN_COMMANDS)}` process"
-            if module == "pip" and "install" in words[at + 2 :]:
-                return "a pip install"
-    if names and names[0] in ("ncs-des", "ncs_des") and any(w in RUN_COMMANDS for w in words[1:]):
-        return "an `ncs-des` run process"
-    if names and names[0].startswith("pip") and "install" in words[1:]:
-        return "a pip install"
-    return None
-
-
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_setup(item):
     with _tier_guard(item):

@@ -155,3 +155,36 @@ def assert_identical(a: Path, b: Path) -> None:
     assert sorted(da) == sorted(db)
     different = [k for k in da if da[k].dtype != db[k].dtype or da[k].shape != db[k].shape or da[k].tobytes() != db[k].tobytes()]
     assert different == []
+
+
+#: what a test not marked ``slow`` may not start: a process of a learning run or
+#: sweep (``ncs-des run``/``sweep``, a run's worker) or a pip install
+RUN_COMMANDS = ("run", "sweep")
+
+
+def _command(words) -> str | None:
+    """The first word that is not an option: a command line's command."""
+    return next((w for w in words if not w.startswith("-")), None)
+
+
+def launches_slow_work(argv) -> str | None:
+    """What is slow about starting the process ``argv`` (None: nothing): an
+    ``ncs-des run``/``sweep`` process, a run's worker (a module of ncs_des
+    named ``*worker*``), or a pip install."""
+    words = [os.fsdecode(a) if isinstance(a, bytes) else str(a) for a in ([argv] if isinstance(argv, (str, bytes)) else argv)]
+    if len(words) == 1:
+        words = words[0].split()
+    if not words:
+        return None
+    if "-m" in words[:-1]:
+        at = words.index("-m")
+        module, rest = words[at + 1], words[at + 2 :]
+    else:
+        module, rest = Path(words[0]).name, words[1:]
+    if module.startswith("ncs_des") and "worker" in module:
+        return "a run's worker process"
+    if module in ("ncs_des", "ncs_des.cli", "ncs-des") and _command(rest) in RUN_COMMANDS:
+        return f"an `ncs-des {_command(rest)}` process"
+    if module.startswith("pip") and _command(rest) == "install":
+        return "a pip install"
+    return None

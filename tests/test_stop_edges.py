@@ -293,6 +293,7 @@ def test_every_documented_parameter_of_run_works(reference, tmp_path, capfd, pro
     assert_identical(tmp_path / "k.h5", reference)
 
 
+@pytest.mark.slow
 def test_resume_through_the_api_continues_a_stopped_run(reference, tmp_path):
     write_maze(tmp_path)
     loaded = ncs_des.load_scenario(tmp_path / "m.toml")

@@ -1,0 +1,131 @@
+"""The test tiers: ``pytest -m "not slow"`` (the fast tier) leaves out what is slow.
+
+Two checks keep the ``slow`` marks honest.  At run time (tests/conftest.py) a
+test not marked slow that starts a learning run's process (``ncs-des run`` or
+``sweep``, a run's worker) or a pip install fails, naming what it started.
+Statically (here) a test that kills or signals a process, starts a Dask
+cluster or installs with pip -- itself, or through a fixture or helper
+function of its module -- is marked slow (itself or its module).
+"""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from helpers import launches_slow_work
+
+TESTS = Path(__file__).resolve().parent
+
+#: the names whose use makes a test slow: kills and signals, clusters, pip installs
+SLOW_NAMES = {"kill", "killpg", "LocalCluster", "pip_install", "send_signal", "terminate"}
+
+
+@pytest.mark.parametrize(
+    ("argv", "what"),
+    [
+        ([sys.executable, "-m", "ncs_des", "run", "s.toml"], "an `ncs-des run` process"),
+        ([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out"], "an `ncs-des sweep` process"),
+        (["/venv/bin/ncs-des", "--debug", "run", "s.toml"], "an `ncs-des run` process"),
+        ([sys.executable, "-P", "-m", "ncs_des.runs.worker", "{}"], "a run's worker process"),
+        ([sys.executable, "-m", "pip", "install", "--target", "t", "src"], "a pip install"),
+        ("ncs-des run s.toml", "an `ncs-des run` process"),
+        ([sys.executable, "-m", "ncs_des", "summary", "run"], None),  # a history named "run" is no run
+        ([sys.executable, "-m", "ncs_des", "--help"], None),
+        ([sys.executable, "-c", "pass"], None),
+    ],
+)
+def test_what_counts_as_slow_work(argv, what):
+    assert launches_slow_work(argv) == what
+
+
+def test_a_fast_test_that_starts_a_run_process_fails_before_it_starts(tmp_path):
+    with pytest.raises(AssertionError, match=r"starts an `ncs-des run` process .* but is not marked slow"):
+        subprocess.run([sys.executable, "-m", "ncs_des", "run", "nothere.toml"], cwd=tmp_path, capture_output=True)
+    with pytest.raises(AssertionError, match=r"starts a run's worker process"):
+        subprocess.Popen([sys.executable, "-P", "-m", "ncs_des.runs.worker", "{}"], cwd=tmp_path)
+
+
+def test_a_fast_test_may_start_other_processes(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", "print('ok')"], cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout == "ok\n"
+
+
+@pytest.mark.slow
+def test_a_slow_test_may_start_a_run_process(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "ncs_des", "run", "nothere.toml", "-o", "o.h5"], cwd=tmp_path,
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2 and "nothere.toml" in proc.stderr, proc.stderr
+
+
+# ------------------------------------------------------------- static check
+def _is_slow_mark(node: ast.expr) -> bool:
+    """``pytest.mark.slow`` (or a list/tuple holding it)."""
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return any(_is_slow_mark(e) for e in node.elts)
+    return isinstance(node, ast.Attribute) and node.attr == "slow"
+
+
+def _used_names(node: ast.AST) -> set[str]:
+    names = set()
+    for sub in ast.walk(node):
+        if isinstance(sub, ast.Name):
+            names.add(sub.id)
+        elif isinstance(sub, ast.Attribute):
+            names.add(sub.attr)
+    return names
+
+
+def unmarked_slow_tests(source: str) -> list[tuple[str, str]]:
+    """``(test, name)`` for each test function of the module ``source`` that
+    uses one of :data:`SLOW_NAMES` -- in its body, or in a function of the
+    module (a fixture, a helper) it names, however deep -- and is not marked
+    slow, nor its module."""
+    tree = ast.parse(source)
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "pytestmark" for t in node.targets):
+            if _is_slow_mark(node.value):
+                return []
+    functions = {n.name: n for n in tree.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
+    direct = {name: _used_names(f) | {a.arg for a in f.args.args} for name, f in functions.items()}
+
+    def slow_names(name, seen) -> set[str]:
+        seen.add(name)
+        found = direct[name] & SLOW_NAMES
+        for other in (direct[name] & set(functions)) - seen:
+            found |= slow_names(other, seen)
+        return found
+
+    out = []
+    for name, f in functions.items():
+        if not name.startswith("test") or any(_is_slow_mark(d) for d in f.decorator_list):
+            continue
+        found = slow_names(name, set())
+        if found:
+            out.append((name, sorted(found)[0]))
+    return out
+
+
+def test_the_static_check_finds_a_kill_through_a_fixture():
+    source = (
+        "import os, pytest\n"
+        "@pytest.fixture\ndef victim():\n    os.killpg(1, 9)\n"
+        "def helper():\n    return victim\n"
+        "def test_a(victim):\n    pass\n"
+        "def test_b():\n    helper()\n"
+        "@pytest.mark.slow\ndef test_c(victim):\n    pass\n"
+        "def test_d():\n    pass\n"
+    )
+    assert unmarked_slow_tests(source) == [("test_a", "killpg"), ("test_b", "killpg")]
+    assert unmarked_slow_tests("import pytest\npytestmark = pytest.mark.slow\n" + source) == []
+
+
+@pytest.mark.parametrize("path", sorted(TESTS.glob("test_*.py")), ids=lambda p: p.name)
+def test_every_test_that_kills_clusters_or_installs_is_marked_slow(path):
+    assert unmarked_slow_tests(path.read_text(encoding="utf-8")) == [], (
+        f"{path.name}: mark these @pytest.mark.slow (they kill or signal a process, start a cluster or pip install)"
+    )
