@@ -129,3 +129,52 @@ def test_every_test_that_kills_clusters_or_installs_is_marked_slow(path):
     assert unmarked_slow_tests(path.read_text(encoding="utf-8")) == [], (
         f"{path.name}: mark these @pytest.mark.slow (they kill or signal a process, start a cluster or pip install)"
     )
+
+
+# ------------------------------------------------- fast equivalents of slow tests
+TINY_STUDY = """\
+title = "tiny"
+scenario = "{scenario}"
+replicates = 2
+[set]
+"run.trials" = 6
+"run.exploit_trials" = 2
+"learner.population" = 20
+[grid]
+"learner.tau" = [0.05, 0.1]
+"""
+
+
+def test_a_tiny_sweep_in_process_is_indexed_summarised_plotted_and_rerun_as_nothing(tmp_path):
+    """What test_studies checks of a sweep with worker processes, in this
+    process and small: the index, each point a history of its settings, the
+    study's summary and its plot by a grid key, a rerun that runs nothing."""
+    import csv
+
+    import h5py
+
+    from helpers import assert_usage_error, cli
+
+    woods1 = TESTS.parent / "scenarios" / "woods1.toml"
+    (tmp_path / "study.toml").write_text(TINY_STUDY.format(scenario=woods1), encoding="utf-8")
+    proc = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "out"
+    rows = list(csv.reader((out / "index.csv").read_text().splitlines()))
+    assert rows[0] == ["point", "learner.tau", "file", "replicates_done"]
+    assert [r[:2] + r[3:] for r in rows[1:]] == [["0", "0.05", "2"], ["1", "0.1", "2"]]
+    for point in (0, 1):
+        with h5py.File(out / f"point-{point:03d}.h5", "r") as f:
+            assert sorted(f["runs"]) == ["0", "1"] and f["runs/0/trials/steps"].shape == (6,)
+    before = {p.name: p.stat().st_mtime_ns for p in out.glob("point-*.h5")}
+    again = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--no-progress")
+    assert again.returncode == 0, again.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in out.glob("point-*.h5")} == before
+    summary = cli(tmp_path, "summary", "out", "--csv")
+    assert summary.returncode == 0, summary.stderr
+    assert [(r["point"], r["replicates"]) for r in csv.DictReader(summary.stdout.splitlines())] == [("0", "2"), ("1", "2")]
+    plotted = cli(tmp_path, "plot", "out", "--by", "learner.tau", "-o", tmp_path / "figs")
+    assert plotted.returncode == 0, plotted.stderr
+    assert (tmp_path / "figs" / "by-learner.tau-0-steps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    line = assert_usage_error(cli(tmp_path, "plot", "out", "--by", "learner.beta"))
+    assert "not a grid key of the study (grid keys: learner.tau)" in line
