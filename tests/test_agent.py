@@ -46,6 +46,7 @@ def test_the_agent_loop_is_the_kernels_run_bit_for_bit(tmp_path):
     assert np.array_equal(snap["fitness"][-1], agent.learner.pop.fitness)  # the rule-base too
 
 
+@pytest.mark.slow
 def test_the_example_learns_frozenlake():
     done = subprocess.run([sys.executable, str(REPO / "examples" / "gymnasium_agent.py"), "1500"],
                           capture_output=True, text=True, timeout=120)  # fmt: skip

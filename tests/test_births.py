@@ -36,6 +36,7 @@ def woods(tmp_path_factory):
     return folder
 
 
+@pytest.mark.slow
 def test_a_short_run_has_a_complete_genealogy(woods):
     h = history(woods / "w.h5")
     b, alive = h["births"], h["alive"]
@@ -51,6 +52,7 @@ def test_a_short_run_has_a_complete_genealogy(woods):
     assert (b["parents"][b["operator"] != "ga", 0] == -1).all() and (b["parents"][b["operator"] == "ga", 0] >= 0).all()
 
 
+@pytest.mark.slow
 def test_births_per_operator_agree_with_the_runs_counters(woods):
     h = history(woods / "w.h5")
     b, t = h["births"], h["trials"]
@@ -63,6 +65,7 @@ def test_births_per_operator_agree_with_the_runs_counters(woods):
     assert np.array_equal(per_trial, 2 * t["ga_events"])  # each in the trial it happened in
 
 
+@pytest.mark.slow
 def test_every_death_is_a_births_replaced_rule(woods):
     h = history(woods / "w.h5")
     b, alive = h["births"], h["alive"]
@@ -77,6 +80,7 @@ def test_every_death_is_a_births_replaced_rule(woods):
     assert all(born_at[d] <= s for d, s in zip(dead.tolist(), b["step"][b["replaced_id"] >= 0].tolist()))
 
 
+@pytest.mark.slow
 def test_the_birth_log_changes_no_result_and_can_be_turned_off(woods):
     with h5py.File(woods / "w.h5", "r") as on, h5py.File(woods / "off.h5", "r") as off:
         assert "births" in on["runs/0"] and "births" not in off["runs/0"] and an.births(woods / "off.h5", 0) == {}

@@ -88,6 +88,7 @@ def forward_advocacy(pop, x):
 
 
 # ------------------------------------------------------------------ rebuild
+@pytest.mark.slow
 def test_rebuild_final_snapshot_is_the_population(hist, final):
     world, learner, trial = final
     assert trial == 1500
@@ -103,6 +104,7 @@ def test_rebuild_final_snapshot_is_the_population(hist, final):
     assert world.grid[FOOD_CELL] == FOOD
 
 
+@pytest.mark.slow
 def test_rebuild_first_snapshot(hist):
     _, learner, trial = rebuild(hist, snapshot=0)
     assert trial == 500
@@ -112,6 +114,7 @@ def test_rebuild_first_snapshot(hist):
     assert rebuild(hist, snapshot=-3)[2] == 500
 
 
+@pytest.mark.slow
 def test_rebuild_snapshot_out_of_range(hist):
     with pytest.raises(HistoryError, match=r"h\.h5.*snapshot 3.*3 snapshots"):
         rebuild(hist, snapshot=3)
@@ -119,11 +122,13 @@ def test_rebuild_snapshot_out_of_range(hist):
         rebuild(hist, snapshot=-4)
 
 
+@pytest.mark.slow
 def test_rebuild_unknown_run(hist):
     with pytest.raises(HistoryError, match=r"h\.h5.*no run 5"):
         rebuild(hist, run=5)
 
 
+@pytest.mark.slow
 def test_rebuild_non_grid_world(hist, monkeypatch):
     import ncs_des.analysis.rebuild as rebuilding
 
@@ -174,6 +179,7 @@ def test_history_holds_its_map_and_reads_no_path(tmp_path):
 
 
 # -------------------------------------------------------------- cell_report
+@pytest.mark.slow
 def test_report_covers_every_blank_cell(final, report):
     world, learner, _ = final
     assert len(report) == 16
@@ -191,6 +197,7 @@ def test_report_covers_every_blank_cell(final, report):
             assert 1 <= e["mean_hidden"] <= learner.params.hidden_max
 
 
+@pytest.mark.slow
 def test_report_one_cell_by_hand(final, report):
     world, learner, _ = final
     pop = learner.pop
@@ -211,11 +218,13 @@ def test_report_one_cell_by_hand(final, report):
     assert entry["fittest_hidden"] == int(h[np.argmax(f)])
 
 
+@pytest.mark.slow
 def test_learned_policy_mostly_optimal(report):
     """1500 trials of learning: better than chance (2-3 of 8 moves are optimal per cell)."""
     assert sum(e["optimal"] for e in report) >= 6
 
 
+@pytest.mark.slow
 def test_is_optimal_hand_picked(final):
     world = final[0]
     cell = (0, 3)  # directly above the food
@@ -237,6 +246,7 @@ def cells_of(line):
     return [line[i * WIDTH : (i + 1) * WIDTH].strip() for i in range(5)]
 
 
+@pytest.mark.slow
 def test_format_grid_woods1(final, report):
     world = final[0]
     text = format_grid(world, report)
@@ -268,6 +278,7 @@ def test_format_grid_woods1(final, report):
     assert f"{np.nanmean([e['mean_hidden'] for e in report]):.2f}" in lines[6]
 
 
+@pytest.mark.slow
 def test_format_grid_marks_unmatched_cells(final):
     world = final[0]
     report = [
@@ -283,6 +294,7 @@ def test_format_grid_marks_unmatched_cells(final):
 # ---------------------------------------------------------------------- CLI
 
 
+@pytest.mark.slow
 def test_cli_cells_prints_the_grid(hist, final, report):
     proc = cli(hist.parent, "cells", hist.name)
     assert proc.returncode == 0, proc.stderr
@@ -294,6 +306,7 @@ def test_cli_cells_prints_the_grid(hist, final, report):
     assert "500" in proc.stdout.splitlines()[0]
 
 
+@pytest.mark.slow
 def test_cli_cells_bad_snapshot(hist):
     line = assert_usage_error(cli(hist.parent, "cells", hist.name, "--snapshot", "7"))
     assert "h.h5" in line and "3 snapshots" in line
@@ -316,6 +329,7 @@ def test_cli_cells_not_a_history(tmp_path):
 
 
 # --------------------------------------------------------- non-stationary
+@pytest.mark.slow
 def test_nonstationary_food_follows_the_snapshot(nonstationary):
     snaps = analysis.snapshots(nonstationary, 0)
     assert list(snaps["trial"]) == [500, 1000, 1500]

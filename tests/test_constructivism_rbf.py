@@ -81,6 +81,7 @@ def test_events_happen_at_the_self_adapted_rate(build):
     assert abs(added / changed - float(b.omega[b.hidden != 2].mean())) < 0.05
 
 
+@pytest.mark.slow
 def test_constructivism_run_grows_hidden_nodes():
     loaded = make_loaded(learner={**CONSTRUCT, "population": 300}, run={"trials": 800, "max_steps_per_trial": 500})
     _, learner, _ = execute(loaded, 0)
@@ -108,6 +109,7 @@ def test_rbf_forward_hand_computed():
     assert out1[0, 0].tolist() == pytest.approx([0.5 * phi0 + 0.1, -0.3 * phi0, phi0 - 2.0], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_rbf_spreads_stay_positive_and_run_learns_something():
     loaded = make_loaded(
         learner={"population": 300, "plugins": {"representation": "rbf"}},

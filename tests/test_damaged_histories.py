@@ -321,6 +321,7 @@ for _ in range(int(sys.argv[4])):
 """
 
 
+@pytest.mark.slow
 def test_random_damage_never_crashes_the_process(sources, tmp_path):
     probe, seed = CRASH_PROBE.format(tests=str(Path(__file__).parent)), random.randrange(1 << 30)
     proc = subprocess.run(

@@ -109,6 +109,7 @@ def test_the_command_line_names_the_scenario_file(tmp_path):
     assert "frozenlake.toml" in bad.stderr and "NoSuchEnv-v0" in bad.stderr
 
 
+@pytest.mark.slow
 def test_ncs_solves_frozenlake_4x4_in_a_short_run(tmp_path):
     """1,400 learning trials: every one of the 100 exploit trials takes the 6-step shortest path."""
     sets = ["--set", "run.trials=1500", "--set", "run.exploit_trials=100", "--set", "run.runs=1", "--no-progress"]

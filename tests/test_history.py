@@ -98,6 +98,7 @@ def assert_same_datasets(a, b):
 
 
 # ------------------------------------------------------------------- layout
+@pytest.mark.slow
 def test_root_layout(hist):
     with h5py.File(hist["a"], "r") as f:
         assert f.attrs["format"] == "ncs-des-history"
@@ -121,6 +122,7 @@ def test_root_layout(hist):
     assert an.resolved_scenario(hist["a"]) == resolved
 
 
+@pytest.mark.slow
 def test_runs_and_trials(hist):
     with h5py.File(hist["a"], "r") as f:
         assert sorted(f["runs"]) == [str(i) for i in range(RUNS)]
@@ -150,6 +152,7 @@ def test_runs_and_trials(hist):
             assert float(g.attrs["optimal_steps"]) == pytest.approx(1.6875)
 
 
+@pytest.mark.slow
 def test_snapshots(hist):
     with h5py.File(hist["a"], "r") as f:
         for i in range(RUNS):
@@ -193,6 +196,7 @@ def test_snapshots(hist):
 
 
 # -------------------------------------------------------------- determinism
+@pytest.mark.slow
 def test_same_seed_is_bit_identical(hist):
     assert_same_datasets(hist["a"], hist["b"])
     for i in range(RUNS):
@@ -201,6 +205,7 @@ def test_same_seed_is_bit_identical(hist):
         assert a == b
 
 
+@pytest.mark.slow
 def test_jobs_do_not_change_the_history(hist):
     assert_same_datasets(hist["a"], hist["c"])
     with h5py.File(hist["c"], "r") as f:
@@ -209,6 +214,7 @@ def test_jobs_do_not_change_the_history(hist):
         assert not any(p.name.endswith(".partial.d") for p in hist["dir"].iterdir())
 
 
+@pytest.mark.slow
 def test_run_depends_only_on_scenario_and_index(hist):
     """Run 0 of a 1-run history equals run 0 of the 2-run one."""
     a, e = datasets(hist["a"], "runs/0"), datasets(hist["e"], "runs/0")
@@ -217,6 +223,7 @@ def test_run_depends_only_on_scenario_and_index(hist):
         assert a[name].dtype == e[name].dtype and a[name].tobytes() == e[name].tobytes(), name
 
 
+@pytest.mark.slow
 def test_other_seed_and_other_run_differ(hist):
     with h5py.File(hist["a"], "r") as fa, h5py.File(hist["d"], "r") as fd:
         assert not np.array_equal(fa["runs/0/trials/steps"][()], fd["runs/0/trials/steps"][()])
