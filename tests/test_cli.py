@@ -263,6 +263,7 @@ def test_a_usage_error_is_one_line_not_a_usage_block(tmp_path):
     assert assert_usage_error(cli(tmp_path, "frobnicate")).startswith("ncs-des: error: argument command: invalid choice")
 
 
+@pytest.mark.slow
 def test_jobs_beyond_the_cpus_are_capped_with_a_note(tmp_path):
     write(tmp_path, tiny_text())
     cpus = len(os.sched_getaffinity(0))
@@ -329,13 +330,14 @@ def test_existing_output_replaced_with_force(tmp_path):
     write(tmp_path, tiny_text())
     out = tmp_path / "out.h5"
     out.write_bytes(b"an earlier history")
-    proc = cli(tmp_path, "run", "scen.toml", "-o", "out.h5", "--no-progress", "--force")
+    proc = cli(tmp_path, "run", "scen.toml", "-o", "out.h5", "--no-progress", "--force",
+               "--set", "run.trials=20", "--set", "run.exploit_trials=5")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert h5py.is_hdf5(out)
     with h5py.File(out, "r") as f:
         assert f.attrs["format"] == "ncs-des-history"
         assert sorted(f["runs"]) == ["0", "1"]
-        assert f["runs/0/trials/steps"].shape == (300,)
+        assert f["runs/0/trials/steps"].shape == (20,)
     assert not (tmp_path / "out.h5.partial").exists()
     assert listing(tmp_path) == ["out.h5", "scen.toml"]
 

@@ -110,15 +110,24 @@ def test_the_same_study_named_by_another_path_resumes_and_another_scenario_is_re
     assert "holds a study with another scenario; use another -o" in line, line
 
 
+#: two points of long replicates, checkpointed: a sweep that a kill or a signal finds under way
+LONG = (STUDY.replace('"run.trials" = 80', '"run.trials" = 600').replace("[set]", '[set]\n"record.checkpoint_every" = 100')
+        .replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', ""))
+
+
+@pytest.fixture(scope="module")
+def long_swept(tmp_path_factory):
+    """The reference for the interrupted sweeps: LONG swept, uninterrupted, on the process pool."""
+    folder = tmp_path_factory.mktemp("long")
+    proc = cli(folder, "sweep", write_study(folder, LONG), "-o", "out", "--jobs", "2", "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    return folder / "out"
+
+
 @pytest.mark.slow
-def test_a_killed_sweep_rerun_finishes_with_identical_files(swept, tmp_path):
+def test_a_killed_sweep_rerun_finishes_with_identical_files(long_swept, tmp_path):
     """SIGKILL of the whole sweep (its workers too) mid-way; the same command again resumes it."""
-    text = (STUDY.replace('"run.trials" = 80', '"run.trials" = 800').replace("[set]", '[set]\n"record.checkpoint_every" = 100')
-            .replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', ""))  # two points
-    reference = tmp_path / "ref"
-    reference.mkdir()
-    assert cli(reference, "sweep", write_study(reference, text), "-o", "out", "--jobs", "2", "--no-progress").returncode == 0
-    write_study(tmp_path, text)
+    write_study(tmp_path, LONG)
     proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--jobs", "2", "--no-progress"],
                             cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
     deadline = time.monotonic() + 120
@@ -132,7 +141,7 @@ def test_a_killed_sweep_rerun_finishes_with_identical_files(swept, tmp_path):
     again = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--jobs", "2", "--no-progress")
     assert again.returncode == 0, again.stderr
     for i in range(2):
-        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", reference / "out" / f"point-{i:03d}.h5")
+        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", long_swept / f"point-{i:03d}.h5")
 
 
 @pytest.mark.slow
@@ -288,15 +297,11 @@ def test_a_local_dask_cluster_gives_the_files_of_the_process_pool(swept, tmp_pat
 
 
 @pytest.mark.slow
-def test_ctrl_c_stops_a_dask_sweep_keeping_what_finished_and_the_rerun_is_identical(tmp_path):
+def test_ctrl_c_stops_a_dask_sweep_keeping_what_finished_and_the_rerun_is_identical(long_swept, tmp_path):
     """SIGINT to the sweep's process group, as Ctrl-C sends it (the LocalCluster's
     processes get it too): status 130, one line, no traceback; the same command
     again finishes with the files of a sweep on the pool."""
-    text = STUDY.replace('"run.trials" = 80', '"run.trials" = 400').replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', "")
-    pool = tmp_path / "pool"
-    pool.mkdir()
-    assert cli(pool, "sweep", write_study(pool, text), "-o", "out", "--jobs", "2", "--no-progress").returncode == 0
-    write_study(tmp_path, text)
+    write_study(tmp_path, LONG)
     proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2",
                              "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
@@ -311,7 +316,7 @@ def test_ctrl_c_stops_a_dask_sweep_keeping_what_finished_and_the_rerun_is_identi
     again = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2", "--no-progress")
     assert again.returncode == 0, again.stderr
     for i in range(2):
-        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", pool / "out" / f"point-{i:03d}.h5")
+        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", long_swept / f"point-{i:03d}.h5")
 
 
 @pytest.fixture
@@ -323,15 +328,11 @@ def cluster():
 
 
 @pytest.mark.slow
-def test_a_worker_killed_during_a_task_is_retried_and_the_files_are_the_same(cluster, tmp_path):
+def test_a_worker_killed_during_a_task_is_retried_and_the_files_are_the_same(long_swept, cluster, tmp_path):
     """An existing scheduler (--dask ADDRESS); one worker SIGKILLed while it runs a
     replicate: Dask reruns the task, the sweep finishes, its files those of a sweep on the pool."""
     c, client = cluster
-    text = STUDY.replace('"run.trials" = 80', '"run.trials" = 600').replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', "")
-    pool = tmp_path / "pool"
-    pool.mkdir()
-    assert cli(pool, "sweep", write_study(pool, text), "-o", "out", "--jobs", "2", "--no-progress").returncode == 0
-    write_study(tmp_path, text)
+    write_study(tmp_path, LONG)
     proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", c.scheduler_address,
                              "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     deadline = time.monotonic() + 60
@@ -346,7 +347,7 @@ def test_a_worker_killed_during_a_task_is_retried_and_the_files_are_the_same(clu
     out, err = proc.communicate(timeout=180)
     assert proc.returncode == 0, err
     for i in range(2):
-        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", pool / "out" / f"point-{i:03d}.h5")
+        assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", long_swept / f"point-{i:03d}.h5")
 
 
 def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path):
