@@ -57,6 +57,7 @@ def test_climb_agrees_with_walking_each_chain(raw):
         assert (root[i], depth[i]) == (node, steps)
 
 
+@pytest.mark.slow
 def test_every_living_rules_ancestry_ends_at_a_founder(moved):
     for run in (0, 1):
         g = an.genealogy(moved, run)
@@ -70,6 +71,7 @@ def test_every_living_rules_ancestry_ends_at_a_founder(moved):
             assert (line.index[-1] == g.at[rule, "founder"]) and (np.diff(line["birth_trial"]) <= 0).all()
 
 
+@pytest.mark.slow
 def test_genealogy_deaths_agree_with_the_births_and_the_snapshots(moved):
     g = an.genealogy(moved, 0)
     b = an.births(moved, 0)
@@ -85,6 +87,7 @@ def test_genealogy_deaths_agree_with_the_births_and_the_snapshots(moved):
         assert set(g.index[an.alive_after(g, done - 1)]) == set(snaps["ids"][k].tolist()), done
 
 
+@pytest.mark.slow
 def test_class_counts_by_hidden_rebuild_the_recorded_hidden_counts(moved):
     for run in (0, 1):
         counts = an.class_counts(moved, run, by="hidden")
@@ -97,6 +100,7 @@ def test_class_counts_by_hidden_rebuild_the_recorded_hidden_counts(moved):
         an.class_counts(moved, 0, by="lifetime")
 
 
+@pytest.mark.slow
 def test_founders_count_the_living_descendants(moved):
     g = an.genealogy(moved, 1)
     for trial in (None, CHANGE - 1, TRIALS - 1):
@@ -110,6 +114,7 @@ def test_founders_count_the_living_descendants(moved):
         assert f.at[top, "alive_hidden"] == pytest.approx(alive.loc[alive["founder"] == top, "hidden"].mean())
 
 
+@pytest.mark.slow
 def test_descendants_are_the_rules_whose_lines_pass_through_a_rule(moved):
     g = an.genealogy(moved, 0)
     founder = int(an.founders(moved, 0).index[0])
@@ -123,6 +128,7 @@ def test_descendants_are_the_rules_whose_lines_pass_through_a_rule(moved):
     assert (under["generations"] == under["generation"] - g.at[middle, "generation"]).all()
 
 
+@pytest.mark.slow
 def test_trials_frame_keeps_each_names_dtype(moved):
     frame = an.trials_frame(moved)
     assert list(frame.columns[:2]) == ["run", "trial"] and len(frame) == 2 * TRIALS
@@ -147,6 +153,7 @@ def forward_by_hand(genes: dict, hidden: np.ndarray, x: np.ndarray) -> np.ndarra
     return np.where(best == out.shape[1] - 1, -1, best)
 
 
+@pytest.mark.slow
 def test_rules_advocacy_agrees_with_a_forward_pass_by_hand(moved):
     rules = an.rules(moved, 1, snapshot=1)
     snaps = an.snapshots(moved, 1)
@@ -167,6 +174,7 @@ def test_rules_advocacy_agrees_with_a_forward_pass_by_hand(moved):
     assert (rules["generation"] == g.loc[rules.index, "generation"].to_numpy()).all()
 
 
+@pytest.mark.slow
 def test_rules_command_prints_the_fittest_first_and_csv_has_every_column(moved):
     done = cli(moved.parent, "rules", moved.name, "--run", "1", "--top", "5")
     assert done.returncode == 0, done.stderr
@@ -198,6 +206,7 @@ def test_a_run_without_a_birth_log_is_one_line(tmp_path):
     assert bad.returncode == 2 and "no birth log" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.slow
 def test_plot_lineage_draws_the_muller_plot_and_the_ancestry_tree(moved, tmp_path):
     done = cli(moved.parent, "plot", moved.name, "--lineage", "--run", "1", "--top", "6", "-o", tmp_path)
     assert done.returncode == 0, done.stderr
