@@ -432,14 +432,11 @@ def test_resume_refuses_a_different_run(tmp_path, change, expected):
     assert line == f"ncs-des: error: {expected}"
 
 
-def test_files_edited_while_a_run_goes_on_change_none_of_its_replicates(tmp_path):
+def test_files_edited_while_a_run_goes_on_change_none_of_its_replicates(maze, tmp_path):
     """With --jobs 2 each replicate is a process of its own, and the third starts
     only when one of the first two ends: it must run the scenario the history
-    records, not the scenario file or map as they are by then."""
-    ref = tmp_path / "ref"
-    ref.mkdir()
-    write_maze(ref)
-    assert cli(ref, "run", "m.toml", "-o", "k.h5", *QUIET).returncode == 0
+    records, not the scenario file or map as they are by then (``maze``: the
+    uninterrupted run of the unedited files)."""
     write_maze(tmp_path)
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--jobs", 2, *QUIET)
     wait_for_a_segment(tmp_path, proc)  # the root is written and the first two replicates run
@@ -447,7 +444,7 @@ def test_files_edited_while_a_run_goes_on_change_none_of_its_replicates(tmp_path
     (tmp_path / "maze.txt").write_text(MAZE_MAP.replace("F", ".", 1) + "F....\n")
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
-    assert_identical(ref / "k.h5", tmp_path / "k.h5")
+    assert_identical(maze, tmp_path / "k.h5")
     assert analysis.scenario_text(tmp_path / "k.h5") == MAZE
 
 
