@@ -178,3 +178,43 @@ def test_a_tiny_sweep_in_process_is_indexed_summarised_plotted_and_rerun_as_noth
     assert (tmp_path / "figs" / "by-learner.tau-0-steps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     line = assert_usage_error(cli(tmp_path, "plot", "out", "--by", "learner.beta"))
     assert "not a grid key of the study (grid keys: learner.tau)" in line
+
+
+def test_a_worker_runs_the_recorded_replicate_in_process_as_the_parent_would(tmp_path, capsys):
+    """ncs_des.runs.worker (a process of its own in the slow tests): its
+    ``main`` on a partial folder writes the replicate the parent would write,
+    says its progress on stdout, and names a bad spec's error in one message."""
+    import json
+    import os
+
+    from ncs_des.config.loading import load
+    from ncs_des.history.assemble import pack
+    from ncs_des.history.writer import write_root
+    from ncs_des.runs import worker
+    from ncs_des.runs.keeper import record_run
+
+    from helpers import assert_identical
+
+    scenario = TESTS.parent / "scenarios" / "woods1.toml"
+    over = ["run.trials=5", "run.exploit_trials=1", "run.runs=1", "learner.population=20"]
+    loaded = load(scenario, over)
+    histories = []
+    for name in ("parent", "worker"):
+        partial = tmp_path / f"{name}.h5.partial"
+        partial.mkdir()
+        write_root(partial, loaded, 1)
+        if name == "parent":
+            assert record_run(loaded, 0, partial)
+        else:
+            spec = {"scenario": str(scenario), "overrides": over, "index": 0, "partial": str(partial),
+                    "report": True, "parent": os.getppid()}  # fmt: skip
+            assert worker.main(spec) == 0
+            said = [line.split(" ", 1) for line in capsys.readouterr().out.splitlines()]
+            assert said and {kind for kind, _ in said} == {"progress"} and json.loads(said[-1][1]) == 5, said
+        histories.append(pack(partial, tmp_path / f"{name}.h5"))
+    assert_identical(*histories)
+    bad = {"scenario": str(scenario), "overrides": over, "index": 0, "partial": str(tmp_path / "none.h5.partial"),
+           "report": False, "parent": os.getppid()}  # fmt: skip
+    assert worker.main(bad) == 2
+    kind, message = capsys.readouterr().out.strip().split(" ", 1)
+    assert kind == "error" and "none.h5.partial" in json.loads(message), message
