@@ -218,3 +218,33 @@ def test_a_worker_runs_the_recorded_replicate_in_process_as_the_parent_would(tmp
     assert worker.main(bad) == 2
     kind, message = capsys.readouterr().out.strip().split(" ", 1)
     assert kind == "error" and "none.h5.partial" in json.loads(message), message
+
+
+def test_a_dask_task_s_files_put_in_place_are_the_replicate_the_process_would_write(tmp_path):
+    """ncs_des.studies.on_dask without a cluster: a task's files (the replicate
+    run in a scratch folder), put into a partial folder, pack to the history
+    that recording the replicate there gives."""
+    from ncs_des.config.loading import load
+    from ncs_des.history.assemble import pack
+    from ncs_des.history.writer import write_root
+    from ncs_des.runs.keeper import record_run
+    from ncs_des.studies.on_dask import put_replicate, replicate_files
+
+    from helpers import assert_identical
+
+    loaded = load(TESTS.parent / "scenarios" / "woods1.toml", ["run.trials=4", "run.exploit_trials=1", "run.runs=2",
+                                                              "learner.population=20"])  # fmt: skip
+    histories = []
+    for name in ("recorded", "tasks"):
+        partial = tmp_path / f"{name}.h5.partial"
+        partial.mkdir()
+        write_root(partial, loaded, 2)
+        for index in (0, 1):
+            if name == "recorded":
+                assert record_run(loaded, index, partial)
+            else:
+                files = replicate_files(loaded, index)
+                assert files and all(isinstance(data, bytes) for data in files.values())
+                put_replicate(partial, index, files)
+        histories.append(pack(partial, tmp_path / f"{name}.h5"))
+    assert_identical(*histories)
