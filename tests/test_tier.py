@@ -248,3 +248,26 @@ def test_a_dask_task_s_files_put_in_place_are_the_replicate_the_process_would_wr
                 put_replicate(partial, index, files)
         histories.append(pack(partial, tmp_path / f"{name}.h5"))
     assert_identical(*histories)
+
+
+def test_a_short_constructivism_run_gives_its_lineage_plots_and_rules_in_process(tmp_path):
+    """What test_genealogy checks on two 300-trial runs of P = 1000, on one of
+    30 trials of P = 60: ``plot --lineage`` draws the Muller plot and the
+    ancestry tree, ``rules`` lists the fittest first."""
+    from helpers import cli
+
+    scenario = TESTS.parent / "scenarios" / "woods1-nonstationary-constructivism.toml"
+    sets = ["run.trials=30", "run.exploit_trials=5", "run.runs=1", "learner.population=60", "record.snapshot_every=10",
+            "changes.0.at_trial=15"]  # fmt: skip
+    done = cli(tmp_path, "run", scenario, "-o", "m.h5", "--no-progress", *(x for s in sets for x in ("--set", s)))
+    assert done.returncode == 0, done.stderr
+    plotted = cli(tmp_path, "plot", "m.h5", "--lineage", "--run", "0", "--top", "4", "-o", tmp_path / "figs")
+    assert plotted.returncode == 0, plotted.stderr
+    for name in ("m-muller-run0.png", "m-ancestry-run0.png"):
+        assert (tmp_path / "figs" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    rules = cli(tmp_path, "rules", "m.h5", "--top", "3")
+    assert rules.returncode == 0, rules.stderr
+    lines = rules.stdout.splitlines()
+    assert "3 of 60 rules, fittest first" in lines[0] and lines[1].split()[:3] == ["id", "fitness", "mu"]
+    fitness = [float(line.split()[1]) for line in lines[2:5]]
+    assert fitness == sorted(fitness, reverse=True)
