@@ -272,6 +272,7 @@ def test_resume_with_nothing_to_resume_is_refused_in_one_line(tmp_path, capsys):
         ncs_des.run(ncs_des.load_scenario(tmp_path / "m.toml"), tmp_path / "k.h5", resume=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("progress", [None, False, True, "callable"])
 def test_every_documented_parameter_of_run_works(reference, tmp_path, capfd, progress):
     scenario = write_maze(tmp_path)
