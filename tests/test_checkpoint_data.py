@@ -76,6 +76,7 @@ def test_every_shipped_scenario_resumed_at_each_trial_is_bit_identical(scenario,
 ARENA_IN_CONTACT = ["run.trials=7", "run.exploit_trials=0"]
 
 
+@pytest.mark.slow
 def test_the_arena_stopped_at_every_boundary_even_in_contact_is_bit_identical(tmp_path):
     """The obstacle arena's trial 5 ends with the robot touching a wall (one
     cached contact, which the robot faces): the old pickling resumed it

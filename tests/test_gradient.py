@@ -141,6 +141,7 @@ def test_a_trial_settles_each_set_with_its_payoff(build):
     assert np.count_nonzero(w) == 4 and plugin.pending is None and len(learner.prev_action_set) == 0
 
 
+@pytest.mark.slow
 def test_learning_rate_zero_is_the_bucket_brigade_bit_for_bit(tmp_path):
     quick = ("--set", "run.runs=1", "--set", "learner.population=60", "--no-progress")
     pairs = [("woods1-rbf", "woods1-rbf-gradient", "zcs_rbf_gradient", "run.trials=20"),

@@ -78,6 +78,7 @@ def _datasets(path) -> dict:
     return found
 
 
+@pytest.mark.slow
 def test_peak_memory_of_packing_does_not_grow_with_the_number_of_snapshots(tmp_path, monkeypatch):
     small, large = _partial(tmp_path, 10), _partial(tmp_path, 40)
     one = sum(a.nbytes for a in np.load(sorted(small.glob("runs/0/snap-*.npz"))[0]).values())

@@ -190,6 +190,7 @@ def test_same_seed_same_arena_history(tmp_path):
         assert np.array_equal(analysis.trials(a, name), analysis.trials(b, name), equal_nan=True), name
 
 
+@pytest.mark.slow
 def test_cli_plots_an_arena_history_and_refuses_a_missing_trajectory(tmp_path):
     from helpers import assert_usage_error, cli
 

@@ -184,6 +184,7 @@ def test_deletion_votes_by_hand(xcs):
     assert votes[0] == pytest.approx(40.0) and votes[1:].tolist() == [2.0] * 9
 
 
+@pytest.mark.slow
 def test_a_short_accuracy_based_run_records_its_traits(tmp_path):
     """The scenario runs; the snapshots hold the declared traits, ``rules`` shows them, and the history is
     self-described and seeded (two runs give the same datasets)."""
