@@ -10,6 +10,8 @@ from ncs_des.config.loading import Loaded
 from ncs_des.config.scenario import validate_scenario
 from ncs_des.runs.build import build_run
 
+from helpers import launches_slow_work
+
 
 def make_loaded(learner=None, run=None, world=None, changes=(), params=None, record=None):
     """A :class:`Loaded` Woods1 scenario with small defaults, overridable per key."""
@@ -32,3 +34,49 @@ def build():
         return build_run(make_loaded(learner, run, world, changes, params), 0, observers)
 
     return _build
+
+
+# ------------------------------------------------------------- the test tiers
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_setup(item):
+    with _tier_guard(item):
+        return (yield)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    with _tier_guard(item):
+        return (yield)
+
+
+class SlowWorkInFastTest(AssertionError):
+    """A test not marked ``slow`` started what only a slow test may."""
+
+
+def _tier_guard(item):
+    """While a test not marked ``slow`` is set up or called (its module
+    fixtures included), starting a process :func:`launches_slow_work` names
+    fails it: mark it ``@pytest.mark.slow`` (or the module, ``pytestmark``)."""
+    import contextlib
+    import subprocess
+
+    if item.get_closest_marker("slow") is not None:
+        return contextlib.nullcontext()
+
+    @contextlib.contextmanager
+    def guard():
+        original = subprocess.Popen._execute_child
+
+        def refuse(self, args, *rest, **kwargs):
+            what = launches_slow_work(args)
+            if what is not None:
+                raise SlowWorkInFastTest(f"{item.nodeid} starts {what} ({args!r}) but is not marked slow")
+            return original(self, args, *rest, **kwargs)
+
+        subprocess.Popen._execute_child = refuse
+        try:
+            yield
+        finally:
+            subprocess.Popen._execute_child = original
+
+    return guard()

@@ -1,17 +1,27 @@
 """Helpers shared by the tests."""
 
+import contextlib
+import io
 import os
 import re
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import h5py
 
 
-def cli(cwd, *args, timeout=180, path=None):
-    """Run ``python -m ncs_des ARGS`` in ``cwd``; return the completed process.
+def cli(cwd, *args, timeout=180, path=None, process=False):
+    """Run ``ncs-des ARGS`` in ``cwd``; return a :class:`subprocess.CompletedProcess`
+    (``returncode``, ``stdout``, ``stderr``).
+
+    In this process (:func:`in_process`) unless ``process`` is true or ``path``
+    is given: a real ``python -m ncs_des`` is for tests of what only a process
+    shows (a signal, a kill, a fresh interpreter, its environment).
     ``path``: a folder of installed packages to put first on ``PYTHONPATH``."""
+    if not process and path is None:
+        return in_process(cwd, *args)
     env = None
     if path is not None:
         env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(path), *filter(None, [os.environ.get("PYTHONPATH")])])}
@@ -23,6 +33,47 @@ def cli(cwd, *args, timeout=180, path=None):
         timeout=timeout,
         env=env,
     )
+
+
+def _python_warning_filters() -> None:
+    """The warning filters of a plain ``python`` (not pytest's), so that what a
+    user would see on stderr is what is captured."""
+    warnings.resetwarnings()
+    warnings.filterwarnings("default", category=DeprecationWarning, module="__main__")
+    for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+        warnings.filterwarnings("ignore", category=category, append=True)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+
+def in_process(cwd, *args):
+    """``ncs-des ARGS`` as :func:`ncs_des.cli.main.main` in this process, in
+    folder ``cwd``: what a process would return (status, stdout, stderr), without
+    the second or so that starting one costs. Warnings go to stderr as in a
+    plain interpreter; ``NCS_DES_DEBUG`` is restored after."""
+    from ncs_des.cli.main import main
+
+    argv = [str(a) for a in args]
+    out, err = io.StringIO(), io.StringIO()
+    debug = os.environ.get("NCS_DES_DEBUG")
+    try:
+        with contextlib.chdir(cwd), warnings.catch_warnings(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            _python_warning_filters()
+            warnings.showwarning = _show_warning
+            try:
+                status = main(argv)
+            except SystemExit as exc:  # argparse: --help, a usage error
+                status = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+                if isinstance(exc.code, str):
+                    err.write(exc.code + "\n")
+    finally:
+        if debug is None:
+            os.environ.pop("NCS_DES_DEBUG", None)
+        else:
+            os.environ["NCS_DES_DEBUG"] = debug
+    return subprocess.CompletedProcess(["ncs-des", *argv], status, out.getvalue(), err.getvalue())
 
 
 def pip_install(source, target) -> None:
@@ -104,3 +155,36 @@ def assert_identical(a: Path, b: Path) -> None:
     assert sorted(da) == sorted(db)
     different = [k for k in da if da[k].dtype != db[k].dtype or da[k].shape != db[k].shape or da[k].tobytes() != db[k].tobytes()]
     assert different == []
+
+
+#: what a test not marked ``slow`` may not start: a process of a learning run or
+#: sweep (``ncs-des run``/``sweep``, a run's worker) or a pip install
+RUN_COMMANDS = ("run", "sweep")
+
+
+def _command(words) -> str | None:
+    """The first word that is not an option: a command line's command."""
+    return next((w for w in words if not w.startswith("-")), None)
+
+
+def launches_slow_work(argv) -> str | None:
+    """What is slow about starting the process ``argv`` (None: nothing): an
+    ``ncs-des run``/``sweep`` process, a run's worker (a module of ncs_des
+    named ``*worker*``), or a pip install."""
+    words = [os.fsdecode(a) if isinstance(a, bytes) else str(a) for a in ([argv] if isinstance(argv, (str, bytes)) else argv)]
+    if len(words) == 1:
+        words = words[0].split()
+    if not words:
+        return None
+    if "-m" in words[:-1]:
+        at = words.index("-m")
+        module, rest = words[at + 1], words[at + 2 :]
+    else:
+        module, rest = Path(words[0]).name, words[1:]
+    if module.startswith("ncs_des") and "worker" in module:
+        return "a run's worker process"
+    if module in ("ncs_des", "ncs_des.cli", "ncs-des") and _command(rest) in RUN_COMMANDS:
+        return f"an `ncs-des {_command(rest)}` process"
+    if module.startswith("pip") and _command(rest) == "install":
+        return "a pip install"
+    return None
