@@ -31,7 +31,7 @@ import numpy as np
 
 from .config.loading import Loaded, load
 from .errors import NcsError
-from .kernel.outcomes import Cause, Outcome, StepContext, step_outcome
+from .kernel.outcomes import StepContext, step_outcome
 from .kernel.trial import Trial
 from .learner.learner import Learner
 from .plugins.manager import build_manager

@@ -133,7 +133,7 @@ class RuleBatch:
         """The row of trait ``name`` (a view: writing it changes the batch)."""
         return self.traits[self.index[name]]
 
-    def select(self, idx) -> "RuleBatch":
+    def select(self, idx) -> RuleBatch:
         """A copy holding only the rules at positions ``idx``."""
         return RuleBatch(self.layout, self.genome[idx], self.traits[:, idx], self.hidden[idx], self.parents[idx], self.index)
 

@@ -67,7 +67,7 @@ def cell_report(world, learner) -> list[dict]:
     inputs = np.stack([world.sensor(c) for c in cells]) if cells else np.empty((0, world.n_inputs))
     acts_all = learner.advocacy(None, inputs) if cells else np.empty((0, pop.size), dtype=np.int64)
     out = []
-    for cell, acts in zip(cells, acts_all):
+    for cell, acts in zip(cells, acts_all, strict=True):
         match = np.flatnonzero(acts >= 0)
         action = -1
         action_set = match[:0]
@@ -100,10 +100,7 @@ def cell_report(world, learner) -> list[dict]:
 
 
 def _label(entry: dict) -> str:
-    if entry["action"] < 0:
-        text = "- n/a"
-    else:
-        text = f"{entry['action_name']} {entry['mean_hidden']:.1f}"
+    text = "- n/a" if entry["action"] < 0 else f"{entry['action_name']} {entry['mean_hidden']:.1f}"
     return text + ("" if entry["optimal"] else "*")
 
 

@@ -10,7 +10,7 @@ import math
 def aligned(head: list[str], body: list[list[str]]) -> str:
     """Rows of strings as left-aligned columns two spaces apart (no trailing blanks)."""
     widths = [max(len(r[i]) for r in [head, *body]) for i in range(len(head))]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [head, *body])
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=False)).rstrip() for r in [head, *body])
 
 
 def format_csv(columns, rows) -> str:

@@ -312,7 +312,7 @@ def _plot_study(args) -> list:
     fixed = _fixed_settings(folder)
     written = []
     for number, (others, curves) in enumerate(groups_by(folder, args.by)):
-        labels, paths = zip(*curves)
+        labels, paths = zip(*curves, strict=True)
         subtitle = "; ".join(filter(None, [others, fixed]))
         for name in compared(paths):
             target = out / f"by-{args.by}-{number}-{name}.png"
@@ -423,7 +423,7 @@ def cmd_trials(args) -> int:
 
         decimals = _decimals(tick_seconds(args.history))
         places = [decimals if c == "time_s" or c.endswith("_s") else None for c in columns]
-        print(format_csv(columns, [[_rounded(v, d) for v, d in zip(row, places)] for row in rows]), end="")
+        print(format_csv(columns, [[_rounded(v, d) for v, d in zip(row, places, strict=False)] for row in rows]), end="")
         return 0
     unit = found["unit"]
     print(f"{args.history}: run {args.run}: {len(rows)} of {found['trials']} trials took more than {args.slow:g} x "

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from typing import cast
 
 import gymnasium as gym
 import numpy as np
@@ -15,8 +14,8 @@ from matplotlib.patches import Circle
 from pydantic import ValidationError
 
 from ..config.messages import format_validation
-from ..kernel.outcomes import Cause, Outcome, StepContext
-from ..kernel.trial import NO_CAUSES, TrialStats, perform_action
+from ..kernel.outcomes import Cause, StepContext
+from ..kernel.trial import TrialStats, perform_action
 from ..worlds.arena import ArenaConfig, PhototaxisWorld
 
 

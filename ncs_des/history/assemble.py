@@ -521,9 +521,8 @@ def source_name(f: h5py.File) -> str:
 def pack(partial, out) -> Path:
     """Assemble ``partial`` into the compressed history file ``out``, whole or not at all."""
     out = Path(out)
-    with replacing(out) as tmp:
-        with h5py.File(tmp, "w") as f:
-            assemble(partial, f, compress=True)
+    with replacing(out) as tmp, h5py.File(tmp, "w") as f:
+        assemble(partial, f, compress=True)
     return out
 
 

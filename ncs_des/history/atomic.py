@@ -47,10 +47,9 @@ def replacing(path: Path):
 
 def write_arrays(path: Path, arrays: dict) -> None:
     """``{name: array}`` as an ``.npz`` file (no pickles), atomically."""
-    with replacing(path) as tmp:
-        with open(tmp, "wb") as fh:
-            named: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}  # (not savez's own keywords)
-            np.savez(fh, **named)
+    with replacing(path) as tmp, open(tmp, "wb") as fh:
+        named: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}  # (not savez's own keywords)
+        np.savez(fh, **named)
 
 
 def read_arrays(path: Path) -> dict:

@@ -53,7 +53,7 @@ class BirthLog:
         events, self._events = self._events, []
         if not events:
             return NO_BIRTHS
-        rows, parents, traits, hidden, operators, trials, steps, firsts, old_ids, old_fitness = zip(*events)
+        rows, parents, traits, hidden, operators, trials, steps, firsts, old_ids, old_fitness = zip(*events, strict=True)
         sizes = np.array([len(h) for h in hidden])
         starts = np.cumsum(sizes) - sizes
         event = np.repeat(np.arange(len(events)), sizes)  # each birth's event

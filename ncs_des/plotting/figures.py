@@ -322,7 +322,7 @@ def plot_compare(paths, labels, out_path, name: str = "steps", window: int = 50,
     fig, ax = new_axes(head + (f"\n{subtitle}" if subtitle else ""), _label(name))
     with an.opened(paths[0]) as f:
         _shade_exploit(ax, f)
-    for mean, label in zip(curves, labels):
+    for mean, label in zip(curves, labels, strict=True):
         ax.plot(_x(mean.size), mean, lw=1.5, label=label)
     optimal = np.nan
     if name in OPTIMA:

@@ -70,7 +70,7 @@ def plot_ancestry(path, out: Path, run: int = 0, top: int = 10) -> Path:
     final, fitness = snap["ids"][-1], snap["fitness"][-1]
     leaves = final[np.lexsort((final, -fitness))][:top].tolist()  # fittest first, ties by id
     ids, y = ancestry_lines(g, leaves)
-    at = dict(zip(ids.tolist(), range(len(ids))))
+    at = dict(zip(ids.tolist(), range(len(ids)), strict=True))
     x = g.loc[ids, "birth_trial"].to_numpy(dtype=np.float64)
     hidden = g.loc[ids, "hidden"].to_numpy()
     up = g.loc[ids, "parent"].to_numpy()
@@ -91,7 +91,7 @@ def plot_ancestry(path, out: Path, run: int = 0, top: int = 10) -> Path:
     ends = np.array([at[r] for r in leaves])
     ax.hlines(y[ends], x[ends], end, colors="0.7", linewidths=0.6, zorder=1, label="alive to the snapshot")
     ax.scatter(x[ends], y[ends], s=24, facecolors="none", edgecolors="k", label=f"the {len(leaves)} fittest", zorder=4)
-    for r, i in zip(leaves, ends.tolist()):
+    for r, i in zip(leaves, ends.tolist(), strict=True):
         ax.annotate(f"{r}", (x[i], y[i]), xytext=(3, 3), textcoords="offset points", fontsize=6)
     ax.set_yticks([])
     ax.set_xlim(-0.01 * max(end, 1), end * 1.01 + 1)

@@ -33,7 +33,8 @@ A plugin's own parameters are on the plugin (``self.params``), not on the learne
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import pluggy
 

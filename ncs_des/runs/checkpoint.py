@@ -261,7 +261,7 @@ def _check_learner(saved: Saved, learner) -> None:
             raise _refuse(path, f"learner/{key}: expected {want.dtype} of shape {want.shape}, got {got.dtype} of shape {got.shape}")
     rows = min(v.shape[0] for k, v in fresh.items() if k.startswith("pop/") and v.ndim)
     for key in ("cache/pending", "prev_action_set"):
-        if arrays[key].size and not (0 <= arrays[key].min() and arrays[key].max() < rows):
+        if arrays[key].size and not (arrays[key].min() >= 0 and arrays[key].max() < rows):
             raise _refuse(path, f"learner/{key}: rows outside 0..{rows - 1}")
     if len(arrays["cache/inputs"]) != len(arrays["cache/table"]):
         raise _refuse(path, "learner/cache: as many inputs as table rows expected")

@@ -9,6 +9,7 @@ Local file systems only: ``flock`` is not reliable over NFS.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 from pathlib import Path
@@ -68,7 +69,7 @@ class OutputLock:
         self.fd = None
         self.stale = None
 
-    def __enter__(self) -> "OutputLock":
+    def __enter__(self) -> OutputLock:
         while True:
             try:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
@@ -96,9 +97,7 @@ class OutputLock:
         return self
 
     def __exit__(self, *exc) -> None:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             self.path.unlink()  # while still held: a waiting run then sees a fresh file
-        except FileNotFoundError:
-            pass
         os.close(cast(int, self.fd))  # (held: opened by __enter__)
         self.fd = None

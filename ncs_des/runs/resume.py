@@ -63,7 +63,7 @@ def _packed_from(partial: Path, out: Path, loaded: Loaded | None) -> bool:
 
 
 def _first_line_difference(a: str, b: str) -> str:
-    for n, (x, y) in enumerate(zip(a.splitlines(), b.splitlines()), start=1):
+    for n, (x, y) in enumerate(zip(a.splitlines(), b.splitlines(), strict=False), start=1):
         if x != y:
             return f"line {n} is {x!r} here, {y!r} there"
     return f"it has {len(a.splitlines())} lines here, {len(b.splitlines())} there"

@@ -27,7 +27,7 @@ and nothing is checked twice.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import IO, Any, NamedTuple, cast
+from typing import Any, NamedTuple
 
 from ..config.loading import Loaded
 from ..errors import ContractBroken

@@ -96,7 +96,7 @@ class Stopper:
             self.on_second()
         raise Aborted(self.signum)
 
-    def __enter__(self) -> "Stopper":
+    def __enter__(self) -> Stopper:
         self._previous = _install(self._handle)
         return self
 

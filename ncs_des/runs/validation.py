@@ -16,8 +16,8 @@ import numpy as np
 from ..config.loading import Loaded
 from ..errors import NcsError, ScenarioError
 from ..history.segments import world_attrs
-from ..plugins.validation import check_combination
 from ..kernel.changes import replay
+from ..plugins.validation import check_combination
 from ..worlds.check import check_third_party
 from ..worlds.registry import make_world
 from . import checkpoint

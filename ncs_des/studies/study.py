@@ -202,7 +202,7 @@ def load_study(path, validate_point=None) -> Study:
     points = []
     listed = config.points or [Listed(name="-")]
     for number, (named, combo) in enumerate(itertools.product(listed, itertools.product(*config.grid.values()))):
-        grid = dict(zip(config.grid, combo))
+        grid = dict(zip(config.grid, combo, strict=True))
         values = ({"name": named.name} if config.points else {}) | grid
         tables = (config.set, named.set, grid, {"run.runs": config.replicates})
         overrides = [f"{k}={format_value(v)}" for table in tables for k, v in table.items()]

@@ -55,7 +55,7 @@ def check_folder(out_dir: Path, study: Study) -> None:
             raise OutputError(f"{out_dir}: holds a study with another {what}; use another -o")
     if len(then.get("points", [])) != len(now["points"]):
         raise OutputError(f"{out_dir}: holds a study of {len(then.get('points', []))} points, this one has {len(now['points'])}; use another -o")
-    for was, is_ in zip(then["points"], now["points"]):
+    for was, is_ in zip(then["points"], now["points"], strict=True):
         if _settings(was) != _settings(is_):
             raise OutputError(f"{out_dir}: {is_['file']} was run with {was['overrides']}, this study sets {is_['overrides']}; use another -o")
 

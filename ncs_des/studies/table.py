@@ -86,7 +86,7 @@ def format_table(columns, rows) -> str:
     body = []
     for row in rows:
         cells = [str(c) for c in row[:fixed]]
-        for mean, half in zip(row[fixed::2], row[fixed + 1 :: 2]):
+        for mean, half in zip(row[fixed::2], row[fixed + 1 :: 2], strict=False):
             cells.append("n/a" if math.isnan(mean) else f"{mean:.3g}" + ("" if math.isnan(half) else f" +- {half:.2g}"))
         body.append(cells)
     return aligned(head, body)

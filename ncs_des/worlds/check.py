@@ -178,7 +178,7 @@ def check_world(world, twin=None, steps: int = 200, seed: int = 0, seconds: floa
         _check_surface(twin)
         other = _rollout(twin, len(trace) - 1, seed)
         _require(trace[0] == other[0], f"{name}: not deterministic: the twin's first input differs")
-        for k, (a, b) in enumerate(zip(trace[1:], other[1:])):
+        for k, (a, b) in enumerate(zip(trace[1:], other[1:], strict=False)):
             _require(a[:2] == b[:2], f"{name}: not deterministic: the twin's outcome differs at step {k} ({a[1]} vs {b[1]})")
             _require(a[2] == b[2], f"{name}: not deterministic: the twin's input differs after step {k}")
 

@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from ..errors import ScenarioError
-from ..kernel.outcomes import Cause, Outcome, step_outcome
+from ..kernel.outcomes import step_outcome
 from ..kernel.world import World, WorldConfig
 from ..limits import MAX_STEPS_PER_TRIAL
 from ..strict import invalid
@@ -217,7 +217,7 @@ class GymWorld(World[GymConfig]):
         self._x: Any = None  # the last input (an np.ndarray once reset)
 
     @classmethod
-    def from_config(cls, cfg: GymConfig, base_dir=None, rng=None) -> "GymWorld":
+    def from_config(cls, cfg: GymConfig, base_dir=None, rng=None) -> GymWorld:
         """The environment ``cfg.id`` made, its spaces checked against those embedded."""
         env = make_env(cfg)
         if cfg.spaces is not None and cfg.spaces != _spaces_of(env):
@@ -225,7 +225,7 @@ class GymWorld(World[GymConfig]):
         return cls(env, cfg, rng)
 
     @classmethod
-    def from_embedded(cls, cfg: GymConfig, rng=None) -> "GymWorld":
+    def from_embedded(cls, cfg: GymConfig, rng=None) -> GymWorld:
         """A reader's world (rebuilding a history's run): the spaces ``cfg`` embeds, no environment
         (nothing is imported or made; it cannot be run); a :class:`ScenarioError` if it embeds none."""
         return cls(EmbeddedSpaces(cast(dict, cls.embed(cfg, None).spaces)), cfg, rng)  # (embed refuses None)

@@ -63,10 +63,10 @@ def check(path: str) -> None:
         reached = np.nanmean(an.trials(path, "reached")[:, start:])
         print(f"  reached the goal after trial {start}: {reached:.1%}, {mark[reached >= 0.99]}")
         return
-    rise = max(b / a for a, b in zip(means[start // BLOCK - 1:], late))
+    rise = max(b / a for a, b in zip(means[start // BLOCK - 1:], late, strict=False))
     print(f"  largest rise of a block after trial {start} over the one before: {rise - 1:+.0%}, {mark[rise <= 1.2]}")
     first, last = np.nanmean(t[:, :BLOCK], axis=1), np.nanmean(t[:, -BLOCK:], axis=1)
-    print("  per run, first 50 -> last 50: " + ", ".join(f"{a:.1f} -> {b:.1f}" for a, b in zip(first, last))
+    print("  per run, first 50 -> last 50: " + ", ".join(f"{a:.1f} -> {b:.1f}" for a, b in zip(first, last, strict=True))
           + f", {mark[bool(np.all(last < first))]}")
     mu = an.mean_over_runs(an.trials(path, "mean_mu"))
     seed = np.mean(scenario["learner"]["mu_init"])

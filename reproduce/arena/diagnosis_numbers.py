@@ -27,7 +27,7 @@ def slow_share(path: str, factor: float, after: int) -> None:
     for run in an.run_indices(path):
         found = slow_trials(path, run, factor)
         for row in found["rows"]:
-            cells = dict(zip(found["columns"], row))
+            cells = dict(zip(found["columns"], row, strict=False))
             if cells["trial"] >= after:
                 n += 1
                 bumps += cells["bumps"]
@@ -97,7 +97,7 @@ def mu_tails(path: str) -> None:
     for run in an.run_indices(path):
         s = an.snapshots(path, run)
         cells = [f"trial {int(t)}: mean {np.mean(m):.4f} median {np.median(m):.4f} p99 {np.quantile(m, 0.99):.3f} "
-                 f">0.1 {np.mean(m > 0.1):.1%}" for t, m in zip(s["trial"], s["mu"])]  # fmt: skip
+                 f">0.1 {np.mean(m > 0.1):.1%}" for t, m in zip(s["trial"], s["mu"], strict=False)]  # fmt: skip
         print(f"{path} run {run} mu:", "; ".join(cells))
 
 

@@ -28,25 +28,38 @@ else:
 grid = parse_map((MAPS_DIR / "woods1.txt").read_text())
 E = np.empty(0, dtype=np.int64)
 class Pop:
-    traits = np.zeros((4, 10)); size = 10; hidden = np.ones(10, dtype=np.int64); hidden_max = 4; hidden_levels = np.arange(5)
+    traits = np.zeros((4, 10))
+    size = 10
+    hidden = np.ones(10, dtype=np.int64)
+    hidden_max = 4
+    hidden_levels = np.arange(5)
 class Agent:
-    covers = ga_events = 0; ga_enabled = True
+    covers = ga_events = 0
+    ga_enabled = True
     pop = Pop()
     def __init__(self): self.rng = np.random.default_rng(0)
     def decide(self, x, explore, trial, t):
-        c = StepContext(x, explore, 0, trial, t); c.match = c.action_set = E; c.action = int(self.rng.integers(8)); return c
+        c = StepContext(x, explore, 0, trial, t)
+        c.match = c.action_set = E
+        c.action = int(self.rng.integers(8))
+        return c
     def learn(self, ctx, outcome): ctx.outcome = outcome
     def end_trial(self, ctx): pass
     def trial_fields(self): return {}
-class Run: trials = 4000; exploit_trials = 0; max_steps_per_trial = 10000
+class Run:
+    trials = 4000
+    exploit_trials = 0
+    max_steps_per_trial = 10000
 class Hooks:
     def ncs_change(self, **kw): pass
     def __getattr__(self, n): raise AttributeError
 rec = []
 def te(learner, record): rec.append(record["steps"])
 best = 1e9
-for rep in range(5):
-    w = GridWorld(grid, rng=np.random.default_rng(1)); a = Agent(); rec.clear()
+for _rep in range(5):
+    w = GridWorld(grid, rng=np.random.default_rng(1))
+    a = Agent()
+    rec.clear()
     t = time.perf_counter()
     if new:
         env = simulate(w, a, Run, (), Observers(trial_end=te))

@@ -41,7 +41,7 @@ from ncs_des import analysis as an
 
 def maze(name: str, path: str) -> None:
     steps, exploit = an.trials(path, "steps"), an.trials(path, "exploit") > 0
-    per_run = [float(s[e].mean()) for s, e in zip(steps, exploit)]
+    per_run = [float(s[e].mean()) for s, e in zip(steps, exploit, strict=False)]
     learning = np.argmax(exploit[0]) if exploit[0].any() else steps.shape[1]
     ma = an.moving_average(steps[:, :learning], 50)[:, -1]
     match = an.trials(path, "mean_match_size")[:, learning - 1000 : learning].mean()

@@ -214,7 +214,7 @@ def main() -> int:
             cases += [(category, *c) for c in module.cases(folder)]
         with concurrent.futures.ThreadPoolExecutor(args.jobs) as pool:
             results = pool.map(lambda c: call(c[2], c[3], env=c[4] if len(c) > 4 else None), cases)
-            for (category, label, *_), (kind, line) in zip(cases, results):
+            for (category, label, *_), (kind, line) in zip(cases, results, strict=True):
                 rows.append((category, label, kind, line))
     finally:
         shutil.rmtree(work, ignore_errors=True)

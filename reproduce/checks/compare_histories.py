@@ -30,7 +30,8 @@ def main(old_dir, new_dir):
             diff = [k for k in da if k not in db or da[k].dtype != db[k].dtype or da[k].shape != db[k].shape
                     or da[k].tobytes() != db[k].tobytes()]
             added = sorted(set(db) - set(da))
-            oa = a.attrs.get("optimal_time"); ob = b.attrs.get("optimal_time")
+            oa = a.attrs.get("optimal_time")
+            ob = b.attrs.get("optimal_time")
         status = "identical" if not diff else f"DIFFERENT: {diff[:5]}"
         bad += bool(diff)
         print(f"{old.name}: {len(da)} datasets {status}; added {len(added)} {added[:4]}; optimal_time {oa!r} -> {ob!r}")

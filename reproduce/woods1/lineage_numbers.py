@@ -28,7 +28,7 @@ def founders(path: str) -> None:
     for run in an.run_indices(path):
         f = an.founders(path, run)
         rows.append((len(f), f["alive"].iloc[0] / f["alive"].sum(), int((f["operator"] == "cover").sum())))
-    n, top, covers = (np.array(c) for c in zip(*rows))
+    n, top, covers = (np.array(c) for c in zip(*rows, strict=True))
     print(f"{path}: founders of the final rule-base per run: {n.tolist()} (median {np.median(n):g}); "
           f"the largest founder's share {np.round(top, 2).tolist()} (median {np.median(top):.2f}); "
           f"founders that were covering rules: {covers.tolist()}")
@@ -158,7 +158,7 @@ def permutation_p(c: pd.DataFrame, draws: int = 10_000) -> float:
     rising = c["end"] >= 2
     observed = c.loc[rising, "hidden"].mean()
     total = np.zeros(draws)
-    for run, part in c.groupby("run"):
+    for _run, part in c.groupby("run"):
         k = int((part["end"] >= 2).sum())
         if k:
             keys = rng.random((draws, len(part))).argsort(axis=1)[:, :k]

@@ -30,7 +30,7 @@ def neutral(n: int, mu_init, cap: float, births: np.ndarray, covers: np.ndarray,
     mu = rng.uniform(*mu_init, size=(REPLICATES, n))
     rows = np.arange(REPLICATES)
     means, medians = [], []
-    for b, c in zip(births.astype(int), covers.astype(int)):
+    for b, c in zip(births.astype(int), covers.astype(int), strict=False):
         for _ in range(b):
             child = self_adapt(mu[rows, rng.integers(n, size=REPLICATES)], rng, cap)
             mu[rows, rng.integers(n, size=REPLICATES)] = child
@@ -52,7 +52,7 @@ def report(path: str) -> None:
     medians = {}
     for run in an.run_indices(path):
         snap = an.snapshots(path, run)
-        for t, m in zip(snap["trial"].tolist(), snap["mu"]):
+        for t, m in zip(snap["trial"].tolist(), snap["mu"], strict=False):
             medians.setdefault(t, []).append(np.median(m))
     k = np.cumsum(births)
     print(f"{path}: N = {n}, mu seeded in {mu_init}, cap {cap}; {mean_mu.shape[0]} runs")

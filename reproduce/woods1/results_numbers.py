@@ -38,7 +38,7 @@ def report(path: str) -> None:
     print("moving average (50) of steps, mean of runs, at trial:",
           ", ".join(f"{t}: {ma[t]:.2f}" for t in CHECKPOINTS if t < len(ma)))
     print("mean mu at trial:", ", ".join(f"{t}: {mu[t]:.4f}" for t in CHECKPOINTS if t < len(mu)))
-    per_run = [float(np.nanmean(r[e == 1])) for r, e in zip(steps, exploit) if (e == 1).any()]
+    per_run = [float(np.nanmean(r[e == 1])) for r, e in zip(steps, exploit, strict=False) if (e == 1).any()]
     if per_run:
         print(f"exploit phase per run: {', '.join(f'{v:.3f}' for v in per_run)} "
               f"(min {min(per_run):.3f}, max {max(per_run):.3f}, longest trial {int(np.nanmax(steps[exploit == 1]))})")

@@ -58,7 +58,7 @@ def xcsf_run(trials: int, exploit: int, seed: int = 1) -> tuple[float, float]:
         explore = t < trials - exploit
         x = world.reset()
         xcs.init_trial()
-        for n in range(1, MAX_STEPS + 1):
+        for n in range(1, MAX_STEPS + 1):  # noqa: B007 - n, the trial's steps, is read after the loop
             xcs.init_step()
             action = xcs.decision(x.astype(np.float64), explore)
             target = world.target(world.pos, action)

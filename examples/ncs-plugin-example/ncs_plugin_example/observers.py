@@ -33,7 +33,7 @@ class TrialLog(Plugin):
     @hookimpl
     def ncs_trial_end(self, learner, record):
         if self.file is None:  # opened at the first trial: a resumed run reopens it in ncs_restore instead
-            self.file = open(self.path, "w", encoding="utf-8")
+            self.file = open(self.path, "w", encoding="utf-8")  # noqa: SIM115 - held across hooks, closed at run end
             self.file.write("trial,steps,reward\n")
         self.file.write(f"{record['trial']},{record['steps']},{record['reward']}\n")
 
@@ -46,7 +46,7 @@ class TrialLog(Plugin):
 
     @hookimpl
     def ncs_restore(self, learner, state):
-        self.file = open(self.path, "r+", encoding="utf-8")
+        self.file = open(self.path, "r+", encoding="utf-8")  # noqa: SIM115 - held across hooks, closed at run end
         self.file.truncate(state["size"])
         self.file.seek(state["size"])
 

@@ -19,7 +19,7 @@ whenever one of that node's output weights clears the matching threshold.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 from pydantic import Field

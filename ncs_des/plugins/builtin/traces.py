@@ -51,7 +51,7 @@ class TraceParams(SemiMarkovParams):
 
 def pay_earlier(f, sets, ids_now, amount: float, weights) -> None:
     """Pay ``amount x weight`` to each earlier set, shared equally among its members still in the rule-base."""
-    for (rows, ids), w in zip(sets, weights):
+    for (rows, ids), w in zip(sets, weights, strict=False):
         alive = rows[ids_now[rows] == ids]
         if len(alive):  # as the learner cleans [A]-1 of overwritten rules before it is paid
             f[alive] += amount * w / len(alive)

@@ -129,7 +129,7 @@ class Arena:
         makes any order safe."""
         space = self.__dict__.get("space")
         if space is not None:
-            try:
+            try:  # noqa: SIM105 - not contextlib.suppress: a finaliser at exit may find contextlib torn down
                 space.remove(*space.shapes, *space.bodies)
             except Exception:  # at interpreter exit pymunk may be half torn down; nothing to save then
                 pass
@@ -143,7 +143,7 @@ class Arena:
         space.collision_slop = COLLISION_SLOP
         w, h = cfg.width, cfg.height
         corners = ((0, 0), (w, 0), (w, h), (0, h))
-        for a, b in zip(corners, corners[1:] + corners[:1]):
+        for a, b in zip(corners, corners[1:] + corners[:1], strict=True):
             self._add_static(space, pymunk.Segment(space.static_body, a, b, 0.0), WALL)
         for k, (lx, ly) in enumerate(self.light_positions):
             facing = 0.0 if k == 0 else math.pi  # the half of the circle inside the arena
@@ -151,7 +151,7 @@ class Arena:
                 (lx + cfg.bumper_radius * math.cos(t), ly + cfg.bumper_radius * math.sin(t))
                 for t in np.linspace(facing - math.pi / 2, facing + math.pi / 2, BUMPER_SEGMENTS + 1).tolist()
             ]
-            for a, b in zip(arc, arc[1:]):
+            for a, b in zip(arc, arc[1:], strict=False):
                 self._add_static(space, pymunk.Segment(space.static_body, a, b, 0.0), BUMPERS[k])
         body = pymunk.Body(1.0, math.inf)
         disc = pymunk.Circle(body, cfg.robot_radius)

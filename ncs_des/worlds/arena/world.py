@@ -61,7 +61,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         self._turning = [0, 0.0]  # with turn = "controlled": the trial's ticks of turning, and of sharpness x ticks
 
     @classmethod
-    def from_config(cls, cfg: ArenaConfig, base_dir=None, rng=None) -> "PhototaxisWorld":
+    def from_config(cls, cfg: ArenaConfig, base_dir=None, rng=None) -> PhototaxisWorld:
         return cls(cfg)
 
     # ------------------------------------------------------------ its state

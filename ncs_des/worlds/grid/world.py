@@ -58,7 +58,7 @@ class GridWorld(World[GridConfig]):
         self._rebuild()
 
     @classmethod
-    def from_config(cls, cfg: GridConfig, base_dir, rng=None) -> "GridWorld":
+    def from_config(cls, cfg: GridConfig, base_dir, rng=None) -> GridWorld:
         """The maze of ``cfg.map_text`` (or, not yet embedded, of the file
         ``cfg.map``); refused if the food cannot be reached from every blank cell."""
         cfg = cls.embed(cfg, base_dir)
