@@ -106,8 +106,10 @@ def _run(loaded, out, force, jobs, progress, resume):
 
 
 #: the command line's words in a message, as :func:`run`'s parameters
-_PYTHON_WORDS = (("--force", "force=True"), ("--resume", "resume=True"), ("--jobs", "jobs"), ("--set values", "overrides"),
-                 ("--set", "overrides"), ("another -o", "another out"), ("with -o", "with out"), ("-o:", "out:"))  # fmt: skip
+_PYTHON_WORDS = (("--force", "force=True"), ("--resume", "resume=True"), ("--jobs", "jobs"),
+                 ("--set values", "overrides"),
+                 ("--set", "overrides"), ("another -o", "another out"), ("with -o", "with out"),
+                 ("-o:", "out:"))  # fmt: skip
 
 
 def _pythonic(message: str) -> str:

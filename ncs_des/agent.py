@@ -83,9 +83,11 @@ class NCSAgent:
         self._start = int(getattr(action_space, "start", 0))
         learner_seq, _ = run_streams(cfg.run.seed, run_index)
         pm = build_manager(select(cfg))
-        self.learner = Learner(cfg.learner, self.encode.width, int(action_space.n), pm, np.random.default_rng(learner_seq),
+        self.learner = Learner(cfg.learner, self.encode.width, int(action_space.n), pm,
+                               np.random.default_rng(learner_seq),
                                self.encode.distinct)  # fmt: skip
-        self.learner.hooks.notify("ncs_run_start", learner=self.learner, world=_Spaces(self.encode.width, int(action_space.n)), run_index=run_index)
+        self.learner.hooks.notify("ncs_run_start", learner=self.learner,
+                                  world=_Spaces(self.encode.width, int(action_space.n)), run_index=run_index)
         self.explore = explore
         self.trial = 0
         self._taken: Trial | None = None  # the trial in progress, made at its first act
@@ -117,7 +119,8 @@ class NCSAgent:
         next ``act`` brings it) and is accepted for the usual loop's shape."""
         if self._ctx is None or self._taken is None:
             raise AgentError("NCSAgent.learn: no decision to reinforce; call act(obs) first")
-        if self._taken.learn(self._ctx, step_outcome(float(reward) * self.reward_scale, bool(terminated), bool(truncated))):
+        if self._taken.learn(self._ctx,
+                             step_outcome(float(reward) * self.reward_scale, bool(terminated), bool(truncated))):
             self._taken.end(self._ctx)
             self.trial += 1
             self._taken = None

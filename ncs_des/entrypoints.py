@@ -41,5 +41,6 @@ def entry_points(group: str) -> list[Loaded]:
         try:
             found.append(Loaded(ep.name, dist, version, ep.load(), None))
         except Exception as exc:  # noqa: BLE001 - third-party code: report it, do not crash every run
-            found.append(Loaded(ep.name, dist, version, None, f"failed to import {ep.value}: {type(exc).__name__}: {exc}"))
+            found.append(Loaded(ep.name, dist, version, None,
+                                f"failed to import {ep.value}: {type(exc).__name__}: {exc}"))
     return found

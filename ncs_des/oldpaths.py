@@ -24,7 +24,8 @@ def forward(old: str, new: ModuleType):
             value = getattr(new, name)
         except AttributeError:
             raise AttributeError(f"module {old!r} has no attribute {name!r}") from None
-        warnings.warn(f"{old} moved to {new.__name__}: import {name} from {new.__name__}", DeprecationWarning, stacklevel=2)
+        warnings.warn(f"{old} moved to {new.__name__}: import {name} from {new.__name__}", DeprecationWarning,
+                      stacklevel=2)
         return value
 
     return __getattr__

@@ -135,7 +135,8 @@ class RuleBatch:
 
     def select(self, idx) -> RuleBatch:
         """A copy holding only the rules at positions ``idx``."""
-        return RuleBatch(self.layout, self.genome[idx], self.traits[:, idx], self.hidden[idx], self.parents[idx], self.index)
+        return RuleBatch(self.layout, self.genome[idx], self.traits[:, idx], self.hidden[idx], self.parents[idx],
+                         self.index)
 
 
 class Population:

@@ -31,7 +31,8 @@ def read_text(path, what: str, limit: int = MAX_TEXT_BYTES) -> str:
         raise ScenarioError(f"{path}: cannot read {what}: not a regular file")
     with os.fdopen(fd, "rb") as f:
         if info.st_size > limit:
-            raise ScenarioError(f"{path}: cannot read {what}: {info.st_size:,} bytes, more than the {limit:,} a {what} may have")
+            raise ScenarioError(f"{path}: cannot read {what}: {info.st_size:,} bytes, more than the "
+                                f"{limit:,} a {what} may have")
         try:
             data = f.read(limit + 1)
         except OSError as exc:

@@ -41,9 +41,10 @@ from .metrics import mean_over_runs, moving_average, run_mean_moving_average
 from .summary import arena_summary, change_response, format_summary, summary
 
 __all__ = [
-    "advocacy", "alive_after", "ancestry", "class_counts", "descendants", "founders", "genealogy", "rules", "trials_frame",
-    "action_log", "actions_last", "arena_summary", "births", "change_response", "change_trials", "format_summary", "hidden_distribution",
-    "logged_trials", "mean_over_runs", "name_of", "moving_average", "open_history", "opened", "plugins_used", "resolved_scenario",
-    "run_indices", "run_mean_moving_average", "scenario_path", "scenario_text", "snapshots", "summary",
-    "tick_seconds", "trajectory", "trajectory_trials", "trial_names", "trials", "world_kind",
+    "advocacy", "alive_after", "ancestry", "class_counts", "descendants", "founders", "genealogy", "rules",
+    "trials_frame",
+    "action_log", "actions_last", "arena_summary", "births", "change_response", "change_trials", "format_summary",
+    "hidden_distribution", "logged_trials", "mean_over_runs", "name_of", "moving_average", "open_history", "opened",
+    "plugins_used", "resolved_scenario", "run_indices", "run_mean_moving_average", "scenario_path", "scenario_text",
+    "snapshots", "summary", "tick_seconds", "trajectory", "trajectory_trials", "trial_names", "trials", "world_kind",
 ]

@@ -31,7 +31,8 @@ def maze_at(path, run: int = 0, snapshot: int = -1):
     a :class:`HistoryError`."""
     world, learner, trial = rebuild(path, run, snapshot)
     if not isinstance(world, GridWorld):
-        raise HistoryError(f"{path}: the world ({getattr(world, 'kind', type(world).__name__)!r}) is not a grid maze: no cells to report")
+        raise HistoryError(f"{path}: the world ({getattr(world, 'kind', type(world).__name__)!r}) is not a "
+                           "grid maze: no cells to report")
     return world, learner, trial
 
 

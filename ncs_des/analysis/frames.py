@@ -54,7 +54,8 @@ def rules(path, run: int = 0, snapshot: int = -1) -> pd.DataFrame:
 
     Columns: ``row``, ``fitness``, ``mu``, ``psi``, ``omega``, ``hidden``,
     ``parent``, ``parent2``, ``birth_step`` and ``age_steps`` (decisions since
-    its birth), the plugins' declared traits by name (``prediction``...); from the birth log, when the run kept one (else ``<NA>``):
+    its birth), the plugins' declared traits by name (``prediction``...); from
+    the birth log, when the run kept one (else ``<NA>``):
     ``operator``, ``birth_trial``, ``age`` (trials done since its birth trial
     began), ``generation`` (its GA depth) and ``founder``.  In a maze it adds,
     for each blank cell ``(r, c)``, ``act_r<r>c<c>``: the action the rule
@@ -108,7 +109,8 @@ def advocacy(path, run: int = 0, snapshot: int = -1) -> pd.DataFrame:
     world, learner, _ = maze_at(path, run, snapshot)
     cells = list(world.blank_cells)
     acts = learner.advocacy(None, np.stack([world.sensor(c) for c in cells]))  # (cells, rules)
-    out = pd.DataFrame(acts.T, columns=[_cell_name(c) for c in cells], index=pd.Index(learner.pop.ids.copy(), name="id"))
+    out = pd.DataFrame(acts.T, columns=[_cell_name(c) for c in cells],
+                       index=pd.Index(learner.pop.ids.copy(), name="id"))
     out["matched"] = (acts >= 0).sum(axis=0)
     return out
 

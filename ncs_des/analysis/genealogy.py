@@ -75,7 +75,8 @@ def genealogy(path, run: int = 0) -> pd.DataFrame:
     with opened(path) as f:
         b = births(f, run)
         if not b:
-            raise HistoryError(f"{name_of(f)}: run {run} has no birth log (record.births was false, or the history predates format 3)")
+            raise HistoryError(f"{name_of(f)}: run {run} has no birth log (record.births was false, or the "
+                               "history predates format 3)")
         done = attribute(run_group(f, run), "trials_done", int, 0)
         name = name_of(f)
     ids = b["id"]
@@ -85,7 +86,8 @@ def genealogy(path, run: int = 0) -> pd.DataFrame:
     root, depth = climb(parent)
     died = _positions(ids, b["replaced_id"])  # the rule each birth replaced
     if ((b["replaced_id"] != NO_ID) & (died < 0)).any():
-        raise HistoryError(f"{name}: run {run}'s birth log names a replaced rule it has no birth of (the file is damaged)")
+        raise HistoryError(f"{name}: run {run}'s birth log names a replaced rule it has no "
+                           "birth of (the file is damaged)")
     n = len(ids)
     death_trial = np.full(n, -1, dtype=np.int64)
     death_step, replaced_by, death_fitness = death_trial.copy(), death_trial.copy(), np.full(n, np.nan)
@@ -190,9 +192,11 @@ def class_counts(path, run: int = 0, by: str = "hidden") -> pd.DataFrame:
     birth), indexed by ``trial``: the data of a Muller plot.  With ``by =
     "hidden"`` this is ``trial_arrays/hidden_counts`` rebuilt from the births."""
     g = genealogy(path, run)
-    if by not in g.columns or by in ("alive", "death_trial", "death_step", "lifetime", "lifetime_so_far", "replaced_by"):
+    if by not in g.columns or by in ("alive", "death_trial", "death_step", "lifetime", "lifetime_so_far",
+                                     "replaced_by"):
+        fixed = ", ".join(c for c in g.columns if c not in ("alive", "lifetime", "lifetime_so_far"))
         raise HistoryError(f"{name_of(path)}: cannot count rules by {by!r}: expected a column fixed at birth "
-                           f"({', '.join(c for c in g.columns if c not in ('alive', 'lifetime', 'lifetime_so_far'))})")  # fmt: skip
+                           f"({fixed})")
     done = g.attrs["trials_done"]
     codes, classes = pd.factorize(g[by], sort=True)
     delta = np.zeros((done + 1, len(classes)), dtype=np.int64)

@@ -37,8 +37,8 @@ FULL_TURN = 2 * math.pi
 STRAIGHT = 1e-3
 #: the causes whose actions' seconds are counted, and their column names
 CAUSE_SECONDS = {Cause.BUMP: "bump_s", Cause.TIMEOUT: "timeout_s", Cause.DROPPED: "drop_s"}
-ARENA_COLUMNS = ("trial", "time_s", "x_optimum", "reached", "bumps", "bump_s", "timeouts", "timeout_s", "drops", "drop_s",
-                 "circling_s", "revisit_s")  # fmt: skip
+ARENA_COLUMNS = ("trial", "time_s", "x_optimum", "reached", "bumps", "bump_s", "timeouts", "timeout_s", "drops",
+                 "drop_s", "circling_s", "revisit_s")  # fmt: skip
 MAZE_COLUMNS = ("trial", "steps", "x_optimum")
 
 
@@ -101,7 +101,8 @@ def slow_trials(path, run: int = 0, factor: float = 1.5, optimum: float | None =
         raise NcsError(f"--optimum: expected a number > 0, got {optimum}")
     with opened(path) as f:
         timed = actions_last(f)
-        measure, best, columns = ("time_to_goal", "optimal_time", ARENA_COLUMNS) if timed else ("steps", "optimal_steps", MAZE_COLUMNS)
+        measure, best, columns = (("time_to_goal", "optimal_time", ARENA_COLUMNS) if timed
+                                  else ("steps", "optimal_steps", MAZE_COLUMNS))
         optimum = run_optimum(f, run, best) if optimum is None else float(optimum)
         if math.isnan(optimum):
             raise NcsError(f"{source_name(f)}: run {run} has no {best} recorded; give one with --optimum")
@@ -113,11 +114,14 @@ def slow_trials(path, run: int = 0, factor: float = 1.5, optimum: float | None =
         rows = []
         for i in np.flatnonzero(slow):
             trial = int(table["trial"][i])
-            row = {"trial": trial, columns[1]: float(table[measure][i]), "x_optimum": float(table[measure][i] / optimum)}
+            row = {"trial": trial, columns[1]: float(table[measure][i]),
+                   "x_optimum": float(table[measure][i] / optimum)}
             if timed:
-                row.update(reached=int(table["reached"][i]), bumps=int(table["bumps"][i]), timeouts=int(table["timeouts"][i]),
+                row.update(reached=int(table["reached"][i]), bumps=int(table["bumps"][i]),
+                           timeouts=int(table["timeouts"][i]),
                            drops=int(table["drops"][i]))  # fmt: skip
-                row.update(seconds_by_cause(action_log(f, run, trial)) if trial in logged else dict.fromkeys(CAUSE_SECONDS.values(), math.nan))
+                row.update(seconds_by_cause(action_log(f, run, trial)) if trial in logged
+                           else dict.fromkeys(CAUSE_SECONDS.values(), math.nan))
                 if trial in paths:
                     pose = trajectory(f, run, trial)
                     row.update(circling_s=circling_seconds(pose), revisit_s=revisit_seconds(pose, radius, lag))

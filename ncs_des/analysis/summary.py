@@ -63,7 +63,8 @@ def per_run(path) -> list[dict[str, float]]:
         for _, g in run_groups(f):
             r = _run_summary(g)
             hidden = series(g, "mean_hidden")
-            row = {"final_mean_mu": r["final_mean_mu"], "final_mean_hidden": float(hidden[-1]) if hidden.size else math.nan}
+            row = {"final_mean_mu": r["final_mean_mu"],
+                   "final_mean_hidden": float(hidden[-1]) if hidden.size else math.nan}
             if arena:
                 row["time_last"] = _mean(series(g, "time_to_goal")[-ARENA_WINDOW:])
                 row["reached_last"] = _mean(series(g, "reached")[-ARENA_WINDOW:])
@@ -171,7 +172,8 @@ def change_response(
     _, steps = run_mean_moving_average(path, name, window)
     mu = mean_over_runs(trials(path, "mean_mu"))
     end = min(len(steps), trial + horizon)
-    out = {"trial": trial, "measure": name, "within": "25%" if margin is None else margin, "steps_before": math.nan, "steps_peak": math.nan, "peak_trial": None,
+    out = {"trial": trial, "measure": name, "within": "25%" if margin is None else margin, "steps_before": math.nan,
+           "steps_peak": math.nan, "peak_trial": None,
            "recovered_trial": None, "mu_before": math.nan, "mu_peak": math.nan, "mu_peak_trial": None}
     if trial < 1 or trial >= end:
         return out
@@ -218,7 +220,8 @@ def format_summary(summary: dict) -> str:
     if "arena" in s:
         performance = _format_arena(s["arena"])
     else:
-        measure = "steps per episode" if s.get("world_kind") == "gymnasium" else f"steps to {s.get('goal_name', 'food')}"
+        measure = ("steps per episode" if s.get("world_kind") == "gymnasium"
+                   else f"steps to {s.get('goal_name', 'food')}")
         window = s.get("steps_window", SUMMARY_WINDOW)
         performance = (
             f"{measure}: learning {_num(s.get('learning_steps_ma50'))} "
@@ -247,7 +250,8 @@ def plural(n: int, noun: str) -> str:
 def _format_change(c: dict) -> str:
     recovered = c["recovered_trial"]
     return (
-        f"change at trial {c['trial']}: {c.get('measure', 'steps')} {_num(c['steps_before'])} before, peak {_num(c['steps_peak'])} "
+        f"change at trial {c['trial']}: {c.get('measure', 'steps')} {_num(c['steps_before'])} before, "
+        f"peak {_num(c['steps_peak'])} "
         f"at trial {c['peak_trial']}, back within {c.get('within', RECOVERY_MARGIN)} by trial "
         f"{recovered if recovered is not None else 'n/a'}; mean mu {_num(c['mu_before'], '.4f')} before, "
         f"peak {_num(c['mu_peak'], '.4f')} at trial {c['mu_peak_trial']}"

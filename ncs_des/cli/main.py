@@ -74,10 +74,12 @@ def _parser() -> argparse.ArgumentParser:
     sw = command("sweep", help="run a study: settings over a grid, replicates of each point, resumable")
     sw.add_argument("study", help="study TOML file (a base scenario, [set], [grid], replicates)")
     sw.add_argument("-o", "--output", required=True, help="folder for the points' histories, index.csv and study.json")
-    sw.add_argument("--jobs", type=int, default=1, help="replicates run in parallel processes, or Dask workers (default 1)")
+    sw.add_argument("--jobs", type=int, default=1,
+                    help="replicates run in parallel processes, or Dask workers (default 1)")
     sw.add_argument(
         "--dask", nargs="?", const="", metavar="ADDRESS",
-        help="run the replicates on Dask: a LocalCluster of --jobs workers, or the scheduler at ADDRESS (tcp://HOST:PORT)",
+        help="run the replicates on Dask: a LocalCluster of --jobs workers, or the scheduler at "
+             "ADDRESS (tcp://HOST:PORT)",
     )  # fmt: skip
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -85,7 +87,8 @@ def _parser() -> argparse.ArgumentParser:
     scenario_args(v)
 
     pl = command("plot", help="draw a history's figures as PNG (several: also compared on one axes)")
-    pl.add_argument("history", nargs="+", help="history files (several: their curves compared), or a study folder with --by")
+    pl.add_argument("history", nargs="+",
+                    help="history files (several: their curves compared), or a study folder with --by")
     pl.add_argument("-o", "--output-dir", help="folder for the PNGs (default: next to the first history)")
     pl.add_argument("--labels", help="comma-separated curve labels for the comparison (default: file names)")
     pl.add_argument("--trials", type=int, help="comparison x range: the first N trials")
@@ -97,18 +100,22 @@ def _parser() -> argparse.ArgumentParser:
         "--lineage", action="store_true",
         help="also a Muller plot of the run's hidden-node classes and the ancestry tree of its fittest final rules",
     )  # fmt: skip
-    pl.add_argument("--top", type=int, default=10, metavar="N", help="--lineage: trace the N fittest final rules (default 10)")
+    pl.add_argument("--top", type=int, default=10, metavar="N",
+                    help="--lineage: trace the N fittest final rules (default 10)")
     pl.add_argument("--by", metavar="KEY", help="a study folder: overlay the points' curves, one line per value of KEY")
 
     s = command("summary", help="print a history's summary, or a study folder's table (one row per point)")
     s.add_argument("history", help="a history file, or a folder ncs-des sweep wrote")
-    s.add_argument("--csv", action="store_true", help="as CSV: a history's headline numbers (one row), or a study folder's table")
+    s.add_argument("--csv", action="store_true",
+                   help="as CSV: a history's headline numbers (one row), or a study folder's table")
 
-    t = command("trials", help="one run's slow trials, and where their time went (bumps, time-outs, drops, circling, revisits)")
+    t = command("trials",
+                help="one run's slow trials, and where their time went (bumps, time-outs, drops, circling, revisits)")
     t.add_argument("history", help="history file (OUT.h5, or the OUT.h5.partial folder of a stopped run)")
     t.add_argument("--run", type=int, default=0, help="run index (default 0)")
     t.add_argument("--slow", type=float, default=1.5, metavar="F",
-                   help="list the trials that took more than F times the optimum (default 1.5; 0: every trial)")  # fmt: skip
+                   help="list the trials that took more than F times the optimum "
+                        "(default 1.5; 0: every trial)")  # fmt: skip
     t.add_argument("--optimum", type=float, help="the optimum to compare with (default: the run's recorded one)")
     t.add_argument("--radius", type=float, default=0.1, help="revisits: metres from an earlier place (default 0.1)")
     t.add_argument("--lag", type=float, default=5.0, help="revisits: seconds since that place at least (default 5)")
@@ -121,15 +128,18 @@ def _parser() -> argparse.ArgumentParser:
                    help="snapshot index from 0, or negative from the end (default -1: the last)")  # fmt: skip
     c.add_argument("--csv", action="store_true", help="one row per blank cell as CSV")
 
-    ru = command("rules", help="a snapshot's rule-base as a table, fittest first: rates, hidden nodes, age, generation, founder")
+    ru = command("rules",
+                 help="a snapshot's rule-base as a table, fittest first: rates, hidden nodes, age, generation, founder")
     ru.add_argument("history", help="history file (OUT.h5, or the OUT.h5.partial folder of a stopped run)")
     ru.add_argument("--run", type=int, default=0, help="run index (default 0)")
     ru.add_argument("--snapshot", type=int, default=-1, metavar="K",
                     help="snapshot index from 0, or negative from the end (default -1: the last)")  # fmt: skip
     ru.add_argument("--top", type=int, metavar="N", help="only the N fittest (default: 20, or all with --csv)")
-    ru.add_argument("--csv", action="store_true", help="every column as CSV (in a maze: the action advocated in each cell)")
+    ru.add_argument("--csv", action="store_true",
+                    help="every column as CSV (in a maze: the action advocated in each cell)")
 
-    command("plugins", help="list the plugins of each stage, the observers, their parameters, the world kinds, and problems")
+    command("plugins",
+            help="list the plugins of each stage, the observers, their parameters, the world kinds, and problems")
 
     b = command("bench", help="measure environment steps per second (Woods1, GA on)")
     b.add_argument("--trials", type=int, default=4000, help="trials to time (default 4000)")
@@ -179,7 +189,8 @@ def cmd_run(args) -> int:
     checked = check(loaded, parallel=min(args.jobs, loaded.config.run.runs), folder=out.parent, root=not args.resume)
     for note in loaded.notes:
         _note(note)
-    ready = get_ready(checked, out, args.force, args.resume)  # refuse before the progress bar starts; run_scenario checks no more
+    # refuse before the progress bar starts; run_scenario checks no more
+    ready = get_ready(checked, out, args.force, args.resume)
     args.partial = partial_path(out)  # named if the run fails
     _one_blas_thread(args.jobs)
     cfg = loaded.config
@@ -387,7 +398,8 @@ def _refuse_folder(history) -> None:
         return
     if is_study_folder(path):
         _, keys = study_points(path)
-        raise NcsError(f"{history}: a study folder: plot its points with --by KEY (grid keys: {', '.join(keys) or 'none'}), "
+        raise NcsError(f"{history}: a study folder: plot its points with --by KEY (grid keys: "
+                       f"{', '.join(keys) or 'none'}), "
                        f"or name one of its histories (see {path / 'index.csv'})")  # fmt: skip
     raise NcsError(f"{history}: a folder, not a history: name an OUT.h5 (or the OUT.h5.partial of a stopped run), "
                    "or a study folder with --by KEY")  # fmt: skip
@@ -423,7 +435,8 @@ def cmd_trials(args) -> int:
 
         decimals = _decimals(tick_seconds(args.history))
         places = [decimals if c == "time_s" or c.endswith("_s") else None for c in columns]
-        print(format_csv(columns, [[_rounded(v, d) for v, d in zip(row, places, strict=False)] for row in rows]), end="")
+        print(format_csv(columns, [[_rounded(v, d) for v, d in zip(row, places, strict=False)] for row in rows]),
+              end="")
         return 0
     unit = found["unit"]
     print(f"{args.history}: run {args.run}: {len(rows)} of {found['trials']} trials took more than {args.slow:g} x "
@@ -436,7 +449,8 @@ def cmd_trials(args) -> int:
             print("'-': not logged; record.actions_every = 1 logs every trial's actions and path")
         drawn = [t for t in slow if t in found["paths"]]
         if drawn:
-            print(f"the path of a trial: ncs-des plot {shlex.quote(args.history)} --run {args.run} --trajectory {drawn[0]}")
+            print(f"the path of a trial: ncs-des plot {shlex.quote(args.history)} --run "
+                  f"{args.run} --trajectory {drawn[0]}")
     return 0
 
 
@@ -500,7 +514,8 @@ def cmd_rules(args) -> int:
     cells = [c for c in table.columns if c.startswith("act_")]
     if args.csv:
         frame = shown.reset_index()
-        print(format_csv(list(frame.columns), [[_value(v, pd.NA) for v in row] for row in frame.itertuples(index=False)]), end="")
+        print(format_csv(list(frame.columns),
+                         [[_value(v, pd.NA) for v in row] for row in frame.itertuples(index=False)]), end="")
         return 0
     columns = ["fitness", "mu", "psi", "omega", "hidden", "age", "generation", "founder", "operator"]
     head = ["id", *columns] + (["matched", "advocates"] if cells else [])

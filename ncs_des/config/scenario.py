@@ -165,11 +165,13 @@ class LearnerConfig(Strict):
 # --------------------------------------------------------------------- run
 class RunConfig(Strict):
     trials: int = Field(30000, ge=1, le=limits.MAX_TRIALS, description="trials per run")
-    exploit_trials: int = Field(2000, ge=0, le=limits.MAX_TRIALS, description="the last trials run with GA off and deterministic selection")
+    exploit_trials: int = Field(2000, ge=0, le=limits.MAX_TRIALS,
+                                description="the last trials run with GA off and deterministic selection")
     runs: int = Field(10, ge=1, le=limits.MAX_RUNS, description="independent replicates (the paper averages 10)")
     seed: int = Field(0, ge=0, description="root seed; run i uses SeedSequence(seed).spawn(runs)[i]")
     max_steps_per_trial: int = Field(
-        10000, ge=1, le=limits.MAX_STEPS_PER_TRIAL, description="a trial that has not reached food after this many steps ends unrewarded"
+        10000, ge=1, le=limits.MAX_STEPS_PER_TRIAL,
+        description="a trial that has not reached food after this many steps ends unrewarded"
     )
 
     @model_validator(mode="after")
@@ -184,18 +186,23 @@ class RecordConfig(Strict):
         5000, ge=0, le=limits.MAX_TRIALS, description="population snapshot every N trials (0: none but the final one)"
     )
     snapshot_final: bool = Field(True, description="snapshot the population after the last trial")
-    flush_every: int = Field(500, ge=1, le=limits.MAX_FLUSH_EVERY, description="trials buffered before each write of their rows (a segment file)")
+    flush_every: int = Field(500, ge=1, le=limits.MAX_FLUSH_EVERY,
+                             description="trials buffered before each write of their rows (a segment file)")
     checkpoint_every: int = Field(
-        0, ge=0, le=limits.MAX_TRIALS, description="checkpoint a run every N trials; 0: by wall time instead (checkpoint_seconds)"
+        0, ge=0, le=limits.MAX_TRIALS,
+        description="checkpoint a run every N trials; 0: by wall time instead (checkpoint_seconds)"
     )
     checkpoint_seconds: float = Field(
-        30.0, gt=0, le=limits.MAX_CHECKPOINT_SECONDS, description="with checkpoint_every = 0: checkpoint at the first trial end this long after the last"
+        30.0, gt=0, le=limits.MAX_CHECKPOINT_SECONDS,
+        description="with checkpoint_every = 0: checkpoint at the first trial end this long after the last"
     )
     trajectory_every: int = Field(
-        0, ge=0, le=limits.MAX_TRIALS, description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
+        0, ge=0, le=limits.MAX_TRIALS,
+        description="robot arena: log the robot's poses of every Nth trial and the last (0: none)"
     )
     actions_every: int = Field(
-        0, ge=0, le=limits.MAX_TRIALS, description="log each action of every Nth trial and the last, and (robot arena) its trajectory (0: none)"
+        0, ge=0, le=limits.MAX_TRIALS,
+        description="log each action of every Nth trial and the last, and (robot arena) its trajectory (0: none)"
     )
     births: bool = Field(
         True, description="log every rule written into the rule-base, one row each, under runs/<i>/births (false: none)"
@@ -318,7 +325,8 @@ class Scenario(Strict):
         for name, table in v.items():
             spec = selected.get(name)
             if spec is None:
-                raise invalid((name,), f"no selected plugin is named {name!r} (selected: {', '.join(sorted(selected))})")
+                raise invalid((name,),
+                              f"no selected plugin is named {name!r} (selected: {', '.join(sorted(selected))})")
             if spec.Params is None:
                 raise invalid((name,), f"{spec.label} takes no parameters")
             if not isinstance(table, dict):

@@ -51,7 +51,8 @@ class ArenaEnv(gym.Env):
     def __init__(self, box: bool = False, max_action_seconds: float = 5.0, max_episode_seconds: float = 300.0,
                  render_mode: str | None = None, arena: dict | None = None):  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']} or "
+                             f"None, got {render_mode!r}")
         keys = {"box": box, "ir": box, **(arena or {}), "kind": "arena"}
         keys.update(max_action_ms=int(round(max_action_seconds * 1000)), max_trial_seconds=max_episode_seconds)
         try:

@@ -37,10 +37,12 @@ class MazeEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
     action_space: spaces.Discrete
 
-    def __init__(self, map: str = "woods1", reward: float = 1000.0, toroidal: bool = True, max_steps: int = MAZE_MAX_STEPS,
+    def __init__(self, map: str = "woods1", reward: float = 1000.0, toroidal: bool = True,
+                 max_steps: int = MAZE_MAX_STEPS,
                  render_mode: str | None = None):  # fmt: skip
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']} or "
+                             f"None, got {render_mode!r}")
         if max_steps < 1:
             raise ValueError(f"max_steps: expected a whole number >= 1, got {max_steps}")
         cfg = GridConfig(kind="grid", map=str(map), reward=reward, toroidal=toroidal)

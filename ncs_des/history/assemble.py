@@ -224,7 +224,8 @@ def _segment_range(partial: Path, path: Path) -> tuple[int, int, int]:
         with np.load(path, allow_pickle=False) as data:
             segment = np.asarray(data["_segment"]) if "_segment" in data.files else np.asarray(None)
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-        raise HistoryError(f"{where_in(partial, path)} cannot be read, it is damaged ({library_message(exc)})") from None
+        raise HistoryError(f"{where_in(partial, path)} cannot be read, it is "
+                           f"damaged ({library_message(exc)})") from None
     if segment.shape != (3,) or segment.dtype.kind not in "iu":
         raise HistoryError(f"{where_in(partial, path)} has no _segment = [first, next, steps]")
     first, done, steps = (int(v) for v in segment)
@@ -307,7 +308,8 @@ def _segments(partial: Path, folder: Path) -> _Plan:
             if group not in ("trials", "trial_arrays", BIRTHS) or not name:
                 raise HistoryError(f"{where_in(partial, folder)}: the segments hold an unknown array {key!r}")
             if group == "trial_arrays" and name in COORDINATES:
-                raise HistoryError(f"{where_in(partial, folder)}: a per-trial array is named {name!r}, the name of a dimension scale")
+                raise HistoryError(f"{where_in(partial, folder)}: a per-trial array is named {name!r}, the "
+                                   "name of a dimension scale")
             if key not in columns:
                 shape, dtype = cast("tuple[tuple, np.dtype]", header)  # (wanted: a name not met before)
                 if not shape:

@@ -68,7 +68,8 @@ def _folder(partial: Path, path: Path) -> bool:
     """Whether ``path`` is there; a :class:`HistoryError` if it is there but not a real folder."""
     st = _lstat(partial, path)
     if st is not None and not stat.S_ISDIR(st.st_mode):
-        kind = "a symbolic link" if stat.S_ISLNK(st.st_mode) else "a file" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode)
+        kind = ("a symbolic link" if stat.S_ISLNK(st.st_mode)
+                else "a file" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode))
         raise HistoryError(f"{where_in(partial, path)} is {kind}, expected a folder of the history")
     return st is not None
 
@@ -132,7 +133,8 @@ def check_segments(partial: Path, folder: Path) -> None:
                                f"a segment was copied from another run")  # fmt: skip
         start, end, total = (int(v) for v in segment)
         if start != first:
-            raise HistoryError(f"{where} holds trials from {start}, but its name says from {first} (the folder is damaged)")
+            raise HistoryError(f"{where} holds trials from {start}, but its name says from "
+                               f"{first} (the folder is damaged)")
         if start > expected:
             raise HistoryError(f"{where} begins at trial {start}, but the segments before it end at trial {expected}: "
                                f"trials {expected}..{start - 1} are missing (a segment is missing)")  # fmt: skip

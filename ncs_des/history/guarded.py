@@ -48,7 +48,8 @@ def as_text(value) -> str:
 
 # ------------------------------------------------- the reads of the file
 def _damage(exc: BaseException, obj) -> str:
-    """What a read error of ``obj`` says: a chunk whose filters fail (with Fletcher-32: its checksum), or the library's message."""
+    """What a read error of ``obj`` says: a chunk whose filters fail (with
+    Fletcher-32: its checksum), or the library's message."""
     if isinstance(obj, h5py.Dataset) and "filter returned failure" in str(exc):
         return f"data {'fails its checksum' if obj.fletcher32 else 'cannot be decompressed'} (the file is damaged)"
     return f"cannot be read, the file is damaged ({library_message(exc)})"
@@ -91,7 +92,8 @@ def members(group: h5py.Group) -> list[str]:
     with _reading(group):
         names = list(group)
     if not all(isinstance(name, str) for name in names):  # h5py gives bytes for a name that is not UTF-8
-        raise HistoryError(f"{source_name(group.file)}: {object_path(group)} holds a name that is not UTF-8 (the file is damaged)")
+        raise HistoryError(f"{source_name(group.file)}: {object_path(group)} holds a name that is not "
+                           "UTF-8 (the file is damaged)")
     return names
 
 
@@ -109,11 +111,13 @@ def member(group: h5py.Group, name: str, kind, listed: bool = False):
         link = group.get(name, getlink=True)  # the link itself: an external one is not followed
         if link is None:
             if listed:
-                raise HistoryError(f"{source_name(group.file)}: {path} is listed but cannot be opened (the file is damaged)")
+                raise HistoryError(f"{source_name(group.file)}: {path} is listed but cannot be "
+                                   "opened (the file is damaged)")
             return None
         if isinstance(link, h5py.ExternalLink):
             raise HistoryError(f"{source_name(group.file)}: {path} is a link to another file ({link.filename!r}), "
-                               f"expected an object of the history (a reader opens only the history's own objects)")  # fmt: skip
+                               "expected an object of the history (a reader opens only "
+                               "the history's own objects)")  # fmt: skip
         obj = group[name]
         outside = isinstance(obj, h5py.Dataset) and (obj.is_virtual or obj.external is not None)
     if outside:
@@ -354,7 +358,8 @@ def check_rows(g: h5py.Group, index: int, attrs: dict, data: dict, arrays: dict,
     name, where = source_name(g.file), object_path(g)
     own = attrs["run_index"]
     if own is not None and own != index:
-        raise HistoryError(f"{name}: {where} holds run {own} (attribute run_index), not run {index} (copied from another run?)")
+        raise HistoryError(f"{name}: {where} holds run {own} (attribute run_index), not run {index} "
+                           "(copied from another run?)")
     done = attrs["trials_done"]
     if done is None:
         done = len(data["trial"]) if "trial" in data else 0
@@ -363,7 +368,8 @@ def check_rows(g: h5py.Group, index: int, attrs: dict, data: dict, arrays: dict,
     if done > 0:
         for required in ("trial", "steps"):
             if required not in data:
-                raise HistoryError(f"{name}: {where} did {done} trials but has no trials/{required} (the file is damaged)")
+                raise HistoryError(f"{name}: {where} did {done} trials but has no "
+                                   f"trials/{required} (the file is damaged)")
     for key, ds in {**data, **arrays}.items():
         length = ds.shape[0]
         if length != done:
@@ -376,7 +382,8 @@ def check_rows(g: h5py.Group, index: int, attrs: dict, data: dict, arrays: dict,
         trial = read_dataset(data["trial"])
         if not np.array_equal(trial, np.arange(done)):
             bad = int(np.flatnonzero(trial != np.arange(done))[0])
-            raise HistoryError(f"{name}: {object_path(data['trial'])}[{bad}] is {trial[bad]}, expected {bad} (trials count from 0)")
+            raise HistoryError(f"{name}: {object_path(data['trial'])}[{bad}] is {trial[bad]}, expected "
+                               f"{bad} (trials count from 0)")
         steps = read_dataset(data["steps"])
         if steps.min() < 0:
             bad = int(np.argmin(steps))
@@ -386,7 +393,8 @@ def check_rows(g: h5py.Group, index: int, attrs: dict, data: dict, arrays: dict,
             raise HistoryError(f"{name}: {object_path(data['steps'])} sums to {int(steps.sum())}, but the run's "
                                f"steps_total is {total} (the file is damaged)")  # fmt: skip
     if attrs["complete"] and trials is not None and done != trials:
-        raise HistoryError(f"{name}: {where} is marked complete after {done} of its {trials} trials (the history is damaged)")
+        raise HistoryError(f"{name}: {where} is marked complete after {done} of its {trials} "
+                           "trials (the history is damaged)")
 
 
 def run_groups(f: h5py.File) -> list[tuple[int, h5py.Group]]:

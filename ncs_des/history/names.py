@@ -29,7 +29,8 @@ NAMES: dict[str, tuple[str, str]] = {
     "trials/reward": ("1", "reward paid during the trial, in the world's units (Woods1: 1000 at the food)"),
     "trials/exploit": ("1", "1 for a trial of the exploit phase (GA off, deterministic selection), 0 for explore"),
     "trials/mean_match_size": ("1", "mean number of rules in the match set [M] over the trial's decisions"),
-    "trials/mean_action_size": ("1", "mean number of rules in the action set [A] over the trial's decisions, as chosen"),
+    "trials/mean_action_size": ("1",
+                                "mean number of rules in the action set [A] over the trial's decisions, as chosen"),
     "trials/covers": ("1", "covering events in the trial"),
     "trials/ga_events": ("1", "GA invocations in the trial (each writes two offspring)"),
     "trials/start_time": ("ticks", "kernel time at the trial's start, counted from the run's start"),
@@ -50,9 +51,13 @@ NAMES: dict[str, tuple[str, str]] = {
     "trials/actions": ("1", "actions started in the trial (arena; the same as steps)"),
     "trials/<name>": ("unknown", "a per-trial value added by a world or plugin that ncs-des has no description of"),
     "trial_arrays/trial": ("1", "the trial's index, a copy of trials/trial: the dimension scale of trial_arrays"),
-    "trial_arrays/hidden": ("1", "connected hidden nodes, 0 .. hidden_max (the dimension scale of hidden_counts' columns)"),
-    "trial_arrays/hidden_counts": ("1", "rules with 0 .. hidden_max connected hidden nodes after the trial: (trials, hidden_max + 1)"),
-    "trial_arrays/<name>": ("unknown", "a per-trial array added by a world or plugin that ncs-des has no description of"),
+    "trial_arrays/hidden": ("1",
+                            "connected hidden nodes, 0 .. hidden_max (the dimension scale of hidden_counts' columns)"),
+    "trial_arrays/hidden_counts": ("1",
+                                   "rules with 0 .. hidden_max connected hidden nodes after the "
+                                   "trial: (trials, hidden_max + 1)"),
+    "trial_arrays/<name>": ("unknown",
+                            "a per-trial array added by a world or plugin that ncs-des has no description of"),
     # the whole rule-base every record.snapshot_every trials and after the last: (snapshots, rules, ...)
     "snapshots/trial": ("1", "trials done when the snapshot was taken"),
     "snapshots/step": ("1", "decisions made in the run when the snapshot was taken"),
@@ -64,20 +69,27 @@ NAMES: dict[str, tuple[str, str]] = {
     "snapshots/ids": ("1", "each rule's id, unique within the run (the birth log's id): (snapshots, rules)"),
     "snapshots/parents": ("1", "the ids of the rules each rule was copied from, -1 for none: (snapshots, rules, 2)"),
     "snapshots/birth": ("1", "the decision (step) at which each rule was written: (snapshots, rules)"),
-    "snapshots/genes/w_hidden": ("1", "MLP input-to-hidden weights, last column the bias: (snapshots, rules, hidden_max, inputs + 1)"),
+    "snapshots/genes/w_hidden": ("1",
+                                 "MLP input-to-hidden weights, last column the bias: (snapshots, "
+                                 "rules, hidden_max, inputs + 1)"),
     "snapshots/genes/w_out": ("1", "output weights, last column the bias: (snapshots, rules, outputs, hidden_max + 1)"),
     "snapshots/genes/centres": ("1", "RBF centres in input space: (snapshots, rules, hidden_max, inputs)"),
     "snapshots/genes/spreads": ("1", "RBF widths: (snapshots, rules, hidden_max)"),
     "snapshots/genes/<name>": ("unknown", "a gene array of a third-party representation: (snapshots, rules, ...)"),
     "snapshots/traits/prediction": ("1", "accuracy-based NCS: each rule's payoff prediction p: (snapshots, rules)"),
     "snapshots/traits/error": ("1", "accuracy-based NCS: each rule's prediction error e: (snapshots, rules)"),
-    "snapshots/traits/accuracy": ("1", "accuracy-based NCS: each rule's accuracy k at its last update: (snapshots, rules)"),
+    "snapshots/traits/accuracy": ("1",
+                                  "accuracy-based NCS: each rule's accuracy k at its last update: (snapshots, rules)"),
     "snapshots/traits/experience": ("1", "accuracy-based NCS: updates each rule has had: (snapshots, rules)"),
-    "snapshots/traits/as_size": ("1", "accuracy-based NCS: each rule's estimate of its action sets' size: (snapshots, rules)"),
+    "snapshots/traits/as_size": ("1",
+                                 "accuracy-based NCS: each rule's estimate of its action "
+                                 "sets' size: (snapshots, rules)"),
     "snapshots/traits/time_stamp": ("1", "accuracy-based NCS: the step of each rule's last GA: (snapshots, rules)"),
     "snapshots/traits/<name>": ("unknown", "a per-rule value a plugin declared (ncs_rule_traits): (snapshots, rules)"),
     # logged trials (robot arena)
-    "trajectories/<trial>": ("s, m, m, rad", "the robot's pose at each event of that trial: (n, 4) rows of (seconds into the trial, x, y, heading)"),
+    "trajectories/<trial>": ("s, m, m, rad",
+                             "the robot's pose at each event of that trial: (n, 4) rows of (seconds into "
+                             "the trial, x, y, heading)"),
     "action_logs/<trial>": (
         "s, s, 1, 1, 1, 1, 1, 1",
         "one row per action of that trial: start, duration, action chosen, action at its end, "

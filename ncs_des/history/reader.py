@@ -94,7 +94,8 @@ def open_history(path) -> h5py.File:
         if not is_partial(p) and version >= 2:  # packed only once every run was complete
             planned, found = attribute(f, "runs_planned", int, 0), len(run_groups(f))
             if found < planned:  # (check_history refused a run beyond them: one is missing)
-                raise HistoryError(f"{p}: holds {found} of the {planned} runs it was written with (the file is damaged)")
+                raise HistoryError(f"{p}: holds {found} of the {planned} runs it was written "
+                                   "with (the file is damaged)")
     except BaseException:
         f.close()
         raise
@@ -252,7 +253,8 @@ def _logged(f: h5py.File, run: int, group: str, trial: int, what: str, columns: 
         raise HistoryError(f"{source_name(f)}: run {run} has no {what} for trial {trial}")
     shape = numbers(ds, 2).shape
     if shape[1] != columns:
-        raise HistoryError(f"{source_name(f)}: {object_path(ds)} has shape {shape}, expected (n, {columns}) rows of {expected}")
+        raise HistoryError(f"{source_name(f)}: {object_path(ds)} has shape {shape}, expected (n, "
+                           f"{columns}) rows of {expected}")
     return read_dataset(ds)
 
 
@@ -281,10 +283,12 @@ def action_log(path, run: int, trial: int) -> dict[str, np.ndarray]:
     ``action_set_size`` whole numbers, ``reward``, and ``cause`` as the
     :class:`~ncs_des.kernel.outcomes.Cause` strings (``"bump"``...)."""
     with opened(path) as f:
-        rows = _logged(f, run, "action_logs", trial, "action log", len(ACTION_LOG_COLUMNS), ", ".join(ACTION_LOG_COLUMNS))
+        rows = _logged(f, run, "action_logs", trial, "action log", len(ACTION_LOG_COLUMNS),
+                       ", ".join(ACTION_LOG_COLUMNS))
         codes = rows[:, ACTION_LOG_COLUMNS.index("cause")].astype(np.int64)
         if codes.size and (codes.min() < 0 or codes.max() >= len(CAUSE_CODES)):
-            raise HistoryError(f"{source_name(f)}: run {run} action log of trial {trial} has a cause code outside 0..{len(CAUSE_CODES) - 1}")
+            raise HistoryError(f"{source_name(f)}: run {run} action log of trial {trial} has a cause code outside "
+                               f"0..{len(CAUSE_CODES) - 1}")
     log = {name: rows[:, k] for k, name in enumerate(ACTION_LOG_COLUMNS)}
     for name in ("action", "action_end", "match_size", "action_set_size"):
         log[name] = log[name].astype(np.int64)

@@ -128,7 +128,8 @@ class RunWriter:
     ``record.snapshot_every`` trials.  ``done`` / ``steps``: the trials and
     steps already in the folder (a resumed run starts from its checkpoint's)."""
 
-    def __init__(self, folder: Path, record_cfg, last_trial: int, attrs: dict | None = None, done: int = 0, steps: int = 0):
+    def __init__(self, folder: Path, record_cfg, last_trial: int, attrs: dict | None = None, done: int = 0,
+                 steps: int = 0):
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         if attrs is not None:  # a fresh start
@@ -139,7 +140,8 @@ class RunWriter:
         self.cfg = record_cfg
         self.last_trial = last_trial
         self.buffer: dict[str, list] = {}
-        self.logged: dict[str, np.ndarray] = {}  # "trajectories/<trial>" and "action_logs/<trial>" of the trials buffered
+        # "trajectories/<trial>" and "action_logs/<trial>" of the trials buffered
+        self.logged: dict[str, np.ndarray] = {}
         self.done = done
         self.steps = steps
         self.first = done  # the first trial of the rows buffered
@@ -173,7 +175,8 @@ class RunWriter:
         births since the last (its birth log is drained)."""
         if self.done == self.first:
             return
-        arrays: dict[str, Any] = {"_segment": np.array([self.first, self.done, self.steps], dtype=np.int64), ORIGIN: np.array(self.origin)}
+        arrays: dict[str, Any] = {"_segment": np.array([self.first, self.done, self.steps], dtype=np.int64),
+                                  ORIGIN: np.array(self.origin)}
         for k, rows in self.buffer.items():
             values = np.asarray(rows, dtype=TRIAL_DTYPES.get(k, np.float64))
             # trials/ holds 1-D datasets only (scripts rely on it); a record entry

@@ -84,7 +84,8 @@ def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
     if bool(done) != (cause is Cause.GOAL):
         return f"expected terminated True exactly when the cause is goal, got terminated {done} with cause {cause}"
     if elapsed is not None and elapsed < duration:
-        return f"expected the event to fire at least duration = {duration} ticks after the action started, got {elapsed}"
+        return (f"expected the event to fire at least duration = {duration} ticks after the action started, "
+                f"got {elapsed}")
     if ticks is not None and cause is Cause.SENSOR_SAMPLE and duration > ticks >= 1:
         return f"expected a sensor_sample stretch of at most the {ticks} ticks asked for, got {duration}"
     return None
@@ -199,7 +200,8 @@ class WorldGuard:
         self.shape = (world.n_inputs,)
         self.dtype = F64
         self.allowed = STRETCH_CAUSES if timed else MOVE_CAUSES
-        # the last two Outcome objects accepted (a maze's move and its meal): immutable, so the same object is the same answer
+        # the last two Outcome objects accepted (a maze's move and its meal): immutable, so the same object is the same
+        # answer
         self.ok = self.ok_before = None
 
     def observation(self, x, method: str):

@@ -41,7 +41,8 @@ class Start(NamedTuple):
     now: int = 0
 
 
-def simulate(world, agent: Agent, plan, changes=(), observers: Observers = Observers(), start: Start = Start(), stop=None, env=None,
+def simulate(world, agent: Agent, plan, changes=(), observers: Observers = Observers(), start: Start = Start(),
+             stop=None, env=None,
              log_actions: bool = False):
     """Run the agent process from ``start`` to the end of the plan, or until
     ``stop()`` says so after a trial; return the environment (its ``now`` is

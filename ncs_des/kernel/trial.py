@@ -108,7 +108,8 @@ class TrialStats:
         """The decision's action ended with ``outcome`` (``ctx.action``: the action then running)."""
         if self.log is not None:
             action, match, action_set = self._chosen
-            self.log.append((self.elapsed, outcome.duration, action, ctx.action, CAUSE_CODE[outcome.cause], outcome.reward,
+            self.log.append((self.elapsed, outcome.duration, action, ctx.action, CAUSE_CODE[outcome.cause],
+                             outcome.reward,
                              match, action_set))  # fmt: skip
         self.steps += 1
         self.elapsed += outcome.duration
@@ -192,7 +193,8 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
     in_trial = stats.elapsed
     controls = {"controls": ctx.controls} if world.controls else {}  # set at the decision, kept while it runs
     while True:
-        horizon = min(world.sample_ticks, world.max_action_ticks - duration, world.max_trial_ticks - in_trial - duration)
+        horizon = min(world.sample_ticks, world.max_action_ticks - duration,
+                      world.max_trial_ticks - in_trial - duration)
         if guard is None:
             answer = yield world.advance(env, ctx.action, horizon, **controls)
         else:
@@ -267,7 +269,8 @@ class Trial:
 
     __slots__ = ("agent", "number", "explore", "max_steps", "stats")
 
-    def __init__(self, agent, number: int, explore: bool, start: int, log_actions: bool = False, max_steps: int | None = None):
+    def __init__(self, agent, number: int, explore: bool, start: int, log_actions: bool = False,
+                 max_steps: int | None = None):
         self.agent = agent
         self.number = number
         self.explore = explore
@@ -296,7 +299,8 @@ class Trial:
         self.agent.end_trial(ctx)
 
 
-def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int = 0, stop=None, log_actions: bool = False):
+def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int = 0, stop=None,
+               log_actions: bool = False):
     """Run trials ``first .. plan.trials - 1`` of ``agent`` in ``world``.
 
     ``plan``: ``trials``, ``exploit_trials`` and ``max_steps_per_trial`` (a

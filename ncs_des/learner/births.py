@@ -23,7 +23,8 @@ import numpy as np
 OPERATOR_BYTES = 32
 #: one birth: see the module docstring (``parents``: the ids of the rules it was copied from)
 BIRTH_DTYPE = np.dtype([
-    ("id", np.int64), ("parents", np.int64, (2,)), ("operator", f"S{OPERATOR_BYTES}"), ("trial", np.int64), ("step", np.int64),
+    ("id", np.int64), ("parents", np.int64, (2,)), ("operator", f"S{OPERATOR_BYTES}"), ("trial", np.int64),
+    ("step", np.int64),
     ("row", np.int64), ("replaced_id", np.int64), ("replaced_fitness", np.float64), ("fitness", np.float64),
     ("hidden", np.int64), ("mu", np.float64), ("psi", np.float64), ("omega", np.float64),
 ])  # fmt: skip
@@ -46,27 +47,31 @@ class BirthLog:
         """The rules of ``batch`` were just written at ``rows`` with ids
         ``first_id ..``; ``replaced``: ``(ids, fitness)`` of the rules at
         ``rows`` just before (copies; ignored for ``operator`` ``"init"``)."""
-        self._events.append((rows, batch.parents, batch.traits, batch.hidden, operator, trial, step, first_id, *replaced))
+        self._events.append((rows, batch.parents, batch.traits, batch.hidden, operator, trial, step, first_id,
+                             *replaced))
 
     def drain(self) -> np.ndarray:
         """The births since the last call, in the order they happened; the log is then empty."""
         events, self._events = self._events, []
         if not events:
             return NO_BIRTHS
-        rows, parents, traits, hidden, operators, trials, steps, firsts, old_ids, old_fitness = zip(*events, strict=True)
+        (rows, parents, traits, hidden, operators, trials, steps, firsts, old_ids,
+         old_fitness) = zip(*events, strict=True)
         sizes = np.array([len(h) for h in hidden])
         starts = np.cumsum(sizes) - sizes
         event = np.repeat(np.arange(len(events)), sizes)  # each birth's event
         out = np.empty(int(sizes.sum()), dtype=BIRTH_DTYPE)
         out["id"] = np.asarray(firsts)[event] + np.arange(len(out)) - starts[event]
-        out["parents"], out["row"], out["hidden"] = np.concatenate(parents), np.concatenate(rows), np.concatenate(hidden)
+        out["parents"], out["row"], out["hidden"] = (np.concatenate(parents), np.concatenate(rows),
+                                                     np.concatenate(hidden))
         out["operator"] = np.array([op.encode() for op in operators], dtype=BIRTH_DTYPE["operator"])[event]
         out["trial"], out["step"] = np.asarray(trials)[event], np.asarray(steps)[event]
         out["fitness"], out["mu"], out["psi"], out["omega"] = np.concatenate(traits, axis=1)[:4]
         seeded = (np.array(operators) == "init")[event]
         out["replaced_id"] = np.where(seeded, -1, np.concatenate(old_ids))
         out["replaced_fitness"] = np.where(seeded, np.nan, np.concatenate(old_fitness))
-        key = np.sort(event * (int(out["row"].max()) + 1) + out["row"])  # (event, row): unique unless a batch repeats a row
+        # (event, row): unique unless a batch repeats a row
+        key = np.sort(event * (int(out["row"].max()) + 1) + out["row"])
         for k in np.unique(key[1:][key[1:] == key[:-1]] // (int(out["row"].max()) + 1)):
             _own_batch(out[starts[k] : starts[k] + sizes[k]])
         return out

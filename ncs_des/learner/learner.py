@@ -52,7 +52,8 @@ def declared_traits(pm, params) -> dict[str, float]:
             if not isinstance(name, str) or not name.isidentifier() or name in RESERVED:
                 raise NcsError(f"{who}: {name!r} cannot name a trait (an identifier other than {', '.join(RESERVED)})")
             if name in found:
-                raise NcsError(f"{who}: trait {name!r} is already declared by plugin {found[name][1]!r} (one owner per trait)")
+                raise NcsError(f"{who}: trait {name!r} is already declared by plugin "
+                               f"{found[name][1]!r} (one owner per trait)")
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
                 raise NcsError(f"{who}: trait {name!r} starts at {value!r}, expected a finite number")
             found[name] = (float(value), call.name)
@@ -187,7 +188,8 @@ class Learner:
         if len(operator.encode("utf-8")) > OPERATOR_BYTES:
             raise ValueError(f"learner.replace: operator name {operator[:40]!r} is longer than {OPERATOR_BYTES} bytes "
                              f"of UTF-8 (the birth log's operator field)")  # fmt: skip
-        rows = self._rows("ncs_select_deletion", self._select_deletion(learner=self, n=len(batch), incoming=batch), len(batch))
+        rows = self._rows("ncs_select_deletion", self._select_deletion(learner=self, n=len(batch), incoming=batch),
+                          len(batch))
         self._write(rows, batch, operator)  # a repeated row ends with its last newcomer
         # the old rules are gone: their cached answers are recomputed, and they
         # leave the previous action set (not paid for what their predecessors did)

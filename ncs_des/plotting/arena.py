@@ -51,7 +51,8 @@ def draw_arena(ax, arena: Arena, lit=None) -> None:
             ax.fill([p.x for p in pts], [p.y for p in pts], color=colour, alpha=0.8)
     for k, (x, y) in enumerate(arena.light_positions):
         on = k == lit
-        ax.plot([x], [y], marker="*", ms=14, color="gold" if on else "white", mec="k", label="lit light" if on else None)
+        ax.plot([x], [y], marker="*", ms=14, color="gold" if on else "white", mec="k",
+                label="lit light" if on else None)
     ax.set_aspect("equal")
     ax.set_xlim(-0.05, arena.cfg.width + 0.05)
     ax.set_ylim(-0.05, arena.cfg.height + 0.05)

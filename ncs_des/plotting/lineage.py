@@ -30,7 +30,8 @@ def plot_muller(path, out: Path, run: int = 0) -> Path:
     share = counts.to_numpy(dtype=np.float64, copy=True)
     share /= np.maximum(share.sum(axis=1, keepdims=True), 1.0)
     with an.opened(path) as f:
-        fig, ax = new_axes(title_of(f, path, f"hidden-node classes of the living rules, run {run}"), "share of the rule-base")
+        fig, ax = new_axes(title_of(f, path, f"hidden-node classes of the living rules, run {run}"),
+                           "share of the rule-base")
         x = np.arange(1, len(share) + 1)
         colours = [f"C{i % 10}" for i in range(share.shape[1])]
         labels = [f"{h} hidden" for h in counts.columns]
@@ -77,11 +78,13 @@ def plot_ancestry(path, out: Path, run: int = 0, top: int = 10) -> Path:
     joined = np.flatnonzero(up >= 0)
     segments = [((x[at[int(up[i])]], y[at[int(up[i])]]), (x[i], y[i])) for i in joined.tolist()]
     with an.opened(path) as f:
-        fig, ax = new_axes(title_of(f, path, f"ancestry of the {len(leaves)} fittest final rules, run {run}"), "line of descent")
+        fig, ax = new_axes(title_of(f, path, f"ancestry of the {len(leaves)} fittest final rules, run {run}"),
+                           "line of descent")
         mark_changes(ax, f)
     levels = sorted(set(hidden.tolist()))
     colour = {h: f"C{h % 10}" for h in levels}
-    ax.add_collection(LineCollection(segments, colors=[colour[int(hidden[i])] for i in joined.tolist()], linewidths=0.6))
+    ax.add_collection(LineCollection(segments, colors=[colour[int(hidden[i])] for i in joined.tolist()],
+                                     linewidths=0.6))
     for h in levels:
         pick = hidden == h
         ax.scatter(x[pick], y[pick], s=4, color=colour[h], label=f"{h} hidden", zorder=3)

@@ -44,7 +44,8 @@ def build_manager(selection: Selection | None = None, observers=()) -> pluggy.Pl
 
 
 def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"ncs_des.plugins.manager.{old} is deprecated; use ncs_des.plugins.calling.{new}", DeprecationWarning, stacklevel=3)
+    warnings.warn(f"ncs_des.plugins.manager.{old} is deprecated; use ncs_des.plugins.calling.{new}", DeprecationWarning,
+                  stacklevel=3)
 
 
 def stage_caller(pm: pluggy.PluginManager, hook_name: str):

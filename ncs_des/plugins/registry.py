@@ -124,7 +124,8 @@ def _refusal(exc: pluggy.PluginValidationError, pm: pluggy.PluginManager, attrs:
     extra = [a for a in impl.argnames if a not in caller.spec.argnames]
     if extra:
         return (f"{hook}({', '.join(impl.argnames)}): {'arguments' if len(extra) > 1 else 'argument'} "
-                f"{', '.join(map(repr, extra))} not in the hook's specification {hook}({', '.join(caller.spec.argnames)})")  # fmt: skip
+                f"{', '.join(map(repr, extra))} not in the hook's specification "
+                f"{hook}({', '.join(caller.spec.argnames)})")  # fmt: skip
     return f"{hook}: {' '.join(why.split())}"
 
 
@@ -271,7 +272,9 @@ def choose_observers(names, registry: Registry, stage_specs=None) -> list[Plugin
         able = sorted(registry.ref_of(s) for s in registry.specs if not s.problem and s.is_observer)
         spec = _find(registry, ref, i, f"unknown observer plugin {ref!r}; available: {', '.join(able) or 'none'}")
         if id(spec) in staged:
-            raise ChoiceError(i, f"{spec.label}: already serves learner.plugins.{staged[id(spec)]}, so its observer hooks run anyway")
+            raise ChoiceError(i,
+                              f"{spec.label}: already serves learner.plugins.{staged[id(spec)]}, so its "
+                              "observer hooks run anyway")
         if spec.hooks & STAGE_HOOKS:
             raise ChoiceError(i, (
                 f"{spec.label}: implements stage hook(s) {', '.join(sorted(spec.hooks & STAGE_HOOKS))}; "
@@ -292,7 +295,9 @@ def by_name(specs) -> dict[str, PluginSpec]:
     for key, spec in specs:
         other = out.get(spec.name)
         if other is not None and other is not spec:
-            raise ChoiceError(key, f"{spec.label}: {other.ref} is selected too and has the same name; [params.{spec.name}] would be ambiguous")
+            raise ChoiceError(key,
+                              f"{spec.label}: {other.ref} is selected too and has the same name; "
+                              f"[params.{spec.name}] would be ambiguous")
         out[spec.name] = spec
     return out
 

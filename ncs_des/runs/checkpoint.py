@@ -94,7 +94,8 @@ def check_state(world, round_trip: bool = True) -> None:
     except (NotImplementedError, *REFUSALS) as exc:
         raise NcsError(f"{label}: load_state() does not take back its own save_state() ({_reason(exc)})") from None
     if not statedata.same(statedata.unpack(statedata.loads(text), arrays), again):
-        raise NcsError(f"{label}: save_state() after load_state() of its own state differs from it: it does not round-trip")
+        raise NcsError(f"{label}: save_state() after load_state() of its own state differs from "
+                       "it: it does not round-trip")
 
 
 def plugin_label(plugin, name: str) -> str:
@@ -120,7 +121,8 @@ def plugin_states(pm, learner) -> tuple[str, dict]:
             states[call.name] = statedata.pack(state, "plugins/", arrays)
         except NotData as exc:
             raise RunFailed(f"{plugin_label(call.plugin, call.name)}: ncs_checkpoint returned something that is "
-                            f"not data, {exc}; a plugin's state must be arrays and JSON values (docs/plugins.md)") from None  # fmt: skip
+                            f"not data, {exc}; a plugin's state must be arrays and "
+                            "JSON values (docs/plugins.md)") from None  # fmt: skip
     return statedata.dumps(states), arrays
 
 
@@ -140,14 +142,16 @@ class Saved:
     plugins: dict
 
 
-def save(path: Path, *, learner, world, pm, next_trial: int, now: int, done: int, steps: int, wall_seconds: float) -> None:
+def save(path: Path, *, learner, world, pm, next_trial: int, now: int, done: int, steps: int,
+         wall_seconds: float) -> None:
     arrays, values = learner.checkpoint()
     try:
         world_text, world_arrays = _as_data(world.save_state(), "world/")
     except NotData as exc:  # check_state passed at the start: this state differs in kind
         raise RunFailed(f"{world_label(world)}: save_state() returned something that is not data, {exc}") from None
     plugins, plugin_arrays = plugin_states(pm, learner)
-    run = {"format": FORMAT, "next_trial": next_trial, "now": now, "done": done, "steps": steps, "wall_seconds": wall_seconds}
+    run = {"format": FORMAT, "next_trial": next_trial, "now": now, "done": done, "steps": steps,
+           "wall_seconds": wall_seconds}
     out = {f"learner/{k}": v for k, v in arrays.items()}
     out.update(world_arrays)
     out.update(plugin_arrays)
@@ -225,8 +229,10 @@ def load(path: Path) -> Saved:
         if key not in known and not key.startswith(("learner/", "world/", "plugins/")):
             raise _refuse(path, f"an entry {key!r} that no checkpoint has")
     try:
-        world = statedata.unpack(_json(path, arrays, "world.json"), {k: v for k, v in arrays.items() if k.startswith("world/")})
-        plugins = statedata.unpack(_json(path, arrays, "plugins.json"), {k: v for k, v in arrays.items() if k.startswith("plugins/")})
+        world = statedata.unpack(_json(path, arrays, "world.json"),
+                                 {k: v for k, v in arrays.items() if k.startswith("world/")})
+        plugins = statedata.unpack(_json(path, arrays, "plugins.json"),
+                                   {k: v for k, v in arrays.items() if k.startswith("plugins/")})
     except NotData as exc:
         raise _refuse(path, str(exc)) from None
     values = _json(path, arrays, "learner.json")
@@ -256,9 +262,12 @@ def _check_learner(saved: Saved, learner) -> None:
         raise _refuse(path, f"learner arrays {sorted(set(arrays) ^ set(fresh))} missing or unknown")
     for key, want in fresh.items():
         got = arrays[key]
-        same_shape = got.shape[1:] == want.shape[1:] and got.ndim == want.ndim if key in VARIABLE_ROWS else got.shape == want.shape
+        same_shape = (got.shape[1:] == want.shape[1:] and got.ndim == want.ndim if key in VARIABLE_ROWS
+                      else got.shape == want.shape)
         if got.dtype != want.dtype or not same_shape:
-            raise _refuse(path, f"learner/{key}: expected {want.dtype} of shape {want.shape}, got {got.dtype} of shape {got.shape}")
+            raise _refuse(path,
+                          f"learner/{key}: expected {want.dtype} of shape {want.shape}, got "
+                          f"{got.dtype} of shape {got.shape}")
     rows = min(v.shape[0] for k, v in fresh.items() if k.startswith("pop/") and v.ndim)
     for key in ("cache/pending", "prev_action_set"):
         if arrays[key].size and not (arrays[key].min() >= 0 and arrays[key].max() < rows):
@@ -302,4 +311,6 @@ def restore_plugins(pm, learner, saved: Saved) -> None:
         try:
             call(learner=learner, state=state)
         except REFUSALS as exc:
-            raise _refuse(saved.path, f"{plugin_label(call.plugin, name)}: ncs_restore refused its state ({_reason(exc)})") from None
+            raise _refuse(saved.path,
+                          f"{plugin_label(call.plugin, name)}: ncs_restore refused "
+                          f"its state ({_reason(exc)})") from None

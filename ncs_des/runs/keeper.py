@@ -138,6 +138,7 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     if keeper.stopped:
         return False
     wall = spent + time.perf_counter() - t0
-    writer.finish({"wall_seconds": wall, "sim_time": int(env.now), "sim_seconds": env.now * world.tick_seconds, **world.optimum()})
+    writer.finish({"wall_seconds": wall, "sim_time": int(env.now), "sim_seconds": env.now * world.tick_seconds,
+                   **world.optimum()})
     saved_file.unlink(missing_ok=True)
     return True

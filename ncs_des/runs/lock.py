@@ -74,7 +74,8 @@ class OutputLock:
             try:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
             except OSError as exc:
-                raise OutputError(f"{self.out}: cannot create the lock file {self.path.name}: {exc.strerror or exc}") from None
+                raise OutputError(f"{self.out}: cannot create the lock file "
+                                  f"{self.path.name}: {exc.strerror or exc}") from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:

@@ -44,7 +44,8 @@ def check_output(out: Path, force: bool = False, resume: bool = False, loaded: L
         for source in inputs:
             for target in (out, partial, lock_path(out)):
                 if _same_file(target, Path(source)) or Path(os.path.abspath(target)) == Path(os.path.abspath(source)):
-                    raise OutputError(f"{out}: {target.name} would overwrite {source}, an input of this run; choose another -o")
+                    raise OutputError(f"{out}: {target.name} would overwrite {source}, an input of "
+                                      "this run; choose another -o")
     if out.is_dir():
         raise OutputError(f"{out}: is a folder, not a history file; name a file with -o")
     if out.exists() and not out.is_file():
@@ -59,7 +60,8 @@ def check_output(out: Path, force: bool = False, resume: bool = False, loaded: L
         resume_state(out, loaded, start_if_none)
     elif os.path.lexists(partial) and not force:
         if not is_partial(partial):
-            raise OutputError(f"{partial}: is not a whole partial history (it has no {ROOT_FILE}); pass --force to discard it")
+            raise OutputError(f"{partial}: is not a whole partial history (it has no {ROOT_FILE}); "
+                              "pass --force to discard it")
         raise OutputError(
             f"{partial}: a partial history from an unfinished run is there; "
             f"pass --resume to continue it or --force to discard it"

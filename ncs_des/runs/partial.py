@@ -34,7 +34,8 @@ PACKED = "packed.h5"
 STAMP = "packed.json"
 
 _TOP = {ROOT_FILE, "runs", MARKER, PACKED, STAMP}
-_RUN_FILES = re.compile(rf"^({re.escape(RUN_FILE)}|{re.escape(END_FILE)}|{re.escape(CHECKPOINT_FILE)}|seg-\d+\.npz|snap-\d+\.npz)$")
+_RUN_FILES = re.compile(rf"^({re.escape(RUN_FILE)}|{re.escape(END_FILE)}|{re.escape(CHECKPOINT_FILE)}"
+                        r"|seg-\d+\.npz|snap-\d+\.npz)$")
 _TMP = re.compile(rf"^\..+{re.escape(TMP_SUFFIX)}$")
 
 

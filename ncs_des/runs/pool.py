@@ -31,11 +31,13 @@ def start_worker(task: Task, report: bool) -> subprocess.Popen:
     """A worker process running ``task`` (reporting progress when ``report``), its stdout not blocking."""
     spec = {"scenario": str(task.loaded.path), "overrides": list(task.loaded.raw_overrides), "index": task.index,
             "partial": str(task.partial), "report": report, "parent": os.getpid()}  # fmt: skip
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}  # the parent's packages, as it sees them
+    # the parent's packages, as it sees them
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     proc = subprocess.Popen(  # -P: no working directory before them, so a folder holding another ncs_des is not read
         [sys.executable, "-P", "-m", "ncs_des.runs.worker", json.dumps(spec)],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, env=env,
-        process_group=0,  # its own group: a Ctrl-C at the terminal is the parent's to pass on, even as the worker starts
+        # its own group: a Ctrl-C at the terminal is the parent's to pass on, even as the worker starts
+        process_group=0,
     )
     os.set_blocking(cast(IO[bytes], proc.stdout).fileno(), False)  # (a pipe: stdout=PIPE)
     return proc

@@ -65,7 +65,8 @@ def prepare(out: Path, loaded: Loaded, force: bool, resume: bool, say=None, root
     try:
         fresh.mkdir()
         mark(fresh)
-        write_root(fresh, loaded, loaded.config.run.runs, None, select_plugins(loaded.config), digests(loaded), attrs=root)
+        write_root(fresh, loaded, loaded.config.run.runs, None, select_plugins(loaded.config), digests(loaded),
+                   attrs=root)
         pause_at("prepare")
         os.rename(fresh, partial)
         fsync_path(partial.parent)

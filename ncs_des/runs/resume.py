@@ -41,10 +41,12 @@ def resume_state(out: Path, loaded: Loaded | None, start_if_none: bool = True) -
     if is_partial(partial):
         return "continue"
     if there:
-        raise OutputError(f"{partial}: cannot resume: it has no {ROOT_FILE} (half deleted?); pass --force to discard it")
+        raise OutputError(f"{partial}: cannot resume: it has no {ROOT_FILE} (half deleted?); "
+                          "pass --force to discard it")
     if start_if_none:
         return "fresh"
-    raise OutputError(f"{out}: nothing to resume (neither {partial.name} nor {out.name} is there); run without --resume")
+    raise OutputError(f"{out}: nothing to resume (neither {partial.name} nor {out.name} is "
+                      "there); run without --resume")
 
 
 def _packed_from(partial: Path, out: Path, loaded: Loaded | None) -> bool:
@@ -57,7 +59,8 @@ def _packed_from(partial: Path, out: Path, loaded: Loaded | None) -> bool:
         if (partial / ROOT_FILE).exists() or loaded is None:
             return False
         with h5py.File(out, "r") as f:
-            return f["scenario"].asstr()[()] == loaded.text and json.loads(f.attrs.get("overrides", "[]")) == list(loaded.raw_overrides)
+            return (f["scenario"].asstr()[()] == loaded.text
+                    and json.loads(f.attrs.get("overrides", "[]")) == list(loaded.raw_overrides))
     except (OSError, ValueError, KeyError, TypeError):
         return False
 
@@ -77,13 +80,16 @@ def check_resumable(partial: Path, loaded: Loaded) -> None:
         text = root["scenario"].asstr()[()]
     where = f"{partial}: cannot resume"
     if int(attrs.get("format_version", 0)) != FORMAT_VERSION:
-        raise OutputError(f"{where}: it was written in history format {attrs.get('format_version')}, this is {FORMAT_VERSION}")
+        raise OutputError(f"{where}: it was written in history format "
+                          f"{attrs.get('format_version')}, this is {FORMAT_VERSION}")
     then, now = json.loads(attrs["versions"]), versions()
     for package in sorted(set(then) | set(now)):
         if then.get(package) != now.get(package):
-            raise OutputError(f"{where}: it ran with {package} {then.get(package)}, this is {package} {now.get(package)}")
+            raise OutputError(f"{where}: it ran with {package} {then.get(package)}, this is "
+                              f"{package} {now.get(package)}")
     if text != loaded.text:
-        raise OutputError(f"{where}: the scenario {loaded.path} differs from the one it ran ({_first_line_difference(loaded.text, text)})")
+        raise OutputError(f"{where}: the scenario {loaded.path} differs from the one it ran "
+                          f"({_first_line_difference(loaded.text, text)})")
     given, ran = list(loaded.raw_overrides), json.loads(attrs.get("overrides", "[]"))
     if given != ran:
         raise OutputError(f"{where}: the --set values differ: {given} here, {ran} there")
@@ -96,8 +102,10 @@ def check_resumable(partial: Path, loaded: Loaded) -> None:
         if was != is_:
             raise OutputError(f"{where}: stage {stage} was served by {_served(was)}, now it would be by {_served(is_)}")
     if then.get("observers", []) != now["observers"]:
-        raise OutputError(f"{where}: the observers were {[_served(o) for o in then.get('observers', [])]}, now {[_served(o) for o in now['observers']]}")
-    for i in range(loaded.config.run.runs):  # read as data before any run resumes: a bad one is refused now, in one line
+        raise OutputError(f"{where}: the observers were {[_served(o) for o in then.get('observers', [])]}, now "
+                          f"{[_served(o) for o in now['observers']]}")
+    # read as data before any run resumes: a bad one is refused now, in one line
+    for i in range(loaded.config.run.runs):
         saved = run_folder(partial, i) / CHECKPOINT_FILE
         if saved.is_file():
             checkpoint.load(saved)

@@ -170,5 +170,5 @@ def _run_here(tasks, progress, done, named) -> int | None:
         return stopper.signum
 
 
-__all__ = ["MARKER", "Ready", "Task", "check_output", "check_resumable", "finish", "get_ready", "input_files", "prepare",
-           "remove", "resume_state", "run_scenario", "run_tasks", "validate"]
+__all__ = ["MARKER", "Ready", "Task", "check_output", "check_resumable", "finish", "get_ready", "input_files",
+           "prepare", "remove", "resume_state", "run_scenario", "run_tasks", "validate"]

@@ -47,7 +47,8 @@ def pack(value, prefix: str, arrays: dict, path: str = "") -> object:
         return float(value)
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in ARRAY_KINDS or value.dtype.hasobject:
-            raise NotData(f"{_where(path)}: an array of dtype {value.dtype} (arrays must hold numbers, booleans or strings)")
+            raise NotData(f"{_where(path)}: an array of dtype {value.dtype} (arrays must hold "
+                          "numbers, booleans or strings)")
         name = f"{prefix}{len(arrays)}"
         arrays[name] = value
         return {REF: name}

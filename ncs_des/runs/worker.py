@@ -78,7 +78,8 @@ def main(spec: dict) -> int:
     try:
         text, resolved = root_scenario(spec["partial"])  # what the history records, not the file as it is now
         loaded = as_recorded(resolved, spec["scenario"], text, spec["overrides"])
-        done = record_run(loaded, spec["index"], Path(spec["partial"]), report, lambda: bool(_stops) or _orphaned(spec["parent"]))
+        done = record_run(loaded, spec["index"], Path(spec["partial"]), report,
+                          lambda: bool(_stops) or _orphaned(spec["parent"]))
     except NcsError as exc:
         _say("error", str(exc))  # the parent names the run (Task.failed)
         return 2

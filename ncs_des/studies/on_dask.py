@@ -89,10 +89,12 @@ def dask_client(address: str | None, jobs: int):
             except OSError as exc:
                 raise NcsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
         else:
-            stack.enter_context(_environment(DASK_LOGGING__DISTRIBUTED="critical"))  # read by each worker process at its start
+            # read by each worker process at its start
+            stack.enter_context(_environment(DASK_LOGGING__DISTRIBUTED="critical"))
             stack.enter_context(_quiet(logging.getLogger("distributed")))
+            # dashboard_address ":0": any free port: no "8787 is in use" warning
             cluster = _without_stop_signals(LocalCluster, n_workers=jobs, threads_per_worker=1, processes=True,
-                                            dashboard_address=":0")  # fmt: skip  # any free port: no "8787 is in use" warning
+                                            dashboard_address=":0")  # fmt: skip
             client = Client(cluster)
         try:
             yield client

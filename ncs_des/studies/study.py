@@ -65,7 +65,8 @@ class Listed(Strict):
     """A point listed by name (``[[points]]``)."""
 
     name: str = Field(min_length=1, description="the point's name, unique in the study")
-    scenario: str | None = Field(None, description="this point's scenario instead of the study's, relative to the study file")
+    scenario: str | None = Field(None,
+                                 description="this point's scenario instead of the study's, relative to the study file")
     set: Settings = Field({}, description="dotted scenario keys set in this point, after the study's [set]")
 
 
@@ -77,7 +78,8 @@ class StudyConfig(Strict):
     scenario: str = Field(description="the base scenario, relative to the study file")
     replicates: int = Field(ge=1, le=limits.MAX_RUNS, description="run.runs of every point")
     set: Settings = Field({}, description="dotted scenario keys set in every point")
-    grid: Annotated[dict[str, list], AfterValidator(_no_runs)] = Field({}, description="dotted scenario keys and the values each takes (a cartesian product)")
+    grid: Annotated[dict[str, list], AfterValidator(_no_runs)] = Field(
+        {}, description="dotted scenario keys and the values each takes (a cartesian product)")
     points: list[Listed] = Field([], description="points listed by name (with a grid: the product of both)")
 
     @field_validator("grid")
@@ -100,7 +102,8 @@ class StudyConfig(Strict):
     @model_validator(mode="after")
     def _some_points(self):
         if not self.grid and not self.points:
-            raise ValueError("the grid is empty and no points are listed: name at least one grid key and its values, or a [[points]] table")
+            raise ValueError("the grid is empty and no points are listed: name at least one grid key and its "
+                             "values, or a [[points]] table")
         if "name" in self.grid:
             raise ValueError("grid: 'name' is the column of listed points; it is not a scenario key")
         return self
@@ -110,7 +113,8 @@ class StudyConfig(Strict):
         """The number of points, computed before any is built, at most ``limits.MAX_POINTS``."""
         count = self.point_count
         if count > limits.MAX_POINTS:
-            sizes = " x ".join(str(n) for n in ([len(self.points)] if self.points else []) + [len(v) for v in self.grid.values()])
+            sizes = " x ".join(
+                str(n) for n in ([len(self.points)] if self.points else []) + [len(v) for v in self.grid.values()])
             raise ValueError(f"{sizes} = {count:,} points, more than the {limits.MAX_POINTS:,} a study may have "
                              f"(docs/parameters.md): split it")  # fmt: skip
         return self

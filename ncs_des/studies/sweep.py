@@ -54,10 +54,12 @@ def check_folder(out_dir: Path, study: Study) -> None:
         if then.get(key) != now[key]:
             raise OutputError(f"{out_dir}: holds a study with another {what}; use another -o")
     if len(then.get("points", [])) != len(now["points"]):
-        raise OutputError(f"{out_dir}: holds a study of {len(then.get('points', []))} points, this one has {len(now['points'])}; use another -o")
+        raise OutputError(f"{out_dir}: holds a study of {len(then.get('points', []))} points, this one has "
+                          f"{len(now['points'])}; use another -o")
     for was, is_ in zip(then["points"], now["points"], strict=True):
         if _settings(was) != _settings(is_):
-            raise OutputError(f"{out_dir}: {is_['file']} was run with {was['overrides']}, this study sets {is_['overrides']}; use another -o")
+            raise OutputError(f"{out_dir}: {is_['file']} was run with {was['overrides']}, this study sets "
+                              f"{is_['overrides']}; use another -o")
 
 
 def _settings(point: dict) -> dict:
@@ -135,7 +137,8 @@ def _sweep(study: Study, out_dir: Path, jobs: int, progress, stack: ExitStack, c
         out = out_dir / p.file
         stack.enter_context(OutputLock(out))
         partial = prepare(out, p.loaded, force=False, resume=True)
-        todo = [] if partial is None else [Task(p.loaded, partial, i) for i in range(replicates) if not run_complete(partial, i)]
+        todo = [] if partial is None else [Task(p.loaded, partial, i) for i in range(replicates)
+                                           if not run_complete(partial, i)]
         skipped += (replicates - len(todo)) * p.loaded.config.run.trials
         tasks += todo
         if partial is not None:

@@ -24,7 +24,8 @@ from ..history.schema import partial_path
 
 #: t(0.975, df) for df = 1 .. 30; beyond, 1.96
 T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
-        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)  # fmt: skip
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045,
+        2.042)  # fmt: skip
 MAZE = ("exploit_steps", "learning_steps_ma50", "final_mean_mu", "final_mean_hidden")
 ARENA = ("time_last", "reached_last", "final_mean_mu", "final_mean_hidden")
 

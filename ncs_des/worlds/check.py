@@ -139,7 +139,8 @@ def _rollout(world, steps: int, seed: int, deadline: float = math.inf) -> list:
             n = world.controls
             _require(isinstance(n, int) and n >= 0, f"{name}.controls must be a whole number >= 0, got {n!r}")
             controls = {"controls": tuple(rng.uniform(0.0, 1.0, n).tolist())} if n else {}  # as the kernel passes them
-            out = _check_outcome(name, "advance", world.advance(env, action, world.sample_ticks, **controls), env, start,
+            out = _check_outcome(name, "advance", world.advance(env, action, world.sample_ticks, **controls), env,
+                                 start,
                                  STRETCH_CAUSES, world.sample_ticks)  # fmt: skip
         else:
             out = _check_outcome(name, "perform", world.perform(env, action), env, start, MOVE_CAUSES)
@@ -169,21 +170,25 @@ def check_world(world, twin=None, steps: int = 200, seed: int = 0, seconds: floa
     name = _check_surface(world)
     optimum = world.optimum()
     _require(
-        isinstance(optimum, dict) and all(isinstance(k, str) and isinstance(v, (int, float)) for k, v in optimum.items()),
+        isinstance(optimum, dict)
+        and all(isinstance(k, str) and isinstance(v, (int, float)) for k, v in optimum.items()),
         f"{name}.optimum() must return a dict of names to numbers, got {optimum!r}",
     )
-    _require(isinstance(world.Config, type) and issubclass(world.Config, BaseModel), f"{name}.Config is not a pydantic model")
+    _require(isinstance(world.Config, type) and issubclass(world.Config, BaseModel),
+             f"{name}.Config is not a pydantic model")
     trace = _rollout(world, steps, seed, math.inf if seconds is None else time.monotonic() + seconds)
     if twin is not None:
         _check_surface(twin)
         other = _rollout(twin, len(trace) - 1, seed)
         _require(trace[0] == other[0], f"{name}: not deterministic: the twin's first input differs")
         for k, (a, b) in enumerate(zip(trace[1:], other[1:], strict=False)):
-            _require(a[:2] == b[:2], f"{name}: not deterministic: the twin's outcome differs at step {k} ({a[1]} vs {b[1]})")
+            _require(a[:2] == b[:2],
+                     f"{name}: not deterministic: the twin's outcome differs at step {k} ({a[1]} vs {b[1]})")
             _require(a[2] == b[2], f"{name}: not deterministic: the twin's input differs after step {k}")
 
 
-#: the automatic check of a third-party world kind at ``validate``: actions driven, and the wall time allowed per instance
+#: the automatic check of a third-party world kind at ``validate``: actions driven, and the wall time allowed per
+#: instance
 THIRD_PARTY_STEPS = 100
 THIRD_PARTY_SECONDS = 0.4
 

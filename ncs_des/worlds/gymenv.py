@@ -43,9 +43,11 @@ class GymConfig(WorldConfig):
     """A registered Gymnasium environment."""
 
     kind: Literal["gymnasium"]
-    id: str = Field(description="a registered Gymnasium environment id, e.g. FrozenLake-v1 (module:id imports module first)")
+    id: str = Field(description="a registered Gymnasium environment id, e.g. FrozenLake-v1 "
+                                "(module:id imports module first)")
     kwargs: dict[str, Any] = Field(default_factory=dict, description="keyword arguments of gymnasium.make")
-    reward_scale: float = Field(1.0, gt=0, le=1e100, description="the environment's reward times this is the external reward")
+    reward_scale: float = Field(1.0, gt=0, le=1e100,
+                                description="the environment's reward times this is the external reward")
     box_range: tuple[float, float] | list[tuple[float, float]] | None = Field(
         None, description="a Box observation's [low, high] (one pair for all, or one per value) in place of its bounds"
     )
@@ -62,12 +64,14 @@ class GymConfig(WorldConfig):
         checked when it is made): a time limit of 1 to ``MAX_STEPS_PER_TRIAL`` steps, and no
         render mode that draws while the run steps (a window: ``"human"``)."""
         steps = kwargs.get("max_episode_steps")
-        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= MAX_STEPS_PER_TRIAL):
+        if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int)
+                                  or not 1 <= steps <= MAX_STEPS_PER_TRIAL):
             raise invalid(("max_episode_steps",), f"expected a whole number of steps from 1 to {MAX_STEPS_PER_TRIAL:,} "
                                                   f"(got {steps!r})")  # fmt: skip
         mode = kwargs.get("render_mode")
         if mode is not None and mode not in RENDER_MODES:
-            raise invalid(("render_mode",), f"a run draws nothing: expected none, or one of {', '.join(map(repr, RENDER_MODES))} "
+            raise invalid(("render_mode",),
+                          f"a run draws nothing: expected none, or one of {', '.join(map(repr, RENDER_MODES))} "
                                             f"(got {mode!r})")  # fmt: skip
         return kwargs
 
@@ -107,7 +111,8 @@ def describe_space(space) -> dict[str, Any]:
         return {"type": "MultiBinary", "shape": [int(v) for v in space.shape]}
     if isinstance(space, spaces.Box):
         return {"type": "Box", "shape": [int(v) for v in space.shape], "dtype": space.dtype.name,
-                "low": [repr(float(v)) for v in space.low.ravel()], "high": [repr(float(v)) for v in space.high.ravel()]}  # fmt: skip
+                "low": [repr(float(v)) for v in space.low.ravel()],
+                "high": [repr(float(v)) for v in space.high.ravel()]}  # fmt: skip
     return {"type": type(space).__name__}  # refused by GymWorld as it is made
 
 
@@ -122,7 +127,8 @@ def space_from(spec: dict, key: str):
             return spaces.MultiBinary([int(v) for v in spec["shape"]])
         if kind == "Box":
             shape = tuple(int(v) for v in spec["shape"])
-            low, high = (np.array([float(v) for v in spec[b]], dtype=np.float64).reshape(shape) for b in ("low", "high"))
+            low, high = (np.array([float(v) for v in spec[b]], dtype=np.float64).reshape(shape)
+                         for b in ("low", "high"))
             return spaces.Box(low=low, high=high, shape=shape, dtype=np.dtype(spec["dtype"]))
     except (KeyError, TypeError, ValueError) as exc:
         raise ScenarioError(f"spaces.{key}: not a space description ({_line(exc)})") from None
@@ -160,13 +166,15 @@ class Encoder:
             if box_range is not None:
                 pairs = np.array([box_range] if isinstance(box_range, tuple) else box_range, dtype=np.float64)
                 if len(pairs) not in (1, self.width):
-                    raise ScenarioError(f"box_range: {len(pairs)} pairs for a Box of {self.width} values (give 1 or {self.width})")
+                    raise ScenarioError(f"box_range: {len(pairs)} pairs for a Box of {self.width} "
+                                        f"values (give 1 or {self.width})")
                 low, high = np.broadcast_to(pairs[:, 0], (self.width,)), np.broadcast_to(pairs[:, 1], (self.width,))
             if not (np.isfinite(low).all() and np.isfinite(high).all()):
                 raise ScenarioError(f"box_range: the observation space {space} has an infinite bound; declare "
                                     f"box_range = [low, high] (or one pair per value) to scale it")  # fmt: skip
             if not (high > low).all():
-                raise ScenarioError(f"box_range: every high must exceed its low, got low {low.tolist()}, high {high.tolist()}")
+                raise ScenarioError("box_range: every high must exceed its low, got low "
+                                    f"{low.tolist()}, high {high.tolist()}")
             self.low, self.span = low, high - low
         else:
             raise ScenarioError(f"id: observation space {space} is not supported ({SUPPORTED})")
@@ -221,7 +229,8 @@ class GymWorld(World[GymConfig]):
         """The environment ``cfg.id`` made, its spaces checked against those embedded."""
         env = make_env(cfg)
         if cfg.spaces is not None and cfg.spaces != _spaces_of(env):
-            raise ScenarioError(f"spaces: {cfg.id!r} does not have the spaces the scenario holds ({str(_spaces_of(env))[:200]})")
+            raise ScenarioError(f"spaces: {cfg.id!r} does not have the spaces the scenario holds "
+                                f"({str(_spaces_of(env))[:200]})")
         return cls(env, cfg, rng)
 
     @classmethod
@@ -259,7 +268,8 @@ class GymWorld(World[GymConfig]):
     def load_state(self, state: dict) -> None:
         seed, generator = state["seed"], state["np_random"]
         if (seed is None) == (generator is None) or not (seed is None or type(seed) is int and 0 <= seed < 2**31):
-            raise ValueError("seed, np_random: expected a seed below 2**31 and no generator, or no seed and a generator's state")
+            raise ValueError("seed, np_random: expected a seed below 2**31 and no generator, or no "
+                             "seed and a generator's state")
         if generator is not None:
             kind = generator.get("bit_generator") if isinstance(generator, dict) else None
             if kind not in BIT_GENERATORS:

@@ -52,7 +52,8 @@ def _check_kind(ep) -> WorldKind:
     if not (isinstance(cls, type) and issubclass(cls, World)):
         return WorldKind(ep.name, None, ep.dist, ep.version, f"{cls!r} is not a subclass of ncs_des.worlds.World")
     if getattr(cls, "kind", None) != ep.name:
-        return WorldKind(ep.name, None, ep.dist, ep.version, f"{cls.__name__}.kind is {getattr(cls, 'kind', None)!r}, not {ep.name!r}")
+        return WorldKind(ep.name, None, ep.dist, ep.version,
+                         f"{cls.__name__}.kind is {getattr(cls, 'kind', None)!r}, not {ep.name!r}")
     return WorldKind(ep.name, cls, ep.dist, ep.version)
 
 

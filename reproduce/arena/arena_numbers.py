@@ -3,7 +3,7 @@
     .venv/bin/python reproduce/arena/arena_numbers.py phototaxis.h5 phototaxis-obstacle.h5 ...
     .venv/bin/python reproduce/arena/arena_numbers.py --last 25 probes/*.h5   # one line per file (the probes)
     .venv/bin/python reproduce/arena/arena_numbers.py --check HISTORY.h5 ...  # issue 12's criteria, each marked met or not
-"""
+"""  # noqa: E501 - the usage lines, printed by --help as they stand, keep one command a line
 
 import argparse
 import sys
@@ -30,7 +30,8 @@ def report(path: str) -> None:
           "| mean", " ".join(f"{np.nanmean(r):.1f}" for r in last))
     for name in ("reached", "bumps", "timeouts", "drops", "actions", "covers", "mean_match_size"):
         v = an.trials(path, name)
-        print(f"{name} per trial, mean over runs, blocks:", " ".join(f"{np.nanmean(v[:, i:i + BLOCK]):.2f}" for i in blocks))
+        print(f"{name} per trial, mean over runs, blocks:",
+              " ".join(f"{np.nanmean(v[:, i:i + BLOCK]):.2f}" for i in blocks))
     for name in ("mean_hidden", "mean_mu", "mean_psi", "mean_omega"):
         v = an.mean_over_runs(an.trials(path, name))
         points = [0, 50, 100, 150, 200, 250, 300, 349, 350, 400, 450, 500, 600, n - 1]
@@ -58,7 +59,8 @@ def check(path: str) -> None:
     late = means[start // BLOCK:]
     mark = {True: "met", False: "NOT met"}
     print(f"{path}: optimum {optimum:.1f} s; block means " + " ".join(f"{m:.1f}" for m in means))
-    print(f"  blocks after trial {start} within 1.5 x the optimum: max {max(late) / optimum:.2f} x, {mark[max(late) <= 1.5 * optimum]}")
+    print(f"  blocks after trial {start} within 1.5 x the optimum: max {max(late) / optimum:.2f} x, "
+          f"{mark[max(late) <= 1.5 * optimum]}")
     if box:
         reached = np.nanmean(an.trials(path, "reached")[:, start:])
         print(f"  reached the goal after trial {start}: {reached:.1%}, {mark[reached >= 0.99]}")
@@ -66,11 +68,13 @@ def check(path: str) -> None:
     rise = max(b / a for a, b in zip(means[start // BLOCK - 1:], late, strict=False))
     print(f"  largest rise of a block after trial {start} over the one before: {rise - 1:+.0%}, {mark[rise <= 1.2]}")
     first, last = np.nanmean(t[:, :BLOCK], axis=1), np.nanmean(t[:, -BLOCK:], axis=1)
-    print("  per run, first 50 -> last 50: " + ", ".join(f"{a:.1f} -> {b:.1f}" for a, b in zip(first, last, strict=True))
+    print("  per run, first 50 -> last 50: " + ", ".join(f"{a:.1f} -> {b:.1f}" for a,
+                                                         b in zip(first, last, strict=True))
           + f", {mark[bool(np.all(last < first))]}")
     mu = an.mean_over_runs(an.trials(path, "mean_mu"))
     seed = np.mean(scenario["learner"]["mu_init"])
-    print(f"  mean mu: seed {seed:.4f}, peak {np.nanmax(mu):.4f} ({np.nanmax(mu) / seed:.1f} x), {mark[np.nanmax(mu) <= 2 * seed]}")
+    print(f"  mean mu: seed {seed:.4f}, peak {np.nanmax(mu):.4f} ({np.nanmax(mu) / seed:.1f} x), "
+          f"{mark[np.nanmax(mu) <= 2 * seed]}")
 
 
 if __name__ == "__main__":

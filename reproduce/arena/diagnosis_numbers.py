@@ -36,7 +36,8 @@ def slow_share(path: str, factor: float, after: int) -> None:
                     totals[k] += cells[k]
     late = np.nansum(times[:, after:])
     print(f"{path}: trials >= {after} over {factor} x the optimum: {n} of {np.isfinite(times[:, after:]).sum()}, "
-          f"{totals['time_s']:.0f} of {late:.0f} s ({totals['time_s'] / late:.1%}); {bumps / max(n, 1):.1f} bumps a trial")
+          f"{totals['time_s']:.0f} of {late:.0f} s ({totals['time_s'] / late:.1%}); "
+          f"{bumps / max(n, 1):.1f} bumps a trial")
     if logged == n:
         print("  of their time:", ", ".join(f"{k} {totals[k] / totals['time_s']:.1%}" for k in FIGURES[1:]))
 
@@ -63,7 +64,8 @@ def after_bumps(path: str, after: int) -> None:
     m, a = np.concatenate(sizes_m), np.concatenate(sizes_a)
     print(f"{path}: {n} bumps after trial {after}; next action forward/left/right "
           + "/".join(f"{v:.0%}" for v in nxt / nxt.sum()) + f"; bumps again at once {again / n:.0%}")
-    print(f"  median |[M]| {np.median(m):.0f}, median |[A]| {np.median(a):.0f}, |[A]| = 1 in {np.mean(a == 1):.0%} of actions")
+    print(f"  median |[M]| {np.median(m):.0f}, median |[A]| {np.median(a):.0f}, |[A]| = 1 in "
+          f"{np.mean(a == 1):.0%} of actions")
 
 
 def timeouts(path: str, after: int, factor: float) -> None:
@@ -78,8 +80,10 @@ def timeouts(path: str, after: int, factor: float) -> None:
                 by_action[log["action_end"][i]] += 1
                 after_bump += i > 0 and log["cause"][i - 1] == "bump"
             slow, fast = (slow + len(ends), fast) if times[run, trial] > factor * optimum else (slow, fast + len(ends))
-    print(f"{path}: time-outs after trial {after}: {by_action.sum():.0f}, forward/left/right {by_action.astype(int).tolist()}, "
-          f"after a bump {after_bump / by_action.sum():.1%}; in trials over {factor} x the optimum {slow}, in the others {fast}")
+    print(f"{path}: time-outs after trial {after}: {by_action.sum():.0f}, forward/left/right "
+          f"{by_action.astype(int).tolist()}, "
+          f"after a bump {after_bump / by_action.sum():.1%}; in trials over {factor} x the optimum "
+          f"{slow}, in the others {fast}")
 
 
 def first_last(path: str, after: int) -> None:
@@ -87,7 +91,8 @@ def first_last(path: str, after: int) -> None:
     trials (with its bumps), and the share reaching the goal after ``after``."""
     times, reached, bumps = an.trials(path, "time_to_goal"), an.trials(path, "reached"), an.trials(path, "bumps")
     for run in range(times.shape[0]):
-        print(f"{path} run {run}: first 50 trials {np.nanmean(times[run, :50]):.1f} s, last 50 {np.nanmean(times[run, -50:]):.1f} s, "
+        print(f"{path} run {run}: first 50 trials {np.nanmean(times[run, :50]):.1f} s, last 50 "
+              f"{np.nanmean(times[run, -50:]):.1f} s, "
               f"last 20 {np.nanmean(times[run, -20:]):.1f} s ({np.nanmean(bumps[run, -20:]):.1f} bumps a trial); "
               f"goal reached after trial {after} in {np.nanmean(reached[run, after:]):.1%}")
 
@@ -112,19 +117,22 @@ def drops(path: str, after: int, sample: float = 0.1) -> None:
         dropped += drop.sum()
         first += (drop & (log["duration"] <= sample + 1e-9)).sum()
         sizes.append(log["action_set_size"])
-    print(f"{path}: after trial {after}, {dropped / n:.0%} of {n} actions dropped, {first / dropped:.0%} of them at the "
+    print(f"{path}: after trial {after}, {dropped / n:.0%} of {n} actions dropped, "
+          f"{first / dropped:.0%} of them at the "
           f"first sample ({sample} s); median |[A]| {np.median(np.concatenate(sizes)):.0f}")
 
 
 def covers_in_slow(path: str, factor: float, after: int) -> None:
-    """Covering, actions and bumps per trial after ``after``: in the trials over ``factor`` x the optimum and in the others."""
+    """Covering, actions and bumps per trial after ``after``: in the trials
+    over ``factor`` x the optimum and in the others."""
     t, optimum = an.trials(path, "time_to_goal"), slow_trials(path, 0, 0)["optimum"]
     slow = t[:, after:] > factor * optimum
     cells = []
     for name in ("covers", "actions", "bumps"):
         v = an.trials(path, name)[:, after:]
         cells.append(f"{name} {np.nanmean(v[slow]):.1f} against {np.nanmean(v[~slow]):.1f}")
-    print(f"{path}: per trial after trial {after}, in the trials over {factor} x the optimum against the others: " + ", ".join(cells))
+    print(f"{path}: per trial after trial {after}, in the trials over {factor} x the "
+          "optimum against the others: " + ", ".join(cells))
 
 
 if __name__ == "__main__":

@@ -106,7 +106,8 @@ def main(scenario: str, overrides: list[str]) -> None:
     total = sum(spent.values())
     for key, value in spent.items():
         print(f"{key:>14}: {value:8.3f} s")
-    print(f"{'the log':>14}: {total:8.3f} s of a {run:.2f} s run (packing {min(packs['with']):.2f} s): {total / run:.2%}")
+    print(f"{'the log':>14}: {total:8.3f} s of a {run:.2f} s run (packing "
+          f"{min(packs['with']):.2f} s): {total / run:.2%}")
     shutil.rmtree(folder)
 
 

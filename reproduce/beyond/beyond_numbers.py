@@ -24,7 +24,7 @@ mean curve of the runs and per run (None: never), the median of the runs that ge
 at trials 100, 250, 500 and 999, and the mean [M] size over trials 900-999.  Every history after the
 first is also compared with the first: the one-sided p-value of the exact rank-sum (Mann-Whitney) test
 that its per-run trials are smaller (a run that never gets there ranks above every run that does).
-"""
+"""  # noqa: E501 - the usage lines, printed by --help as they stand, keep one command a line
 
 import argparse
 import itertools
@@ -84,7 +84,8 @@ def early(name: str, path: str, baseline=None) -> list:
           f"(median {np.median(reached) if reached else None}, {len(reached)} runs); moving average at trial "
           f"{', '.join(f'{t}: {ma[t]:.2f}' for t in (100, 250, 500, 999))}; "
           f"mean [M] over trials 900-999 {np.nanmean(match[900:1000]):.0f}; "
-          f"covering events over trials 0-999, mean of the runs {an.trials(path, 'covers')[:, :1000].sum(axis=1).mean():.0f}"
+          "covering events over trials 0-999, mean of the runs "
+          f"{an.trials(path, 'covers')[:, :1000].sum(axis=1).mean():.0f}"
           f"{versus}")  # fmt: skip
     return when
 
@@ -124,7 +125,8 @@ def arena(name: str, path: str) -> None:
           f"share reaching the goal per 50 trials {np.round(blocks, 3).tolist()}; "
           f"mean time over the last 50 trials {np.round(late, 1).tolist()} s (mean {late.mean():.1f}); "
           f"per 50-trial block, mean {np.round(means, 1).tolist()} s and median {np.round(medians, 1).tolist()} s; "
-          f"per trial over the last 50 trials, per run: bumps {np.round(bumps, 2).tolist()}, time-outs {np.round(timeouts, 2).tolist()}")  # fmt: skip
+          f"per trial over the last 50 trials, per run: bumps {np.round(bumps, 2).tolist()}, time-outs "
+          f"{np.round(timeouts, 2).tolist()}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -101,7 +101,8 @@ def scenario_cases(work: Path):
     (named / "digits.toml").write_text(woods.replace("trials = 30000", "trials = " + "9" * 5000), encoding="utf-8")
     (named / "big.toml").write_bytes(woods.encode() + b"#" + b"x" * (1 << 20))
     for map_name, content in {"zero": "/dev/zero", "passwd": "/etc/passwd", "up": "../../../../etc/passwd"}.items():
-        (named / f"map-{map_name}.toml").write_text(woods.replace('map = "woods1"', f'map = "{content}"'), encoding="utf-8")
+        (named / f"map-{map_name}.toml").write_text(woods.replace('map = "woods1"', f'map = "{content}"'),
+                                                    encoding="utf-8")
     (named / "unreach.txt").write_text("TTTTT\nT.T.T\nTTTFT\nT...T\nTTTTT\n", encoding="utf-8")
     (named / "huge.txt").write_text(("F" + "." * 999 + "\n") * 1000, encoding="utf-8")
     for map_name in ("unreach", "huge"):
@@ -112,13 +113,15 @@ def scenario_cases(work: Path):
     for stem in ("latin1", "deep", "digits", "big", "map-zero", "map-passwd", "map-up", "map-unreach", "map-huge"):
         cases.append((f"named: {stem}", ["validate", f"{stem}.toml"], named))
     for override in ("run.trials=" + "9" * 5000, "run.trials=" + "[" * 3000 + "]" * 3000, "changes.-1.at_trial=5",
-                     "learner.population=10000000", "learner.population=1000000000", "learner.population=9223372036854775807",
-                     "learner.hidden_max=1000000000000", "learner.hidden_max=1000000", "params.mlp.weight_init=[nan, nan]",
-                     "params.mlp.weight_init=[-inf, inf]", "learner.mu_init=[0, inf]", "params.self_adaptive.step=inf"):  # fmt: skip
+                     "learner.population=10000000", "learner.population=1000000000",
+                     "learner.population=9223372036854775807", "learner.hidden_max=1000000000000",
+                     "learner.hidden_max=1000000", "params.mlp.weight_init=[nan, nan]",
+                     "params.mlp.weight_init=[-inf, inf]", "learner.mu_init=[0, inf]",
+                     "params.self_adaptive.step=inf"):  # fmt: skip
         cases.append((f"named: --set {override[:40]}", ["validate", "woods1.toml", "--set", override], named))
     for override in ("world.width=inf", "world.box_size=[-1, -1]", "world.start_pose=[5, 5, 0]",
-                     "world.start_pose=[nan, 0.5, 0]", "world.box_centre=[3, 3]", "world.light_sensor_angles=[nan, 0, 0]",
-                     "world.robot_radius=5"):  # fmt: skip
+                     "world.start_pose=[nan, 0.5, 0]", "world.box_centre=[3, 3]",
+                     "world.light_sensor_angles=[nan, 0, 0]", "world.robot_radius=5"):  # fmt: skip
         cases.append((f"named: --set {override}", ["validate", "phototaxis.toml", "--set", override], named))
     for args in (["run", "woods1.toml", "-o", ""], ["run", "woods1.toml", "-o", "/dev/null", "--force"],
                  ["run", "woods1.toml", "--jobs", "abc"]):  # fmt: skip
@@ -206,7 +209,8 @@ def main() -> int:
         cases = [("scenarios and --set", *c) for c in scenario_cases(work)]
         for name, path in damaged_histories(work).items():
             for command in (["summary"], ["plot", "-o", str(work / "png")], ["cells"]):
-                cases.append(("damaged histories", f"{name} x {command[0]}", [command[0], str(path), *command[1:]], work))
+                cases.append(("damaged histories", f"{name} x {command[0]}", [command[0], str(path), *command[1:]],
+                              work))
         for module in probe_modules():
             category = (module.__doc__ or module.__name__).strip().splitlines()[0].rstrip(".")
             folder = work / module.__name__.rsplit(".", 1)[-1]
@@ -222,7 +226,8 @@ def main() -> int:
     report = ["| input | tried | " + " | ".join(kinds) + " |", "|---|---" + "|---" * len(kinds) + "|"]
     for category in dict.fromkeys(r[0] for r in rows):
         mine = [r for r in rows if r[0] == category]
-        report.append(f"| {category} | {len(mine)} | " + " | ".join(str(sum(r[2] == k for r in mine)) for k in kinds) + " |")
+        report.append(f"| {category} | {len(mine)} | "
+                      + " | ".join(str(sum(r[2] == k for r in mine)) for k in kinds) + " |")
     for kind in kinds[1:]:
         listed = [r for r in rows if r[2] == kind]
         if listed:
@@ -231,7 +236,8 @@ def main() -> int:
     text = "\n".join(report) + "\n"
     print(text, end="")
     if args.out:
-        args.out.write_text(f"# python reproduce/checks/bad_input_probe.py, {os.uname().nodename}\n" + text, encoding="utf-8")
+        args.out.write_text(f"# python reproduce/checks/bad_input_probe.py, {os.uname().nodename}\n" + text,
+                            encoding="utf-8")
     return 0
 
 

@@ -27,12 +27,14 @@ def report(name: str, path: str) -> None:
     ok = reward > 0
     share = [float(ok[r][exploit[r]].mean()) for r in range(len(steps))]
     mean = [float(steps[r][exploit[r]].mean()) for r in range(len(steps))]
-    goal = [float(steps[r][exploit[r] & ok[r]].mean()) if (exploit[r] & ok[r]).any() else None for r in range(len(steps))]
+    goal = [float(steps[r][exploit[r] & ok[r]].mean()) if (exploit[r] & ok[r]).any() else None
+            for r in range(len(steps))]
     learning = ~exploit[0]
     blocks = ok[:, learning].reshape(len(steps), -1, 500).mean(axis=(0, 2)) if learning.sum() % 500 == 0 else []
     print(f"{name}: optimum {optimum}; exploit trials reaching the goal, per run {np.round(share, 3).tolist()} "
           f"(runs at 100%: {sum(s == 1.0 for s in share)} of {len(share)}); exploit steps per run "
-          f"{np.round(mean, 2).tolist()}; of those reaching the goal {[None if g is None else round(g, 2) for g in goal]}; "
+          f"{np.round(mean, 2).tolist()}; of those reaching the goal "
+          f"{[None if g is None else round(g, 2) for g in goal]}; "
           f"learning trials reaching the goal per 500 {np.round(blocks, 3).tolist()}")  # fmt: skip
 
 

@@ -42,13 +42,15 @@ def run(cwd, *args):
 def datasets(path):
     out = {}
     with h5py.File(path, "r") as f:
-        f.visititems(lambda n, o: out.__setitem__(n, o[()]) if isinstance(o, h5py.Dataset) and n.startswith("runs/") else None)
+        f.visititems(lambda n,
+                     o: out.__setitem__(n, o[()]) if isinstance(o, h5py.Dataset) and n.startswith("runs/") else None)
     return out
 
 
 def identical(a, b) -> bool:
     da, db = datasets(a), datasets(b)
-    return sorted(da) == sorted(db) and all(da[k].dtype == db[k].dtype and da[k].tobytes() == db[k].tobytes() for k in da)
+    return sorted(da) == sorted(db) and all(da[k].dtype == db[k].dtype and da[k].tobytes() == db[k].tobytes()
+                                            for k in da)
 
 
 def readable_prefix(partial, reference) -> int:
@@ -144,14 +146,18 @@ def main(tries: int) -> None:
         assert run(ref_dir, "run", SCENARIO, "-o", "ref.h5", *SETS).returncode == 0
         reference = ref_dir / "ref.h5"
         cases = [
-            ("SIGKILL of the group at a random moment, --jobs 1; then --resume", lambda d: case_sigkill(d, reference, 1, rng)),
-            ("SIGKILL of the group at a random moment, --jobs 2; then --resume", lambda d: case_sigkill(d, reference, 2, rng)),
-            ("SIGKILL of the main pid only, --jobs 2; then --resume", lambda d: case_sigkill(d, reference, 2, rng, False)),
+            ("SIGKILL of the group at a random moment, --jobs 1; then --resume",
+             lambda d: case_sigkill(d, reference, 1, rng)),
+            ("SIGKILL of the group at a random moment, --jobs 2; then --resume",
+             lambda d: case_sigkill(d, reference, 2, rng)),
+            ("SIGKILL of the main pid only, --jobs 2; then --resume",
+             lambda d: case_sigkill(d, reference, 2, rng, False)),
         ]
         for jobs in (1, 2):
             for sig in (signal.SIGINT, signal.SIGTERM):
                 for group in (True, False):
-                    label = f"{signal.Signals(sig).name} to the {'group' if group else 'main pid'}, --jobs {jobs}; then --resume"
+                    label = (f"{signal.Signals(sig).name} to the {'group' if group else 'main pid'}, "
+                             f"--jobs {jobs}; then --resume")
                     cases.append((label, lambda d, j=jobs, s=sig, g=group: case_signal(d, reference, j, rng, s, g)))
         cases += [
             ("two runs on one output at once", lambda d: case_two_writers(d, reference, False, rng)),

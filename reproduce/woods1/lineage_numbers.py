@@ -9,7 +9,7 @@ answered from the birth log" (issue 13), from histories of the shipped scenarios
 
 Every number comes from the ncs_des.analysis calls named beside it; the
 definitions (founder, alive after a trial, lineage) are docs/history.md's.
-"""
+"""  # noqa: E501 - the usage lines, printed by --help as they stand, keep one command a line
 
 import argparse
 
@@ -44,7 +44,8 @@ def deciding_rules(path: str) -> pd.DataFrame:
         for entry in cell_report(world, learner):
             r, c = entry["cell"]
             chosen = rules[rules[f"act_r{r}c{c}"] == entry["action"]] if entry["action"] >= 0 else rules.iloc[:0]
-            parts.append(chosen[["fitness", "hidden", "age"]].assign(run=run, cell=f"r{r}c{c}", fittest=chosen["fitness"] == chosen["fitness"].max()))
+            parts.append(chosen[["fitness", "hidden", "age"]].assign(
+                run=run, cell=f"r{r}c{c}", fittest=chosen["fitness"] == chosen["fitness"].max()))
     return pd.concat(parts)
 
 
@@ -59,7 +60,8 @@ def ages(path: str) -> None:
     from their birth to the end of learning (an.rules' ``age`` less the exploit trials, which write no rules)."""
     end = learning_end(path)
     shift = int(an.trials(path, "trial").shape[1]) - end
-    print(f"{path}: ages are trials from birth to the end of learning (trial {end}; the final snapshot's age less {shift})")
+    print(f"{path}: ages are trials from birth to the end of learning (trial {end}; the final "
+          f"snapshot's age less {shift})")
     if an.world_kind(path) == "grid":
         d = deciding_rules(path)
         d["age"] -= shift
@@ -72,12 +74,15 @@ def ages(path: str) -> None:
         d["nodes"] = np.where(d["hidden"] >= 2, "2+ nodes", "1 node")
         per_run = d.groupby(["run", "nodes"])["age"].median().unstack()
         gap = (per_run["2+ nodes"] - per_run["1 node"]).round().tolist()
-        print("    pooled [A] members: " + "; ".join(f"{k}: {v.size} rules, median age {v.median():.0f}" for k, v in d.groupby("nodes")["age"])
+        print("    pooled [A] members: " + "; ".join(f"{k}: {v.size} rules, median age {v.median():.0f}" for k,
+                                                     v in d.groupby("nodes")["age"])
               + f"; per run, the 2+ node members' median age less the 1-node members': {gap}")  # fmt: skip
     if an.world_kind(path) == "grid":
         living = pd.concat(an.rules(path, run)[["hidden", "age"]].assign(run=run) for run in an.run_indices(path))
     else:
-        living = pd.concat(g.loc[g["alive"], ["hidden", "lifetime_so_far"]].rename(columns={"lifetime_so_far": "age"}).assign(run=run)
+        living = pd.concat(g.loc[g["alive"],
+                                 ["hidden",
+                                  "lifetime_so_far"]].rename(columns={"lifetime_so_far": "age"}).assign(run=run)
                            for run, g in ((r, an.genealogy(path, r)) for r in an.run_indices(path)))  # fmt: skip
     living["age"] -= shift
     living["nodes"] = np.where(living["hidden"] >= 2, "2+ nodes", "1 node")
@@ -126,13 +131,16 @@ def change(path: str, trial: int) -> None:
         at_change = np.flatnonzero(an.alive_after(g, trial - 1))
         roots = clade_roots(g, trial - 1, np.flatnonzero(g["alive"].to_numpy()))
         size = pd.Series(roots).value_counts().reindex(at_change, fill_value=0)
-        clade_rows.append(pd.DataFrame({"end": size.to_numpy(), "hidden": g["hidden"].to_numpy()[at_change], "run": run}))
+        clade_rows.append(pd.DataFrame({"end": size.to_numpy(), "hidden": g["hidden"].to_numpy()[at_change],
+                                        "run": run}))
         late.append(int((g["birth_trial"].to_numpy()[roots] >= trial).sum()))
     print(f"{path}: final rules born at trial {trial} or later, per run: {np.round(born_after, 3).tolist()} "
-          f"(median {np.median(born_after):.3f}); their median birth trial per run: {np.round(median_birth).astype(int).tolist()}")
+          f"(median {np.median(born_after):.3f}); their median birth trial per run: "
+          f"{np.round(median_birth).astype(int).tolist()}")
     print(f"    final rules whose line was founded at trial {trial} or later (by covering), per run: {late}")
     w = np.array(newborn)
-    print(f"    mean hidden nodes of GA offspring at birth, trials {trial - 1000}..{trial - 1} | {trial}..{trial + 999} | "
+    print(f"    mean hidden nodes of GA offspring at birth, trials {trial - 1000}..{trial - 1} | "
+          f"{trial}..{trial + 999} | "
           f"{trial + 1000}..{trial + 2999}: {w[:, 0].mean():.2f} | {w[:, 1].mean():.2f} | {w[:, 2].mean():.2f} "
           f"(mean over runs; per run after - before: {np.round(w[:, 1] - w[:, 0], 2).tolist()})")
     f = pd.concat(founder_rows)
@@ -142,13 +150,16 @@ def change(path: str, trial: int) -> None:
           f"({fall['alive_hidden'].mean():.2f}), of which extinct: {int((fall['alive_end'] == 0).sum())}; "
           f"founders of the final rules founded after the change, per run: {new_founders}")
     c = pd.concat(clade_rows)
-    groups = {"rising (2+ at the end)": c[c["end"] >= 2], "holding (1)": c[c["end"] == 1], "extinct (0)": c[c["end"] == 0]}
-    print(f"    the clade of each rule alive after trial {trial - 1} ({len(c)} over {c['run'].nunique()} runs), by its size at the end:")
+    groups = {"rising (2+ at the end)": c[c["end"] >= 2], "holding (1)": c[c["end"] == 1],
+              "extinct (0)": c[c["end"] == 0]}
+    print(f"    the clade of each rule alive after trial {trial - 1} ({len(c)} over {c['run'].nunique()} "
+          "runs), by its size at the end:")
     for name, part in groups.items():
         share = (part["hidden"] >= 2).mean() if len(part) else np.nan
         print(f"      {name}: {len(part)} clades, their roots' mean hidden {part['hidden'].mean():.2f}, "
               f"share with 2+ nodes {share:.2f}, {part['end'].sum()} final rules")
-    print(f"      rising roots' mean hidden against random roots drawn as many per run: p = {permutation_p(c):.3f} (one-sided, 10,000 draws)")
+    print(f"      rising roots' mean hidden against random roots drawn as many per run: p = {permutation_p(c):.3f} "
+          "(one-sided, 10,000 draws)")
 
 
 def permutation_p(c: pd.DataFrame, draws: int = 10_000) -> float:

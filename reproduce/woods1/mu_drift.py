@@ -56,13 +56,15 @@ def report(path: str) -> None:
             medians.setdefault(t, []).append(np.median(m))
     k = np.cumsum(births)
     print(f"{path}: N = {n}, mu seeded in {mu_init}, cap {cap}; {mean_mu.shape[0]} runs")
-    print("  trial  births  measured mean (runs' range)      neutral mean  growth exp(0.649 k/N)  measured median  neutral median")
+    print("  trial  births  measured mean (runs' range)      neutral mean  growth exp(0.649 k/N)  "
+          "measured median  neutral median")
     for t in sorted(medians):
         i = min(t, mean_mu.shape[1]) - 1  # snapshot "trial t" is taken after t trials
         col = mean_mu[:, i]
         growth = np.mean(mu_init) * np.exp((np.exp(0.5) - 1) * k[i] / n)
         print(f"  {t:5d}  {k[i]:6.0f}  {np.nanmean(col):.4f} ({np.nanmin(col):.4f}-{np.nanmax(col):.4f})"
-              f"        {pred_mean[i]:.4f}        {growth:.4f}               {np.mean(medians[t]):.4f}           {pred_median[i]:.4f}")
+              f"        {pred_mean[i]:.4f}        {growth:.4f}               "
+              f"{np.mean(medians[t]):.4f}           {pred_median[i]:.4f}")
 
 
 if __name__ == "__main__":

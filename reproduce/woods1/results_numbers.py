@@ -47,7 +47,8 @@ def report(path: str) -> None:
     print(f"first trial with moving average <= 5: mean curve {first_at_most(ma)}; "
           f"per run {[first_at_most(r) for r in per_run_ma]}")
     match = an.mean_over_runs(an.trials(path, "mean_match_size"))
-    print(f"mean [M] size at trial: {at(match, EARLY, '.0f')}; mean over trials 900-999: {np.nanmean(match[900:1000]):.0f}")
+    print(f"mean [M] size at trial: {at(match, EARLY, '.0f')}; mean over trials 900-999: "
+          f"{np.nanmean(match[900:1000]):.0f}")
     for name in ("mean_hidden", "mean_psi", "mean_omega"):
         curve = an.mean_over_runs(an.trials(path, name))
         print(f"{name} at trial: {at(curve, (0,) + CHECKPOINTS + (29999,))}")

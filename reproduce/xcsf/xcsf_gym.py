@@ -163,7 +163,8 @@ def xcsf_replay(loaded, cfg: GymConfig, run: int, trials: int | None = None):
 
 def describe(steps, rewards, wall, exploit: int) -> str:
     learning, ex = steps[: len(steps) - exploit], slice(len(steps) - exploit, None)
-    line = f"learning episodes {learning.mean():.1f} steps (last 10% {learning[-max(1, len(learning) // 10):].mean():.1f})"
+    line = (f"learning episodes {learning.mean():.1f} steps "
+            f"(last 10% {learning[-max(1, len(learning) // 10):].mean():.1f})")
     if exploit:
         ok = rewards[ex] > 0
         line += (f", exploit: reward > 0 in {ok.mean():.3f}, {steps[ex].mean():.2f} steps "
@@ -175,10 +176,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenario", type=Path)
     ap.add_argument("--runs", type=int, help="run indices 0..N-1 (default: the scenario's run.runs)")
-    ap.add_argument("--first", type=int, default=0, help="start at run index FIRST (to split the runs between machines)")
-    ap.add_argument("--xcsf-trials", type=int, help="XCSF's episodes, the last run.exploit_trials greedy (default: run.trials)")
+    ap.add_argument("--first", type=int, default=0,
+                    help="start at run index FIRST (to split the runs between machines)")
+    ap.add_argument("--xcsf-trials", type=int,
+                    help="XCSF's episodes, the last run.exploit_trials greedy (default: run.trials)")
     ap.add_argument("--xcsf-replay", action="store_true",
-                    help="XCSF as its CartPole example drives it (experience replay), not its reinforcement API")  # fmt: skip
+                    help="XCSF as its CartPole example drives it (experience replay), "
+                         "not its reinforcement API")  # fmt: skip
     ap.add_argument("--only-xcsf", action="store_true", help="run XCSF alone (no NCS, so no speed comparison)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario key, as ncs-des run --set")  # fmt: skip

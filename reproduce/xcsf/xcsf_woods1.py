@@ -81,8 +81,10 @@ def xcsf_run(trials: int, exploit: int, seed: int = 1) -> tuple[float, float]:
 def ncs_run(trials: int, exploit: int, out: Path) -> tuple[float, float]:
     import subprocess
 
-    sets = ["--set", f"run.trials={trials}", "--set", f"run.exploit_trials={exploit}", "--runs", "1", "--force", "--no-progress"]
-    subprocess.run([sys.executable, "-m", "ncs_des", "run", str(REPO / "scenarios" / "woods1-accuracy.toml"), "-o", str(out), *sets],
+    sets = ["--set", f"run.trials={trials}", "--set", f"run.exploit_trials={exploit}", "--runs", "1", "--force",
+            "--no-progress"]
+    subprocess.run([sys.executable, "-m", "ncs_des", "run", str(REPO / "scenarios" / "woods1-accuracy.toml"), "-o",
+                    str(out), *sets],
                    check=True, capture_output=True)  # fmt: skip
     steps, exploit_flag = an.trials(out, "steps")[0], an.trials(out, "exploit")[0] > 0
     with an.opened(out) as f:
@@ -99,7 +101,9 @@ if __name__ == "__main__":
     import tempfile
 
     for name, run in (("xcsf (neural conditions)", lambda: xcsf_run(trials, exploit)),
-                      ("ncs-des accuracy-based NCS", lambda: ncs_run(trials, exploit, Path(tempfile.mkdtemp()) / "a.h5"))):  # fmt: skip
+                      ("ncs-des accuracy-based NCS",
+                       lambda: ncs_run(trials, exploit, Path(tempfile.mkdtemp()) / "a.h5"))):  # fmt: skip
         t = time.perf_counter()
         steps, rate = run()
-        print(f"{name}: exploit steps {steps:.2f} (optimum 1.69), {rate:,.0f} steps/s, {time.perf_counter() - t:.0f} s wall")
+        print(f"{name}: exploit steps {steps:.2f} (optimum 1.69), {rate:,.0f} steps/s, "
+              f"{time.perf_counter() - t:.0f} s wall")

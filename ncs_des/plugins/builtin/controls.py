@@ -36,12 +36,15 @@ from .selection import RouletteActionSelection, match_fitness
 
 
 class ControlParams(Strict):
-    offset: float = Field(0.25, description="a control is this plus [A]'s fitness-weighted mean output for it, clipped to [0, 1] "
+    offset: float = Field(0.25,
+                          description="a control is this plus [A]'s fitness-weighted mean output "
+                                      "for it, clipped to [0, 1] "
                                             "(0.25: the arena's fixed turn)")  # fmt: skip
 
 
 def controls_of(learner, rows, x, fitness, offset: float = 0.0) -> tuple[float, ...]:
-    """``offset`` plus the fitness-weighted mean of the control outputs of ``rows`` at input ``x``, each clipped to [0, 1]."""
+    """``offset`` plus the fitness-weighted mean of the control outputs of
+    ``rows`` at input ``x``, each clipped to [0, 1]."""
     if not len(rows):  # no rule advocates it (an empty [M]): the offset alone
         return (float(np.clip(offset, 0.0, 1.0)),) * (learner.n_outputs - learner.n_actions)
     out = learner.outputs(rows, np.asarray(x, dtype=np.float64)[None, :])[0][:, learner.n_actions :]  # (k, n)
@@ -81,5 +84,6 @@ class RouletteControls(RouletteActionSelection[ControlParams]):
     def ncs_select_action(self, learner, ctx):
         action = super().ncs_select_action(learner, ctx)
         in_set = ctx.match_actions == action
-        ctx.controls = controls_of(learner, ctx.match[in_set], ctx.x, match_fitness(learner, ctx)[in_set], self.params.offset)
+        ctx.controls = controls_of(learner, ctx.match[in_set], ctx.x, match_fitness(learner, ctx)[in_set],
+                                   self.params.offset)
         return action

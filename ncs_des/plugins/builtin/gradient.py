@@ -65,9 +65,15 @@ RBF_GENES = ("centres", "spreads", "w_out")
 
 
 class GradientParams(Strict):
-    learning_rate: float = Field(0.1, ge=0, description="step size of the gradient step on each settled action set (0: the bucket brigade alone)")
-    centres_and_spreads: bool = Field(False, description="also move the Gaussians' centres and spreads (else the output weights only)")
-    max_step: float = Field(0.1, gt=0, description="no gene moves by more than this in one step (a near-zero spread has a huge gradient)")
+    learning_rate: float = Field(0.1, ge=0,
+                                 description="step size of the gradient step on each settled action set (0: "
+                                             "the bucket brigade alone)")
+    centres_and_spreads: bool = Field(False,
+                                      description="also move the Gaussians' centres and spreads "
+                                                  "(else the output weights only)")
+    max_step: float = Field(0.1, gt=0,
+                            description="no gene moves by more than this in one step (a near-zero "
+                                        "spread has a huge gradient)")
 
 
 class SemiMarkovGradientParams(SemiMarkovParams, GradientParams):
@@ -154,7 +160,8 @@ class GradientStep(Plugin[GP]):
         p = self.params
         if not delta or not p.learning_rate:
             return
-        grads = advocated_gradient(learner.pop.genes_of(rows), learner.pop.hidden[rows], x, action, p.centres_and_spreads)
+        grads = advocated_gradient(learner.pop.genes_of(rows), learner.pop.hidden[rows], x, action,
+                                   p.centres_and_spreads)
         scale = p.learning_rate * delta
         learner.adjust(rows, {name: np.clip(scale * g, -p.max_step, p.max_step) for name, g in grads.items()})
 
@@ -194,4 +201,6 @@ class TNCSRBFGradient(GradientStep[SemiMarkovGradientParams], TNCSSemiMarkov[Sem
         return self.settle(learner, ctx, lambda: reinforce(learner, ctx), discount, reward)
 
 #: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
-__getattr__ = renamed(__name__, {"ZCSGradientReinforcement": "ZCSRBFGradient", "SemiMarkovGradientReinforcement": "TNCSRBFGradient"})
+__getattr__ = renamed(__name__,
+                      {"ZCSGradientReinforcement": "ZCSRBFGradient",
+                       "SemiMarkovGradientReinforcement": "TNCSRBFGradient"})

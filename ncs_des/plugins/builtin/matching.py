@@ -58,7 +58,8 @@ class ExtraNodeMatch(Plugin[MatchParams]):
 
 class AnyPositiveParams(MatchParams):
     controls: int = Field(
-        0, ge=0, description="outputs after the actions' that are controls (a turn rate), not actions: matching ignores them"
+        0, ge=0,
+        description="outputs after the actions' that are controls (a turn rate), not actions: matching ignores them"
     )
 
 

@@ -32,7 +32,8 @@ class WeightParams(Strict):
     bias: bool = Field(True, description="hidden and output nodes have a bias weight")
     weight_init: Range = Field((-1.0, 1.0), description="uniform seeding range of weights (paper: [-1, 1])")
     weight_bounds: Bounds = Field(
-        (-1.0, 1.0), description="weights clipped to this after mutation ('maximum allowed range'); [-inf, inf]: unbounded"
+        (-1.0, 1.0),
+        description="weights clipped to this after mutation ('maximum allowed range'); [-inf, inf]: unbounded"
     )
 
 

@@ -44,7 +44,8 @@ from .zcs import pay_and_tax, tax
 class TraceParams(SemiMarkovParams):
     model_config = ConfigDict(populate_by_name=True)
 
-    lambda_: float = Field(0.5, ge=0, le=1, alias="lambda", description="trace decay: a set k actions back is paid lambda^k")
+    lambda_: float = Field(0.5, ge=0, le=1, alias="lambda",
+                           description="trace decay: a set k actions back is paid lambda^k")
     max_age: int = Field(50, ge=1, description="action sets further back than this are not paid")
     min_weight: float = Field(1e-3, ge=0, description="nor are those whose weight lambda^k exp(-eta t) is below this")
 
@@ -65,7 +66,8 @@ class TNCSTraces(TNCSSemiMarkov[TraceParams]):
 
     def __init__(self, params: TraceParams) -> None:
         super().__init__(params)
-        self.history: list[tuple[np.ndarray, np.ndarray, float]] = []  # earlier sets: (rows, their ids, seconds), newest first
+        # earlier sets: (rows, their ids, seconds), newest first
+        self.history: list[tuple[np.ndarray, np.ndarray, float]] = []
 
     @hookimpl
     def ncs_reinforce(self, learner, ctx):
@@ -82,7 +84,8 @@ class TNCSTraces(TNCSSemiMarkov[TraceParams]):
             ages = np.arange(len(chain) + 1)  # 0: A_t, k: A_t-k
             trace = p.lambda_**ages
             decay = np.exp(-p.internal_discount * np.concatenate([[0.0], np.cumsum([d for _, _, d in chain])]))
-            w, v = trace[:-1] / trace[:-1].sum(), trace / trace.sum()  # the bucket's split over k >= 1, the reward's over k >= 0
+            # the bucket's split over k >= 1, the reward's over k >= 0
+            w, v = trace[:-1] / trace[:-1].sum(), trace / trace.sum()
             bucket = learner.params.beta * f[ctx.action_set].sum()  # before [A] pays it (zcs.bucket_brigade's)
             # A_t pays its bucket, takes its share v_0 of the reward and A_t-1 its share w_1 of the bucket
             pay_and_tax(learner, ctx, w[0] * decay[1], v[0] * reward)

@@ -73,7 +73,8 @@ def prediction_array(learner, ctx) -> np.ndarray:
 
 
 class PredictionArrayParams(Strict):
-    p_explore: float = Field(0.5, ge=0, le=1, description="learning: chance of an advocated action drawn uniformly instead of the best")
+    p_explore: float = Field(0.5, ge=0, le=1,
+                             description="learning: chance of an advocated action drawn uniformly instead of the best")
 
 
 class XCSPredictionArray(Plugin[PredictionArrayParams]):
@@ -93,7 +94,8 @@ class XCSPredictionArray(Plugin[PredictionArrayParams]):
 
 
 class ReinforcementParams(Strict):
-    beta: float = Field(0.2, gt=0, le=1, description="learning rate of prediction, error, set size and fitness (B&W 2001)")
+    beta: float = Field(0.2, gt=0, le=1,
+                        description="learning rate of prediction, error, set size and fitness (B&W 2001)")
     gamma: float = Field(0.71, ge=0, le=1, description="discount of the next step's best prediction (B&W 2001)")
     epsilon0: float = Field(10.0, gt=0, description="error below which a rule is accurate (1% of Woods1's reward 1000)")
     alpha: float = Field(0.1, gt=0, le=1, description="accuracy fall-off above epsilon0")
@@ -135,7 +137,8 @@ class XCSReinforcement(Plugin[ReinforcementParams]):
     @hookimpl
     def ncs_rule_traits(self):
         p = self.params
-        return {"prediction": p.prediction_init, "error": p.error_init, "accuracy": 0.0, "experience": 0.0, "as_size": 1.0}
+        return {"prediction": p.prediction_init, "error": p.error_init, "accuracy": 0.0, "experience": 0.0,
+                "as_size": 1.0}
 
     @hookimpl
     def ncs_reinforce(self, learner, ctx):
@@ -157,9 +160,12 @@ class XCSReinforcement(Plugin[ReinforcementParams]):
 
 
 class GAParams(Strict):
-    theta_ga: float = Field(25.0, ge=0, description="GA in a set when its mean steps since the last GA exceed this (B&W 2001)")
-    fitness_reduction: float = Field(0.1, ge=0, le=1, description="an offspring's fitness: its parent's times this (Wilson 1995)")
-    error_reduction: float = Field(0.25, ge=0, le=1, description="an offspring's error: its parent's times this (Wilson 1995)")
+    theta_ga: float = Field(25.0, ge=0,
+                            description="GA in a set when its mean steps since the last GA exceed this (B&W 2001)")
+    fitness_reduction: float = Field(0.1, ge=0, le=1,
+                                     description="an offspring's fitness: its parent's times this (Wilson 1995)")
+    error_reduction: float = Field(0.25, ge=0, le=1,
+                                   description="an offspring's error: its parent's times this (Wilson 1995)")
 
 
 class XCSGeneticAlgorithm(Plugin[GAParams]):
@@ -198,7 +204,8 @@ class XCSGeneticAlgorithm(Plugin[GAParams]):
 
 
 class DeletionParams(Strict):
-    theta_del: float = Field(20.0, ge=0, description="experience above which a low-fitness rule's vote grows (B&W 2001)")
+    theta_del: float = Field(20.0, ge=0,
+                             description="experience above which a low-fitness rule's vote grows (B&W 2001)")
     delta: float = Field(0.1, ge=0, le=1, description="fitness, as a share of the mean, below which it grows")
 
 

@@ -57,19 +57,25 @@ class ArenaConfig(WorldConfig):
         "linear",
         description="IR reading between the range ends: linear in the distance, or in log(distance) (finer when near)",
     )
-    physics_dt_ms: int = Field(10, ge=1, le=MAX_PERIOD_MS, description="fixed physics step, milliseconds (one kernel tick is 1 ms)")
-    sample_period_ms: int = Field(100, ge=1, le=MAX_PERIOD_MS, description="sensors are sampled this often while an action runs")
+    physics_dt_ms: int = Field(10, ge=1, le=MAX_PERIOD_MS,
+                               description="fixed physics step, milliseconds (one kernel tick is 1 ms)")
+    sample_period_ms: int = Field(100, ge=1, le=MAX_PERIOD_MS,
+                                  description="sensors are sampled this often while an action runs")
     max_action_ms: int = Field(5000, ge=1, le=MAX_ACTION_MS, description="an action running this long times out")
-    bump_reverse: float = Field(0.10, ge=0, le=MAX_SIZE, description="after a bump the robot reverses this far, metres (paper: 10 cm)")
-    max_trial_seconds: float = Field(300.0, gt=0, le=MAX_TRIAL_SECONDS, description="a trial not at the goal after this long ends unrewarded")
+    bump_reverse: float = Field(0.10, ge=0, le=MAX_SIZE,
+                                description="after a bump the robot reverses this far, metres (paper: 10 cm)")
+    max_trial_seconds: float = Field(300.0, gt=0, le=MAX_TRIAL_SECONDS,
+                                     description="a trial not at the goal after this long ends unrewarded")
     reward: float = Field(1000.0, gt=0, le=1e100, description="external reward at the lit bumper (at most 1e100)")
     turn: Literal["fixed", "controlled"] = Field(
         "fixed",
-        description="fixed: left and right turn at one rate (the paper); controlled: at a rate the learner sets per action, "
+        description="fixed: left and right turn at one rate (the paper); controlled: at a rate the "
+                    "learner sets per action, "
         "a real value u in [0, 1] (inner wheel at speed x (1 - 2u): 0 straight, 0.25 the fixed turn, 1 on the spot)",
     )
     start_pose: tuple[float, float, float] | None = Field(
-        None, description="trial 0 pose [x, y, heading degrees]; default: in front of the unlit light, facing the lit one"
+        None,
+        description="trial 0 pose [x, y, heading degrees]; default: in front of the unlit light, facing the lit one"
     )
 
     @model_validator(mode="after")

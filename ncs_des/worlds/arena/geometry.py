@@ -57,16 +57,20 @@ def step_problem(cfg) -> tuple[str, str] | None:
     fastest = max_speed(cfg.robot_radius, cfg.physics_dt_ms)
     if cfg.speed > fastest:
         overlap = step / (1.0 - COLLISION_BIAS**dt)
-        return ("speed", f"{cfg.speed} m/s moves the robot {step:.3g} m in a physics step of {cfg.physics_dt_ms} ms; pushed "
-                         f"into a wall step after step it could overlap it by {overlap:.3g} m, more than half its radius "
+        return ("speed",
+                f"{cfg.speed} m/s moves the robot {step:.3g} m in a physics step of {cfg.physics_dt_ms} ms; pushed "
+                         f"into a wall step after step it could overlap it by {overlap:.3g} m, "
+                         "more than half its radius "
                          f"({cfg.robot_radius / 2:g} m), and pass through: need speed <= {fastest:.3g} m/s "
                          f"(robot_radius / 2 x (1 - 0.9^(60 dt)) / dt, docs/arena.md)")  # fmt: skip
     reverse = cfg.bump_reverse / step
     half_turn = math.pi * cfg.wheel_base / (2.0 * step)
     if max(reverse, half_turn) > MAX_REFLEX_STEPS:
         key = "bump_reverse" if reverse >= half_turn else "speed"
-        return (key, f"a reflex would take {max(reverse, half_turn):,.0f} physics steps at {cfg.speed} m/s (a reversal of "
-                     f"{cfg.bump_reverse} m, a half turn on a wheel base of {cfg.wheel_base} m), more than {MAX_REFLEX_STEPS:,}")  # fmt: skip
+        return (key,
+                f"a reflex would take {max(reverse, half_turn):,.0f} physics steps at {cfg.speed} m/s (a reversal of "
+                     f"{cfg.bump_reverse} m, a half turn on a wheel base of {cfg.wheel_base} m), more "
+                     f"than {MAX_REFLEX_STEPS:,}")  # fmt: skip
     return None
 
 
@@ -108,7 +112,8 @@ def problems(cfg) -> list[tuple[str, str]]:
     if 2 * b >= h:
         found.append(("bumper_radius", f"a bumper of radius {b} m does not fit in the arena's height ({h} m)"))
     if 2 * r >= h or 2 * (b + LIGHT_MARGIN + r) >= w:
-        found.append(("robot_radius", f"a robot of radius {r} m does not fit between the walls and bumpers of a {w} x {h} m arena"))
+        found.append(("robot_radius",
+                      f"a robot of radius {r} m does not fit between the walls and bumpers of a {w} x {h} m arena"))
     centre = cfg.box_centre if cfg.box_centre is not None else (w / 2, h / 2)
     box = box_problem(w, h, centre, cfg.box_size)
     if box is not None:
@@ -122,7 +127,8 @@ def problems(cfg) -> list[tuple[str, str]]:
         x, y, _ = default_start(w, h, b, r, cfg.first_lit)
         if cfg.box and _disc_meets_box(x, y, r, centre, cfg.box_size):
             found.append(("box_size" if cfg.box_centre is None else "box_centre",
-                          f"the robot's default start [{x:g}, {y:g}] overlaps the box; move the box or give start_pose"))  # fmt: skip
+                          f"the robot's default start [{x:g}, {y:g}] overlaps the box; move "
+                          "the box or give start_pose"))  # fmt: skip
         return found
     x, y, _ = cfg.start_pose
     if not (r <= x <= w - r and r <= y <= h - r):

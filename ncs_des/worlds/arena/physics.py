@@ -71,7 +71,8 @@ def _arbiter_fields(d, shapes) -> dict:
     for k in ("a", "b"):
         if type(d[k]) is not int or not 0 <= d[k] < len(shapes):
             raise ValueError(f"space.arbiters.{k}: expected a shape index below {len(shapes)}")
-    ok = all(type(d[k]) is float for k in _ARBITER_FLOATS) and all(type(d[k]) is int and 0 <= d[k] < 2**32 for k in _ARBITER_INTS)
+    ok = (all(type(d[k]) is float for k in _ARBITER_FLOATS)
+          and all(type(d[k]) is int and 0 <= d[k] < 2**32 for k in _ARBITER_INTS))
     ok = ok and _floats(d["surface_vr"], 2) and _floats(d["n"], 2) and isinstance(d["contacts"], list)
     if not ok or d["count"] != len(d["contacts"]) or d["count"] > 2 or d["state"] > 4:
         raise ValueError("space.arbiters: expected the numbers of a cached contact")
@@ -258,7 +259,8 @@ class Arena:
         box_log, perm = state["box_log"], state["perm"]
         if not (isinstance(box_log, list) and box_log and box_log[0] == self._box_log[0] and len(self._box_log) == 1):
             raise ValueError("box_log: expected the set_box calls since this config's own")
-        if not (isinstance(perm, list) and sorted(perm) == list(range(self.n_inputs)) and all(type(k) is int for k in perm)):
+        if not (isinstance(perm, list) and sorted(perm) == list(range(self.n_inputs))
+                and all(type(k) is int for k in perm)):
             raise ValueError(f"perm: expected a permutation of 0..{self.n_inputs - 1}")
         if state["lit"] not in (0, 1) or type(state["lit"]) is not int:
             raise ValueError("lit: expected 0 or 1")
@@ -275,7 +277,8 @@ class Arena:
         self._body.velocity = tuple(state["velocity"])
         self._body.angular_velocity = state["angular_velocity"]
         space, raw = state["space"], self.space._space
-        stamp, dt, ids = _count(space["stamp"], "space.stamp", 32), space["dt"], _count(space["shape_ids"], "space.shape_ids")
+        stamp, dt, ids = (_count(space["stamp"], "space.stamp", 32), space["dt"],
+                          _count(space["shape_ids"], "space.shape_ids"))
         if type(dt) is not float or not math.isfinite(dt) or dt < 0:
             raise ValueError("space.dt: expected a finite float >= 0")
         _cp.cpSpaceSetTimestamp(raw, stamp)
@@ -287,7 +290,8 @@ class Arena:
         touching = space["touching"]
         kinds = {shape.collision_type for shape in shapes}
         if not (isinstance(touching, list) and all(isinstance(t, list) and len(t) == 3 and _floats(t[:2], 2)
-                                                   and type(t[2]) is int and t[2] in kinds for t in touching)):  # fmt: skip
+                                                   and type(t[2]) is int and t[2] in kinds
+                                                   for t in touching)):  # fmt: skip
             raise ValueError("space.touching: expected [normal x, normal y, shape type] entries")
         self._resumed_contacts = [list(t) for t in touching]
 

@@ -100,7 +100,8 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         if self.controls:
             if controls is None or len(controls) != 1:
                 raise NcsError("world.turn = \"controlled\": every action needs a turn sharpness from the learner "
-                               "(learner.plugins.select_action = \"roulette_controls\", and params.any_positive.controls = 1)")  # fmt: skip
+                               "(learner.plugins.select_action = \"roulette_controls\", and "
+                               "params.any_positive.controls = 1)")  # fmt: skip
             sharpness = controls[0]
         taken, contact = self.arena.drive(action, max(1, ticks // self.dt), sharpness)
         duration = taken * self.dt

@@ -20,7 +20,8 @@ class GridConfig(WorldConfig):
         description="the map itself, in the text-map format: filled in from map when the scenario is loaded "
         "(so a history holds its map); given in a scenario, it is the map and map only names it",
     )
-    reward: float = Field(1000.0, gt=0, le=1e100, description="reward for stepping onto food (paper: 1000; at most 1e100)")
+    reward: float = Field(1000.0, gt=0, le=1e100,
+                          description="reward for stepping onto food (paper: 1000; at most 1e100)")
     toroidal: bool = Field(True, description="edges wrap around (Woods1 is toroidal)")
 
 

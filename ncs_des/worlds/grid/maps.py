@@ -67,14 +67,16 @@ def parse_map(text: str, source: str = "map") -> np.ndarray:
         raise ScenarioError(f"{source}: the map is empty")
     width = len(rows[0])
     if len(rows) * width > MAX_CELLS:
-        raise ScenarioError(f"{source}: {len(rows):,} rows of {width:,} cells is more than the {MAX_CELLS:,} cells a map may have")
+        raise ScenarioError(f"{source}: {len(rows):,} rows of {width:,} cells is more than the "
+                            f"{MAX_CELLS:,} cells a map may have")
     grid = np.zeros((len(rows), width), dtype=np.int64)
     for r, line in enumerate(rows):
         if len(line) != width:
             raise ScenarioError(f"{source}: map row {r + 1} has {len(line)} cells, expected {width} like row 1")
         for c, ch in enumerate(line):
             if ch not in CHARS:  # not echoed: the file may be anything but a map
-                raise ScenarioError(f"{source}: map row {r + 1}, column {c + 1}: not a map cell (expected one of . T O F)")
+                raise ScenarioError(f"{source}: map row {r + 1}, column {c + 1}: not a map cell "
+                                    "(expected one of . T O F)")
             grid[r, c] = CHARS[ch]
     check_grid(grid, source)
     return grid

@@ -39,7 +39,8 @@ def _stopped(folder: Path) -> None:
     loaded = load(folder / "w.toml", SET)
     partial = folder / "out.h5.partial"
     partial.mkdir()
-    write_root(partial, loaded, 1, make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0)), select(loaded.config))
+    write_root(partial, loaded, 1, make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0)),
+               select(loaded.config))
     calls = []
     record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= 3)
 
@@ -61,13 +62,15 @@ def _edits(marker: str) -> dict:
         "untouched (resumes)": lambda a: a,
         "an object array holding a pickle payload": lambda a: {**a, "learner/pop/fitness": payload},
         "an old checkpoint: world.pickle and plugins.pickle payloads": lambda a: {
-            **{k: v for k, v in a.items() if k not in ("world.json", "plugins.json")}, "world.pickle": pickled, "plugins.pickle": pickled},
+            **{k: v for k, v in a.items() if k not in ("world.json", "plugins.json")}, "world.pickle": pickled,
+            "plugins.pickle": pickled},
         "run.json not JSON": lambda a: {**a, "run.json": np.array("{oops")},
         "run.json missing": lambda a: {k: v for k, v in a.items() if k != "run.json"},
         "run.json format 1": _json("run.json", format=1),
         "run.json done = -1": _json("run.json", done=-1),
         "learner.json covers = 1.5": _json("learner.json", covers=1.5),
-        "learner/pop/fitness float32": lambda a: {**a, "learner/pop/fitness": a["learner/pop/fitness"].astype(np.float32)},
+        "learner/pop/fitness float32": lambda a: {**a,
+                                                  "learner/pop/fitness": a["learner/pop/fitness"].astype(np.float32)},
         "learner/pop/fitness one row short": lambda a: {**a, "learner/pop/fitness": a["learner/pop/fitness"][:-1]},
         "the world's grid one row short": lambda a: {**a, "world/0": a["world/0"][:-1]},
         "the world's cell off the map": _json("world.json", pos=[99, 99]),

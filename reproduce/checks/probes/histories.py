@@ -87,7 +87,8 @@ def _outside(kind):
         del f["runs/0/trials/steps"]
         if kind == "storage":
             Path(trap).write_bytes(steps.tobytes())
-            f.create_dataset("runs/0/trials/steps", shape=steps.shape, dtype=steps.dtype, external=[(trap, 0, steps.nbytes)])
+            f.create_dataset("runs/0/trials/steps", shape=steps.shape, dtype=steps.dtype,
+                             external=[(trap, 0, steps.nbytes)])
             return
         with h5py.File(trap, "w") as t:
             t["steps"] = steps
@@ -178,7 +179,8 @@ def cases(folder: Path):
 
         _resolved(path, crafted)
         label = f"gymnasium id {module}:FrozenLake-v1, spaces {'embedded' if embedded else 'absent'}"
-        out += [(f"{label} x {cmd}", [cmd, str(path)], folder, {"PYTHONPATH": str(folder)}) for cmd in ("cells", "rules")]
+        out += [(f"{label} x {cmd}", [cmd, str(path)], folder, {"PYTHONPATH": str(folder)})
+                for cmd in ("cells", "rules")]
     for label, damage in PACKED.items():
         path = Path(shutil.copy(packed, folder / f"packed-{len(out)}.h5"))
         damage(path)

@@ -5,7 +5,7 @@ A scenario whose snapshots alone cannot fit on any disk (``validate`` and
 packed here, then damaged: a bit flipped in ``births/operator``'s chunk
 (Fletcher-32 since issue 25), read by ``rules``, and one in the ``/scenario``
 text (a ``sha256`` attribute since issue 25), read by ``summary`` and ``rules``.
-"""
+"""  # noqa: E501 - the first line is the probe's category in bad_input_probe.py's table
 
 from __future__ import annotations
 
@@ -22,7 +22,8 @@ WOODS1 = str(REPO / "scenarios" / "woods1.toml")
 #: snapshots of 100,000 rules every trial over 30,000 trials x 10 runs: about 27 TiB
 HUGE = ["--set", "learner.population=100000", "--set", "record.snapshot_every=1"]
 SMALL = ["--set", "run.runs=1", "--set", "run.trials=6", "--set", "run.exploit_trials=0", "--set",
-         "learner.population=30", "--set", "record.snapshot_every=2", "--set", "run.max_steps_per_trial=50"]  # fmt: skip
+         "learner.population=30", "--set", "record.snapshot_every=2", "--set",
+         "run.max_steps_per_trial=50"]  # fmt: skip
 
 
 def _flip(path: Path, offset: int) -> None:
@@ -50,7 +51,8 @@ def cases(folder) -> list:
     folder = Path(folder)
     out = [
         ("disk: validate, snapshots every trial of 100,000 rules", ["validate", WOODS1, *HUGE], folder),
-        ("disk: run, snapshots every trial of 100,000 rules", ["run", WOODS1, "-o", str(folder / "huge.h5"), *HUGE], folder),
+        ("disk: run, snapshots every trial of 100,000 rules", ["run", WOODS1, "-o", str(folder / "huge.h5"), *HUGE],
+         folder),
     ]
     good = _history(folder)
     operator = folder / "operator.h5"

@@ -42,7 +42,8 @@ def _package(site: Path) -> None:
     info = site / "probe_plugins-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: probe-plugins\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[ncs_des.plugins]\nloose = probe_plugins:Loose\nroulette = probe_plugins:Shadow\n")
+    (info / "entry_points.txt").write_text("[ncs_des.plugins]\nloose = "
+                                           "probe_plugins:Loose\nroulette = probe_plugins:Shadow\n")
 
 
 def _study(folder: Path, name: str, replicates: int, grid: dict) -> str:
@@ -56,7 +57,8 @@ def cases(folder: Path) -> list:
     site = folder / "site"
     _package(site)
     env = {"PYTHONPATH": str(site)}
-    woods, arena, lake = str(SCENARIOS / "woods1.toml"), str(SCENARIOS / "phototaxis-obstacle.toml"), str(SCENARIOS / "frozenlake.toml")
+    woods, arena, lake = (str(SCENARIOS / "woods1.toml"), str(SCENARIOS / "phototaxis-obstacle.toml"),
+                          str(SCENARIOS / "frozenlake.toml"))
     continuous = str(SCENARIOS / "phototaxis-continuous.toml")
     out = []
 
@@ -85,9 +87,11 @@ def cases(folder: Path) -> list:
     validate("learner.hidden_max = 2**70", woods, f"learner.hidden_max={2**70}")
     out.append(("run --runs 1000000000", ["run", woods, "-o", "x.h5", "--runs", "1000000000", "--no-progress"], folder))
     many = "[" + ", ".join(f"{0.5 + i / 2000}" for i in range(1000)) + "]"
-    out.append(("study: a grid of 10^6 points", ["sweep", _study(folder, "grid.toml", 1, {"learner.tau": many, "learner.beta": many}),
+    out.append(("study: a grid of 10^6 points",
+                ["sweep", _study(folder, "grid.toml", 1, {"learner.tau": many, "learner.beta": many}),
                                                   "-o", "grid-out"], folder))  # fmt: skip
-    out.append(("study: replicates = 1000000000", ["sweep", _study(folder, "reps.toml", 10**9, {"learner.tau": "[0.1]"}),
+    out.append(("study: replicates = 1000000000",
+                ["sweep", _study(folder, "reps.toml", 10**9, {"learner.tau": "[0.1]"}),
                                                    "-o", "reps-out"], folder))  # fmt: skip
     # section 6: overflow and bad arguments
     validate("world.max_trial_seconds = 1e308", arena, "world.max_trial_seconds=1e308")
@@ -99,7 +103,8 @@ def cases(folder: Path) -> list:
     validate("gymnasium kwargs.max_episode_steps = 0", lake, "world.kwargs.max_episode_steps=0")
     validate('gymnasium kwargs.render_mode = "human"', lake, 'world.kwargs.render_mode="human"')
     for address in ("not a url", "tcp://10.0.0.1", "http://h:8786", "tcp://h:0"):
-        out.append((f"sweep --dask {address!r}", ["sweep", _study(folder, "one.toml", 1, {"learner.tau": "[0.1]"}), "-o", "dask-out",
+        out.append((f"sweep --dask {address!r}",
+                    ["sweep", _study(folder, "one.toml", 1, {"learner.tau": "[0.1]"}), "-o", "dask-out",
                                                    "--dask", address], folder))  # fmt: skip
     # section 6: arena physics
     for speed in (0.37, 20, 1e6, 1e-9):

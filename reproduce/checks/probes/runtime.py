@@ -10,7 +10,7 @@ returning -1, ``n_actions``, 0.5 or None, parents and deletion rows out of
 range or of the wrong size, a continuation stage returning a string; and
 ``validate`` of a world kind broken from its first move.  Each must be one
 clean line (status 1 for a run, 2 for ``validate``).
-"""
+"""  # noqa: E501 - the first line is the probe's category in bad_input_probe.py's table
 
 from __future__ import annotations
 
@@ -62,8 +62,10 @@ MODULE = textwrap.dedent(
     int_observation = _world("int_observation", spoil_observe=lambda x: x.astype(np.int64))
     short_observation = _world("short_observation", spoil_observe=lambda x: x[:14])
     list_observation = _world("list_observation", spoil_observe=lambda x: list(x))
-    broken_at_once = _world("broken_at_once", lambda env: env.timeout(1, value=Outcome(math.nan, False, 1, Cause.ACTION_END)))
-    broken_at_once.perform = lambda self, env, action: env.timeout(1, value=Outcome(math.nan, False, 1, Cause.ACTION_END))
+    broken_at_once = _world("broken_at_once",
+                            lambda env: env.timeout(1, value=Outcome(math.nan, False, 1, Cause.ACTION_END)))
+    broken_at_once.perform = lambda self, env, action: env.timeout(
+        1, value=Outcome(math.nan, False, 1, Cause.ACTION_END))
 
 
     def _selection(name, value):
