@@ -31,7 +31,8 @@ def maze_at(path, run: int = 0, snapshot: int = -1):
     a :class:`HistoryError`."""
     world, learner, trial = rebuild(path, run, snapshot)
     if not isinstance(world, GridWorld):
-        raise HistoryError(f"{path}: the world ({getattr(world, 'kind', type(world).__name__)!r}) is not a grid maze: no cells to report")
+        raise HistoryError(f"{path}: the world ({getattr(world, 'kind', type(world).__name__)!r}) is not a "
+                           "grid maze: no cells to report")
     return world, learner, trial
 
 
@@ -67,7 +68,7 @@ def cell_report(world, learner) -> list[dict]:
     inputs = np.stack([world.sensor(c) for c in cells]) if cells else np.empty((0, world.n_inputs))
     acts_all = learner.advocacy(None, inputs) if cells else np.empty((0, pop.size), dtype=np.int64)
     out = []
-    for cell, acts in zip(cells, acts_all):
+    for cell, acts in zip(cells, acts_all, strict=True):
         match = np.flatnonzero(acts >= 0)
         action = -1
         action_set = match[:0]
@@ -100,10 +101,7 @@ def cell_report(world, learner) -> list[dict]:
 
 
 def _label(entry: dict) -> str:
-    if entry["action"] < 0:
-        text = "- n/a"
-    else:
-        text = f"{entry['action_name']} {entry['mean_hidden']:.1f}"
+    text = "- n/a" if entry["action"] < 0 else f"{entry['action_name']} {entry['mean_hidden']:.1f}"
     return text + ("" if entry["optimal"] else "*")
 
 

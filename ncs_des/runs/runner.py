@@ -27,7 +27,7 @@ and nothing is checked twice.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import IO, Any, NamedTuple, cast
+from typing import Any, NamedTuple
 
 from ..config.loading import Loaded
 from ..errors import ContractBroken
@@ -170,5 +170,5 @@ def _run_here(tasks, progress, done, named) -> int | None:
         return stopper.signum
 
 
-__all__ = ["MARKER", "Ready", "Task", "check_output", "check_resumable", "finish", "get_ready", "input_files", "prepare",
-           "remove", "resume_state", "run_scenario", "run_tasks", "validate"]
+__all__ = ["MARKER", "Ready", "Task", "check_output", "check_resumable", "finish", "get_ready", "input_files",
+           "prepare", "remove", "resume_state", "run_scenario", "run_tasks", "validate"]

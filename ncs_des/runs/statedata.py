@@ -47,7 +47,8 @@ def pack(value, prefix: str, arrays: dict, path: str = "") -> object:
         return float(value)
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in ARRAY_KINDS or value.dtype.hasobject:
-            raise NotData(f"{_where(path)}: an array of dtype {value.dtype} (arrays must hold numbers, booleans or strings)")
+            raise NotData(f"{_where(path)}: an array of dtype {value.dtype} (arrays must hold "
+                          "numbers, booleans or strings)")
         name = f"{prefix}{len(arrays)}"
         arrays[name] = value
         return {REF: name}
@@ -98,7 +99,7 @@ def same(a, b) -> bool:
         return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape
                 and np.ascontiguousarray(a).tobytes() == np.ascontiguousarray(b).tobytes())  # fmt: skip
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
-        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, dict) and isinstance(b, dict):
         return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
     if isinstance(a, float) and isinstance(b, float):

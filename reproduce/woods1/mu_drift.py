@@ -30,7 +30,7 @@ def neutral(n: int, mu_init, cap: float, births: np.ndarray, covers: np.ndarray,
     mu = rng.uniform(*mu_init, size=(REPLICATES, n))
     rows = np.arange(REPLICATES)
     means, medians = [], []
-    for b, c in zip(births.astype(int), covers.astype(int)):
+    for b, c in zip(births.astype(int), covers.astype(int), strict=False):
         for _ in range(b):
             child = self_adapt(mu[rows, rng.integers(n, size=REPLICATES)], rng, cap)
             mu[rows, rng.integers(n, size=REPLICATES)] = child
@@ -52,17 +52,19 @@ def report(path: str) -> None:
     medians = {}
     for run in an.run_indices(path):
         snap = an.snapshots(path, run)
-        for t, m in zip(snap["trial"].tolist(), snap["mu"]):
+        for t, m in zip(snap["trial"].tolist(), snap["mu"], strict=False):
             medians.setdefault(t, []).append(np.median(m))
     k = np.cumsum(births)
     print(f"{path}: N = {n}, mu seeded in {mu_init}, cap {cap}; {mean_mu.shape[0]} runs")
-    print("  trial  births  measured mean (runs' range)      neutral mean  growth exp(0.649 k/N)  measured median  neutral median")
+    print("  trial  births  measured mean (runs' range)      neutral mean  growth exp(0.649 k/N)  "
+          "measured median  neutral median")
     for t in sorted(medians):
         i = min(t, mean_mu.shape[1]) - 1  # snapshot "trial t" is taken after t trials
         col = mean_mu[:, i]
         growth = np.mean(mu_init) * np.exp((np.exp(0.5) - 1) * k[i] / n)
         print(f"  {t:5d}  {k[i]:6.0f}  {np.nanmean(col):.4f} ({np.nanmin(col):.4f}-{np.nanmax(col):.4f})"
-              f"        {pred_mean[i]:.4f}        {growth:.4f}               {np.mean(medians[t]):.4f}           {pred_median[i]:.4f}")
+              f"        {pred_mean[i]:.4f}        {growth:.4f}               "
+              f"{np.mean(medians[t]):.4f}           {pred_median[i]:.4f}")
 
 
 if __name__ == "__main__":
