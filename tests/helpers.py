@@ -59,7 +59,12 @@ def in_process(cwd, *args):
     out, err = io.StringIO(), io.StringIO()
     debug = os.environ.get("NCS_DES_DEBUG")
     try:
-        with contextlib.chdir(cwd), warnings.catch_warnings(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        with (
+            contextlib.chdir(cwd),
+            warnings.catch_warnings(),
+            contextlib.redirect_stdout(out),
+            contextlib.redirect_stderr(err),
+        ):
             _python_warning_filters()
             warnings.showwarning = _show_warning
             try:
@@ -145,7 +150,11 @@ def datasets(path: Path) -> dict:
     """Every per-run dataset of a history, by path."""
     out = {}
     with h5py.File(path, "r") as f:
-        f.visititems(lambda name, obj: out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) and name.startswith("runs/") else None)
+        f.visititems(
+            lambda name, obj: (
+                out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) and name.startswith("runs/") else None
+            )
+        )
     return out
 
 
@@ -153,7 +162,9 @@ def assert_identical(a: Path, b: Path) -> None:
     """Two histories hold the same per-run datasets, bit for bit (dtype, shape, bytes)."""
     da, db = datasets(a), datasets(b)
     assert sorted(da) == sorted(db)
-    different = [k for k in da if da[k].dtype != db[k].dtype or da[k].shape != db[k].shape or da[k].tobytes() != db[k].tobytes()]
+    different = [
+        k for k in da if da[k].dtype != db[k].dtype or da[k].shape != db[k].shape or da[k].tobytes() != db[k].tobytes()
+    ]
     assert different == []
 
 
@@ -171,7 +182,9 @@ def launches_slow_work(argv) -> str | None:
     """What is slow about starting the process ``argv`` (None: nothing): an
     ``ncs-des run``/``sweep`` process, a run's worker (a module of ncs_des
     named ``*worker*``), or a pip install."""
-    words = [os.fsdecode(a) if isinstance(a, bytes) else str(a) for a in ([argv] if isinstance(argv, (str, bytes)) else argv)]
+    words = [
+        os.fsdecode(a) if isinstance(a, bytes) else str(a) for a in ([argv] if isinstance(argv, (str, bytes)) else argv)
+    ]
     if len(words) == 1:
         words = words[0].split()
     if not words:

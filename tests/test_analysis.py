@@ -329,7 +329,9 @@ def test_change_response_hand_computed(tmp_path):
     path = tmp_path / "c.h5"
     steps = [2, 2, 2, 9, 5, 3, 2.4, 2]
     mu = [0.1, 0.1, 0.1, 0.1, 0.2, 0.4, 0.3, 0.2]
-    write_history(path, {0: {"steps": steps, "mean_mu": mu, "exploit": [0] * 8, "mean_match_size": [100.0] * 8}}, changes=[3])
+    write_history(
+        path, {0: {"steps": steps, "mean_mu": mu, "exploit": [0] * 8, "mean_match_size": [100.0] * 8}}, changes=[3]
+    )
     c = an.change_response(path, 3, window=1)
     assert c["steps_before"] == 2 and c["steps_peak"] == 9 and c["peak_trial"] == 3
     assert c["recovered_trial"] == 6  # 2.4 <= 2 + 0.5 first at trial 6

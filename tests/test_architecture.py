@@ -47,7 +47,9 @@ def _subpackages() -> list[str]:
 
 
 def test_there_are_subpackages_to_import():
-    assert {"kernel", "learner", "plugins", "worlds", "config", "worlds.arena", "plugins.builtin", "strict"} <= set(_subpackages())
+    assert {"kernel", "learner", "plugins", "worlds", "config", "worlds.arena", "plugins.builtin", "strict"} <= set(
+        _subpackages()
+    )
 
 
 @pytest.mark.parametrize("name", _subpackages())

@@ -129,7 +129,9 @@ def test_a_change_that_walls_off_the_food_is_refused(tmp_path):
                                  'cell = [1, 1]\nto = "food"\n[[changes]]\nkind = "set_cell"\nat_trial = 7\n'
                                  'cell = [2, 2]\nto = "tree"\n', encoding="utf-8")  # fmt: skip
     line = run_bad(tmp_path, name)
-    assert "changes.8.cell: after this change food cannot be reached from the blank cell at row 3, column 3" in line, line
+    assert "changes.8.cell: after this change food cannot be reached from the blank cell at row 3, column 3" in line, (
+        line
+    )
 
 
 def test_a_map_of_too_many_cells_is_refused_before_it_is_built(tmp_path):

@@ -110,12 +110,24 @@ def test_a_newcomer_overwriting_one_of_its_own_batch_records_that_one_as_replace
     """Two offspring, ids 10 and 11, both onto row 5 (held by rule 3, fitness 2.0):
     the first replaces rule 3, the second replaces the first (fitness 1.5)."""
     log = BirthLog()
-    log.add(np.array([5, 5]), batch([1.5, 2.5]), "ga", trial=4, step=99, first_id=10, replaced=(np.array([3, 3]), np.array([2.0, 2.0])))
+    log.add(
+        np.array([5, 5]),
+        batch([1.5, 2.5]),
+        "ga",
+        trial=4,
+        step=99,
+        first_id=10,
+        replaced=(np.array([3, 3]), np.array([2.0, 2.0])),
+    )
     rows = log.drain()
     assert rows.dtype == BIRTH_DTYPE
     assert rows["id"].tolist() == [10, 11] and rows["replaced_id"].tolist() == [3, 10]
     assert rows["replaced_fitness"].tolist() == [2.0, 1.5]
-    assert rows["operator"].tolist() == [b"ga", b"ga"] and rows["trial"].tolist() == [4, 4] and rows["row"].tolist() == [5, 5]
+    assert (
+        rows["operator"].tolist() == [b"ga", b"ga"]
+        and rows["trial"].tolist() == [4, 4]
+        and rows["row"].tolist() == [5, 5]
+    )
     assert rows["parents"].tolist() == [[7, -1], [8, -1]] and rows["hidden"].tolist() == [3, 4]
     assert rows["mu"].tolist() == [0.1, 0.2] and rows["omega"].tolist() == [0.5, 0.6]
     assert len(log.drain()) == 0  # drained

@@ -117,7 +117,9 @@ def stopped(tmp_path_factory) -> Path:
     from ncs_des.worlds.registry import make_world
 
     world = make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0))
-    write_root(partial, loaded, 1, world, select(loaded.config))  # (no input digests: the folder is copied for each case)
+    write_root(
+        partial, loaded, 1, world, select(loaded.config)
+    )  # (no input digests: the folder is copied for each case)
     calls = []
     assert not record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= 3)
     return folder
@@ -257,13 +259,30 @@ TAMPERED = {
     "beyond the run": (_run_json(done=10**6, next_trial=10**6), "beyond the run"),
     "an unknown entry": (_set("extra", np.zeros(2)), "'extra'"),
     "JSON as bytes": (_set("plugins.json", np.frombuffer(b"{}", dtype=np.uint8)), "plugins.json is not JSON text"),
-    "a dangling array reference": (_set("world.json", np.array('{"grid": {"$array": "world/9"}, "pos": null, "rng": {}}')), "world/9"),
-    "wrong dtype": (lambda a, _: {**a, "learner/pop/fitness": a["learner/pop/fitness"].astype(np.float32)}, "learner/pop/fitness"),
+    "a dangling array reference": (
+        _set("world.json", np.array('{"grid": {"$array": "world/9"}, "pos": null, "rng": {}}')),
+        "world/9",
+    ),
+    "wrong dtype": (
+        lambda a, _: {**a, "learner/pop/fitness": a["learner/pop/fitness"].astype(np.float32)},
+        "learner/pop/fitness",
+    ),
     "wrong shape": (lambda a, _: {**a, "learner/pop/fitness": a["learner/pop/fitness"][:-1]}, "learner/pop/fitness"),
     "a learner array missing": (_drop("learner/pop/ids"), "pop/ids"),
     "[A]-1 out of range": (_set("learner/prev_action_set", np.array([10**6], dtype=np.int64)), "prev_action_set"),
-    "a counter a float": (lambda a, _: {**a, "learner.json": np.array(json.dumps({**json.loads(str(a["learner.json"])), "covers": 1.5}))}, "covers"),
-    "a broken random state": (lambda a, _: {**a, "learner.json": np.array(json.dumps({**json.loads(str(a["learner.json"])), "rng": {"bit_generator": "PCG64"}}))}, "learner"),
+    "a counter a float": (
+        lambda a, _: {**a, "learner.json": np.array(json.dumps({**json.loads(str(a["learner.json"])), "covers": 1.5}))},
+        "covers",
+    ),
+    "a broken random state": (
+        lambda a, _: {
+            **a,
+            "learner.json": np.array(
+                json.dumps({**json.loads(str(a["learner.json"])), "rng": {"bit_generator": "PCG64"}})
+            ),
+        },
+        "learner",
+    ),
     "the world's grid reshaped": (lambda a, _: {**a, "world/0": a["world/0"][:-1]}, "grid"),
     "the world's position off the map": (_world_json(lambda s: s.update(pos=[99, 99])), "pos"),
     "the world's stream not a state": (_world_json(lambda s: s.update(rng="x")), "world kind 'grid'"),
@@ -386,10 +405,15 @@ def test_a_plugin_state_that_is_not_data_stops_the_run_naming_plugin_and_hook():
     with pytest.raises(RunFailed) as info:
         checkpoint.plugin_states(pm, None)
     assert str(info.value).startswith("plugin 'keeps' (package ")
-    assert "ncs_checkpoint returned something that is not data, at ['file']: a builtins.builtin_function_or_method" in str(info.value)
+    assert (
+        "ncs_checkpoint returned something that is not data, at ['file']: a builtins.builtin_function_or_method"
+        in str(info.value)
+    )
 
 
-@pytest.mark.parametrize("state", [{1: 2}, {"$array": "x"}, {"n": np.int64(3)}, {"s": {1, 2}}, np.array([object()], dtype=object)])
+@pytest.mark.parametrize(
+    "state", [{1: 2}, {"$array": "x"}, {"n": np.int64(3)}, {"s": {1, 2}}, np.array([object()], dtype=object)]
+)
 def test_what_is_not_data(state):
     with pytest.raises(statedata.NotData):
         statedata.pack(state, "p/", {})

@@ -66,8 +66,12 @@ def test_module_entry_point_runs():
     [
         pytest.param(r"^\[learner\]\n", "[learner]\nbetta = 0.9\n", ("learner.betta", "unknown key"), id="unknown-key"),
         pytest.param(r"^trials = \d+", 'trials = "many"', ("run.trials", "integer", "many"), id="wrong-type"),
-        pytest.param(r"^beta = [0-9.]+", "beta = 1.5", ("learner.beta", "less than or equal to 1", "1.5"), id="out-of-range"),
-        pytest.param(r"^exploit_trials = \d+", "exploit_trials = 500", ("exploit_trials", "500", "300"), id="exploit-gt-trials"),
+        pytest.param(
+            r"^beta = [0-9.]+", "beta = 1.5", ("learner.beta", "less than or equal to 1", "1.5"), id="out-of-range"
+        ),
+        pytest.param(
+            r"^exploit_trials = \d+", "exploit_trials = 500", ("exploit_trials", "500", "300"), id="exploit-gt-trials"
+        ),
     ],
 )
 def test_bad_value_names_file_and_key(tmp_path, pattern, replacement, expected):
@@ -183,7 +187,9 @@ def test_an_unreadable_scenario_is_one_line(tmp_path, damage, expected):
         pytest.param("folder", None, "cannot read map: not a regular file", id="folder"),
         pytest.param("latin1.txt", b"...\n.F\xe9\n", "cannot read map: not UTF-8 text", id="not-utf8"),
         pytest.param("big.txt", b"." * (1 << 20) + b"F\n", "more than the 1,048,576 a map may have", id="too-big"),
-        pytest.param("secret.txt", b"root:x:0:0:root:/root:/bin/bash\n", "map row 1, column 1: not a map cell", id="not-a-map"),
+        pytest.param(
+            "secret.txt", b"root:x:0:0:root:/root:/bin/bash\n", "map row 1, column 1: not a map cell", id="not-a-map"
+        ),
     ],
 )
 def test_an_unreadable_map_is_one_line_that_never_echoes_it(tmp_path, map_name, content, expected):
@@ -201,11 +207,19 @@ def test_an_unreadable_map_is_one_line_that_never_echoes_it(tmp_path, map_name, 
     "override, expected",
     [
         pytest.param("run.trials", ("--set", "run.trials", "KEY=VALUE"), id="no-equals"),
-        pytest.param("run.trials=-5", ("scen.toml", "run.trials", "greater than or equal to 1", "-5"), id="out-of-range"),
+        pytest.param(
+            "run.trials=-5", ("scen.toml", "run.trials", "greater than or equal to 1", "-5"), id="out-of-range"
+        ),
         pytest.param("learner.betta=0.9", ("scen.toml", "learner.betta", "unknown key"), id="unknown-key"),
         pytest.param("changes.-1.at_trial=5", ("--set changes.-1.at_trial", "no such list item"), id="negative-index"),
-        pytest.param("run.trials=" + "9" * 5000, ("scen.toml", "run.trials", "Unable to parse input string as an integer"), id="5000-digits"),
-        pytest.param("run.trials=" + "[" * 3000 + "]" * 3000, ("scen.toml", "run.trials", "valid integer"), id="deep-nesting"),
+        pytest.param(
+            "run.trials=" + "9" * 5000,
+            ("scen.toml", "run.trials", "Unable to parse input string as an integer"),
+            id="5000-digits",
+        ),
+        pytest.param(
+            "run.trials=" + "[" * 3000 + "]" * 3000, ("scen.toml", "run.trials", "valid integer"), id="deep-nesting"
+        ),
     ],
 )
 def test_bad_set(tmp_path, override, expected):
@@ -260,7 +274,9 @@ def test_a_usage_error_is_one_line_not_a_usage_block(tmp_path):
     write(tmp_path, tiny_text())
     line = run_bad(tmp_path, "scen.toml", "--jobs", "abc")
     assert line == "ncs-des: error: argument --jobs: invalid int value: 'abc' (see ncs-des run --help)"
-    assert assert_usage_error(cli(tmp_path, "frobnicate")).startswith("ncs-des: error: argument command: invalid choice")
+    assert assert_usage_error(cli(tmp_path, "frobnicate")).startswith(
+        "ncs-des: error: argument command: invalid choice"
+    )
 
 
 @pytest.mark.slow
@@ -408,11 +424,15 @@ def test_plugins_lists_every_stage_with_its_plugins_and_their_parameters():
 
     assert [s.name for s in CODE_STAGES] == STAGES  # the README's list is the code's
     lines = proc.stdout.splitlines()
-    heads = {ln.strip().split(":")[0]: i for i, ln in enumerate(lines) if ln.startswith("  ") and not ln.startswith("   ")}
+    heads = {
+        ln.strip().split(":")[0]: i for i, ln in enumerate(lines) if ln.startswith("  ") and not ln.startswith("   ")
+    }
     assert list(heads) == STAGES
     for stage in CODE_STAGES:  # the default is listed under its stage, marked
         start = heads[stage.name]
-        block = lines[start + 1 : start + 1 + next(i for i, ln in enumerate(lines[start + 1 :]) if not ln.startswith("    "))]
+        block = lines[
+            start + 1 : start + 1 + next(i for i, ln in enumerate(lines[start + 1 :]) if not ln.startswith("    "))
+        ]
         assert any(ln.split()[:2] == [stage.default, "*"] for ln in block), (stage.name, block)
     assert re.search(r"params\.rbf\.spread_min +float > 0 = 0\.01 +spreads are kept", proc.stdout)
     assert re.search(r"params\.tncs_semi_markov\.reward_discount +float >= 0 = 0\.01", proc.stdout)

@@ -122,7 +122,9 @@ def plain_selection(tmp_path) -> Path:
 def test_a_mismatched_scenario_is_one_line(tmp_path, sets, expected):
     args = [a for s in sets for a in ("--set", s)]
     scenario = plain_selection(tmp_path) if not sets else CONTINUOUS
-    bad = cli(tmp_path, "run", scenario, "-o", "x.h5", "--no-progress", "--set", "run.runs=1", "--set", "run.trials=2", *args)
+    bad = cli(
+        tmp_path, "run", scenario, "-o", "x.h5", "--no-progress", "--set", "run.runs=1", "--set", "run.trials=2", *args
+    )
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1 and expected in bad.stderr, bad.stderr
 

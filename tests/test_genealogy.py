@@ -186,8 +186,13 @@ def test_rules_command_prints_the_fittest_first_and_csv_has_every_column(moved):
     assert ids == expected
     csv = cli(moved.parent, "rules", moved.name, "--run", "1", "--csv")
     frame = pd.read_csv(pd.io.common.StringIO(csv.stdout))
-    assert len(frame) == 1000 and {"id", "fitness", "generation", "founder", "act_r0c0", "matched"} <= set(frame.columns)
-    assert frame["id"].tolist() == rules.iloc[np.lexsort((rules.index.to_numpy(), -rules["fitness"].to_numpy()))].index.tolist()
+    assert len(frame) == 1000 and {"id", "fitness", "generation", "founder", "act_r0c0", "matched"} <= set(
+        frame.columns
+    )
+    assert (
+        frame["id"].tolist()
+        == rules.iloc[np.lexsort((rules.index.to_numpy(), -rules["fitness"].to_numpy()))].index.tolist()
+    )
     for args, message in ((("--snapshot", "9"), "snapshot 9 is out of range"), (("--run", "7"), "no run 7 (runs: [0, 1])"),
                           (("--top", "0"), "--top 0: expected a whole number of rules, 1 or more")):  # fmt: skip
         bad = cli(moved.parent, "rules", moved.name, *args)
@@ -221,5 +226,5 @@ def test_plot_lineage_draws_the_muller_plot_and_the_ancestry_tree(moved, tmp_pat
     expected = set()
     for leaf in leaves:
         expected |= set(an.ancestry(moved, 1, leaf).index)
-    assert set(ids.tolist()) == expected and (0 <= y).all() and (y <= 5).all()
+    assert set(ids.tolist()) == expected and (y >= 0).all() and (y <= 5).all()
 

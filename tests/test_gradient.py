@@ -71,7 +71,9 @@ def test_the_gradient_is_the_forward_pass_derivative(build):
     grads = advocated_gradient(pop.genes_of(rows), pop.hidden[rows], x, action, True)
 
     def out(genes):
-        return learner.pm.hook.ncs_forward(learner=learner, genes=genes, hidden=pop.hidden[rows], inputs=x[None])[0][:, action]
+        return learner.pm.hook.ncs_forward(learner=learner, genes=genes, hidden=pop.hidden[rows], inputs=x[None])[0][
+            :, action
+        ]
 
     for name in ("w_out", "centres", "spreads"):
         numeric = np.zeros_like(grads[name])
@@ -153,7 +155,16 @@ def test_learning_rate_zero_is_the_bucket_brigade_bit_for_bit(tmp_path):
                   "--set", f"params.{plugin}.learning_rate=0")  # fmt: skip
         assert off.returncode == 0, off.stderr
         assert_identical(tmp_path / f"{plain}.h5", tmp_path / f"{grad}-0.h5")
-    on = cli(tmp_path, "run", REPO / "scenarios" / "woods1-rbf-gradient.toml", "-o", "on.h5", *quick, "--set", "run.trials=20")
+    on = cli(
+        tmp_path,
+        "run",
+        REPO / "scenarios" / "woods1-rbf-gradient.toml",
+        "-o",
+        "on.h5",
+        *quick,
+        "--set",
+        "run.trials=20",
+    )
     assert on.returncode == 0
     with pytest.raises(AssertionError):  # the steps change the rules: the histories part
         assert_identical(tmp_path / "woods1-rbf.h5", tmp_path / "on.h5")

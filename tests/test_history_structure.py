@@ -243,7 +243,9 @@ def _external_storage(path, trap):
     trap.write_bytes(steps.tobytes())
     with h5py.File(path, "r+") as f:
         del f["runs/0/trials/steps"]
-        f.create_dataset("runs/0/trials/steps", shape=steps.shape, dtype=steps.dtype, external=[(str(trap), 0, steps.nbytes)])
+        f.create_dataset(
+            "runs/0/trials/steps", shape=steps.shape, dtype=steps.dtype, external=[(str(trap), 0, steps.nbytes)]
+        )
 
 
 def _virtual(path, trap):
@@ -361,7 +363,9 @@ def test_segments_without_origin_come_only_first(partial_copy):
         _strip_origin(partial_copy, 0, first)
     assert reader.trials(partial_copy, "steps").shape == (2, 20)
     _strip_origin(partial_copy, 1, 10)
-    with pytest.raises(HistoryError, match="seg-000000010.npz does not say which run it belongs to, but the segments before it do"):
+    with pytest.raises(
+        HistoryError, match="seg-000000010.npz does not say which run it belongs to, but the segments before it do"
+    ):
         an.summary(partial_copy)
 
 
@@ -390,7 +394,9 @@ def test_a_segment_linked_to_dev_zero_is_refused_without_reading_it(partial_copy
     os.symlink("/dev/zero", _segment(partial_copy, 0, 5))
     cap = "import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30)); "
     code = cap + "from ncs_des.cli.main import main; sys.exit(main(sys.argv[1:]))"
-    proc = subprocess.run([sys.executable, "-c", code, "summary", str(partial_copy)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-c", code, "summary", str(partial_copy)], capture_output=True, text=True, timeout=300
+    )
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr[-500:]
     assert "runs/0/seg-000000005.npz is a symbolic link, expected a regular file" in lines[0]

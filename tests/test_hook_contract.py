@@ -58,8 +58,8 @@ def test_the_stage_lists_are_derived_from_the_hookspecs():
     for stage in stages.STAGES:
         assert stage.hooks and all(hookspecs.STAGE_OF[h] == stage.name for h in stage.hooks)
     assert set(hookspecs.STAGE_OF.values()) == set(stages.STAGE_NAMES)
-    assert stages.STAGE_HOOKS == frozenset(stage_hooks)
-    assert stages.OBSERVER_HOOKS == hookspecs.hooks_of(hookspecs.OBSERVER)
+    assert frozenset(stage_hooks) == stages.STAGE_HOOKS
+    assert hookspecs.hooks_of(hookspecs.OBSERVER) == stages.OBSERVER_HOOKS
     assert not hasattr(stages, "STATE_HOOKS")  # it was used nowhere
 
 

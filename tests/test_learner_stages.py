@@ -49,7 +49,9 @@ def fix_deletions(monkeypatch, learner, rows):
     """The deletion stage returns ``rows`` one call at a time (and fails past them)."""
     queue = list(rows)
     monkeypatch.setattr(
-        learner, "_select_deletion", lambda learner, n, incoming: np.array([queue.pop(0) for _ in range(n)], dtype=np.int64)
+        learner,
+        "_select_deletion",
+        lambda learner, n, incoming: np.array([queue.pop(0) for _ in range(n)], dtype=np.int64),
     )
 
 

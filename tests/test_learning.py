@@ -72,7 +72,7 @@ def test_learns_far_better_than_random(learned):
 @pytest.mark.slow
 def test_mean_mu_falls(learned):
     mu = an.trials(learned, "mean_mu")[0]
-    assert 0 <= mu.min() and mu.max() <= 1
+    assert mu.min() >= 0 and mu.max() <= 1
     assert mu[-1] < mu[0], (mu[0], mu[-1])
     # not a one-trial blip: the last 300 trials against the first 100
     assert mu[-EXPLOIT:].mean() < mu[:100].mean()

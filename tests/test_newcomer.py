@@ -201,7 +201,9 @@ def test_rules_and_cells_name_a_snapshot_alike_and_take_both_forms(woods, capsys
     heads = {}
     for command in ("cells", "rules"):
         for form in ("-1", "2"):
-            status, out, err = run_cli(capsys, command, woods, "--snapshot", form, *(["--top", "1"] if command == "rules" else []))
+            status, out, err = run_cli(
+                capsys, command, woods, "--snapshot", form, *(["--top", "1"] if command == "rules" else [])
+            )
             assert status == 0, err
             heads[command, form] = out.splitlines()[0].split(":")[1].strip()
     assert {h.split(" (after")[0] for h in heads.values()} == {"run 0, snapshot 2"}, heads

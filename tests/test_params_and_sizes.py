@@ -101,7 +101,9 @@ def test_an_unknown_key_is_refused_whatever_extra_the_params_allow(loose):
     assert refused(woods(choice, {"allowing": {"learning_rat": 0.1}})) == (
         "s.toml: params.allowing.learning_rat: unknown key (did you mean 'learning_rate'?)")
     assert refused(woods(choice, {"allowing": {"colour": 1}})) == "s.toml: params.allowing.colour: unknown key"
-    assert refused(woods(choice, {"allowing": {"rate": 0.1}})).startswith("s.toml: params.allowing.rate: unknown key")  # the alias only
+    assert refused(woods(choice, {"allowing": {"rate": 0.1}})).startswith(
+        "s.toml: params.allowing.rate: unknown key"
+    )  # the alias only
     cfg = scenario_from_dict(woods(choice, {"allowing": {"learning_rate": 0.1}}), "s.toml")
     assert cfg.params["allowing"].rate == 0.1
 
@@ -192,7 +194,9 @@ def shipped_with(name, *sets) -> str:
          "plugin 'tncs_rbf_gradient' (package ncs-des): learner.plugins.reinforce = 'tncs_rbf_gradient': needs representation"),
     ],
 )  # fmt: skip
-def test_a_combination_is_refused_at_validate_naming_the_file_and_leaving_nothing(tmp_path, capsys, monkeypatch, text, expected):
+def test_a_combination_is_refused_at_validate_naming_the_file_and_leaving_nothing(
+    tmp_path, capsys, monkeypatch, text, expected
+):
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "s.toml"
     path.write_text(text)
@@ -233,7 +237,14 @@ CHECKED = """
 
 @pytest.fixture
 def checked(tmp_path, monkeypatch):
-    install(tmp_path, monkeypatch, "checked_mod", CHECKED, "ncs_checked", "picky = checked_mod:Picky\ncrashing = checked_mod:Crashing\n")
+    install(
+        tmp_path,
+        monkeypatch,
+        "checked_mod",
+        CHECKED,
+        "ncs_checked",
+        "picky = checked_mod:Picky\ncrashing = checked_mod:Crashing\n",
+    )
     yield
     sys.modules.pop("checked_mod", None)
 
@@ -263,7 +274,11 @@ HUGE = 2**70
         ("run.max_steps_per_trial", HUGE, "run.max_steps_per_trial: Input should be less than or equal to 1000000000"),
         ("record.flush_every", HUGE, "record.flush_every: Input should be less than or equal to 1000000"),
         ("record.snapshot_every", HUGE, "record.snapshot_every: Input should be less than or equal to 1000000000"),
-        ("record.checkpoint_seconds", 1e308, "record.checkpoint_seconds: Input should be less than or equal to 1000000000"),
+        (
+            "record.checkpoint_seconds",
+            1e308,
+            "record.checkpoint_seconds: Input should be less than or equal to 1000000000",
+        ),
         ("learner.hidden_max", HUGE, "learner.hidden_max: with 1,180,591,620,717,411,303,424, a run needs about"),
         ("world.max_trial_seconds", 1e308, "world.max_trial_seconds: Input should be less than or equal to 1000000"),
         ("world.width", 1e308, "world.width: Input should be less than or equal to 1000"),
@@ -300,11 +315,15 @@ def test_a_studys_replicates_and_point_count_are_checked_before_any_point_is_bui
     monkeypatch.setattr(study_module, "load", lambda *a, **k: built.append(a) or pytest.fail("a point was built"))
     values = "[" + ", ".join(f"{0.5 + i / 2000}" for i in range(1000)) + "]"
     start = time.process_time()
-    line = one_error(capsys, ["sweep", study(tmp_path, 3, {"learner.tau": values, "learner.beta": values}), "-o", tmp_path / "out"])
+    line = one_error(
+        capsys, ["sweep", study(tmp_path, 3, {"learner.tau": values, "learner.beta": values}), "-o", tmp_path / "out"]
+    )
     assert time.process_time() - start < 1.0 and not built
     assert line.endswith("study.toml: 1000 x 1000 = 1,000,000 points, more than the 10,000 a study may have "
                          "(docs/parameters.md): split it"), line  # fmt: skip
-    line = one_error(capsys, ["sweep", study(tmp_path, 1_000_000_000, {"learner.tau": "[0.1]"}), "-o", tmp_path / "out"])
+    line = one_error(
+        capsys, ["sweep", study(tmp_path, 1_000_000_000, {"learner.tau": "[0.1]"}), "-o", tmp_path / "out"]
+    )
     assert line.endswith("study.toml: replicates: Input should be less than or equal to 10000 (got 1000000000)"), line
     assert not (tmp_path / "out").exists()
 
@@ -383,7 +402,9 @@ from hypothesis import strategies as st  # noqa: E402
     turn=st.sampled_from(["fixed", "controlled"]),
     seed=st.integers(0, 2**32 - 1),
 )
-def test_every_logged_trajectory_stays_inside_the_arena(speed_share, reverse, radius, dt_ms, width, height, box, turn, seed):
+def test_every_logged_trajectory_stays_inside_the_arena(
+    speed_share, reverse, radius, dt_ms, width, height, box, turn, seed
+):
     """Over valid settings up to the speed bound (``speed_share`` of it), with and
     without a reversal after a bump, drives chosen at random: every logged pose
     keeps the robot's centre inside the walls and outside the box, less half its

@@ -156,14 +156,24 @@ def make_change(kind, **fields):
     from ncs_des.config.scenario import validate_scenario
 
     s = validate_scenario(
-        {"world": {"kind": "arena"}, "run": {"trials": 5, "exploit_trials": 0}, "changes": [{"kind": kind, "at_trial": 1, **fields}]}
+        {
+            "world": {"kind": "arena"},
+            "run": {"trials": 5, "exploit_trials": 0},
+            "changes": [{"kind": kind, "at_trial": 1, **fields}],
+        }
     )
     return s.changes[0]
 
 
 # -------------------------------------------------------------- histories
 def test_history_of_a_short_arena_run(tmp_path):
-    over = ["run.trials=6", "run.runs=1", "learner.population=60", "world.max_trial_seconds=30", "record.trajectory_every=5"]
+    over = [
+        "run.trials=6",
+        "run.runs=1",
+        "learner.population=60",
+        "world.max_trial_seconds=30",
+        "record.trajectory_every=5",
+    ]
     out = run_scenario(load(SCENARIOS / "phototaxis.toml", over), tmp_path / "p.h5")
     with h5py.File(out, "r") as f:
         assert 5 < f.attrs["optimal_time"] < 30
@@ -210,4 +220,6 @@ def test_cli_plots_an_arena_history_and_refuses_a_missing_trajectory(tmp_path):
     (tmp_path / "q.h5").write_bytes((tmp_path / "p.h5").read_bytes())
     both = cli(tmp_path, "plot", "p.h5", "q.h5", "-o", "cmp")
     assert both.returncode == 0, both.stderr  # two arena histories: their time to goal too
-    assert {f"p-vs-q-{n}.png" for n in ("steps", "mean_match_size", "time_to_goal")} <= {p.name for p in (tmp_path / "cmp").iterdir()}
+    assert {f"p-vs-q-{n}.png" for n in ("steps", "mean_match_size", "time_to_goal")} <= {
+        p.name for p in (tmp_path / "cmp").iterdir()
+    }

@@ -61,7 +61,14 @@ def install(tmp_path, monkeypatch, module, source, dist, entry_points, group="nc
 
 @pytest.fixture
 def always_north(tmp_path, monkeypatch):
-    install(tmp_path, monkeypatch, "my_ncs_plugin", PLUGIN_SRC, "my_ncs_plugin", "always_north = my_ncs_plugin:AlwaysNorth\n")
+    install(
+        tmp_path,
+        monkeypatch,
+        "my_ncs_plugin",
+        PLUGIN_SRC,
+        "my_ncs_plugin",
+        "always_north = my_ncs_plugin:AlwaysNorth\n",
+    )
     yield
     sys.modules.pop("my_ncs_plugin", None)
 
@@ -177,7 +184,14 @@ class CountingRoulette(RouletteActionSelection):
 
 def test_each_run_gets_its_own_plugin_instances(tmp_path, monkeypatch):
     source = "from test_plugins import CountingRoulette\n"
-    install(tmp_path, monkeypatch, "counting_mod", source, "counting_pkg", "counting_roulette = counting_mod:CountingRoulette\n")
+    install(
+        tmp_path,
+        monkeypatch,
+        "counting_mod",
+        source,
+        "counting_pkg",
+        "counting_roulette = counting_mod:CountingRoulette\n",
+    )
     CountingRoulette.made.clear()
     loaded = make_loaded(learner={"plugins": {"select_action": "counting_roulette"}}, run={"trials": 2})
     _, first, _ = execute(loaded, 0)
@@ -204,7 +218,9 @@ def test_module_entry_point_plugin_builds_and_runs(tmp_path, monkeypatch):
     install(tmp_path, monkeypatch, "ncs_north_mod", MODULE_PLUGIN_SRC, "ncs_north_mod", "north_mod = ncs_north_mod\n")
     try:
         assert discover().find("north_mod").stages == ("select_action",)
-        loaded = make_loaded(learner={"plugins": {"select_action": "north_mod"}}, run={"trials": 1, "max_steps_per_trial": 5})
+        loaded = make_loaded(
+            learner={"plugins": {"select_action": "north_mod"}}, run={"trials": 1, "max_steps_per_trial": 5}
+        )
         log = StepLog()
         execute(loaded, 0, [log])
         assert [s[1] for s in log.steps] == [0] * 5
@@ -304,7 +320,10 @@ def test_a_plugin_with_a_problem_is_refused_at_its_key():
 # ================================================================= selection
 def test_unknown_plugin_names_key_and_lists_available():
     msg = refused(scenario(learner={"plugins": {"select_action": "nope"}}))
-    assert msg == "s.toml: learner.plugins.select_action: unknown plugin 'nope' for this stage; available: roulette, roulette_controls, xcs_prediction_array"
+    assert (
+        msg
+        == "s.toml: learner.plugins.select_action: unknown plugin 'nope' for this stage; available: roulette, roulette_controls, xcs_prediction_array"
+    )
 
 
 def test_unknown_plugin_lists_installed_ones_too(always_north):
@@ -342,7 +361,9 @@ def test_plugin_with_two_stages_chosen_for_one_is_refused():
 
 
 def test_plugin_with_two_stages_chosen_for_both_is_registered_once():
-    chosen = choose_stages({**DEFAULTS, "select_action": "two_stage", "select_parents": "two_stage"}, registry_with(TwoStage))
+    chosen = choose_stages(
+        {**DEFAULTS, "select_action": "two_stage", "select_parents": "two_stage"}, registry_with(TwoStage)
+    )
     assert chosen["select_action"] is chosen["select_parents"]
 
 
@@ -350,14 +371,18 @@ def test_a_package_name_shadowing_a_builtin_is_refused_until_qualified(tmp_path,
     source = PLUGIN_SRC.replace('name = "always_north"', 'name = "roulette"')
     install(tmp_path, monkeypatch, "shadow_mod", source, "shadow_pkg", "roulette = shadow_mod:AlwaysNorth\n")
     try:
-        msg = refused(scenario(learner={"plugins": {"select_action": "roulette"}}))  # named: ambiguous (unnamed: the built-in)
+        msg = refused(
+            scenario(learner={"plugins": {"select_action": "roulette"}})
+        )  # named: ambiguous (unnamed: the built-in)
         version = ncs_des.__version__
         assert msg == (
             "s.toml: learner.plugins.select_action: plugin name 'roulette' is ambiguous: "
             f"ncs-des {version} and shadow-pkg 0.1 both provide it; select 'ncs-des:roulette' or 'shadow-pkg:roulette'"
         )
         assert discover().collisions().keys() == {"roulette"}
-        mine = make_loaded(learner={"plugins": {"select_action": "shadow-pkg:roulette"}}, run={"trials": 1, "max_steps_per_trial": 4})
+        mine = make_loaded(
+            learner={"plugins": {"select_action": "shadow-pkg:roulette"}}, run={"trials": 1, "max_steps_per_trial": 4}
+        )
         log = StepLog()
         execute(mine, 0, [log])
         assert [s[1] for s in log.steps] == [0] * 4  # the package's plugin served
@@ -376,8 +401,16 @@ def test_a_plugin_receives_its_validated_params(build):
 
 
 def test_resolved_scenario_holds_every_selected_plugins_params():
-    cfg = scenario_from_dict(scenario(learner={"plugins": {"constructivism": "self_adaptive_constructivism"}}), "s.toml")
-    assert sorted(cfg.params) == ["extra_node", "mlp", "random_matching", "self_adaptive", "self_adaptive_constructivism"]
+    cfg = scenario_from_dict(
+        scenario(learner={"plugins": {"constructivism": "self_adaptive_constructivism"}}), "s.toml"
+    )
+    assert sorted(cfg.params) == [
+        "extra_node",
+        "mlp",
+        "random_matching",
+        "self_adaptive",
+        "self_adaptive_constructivism",
+    ]
     assert cfg.model_dump(mode="json")["params"]["self_adaptive"] == {"rate_max": 1.0, "step": 1.0}
 
 
@@ -474,10 +507,14 @@ def test_record_observers_run_beside_the_recorder_with_their_params(observers, t
     loaded = make_loaded(run={"trials": 3}, record={"observers": ["tally"]}, params={"tally": {"label": "run"}})
     path = run_scenario(loaded, tmp_path / "o.h5")
     steps = analysis.trials(path, "steps")[0].astype(int).tolist()
-    assert observers.SEEN == [("run", t, s) for t, s in enumerate(steps)]
+    assert [("run", t, s) for t, s in enumerate(steps)] == observers.SEEN
     used = analysis.plugins_used(path)
     assert used["observers"] == [{"plugin": "tally", "package": "tally-pkg", "version": "0.1"}]
-    assert used["stages"]["select_action"] == {"plugin": "roulette", "package": "ncs-des", "version": ncs_des.__version__}
+    assert used["stages"]["select_action"] == {
+        "plugin": "roulette",
+        "package": "ncs-des",
+        "version": ncs_des.__version__,
+    }
 
 
 def test_no_observer_can_change_the_record(observers):
@@ -595,7 +632,7 @@ def test_trial_end_records_and_change_hook():
     # one record per trial, in order, with the documented keys
     assert [r["trial"] for r in log.records] == [0, 1, 2, 3, 4, 5]
     for r in log.records:
-        assert RECORD_KEYS <= set(r)
+        assert set(r) >= RECORD_KEYS
     assert [r["exploit"] for r in log.records] == [0, 0, 0, 0, 1, 1]
     assert log.records[4]["ga_events"] == 0 and log.records[5]["ga_events"] == 0
 

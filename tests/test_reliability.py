@@ -349,7 +349,9 @@ def test_a_stale_lock_is_taken_over(maze, tmp_path):
     (tmp_path / "k.h5.lock").write_text(f"{dead.pid}\n")
     proc = cli(tmp_path, "run", "m.toml", "-o", "k.h5", *QUIET)
     assert proc.returncode == 0, proc.stderr
-    assert f"ncs-des: note: took over the lock of k.h5 left by pid {dead.pid}, which is no longer running" in proc.stderr
+    assert (
+        f"ncs-des: note: took over the lock of k.h5 left by pid {dead.pid}, which is no longer running" in proc.stderr
+    )
     assert_identical(tmp_path / "k.h5", maze)
     assert not (tmp_path / "k.h5.lock").exists()
 
@@ -440,7 +442,9 @@ def test_files_edited_while_a_run_goes_on_change_none_of_its_replicates(maze, tm
     write_maze(tmp_path)
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--jobs", 2, *QUIET)
     wait_for_a_segment(tmp_path, proc)  # the root is written and the first two replicates run
-    (tmp_path / "m.toml").write_text(MAZE.replace("seed = 5", "seed = 6").replace("population = 150", "population = 90"))
+    (tmp_path / "m.toml").write_text(
+        MAZE.replace("seed = 5", "seed = 6").replace("population = 150", "population = 90")
+    )
     (tmp_path / "maze.txt").write_text(MAZE_MAP.replace("F", ".", 1) + "F....\n")
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
@@ -454,7 +458,16 @@ def test_replicate_processes_run_the_parents_code_whatever_folder_they_start_in(
     write_maze(tmp_path)
     (tmp_path / "ncs_des").mkdir()
     (tmp_path / "ncs_des" / "__init__.py").write_text("raise ImportError('the wrong ncs_des')\n")
-    command = [str(Path(sys.executable).with_name("ncs-des")), "run", "m.toml", "-o", "k.h5", "--jobs", "2", *map(str, QUIET)]
+    command = [
+        str(Path(sys.executable).with_name("ncs-des")),
+        "run",
+        "m.toml",
+        "-o",
+        "k.h5",
+        "--jobs",
+        "2",
+        *map(str, QUIET),
+    ]
     proc = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)  # as a user starts it
     assert proc.returncode == 0, proc.stderr
     assert_identical(maze, tmp_path / "k.h5")
@@ -517,7 +530,11 @@ def test_resume_at_chosen_trials_is_bit_identical_maze(maze_changing, tmp_path, 
 
 def test_resume_at_chosen_trials_is_bit_identical_arena(tmp_path):
     scenario = write_arena(tmp_path)
-    scenario.write_text(ARENA.replace("runs = 2", "runs = 1") + '[[changes]]\nat_trial = 20\nkind = "swap_inputs"\ninputs = [0, 2]\n')
+    scenario.write_text(
+        ARENA.replace("runs = 2", "runs = 1") + '[[changes]]\nat_trial = 20\nkind = "swap_inputs"\ninputs = [0, 2]\n'
+    )
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    assert_identical(in_process_history(tmp_path / "a", scenario), in_process_history(tmp_path / "b", scenario, (7, 13, 1)))
+    assert_identical(
+        in_process_history(tmp_path / "a", scenario), in_process_history(tmp_path / "b", scenario, (7, 13, 1))
+    )

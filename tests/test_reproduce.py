@@ -100,7 +100,9 @@ def test_every_numbers_file_names_its_command():
 TRACKER = re.compile(r"\bissues? \d+|(?<![\w&])#\d+\b|\bstops? \d+\b", re.IGNORECASE)
 
 
-@pytest.mark.parametrize("page", ["README.md", *sorted(p.relative_to(REPO).as_posix() for p in (REPO / "docs").glob("*.md"))])
+@pytest.mark.parametrize(
+    "page", ["README.md", *sorted(p.relative_to(REPO).as_posix() for p in (REPO / "docs").glob("*.md"))]
+)
 def test_user_documentation_cites_no_tracker_numbers(page):
     text = (REPO / page).read_text(encoding="utf-8")
     found = [(text.count("\n", 0, m.start()) + 1, m.group()) for m in TRACKER.finditer(text)]

@@ -247,8 +247,12 @@ def test_parent_rows_out_of_range_are_blamed_on_the_plugin(tmp_path, capsys, mon
 def test_a_deletion_of_the_wrong_size_is_blamed_on_the_plugin(tmp_path, capsys, monkeypatch):
     offer(monkeypatch, plugins={"short": ShortDeletion})
     status, err = run_cli(tmp_path, capsys, "grid", 'delete = "short"')
-    line = assert_stopped(tmp_path, status, err, "plugin 'short' (package acme-plugins), hook ncs_select_deletion at trial ")
-    asked, came = map(int, re.search(r"returned a bad value: expected (\d+) rows, got (\d+)$", line.split("; ")[0]).groups())
+    line = assert_stopped(
+        tmp_path, status, err, "plugin 'short' (package acme-plugins), hook ncs_select_deletion at trial "
+    )
+    asked, came = map(
+        int, re.search(r"returned a bad value: expected (\d+) rows, got (\d+)$", line.split("; ")[0]).groups()
+    )
     assert came == asked - 1
 
 
@@ -338,7 +342,9 @@ def test_validate_gives_a_third_party_world_a_short_seeded_check(tmp_path, capsy
     assert err[0].startswith(f"ncs-des: error: {path}: world: world kind 'acme' (test_runtime_checks.")
     assert "Noisy, package acme-worlds) fails its check: Noisy.perform() answered a bad outcome: " \
            "expected Outcome.reward a finite number, got nan" in err[0]  # fmt: skip
-    assert main(["run", str(path), "-o", str(tmp_path / "out.h5"), "--no-progress"]) == 2  # before a run: nothing written
+    assert (
+        main(["run", str(path), "-o", str(tmp_path / "out.h5"), "--no-progress"]) == 2
+    )  # before a run: nothing written
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert not list(tmp_path.glob("out.h5*"))
 
@@ -370,9 +376,14 @@ class Hasty(GridWorld):
 
 
 def test_a_world_whose_events_fire_before_their_durations_is_refused_by_both(build):
-    with pytest.raises(WorldCheckError, match=r"expected the event to fire at least duration = 1 ticks after the action started, got 0"):
+    with pytest.raises(
+        WorldCheckError, match=r"expected the event to fire at least duration = 1 ticks after the action started, got 0"
+    ):
         check_world(grid(Hasty), steps=20)
     _, _, learner = build(learner={"population": 50})
-    with pytest.raises(ContractBroken, match=r"world 'grid' \(test_runtime_checks\.Hasty\) at trial 0 after \d+ steps: "
-                                             r"perform\(\) fired events before their durations: the trial's clock ran 0 ticks"):
+    with pytest.raises(
+        ContractBroken,
+        match=r"world 'grid' \(test_runtime_checks\.Hasty\) at trial 0 after \d+ steps: "
+        r"perform\(\) fired events before their durations: the trial's clock ran 0 ticks",
+    ):
         simulate(grid(Hasty), learner, Plan(trials=3, max_steps_per_trial=50))

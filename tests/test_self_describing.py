@@ -105,7 +105,9 @@ def test_a_killed_runs_partial_history_reads_as_described_as_a_packed_one(tmp_pa
         steps = f["runs/0/trials/steps"]
         assert steps.dims[0][0] == f["runs/0/trials/trial"]
         counts = f["runs/0/trial_arrays/hidden_counts"]
-        assert counts.dims[0][0] == f["runs/0/trial_arrays/trial"] and counts.dims[1][0] == f["runs/0/trial_arrays/hidden"]
+        assert (
+            counts.dims[0][0] == f["runs/0/trial_arrays/trial"] and counts.dims[1][0] == f["runs/0/trial_arrays/hidden"]
+        )
         assert np.array_equal(f["runs/0/trial_arrays/trial"][()], f["runs/0/trials/trial"][()])
         assert len(f["runs/0/trials/trial"]) >= 40
 
@@ -116,7 +118,9 @@ def test_a_format_version_the_reader_does_not_know_is_refused_in_one_line(histor
     with h5py.File(path, "r+") as f:
         assert f.attrs["format_version"] == FORMAT_VERSION == 3 and READABLE_VERSIONS == (1, 2, 3)
         f.attrs["format_version"] = FORMAT_VERSION + 1
-    with pytest.raises(HistoryError, match=r"future.h5: history format_version 4 is not one this reader knows \(1, 2, 3;"):
+    with pytest.raises(
+        HistoryError, match=r"future.h5: history format_version 4 is not one this reader knows \(1, 2, 3;"
+    ):
         an.trials(path, "steps")
     for command in (("summary", path.name), ("rules", path.name), ("plot", path.name, "--lineage")):
         done = cli(tmp_path, *command)

@@ -70,7 +70,12 @@ def logged(tmp_path_factory):
     """Six phototaxis trials, every one's actions logged; and a maze with every other trial's."""
     folder = tmp_path_factory.mktemp("logged")
     sets = ["--set", "run.runs=1", "--set", "record.trajectory_every=0", "--no-progress"]
-    assert cli(folder, "run", PHOTOTAXIS, "-o", "p.h5", "--set", "run.trials=6", "--set", "record.actions_every=1", *sets).returncode == 0
+    assert (
+        cli(
+            folder, "run", PHOTOTAXIS, "-o", "p.h5", "--set", "run.trials=6", "--set", "record.actions_every=1", *sets
+        ).returncode
+        == 0
+    )
     assert cli(folder, "run", WOODS1, "-o", "w.h5", "--set", "run.trials=25", "--set", "run.exploit_trials=0",
                "--set", "record.actions_every=2", *sets).returncode == 0  # fmt: skip
     return folder
@@ -82,7 +87,10 @@ def test_an_arena_action_log_adds_up_to_its_trial(logged):
     assert an.trajectory_trials(h, 0) == list(range(6))  # a logged trial's path, though trajectory_every = 0
     for trial in range(6):
         log = an.action_log(h, 0, trial)
-        row = {name: an.trials(h, name)[0, trial] for name in ("actions", "time_to_goal", "bumps", "timeouts", "drops", "reward", "reached")}
+        row = {
+            name: an.trials(h, name)[0, trial]
+            for name in ("actions", "time_to_goal", "bumps", "timeouts", "drops", "reward", "reached")
+        }
         assert len(log["start"]) == row["actions"]
         np.testing.assert_allclose(log["start"], np.r_[0.0, np.cumsum(log["duration"])[:-1]], atol=1e-9)  # back to back
         assert log["duration"].sum() == pytest.approx(row["time_to_goal"])
@@ -143,7 +151,12 @@ def test_the_trials_command_prints_the_table_and_the_picture_command(logged):
 
 
 def test_without_the_log_the_counts_are_shown_and_the_option_named(logged, tmp_path):
-    assert cli(tmp_path, "run", PHOTOTAXIS, "-o", "q.h5", "--set", "run.trials=3", "--set", "run.runs=1", "--no-progress").returncode == 0
+    assert (
+        cli(
+            tmp_path, "run", PHOTOTAXIS, "-o", "q.h5", "--set", "run.trials=3", "--set", "run.runs=1", "--no-progress"
+        ).returncode
+        == 0
+    )
     proc = cli(tmp_path, "trials", "q.h5", "--slow", "0")  # the scenario logs the paths of trials 0 and 2 (the last)
     lines = proc.stdout.strip().splitlines()
     assert proc.returncode == 0 and len(lines) == 7, proc.stdout
@@ -162,7 +175,10 @@ def test_a_maze_lists_steps_against_its_optimum(logged):
     steps = an.trials(logged / "w.h5", "steps")[0]
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
-    assert lines[0] == f"w.h5: run 0: {int((steps > 3 * optimum).sum())} of 25 trials took more than 3 x the optimum ({optimum:.3g} steps)"
+    assert (
+        lines[0]
+        == f"w.h5: run 0: {int((steps > 3 * optimum).sum())} of 25 trials took more than 3 x the optimum ({optimum:.3g} steps)"
+    )
     assert lines[1].split() == ["trial", "steps", "x_optimum"]
 
 
@@ -214,7 +230,11 @@ def test_the_bumps_are_drawn_where_the_robot_stood_after_each():
     from ncs_des.plotting.arena import bump_points
 
     rows = np.array([[0.0, 0.0, 0.0, 0.0], [1.0, 0.1, 0.2, 0.0], [2.5, 0.3, 0.4, 0.0], [4.0, 0.5, 0.6, 0.0]])
-    log = {"start": np.array([0.0, 1.0, 2.5]), "duration": np.array([1.0, 1.5, 1.5]), "cause": np.array(["bump", "dropped", "bump"])}
+    log = {
+        "start": np.array([0.0, 1.0, 2.5]),
+        "duration": np.array([1.0, 1.5, 1.5]),
+        "cause": np.array(["bump", "dropped", "bump"]),
+    }
     np.testing.assert_array_equal(bump_points(rows, log), [[0.1, 0.2], [0.5, 0.6]])
 
 

@@ -104,7 +104,9 @@ def test_resume_recognises_a_history_finished_when_a_kill_came_and_cleans_up(ref
     capsys.readouterr()
     assert in_process(tmp_path, *RUN, "--resume") == 0
     said = capsys.readouterr()
-    assert said.out.strip().splitlines() == ["k.h5: complete already (a stop came while it was put in place); removed k.h5.partial"]
+    assert said.out.strip().splitlines() == [
+        "k.h5: complete already (a stop came while it was put in place); removed k.h5.partial"
+    ]
     assert not partial.exists() and out.stat().st_ino == inode  # the good file kept, not rerun
     assert leftovers(tmp_path) == []
     assert_identical(out, reference)
@@ -158,7 +160,9 @@ def test_a_signal_during_start_up_leaves_nothing_and_gives_the_command(tmp_path,
 
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_a_signal_during_packing_keeps_the_partial_and_gives_the_resume_command(reference, tmp_path, sig, status, capsys):
+def test_a_signal_during_packing_keeps_the_partial_and_gives_the_resume_command(
+    reference, tmp_path, sig, status, capsys
+):
     write_maze(tmp_path)
     proc, _ = paused(tmp_path, "packing")  # packed.h5 written in the partial folder, not yet renamed to k.h5
     os.killpg(proc.pid, sig)

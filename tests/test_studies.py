@@ -96,8 +96,14 @@ def test_the_same_study_named_by_another_path_resumes_and_another_scenario_is_re
     """Compared by scenario text, replicates and settings, not by the paths they were named by."""
     (tmp_path / "a").mkdir()
     relative = os.path.relpath(WOODS1, tmp_path / "a")
-    text = STUDY.replace(f'"{WOODS1}"', f'"{relative}"').replace('"run.trials" = 80', '"run.trials" = 20').replace("replicates = 2", "replicates = 1")
-    text = text.replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', "").replace("[0.05, 0.1]", "[0.05]")
+    text = (
+        STUDY.replace(f'"{WOODS1}"', f'"{relative}"')
+        .replace('"run.trials" = 80', '"run.trials" = 20')
+        .replace("replicates = 2", "replicates = 1")
+    )
+    text = text.replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', "").replace(
+        "[0.05, 0.1]", "[0.05]"
+    )
     write_study(tmp_path / "a", text)
     assert cli(tmp_path / "a", "sweep", "study.toml", "-o", "out", "--no-progress").returncode == 0
     before = (tmp_path / "a" / "out" / "point-000.h5").stat().st_mtime_ns
@@ -111,8 +117,11 @@ def test_the_same_study_named_by_another_path_resumes_and_another_scenario_is_re
 
 
 #: two points of long replicates, checkpointed: a sweep that a kill or a signal finds under way
-LONG = (STUDY.replace('"run.trials" = 80', '"run.trials" = 600').replace("[set]", '[set]\n"record.checkpoint_every" = 100')
-        .replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', ""))
+LONG = (
+    STUDY.replace('"run.trials" = 80', '"run.trials" = 600')
+    .replace("[set]", '[set]\n"record.checkpoint_every" = 100')
+    .replace('"params.mlp.weight_bounds" = [[-1.0, 1.0], [-inf, inf]]\n', "")
+)
 
 
 @pytest.fixture(scope="module")
@@ -201,14 +210,21 @@ def test_the_study_summary_is_mean_and_t_interval_over_replicates(swept):
     assert float(rows[1]["exploit_steps"]) == pytest.approx(each.mean(), rel=1e-12)
     assert float(rows[1]["exploit_steps_pm"]) == pytest.approx(12.706 * each.std(ddof=1) / np.sqrt(2), rel=1e-12)
     text = cli(swept.parent, "summary", "out")
-    assert text.returncode == 0 and text.stdout.splitlines()[0].split()[:4] == ["point", "learner.tau", "params.mlp.weight_bounds", "replicates"]
+    assert text.returncode == 0 and text.stdout.splitlines()[0].split()[:4] == [
+        "point",
+        "learner.tau",
+        "params.mlp.weight_bounds",
+        "replicates",
+    ]
 
 
 @pytest.mark.slow
 def test_plot_by_a_grid_key_draws_one_line_per_value(swept, tmp_path):
     proc = cli(swept.parent, "plot", "out", "--by", "learner.tau", "-o", tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in tmp_path.glob("*.png")) == [f"by-learner.tau-{g}-{n}.png" for g in (0, 1) for n in ("mean_match_size", "steps")]
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        f"by-learner.tau-{g}-{n}.png" for g in (0, 1) for n in ("mean_match_size", "steps")
+    ]
     assert (tmp_path / "by-learner.tau-0-steps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     line = assert_usage_error(cli(swept.parent, "plot", "out", "--by", "learner.beta"))
     assert "not a grid key of the study (grid keys: learner.tau, params.mlp.weight_bounds)" in line
@@ -258,7 +274,11 @@ def test_listed_points_times_the_grid_in_list_order(listed):
 @pytest.mark.parametrize(
     "number, scenario, sets",
     [
-        (3, WOODS1, ["learner.beta=0.5", "learner.population=120", "learner.tau=0.1"]),  # the point's set after the study's
+        (
+            3,
+            WOODS1,
+            ["learner.beta=0.5", "learner.population=120", "learner.tau=0.1"],
+        ),  # the point's set after the study's
         (4, REPO / "scenarios" / "woods1-rbf.toml", ["learner.tau=0.05"]),  # its own scenario
     ],
 )
@@ -312,7 +332,9 @@ def test_ctrl_c_stops_a_dask_sweep_keeping_what_finished_and_the_rerun_is_identi
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert "ncs-des: stopped by SIGINT:" in err and "to run again from their start" in err and "Traceback" not in err, err
+    assert "ncs-des: stopped by SIGINT:" in err and "to run again from their start" in err and "Traceback" not in err, (
+        err
+    )
     again = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2", "--no-progress")
     assert again.returncode == 0, again.stderr
     for i in range(2):
@@ -351,7 +373,9 @@ def test_a_worker_killed_during_a_task_is_retried_and_the_files_are_the_same(lon
 
 
 def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path):
-    line = assert_usage_error(cli(tmp_path, "sweep", write_study(tmp_path), "-o", "out", "--dask", "tcp://127.0.0.1:9", "--no-progress"))
+    line = assert_usage_error(
+        cli(tmp_path, "sweep", write_study(tmp_path), "-o", "out", "--dask", "tcp://127.0.0.1:9", "--no-progress")
+    )
     assert "--dask tcp://127.0.0.1:9: cannot reach the scheduler" in line
     assert listing(tmp_path) == ["study.toml"]
 
@@ -370,17 +394,31 @@ def test_the_memory_check_counts_the_replicates_a_sweep_runs_at_once(tmp_path, m
     monkeypatch.chdir(tmp_path)
     assert main(["sweep", write_study(tmp_path), "-o", "out", "--jobs", "2", "--no-progress"]) == 2
     line = capsys.readouterr().err.strip()
-    assert line.startswith("ncs-des: error: study.toml: point 0 (learner.tau = 0.05, params.mlp.weight_bounds = [-1.0, 1.0]): ")
+    assert line.startswith(
+        "ncs-des: error: study.toml: point 0 (learner.tau = 0.05, params.mlp.weight_bounds = [-1.0, 1.0]): "
+    )
     assert "2 replicates at once need about" in line, line
     assert listing(tmp_path) == ["study.toml"]
 
 
 def test_jobs_beyond_this_machine_are_not_capped_but_unused_with_a_scheduler(tmp_path):
     """--dask ADDRESS: the scheduler's workers run the replicates; --jobs is noted as unused, not capped at local CPUs."""
-    proc = cli(tmp_path, "sweep", write_study(tmp_path), "-o", "out", "--dask", "tcp://127.0.0.1:9", "--jobs", "64", "--no-progress")
+    proc = cli(
+        tmp_path,
+        "sweep",
+        write_study(tmp_path),
+        "-o",
+        "out",
+        "--dask",
+        "tcp://127.0.0.1:9",
+        "--jobs",
+        "64",
+        "--no-progress",
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[0] == (
-        "ncs-des: note: --jobs 64 is not used with --dask tcp://127.0.0.1:9: the scheduler's workers run the replicates")
+        "ncs-des: note: --jobs 64 is not used with --dask tcp://127.0.0.1:9: the scheduler's workers run the replicates"
+    )
     assert "cannot reach the scheduler" in proc.stderr and "CPUs" not in proc.stderr
 
 

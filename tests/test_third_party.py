@@ -128,7 +128,10 @@ def test_the_example_is_listed_with_its_package_and_parameters(site, tmp_path):
     assert "epsilon_greedy                     ncs-plugin-example 0.1.0" in out
     assert "params.epsilon_greedy.epsilon  float in [0, 1] = 0.1" in out
     assert "tournament                         ncs-plugin-example 0.1.0" in out
-    assert "trial_log                          ncs-plugin-example 0.1.0  (ncs_checkpoint, ncs_restore, ncs_run_end, ncs_run_start, ncs_trial_end)" in out
+    assert (
+        "trial_log                          ncs-plugin-example 0.1.0  (ncs_checkpoint, ncs_restore, ncs_run_end, ncs_run_start, ncs_trial_end)"
+        in out
+    )
     assert "corridor (ncs-plugin-example 0.1.0): changes flip_food" in out
 
 
@@ -208,7 +211,10 @@ def test_a_world_kind_from_a_package_runs_with_its_own_keys_and_changes(site, tm
     assert steps[-20:].mean() < 4  # the exploit phase finds the food after the flip
     bad_key = CORRIDOR.replace("length = 5", "lenght = 5")
     (tmp_path / "c.toml").write_text(bad_key, encoding="utf-8")
-    assert assert_usage_error(cli(tmp_path, "validate", "c.toml", path=site)) == "ncs-des: error: c.toml: world.lenght: unknown key (did you mean 'length'?)"
+    assert (
+        assert_usage_error(cli(tmp_path, "validate", "c.toml", path=site))
+        == "ncs-des: error: c.toml: world.lenght: unknown key (did you mean 'length'?)"
+    )
     wrong_change = CORRIDOR.replace('kind = "flip_food"', 'kind = "move_food"\nto = [0, 0]')
     (tmp_path / "c.toml").write_text(wrong_change, encoding="utf-8")
     assert assert_usage_error(cli(tmp_path, "validate", "c.toml", path=site)) == (
@@ -228,7 +234,10 @@ def test_the_corridor_passes_check_world(example_modules):
     from ncs_plugin_example.corridor import Corridor, CorridorConfig
 
     cfg = CorridorConfig(kind="corridor", length=7)
-    check_world(Corridor.from_config(cfg, ".", np.random.default_rng(4)), twin=Corridor.from_config(cfg, ".", np.random.default_rng(4)))
+    check_world(
+        Corridor.from_config(cfg, ".", np.random.default_rng(4)),
+        twin=Corridor.from_config(cfg, ".", np.random.default_rng(4)),
+    )
 
 
 def test_epsilon_greedy_explores_among_the_advocated_actions(example_modules):
@@ -277,7 +286,9 @@ def test_tournament_of_the_fittest(example_modules):
 )  # fmt: skip
 def test_a_hook_that_does_not_fit_is_refused_before_anything_is_written(bad_site, tmp_path, name, problem):
     scenario(tmp_path, name)
-    expected = f"ncs-des: error: s.toml: learner.plugins.select_action: plugin {name!r} (package ncs-bad-hooks): {problem}"
+    expected = (
+        f"ncs-des: error: s.toml: learner.plugins.select_action: plugin {name!r} (package ncs-bad-hooks): {problem}"
+    )
     assert assert_usage_error(cli(tmp_path, "validate", "s.toml", path=bad_site)) == expected
     assert assert_usage_error(cli(tmp_path, "run", "s.toml", "-o", "o.h5", path=bad_site)) == expected
     assert listing(tmp_path) == ["s.toml"]  # no o.h5, no o.h5.partial
@@ -287,7 +298,10 @@ def test_plugins_lists_what_cannot_be_used_and_why(bad_site, tmp_path):
     proc = cli(tmp_path, "plugins", path=bad_site)
     assert proc.returncode == 0, proc.stderr
     unusable = proc.stdout.split("Not usable:")[1]
-    assert "plugin 'eager' (package ncs-bad-hooks) 0.1: ncs_select_action(learner, context): argument 'context'" in unusable
+    assert (
+        "plugin 'eager' (package ncs-bad-hooks) 0.1: ncs_select_action(learner, context): argument 'context'"
+        in unusable
+    )
     assert "plugin 'sloppy' (package ncs-bad-hooks) 0.1: 'ncs_select_actoin' is not an ncs-des hook" in unusable
     assert ("plugin 'broken' (package ncs-broken-import) 0.1: failed to import broken_import:Plugin: "
             "ModuleNotFoundError: No module named 'no_such_module_here'") in unusable  # fmt: skip
@@ -323,12 +337,17 @@ def test_check_world_catches_a_broken_world(example_modules):
         def observe(self):
             return self._inputs[self.pos][:-1]  # one input short
 
-    with pytest.raises(WorldCheckError, match=r"Leaky\.observe\(\) returned a bad observation: expected shape \(7,\) \(n_inputs\), got shape \(6,\)"):
+    with pytest.raises(
+        WorldCheckError,
+        match=r"Leaky\.observe\(\) returned a bad observation: expected shape \(7,\) \(n_inputs\), got shape \(6,\)",
+    ):
         check_world(Leaky.from_config(CorridorConfig(kind="corridor", length=7), ".", np.random.default_rng(0)))
 
 
 def test_history_of_a_package_world_summarises(site, tmp_path):
-    (tmp_path / "c.toml").write_text(CORRIDOR.replace("trials = 200", "trials = 60").replace("at_trial = 100", "at_trial = 30"))
+    (tmp_path / "c.toml").write_text(
+        CORRIDOR.replace("trials = 200", "trials = 60").replace("at_trial = 100", "at_trial = 30")
+    )
     assert cli(tmp_path, "run", "c.toml", "-o", "c.h5", "--no-progress", path=site).returncode == 0
     proc = cli(tmp_path, "summary", "c.h5", path=site)
     assert proc.returncode == 0 and "optimum 2.500" in proc.stdout, proc.stdout + proc.stderr
@@ -406,7 +425,9 @@ def test_an_exception_in_a_run_is_one_line_with_status_1_and_names_the_partial(c
     assert re.search(r"^ncs-des: error: run failed: (run \d: )?ZeroDivisionError: integer division or modulo by zero "
                      r"\(at .*crashy\.py:\d+\); what the run wrote is in .*c\.h5\.partial", lines[0]), lines[0]  # fmt: skip
     assert analysis.trials(tmp_path / "c.h5.partial", "steps").shape[1] > 0  # its flushed rows are there
-    again = cli(tmp_path, "run", "s.toml", "-o", "d.h5", "--no-progress", "--jobs", jobs, "--debug", *sets, path=crashy_site)
+    again = cli(
+        tmp_path, "run", "s.toml", "-o", "d.h5", "--no-progress", "--jobs", jobs, "--debug", *sets, path=crashy_site
+    )
     assert again.returncode == 1 and "Traceback" in again.stderr and "ZeroDivisionError" in again.stderr
 
 

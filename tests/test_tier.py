@@ -172,7 +172,10 @@ def test_a_tiny_sweep_in_process_is_indexed_summarised_plotted_and_rerun_as_noth
     assert {p.name: p.stat().st_mtime_ns for p in out.glob("point-*.h5")} == before
     summary = cli(tmp_path, "summary", "out", "--csv")
     assert summary.returncode == 0, summary.stderr
-    assert [(r["point"], r["replicates"]) for r in csv.DictReader(summary.stdout.splitlines())] == [("0", "2"), ("1", "2")]
+    assert [(r["point"], r["replicates"]) for r in csv.DictReader(summary.stdout.splitlines())] == [
+        ("0", "2"),
+        ("1", "2"),
+    ]
     plotted = cli(tmp_path, "plot", "out", "--by", "learner.tau", "-o", tmp_path / "figs")
     assert plotted.returncode == 0, plotted.stderr
     assert (tmp_path / "figs" / "by-learner.tau-0-steps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -242,7 +242,9 @@ def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monke
                 "advocated": learner.advocacy(A, x[None, :])[0] if len(A) else A,
                 "state": learner.rng.bit_generator.state, "action": ctx.action}  # fmt: skip
         result = original(learner, ctx, x)
-        case.update(result=result, after_action=ctx.action, after_A=np.array(ctx.action_set), after_f=learner.pop.fitness.copy())
+        case.update(
+            result=result, after_action=ctx.action, after_A=np.array(ctx.action_set), after_f=learner.pop.fitness.copy()
+        )
         cases.append(case)
         return result
 
@@ -253,7 +255,9 @@ def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monke
     for case in cases:
         rng = np.random.Generator(np.random.PCG64())
         rng.bit_generator.state = case["state"]
-        go, action, A, f = paper_continuation(list(case["A"]), list(case["advocated"]), case["f"], case["tau"], rng.random)
+        go, action, A, f = paper_continuation(
+            list(case["A"]), list(case["advocated"]), case["f"], case["tau"], rng.random
+        )
         assert case["result"] == go
         assert sorted(case["after_A"].tolist()) == sorted(int(r) for r in A)
         np.testing.assert_array_equal(case["after_f"], f)

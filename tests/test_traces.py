@@ -74,7 +74,16 @@ def test_an_overwritten_rule_leaves_the_earlier_sets(build):
 def test_lambda_zero_is_the_semi_markov_bucket_brigade_bit_for_bit(tmp_path):
     sets = ("--set", "run.trials=4", "--set", "run.runs=1", "--set", "learner.population=60", "--no-progress")
     assert cli(tmp_path, "run", REPO / "scenarios" / "phototaxis.toml", "-o", "sm.h5", *sets).returncode == 0
-    traced = cli(tmp_path, "run", REPO / "scenarios" / "phototaxis-traces.toml", "-o", "tr.h5", *sets, "--set", "params.tncs_traces.lambda=0")
+    traced = cli(
+        tmp_path,
+        "run",
+        REPO / "scenarios" / "phototaxis-traces.toml",
+        "-o",
+        "tr.h5",
+        *sets,
+        "--set",
+        "params.tncs_traces.lambda=0",
+    )
     assert traced.returncode == 0, traced.stderr
     assert_identical(tmp_path / "sm.h5", tmp_path / "tr.h5")
     on = cli(tmp_path, "run", REPO / "scenarios" / "phototaxis-traces.toml", "-o", "on.h5", *sets)

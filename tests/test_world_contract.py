@@ -19,7 +19,10 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def twins(cfg, seed=0):
-    return (make_world(cfg, SCENARIOS, np.random.default_rng(seed)), make_world(cfg, SCENARIOS, np.random.default_rng(seed)))
+    return (
+        make_world(cfg, SCENARIOS, np.random.default_rng(seed)),
+        make_world(cfg, SCENARIOS, np.random.default_rng(seed)),
+    )
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in SCENARIOS.glob("*.toml")))

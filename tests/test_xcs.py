@@ -17,7 +17,12 @@ from ncs_des.plugins.builtin.xcs import (
 )
 from ncs_des.plugins.hookspecs import hookimpl
 
-XCS = {"select_action": "xcs_prediction_array", "reinforce": "xcs_reinforcement", "discover": "xcs_ga", "delete": "xcs_deletion"}
+XCS = {
+    "select_action": "xcs_prediction_array",
+    "reinforce": "xcs_reinforcement",
+    "discover": "xcs_ga",
+    "delete": "xcs_deletion",
+}
 
 
 @pytest.fixture
@@ -167,7 +172,10 @@ def test_the_ga_runs_in_a_credited_set_only_when_it_is_due(xcs, monkeypatch):
     assert learner._discover(learner=learner, ctx=ctx) == 1
     assert pop.trait("time_stamp")[[1, 2, 8, 9]].tolist() == [30.0] * 4
     assert pop.parents[[8, 9], 0].tolist() == [ids[1], ids[1]]
-    assert pop.fitness[[8, 9]].tolist() == pytest.approx([0.04, 0.04]) and pop.trait("error")[[8, 9]].tolist() == [2.0, 2.0]
+    assert pop.fitness[[8, 9]].tolist() == pytest.approx([0.04, 0.04]) and pop.trait("error")[[8, 9]].tolist() == [
+        2.0,
+        2.0,
+    ]
     assert pop.trait("experience")[[8, 9]].tolist() == [0.0, 0.0]
 
 
@@ -203,7 +211,9 @@ def test_a_short_accuracy_based_run_records_its_traits(tmp_path):
         assert done.returncode == 0, done.stderr
     assert_identical(tmp_path / "a.h5", tmp_path / "b.h5")
     snaps = an.snapshots(tmp_path / "a.h5", 0)
-    assert {f"traits/{k}" for k in ("prediction", "error", "accuracy", "experience", "as_size", "time_stamp")} <= set(snaps)
+    assert {f"traits/{k}" for k in ("prediction", "error", "accuracy", "experience", "as_size", "time_stamp")} <= set(
+        snaps
+    )
     assert snaps["traits/experience"][-1].max() > 0 and describe("runs/0/snapshots/traits/error")[0] == "1"
     rules = an.rules(tmp_path / "a.h5", 0)
     assert np.array_equal(rules["prediction"].to_numpy(), snaps["traits/prediction"][-1])
