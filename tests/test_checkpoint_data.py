@@ -375,10 +375,13 @@ class Forgetful(World):
 
 
 @pytest.mark.parametrize("world, expected", [
-    (Stateless(), "world kind 'stateless' (class test_checkpoint_data.Stateless): cannot be checkpointed: it defines no save_state()"),
-    (Objects(), "world kind 'objects' (class test_checkpoint_data.Objects): save_state() returned something that is not data, "
+    (Stateless(), "world kind 'stateless' (class test_checkpoint_data.Stateless): cannot be checkpointed: "
+                  "it defines no save_state()"),
+    (Objects(), "world kind 'objects' (class test_checkpoint_data.Objects): "
+                "save_state() returned something that is not data, "
                 "at ['when']: a builtins.object"),
-    (Forgetful(), "world kind 'forgetful' (class test_checkpoint_data.Forgetful): save_state() after load_state() of its own"),
+    (Forgetful(), "world kind 'forgetful' (class test_checkpoint_data.Forgetful): "
+                  "save_state() after load_state() of its own"),
 ])  # fmt: skip
 def test_a_world_whose_state_is_not_data_is_refused_in_one_line(world, expected):
     with pytest.raises(NcsError) as info:

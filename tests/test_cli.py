@@ -166,12 +166,14 @@ def test_missing_scenario_file(tmp_path):
 @pytest.mark.parametrize(
     "damage, expected",
     [
-        pytest.param(lambda t: t.encode() + b"\n# caf\xe9\n", "cannot read scenario: not UTF-8 text (byte", id="not-utf8"),
+        pytest.param(lambda t: t.encode() + b"\n# caf\xe9\n", "cannot read scenario: not UTF-8 text (byte",
+                     id="not-utf8"),
         pytest.param(lambda t: (t + "x = " + "[" * 3000 + "]" * 3000 + "\n").encode(),
                      "not valid TOML: arrays or tables nested too deeply", id="deep-nesting"),
         pytest.param(lambda t: substitute(t, r"^trials = \d+", "trials = " + "9" * 5000).encode(),
                      "not valid TOML: a number with too many digits to read", id="5000-digits"),
-        pytest.param(lambda t: t.encode() + b"# " + b"x" * (1 << 20) + b"\n", "more than the 1,048,576 a scenario may have", id="too-big"),
+        pytest.param(lambda t: t.encode() + b"# " + b"x" * (1 << 20) + b"\n",
+                     "more than the 1,048,576 a scenario may have", id="too-big"),
     ],
 )  # fmt: skip
 def test_an_unreadable_scenario_is_one_line(tmp_path, damage, expected):
@@ -294,7 +296,8 @@ def test_jobs_beyond_the_cpus_are_capped_with_a_note(tmp_path):
 @pytest.mark.parametrize(
     "out, expected",
     [("", "ncs-des: error: -o: expected a history file name, got an empty one"),
-     ("/dev/null", "ncs-des: error: /dev/null: is not a regular file (a device, a pipe or a socket); name a history file with -o")],
+     ("/dev/null", "ncs-des: error: /dev/null: is not a regular file (a device, a pipe or a socket); "
+                   "name a history file with -o")],
 )  # fmt: skip
 def test_an_output_that_is_no_file_name_is_refused(tmp_path, out, expected):
     write(tmp_path, tiny_text())

@@ -22,8 +22,9 @@ from helpers import cli
 REPO = Path(__file__).resolve().parents[1]
 CONSTRUCT = REPO / "scenarios" / "woods1-nonstationary-constructivism.toml"
 TRIALS, CHANGE = 300, 150
-SETS = ("--set", f"run.trials={TRIALS}", "--set", "run.exploit_trials=30", "--set", "run.runs=2", "--set", "record.snapshot_every=100",
-        "--set", f"changes.0.at_trial={CHANGE}", "--set", "record.flush_every=41", "--no-progress")  # fmt: skip
+SETS = ("--set", f"run.trials={TRIALS}", "--set", "run.exploit_trials=30", "--set", "run.runs=2",
+        "--set", "record.snapshot_every=100", "--set", f"changes.0.at_trial={CHANGE}",
+        "--set", "record.flush_every=41", "--no-progress")  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -193,7 +194,8 @@ def test_rules_command_prints_the_fittest_first_and_csv_has_every_column(moved):
         frame["id"].tolist()
         == rules.iloc[np.lexsort((rules.index.to_numpy(), -rules["fitness"].to_numpy()))].index.tolist()
     )
-    for args, message in ((("--snapshot", "9"), "snapshot 9 is out of range"), (("--run", "7"), "no run 7 (runs: [0, 1])"),
+    for args, message in ((("--snapshot", "9"), "snapshot 9 is out of range"),
+                          (("--run", "7"), "no run 7 (runs: [0, 1])"),
                           (("--top", "0"), "--top 0: expected a whole number of rules, 1 or more")):  # fmt: skip
         bad = cli(moved.parent, "rules", moved.name, *args)
         assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and message in bad.stderr, bad.stderr
@@ -201,7 +203,8 @@ def test_rules_command_prints_the_fittest_first_and_csv_has_every_column(moved):
 
 def test_a_run_without_a_birth_log_is_one_line(tmp_path):
     done = cli(tmp_path, "run", CONSTRUCT, "-o", "off.h5", *SETS, "--set", "run.runs=1", "--set", "run.trials=40",
-               "--set", "run.exploit_trials=5", "--set", "changes.0.at_trial=20", "--set", "record.births=false")  # fmt: skip
+               "--set", "run.exploit_trials=5", "--set", "changes.0.at_trial=20",
+               "--set", "record.births=false")  # fmt: skip
     assert done.returncode == 0, done.stderr
     with pytest.raises(HistoryError, match="run 0 has no birth log"):
         an.genealogy(tmp_path / "off.h5", 0)

@@ -178,8 +178,10 @@ def test_the_gradient_plugins_need_rbf_rules(tmp_path):
     assert 'zcs_rbf_gradient' in bad.stderr and 'needs representation = "rbf"' in bad.stderr
 
 
-@pytest.mark.parametrize(("base", "plugin", "plain"), [("woods1-rbf", "zcs_rbf_gradient", "zcs_bucket_brigade"),
-                                                       ("phototaxis", "tncs_rbf_gradient", "tncs_semi_markov")])  # fmt: skip
+@pytest.mark.parametrize(("base", "plugin", "plain"), [
+    ("woods1-rbf", "zcs_rbf_gradient", "zcs_bucket_brigade"),
+    ("phototaxis", "tncs_rbf_gradient", "tncs_semi_markov"),
+])  # fmt: skip
 def test_the_gradient_scenarios_differ_from_theirs_only_in_the_reinforcement(base, plugin, plain):
     from ncs_des.config.loading import load
 

@@ -198,12 +198,16 @@ def _steps(path):
 PACKED = {
     "deleted-trials": (lambda p: _delete(p, "runs/0/trials"), "did 20 trials but has no trials/trial"),
     "deleted-steps": (lambda p: _delete(p, "runs/0/trials/steps"), "did 20 trials but has no trials/steps"),
-    "short-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p)[:-1]), "has 19 entries, expected one per trial: 20"),
-    "negative-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p) * 0 - 1), "steps[0] is -1, expected a count >= 0"),
+    "short-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p)[:-1]),
+                    "has 19 entries, expected one per trial: 20"),
+    "negative-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p) * 0 - 1),
+                       "steps[0] is -1, expected a count >= 0"),
     "nan-steps": (lambda p: _replace(p, "runs/0/trials/steps", np.where(np.arange(20) == 3, np.nan, _steps(p))),
                   "holds values of type float64, expected whole numbers"),
-    "float-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p) + 0.5), "holds values of type float64, expected whole numbers"),
-    "extra-run": (lambda p: _copy_group(p, "runs/1", "runs/7"), "/runs/7 is a run beyond the 2 the history was written with"),
+    "float-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p) + 0.5),
+                    "holds values of type float64, expected whole numbers"),
+    "extra-run": (lambda p: _copy_group(p, "runs/1", "runs/7"),
+                  "/runs/7 is a run beyond the 2 the history was written with"),
     "run-copied": (lambda p: _swap_runs(p), "holds run 1 (attribute run_index), not run 0"),
 }  # fmt: skip
 
@@ -304,10 +308,12 @@ def _symlink_out(partial):
 
 PARTIAL = {
     "missing-middle-segment": (lambda p: _segment(p, 0, 5).unlink(), "trials 5..9 are missing (a segment is missing)"),
-    "overlapping-segments": (_overlap, "begins at trial 3, inside the trials 0..4 of the segments before it (segments overlap)"),
+    "overlapping-segments": (_overlap,
+                             "begins at trial 3, inside the trials 0..4 of the segments before it (segments overlap)"),
     "segment-of-another-run": (lambda p: shutil.copy(_segment(p, 1, 5), _segment(p, 0, 5)),
                                "belongs to run 1, not to this run (run 0): a segment was copied from another run"),
-    "end-on-unfinished-run": (lambda p: _segment(p, 0, 15).unlink(), "/runs/0 is marked complete after 15 of its 20 trials"),
+    "end-on-unfinished-run": (lambda p: _segment(p, 0, 15).unlink(),
+                              "/runs/0 is marked complete after 15 of its 20 trials"),
     "extra-run": (lambda p: shutil.copytree(run_folder(p, 1), run_folder(p, 7)), "/runs/7 is a run beyond the 2"),
     "run-folder-a-file": (lambda p: (shutil.rmtree(run_folder(p, 0)), run_folder(p, 0).write_text("x")),
                           "runs/0 is a file, expected a folder of the history"),

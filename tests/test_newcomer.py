@@ -162,8 +162,9 @@ def test_plot_of_a_study_folder_says_what_to_do_and_by_plots_carry_the_settings(
     shutil.copy(woods, study / "point-000.h5")
     shutil.copy(woods, study / "point-001.h5")
     overrides = ["run.trials=12", "learner.population=100"]
-    points = [{"file": f"point-00{i}.h5", "values": {"learner.gamma": g}, "overrides": [*overrides, f"learner.gamma={g}",
-               "run.runs=1"]} for i, g in enumerate(["0.3", "0.7"])]  # fmt: skip
+    points = [{"file": f"point-00{i}.h5", "values": {"learner.gamma": g},
+               "overrides": [*overrides, f"learner.gamma={g}", "run.runs=1"]}
+              for i, g in enumerate(["0.3", "0.7"])]  # fmt: skip
     (study / "study.json").write_text(json.dumps({"study": "s.toml", "replicates": 1, "points": points}))
     status, out, err = run_cli(capsys, "plot", study)
     assert status == 2 and out == "" and err.count("\n") == 1

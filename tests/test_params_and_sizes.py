@@ -186,12 +186,14 @@ def shipped_with(name, *sets) -> str:
     ("text", "expected"),
     [
         (shipped_with("woods1", 'learner.plugins.select_action="roulette_controls"'),
-         "plugin 'roulette_controls' (package ncs-des): learner.plugins.select_action = \"roulette_controls\": the world takes 0 controls"),
+         "plugin 'roulette_controls' (package ncs-des): learner.plugins.select_action = \"roulette_controls\": "
+         "the world takes 0 controls"),
         ((SCENARIOS / "phototaxis-continuous.toml").read_text().replace('turn = "controlled"', 'turn = "fixed"'),
          "the world takes 0 controls"),
         (shipped_with("woods1", 'learner.plugins.reinforce="zcs_rbf_gradient"'), 'needs representation = "rbf"'),
         ('[world]\nkind = "arena"\n[learner.plugins]\nreinforce = "tncs_rbf_gradient"\n',
-         "plugin 'tncs_rbf_gradient' (package ncs-des): learner.plugins.reinforce = 'tncs_rbf_gradient': needs representation"),
+         "plugin 'tncs_rbf_gradient' (package ncs-des): learner.plugins.reinforce = 'tncs_rbf_gradient': "
+         "needs representation"),
     ],
 )  # fmt: skip
 def test_a_combination_is_refused_at_validate_naming_the_file_and_leaving_nothing(
@@ -219,7 +221,8 @@ CHECKED = """
         @hookimpl
         def ncs_validate(self, scenario, world, n_outputs, genes):
             if world.n_actions != 8:
-                return f"expected a world of 8 actions, got {world.n_actions} (n_outputs {n_outputs}, genes {sorted(genes)})"
+                return (f"expected a world of 8 actions, got {world.n_actions} "
+                        f"(n_outputs {n_outputs}, genes {sorted(genes)})")
             return None
 
     class Crashing(Plugin):
@@ -334,7 +337,8 @@ def test_a_studys_replicates_and_point_count_are_checked_before_any_point_is_bui
     [
         ('world.kwargs.map_name="9x9"', "kwargs: 'FrozenLake-v1' refused them (KeyError: '9x9')"),
         ('world.kwargs.desc=["SFF", "FG"]', "kwargs: 'FrozenLake-v1' refused them (ValueError: "),
-        ("world.kwargs.max_episode_steps=0", "world.kwargs.max_episode_steps: expected a whole number of steps from 1 to 1,000,000,000 (got 0)"),
+        ("world.kwargs.max_episode_steps=0",
+         "world.kwargs.max_episode_steps: expected a whole number of steps from 1 to 1,000,000,000 (got 0)"),
         ("world.kwargs.max_episode_steps=1.5", "world.kwargs.max_episode_steps: expected a whole number of steps"),
         ('world.kwargs.render_mode="human"', "world.kwargs.render_mode: a run draws nothing: expected none, or one of "
                                              "'rgb_array', 'ansi' (got 'human')"),
@@ -419,8 +423,9 @@ def test_every_logged_trajectory_stays_inside_the_arena(
 
     speed = speed_share * max_speed(radius, dt_ms)
     try:
-        cfg = ArenaConfig(kind="arena", speed=speed, bump_reverse=reverse, robot_radius=radius, physics_dt_ms=dt_ms, width=width, height=height,
-                          box=box, box_size=(0.3, 0.3), turn=turn, sample_period_ms=100 * dt_ms, max_action_ms=200 * dt_ms)  # fmt: skip
+        cfg = ArenaConfig(kind="arena", speed=speed, bump_reverse=reverse, robot_radius=radius, physics_dt_ms=dt_ms,
+                          width=width, height=height, box=box, box_size=(0.3, 0.3), turn=turn,
+                          sample_period_ms=100 * dt_ms, max_action_ms=200 * dt_ms)  # fmt: skip
     except ValidationError:
         assume(False)
     world, env, rng = PhototaxisWorld(cfg), simpy.Environment(), np.random.default_rng(seed)

@@ -322,7 +322,8 @@ def test_unknown_plugin_names_key_and_lists_available():
     msg = refused(scenario(learner={"plugins": {"select_action": "nope"}}))
     assert (
         msg
-        == "s.toml: learner.plugins.select_action: unknown plugin 'nope' for this stage; available: roulette, roulette_controls, xcs_prediction_array"
+        == "s.toml: learner.plugins.select_action: unknown plugin 'nope' for this stage; "
+        "available: roulette, roulette_controls, xcs_prediction_array"
     )
 
 
@@ -417,10 +418,12 @@ def test_resolved_scenario_holds_every_selected_plugins_params():
 @pytest.mark.parametrize(
     "params, expected",
     [
-        ({"mlp": {"weight_init": [1, -1]}}, "params.mlp.weight_init: range [low, high] needs low <= high (got [1, -1])"),
+        ({"mlp": {"weight_init": [1, -1]}},
+         "params.mlp.weight_init: range [low, high] needs low <= high (got [1, -1])"),
         ({"mlp": {"bais": False}}, "params.mlp.bais: unknown key (did you mean 'bias'?)"),
         ({"self_adaptive": {"step": 0}}, "params.self_adaptive.step: Input should be greater than 0 (got 0)"),
-        ({"rbf": {"spread_min": 1}}, "params.rbf: no selected plugin is named 'rbf' (selected: extra_node, fitness_roulette, "
+        ({"rbf": {"spread_min": 1}},
+         "params.rbf: no selected plugin is named 'rbf' (selected: extra_node, fitness_roulette, "
                                      "inverse_fitness_roulette, mlp, none, random_matching, roulette, self_adaptive, "
                                      "tncs, zcs_bucket_brigade, zcs_ga)"),
         ({"roulette": {"x": 1}}, "params.roulette: plugin 'roulette' (package ncs-des) takes no parameters"),

@@ -408,14 +408,16 @@ def stopped(folder: Path) -> None:
     "change, expected",
     [
         (lambda d: (d / "m.toml").write_text(MAZE.replace("seed = 5", "seed = 6")),
-         "k.h5.partial: cannot resume: the scenario m.toml differs from the one it ran (line 10 is 'seed = 6' here, 'seed = 5' there)"),
+         "k.h5.partial: cannot resume: the scenario m.toml differs from the one it ran "
+         "(line 10 is 'seed = 6' here, 'seed = 5' there)"),
         (lambda d: (d / "maze.txt").write_text(MAZE_MAP.replace("F", ".", 1) + "F....\n"),
          "k.h5.partial: cannot resume: the input maze.txt has changed since it started"),
         ("--set=learner.beta=0.5",
          "k.h5.partial: cannot resume: the --set values differ: ['learner.beta=0.5'] here, [] there"),
         (lambda d: edit_root(d, "versions", lambda v: {**v, "numpy": "0.9"}),
          f"k.h5.partial: cannot resume: it ran with numpy 0.9, this is numpy {np.__version__}"),
-        (lambda d: edit_root(d, "plugins", lambda v: {**v, "stages": {**v["stages"], "mutate": {**v["stages"]["mutate"], "version": "0.0.1"}}}),
+        (lambda d: edit_root(d, "plugins", lambda v: {
+            **v, "stages": {**v["stages"], "mutate": {**v["stages"]["mutate"], "version": "0.0.1"}}}),
          f"k.h5.partial: cannot resume: stage mutate was served by self_adaptive (ncs-des 0.0.1), "
          f"now it would be by self_adaptive (ncs-des {ncs_des.__version__})"),
         (lambda d: edit_root(d, "format_version", lambda v: 1),

@@ -155,7 +155,8 @@ def offer(monkeypatch, worlds=None, plugins=None):
         found = list(real(**kwargs))
         for name, cls, dist in extra.get(kwargs.get("group"), []):
             found.append(SimpleNamespace(name=name, value=f"{cls.__module__}:{cls.__qualname__}",
-                                         dist=SimpleNamespace(name=dist, version="1.0"), load=lambda cls=cls: cls))  # fmt: skip
+                                         dist=SimpleNamespace(name=dist, version="1.0"),
+                                         load=lambda cls=cls: cls))  # fmt: skip
         return found
 
     monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
@@ -218,7 +219,8 @@ def test_a_world_that_breaks_its_contract_stops_the_run_in_one_line_naming_it(tm
     status, err = run_cli(tmp_path, capsys)
     assert cls.broke is not None  # it did misbehave, in the run (validate's short check saw it behave)
     trial, step = cls.broke
-    line = assert_stopped(tmp_path, status, err, f"run 0: world 'acme' (test_runtime_checks.{cls.__name__}, package acme-worlds)",
+    line = assert_stopped(tmp_path, status, err,
+                          f"run 0: world 'acme' (test_runtime_checks.{cls.__name__}, package acme-worlds)",
                           f" at trial {trial} after {step} steps: ", what)  # fmt: skip
     assert trial >= 1  # the trials before it are in the partial history, checkpointed
     assert line.endswith("--debug shows the traceback")
@@ -232,14 +234,16 @@ def test_an_action_out_of_range_is_blamed_on_the_plugin_and_its_hook(tmp_path, c
     wild = type("Wild", (Wild,), {"value": value})
     offer(monkeypatch, plugins={"wild": wild})
     status, err = run_cli(tmp_path, capsys, "grid", 'select_action = "wild"')
-    assert_stopped(tmp_path, status, err, "run 0: plugin 'wild' (package acme-plugins), hook ncs_select_action at trial 0 after 0 steps: ",
+    assert_stopped(tmp_path, status, err,
+                   "run 0: plugin 'wild' (package acme-plugins), hook ncs_select_action at trial 0 after 0 steps: ",
                    f"returned a bad value: expected an action, an integer 0 .. 7, {came}")  # fmt: skip
 
 
 def test_parent_rows_out_of_range_are_blamed_on_the_plugin(tmp_path, capsys, monkeypatch):
     offer(monkeypatch, plugins={"strays": Strays})
     status, err = run_cli(tmp_path, capsys, "grid", 'select_parents = "strays"')
-    line = assert_stopped(tmp_path, status, err, "plugin 'strays' (package acme-plugins), hook ncs_select_parents at trial ",
+    line = assert_stopped(tmp_path, status, err,
+                          "plugin 'strays' (package acme-plugins), hook ncs_select_parents at trial ",
                           "returned a bad value: expected rows 0 .. 199 (the rule-base), got [200 201]")  # fmt: skip
     assert "population.py" not in line
 

@@ -86,7 +86,8 @@ def test_xarray_opens_the_trials_with_a_named_trial_dimension(histories):
 
 @pytest.mark.slow
 def test_a_killed_runs_partial_history_reads_as_described_as_a_packed_one(tmp_path):
-    """A run killed (SIGKILL) before it packed is read from its folder, in memory, with the same attributes and scales."""
+    """A run killed (SIGKILL) before it packed is read from its folder, in memory, with the same attributes and
+    scales."""
     command = [sys.executable, "-m", "ncs_des", "run", str(REPO / "scenarios" / "woods1.toml"), "-o", "k.h5",
                "--set", "run.trials=100000", "--set", "record.flush_every=20", *QUIET]  # fmt: skip
     proc = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -177,7 +177,8 @@ def test_a_maze_lists_steps_against_its_optimum(logged):
     lines = proc.stdout.strip().splitlines()
     assert (
         lines[0]
-        == f"w.h5: run 0: {int((steps > 3 * optimum).sum())} of 25 trials took more than 3 x the optimum ({optimum:.3g} steps)"
+        == f"w.h5: run 0: {int((steps > 3 * optimum).sum())} of 25 trials took more than 3 x the optimum "
+        f"({optimum:.3g} steps)"
     )
     assert lines[1].split() == ["trial", "steps", "x_optimum"]
 

@@ -208,7 +208,8 @@ def test_a_folder_ncs_des_did_not_write_is_refused_and_kept(tmp_path, capsys, fl
     capsys.readouterr()
     assert in_process(tmp_path, *RUN, flag) == 2
     assert usage_line(capsys) == (f"ncs-des: error: {Path('k.h5.partial')}: is not a partial history ncs-des wrote "
-                                  f"(no {MARKER}, and it holds notes.txt); remove it yourself or choose another -o")  # fmt: skip
+                                  f"(no {MARKER}, and it holds notes.txt); "
+                                  "remove it yourself or choose another -o")  # fmt: skip
     assert (folder / "notes.txt").read_text() == "mine\n"
 
 
@@ -336,8 +337,9 @@ def test_sigterm_stops_a_dask_sweep_in_one_line_without_dask_logs(tmp_path):
     from test_studies import STUDY, write_study
 
     write_study(tmp_path, STUDY.replace('"run.trials" = 80', '"run.trials" = 400'))
-    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2",
-                             "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out",
+                             "--dask", "--jobs", "2", "--no-progress"],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
     deadline = time.monotonic() + 120  # a bound on a failure
     while not (tmp_path / "out" / "index.csv").is_file() and proc.poll() is None and time.monotonic() < deadline:

@@ -1,4 +1,5 @@
-"""Studies: ``ncs-des sweep`` over a grid, each point the history ``ncs-des run`` writes; resumable; bad files refused."""
+"""Studies: ``ncs-des sweep`` over a grid, each point the history ``ncs-des run`` writes; resumable; bad files
+refused."""
 
 from __future__ import annotations
 
@@ -137,8 +138,10 @@ def long_swept(tmp_path_factory):
 def test_a_killed_sweep_rerun_finishes_with_identical_files(long_swept, tmp_path):
     """SIGKILL of the whole sweep (its workers too) mid-way; the same command again resumes it."""
     write_study(tmp_path, LONG)
-    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--jobs", "2", "--no-progress"],
-                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out",
+                             "--jobs", "2", "--no-progress"],
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # fmt: skip
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if list((tmp_path / "out").glob("point-*.h5.partial/runs/*/checkpoint.npz")):
@@ -166,16 +169,21 @@ def test_a_changed_study_is_refused_not_mixed_in(swept):
     "edit, expected",
     [
         pytest.param(lambda t: "colour = 3\n" + t, "study.toml: colour: unknown key", id="unknown-key"),
-        pytest.param(lambda t: t[: t.index("[grid]")] + "[grid]\n", "study.toml: the grid is empty and no points are listed", id="empty-grid"),
+        pytest.param(lambda t: t[: t.index("[grid]")] + "[grid]\n",
+                     "study.toml: the grid is empty and no points are listed", id="empty-grid"),
         pytest.param(lambda t: t.replace("[0.05, 0.1]", "[]"), "'learner.tau' has no values", id="no-values"),
-        pytest.param(lambda t: t + '"learner.betta" = [1]\n', "point 0 (learner.tau = 0.05, params.mlp.weight_bounds = [-1.0, 1.0], "
+        pytest.param(lambda t: t + '"learner.betta" = [1]\n',
+                     "point 0 (learner.tau = 0.05, params.mlp.weight_bounds = [-1.0, 1.0], "
                      "learner.betta = 1): ", id="not-a-scenario-key"),
-        pytest.param(lambda t: t.replace("[0.05, 0.1]", "[0.05, 1.5]"), "point 2 (learner.tau = 1.5, params.mlp.weight_bounds = "
+        pytest.param(lambda t: t.replace("[0.05, 0.1]", "[0.05, 1.5]"),
+                     "point 2 (learner.tau = 1.5, params.mlp.weight_bounds = "
                      "[-1.0, 1.0]): ", id="invalid-value-at-one-point"),
-        pytest.param(lambda t: t.replace("replicates = 2", "replicates = 0"), "replicates: Input should be greater than or equal to 1",
+        pytest.param(lambda t: t.replace("replicates = 2", "replicates = 0"),
+                     "replicates: Input should be greater than or equal to 1",
                      id="no-replicates"),
         pytest.param(lambda t: t + '"run.runs" = [3]\n', "run.runs is the study's replicates", id="runs-in-grid"),
-        pytest.param(lambda t: t.replace(str(WOODS1), "nowhere.toml"), "nowhere.toml: cannot read scenario", id="no-scenario"),
+        pytest.param(lambda t: t.replace(str(WOODS1), "nowhere.toml"), "nowhere.toml: cannot read scenario",
+                     id="no-scenario"),
     ],
 )  # fmt: skip
 def test_a_bad_study_file_is_one_line(tmp_path, edit, expected):
@@ -292,12 +300,16 @@ def test_a_listed_point_is_the_history_ncs_des_run_writes(listed, tmp_path, numb
 @pytest.mark.parametrize(
     "edit, expected",
     [
-        pytest.param(lambda t: t.replace('name = "rbf"', 'name = "base"'), "points: two points are named 'base'", id="same-name"),
-        pytest.param(lambda t: t.replace('"learner.beta" = 0.5', '"run.runs" = 3'), "run.runs is the study's replicates", id="runs-in-a-point"),
-        pytest.param(lambda t: t.replace('"learner.beta" = 0.5', '"learner.betta" = 0.5'), "point 2 (name = beta05, learner.tau = 0.05): ",
-                     id="not-a-scenario-key-in-a-point"),
-        pytest.param(lambda t: t.replace('name = "base"', 'name = "base"\ncolour = 1'), "points.0.colour: unknown key", id="unknown-point-key"),
-        pytest.param(lambda t: t.replace("woods1-rbf.toml", "nowhere.toml"), "nowhere.toml: cannot read scenario", id="no-point-scenario"),
+        pytest.param(lambda t: t.replace('name = "rbf"', 'name = "base"'), "points: two points are named 'base'",
+                     id="same-name"),
+        pytest.param(lambda t: t.replace('"learner.beta" = 0.5', '"run.runs" = 3'),
+                     "run.runs is the study's replicates", id="runs-in-a-point"),
+        pytest.param(lambda t: t.replace('"learner.beta" = 0.5', '"learner.betta" = 0.5'),
+                     "point 2 (name = beta05, learner.tau = 0.05): ", id="not-a-scenario-key-in-a-point"),
+        pytest.param(lambda t: t.replace('name = "base"', 'name = "base"\ncolour = 1'), "points.0.colour: unknown key",
+                     id="unknown-point-key"),
+        pytest.param(lambda t: t.replace("woods1-rbf.toml", "nowhere.toml"), "nowhere.toml: cannot read scenario",
+                     id="no-point-scenario"),
     ],
 )  # fmt: skip
 def test_a_bad_listed_point_is_one_line(tmp_path, edit, expected):
@@ -322,8 +334,9 @@ def test_ctrl_c_stops_a_dask_sweep_keeping_what_finished_and_the_rerun_is_identi
     processes get it too): status 130, one line, no traceback; the same command
     again finishes with the files of a sweep on the pool."""
     write_study(tmp_path, LONG)
-    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2",
-                             "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out",
+                             "--dask", "--jobs", "2", "--no-progress"],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (tmp_path / "out" / "index.csv").is_file():
@@ -355,8 +368,9 @@ def test_a_worker_killed_during_a_task_is_retried_and_the_files_are_the_same(lon
     replicate: Dask reruns the task, the sweep finishes, its files those of a sweep on the pool."""
     c, client = cluster
     write_study(tmp_path, LONG)
-    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", c.scheduler_address,
-                             "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out",
+                             "--dask", c.scheduler_address, "--no-progress"],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     deadline = time.monotonic() + 60
     busy = []
     while time.monotonic() < deadline and not busy:
@@ -402,7 +416,8 @@ def test_the_memory_check_counts_the_replicates_a_sweep_runs_at_once(tmp_path, m
 
 
 def test_jobs_beyond_this_machine_are_not_capped_but_unused_with_a_scheduler(tmp_path):
-    """--dask ADDRESS: the scheduler's workers run the replicates; --jobs is noted as unused, not capped at local CPUs."""
+    """--dask ADDRESS: the scheduler's workers run the replicates; --jobs is noted as unused, not capped at local
+    CPUs."""
     proc = cli(
         tmp_path,
         "sweep",

@@ -87,7 +87,8 @@ def bad_site(tmp_path_factory):
     """A package whose hooks do not fit the contract, and one that does not import."""
     root = tmp_path_factory.mktemp("bad")
     write_package(root / "hooks", "ncs-bad-hooks", {"bad_hooks": BAD_HOOKS},
-                  {"ncs_des.plugins": {"eager": "bad_hooks:WrongArgument", "sloppy": "bad_hooks:Misspelt"}})  # fmt: skip
+                  {"ncs_des.plugins": {"eager": "bad_hooks:WrongArgument",
+                                       "sloppy": "bad_hooks:Misspelt"}})  # fmt: skip
     write_package(root / "import", "ncs-broken-import", {"broken_import": "import no_such_module_here\n"},
                   {"ncs_des.plugins": {"broken": "broken_import:Plugin"}})  # fmt: skip
     pip_install(root / "hooks", root / "site")
@@ -129,7 +130,8 @@ def test_the_example_is_listed_with_its_package_and_parameters(site, tmp_path):
     assert "params.epsilon_greedy.epsilon  float in [0, 1] = 0.1" in out
     assert "tournament                         ncs-plugin-example 0.1.0" in out
     assert (
-        "trial_log                          ncs-plugin-example 0.1.0  (ncs_checkpoint, ncs_restore, ncs_run_end, ncs_run_start, ncs_trial_end)"
+        "trial_log                          ncs-plugin-example 0.1.0  "
+        "(ncs_checkpoint, ncs_restore, ncs_run_end, ncs_run_start, ncs_trial_end)"
         in out
     )
     assert "corridor (ncs-plugin-example 0.1.0): changes flip_food" in out
@@ -218,7 +220,8 @@ def test_a_world_kind_from_a_package_runs_with_its_own_keys_and_changes(site, tm
     wrong_change = CORRIDOR.replace('kind = "flip_food"', 'kind = "move_food"\nto = [0, 0]')
     (tmp_path / "c.toml").write_text(wrong_change, encoding="utf-8")
     assert assert_usage_error(cli(tmp_path, "validate", "c.toml", path=site)) == (
-        "ncs-des: error: c.toml: changes.0.kind: 'move_food' does not apply to corridor worlds (expected one of: flip_food)"
+        "ncs-des: error: c.toml: changes.0.kind: 'move_food' does not apply to corridor worlds "
+        "(expected one of: flip_food)"
     )
 
 
@@ -315,7 +318,8 @@ def test_a_name_collision_is_refused_until_the_package_is_named(shadow_site, tmp
     line = assert_usage_error(cli(tmp_path, "run", "s.toml", "-o", "o.h5", path=shadow_site))
     assert line == (
         "ncs-des: error: s.toml: learner.plugins.select_action: plugin name 'roulette' is ambiguous: "
-        f"ncs-des {ncs_des.__version__} and ncs-shadow 0.1 both provide it; select 'ncs-des:roulette' or 'ncs-shadow:roulette'"
+        f"ncs-des {ncs_des.__version__} and ncs-shadow 0.1 both provide it; "
+        "select 'ncs-des:roulette' or 'ncs-shadow:roulette'"
     )
     assert listing(tmp_path) == ["s.toml"]
     listed = cli(tmp_path, "plugins", path=shadow_site).stdout
@@ -423,7 +427,8 @@ def test_an_exception_in_a_run_is_one_line_with_status_1_and_names_the_partial(c
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert re.search(r"^ncs-des: error: run failed: (run \d: )?ZeroDivisionError: integer division or modulo by zero "
-                     r"\(at .*crashy\.py:\d+\); what the run wrote is in .*c\.h5\.partial", lines[0]), lines[0]  # fmt: skip
+                     r"\(at .*crashy\.py:\d+\); what the run wrote is in .*c\.h5\.partial",
+                     lines[0]), lines[0]  # fmt: skip
     assert analysis.trials(tmp_path / "c.h5.partial", "steps").shape[1] > 0  # its flushed rows are there
     again = cli(
         tmp_path, "run", "s.toml", "-o", "d.h5", "--no-progress", "--jobs", jobs, "--debug", *sets, path=crashy_site
@@ -445,6 +450,7 @@ def test_a_sweep_whose_point_crashes_names_that_points_history(crashy_site, tmp_
     assert proc.returncode == 1, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
-    assert re.search(r"^ncs-des: error: sweep failed: point-001\.h5 run [01]: ZeroDivisionError: integer division or modulo "
+    assert re.search(r"^ncs-des: error: sweep failed: point-001\.h5 run [01]: "
+                     r"ZeroDivisionError: integer division or modulo "
                      r"by zero \(at .*crashy\.py:\d+\); what the run wrote is in out \(the same command continues it\)",
                      lines[0]), lines[0]  # fmt: skip

@@ -98,10 +98,16 @@ def grid(cls, seed=0):
 @pytest.mark.parametrize(
     "world, twin, message",
     [
-        (grid(Shortsighted), None, r"Shortsighted\.observe\(\) returned a bad observation: expected shape \(16,\) \(n_inputs\), got shape \(14,\)"),
-        (grid(Clockless), None, r"Clockless\.perform\(\) answered a bad outcome: expected Outcome\.duration a whole number of ticks >= 1, got 0"),
+        (grid(Shortsighted), None,
+         r"Shortsighted\.observe\(\) returned a bad observation: "
+         r"expected shape \(16,\) \(n_inputs\), got shape \(14,\)"),
+        (grid(Clockless), None,
+         r"Clockless\.perform\(\) answered a bad outcome: "
+         r"expected Outcome\.duration a whole number of ticks >= 1, got 0"),
         (grid(Rewriting), None, r"Rewriting: an input array changed after it was returned"),
-        (grid(DoneWithoutGoal), None, r"DoneWithoutGoal\.perform\(\) answered a bad outcome: expected terminated True exactly when the cause is goal"),
+        (grid(DoneWithoutGoal), None,
+         r"DoneWithoutGoal\.perform\(\) answered a bad outcome: "
+         r"expected terminated True exactly when the cause is goal"),
         (grid(Sampling), None, r"Sampling\.perform\(\) answered a bad outcome: expected Outcome\.cause one of"),
         (grid(Unseeded), grid(Unseeded), r"Unseeded: not deterministic: the twin.s"),
         (NoKind(), None, r"NoKind\.kind must be a non-empty string, got ''"),
