@@ -60,7 +60,7 @@ def write_history(path, runs, *, title="", changes=(), optimal=1.6875, complete=
         f.attrs["versions"] = json.dumps({"numpy": np.__version__})
         f.attrs["scenario_path"] = "scenarios/test.toml"
         f.attrs["runs_planned"] = len(runs)
-        f["scenario"] = 'title = "%s"\n' % title
+        f["scenario"] = f'title = "{title}"\n'
         f["scenario_resolved"] = json.dumps(resolved)
         for i, data in runs.items():
             g = f.create_group(f"runs/{i}")

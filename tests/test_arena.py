@@ -58,7 +58,7 @@ def test_light_readings_stay_in_range_and_fall_with_distance():
         r = a.light_readings()
         assert np.all((r >= 0.0) & (r <= 5.0))
         centres.append(r[1])
-    assert all(b < c for c, b in zip(centres, centres[1:]))
+    assert all(b < c for c, b in zip(centres, centres[1:], strict=False))
     short = arena(light_range=1.0)
     short.set_pose(0.5, short.cfg.height / 2, 0.0)  # 1.7 m from the light
     assert np.all(short.light_readings() == 0.0)

@@ -42,8 +42,8 @@ def test_a_short_run_has_a_complete_genealogy(woods):
     b, alive = h["births"], h["alive"]
     ids = b["id"]
     assert np.array_equal(ids, np.arange(len(ids)))  # every id once, in the order they were given
-    parent_of = dict(zip(ids.tolist(), b["parents"][:, 0].tolist()))
-    op = dict(zip(ids.tolist(), b["operator"].tolist()))
+    parent_of = dict(zip(ids.tolist(), b["parents"][:, 0].tolist(), strict=True))
+    op = dict(zip(ids.tolist(), b["operator"].tolist(), strict=True))
     for rule in alive.tolist():  # every living rule's ancestry ends at a rule with no parents
         while parent_of[rule] != -1:
             rule = parent_of[rule]
@@ -76,8 +76,8 @@ def test_every_death_is_a_births_replaced_rule(woods):
     init = b["operator"] == "init"
     assert (b["replaced_id"][init] == -1).all() and np.isnan(b["replaced_fitness"][init]).all()
     assert (b["replaced_id"][~init] >= 0).all()  # after seeding every newcomer overwrites a rule
-    born_at = dict(zip(b["id"].tolist(), b["step"].tolist()))
-    assert all(born_at[d] <= s for d, s in zip(dead.tolist(), b["step"][b["replaced_id"] >= 0].tolist()))
+    born_at = dict(zip(b["id"].tolist(), b["step"].tolist(), strict=True))
+    assert all(born_at[d] <= s for d, s in zip(dead.tolist(), b["step"][b["replaced_id"] >= 0].tolist(), strict=True))
 
 
 @pytest.mark.slow

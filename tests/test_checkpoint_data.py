@@ -49,7 +49,12 @@ def record(folder: Path, scenario: Path, overrides, stops=()) -> Path:
     write_root(partial, loaded, 1)
     for stop_at in stops:
         calls = []
-        assert not record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= stop_at)
+        assert not record_run(
+            loaded,
+            0,
+            partial,
+            stop_requested=lambda calls=calls, stop_at=stop_at: calls.append(1) or len(calls) >= stop_at,
+        )
     assert record_run(loaded, 0, partial)
     return pack(partial, folder / "x.h5")
 
@@ -92,7 +97,7 @@ def test_the_arena_stopped_at_every_boundary_even_in_contact_is_bit_identical(tm
     write_root(partial, loaded, 1)
     while True:
         calls = []
-        if record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= 1):
+        if record_run(loaded, 0, partial, stop_requested=lambda calls=calls: calls.append(1) or len(calls) >= 1):
             break
         with np.load(partial / "runs/0/checkpoint.npz", allow_pickle=False) as data:
             contacts.append(len(json.loads(str(data["world.json"]))["arena"]["space"]["touching"]))

@@ -181,7 +181,7 @@ def test_snapshots(hist):
                 ok = (p == -1) | ((p >= 0) & (p < ids[k][:, None]))
                 assert ok.all(), f"run {i} snapshot {k}: parent ids that did not exist earlier"
                 if k:
-                    prev = dict(zip(ids[k - 1].tolist(), range(POP)))
+                    prev = dict(zip(ids[k - 1].tolist(), range(POP), strict=True))
                     for j, rid in enumerate(ids[k].tolist()):
                         if rid in prev:  # the same rule: lineage and birth unchanged
                             assert np.array_equal(par[k][j], par[k - 1][prev[rid]])

@@ -67,7 +67,7 @@ def assert_drawn_in_proportion(rows, weights) -> None:
     """Each index's share of the draws ``rows`` is its share of ``weights``, within sampling error."""
     n = len(rows)
     share = np.bincount(rows, minlength=len(weights)) / n
-    for p, q in zip(share, weights / weights.sum()):
+    for p, q in zip(share, weights / weights.sum(), strict=False):
         assert abs(p - q) < tolerance(q, n) + 1e-12
 
 
@@ -473,14 +473,14 @@ def test_self_adaptive_mutation_replicates_the_draws(build):
 
     ref = np.random.default_rng(2024)
     z = ref.standard_normal(3)
-    mu = [min(m * math.exp(zi), 1.0) for m, zi in zip([0.2, 0.05, 0.9], z)]
+    mu = [min(m * math.exp(zi), 1.0) for m, zi in zip([0.2, 0.05, 0.9], z, strict=True)]
     np.testing.assert_allclose(batch.mu, mu, rtol=1e-14)
     u = ref.random(g0.shape)
     alive = _connected_mask(2)
     hits = [(i, c) for i in range(3) for c in range(g0.shape[1]) if u[i, c] < mu[i] and alive[c]]
     steps = ref.standard_normal(len(hits))
     expected = g0.copy()
-    for (i, c), s in zip(hits, steps):
+    for (i, c), s in zip(hits, steps, strict=True):
         expected[i, c] = min(1.0, max(-1.0, expected[i, c] + s))
     assert len(hits) > 10
     np.testing.assert_allclose(batch.genome, expected, rtol=0, atol=1e-15)

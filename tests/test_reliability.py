@@ -501,7 +501,12 @@ def in_process_history(folder: Path, scenario: Path, stops=()) -> Path:
     write_root(partial, loaded, 1)
     for stop_at in stops:
         calls = []
-        done = record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= stop_at)
+        done = record_run(
+            loaded,
+            0,
+            partial,
+            stop_requested=lambda calls=calls, stop_at=stop_at: calls.append(1) or len(calls) >= stop_at,
+        )
         assert not done
     assert record_run(loaded, 0, partial)
     return pack(partial, folder / "x.h5")

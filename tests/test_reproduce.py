@@ -52,7 +52,7 @@ def help_of(path: Path, cwd: Path) -> subprocess.CompletedProcess:
 def test_every_script_answers_help_without_starting_work(tmp_path):
     # run from an empty folder: a script that started work would write there or fail on missing input
     with ThreadPoolExecutor(2) as pool:
-        answers = dict(zip(scripts(), pool.map(lambda p: help_of(p, tmp_path), scripts())))
+        answers = dict(zip(scripts(), pool.map(lambda p: help_of(p, tmp_path), scripts()), strict=True))
     for path, proc in answers.items():
         name = path.relative_to(REPO)
         assert proc.returncode == 0, f"{name}: status {proc.returncode}: {proc.stderr[-500:]}"

@@ -127,7 +127,7 @@ def test_the_slow_trials_are_those_beyond_the_factor_with_the_logs_figures(logge
     assert found["optimum"] == pytest.approx(optimum)
     assert [r[0] for r in found["rows"]] == [t for t in range(6) if times[t] > 1.5 * optimum]
     for row in found["rows"]:
-        cells = dict(zip(found["columns"], row))
+        cells = dict(zip(found["columns"], row, strict=False))
         log = an.action_log(h, 0, cells["trial"])
         assert cells["bump_s"] == pytest.approx(log["duration"][log["cause"] == "bump"].sum())
         assert cells["x_optimum"] == pytest.approx(cells["time_s"] / optimum)

@@ -357,9 +357,11 @@ def test_ctrl_c_stops_a_dask_sweep_keeping_what_finished_and_the_rerun_is_identi
 @pytest.fixture
 def cluster():
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
-        with distributed.Client(c) as client:
-            yield c, client
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c,
+        distributed.Client(c) as client,
+    ):
+        yield c, client
 
 
 @pytest.mark.slow

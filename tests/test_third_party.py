@@ -378,7 +378,12 @@ def test_the_observers_file_is_that_of_one_run_across_a_resume(site, tmp_path, m
         write_root(partial, loaded, 1)
         for stop_at in stops:  # stop (at a checkpoint) after this many more trials
             calls = []
-            assert not record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= stop_at)
+            assert not record_run(
+                loaded,
+                0,
+                partial,
+                stop_requested=lambda calls=calls, stop_at=stop_at: calls.append(1) or len(calls) >= stop_at,
+            )
         assert record_run(loaded, 0, partial)
         logs[name] = (tmp_path / "log-0.csv").read_text()
     assert logs["resumed"] == logs["plain"]

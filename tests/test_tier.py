@@ -87,9 +87,12 @@ def unmarked_slow_tests(source: str) -> list[tuple[str, str]]:
     slow, nor its module."""
     tree = ast.parse(source)
     for node in tree.body:
-        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "pytestmark" for t in node.targets):
-            if _is_slow_mark(node.value):
-                return []
+        if (
+            isinstance(node, ast.Assign)
+            and any(isinstance(t, ast.Name) and t.id == "pytestmark" for t in node.targets)
+            and _is_slow_mark(node.value)
+        ):
+            return []
     functions = {n.name: n for n in tree.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
     direct = {name: _used_names(f) | {a.arg for a in f.args.args} for name, f in functions.items()}
 

@@ -199,9 +199,9 @@ def paper_continuation(A, advocated, f, tau, draw):
     fitness after)``.  ``advocated[i]``: what rule ``A[i]`` advocates for the new
     input (-1: it no longer matches); ``draw()``: the roulette's uniform number."""
     f = f.copy()
-    C = [r for r, a in zip(A, advocated) if a >= 0]
-    D = [r for r, a in zip(A, advocated) if a < 0]
-    action_of = dict(zip(A, advocated))
+    C = [r for r, a in zip(A, advocated, strict=True) if a >= 0]
+    D = [r for r, a in zip(A, advocated, strict=True) if a < 0]
+    action_of = dict(zip(A, advocated, strict=True))
     if not C:  # none matches: [A] moves to [A]-1 whole
         return False, None, list(A), f
     if D:  # roulette over the whole of [A] by fitness
