@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ncs_des.config.loading import load
-from ncs_des.kernel.events import StepContext
+from ncs_des.kernel.outcomes import StepContext
 from ncs_des.plugins.builtin.controls import controls_of
 from ncs_des.runs.build import build_run
 from ncs_des.worlds.arena.config import ArenaConfig

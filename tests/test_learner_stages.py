@@ -12,13 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from ncs_des.kernel.events import Outcome, StepContext
+from ncs_des.kernel.outcomes import Outcome, StepContext
 from ncs_des.plugins.builtin.ga import ZCSGeneticAlgorithm, reproduce
 from ncs_des.plugins.builtin.matching import ExtraNodeMatch
 from ncs_des.plugins.builtin.mlp import MLP
 from ncs_des.plugins.builtin.selection import (
     FitnessRouletteParents,
-    InverseFitnessDeletion,
+    InverseFitnessRouletteDeletion,
     RouletteActionSelection,
     roulette,
 )
@@ -427,7 +427,7 @@ def test_deletion_roulette_on_inverse_fitness(build):
     learner.pop.fitness[:] = f
     learner.rng = np.random.default_rng(12345)
     n = 20000
-    rows = make(InverseFitnessDeletion).ncs_select_deletion(learner=learner, n=n, incoming=None)
+    rows = make(InverseFitnessRouletteDeletion).ncs_select_deletion(learner=learner, n=n, incoming=None)
     assert len(rows) == n
     assert_drawn_in_proportion(rows, 1.0 / f)  # 1/2.205 = 0.4535 for the weakest rule
 
@@ -671,7 +671,7 @@ def test_sequential_deletion_sees_earlier_newcomers(build):
     _, _, learner = build(learner={"population": 10})
     learner.pop.fitness[:] = 1.0
     learner.pop.fitness[3] = 1e-12  # the all-but-certain first victim
-    deletion = make(InverseFitnessDeletion)
+    deletion = make(InverseFitnessRouletteDeletion)
     for seed in range(20):
         learner.rng = np.random.default_rng(seed)
         strong = learner.pop.take([0, 1])

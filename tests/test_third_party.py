@@ -248,7 +248,7 @@ def test_epsilon_greedy_explores_among_the_advocated_actions(example_modules):
 
     from ncs_plugin_example.selection import EpsilonGreedy
 
-    from ncs_des.kernel.events import StepContext
+    from ncs_des.kernel.outcomes import StepContext
 
     learner = SimpleNamespace(pop=SimpleNamespace(fitness=np.array([5.0, 1.0, 1.0, 2.0])), n_actions=8,
                               rng=np.random.default_rng(1))  # fmt: skip
@@ -365,7 +365,7 @@ def test_the_observers_file_is_that_of_one_run_across_a_resume(site, tmp_path, m
     monkeypatch.syspath_prepend(str(site))
     monkeypatch.chdir(tmp_path)
     from ncs_des.config.loading import load
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
     from ncs_des.runs.keeper import record_run
 
     extra = '[record]\nobservers = ["trial_log"]\ncheckpoint_every = 25\n[params.trial_log]\npath = "log-{run}.csv"\n'

@@ -195,7 +195,7 @@ def test_a_worker_runs_the_recorded_replicate_in_process_as_the_parent_would(tmp
 
     from ncs_des.config.loading import load
     from ncs_des.history.assemble import pack
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
     from ncs_des.runs import worker
     from ncs_des.runs.keeper import record_run
 
@@ -232,7 +232,7 @@ def test_a_dask_task_s_files_put_in_place_are_the_replicate_the_process_would_wr
     that recording the replicate there gives."""
     from ncs_des.config.loading import load
     from ncs_des.history.assemble import pack
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
     from ncs_des.runs.keeper import record_run
     from ncs_des.studies.on_dask import put_replicate, replicate_files
 

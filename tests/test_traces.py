@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ncs_des.kernel.events import Outcome, StepContext
-from ncs_des.plugins.builtin.traces import TraceParams, TraceReinforcement
+from ncs_des.kernel.outcomes import Outcome, StepContext
+from ncs_des.plugins.builtin.traces import TNCSTraces, TraceParams
 
 from helpers import assert_identical, cli
 
@@ -32,7 +32,7 @@ def test_a_trial_of_four_action_sets_by_hand(build):
     the reward over k = 0.. in proportion to lambda^k, each share discounted exp(-eta x the time since)."""
     _, _, learner = build(learner={"beta": 0.5, "tau": 0.0})
     learner.pop.fitness[:] = 10.0
-    plugin = TraceReinforcement(TraceParams(**{"lambda": 0.5, "reward_discount": 0.01, "internal_discount": 0.05}))
+    plugin = TNCSTraces(TraceParams(**{"lambda": 0.5, "reward_discount": 0.01, "internal_discount": 0.05}))
     plugin.tick_seconds = 1.0
     f = learner.pop.fitness
     step(learner, plugin, [0, 1], 2, 0)  # pays its bucket 10 to nobody: 5 each
@@ -61,7 +61,7 @@ def test_an_overwritten_rule_leaves_the_earlier_sets(build):
     takes A1's share, a third of the bucket 5 (lambda 0.5: 1 : 0.5 over A2, A1; no discount)."""
     _, _, learner = build(learner={"beta": 0.5, "tau": 0.0})
     learner.pop.fitness[:] = 10.0
-    plugin = TraceReinforcement(TraceParams(**{"lambda": 0.5, "internal_discount": 0.0}))
+    plugin = TNCSTraces(TraceParams(**{"lambda": 0.5, "internal_discount": 0.0}))
     plugin.tick_seconds = 1.0
     step(learner, plugin, [0, 1], 1, 0)
     step(learner, plugin, [2], 1, 1)

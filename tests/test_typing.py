@@ -13,9 +13,9 @@ import pytest
 
 import ncs_des
 from ncs_des.kernel.agent import Agent
+from ncs_des.kernel.world import World
 from ncs_des.plugins import Plugin
 from ncs_des.plugins.builtin import BUILTINS
-from ncs_des.worlds.base import World
 from ncs_des.worlds.registry import world_kinds
 
 ROOT = Path(__file__).resolve().parent.parent

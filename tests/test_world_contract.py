@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ncs_des.config.loading import load
-from ncs_des.kernel.events import Cause, Outcome
+from ncs_des.kernel.outcomes import Cause, Outcome
 from ncs_des.worlds import TimedWorld, World, WorldCheckError, check_world, make_world, world_kinds
 from ncs_des.worlds.arena import ArenaConfig, PhototaxisWorld
 from ncs_des.worlds.grid import GridConfig, GridWorld
