@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ncs_des.kernel.events import Cause
+from ncs_des.kernel.outcomes import Cause
 from ncs_des.worlds.arena import FORWARD, LEFT, RIGHT, Arena, ArenaConfig, optimal_time
 from ncs_des.worlds.arena.geometry import START_CLEARANCE
 

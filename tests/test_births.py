@@ -10,7 +10,7 @@ import pytest
 
 from ncs_des import analysis as an
 from ncs_des.learner.births import BIRTH_DTYPE, BirthLog
-from ncs_des.learner.population import RuleBatch
+from ncs_des.rulebase import RuleBatch
 
 from helpers import cli
 

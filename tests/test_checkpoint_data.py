@@ -25,13 +25,13 @@ from ncs_des.cli.main import main
 from ncs_des.config.loading import load
 from ncs_des.errors import HistoryError, NcsError, RunFailed
 from ncs_des.history.assemble import pack
-from ncs_des.history.writer import write_root
+from ncs_des.history.segments import write_root
+from ncs_des.kernel.world import World
 from ncs_des.plugins.hookspecs import hookimpl
 from ncs_des.plugins.manager import build_manager
 from ncs_des.runs import checkpoint, statedata
 from ncs_des.runs.build import build_run
 from ncs_des.runs.keeper import record_run
-from ncs_des.worlds.base import World
 
 from helpers import assert_identical
 

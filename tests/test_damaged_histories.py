@@ -37,7 +37,7 @@ from ncs_des.analysis.cells import maze_at
 from ncs_des.config.loading import load
 from ncs_des.errors import HistoryError
 from ncs_des.history.schema import END_FILE, RUN_FILE, run_folder
-from ncs_des.history.writer import RunWriter, write_root
+from ncs_des.history.segments import RunWriter, write_root
 from ncs_des.plotting.figures import plot_history
 
 from helpers import assert_usage_error, cli

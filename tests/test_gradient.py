@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ncs_des.kernel.events import Outcome, StepContext
-from ncs_des.plugins.builtin.gradient import GradientParams, ZCSGradientReinforcement, advocated_gradient
+from ncs_des.kernel.outcomes import Outcome, StepContext
+from ncs_des.plugins.builtin.gradient import GradientParams, ZCSRBFGradient, advocated_gradient
 
 from helpers import assert_identical, cli
 
@@ -43,7 +43,7 @@ def test_one_step_on_a_known_rule(build):
     set_rule(learner, 4, c, (0.7, 1.0), w)
     before = learner.pop.genome.copy()
     ids = learner.pop.ids.copy()
-    plugin = ZCSGradientReinforcement(GradientParams(learning_rate=0.2, centres_and_spreads=True, max_step=1.0))
+    plugin = ZCSRBFGradient(GradientParams(learning_rate=0.2, centres_and_spreads=True, max_step=1.0))
     plugin.step(learner, np.array([4]), x, 2, 0.5)
     g = learner.pop.genes
     e = exp(-0.5)
@@ -97,7 +97,7 @@ def test_a_step_is_clipped_and_the_match_cache_follows(build):
     set_rule(learner, 0, np.zeros((2, 16)), (1.0, 1.0), w)
     learner.cache.clear()
     assert learner.cache.lookup(x)[1].tolist() == [1]
-    plugin = ZCSGradientReinforcement(GradientParams(learning_rate=1.0, max_step=0.05))
+    plugin = ZCSRBFGradient(GradientParams(learning_rate=1.0, max_step=0.05))
     plugin.step(learner, np.array([0]), x, 1, 0.1)
     assert learner.pop.genes["w_out"][0, 1, 0] == pytest.approx(1.0)  # 0.98 + 0.05, clipped to 1
     plugin.step(learner, np.array([0]), x, 1, -1.0)
@@ -131,7 +131,7 @@ def test_a_trial_settles_each_set_with_its_payoff(build):
     x2[7] = 1.0
     for row in range(10):
         set_rule(learner, row, np.zeros((2, 16)) + np.array([[0.0], [30.0]]), (1.0, 1.0), np.zeros((9, 3)))
-    plugin = ZCSGradientReinforcement(GradientParams(learning_rate=0.1))
+    plugin = ZCSRBFGradient(GradientParams(learning_rate=0.1))
     w = learner.pop.genes["w_out"]
     zcs_step(learner, plugin, [0, 1], x1, 3)
     assert (w == 0).all()  # A1 is carried: its payoff is not known yet

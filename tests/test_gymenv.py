@@ -13,7 +13,7 @@ import simpy
 
 from ncs_des import analysis
 from ncs_des.errors import ScenarioError
-from ncs_des.kernel.events import Cause
+from ncs_des.kernel.outcomes import Cause
 from ncs_des.worlds.check import check_world
 from ncs_des.worlds.gymenv import Encoder, GymConfig, GymWorld
 
@@ -44,11 +44,11 @@ def test_frozenlake_by_hand():
     assert x.tolist() == [1.0] + [0.0] * 15 and not x.flags.writeable
     outs = [act(w, a) for a in (DOWN, DOWN, RIGHT, RIGHT, DOWN, RIGHT)]
     assert [o.cause for o in outs[:5]] == [Cause.ACTION_END] * 5 and outs[5].cause is Cause.GOAL
-    assert (outs[5].reward, outs[5].done) == (1000.0, True) and w.observe()[15] == 1.0
+    assert (outs[5].reward, outs[5].terminated) == (1000.0, True) and w.observe()[15] == 1.0
     w.reset()
     act(w, DOWN)
     hole = act(w, RIGHT)
-    assert (hole.reward, hole.done, hole.cause) == (0.0, True, Cause.GOAL) and w.observe()[5] == 1.0
+    assert (hole.reward, hole.terminated, hole.cause) == (0.0, True, Cause.GOAL) and w.observe()[5] == 1.0
 
 
 def test_truncation_is_the_step_limit():
@@ -56,7 +56,7 @@ def test_truncation_is_the_step_limit():
     w.reset()
     outs = [act(w, LEFT) for _ in range(3)]  # against the west edge: stays on the start
     assert [o.cause for o in outs] == [Cause.ACTION_END, Cause.ACTION_END, Cause.STEP_LIMIT]
-    assert not outs[2].done
+    assert not outs[2].terminated
 
 
 def test_box_and_bits_encodings_by_hand():

@@ -291,7 +291,7 @@ def test_a_partial_history_before_its_first_flush_reads_as_runs_without_rows(tmp
     """A run killed before its first flush leaves its folder and no rows: it
     reads as a run of 0 trials, and summary and plot still work."""
     from ncs_des.history.schema import run_folder
-    from ncs_des.history.writer import RunWriter, write_root
+    from ncs_des.history.segments import RunWriter, write_root
 
     (tmp_path / "s.toml").write_text(tiny_text(), encoding="utf-8")
     loaded = load(tmp_path / "s.toml")

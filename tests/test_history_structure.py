@@ -34,7 +34,7 @@ from ncs_des.errors import HistoryError
 from ncs_des.history import reader
 from ncs_des.history.assemble import pack
 from ncs_des.history.schema import run_folder
-from ncs_des.history.writer import write_root
+from ncs_des.history.segments import write_root
 from ncs_des.runs.keeper import record_run
 from ncs_des.worlds.registry import make_world
 

@@ -25,8 +25,8 @@ from ncs_des import analysis as an
 from ncs_des.agent import AgentError, NCSAgent
 from ncs_des.cli.main import main
 from ncs_des.errors import NcsError
+from ncs_des.kernel.world import World
 from ncs_des.plotting import figures
-from ncs_des.worlds.base import World
 from ncs_des.worlds.grid import GridWorld
 
 REPO = Path(__file__).resolve().parents[1]
@@ -97,7 +97,7 @@ def test_summary_names_the_worlds_own_goal(woods, tmp_path):
         tick_seconds = 1.0
 
     from ncs_des.config.loading import load
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
 
     write_root(tmp_path, load(SCENARIOS / "woods1.toml"), 1, world=Exit())
     with h5py.File(tmp_path / "root.h5", "r") as f:

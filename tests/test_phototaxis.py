@@ -12,7 +12,7 @@ import simpy
 
 from ncs_des import analysis
 from ncs_des.config.loading import load
-from ncs_des.kernel.events import Cause, StepContext
+from ncs_des.kernel.outcomes import Cause, StepContext
 from ncs_des.kernel.trial import TrialStats, perform_lasting
 from ncs_des.plugins.hookspecs import hookimpl
 from ncs_des.runs.build import execute
@@ -61,7 +61,7 @@ def test_bump_interrupts_the_action_and_the_robot_reverses():
     r = w.cfg.robot_radius
     w.arena.set_pose(1.1, 0.85, math.pi / 2)  # facing the north wall, 0.85 - r away
     outcome, env, counts = run_one(w, FORWARD, Decider(keep=True))
-    assert outcome.cause == BUMP and not outcome.done and outcome.reward == 0.0
+    assert outcome.cause == BUMP and not outcome.terminated and outcome.reward == 0.0
     x, y, heading = w.arena.pose
     gap = w.cfg.height - y - r  # the robot's edge to the wall
     assert gap == pytest.approx(w.cfg.bump_reverse, abs=0.01)
@@ -94,7 +94,7 @@ def test_goal_pays_and_the_turnaround_is_not_the_trials_time():
     lx, ly = w.arena.light_positions[1]
     w.arena.set_pose(lx - w.cfg.bumper_radius - w.cfg.robot_radius - 0.05, ly, 0.0)  # 5 cm short of the lit bumper
     outcome, env, _ = run_one(w, FORWARD, Decider(keep=True))
-    assert outcome.cause == GOAL and outcome.done and outcome.reward == w.cfg.reward
+    assert outcome.cause == GOAL and outcome.terminated and outcome.reward == w.cfg.reward
     assert outcome.duration == pytest.approx(0.05 / w.cfg.speed * 1000, abs=2 * w.dt)
     assert env.now > outcome.duration  # the reverse-and-turn ran on the clock after the goal
     assert w.arena.lit == 0

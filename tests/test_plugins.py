@@ -19,12 +19,12 @@ import ncs_des
 from ncs_des import analysis
 from ncs_des.config.loading import scenario_from_dict
 from ncs_des.errors import ScenarioError
-from ncs_des.kernel.events import StepContext
+from ncs_des.kernel.outcomes import StepContext
 from ncs_des.plugins import hookimpl
 from ncs_des.plugins.builtin.selection import RouletteActionSelection
 from ncs_des.plugins.calling import Hooks
 from ncs_des.plugins.manager import build_manager
-from ncs_des.plugins.registry import ChoiceError, Registry, choose_stages, discover, inspect_plugin
+from ncs_des.plugins.registry import ChoiceError, Registry, choose_stages, find_plugins, inspect_plugin
 from ncs_des.plugins.stages import DEFAULTS, STAGES
 from ncs_des.runs.build import build_run, execute
 from ncs_des.runs.runner import run_scenario
@@ -109,7 +109,7 @@ class StepLog:
     @hookimpl
     def ncs_step(self, learner, ctx):
         assert np.all(learner.pop.fitness >= 0)
-        self.steps.append((ctx.trial, ctx.action, len(ctx.match), len(ctx.action_set), ctx.outcome.done))
+        self.steps.append((ctx.trial, ctx.action, len(ctx.match), len(ctx.action_set), ctx.outcome.terminated))
         self.events.append(("step", ctx.trial))
 
     @hookimpl
@@ -131,20 +131,20 @@ class StepLog:
 
 # ================================================================= discovery
 def test_entry_point_plugin_is_discovered_with_its_distribution(always_north):
-    spec = discover().find("always_north")
+    spec = find_plugins().find("always_north")
     assert (spec.dist, spec.version) == ("my-ncs-plugin", "0.1")
     assert spec.obj.__name__ == "AlwaysNorth"  # the class: each run makes its own instance
     assert spec.stages == ("select_action",) and spec.problem is None
     assert spec.hooks == {"ncs_select_action"}
     with pytest.raises(LookupError):
-        discover(installed=False).find("always_north")
+        find_plugins(installed=False).find("always_north")
 
 
 def test_every_builtin_passes_its_own_checks():
-    specs = discover(installed=False).specs
+    specs = find_plugins(installed=False).specs
     assert all(s.problem is None for s in specs), [(s.name, s.problem) for s in specs if s.problem]
     for stage in STAGES:  # each stage's default is a built-in that serves it
-        assert stage.name in discover(installed=False).find(stage.default).stages
+        assert stage.name in find_plugins(installed=False).find(stage.default).stages
 
 
 def test_entry_point_plugin_replaces_a_stage(always_north):
@@ -217,7 +217,7 @@ MODULE_PLUGIN_SRC = textwrap.dedent(
 def test_module_entry_point_plugin_builds_and_runs(tmp_path, monkeypatch):
     install(tmp_path, monkeypatch, "ncs_north_mod", MODULE_PLUGIN_SRC, "ncs_north_mod", "north_mod = ncs_north_mod\n")
     try:
-        assert discover().find("north_mod").stages == ("select_action",)
+        assert find_plugins().find("north_mod").stages == ("select_action",)
         loaded = make_loaded(
             learner={"plugins": {"select_action": "north_mod"}}, run={"trials": 1, "max_steps_per_trial": 5}
         )
@@ -232,7 +232,7 @@ def test_broken_entry_point_is_listed_and_refused_when_chosen(tmp_path, monkeypa
     install(tmp_path, monkeypatch, "broken_ncs_plugin", "raise ImportError('boom')\n", "broken_ncs_plugin",
             "broken = broken_ncs_plugin:Nothing\n")  # fmt: skip
     try:
-        spec = discover().find("broken")  # discovery does not raise
+        spec = find_plugins().find("broken")  # discovery does not raise
         assert spec.problem == "failed to import broken_ncs_plugin:Nothing: ImportError: boom"
         msg = refused(scenario(learner={"plugins": {"cover": "broken"}}))
         assert msg == (
@@ -307,7 +307,9 @@ def test_pluggy_checks_what_is_left():
 
 
 def registry_with(*classes) -> Registry:
-    return Registry(discover(installed=False).specs + tuple(inspect_plugin(c.name, "tests", "0", c) for c in classes))
+    return Registry(
+        find_plugins(installed=False).specs + tuple(inspect_plugin(c.name, "tests", "0", c) for c in classes)
+    )
 
 
 def test_a_plugin_with_a_problem_is_refused_at_its_key():
@@ -380,7 +382,7 @@ def test_a_package_name_shadowing_a_builtin_is_refused_until_qualified(tmp_path,
             "s.toml: learner.plugins.select_action: plugin name 'roulette' is ambiguous: "
             f"ncs-des {version} and shadow-pkg 0.1 both provide it; select 'ncs-des:roulette' or 'shadow-pkg:roulette'"
         )
-        assert discover().collisions().keys() == {"roulette"}
+        assert find_plugins().collisions().keys() == {"roulette"}
         mine = make_loaded(
             learner={"plugins": {"select_action": "shadow-pkg:roulette"}}, run={"trials": 1, "max_steps_per_trial": 4}
         )

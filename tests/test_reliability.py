@@ -492,7 +492,7 @@ def in_process_history(folder: Path, scenario: Path, stops=()) -> Path:
     return the packed history."""
     from ncs_des.config.loading import load
     from ncs_des.history.assemble import pack
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
     from ncs_des.runs.keeper import record_run
 
     loaded = load(scenario, ["run.runs=1"])

@@ -19,7 +19,7 @@ import ncs_des
 import ncs_des.runs.runner as runner
 import ncs_des.runs.validation as validation
 from ncs_des.cli.main import main
-from ncs_des.kernel.events import Cause, Outcome, StepContext, step_outcome
+from ncs_des.kernel.outcomes import Cause, Outcome, StepContext, step_outcome
 from ncs_des.kernel.trial import Trial, TrialStats, perform_action
 from ncs_des.runs.build import Replicate, build_run, execute, run_replicate
 from ncs_des.worlds.grid import GridWorld
@@ -108,8 +108,8 @@ def test_a_run_checked_for_another_output_is_checked_again(tmp_path, counted):
 
 def test_the_root_records_the_fresh_world_not_the_one_the_checks_changed(tmp_path):
     """A change that adds food changes the optimum; the root's is the fresh world's, as before."""
-    from ncs_des.history.writer import world_attrs
-    from ncs_des.worlds.changes import replay
+    from ncs_des.history.segments import world_attrs
+    from ncs_des.kernel.changes import replay
     from ncs_des.worlds.registry import make_world
 
     scenario = write_maze(tmp_path)

@@ -22,8 +22,8 @@ import pytest
 
 from ncs_des.cli import main
 from ncs_des.errors import ContractBroken
-from ncs_des.kernel.events import Cause, Outcome
 from ncs_des.kernel.guard import MOVE_CAUSES, action_problem, observation_problem, outcome_problem, rows_problem
+from ncs_des.kernel.outcomes import Cause, Outcome
 from ncs_des.kernel.simulation import Plan, simulate
 from ncs_des.plugins import hookimpl
 from ncs_des.worlds import WorldCheckError, check_world

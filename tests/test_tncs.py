@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from ncs_des.config.loading import load
-from ncs_des.kernel.events import Cause, Outcome, StepContext
-from ncs_des.plugins.builtin.tncs import SemiMarkovReinforcement, TrialEndGA, continue_or_drop
+from ncs_des.kernel.outcomes import Cause, Outcome, StepContext
+from ncs_des.plugins.builtin.tncs import TNCSSemiMarkov, TNCSTrialEndGA, continue_or_drop
 
 from helpers import make
 
@@ -103,7 +103,7 @@ def semi_markov_case(reward, done, cause=Cause.ACTION_END, **params):
         pop=SimpleNamespace(fitness=np.array([100.0, 200.0, 40.0, 60.0, 80.0])),
         prev_action_set=np.array([3, 4]),  # [A]-1, whose action took 1.5 s
     )
-    plugin = make(SemiMarkovReinforcement, reward_discount=0.05, internal_discount=0.2, **params)
+    plugin = make(TNCSSemiMarkov, reward_discount=0.05, internal_discount=0.2, **params)
     plugin.ncs_run_start(learner=learner, world=SimpleNamespace(tick_seconds=0.001), run_index=0)  # 1 tick = 1 ms
     plugin.prev_duration = 1.5
     ctx = StepContext(np.zeros(3), trial_time=8000)  # 8 s into the trial at the decision
@@ -165,7 +165,7 @@ def test_trial_end_ga_fires_only_at_trial_end(build):
     world, _, learner = build(learner={"population": 20})
     ctx = StepContext(np.zeros(16))
     before = learner.pop.ids.copy()
-    ga = make(TrialEndGA, per_trial=2)
+    ga = make(TNCSTrialEndGA, per_trial=2)
     assert ga.ncs_discover(learner=learner, ctx=ctx) == 0
     assert np.array_equal(learner.pop.ids, before)
     ctx.trial_end = True
@@ -320,7 +320,7 @@ def test_trial_end_ga_alone_raises_the_mean_mu_not_its_median(build, rate_max):
         _, _, learner = build(learner={"population": n, "mu_init": [0.0, 0.01]},
                               run={"seed": seed}, params={"self_adaptive": {"rate_max": rate_max}})
         seeded_mean, seeded_median = learner.pop.mu.mean(), np.median(learner.pop.mu)
-        ga = TrialEndGA(TrialEndGA.Params(per_trial=invocations))
+        ga = TNCSTrialEndGA(TNCSTrialEndGA.Params(per_trial=invocations))
         ga.ncs_discover(learner, SimpleNamespace(trial_end=True))
         means.append(learner.pop.mu.mean() / seeded_mean)
         medians.append(np.median(learner.pop.mu) / seeded_median)

@@ -30,7 +30,7 @@ N, NE, E, SE, S, SW, W, NW = range(8)  # action numbers = sensor order
 def step(w, action):
     """One move as ``(reading or None at the food, reward, done)``."""
     out = w.move(action)
-    return (None if out.done else w.observe()), out.reward, out.done
+    return (None if out.terminated else w.observe()), out.reward, out.terminated
 
 
 def bits(*codes) -> list:
@@ -147,7 +147,7 @@ def test_perform_is_one_tick_event_with_the_outcome():
     ev = w.perform(env, SE)  # (1,3): food
     env.run()
     assert env.now == 1
-    assert ev.value.reward == 1000.0 and ev.value.done is True and ev.value.duration == 1
+    assert ev.value.reward == 1000.0 and ev.value.terminated is True and ev.value.duration == 1
     assert ev.value.cause == "goal"
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ncs_des.errors import NcsError
-from ncs_des.kernel.events import Outcome, StepContext
+from ncs_des.kernel.outcomes import Outcome, StepContext
 from ncs_des.plugins.builtin.xcs import (
     DeletionParams,
     ReinforcementParams,
