@@ -282,11 +282,8 @@ def test_listed_points_times_the_grid_in_list_order(listed):
 @pytest.mark.parametrize(
     "number, scenario, sets",
     [
-        (
-            3,
-            WOODS1,
-            ["learner.beta=0.5", "learner.population=120", "learner.tau=0.1"],
-        ),  # the point's set after the study's
+        # the point's set after the study's
+        (3, WOODS1, ["learner.beta=0.5", "learner.population=120", "learner.tau=0.1"]),
         (4, REPO / "scenarios" / "woods1-rbf.toml", ["learner.tau=0.05"]),  # its own scenario
     ],
 )
