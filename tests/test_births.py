@@ -10,7 +10,7 @@ import pytest
 
 from ncs_des import analysis as an
 from ncs_des.learner.births import BIRTH_DTYPE, BirthLog
-from ncs_des.learner.population import RuleBatch
+from ncs_des.rulebase import RuleBatch
 
 from helpers import cli
 
@@ -42,8 +42,8 @@ def test_a_short_run_has_a_complete_genealogy(woods):
     b, alive = h["births"], h["alive"]
     ids = b["id"]
     assert np.array_equal(ids, np.arange(len(ids)))  # every id once, in the order they were given
-    parent_of = dict(zip(ids.tolist(), b["parents"][:, 0].tolist()))
-    op = dict(zip(ids.tolist(), b["operator"].tolist()))
+    parent_of = dict(zip(ids.tolist(), b["parents"][:, 0].tolist(), strict=True))
+    op = dict(zip(ids.tolist(), b["operator"].tolist(), strict=True))
     for rule in alive.tolist():  # every living rule's ancestry ends at a rule with no parents
         while parent_of[rule] != -1:
             rule = parent_of[rule]
@@ -76,8 +76,8 @@ def test_every_death_is_a_births_replaced_rule(woods):
     init = b["operator"] == "init"
     assert (b["replaced_id"][init] == -1).all() and np.isnan(b["replaced_fitness"][init]).all()
     assert (b["replaced_id"][~init] >= 0).all()  # after seeding every newcomer overwrites a rule
-    born_at = dict(zip(b["id"].tolist(), b["step"].tolist()))
-    assert all(born_at[d] <= s for d, s in zip(dead.tolist(), b["step"][b["replaced_id"] >= 0].tolist()))
+    born_at = dict(zip(b["id"].tolist(), b["step"].tolist(), strict=True))
+    assert all(born_at[d] <= s for d, s in zip(dead.tolist(), b["step"][b["replaced_id"] >= 0].tolist(), strict=True))
 
 
 @pytest.mark.slow
@@ -110,12 +110,24 @@ def test_a_newcomer_overwriting_one_of_its_own_batch_records_that_one_as_replace
     """Two offspring, ids 10 and 11, both onto row 5 (held by rule 3, fitness 2.0):
     the first replaces rule 3, the second replaces the first (fitness 1.5)."""
     log = BirthLog()
-    log.add(np.array([5, 5]), batch([1.5, 2.5]), "ga", trial=4, step=99, first_id=10, replaced=(np.array([3, 3]), np.array([2.0, 2.0])))
+    log.add(
+        np.array([5, 5]),
+        batch([1.5, 2.5]),
+        "ga",
+        trial=4,
+        step=99,
+        first_id=10,
+        replaced=(np.array([3, 3]), np.array([2.0, 2.0])),
+    )
     rows = log.drain()
     assert rows.dtype == BIRTH_DTYPE
     assert rows["id"].tolist() == [10, 11] and rows["replaced_id"].tolist() == [3, 10]
     assert rows["replaced_fitness"].tolist() == [2.0, 1.5]
-    assert rows["operator"].tolist() == [b"ga", b"ga"] and rows["trial"].tolist() == [4, 4] and rows["row"].tolist() == [5, 5]
+    assert (
+        rows["operator"].tolist() == [b"ga", b"ga"]
+        and rows["trial"].tolist() == [4, 4]
+        and rows["row"].tolist() == [5, 5]
+    )
     assert rows["parents"].tolist() == [[7, -1], [8, -1]] and rows["hidden"].tolist() == [3, 4]
     assert rows["mu"].tolist() == [0.1, 0.2] and rows["omega"].tolist() == [0.5, 0.6]
     assert len(log.drain()) == 0  # drained

@@ -25,13 +25,13 @@ from ncs_des.cli.main import main
 from ncs_des.config.loading import load
 from ncs_des.errors import HistoryError, NcsError, RunFailed
 from ncs_des.history.assemble import pack
-from ncs_des.history.writer import write_root
+from ncs_des.history.segments import write_root
+from ncs_des.kernel.world import World
 from ncs_des.plugins.hookspecs import hookimpl
 from ncs_des.plugins.manager import build_manager
 from ncs_des.runs import checkpoint, statedata
 from ncs_des.runs.build import build_run
 from ncs_des.runs.keeper import record_run
-from ncs_des.worlds.base import World
 
 from helpers import assert_identical
 
@@ -49,7 +49,12 @@ def record(folder: Path, scenario: Path, overrides, stops=()) -> Path:
     write_root(partial, loaded, 1)
     for stop_at in stops:
         calls = []
-        assert not record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= stop_at)
+        assert not record_run(
+            loaded,
+            0,
+            partial,
+            stop_requested=lambda calls=calls, stop_at=stop_at: calls.append(1) or len(calls) >= stop_at,
+        )
     assert record_run(loaded, 0, partial)
     return pack(partial, folder / "x.h5")
 
@@ -92,7 +97,7 @@ def test_the_arena_stopped_at_every_boundary_even_in_contact_is_bit_identical(tm
     write_root(partial, loaded, 1)
     while True:
         calls = []
-        if record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= 1):
+        if record_run(loaded, 0, partial, stop_requested=lambda calls=calls: calls.append(1) or len(calls) >= 1):
             break
         with np.load(partial / "runs/0/checkpoint.npz", allow_pickle=False) as data:
             contacts.append(len(json.loads(str(data["world.json"]))["arena"]["space"]["touching"]))
@@ -117,7 +122,9 @@ def stopped(tmp_path_factory) -> Path:
     from ncs_des.worlds.registry import make_world
 
     world = make_world(loaded.config.world, loaded.base_dir, np.random.default_rng(0))
-    write_root(partial, loaded, 1, world, select(loaded.config))  # (no input digests: the folder is copied for each case)
+    write_root(
+        partial, loaded, 1, world, select(loaded.config)
+    )  # (no input digests: the folder is copied for each case)
     calls = []
     assert not record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= 3)
     return folder
@@ -257,13 +264,30 @@ TAMPERED = {
     "beyond the run": (_run_json(done=10**6, next_trial=10**6), "beyond the run"),
     "an unknown entry": (_set("extra", np.zeros(2)), "'extra'"),
     "JSON as bytes": (_set("plugins.json", np.frombuffer(b"{}", dtype=np.uint8)), "plugins.json is not JSON text"),
-    "a dangling array reference": (_set("world.json", np.array('{"grid": {"$array": "world/9"}, "pos": null, "rng": {}}')), "world/9"),
-    "wrong dtype": (lambda a, _: {**a, "learner/pop/fitness": a["learner/pop/fitness"].astype(np.float32)}, "learner/pop/fitness"),
+    "a dangling array reference": (
+        _set("world.json", np.array('{"grid": {"$array": "world/9"}, "pos": null, "rng": {}}')),
+        "world/9",
+    ),
+    "wrong dtype": (
+        lambda a, _: {**a, "learner/pop/fitness": a["learner/pop/fitness"].astype(np.float32)},
+        "learner/pop/fitness",
+    ),
     "wrong shape": (lambda a, _: {**a, "learner/pop/fitness": a["learner/pop/fitness"][:-1]}, "learner/pop/fitness"),
     "a learner array missing": (_drop("learner/pop/ids"), "pop/ids"),
     "[A]-1 out of range": (_set("learner/prev_action_set", np.array([10**6], dtype=np.int64)), "prev_action_set"),
-    "a counter a float": (lambda a, _: {**a, "learner.json": np.array(json.dumps({**json.loads(str(a["learner.json"])), "covers": 1.5}))}, "covers"),
-    "a broken random state": (lambda a, _: {**a, "learner.json": np.array(json.dumps({**json.loads(str(a["learner.json"])), "rng": {"bit_generator": "PCG64"}}))}, "learner"),
+    "a counter a float": (
+        lambda a, _: {**a, "learner.json": np.array(json.dumps({**json.loads(str(a["learner.json"])), "covers": 1.5}))},
+        "covers",
+    ),
+    "a broken random state": (
+        lambda a, _: {
+            **a,
+            "learner.json": np.array(
+                json.dumps({**json.loads(str(a["learner.json"])), "rng": {"bit_generator": "PCG64"}})
+            ),
+        },
+        "learner",
+    ),
     "the world's grid reshaped": (lambda a, _: {**a, "world/0": a["world/0"][:-1]}, "grid"),
     "the world's position off the map": (_world_json(lambda s: s.update(pos=[99, 99])), "pos"),
     "the world's stream not a state": (_world_json(lambda s: s.update(rng="x")), "world kind 'grid'"),
@@ -356,10 +380,13 @@ class Forgetful(World):
 
 
 @pytest.mark.parametrize("world, expected", [
-    (Stateless(), "world kind 'stateless' (class test_checkpoint_data.Stateless): cannot be checkpointed: it defines no save_state()"),
-    (Objects(), "world kind 'objects' (class test_checkpoint_data.Objects): save_state() returned something that is not data, "
+    (Stateless(), "world kind 'stateless' (class test_checkpoint_data.Stateless): cannot be checkpointed: "
+                  "it defines no save_state()"),
+    (Objects(), "world kind 'objects' (class test_checkpoint_data.Objects): "
+                "save_state() returned something that is not data, "
                 "at ['when']: a builtins.object"),
-    (Forgetful(), "world kind 'forgetful' (class test_checkpoint_data.Forgetful): save_state() after load_state() of its own"),
+    (Forgetful(), "world kind 'forgetful' (class test_checkpoint_data.Forgetful): "
+                  "save_state() after load_state() of its own"),
 ])  # fmt: skip
 def test_a_world_whose_state_is_not_data_is_refused_in_one_line(world, expected):
     with pytest.raises(NcsError) as info:
@@ -386,10 +413,15 @@ def test_a_plugin_state_that_is_not_data_stops_the_run_naming_plugin_and_hook():
     with pytest.raises(RunFailed) as info:
         checkpoint.plugin_states(pm, None)
     assert str(info.value).startswith("plugin 'keeps' (package ")
-    assert "ncs_checkpoint returned something that is not data, at ['file']: a builtins.builtin_function_or_method" in str(info.value)
+    assert (
+        "ncs_checkpoint returned something that is not data, at ['file']: a builtins.builtin_function_or_method"
+        in str(info.value)
+    )
 
 
-@pytest.mark.parametrize("state", [{1: 2}, {"$array": "x"}, {"n": np.int64(3)}, {"s": {1, 2}}, np.array([object()], dtype=object)])
+@pytest.mark.parametrize(
+    "state", [{1: 2}, {"$array": "x"}, {"n": np.int64(3)}, {"s": {1, 2}}, np.array([object()], dtype=object)]
+)
 def test_what_is_not_data(state):
     with pytest.raises(statedata.NotData):
         statedata.pack(state, "p/", {})

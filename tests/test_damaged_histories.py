@@ -22,8 +22,9 @@ import random
 import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import h5py
 import numpy as np
@@ -36,7 +37,7 @@ from ncs_des.analysis.cells import maze_at
 from ncs_des.config.loading import load
 from ncs_des.errors import HistoryError
 from ncs_des.history.schema import END_FILE, RUN_FILE, run_folder
-from ncs_des.history.writer import RunWriter, write_root
+from ncs_des.history.segments import RunWriter, write_root
 from ncs_des.plotting.figures import plot_history
 
 from helpers import assert_usage_error, cli
@@ -122,7 +123,8 @@ STRINGS = np.array(["a"] * 30, dtype=h5py.string_dtype())
 CASES = {
     "format_version": Case("file", set_attribute("/", "format_version", "abc"),
                            "root attribute format_version is 'abc', expected a whole number", probed=True),
-    "metadata-bit": Case("path", flip_dimension, "/runs/0/trials/steps: cannot be read, the file is damaged", probed=True),
+    "metadata-bit": Case("path", flip_dimension, "/runs/0/trials/steps: cannot be read, the file is damaged",
+                         probed=True),
     "run-dataset": Case("file", replace("runs/0", "dataset", np.arange(3)), "/runs/0 is a dataset, expected a group",
                         probed=True),
     "trials-dataset": Case("file", replace("runs/0/trials", "dataset", np.arange(3)),
@@ -133,7 +135,8 @@ CASES = {
                                    "/scenario_resolved is not valid JSON", probed=True),
     "plugins-json": Case("file", set_attribute("/", "plugins", "{oops"), "root attribute plugins is not valid JSON",
                          probed=True),
-    "steps-chunk-bit": Case("path", flip_chunk(STEPS), "/runs/0/trials/steps: data fails its checksum (the file is damaged)",
+    "steps-chunk-bit": Case("path", flip_chunk(STEPS),
+                            "/runs/0/trials/steps: data fails its checksum (the file is damaged)",
                             ("summary", "plot"), probed=True),
     "snapshot-chunk-bit": Case("path", flip_chunk("runs/0/snapshots/fitness"),
                                "/runs/0/snapshots/fitness: data fails its checksum (the file is damaged)", ("cells",),
@@ -151,7 +154,8 @@ CASES = {
                              "/runs/0/trial_arrays/hidden_counts is 1-D, expected 2-D"),
     "scenario-numbers": Case("file", replace("scenario", "dataset", np.arange(3)),
                              "/scenario holds values of type int64, expected one string"),
-    "scenario_resolved-array": Case("file", replace("scenario_resolved", "dataset", np.array(["{}", "{}"], dtype=object)),
+    "scenario_resolved-array": Case("file",
+                                    replace("scenario_resolved", "dataset", np.array(["{}", "{}"], dtype=object)),
                                     "/scenario_resolved is an array of shape (2,), expected one string"),
     "scenario_resolved-list": Case("file", replace("scenario_resolved", "dataset", "[1, 2]"),
                                    "/scenario_resolved is JSON but not an object"),
@@ -161,7 +165,8 @@ CASES = {
                           "/runs/0 attribute trials_done is 'many', expected a whole number"),
     "snapshot-shapes": Case("file", replace("runs/0/snapshots/mu", "dataset", np.ones((2, 50))),
                             "the snapshot arrays disagree: /runs/0/snapshots/mu has shape (2, 50)"),
-    "no-runs": Case("file", lambda f: f.__delitem__("runs"), "holds 0 of the 2 runs it was written with (the file is damaged)"),
+    "no-runs": Case("file", lambda f: f.__delitem__("runs"),
+                    "holds 0 of the 2 runs it was written with (the file is damaged)"),
     "a-run-lost": Case("file", lambda f: f.__delitem__("runs/1"), "holds 1 of the 2 runs it was written with"),
     "run.json": Case("partial", write_file(RUN_FILE, "{oops"), "runs/0/run.json is not valid JSON"),
     "end.json": Case("partial", write_file(END_FILE, "[1, 2]"), "runs/0/end.json is JSON but not an object"),

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ncs_des.kernel.events import Outcome, StepContext
-from ncs_des.plugins.builtin.gradient import GradientParams, ZCSGradientReinforcement, advocated_gradient
+from ncs_des.kernel.outcomes import Outcome, StepContext
+from ncs_des.plugins.builtin.gradient import GradientParams, ZCSRBFGradient, advocated_gradient
 
 from helpers import assert_identical, cli
 
@@ -43,7 +43,7 @@ def test_one_step_on_a_known_rule(build):
     set_rule(learner, 4, c, (0.7, 1.0), w)
     before = learner.pop.genome.copy()
     ids = learner.pop.ids.copy()
-    plugin = ZCSGradientReinforcement(GradientParams(learning_rate=0.2, centres_and_spreads=True, max_step=1.0))
+    plugin = ZCSRBFGradient(GradientParams(learning_rate=0.2, centres_and_spreads=True, max_step=1.0))
     plugin.step(learner, np.array([4]), x, 2, 0.5)
     g = learner.pop.genes
     e = exp(-0.5)
@@ -71,7 +71,9 @@ def test_the_gradient_is_the_forward_pass_derivative(build):
     grads = advocated_gradient(pop.genes_of(rows), pop.hidden[rows], x, action, True)
 
     def out(genes):
-        return learner.pm.hook.ncs_forward(learner=learner, genes=genes, hidden=pop.hidden[rows], inputs=x[None])[0][:, action]
+        return learner.pm.hook.ncs_forward(learner=learner, genes=genes, hidden=pop.hidden[rows], inputs=x[None])[0][
+            :, action
+        ]
 
     for name in ("w_out", "centres", "spreads"):
         numeric = np.zeros_like(grads[name])
@@ -95,7 +97,7 @@ def test_a_step_is_clipped_and_the_match_cache_follows(build):
     set_rule(learner, 0, np.zeros((2, 16)), (1.0, 1.0), w)
     learner.cache.clear()
     assert learner.cache.lookup(x)[1].tolist() == [1]
-    plugin = ZCSGradientReinforcement(GradientParams(learning_rate=1.0, max_step=0.05))
+    plugin = ZCSRBFGradient(GradientParams(learning_rate=1.0, max_step=0.05))
     plugin.step(learner, np.array([0]), x, 1, 0.1)
     assert learner.pop.genes["w_out"][0, 1, 0] == pytest.approx(1.0)  # 0.98 + 0.05, clipped to 1
     plugin.step(learner, np.array([0]), x, 1, -1.0)
@@ -129,7 +131,7 @@ def test_a_trial_settles_each_set_with_its_payoff(build):
     x2[7] = 1.0
     for row in range(10):
         set_rule(learner, row, np.zeros((2, 16)) + np.array([[0.0], [30.0]]), (1.0, 1.0), np.zeros((9, 3)))
-    plugin = ZCSGradientReinforcement(GradientParams(learning_rate=0.1))
+    plugin = ZCSRBFGradient(GradientParams(learning_rate=0.1))
     w = learner.pop.genes["w_out"]
     zcs_step(learner, plugin, [0, 1], x1, 3)
     assert (w == 0).all()  # A1 is carried: its payoff is not known yet
@@ -153,7 +155,16 @@ def test_learning_rate_zero_is_the_bucket_brigade_bit_for_bit(tmp_path):
                   "--set", f"params.{plugin}.learning_rate=0")  # fmt: skip
         assert off.returncode == 0, off.stderr
         assert_identical(tmp_path / f"{plain}.h5", tmp_path / f"{grad}-0.h5")
-    on = cli(tmp_path, "run", REPO / "scenarios" / "woods1-rbf-gradient.toml", "-o", "on.h5", *quick, "--set", "run.trials=20")
+    on = cli(
+        tmp_path,
+        "run",
+        REPO / "scenarios" / "woods1-rbf-gradient.toml",
+        "-o",
+        "on.h5",
+        *quick,
+        "--set",
+        "run.trials=20",
+    )
     assert on.returncode == 0
     with pytest.raises(AssertionError):  # the steps change the rules: the histories part
         assert_identical(tmp_path / "woods1-rbf.h5", tmp_path / "on.h5")
@@ -167,8 +178,10 @@ def test_the_gradient_plugins_need_rbf_rules(tmp_path):
     assert 'zcs_rbf_gradient' in bad.stderr and 'needs representation = "rbf"' in bad.stderr
 
 
-@pytest.mark.parametrize(("base", "plugin", "plain"), [("woods1-rbf", "zcs_rbf_gradient", "zcs_bucket_brigade"),
-                                                       ("phototaxis", "tncs_rbf_gradient", "tncs_semi_markov")])  # fmt: skip
+@pytest.mark.parametrize(("base", "plugin", "plain"), [
+    ("woods1-rbf", "zcs_rbf_gradient", "zcs_bucket_brigade"),
+    ("phototaxis", "tncs_rbf_gradient", "tncs_semi_markov"),
+])  # fmt: skip
 def test_the_gradient_scenarios_differ_from_theirs_only_in_the_reinforcement(base, plugin, plain):
     from ncs_des.config.loading import load
 

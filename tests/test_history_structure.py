@@ -34,7 +34,7 @@ from ncs_des.errors import HistoryError
 from ncs_des.history import reader
 from ncs_des.history.assemble import pack
 from ncs_des.history.schema import run_folder
-from ncs_des.history.writer import write_root
+from ncs_des.history.segments import write_root
 from ncs_des.runs.keeper import record_run
 from ncs_des.worlds.registry import make_world
 
@@ -198,12 +198,16 @@ def _steps(path):
 PACKED = {
     "deleted-trials": (lambda p: _delete(p, "runs/0/trials"), "did 20 trials but has no trials/trial"),
     "deleted-steps": (lambda p: _delete(p, "runs/0/trials/steps"), "did 20 trials but has no trials/steps"),
-    "short-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p)[:-1]), "has 19 entries, expected one per trial: 20"),
-    "negative-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p) * 0 - 1), "steps[0] is -1, expected a count >= 0"),
+    "short-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p)[:-1]),
+                    "has 19 entries, expected one per trial: 20"),
+    "negative-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p) * 0 - 1),
+                       "steps[0] is -1, expected a count >= 0"),
     "nan-steps": (lambda p: _replace(p, "runs/0/trials/steps", np.where(np.arange(20) == 3, np.nan, _steps(p))),
                   "holds values of type float64, expected whole numbers"),
-    "float-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p) + 0.5), "holds values of type float64, expected whole numbers"),
-    "extra-run": (lambda p: _copy_group(p, "runs/1", "runs/7"), "/runs/7 is a run beyond the 2 the history was written with"),
+    "float-steps": (lambda p: _replace(p, "runs/0/trials/steps", _steps(p) + 0.5),
+                    "holds values of type float64, expected whole numbers"),
+    "extra-run": (lambda p: _copy_group(p, "runs/1", "runs/7"),
+                  "/runs/7 is a run beyond the 2 the history was written with"),
     "run-copied": (lambda p: _swap_runs(p), "holds run 1 (attribute run_index), not run 0"),
 }  # fmt: skip
 
@@ -243,7 +247,9 @@ def _external_storage(path, trap):
     trap.write_bytes(steps.tobytes())
     with h5py.File(path, "r+") as f:
         del f["runs/0/trials/steps"]
-        f.create_dataset("runs/0/trials/steps", shape=steps.shape, dtype=steps.dtype, external=[(str(trap), 0, steps.nbytes)])
+        f.create_dataset(
+            "runs/0/trials/steps", shape=steps.shape, dtype=steps.dtype, external=[(str(trap), 0, steps.nbytes)]
+        )
 
 
 def _virtual(path, trap):
@@ -302,10 +308,12 @@ def _symlink_out(partial):
 
 PARTIAL = {
     "missing-middle-segment": (lambda p: _segment(p, 0, 5).unlink(), "trials 5..9 are missing (a segment is missing)"),
-    "overlapping-segments": (_overlap, "begins at trial 3, inside the trials 0..4 of the segments before it (segments overlap)"),
+    "overlapping-segments": (_overlap,
+                             "begins at trial 3, inside the trials 0..4 of the segments before it (segments overlap)"),
     "segment-of-another-run": (lambda p: shutil.copy(_segment(p, 1, 5), _segment(p, 0, 5)),
                                "belongs to run 1, not to this run (run 0): a segment was copied from another run"),
-    "end-on-unfinished-run": (lambda p: _segment(p, 0, 15).unlink(), "/runs/0 is marked complete after 15 of its 20 trials"),
+    "end-on-unfinished-run": (lambda p: _segment(p, 0, 15).unlink(),
+                              "/runs/0 is marked complete after 15 of its 20 trials"),
     "extra-run": (lambda p: shutil.copytree(run_folder(p, 1), run_folder(p, 7)), "/runs/7 is a run beyond the 2"),
     "run-folder-a-file": (lambda p: (shutil.rmtree(run_folder(p, 0)), run_folder(p, 0).write_text("x")),
                           "runs/0 is a file, expected a folder of the history"),
@@ -361,7 +369,9 @@ def test_segments_without_origin_come_only_first(partial_copy):
         _strip_origin(partial_copy, 0, first)
     assert reader.trials(partial_copy, "steps").shape == (2, 20)
     _strip_origin(partial_copy, 1, 10)
-    with pytest.raises(HistoryError, match="seg-000000010.npz does not say which run it belongs to, but the segments before it do"):
+    with pytest.raises(
+        HistoryError, match="seg-000000010.npz does not say which run it belongs to, but the segments before it do"
+    ):
         an.summary(partial_copy)
 
 
@@ -390,7 +400,9 @@ def test_a_segment_linked_to_dev_zero_is_refused_without_reading_it(partial_copy
     os.symlink("/dev/zero", _segment(partial_copy, 0, 5))
     cap = "import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30)); "
     code = cap + "from ncs_des.cli.main import main; sys.exit(main(sys.argv[1:]))"
-    proc = subprocess.run([sys.executable, "-c", code, "summary", str(partial_copy)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-c", code, "summary", str(partial_copy)], capture_output=True, text=True, timeout=300
+    )
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr[-500:]
     assert "runs/0/seg-000000005.npz is a symbolic link, expected a regular file" in lines[0]

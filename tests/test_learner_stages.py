@@ -12,13 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from ncs_des.kernel.events import Outcome, StepContext
+from ncs_des.kernel.outcomes import Outcome, StepContext
 from ncs_des.plugins.builtin.ga import ZCSGeneticAlgorithm, reproduce
 from ncs_des.plugins.builtin.matching import ExtraNodeMatch
 from ncs_des.plugins.builtin.mlp import MLP
 from ncs_des.plugins.builtin.selection import (
     FitnessRouletteParents,
-    InverseFitnessDeletion,
+    InverseFitnessRouletteDeletion,
     RouletteActionSelection,
     roulette,
 )
@@ -49,7 +49,9 @@ def fix_deletions(monkeypatch, learner, rows):
     """The deletion stage returns ``rows`` one call at a time (and fails past them)."""
     queue = list(rows)
     monkeypatch.setattr(
-        learner, "_select_deletion", lambda learner, n, incoming: np.array([queue.pop(0) for _ in range(n)], dtype=np.int64)
+        learner,
+        "_select_deletion",
+        lambda learner, n, incoming: np.array([queue.pop(0) for _ in range(n)], dtype=np.int64),
     )
 
 
@@ -65,7 +67,7 @@ def assert_drawn_in_proportion(rows, weights) -> None:
     """Each index's share of the draws ``rows`` is its share of ``weights``, within sampling error."""
     n = len(rows)
     share = np.bincount(rows, minlength=len(weights)) / n
-    for p, q in zip(share, weights / weights.sum()):
+    for p, q in zip(share, weights / weights.sum(), strict=False):
         assert abs(p - q) < tolerance(q, n) + 1e-12
 
 
@@ -425,7 +427,7 @@ def test_deletion_roulette_on_inverse_fitness(build):
     learner.pop.fitness[:] = f
     learner.rng = np.random.default_rng(12345)
     n = 20000
-    rows = make(InverseFitnessDeletion).ncs_select_deletion(learner=learner, n=n, incoming=None)
+    rows = make(InverseFitnessRouletteDeletion).ncs_select_deletion(learner=learner, n=n, incoming=None)
     assert len(rows) == n
     assert_drawn_in_proportion(rows, 1.0 / f)  # 1/2.205 = 0.4535 for the weakest rule
 
@@ -471,14 +473,14 @@ def test_self_adaptive_mutation_replicates_the_draws(build):
 
     ref = np.random.default_rng(2024)
     z = ref.standard_normal(3)
-    mu = [min(m * math.exp(zi), 1.0) for m, zi in zip([0.2, 0.05, 0.9], z)]
+    mu = [min(m * math.exp(zi), 1.0) for m, zi in zip([0.2, 0.05, 0.9], z, strict=True)]
     np.testing.assert_allclose(batch.mu, mu, rtol=1e-14)
     u = ref.random(g0.shape)
     alive = _connected_mask(2)
     hits = [(i, c) for i in range(3) for c in range(g0.shape[1]) if u[i, c] < mu[i] and alive[c]]
     steps = ref.standard_normal(len(hits))
     expected = g0.copy()
-    for (i, c), s in zip(hits, steps):
+    for (i, c), s in zip(hits, steps, strict=True):
         expected[i, c] = min(1.0, max(-1.0, expected[i, c] + s))
     assert len(hits) > 10
     np.testing.assert_allclose(batch.genome, expected, rtol=0, atol=1e-15)
@@ -669,7 +671,7 @@ def test_sequential_deletion_sees_earlier_newcomers(build):
     _, _, learner = build(learner={"population": 10})
     learner.pop.fitness[:] = 1.0
     learner.pop.fitness[3] = 1e-12  # the all-but-certain first victim
-    deletion = make(InverseFitnessDeletion)
+    deletion = make(InverseFitnessRouletteDeletion)
     for seed in range(20):
         learner.rng = np.random.default_rng(seed)
         strong = learner.pop.take([0, 1])

@@ -25,8 +25,8 @@ from ncs_des import analysis as an
 from ncs_des.agent import AgentError, NCSAgent
 from ncs_des.cli.main import main
 from ncs_des.errors import NcsError
+from ncs_des.kernel.world import World
 from ncs_des.plotting import figures
-from ncs_des.worlds.base import World
 from ncs_des.worlds.grid import GridWorld
 
 REPO = Path(__file__).resolve().parents[1]
@@ -97,7 +97,7 @@ def test_summary_names_the_worlds_own_goal(woods, tmp_path):
         tick_seconds = 1.0
 
     from ncs_des.config.loading import load
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
 
     write_root(tmp_path, load(SCENARIOS / "woods1.toml"), 1, world=Exit())
     with h5py.File(tmp_path / "root.h5", "r") as f:
@@ -162,8 +162,9 @@ def test_plot_of_a_study_folder_says_what_to_do_and_by_plots_carry_the_settings(
     shutil.copy(woods, study / "point-000.h5")
     shutil.copy(woods, study / "point-001.h5")
     overrides = ["run.trials=12", "learner.population=100"]
-    points = [{"file": f"point-00{i}.h5", "values": {"learner.gamma": g}, "overrides": [*overrides, f"learner.gamma={g}",
-               "run.runs=1"]} for i, g in enumerate(["0.3", "0.7"])]  # fmt: skip
+    points = [{"file": f"point-00{i}.h5", "values": {"learner.gamma": g},
+               "overrides": [*overrides, f"learner.gamma={g}", "run.runs=1"]}
+              for i, g in enumerate(["0.3", "0.7"])]  # fmt: skip
     (study / "study.json").write_text(json.dumps({"study": "s.toml", "replicates": 1, "points": points}))
     status, out, err = run_cli(capsys, "plot", study)
     assert status == 2 and out == "" and err.count("\n") == 1
@@ -201,7 +202,9 @@ def test_rules_and_cells_name_a_snapshot_alike_and_take_both_forms(woods, capsys
     heads = {}
     for command in ("cells", "rules"):
         for form in ("-1", "2"):
-            status, out, err = run_cli(capsys, command, woods, "--snapshot", form, *(["--top", "1"] if command == "rules" else []))
+            status, out, err = run_cli(
+                capsys, command, woods, "--snapshot", form, *(["--top", "1"] if command == "rules" else [])
+            )
             assert status == 0, err
             heads[command, form] = out.splitlines()[0].split(":")[1].strip()
     assert {h.split(" (after")[0] for h in heads.values()} == {"run 0, snapshot 2"}, heads

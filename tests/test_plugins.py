@@ -19,12 +19,12 @@ import ncs_des
 from ncs_des import analysis
 from ncs_des.config.loading import scenario_from_dict
 from ncs_des.errors import ScenarioError
-from ncs_des.kernel.events import StepContext
+from ncs_des.kernel.outcomes import StepContext
 from ncs_des.plugins import hookimpl
 from ncs_des.plugins.builtin.selection import RouletteActionSelection
 from ncs_des.plugins.calling import Hooks
 from ncs_des.plugins.manager import build_manager
-from ncs_des.plugins.registry import ChoiceError, Registry, choose_stages, discover, inspect_plugin
+from ncs_des.plugins.registry import ChoiceError, Registry, choose_stages, find_plugins, inspect_plugin
 from ncs_des.plugins.stages import DEFAULTS, STAGES
 from ncs_des.runs.build import build_run, execute
 from ncs_des.runs.runner import run_scenario
@@ -61,7 +61,14 @@ def install(tmp_path, monkeypatch, module, source, dist, entry_points, group="nc
 
 @pytest.fixture
 def always_north(tmp_path, monkeypatch):
-    install(tmp_path, monkeypatch, "my_ncs_plugin", PLUGIN_SRC, "my_ncs_plugin", "always_north = my_ncs_plugin:AlwaysNorth\n")
+    install(
+        tmp_path,
+        monkeypatch,
+        "my_ncs_plugin",
+        PLUGIN_SRC,
+        "my_ncs_plugin",
+        "always_north = my_ncs_plugin:AlwaysNorth\n",
+    )
     yield
     sys.modules.pop("my_ncs_plugin", None)
 
@@ -102,7 +109,7 @@ class StepLog:
     @hookimpl
     def ncs_step(self, learner, ctx):
         assert np.all(learner.pop.fitness >= 0)
-        self.steps.append((ctx.trial, ctx.action, len(ctx.match), len(ctx.action_set), ctx.outcome.done))
+        self.steps.append((ctx.trial, ctx.action, len(ctx.match), len(ctx.action_set), ctx.outcome.terminated))
         self.events.append(("step", ctx.trial))
 
     @hookimpl
@@ -124,20 +131,20 @@ class StepLog:
 
 # ================================================================= discovery
 def test_entry_point_plugin_is_discovered_with_its_distribution(always_north):
-    spec = discover().find("always_north")
+    spec = find_plugins().find("always_north")
     assert (spec.dist, spec.version) == ("my-ncs-plugin", "0.1")
     assert spec.obj.__name__ == "AlwaysNorth"  # the class: each run makes its own instance
     assert spec.stages == ("select_action",) and spec.problem is None
     assert spec.hooks == {"ncs_select_action"}
     with pytest.raises(LookupError):
-        discover(installed=False).find("always_north")
+        find_plugins(installed=False).find("always_north")
 
 
 def test_every_builtin_passes_its_own_checks():
-    specs = discover(installed=False).specs
+    specs = find_plugins(installed=False).specs
     assert all(s.problem is None for s in specs), [(s.name, s.problem) for s in specs if s.problem]
     for stage in STAGES:  # each stage's default is a built-in that serves it
-        assert stage.name in discover(installed=False).find(stage.default).stages
+        assert stage.name in find_plugins(installed=False).find(stage.default).stages
 
 
 def test_entry_point_plugin_replaces_a_stage(always_north):
@@ -177,7 +184,14 @@ class CountingRoulette(RouletteActionSelection):
 
 def test_each_run_gets_its_own_plugin_instances(tmp_path, monkeypatch):
     source = "from test_plugins import CountingRoulette\n"
-    install(tmp_path, monkeypatch, "counting_mod", source, "counting_pkg", "counting_roulette = counting_mod:CountingRoulette\n")
+    install(
+        tmp_path,
+        monkeypatch,
+        "counting_mod",
+        source,
+        "counting_pkg",
+        "counting_roulette = counting_mod:CountingRoulette\n",
+    )
     CountingRoulette.made.clear()
     loaded = make_loaded(learner={"plugins": {"select_action": "counting_roulette"}}, run={"trials": 2})
     _, first, _ = execute(loaded, 0)
@@ -203,8 +217,10 @@ MODULE_PLUGIN_SRC = textwrap.dedent(
 def test_module_entry_point_plugin_builds_and_runs(tmp_path, monkeypatch):
     install(tmp_path, monkeypatch, "ncs_north_mod", MODULE_PLUGIN_SRC, "ncs_north_mod", "north_mod = ncs_north_mod\n")
     try:
-        assert discover().find("north_mod").stages == ("select_action",)
-        loaded = make_loaded(learner={"plugins": {"select_action": "north_mod"}}, run={"trials": 1, "max_steps_per_trial": 5})
+        assert find_plugins().find("north_mod").stages == ("select_action",)
+        loaded = make_loaded(
+            learner={"plugins": {"select_action": "north_mod"}}, run={"trials": 1, "max_steps_per_trial": 5}
+        )
         log = StepLog()
         execute(loaded, 0, [log])
         assert [s[1] for s in log.steps] == [0] * 5
@@ -216,7 +232,7 @@ def test_broken_entry_point_is_listed_and_refused_when_chosen(tmp_path, monkeypa
     install(tmp_path, monkeypatch, "broken_ncs_plugin", "raise ImportError('boom')\n", "broken_ncs_plugin",
             "broken = broken_ncs_plugin:Nothing\n")  # fmt: skip
     try:
-        spec = discover().find("broken")  # discovery does not raise
+        spec = find_plugins().find("broken")  # discovery does not raise
         assert spec.problem == "failed to import broken_ncs_plugin:Nothing: ImportError: boom"
         msg = refused(scenario(learner={"plugins": {"cover": "broken"}}))
         assert msg == (
@@ -291,7 +307,9 @@ def test_pluggy_checks_what_is_left():
 
 
 def registry_with(*classes) -> Registry:
-    return Registry(discover(installed=False).specs + tuple(inspect_plugin(c.name, "tests", "0", c) for c in classes))
+    return Registry(
+        find_plugins(installed=False).specs + tuple(inspect_plugin(c.name, "tests", "0", c) for c in classes)
+    )
 
 
 def test_a_plugin_with_a_problem_is_refused_at_its_key():
@@ -304,7 +322,11 @@ def test_a_plugin_with_a_problem_is_refused_at_its_key():
 # ================================================================= selection
 def test_unknown_plugin_names_key_and_lists_available():
     msg = refused(scenario(learner={"plugins": {"select_action": "nope"}}))
-    assert msg == "s.toml: learner.plugins.select_action: unknown plugin 'nope' for this stage; available: roulette, roulette_controls, xcs_prediction_array"
+    assert (
+        msg
+        == "s.toml: learner.plugins.select_action: unknown plugin 'nope' for this stage; "
+        "available: roulette, roulette_controls, xcs_prediction_array"
+    )
 
 
 def test_unknown_plugin_lists_installed_ones_too(always_north):
@@ -342,7 +364,9 @@ def test_plugin_with_two_stages_chosen_for_one_is_refused():
 
 
 def test_plugin_with_two_stages_chosen_for_both_is_registered_once():
-    chosen = choose_stages({**DEFAULTS, "select_action": "two_stage", "select_parents": "two_stage"}, registry_with(TwoStage))
+    chosen = choose_stages(
+        {**DEFAULTS, "select_action": "two_stage", "select_parents": "two_stage"}, registry_with(TwoStage)
+    )
     assert chosen["select_action"] is chosen["select_parents"]
 
 
@@ -350,14 +374,18 @@ def test_a_package_name_shadowing_a_builtin_is_refused_until_qualified(tmp_path,
     source = PLUGIN_SRC.replace('name = "always_north"', 'name = "roulette"')
     install(tmp_path, monkeypatch, "shadow_mod", source, "shadow_pkg", "roulette = shadow_mod:AlwaysNorth\n")
     try:
-        msg = refused(scenario(learner={"plugins": {"select_action": "roulette"}}))  # named: ambiguous (unnamed: the built-in)
+        msg = refused(
+            scenario(learner={"plugins": {"select_action": "roulette"}})
+        )  # named: ambiguous (unnamed: the built-in)
         version = ncs_des.__version__
         assert msg == (
             "s.toml: learner.plugins.select_action: plugin name 'roulette' is ambiguous: "
             f"ncs-des {version} and shadow-pkg 0.1 both provide it; select 'ncs-des:roulette' or 'shadow-pkg:roulette'"
         )
-        assert discover().collisions().keys() == {"roulette"}
-        mine = make_loaded(learner={"plugins": {"select_action": "shadow-pkg:roulette"}}, run={"trials": 1, "max_steps_per_trial": 4})
+        assert find_plugins().collisions().keys() == {"roulette"}
+        mine = make_loaded(
+            learner={"plugins": {"select_action": "shadow-pkg:roulette"}}, run={"trials": 1, "max_steps_per_trial": 4}
+        )
         log = StepLog()
         execute(mine, 0, [log])
         assert [s[1] for s in log.steps] == [0] * 4  # the package's plugin served
@@ -376,18 +404,28 @@ def test_a_plugin_receives_its_validated_params(build):
 
 
 def test_resolved_scenario_holds_every_selected_plugins_params():
-    cfg = scenario_from_dict(scenario(learner={"plugins": {"constructivism": "self_adaptive_constructivism"}}), "s.toml")
-    assert sorted(cfg.params) == ["extra_node", "mlp", "random_matching", "self_adaptive", "self_adaptive_constructivism"]
+    cfg = scenario_from_dict(
+        scenario(learner={"plugins": {"constructivism": "self_adaptive_constructivism"}}), "s.toml"
+    )
+    assert sorted(cfg.params) == [
+        "extra_node",
+        "mlp",
+        "random_matching",
+        "self_adaptive",
+        "self_adaptive_constructivism",
+    ]
     assert cfg.model_dump(mode="json")["params"]["self_adaptive"] == {"rate_max": 1.0, "step": 1.0}
 
 
 @pytest.mark.parametrize(
     "params, expected",
     [
-        ({"mlp": {"weight_init": [1, -1]}}, "params.mlp.weight_init: range [low, high] needs low <= high (got [1, -1])"),
+        ({"mlp": {"weight_init": [1, -1]}},
+         "params.mlp.weight_init: range [low, high] needs low <= high (got [1, -1])"),
         ({"mlp": {"bais": False}}, "params.mlp.bais: unknown key (did you mean 'bias'?)"),
         ({"self_adaptive": {"step": 0}}, "params.self_adaptive.step: Input should be greater than 0 (got 0)"),
-        ({"rbf": {"spread_min": 1}}, "params.rbf: no selected plugin is named 'rbf' (selected: extra_node, fitness_roulette, "
+        ({"rbf": {"spread_min": 1}},
+         "params.rbf: no selected plugin is named 'rbf' (selected: extra_node, fitness_roulette, "
                                      "inverse_fitness_roulette, mlp, none, random_matching, roulette, self_adaptive, "
                                      "tncs, zcs_bucket_brigade, zcs_ga)"),
         ({"roulette": {"x": 1}}, "params.roulette: plugin 'roulette' (package ncs-des) takes no parameters"),
@@ -474,10 +512,14 @@ def test_record_observers_run_beside_the_recorder_with_their_params(observers, t
     loaded = make_loaded(run={"trials": 3}, record={"observers": ["tally"]}, params={"tally": {"label": "run"}})
     path = run_scenario(loaded, tmp_path / "o.h5")
     steps = analysis.trials(path, "steps")[0].astype(int).tolist()
-    assert observers.SEEN == [("run", t, s) for t, s in enumerate(steps)]
+    assert [("run", t, s) for t, s in enumerate(steps)] == observers.SEEN
     used = analysis.plugins_used(path)
     assert used["observers"] == [{"plugin": "tally", "package": "tally-pkg", "version": "0.1"}]
-    assert used["stages"]["select_action"] == {"plugin": "roulette", "package": "ncs-des", "version": ncs_des.__version__}
+    assert used["stages"]["select_action"] == {
+        "plugin": "roulette",
+        "package": "ncs-des",
+        "version": ncs_des.__version__,
+    }
 
 
 def test_no_observer_can_change_the_record(observers):
@@ -595,7 +637,7 @@ def test_trial_end_records_and_change_hook():
     # one record per trial, in order, with the documented keys
     assert [r["trial"] for r in log.records] == [0, 1, 2, 3, 4, 5]
     for r in log.records:
-        assert RECORD_KEYS <= set(r)
+        assert set(r) >= RECORD_KEYS
     assert [r["exploit"] for r in log.records] == [0, 0, 0, 0, 1, 1]
     assert log.records[4]["ga_events"] == 0 and log.records[5]["ga_events"] == 0
 

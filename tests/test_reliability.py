@@ -349,7 +349,9 @@ def test_a_stale_lock_is_taken_over(maze, tmp_path):
     (tmp_path / "k.h5.lock").write_text(f"{dead.pid}\n")
     proc = cli(tmp_path, "run", "m.toml", "-o", "k.h5", *QUIET)
     assert proc.returncode == 0, proc.stderr
-    assert f"ncs-des: note: took over the lock of k.h5 left by pid {dead.pid}, which is no longer running" in proc.stderr
+    assert (
+        f"ncs-des: note: took over the lock of k.h5 left by pid {dead.pid}, which is no longer running" in proc.stderr
+    )
     assert_identical(tmp_path / "k.h5", maze)
     assert not (tmp_path / "k.h5.lock").exists()
 
@@ -406,14 +408,16 @@ def stopped(folder: Path) -> None:
     "change, expected",
     [
         (lambda d: (d / "m.toml").write_text(MAZE.replace("seed = 5", "seed = 6")),
-         "k.h5.partial: cannot resume: the scenario m.toml differs from the one it ran (line 10 is 'seed = 6' here, 'seed = 5' there)"),
+         "k.h5.partial: cannot resume: the scenario m.toml differs from the one it ran "
+         "(line 10 is 'seed = 6' here, 'seed = 5' there)"),
         (lambda d: (d / "maze.txt").write_text(MAZE_MAP.replace("F", ".", 1) + "F....\n"),
          "k.h5.partial: cannot resume: the input maze.txt has changed since it started"),
         ("--set=learner.beta=0.5",
          "k.h5.partial: cannot resume: the --set values differ: ['learner.beta=0.5'] here, [] there"),
         (lambda d: edit_root(d, "versions", lambda v: {**v, "numpy": "0.9"}),
          f"k.h5.partial: cannot resume: it ran with numpy 0.9, this is numpy {np.__version__}"),
-        (lambda d: edit_root(d, "plugins", lambda v: {**v, "stages": {**v["stages"], "mutate": {**v["stages"]["mutate"], "version": "0.0.1"}}}),
+        (lambda d: edit_root(d, "plugins", lambda v: {
+            **v, "stages": {**v["stages"], "mutate": {**v["stages"]["mutate"], "version": "0.0.1"}}}),
          f"k.h5.partial: cannot resume: stage mutate was served by self_adaptive (ncs-des 0.0.1), "
          f"now it would be by self_adaptive (ncs-des {ncs_des.__version__})"),
         (lambda d: edit_root(d, "format_version", lambda v: 1),
@@ -440,7 +444,9 @@ def test_files_edited_while_a_run_goes_on_change_none_of_its_replicates(maze, tm
     write_maze(tmp_path)
     proc = start(tmp_path, "run", "m.toml", "-o", "k.h5", "--jobs", 2, *QUIET)
     wait_for_a_segment(tmp_path, proc)  # the root is written and the first two replicates run
-    (tmp_path / "m.toml").write_text(MAZE.replace("seed = 5", "seed = 6").replace("population = 150", "population = 90"))
+    (tmp_path / "m.toml").write_text(
+        MAZE.replace("seed = 5", "seed = 6").replace("population = 150", "population = 90")
+    )
     (tmp_path / "maze.txt").write_text(MAZE_MAP.replace("F", ".", 1) + "F....\n")
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
@@ -454,7 +460,16 @@ def test_replicate_processes_run_the_parents_code_whatever_folder_they_start_in(
     write_maze(tmp_path)
     (tmp_path / "ncs_des").mkdir()
     (tmp_path / "ncs_des" / "__init__.py").write_text("raise ImportError('the wrong ncs_des')\n")
-    command = [str(Path(sys.executable).with_name("ncs-des")), "run", "m.toml", "-o", "k.h5", "--jobs", "2", *map(str, QUIET)]
+    command = [
+        str(Path(sys.executable).with_name("ncs-des")),
+        "run",
+        "m.toml",
+        "-o",
+        "k.h5",
+        "--jobs",
+        "2",
+        *map(str, QUIET),
+    ]
     proc = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=300)  # as a user starts it
     assert proc.returncode == 0, proc.stderr
     assert_identical(maze, tmp_path / "k.h5")
@@ -477,7 +492,7 @@ def in_process_history(folder: Path, scenario: Path, stops=()) -> Path:
     return the packed history."""
     from ncs_des.config.loading import load
     from ncs_des.history.assemble import pack
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
     from ncs_des.runs.keeper import record_run
 
     loaded = load(scenario, ["run.runs=1"])
@@ -486,7 +501,12 @@ def in_process_history(folder: Path, scenario: Path, stops=()) -> Path:
     write_root(partial, loaded, 1)
     for stop_at in stops:
         calls = []
-        done = record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= stop_at)
+        done = record_run(
+            loaded,
+            0,
+            partial,
+            stop_requested=lambda calls=calls, stop_at=stop_at: calls.append(1) or len(calls) >= stop_at,
+        )
         assert not done
     assert record_run(loaded, 0, partial)
     return pack(partial, folder / "x.h5")
@@ -517,7 +537,11 @@ def test_resume_at_chosen_trials_is_bit_identical_maze(maze_changing, tmp_path, 
 
 def test_resume_at_chosen_trials_is_bit_identical_arena(tmp_path):
     scenario = write_arena(tmp_path)
-    scenario.write_text(ARENA.replace("runs = 2", "runs = 1") + '[[changes]]\nat_trial = 20\nkind = "swap_inputs"\ninputs = [0, 2]\n')
+    scenario.write_text(
+        ARENA.replace("runs = 2", "runs = 1") + '[[changes]]\nat_trial = 20\nkind = "swap_inputs"\ninputs = [0, 2]\n'
+    )
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
-    assert_identical(in_process_history(tmp_path / "a", scenario), in_process_history(tmp_path / "b", scenario, (7, 13, 1)))
+    assert_identical(
+        in_process_history(tmp_path / "a", scenario), in_process_history(tmp_path / "b", scenario, (7, 13, 1))
+    )

@@ -52,7 +52,7 @@ def help_of(path: Path, cwd: Path) -> subprocess.CompletedProcess:
 def test_every_script_answers_help_without_starting_work(tmp_path):
     # run from an empty folder: a script that started work would write there or fail on missing input
     with ThreadPoolExecutor(2) as pool:
-        answers = dict(zip(scripts(), pool.map(lambda p: help_of(p, tmp_path), scripts())))
+        answers = dict(zip(scripts(), pool.map(lambda p: help_of(p, tmp_path), scripts()), strict=True))
     for path, proc in answers.items():
         name = path.relative_to(REPO)
         assert proc.returncode == 0, f"{name}: status {proc.returncode}: {proc.stderr[-500:]}"
@@ -100,7 +100,9 @@ def test_every_numbers_file_names_its_command():
 TRACKER = re.compile(r"\bissues? \d+|(?<![\w&])#\d+\b|\bstops? \d+\b", re.IGNORECASE)
 
 
-@pytest.mark.parametrize("page", ["README.md", *sorted(p.relative_to(REPO).as_posix() for p in (REPO / "docs").glob("*.md"))])
+@pytest.mark.parametrize(
+    "page", ["README.md", *sorted(p.relative_to(REPO).as_posix() for p in (REPO / "docs").glob("*.md"))]
+)
 def test_user_documentation_cites_no_tracker_numbers(page):
     text = (REPO / page).read_text(encoding="utf-8")
     found = [(text.count("\n", 0, m.start()) + 1, m.group()) for m in TRACKER.finditer(text)]

@@ -22,8 +22,8 @@ import pytest
 
 from ncs_des.cli import main
 from ncs_des.errors import ContractBroken
-from ncs_des.kernel.events import Cause, Outcome
 from ncs_des.kernel.guard import MOVE_CAUSES, action_problem, observation_problem, outcome_problem, rows_problem
+from ncs_des.kernel.outcomes import Cause, Outcome
 from ncs_des.kernel.simulation import Plan, simulate
 from ncs_des.plugins import hookimpl
 from ncs_des.worlds import WorldCheckError, check_world
@@ -155,7 +155,8 @@ def offer(monkeypatch, worlds=None, plugins=None):
         found = list(real(**kwargs))
         for name, cls, dist in extra.get(kwargs.get("group"), []):
             found.append(SimpleNamespace(name=name, value=f"{cls.__module__}:{cls.__qualname__}",
-                                         dist=SimpleNamespace(name=dist, version="1.0"), load=lambda cls=cls: cls))  # fmt: skip
+                                         dist=SimpleNamespace(name=dist, version="1.0"),
+                                         load=lambda cls=cls: cls))  # fmt: skip
         return found
 
     monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
@@ -218,7 +219,8 @@ def test_a_world_that_breaks_its_contract_stops_the_run_in_one_line_naming_it(tm
     status, err = run_cli(tmp_path, capsys)
     assert cls.broke is not None  # it did misbehave, in the run (validate's short check saw it behave)
     trial, step = cls.broke
-    line = assert_stopped(tmp_path, status, err, f"run 0: world 'acme' (test_runtime_checks.{cls.__name__}, package acme-worlds)",
+    line = assert_stopped(tmp_path, status, err,
+                          f"run 0: world 'acme' (test_runtime_checks.{cls.__name__}, package acme-worlds)",
                           f" at trial {trial} after {step} steps: ", what)  # fmt: skip
     assert trial >= 1  # the trials before it are in the partial history, checkpointed
     assert line.endswith("--debug shows the traceback")
@@ -232,14 +234,16 @@ def test_an_action_out_of_range_is_blamed_on_the_plugin_and_its_hook(tmp_path, c
     wild = type("Wild", (Wild,), {"value": value})
     offer(monkeypatch, plugins={"wild": wild})
     status, err = run_cli(tmp_path, capsys, "grid", 'select_action = "wild"')
-    assert_stopped(tmp_path, status, err, "run 0: plugin 'wild' (package acme-plugins), hook ncs_select_action at trial 0 after 0 steps: ",
+    assert_stopped(tmp_path, status, err,
+                   "run 0: plugin 'wild' (package acme-plugins), hook ncs_select_action at trial 0 after 0 steps: ",
                    f"returned a bad value: expected an action, an integer 0 .. 7, {came}")  # fmt: skip
 
 
 def test_parent_rows_out_of_range_are_blamed_on_the_plugin(tmp_path, capsys, monkeypatch):
     offer(monkeypatch, plugins={"strays": Strays})
     status, err = run_cli(tmp_path, capsys, "grid", 'select_parents = "strays"')
-    line = assert_stopped(tmp_path, status, err, "plugin 'strays' (package acme-plugins), hook ncs_select_parents at trial ",
+    line = assert_stopped(tmp_path, status, err,
+                          "plugin 'strays' (package acme-plugins), hook ncs_select_parents at trial ",
                           "returned a bad value: expected rows 0 .. 199 (the rule-base), got [200 201]")  # fmt: skip
     assert "population.py" not in line
 
@@ -247,8 +251,12 @@ def test_parent_rows_out_of_range_are_blamed_on_the_plugin(tmp_path, capsys, mon
 def test_a_deletion_of_the_wrong_size_is_blamed_on_the_plugin(tmp_path, capsys, monkeypatch):
     offer(monkeypatch, plugins={"short": ShortDeletion})
     status, err = run_cli(tmp_path, capsys, "grid", 'delete = "short"')
-    line = assert_stopped(tmp_path, status, err, "plugin 'short' (package acme-plugins), hook ncs_select_deletion at trial ")
-    asked, came = map(int, re.search(r"returned a bad value: expected (\d+) rows, got (\d+)$", line.split("; ")[0]).groups())
+    line = assert_stopped(
+        tmp_path, status, err, "plugin 'short' (package acme-plugins), hook ncs_select_deletion at trial "
+    )
+    asked, came = map(
+        int, re.search(r"returned a bad value: expected (\d+) rows, got (\d+)$", line.split("; ")[0]).groups()
+    )
     assert came == asked - 1
 
 
@@ -338,7 +346,9 @@ def test_validate_gives_a_third_party_world_a_short_seeded_check(tmp_path, capsy
     assert err[0].startswith(f"ncs-des: error: {path}: world: world kind 'acme' (test_runtime_checks.")
     assert "Noisy, package acme-worlds) fails its check: Noisy.perform() answered a bad outcome: " \
            "expected Outcome.reward a finite number, got nan" in err[0]  # fmt: skip
-    assert main(["run", str(path), "-o", str(tmp_path / "out.h5"), "--no-progress"]) == 2  # before a run: nothing written
+    assert (
+        main(["run", str(path), "-o", str(tmp_path / "out.h5"), "--no-progress"]) == 2
+    )  # before a run: nothing written
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert not list(tmp_path.glob("out.h5*"))
 
@@ -370,9 +380,14 @@ class Hasty(GridWorld):
 
 
 def test_a_world_whose_events_fire_before_their_durations_is_refused_by_both(build):
-    with pytest.raises(WorldCheckError, match=r"expected the event to fire at least duration = 1 ticks after the action started, got 0"):
+    with pytest.raises(
+        WorldCheckError, match=r"expected the event to fire at least duration = 1 ticks after the action started, got 0"
+    ):
         check_world(grid(Hasty), steps=20)
     _, _, learner = build(learner={"population": 50})
-    with pytest.raises(ContractBroken, match=r"world 'grid' \(test_runtime_checks\.Hasty\) at trial 0 after \d+ steps: "
-                                             r"perform\(\) fired events before their durations: the trial's clock ran 0 ticks"):
+    with pytest.raises(
+        ContractBroken,
+        match=r"world 'grid' \(test_runtime_checks\.Hasty\) at trial 0 after \d+ steps: "
+        r"perform\(\) fired events before their durations: the trial's clock ran 0 ticks",
+    ):
         simulate(grid(Hasty), learner, Plan(trials=3, max_steps_per_trial=50))

@@ -86,7 +86,8 @@ def test_xarray_opens_the_trials_with_a_named_trial_dimension(histories):
 
 @pytest.mark.slow
 def test_a_killed_runs_partial_history_reads_as_described_as_a_packed_one(tmp_path):
-    """A run killed (SIGKILL) before it packed is read from its folder, in memory, with the same attributes and scales."""
+    """A run killed (SIGKILL) before it packed is read from its folder, in memory, with the same attributes and
+    scales."""
     command = [sys.executable, "-m", "ncs_des", "run", str(REPO / "scenarios" / "woods1.toml"), "-o", "k.h5",
                "--set", "run.trials=100000", "--set", "record.flush_every=20", *QUIET]  # fmt: skip
     proc = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -105,7 +106,9 @@ def test_a_killed_runs_partial_history_reads_as_described_as_a_packed_one(tmp_pa
         steps = f["runs/0/trials/steps"]
         assert steps.dims[0][0] == f["runs/0/trials/trial"]
         counts = f["runs/0/trial_arrays/hidden_counts"]
-        assert counts.dims[0][0] == f["runs/0/trial_arrays/trial"] and counts.dims[1][0] == f["runs/0/trial_arrays/hidden"]
+        assert (
+            counts.dims[0][0] == f["runs/0/trial_arrays/trial"] and counts.dims[1][0] == f["runs/0/trial_arrays/hidden"]
+        )
         assert np.array_equal(f["runs/0/trial_arrays/trial"][()], f["runs/0/trials/trial"][()])
         assert len(f["runs/0/trials/trial"]) >= 40
 
@@ -116,7 +119,9 @@ def test_a_format_version_the_reader_does_not_know_is_refused_in_one_line(histor
     with h5py.File(path, "r+") as f:
         assert f.attrs["format_version"] == FORMAT_VERSION == 3 and READABLE_VERSIONS == (1, 2, 3)
         f.attrs["format_version"] = FORMAT_VERSION + 1
-    with pytest.raises(HistoryError, match=r"future.h5: history format_version 4 is not one this reader knows \(1, 2, 3;"):
+    with pytest.raises(
+        HistoryError, match=r"future.h5: history format_version 4 is not one this reader knows \(1, 2, 3;"
+    ):
         an.trials(path, "steps")
     for command in (("summary", path.name), ("rules", path.name), ("plot", path.name, "--lineage")):
         done = cli(tmp_path, *command)

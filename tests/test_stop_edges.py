@@ -104,7 +104,9 @@ def test_resume_recognises_a_history_finished_when_a_kill_came_and_cleans_up(ref
     capsys.readouterr()
     assert in_process(tmp_path, *RUN, "--resume") == 0
     said = capsys.readouterr()
-    assert said.out.strip().splitlines() == ["k.h5: complete already (a stop came while it was put in place); removed k.h5.partial"]
+    assert said.out.strip().splitlines() == [
+        "k.h5: complete already (a stop came while it was put in place); removed k.h5.partial"
+    ]
     assert not partial.exists() and out.stat().st_ino == inode  # the good file kept, not rerun
     assert leftovers(tmp_path) == []
     assert_identical(out, reference)
@@ -158,7 +160,9 @@ def test_a_signal_during_start_up_leaves_nothing_and_gives_the_command(tmp_path,
 
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_a_signal_during_packing_keeps_the_partial_and_gives_the_resume_command(reference, tmp_path, sig, status, capsys):
+def test_a_signal_during_packing_keeps_the_partial_and_gives_the_resume_command(
+    reference, tmp_path, sig, status, capsys
+):
     write_maze(tmp_path)
     proc, _ = paused(tmp_path, "packing")  # packed.h5 written in the partial folder, not yet renamed to k.h5
     os.killpg(proc.pid, sig)
@@ -204,7 +208,8 @@ def test_a_folder_ncs_des_did_not_write_is_refused_and_kept(tmp_path, capsys, fl
     capsys.readouterr()
     assert in_process(tmp_path, *RUN, flag) == 2
     assert usage_line(capsys) == (f"ncs-des: error: {Path('k.h5.partial')}: is not a partial history ncs-des wrote "
-                                  f"(no {MARKER}, and it holds notes.txt); remove it yourself or choose another -o")  # fmt: skip
+                                  f"(no {MARKER}, and it holds notes.txt); "
+                                  "remove it yourself or choose another -o")  # fmt: skip
     assert (folder / "notes.txt").read_text() == "mine\n"
 
 
@@ -332,8 +337,9 @@ def test_sigterm_stops_a_dask_sweep_in_one_line_without_dask_logs(tmp_path):
     from test_studies import STUDY, write_study
 
     write_study(tmp_path, STUDY.replace('"run.trials" = 80', '"run.trials" = 400'))
-    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out", "--dask", "--jobs", "2",
-                             "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "sweep", "study.toml", "-o", "out",
+                             "--dask", "--jobs", "2", "--no-progress"],
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
     deadline = time.monotonic() + 120  # a bound on a failure
     while not (tmp_path / "out" / "index.csv").is_file() and proc.poll() is None and time.monotonic() < deadline:

@@ -87,9 +87,12 @@ def unmarked_slow_tests(source: str) -> list[tuple[str, str]]:
     slow, nor its module."""
     tree = ast.parse(source)
     for node in tree.body:
-        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and t.id == "pytestmark" for t in node.targets):
-            if _is_slow_mark(node.value):
-                return []
+        if (
+            isinstance(node, ast.Assign)
+            and any(isinstance(t, ast.Name) and t.id == "pytestmark" for t in node.targets)
+            and _is_slow_mark(node.value)
+        ):
+            return []
     functions = {n.name: n for n in tree.body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
     direct = {name: _used_names(f) | {a.arg for a in f.args.args} for name, f in functions.items()}
 
@@ -172,7 +175,10 @@ def test_a_tiny_sweep_in_process_is_indexed_summarised_plotted_and_rerun_as_noth
     assert {p.name: p.stat().st_mtime_ns for p in out.glob("point-*.h5")} == before
     summary = cli(tmp_path, "summary", "out", "--csv")
     assert summary.returncode == 0, summary.stderr
-    assert [(r["point"], r["replicates"]) for r in csv.DictReader(summary.stdout.splitlines())] == [("0", "2"), ("1", "2")]
+    assert [(r["point"], r["replicates"]) for r in csv.DictReader(summary.stdout.splitlines())] == [
+        ("0", "2"),
+        ("1", "2"),
+    ]
     plotted = cli(tmp_path, "plot", "out", "--by", "learner.tau", "-o", tmp_path / "figs")
     assert plotted.returncode == 0, plotted.stderr
     assert (tmp_path / "figs" / "by-learner.tau-0-steps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -189,7 +195,7 @@ def test_a_worker_runs_the_recorded_replicate_in_process_as_the_parent_would(tmp
 
     from ncs_des.config.loading import load
     from ncs_des.history.assemble import pack
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
     from ncs_des.runs import worker
     from ncs_des.runs.keeper import record_run
 
@@ -226,7 +232,7 @@ def test_a_dask_task_s_files_put_in_place_are_the_replicate_the_process_would_wr
     that recording the replicate there gives."""
     from ncs_des.config.loading import load
     from ncs_des.history.assemble import pack
-    from ncs_des.history.writer import write_root
+    from ncs_des.history.segments import write_root
     from ncs_des.runs.keeper import record_run
     from ncs_des.studies.on_dask import put_replicate, replicate_files
 
