@@ -89,7 +89,7 @@ def test_every_figure_is_in_the_manifest():
 
 def test_every_numbers_file_names_its_command():
     """Every output file opens with comment lines, one of them naming the command that wrote it."""
-    commands = ("ncs-des ", ".py", ".sh")
+    commands = ("ncs-des ", ".py", ".sh", "pytest")
     for path in files("*.txt"):
         head = path.read_text(encoding="utf-8").splitlines()[:5]
         assert head[0].startswith("#"), f"{path.relative_to(REPO)}: {head[0]!r}"
