@@ -279,3 +279,19 @@ def test_a_resumed_cli_run_is_bit_identical(tmp_path):
         os.chdir(here)
     assert in_process(part, "run", "m.toml", "-o", "k.h5", "--no-progress", "--resume") == 0
     assert_identical(part / "k.h5", whole / "k.h5")
+
+
+def test_a_sweep_builds_each_points_world_once_and_once_per_replicate(tmp_path, counted):
+    """The check of each point keeps its fresh world's attributes for its history's root, so a sweep builds
+    no world beyond the check's and the replicates' (it built one more per point to write each root)."""
+    import h5py
+
+    maze = write_maze(tmp_path)
+    study = f'title = "two"\nscenario = "{maze.name}"\nreplicates = 2\n[grid]\n"learner.tau" = [0.05, 0.1]\n'
+    (tmp_path / "study.toml").write_text(study, encoding="utf-8")
+    assert in_process(tmp_path, "sweep", "study.toml", "-o", "out", "--no-progress") == 0
+    assert counted["worlds"] == 2 * (1 + 2)  # per point: the check's world, then one per replicate
+    assert in_process(tmp_path, "run", "m.toml", "-o", "k.h5", "--no-progress") == 0
+    with h5py.File(tmp_path / "out" / "point-000.h5", "r") as swept, h5py.File(tmp_path / "k.h5", "r") as ran:
+        kept = ("world_kind", "goal_name", "tick_seconds", "actions_last", "optimal_steps")
+        assert {k: swept.attrs[k] for k in kept if k in ran.attrs} == {k: ran.attrs[k] for k in kept if k in ran.attrs}

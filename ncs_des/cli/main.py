@@ -266,7 +266,7 @@ def _stoppable(args, total: int, desc: str, work, resume_with, again_with=None):
 
 
 def cmd_sweep(args) -> int:
-    from ..runs.runner import validate
+    from ..runs.validation import check
     from ..studies import load_study, sweep
 
     if args.dask:
@@ -282,8 +282,9 @@ def cmd_sweep(args) -> int:
     rerun = ["ncs-des", "sweep", args.study, "-o", args.output] + (["--jobs", str(args.jobs)] if args.jobs > 1 else [])
     rerun += ["--dask", args.dask] if args.dask else ["--dask"] if args.dask == "" else []
     args.stopped = f": before the sweep started; nothing was written; run again with: {shlex.join(rerun)}"
-    # each point validated as if --jobs of its replicates ran at once here (a conservative memory check)
-    study = load_study(args.study, lambda loaded: validate(loaded, parallel=args.jobs))
+    # each point validated as if --jobs of its replicates ran at once here (a conservative memory check);
+    # its fresh world's attributes are kept for its history's root, so the sweep builds no world for them
+    study = load_study(args.study, lambda loaded: check(loaded, parallel=args.jobs, root=True))
     args.partial, args.continue_with = Path(args.output), "the same command continues it"  # named if the sweep fails
     _one_blas_thread(args.jobs)
     total = sum(p.loaded.config.run.trials for p in study.points) * study.config.replicates

@@ -32,7 +32,7 @@ class Checked:
     checked for at once; ``disk``: the history's estimated size against the
     free disk, as text (None when no folder was given); ``root``: the
     attributes of a fresh world for the history's root file
-    (:func:`~ncs_des.history.writer.world_attrs`), taken before the checks
+    (:func:`~ncs_des.history.segments.world_attrs`), taken before the checks
     changed the world (None unless asked for)."""
 
     loaded: Loaded

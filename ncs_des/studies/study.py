@@ -37,6 +37,7 @@ from __future__ import annotations
 import itertools
 import math
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -47,6 +48,7 @@ from ..config.loading import Loaded, load
 from ..config.messages import format_validation
 from ..config.overrides import format_value
 from ..errors import NcsError, ScenarioError
+from ..runs.validation import Checked
 from ..strict import Strict
 from ..textfiles import read_text
 
@@ -127,14 +129,18 @@ class StudyConfig(Strict):
 
 class Point:
     """One point of a study: its number, values (``name`` of a listed point, then
-    the grid's), ``--set`` values, history file and loaded scenario."""
+    the grid's), ``--set`` values, history file and loaded scenario; ``root``:
+    the attributes of its fresh world for the history's root file, when its
+    check kept them (None: the sweep builds a world for them)."""
 
-    def __init__(self, number: int, values: dict, overrides: list[str], loaded: Loaded, own_scenario: bool = False):
+    def __init__(self, number: int, values: dict, overrides: list[str], loaded: Loaded, own_scenario: bool = False,
+                 root: dict | None = None):
         self.number = number
         self.values = values
         self.overrides = overrides
         self.loaded = loaded
         self.own_scenario = own_scenario
+        self.root = root  # a fresh world's attributes for the history's root, taken when the point was checked
 
     @property
     def file(self) -> str:
@@ -189,9 +195,10 @@ def _point_record(p: Point) -> dict:
     return record
 
 
-def load_study(path, validate_point=None) -> Study:
+def load_study(path, validate_point: Callable[[Loaded], object] | None = None) -> Study:
     """Read and validate a study file and every point of it (``validate_point(loaded)``
-    checks what loading cannot, e.g. :func:`ncs_des.runs.runner.validate`).
+    checks what loading cannot, e.g. :func:`ncs_des.runs.validation.check`; the
+    :class:`~ncs_des.runs.validation.Checked` it returns gives the point its ``root``).
     A problem is a :class:`ScenarioError` naming the file, the point and the key."""
     path = Path(path)
     text = read_text(path, "study")
@@ -212,9 +219,9 @@ def load_study(path, validate_point=None) -> Study:
         overrides = [f"{k}={format_value(v)}" for table in tables for k, v in table.items()]
         try:
             loaded = load(path.parent / (named.scenario or config.scenario), overrides)
-            if validate_point is not None:
-                validate_point(loaded)
+            checked = validate_point(loaded) if validate_point is not None else None
         except NcsError as exc:
             raise ScenarioError(f"{path}: point {number} ({describe(values)}): {exc}") from None
-        points.append(Point(number, values, overrides, loaded, own_scenario=named.scenario is not None))
+        points.append(Point(number, values, overrides, loaded, own_scenario=named.scenario is not None,
+                            root=checked.root if isinstance(checked, Checked) else None))
     return Study(path, text, config, points, read_text(path.parent / config.scenario, "scenario"))

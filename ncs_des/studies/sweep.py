@@ -136,7 +136,7 @@ def _sweep(study: Study, out_dir: Path, jobs: int, progress, stack: ExitStack, c
     for p in study.points:
         out = out_dir / p.file
         stack.enter_context(OutputLock(out))
-        partial = prepare(out, p.loaded, force=False, resume=True)
+        partial = prepare(out, p.loaded, force=False, resume=True, root=p.root)
         todo = [] if partial is None else [Task(p.loaded, partial, i) for i in range(replicates)
                                            if not run_complete(partial, i)]
         skipped += (replicates - len(todo)) * p.loaded.config.run.trials
