@@ -9,7 +9,7 @@ old names stay importable.
 
 from __future__ import annotations
 
-import os
+import contextlib
 from pathlib import Path
 
 import numpy as np
@@ -18,13 +18,12 @@ import pytest
 import ncs_des
 import ncs_des.runs.runner as runner
 import ncs_des.runs.validation as validation
-from ncs_des.cli.main import main
 from ncs_des.kernel.outcomes import Cause, Outcome, StepContext, step_outcome
 from ncs_des.kernel.trial import Trial, TrialStats, perform_action
 from ncs_des.runs.build import Replicate, build_run, execute, run_replicate
 from ncs_des.worlds.grid import GridWorld
 
-from helpers import assert_identical
+from helpers import assert_identical, in_process
 
 MAZE = """\
 [world]
@@ -49,15 +48,6 @@ def write_maze(folder: Path) -> Path:
     (folder / "maze.txt").write_text(MAZE_MAP, encoding="utf-8")
     (folder / "m.toml").write_text(MAZE, encoding="utf-8")
     return folder / "m.toml"
-
-
-def in_process(folder: Path, *args) -> int:
-    here = os.getcwd()
-    os.chdir(folder)
-    try:
-        return main([str(a) for a in args])
-    finally:
-        os.chdir(here)
 
 
 @pytest.fixture
@@ -89,7 +79,7 @@ def counted(monkeypatch):
 
 def test_a_run_is_checked_once_and_builds_its_world_once_and_once_per_replicate(tmp_path, counted):
     write_maze(tmp_path)
-    assert in_process(tmp_path, "run", "m.toml", "-o", "k.h5", "--no-progress") == 0
+    assert in_process(tmp_path, "run", "m.toml", "-o", "k.h5", "--no-progress").returncode == 0
     assert counted == {"worlds": 1 + 2, "checks": 1, "outputs": 1}  # the scratch world, and one per replicate
 
 
@@ -122,7 +112,7 @@ def test_the_root_records_the_fresh_world_not_the_one_the_checks_changed(tmp_pat
     assert world_attrs(world) != fresh  # (the case is one where it matters)
     assert validation.check(loaded, folder=tmp_path, root=True).root == fresh
     assert validation.check(loaded).root is None and validation.validate(loaded) is None
-    assert in_process(tmp_path, "run", "m.toml", "-o", "k.h5", "--no-progress") == 0
+    assert in_process(tmp_path, "run", "m.toml", "-o", "k.h5", "--no-progress").returncode == 0
     import h5py
 
     with h5py.File(tmp_path / "k.h5", "r") as f:
@@ -267,17 +257,13 @@ def test_a_resumed_cli_run_is_bit_identical(tmp_path):
     whole, part = tmp_path / "whole", tmp_path / "part"
     whole.mkdir(), part.mkdir()
     write_maze(whole), write_maze(part)
-    assert in_process(whole, "run", "m.toml", "-o", "k.h5", "--no-progress") == 0
+    assert in_process(whole, "run", "m.toml", "-o", "k.h5", "--no-progress").returncode == 0
     loaded = ncs_des.load_scenario(part / "m.toml")
-    here = os.getcwd()
-    os.chdir(part)
-    try:
+    with contextlib.chdir(part):
         partial = runner.prepare(Path("k.h5"), ncs_des.load_scenario(Path("m.toml")), force=False, resume=False)
         calls = []
         assert not record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= 2)
-    finally:
-        os.chdir(here)
-    assert in_process(part, "run", "m.toml", "-o", "k.h5", "--no-progress", "--resume") == 0
+    assert in_process(part, "run", "m.toml", "-o", "k.h5", "--no-progress", "--resume").returncode == 0
     assert_identical(part / "k.h5", whole / "k.h5")
 
 
@@ -289,9 +275,9 @@ def test_a_sweep_builds_each_points_world_once_and_once_per_replicate(tmp_path, 
     maze = write_maze(tmp_path)
     study = f'title = "two"\nscenario = "{maze.name}"\nreplicates = 2\n[grid]\n"learner.tau" = [0.05, 0.1]\n'
     (tmp_path / "study.toml").write_text(study, encoding="utf-8")
-    assert in_process(tmp_path, "sweep", "study.toml", "-o", "out", "--no-progress") == 0
+    assert in_process(tmp_path, "sweep", "study.toml", "-o", "out", "--no-progress").returncode == 0
     assert counted["worlds"] == 2 * (1 + 2)  # per point: the check's world, then one per replicate
-    assert in_process(tmp_path, "run", "m.toml", "-o", "k.h5", "--no-progress") == 0
+    assert in_process(tmp_path, "run", "m.toml", "-o", "k.h5", "--no-progress").returncode == 0
     with h5py.File(tmp_path / "out" / "point-000.h5", "r") as swept, h5py.File(tmp_path / "k.h5", "r") as ran:
         kept = ("world_kind", "goal_name", "tick_seconds", "actions_last", "optimal_steps")
         assert {k: swept.attrs[k] for k in kept if k in ran.attrs} == {k: ran.attrs[k] for k in kept if k in ran.attrs}

@@ -93,7 +93,7 @@ NAMES: dict[str, tuple[str, str]] = {
     "action_logs/<trial>": (
         "s, s, 1, 1, 1, 1, 1, 1",
         "one row per action of that trial: start, duration, action chosen, action at its end, "
-        "cause (an index into kernel.events.CAUSE_CODES), reward, |[M]| and |[A]| when chosen",
+        "cause (an index into kernel.outcomes.CAUSE_CODES), reward, |[M]| and |[A]| when chosen",
     ),
     # the birth log: one entry per rule ever written, in order
     "births/id": ("1", "the new rule's id"),

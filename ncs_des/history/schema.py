@@ -40,7 +40,7 @@ Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the nam
     /runs/<i>/action_logs/<trial>      (n, 8) rows, one per action of that trial, every ``record.actions_every``
                                    trials (0: none) and the last: start and duration (seconds into the trial),
                                    action chosen, action at its end, cause (an index into
-                                   kernel.events.CAUSE_CODES), reward, |[M]| and |[A]| when chosen
+                                   kernel.outcomes.CAUSE_CODES), reward, |[M]| and |[A]| when chosen
                                    (kernel.trial.ACTION_LOG_COLUMNS)
     /runs/<i>/births/<field>   one entry per rule ever written into the rule-base, in order
                                    (``record.births``; ncs_des.learner.births.BIRTH_DTYPE): id, parents (n, 2),
