@@ -91,6 +91,31 @@ def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
     return None
 
 
+#: causes of a timed world's own events (:meth:`~ncs_des.kernel.world.TimedWorld.act`)
+CONTACT_CAUSES = frozenset({Cause.BUMP, Cause.GOAL})
+
+
+def contact_problem(out, elapsed: int) -> str | None:
+    """The value of a timed world's own event (``act``): an :class:`Outcome`
+    with cause ``BUMP`` or ``GOAL``, a finite reward, ``terminated`` exactly
+    at the goal, and a ``duration`` of 0 to ``elapsed`` whole ticks (the
+    ticks from the stretch's start to the event)."""
+    if not isinstance(out, Outcome):
+        return f"expected an Outcome as the event's value, got {_show(out)}"
+    if not _is_int(out.duration) or not 0 <= out.duration <= elapsed:
+        return (f"expected Outcome.duration the whole ticks from the stretch's start to the event, 0 .. {elapsed}, "
+                f"got {_show(out.duration)}")
+    return outcome_problem(out._replace(duration=1), CONTACT_CAUSES)
+
+
+def reflex_problem(value, elapsed: int) -> str | None:
+    """The value of a timed world's ``reflex`` event: the whole ticks of the
+    reflex that belong to the action, 0 to ``elapsed`` (those the clock ran)."""
+    if not _is_int(value) or not 0 <= value <= elapsed:
+        return f"expected the reflex's ticks in the action, a whole number 0 .. {elapsed}, got {_show(value)}"
+    return None
+
+
 def extras_problem(extras) -> str | None:
     """``trial_extras()``: a dict."""
     return None if isinstance(extras, dict) else f"expected a dict, got {type(extras).__name__}"
@@ -210,6 +235,20 @@ class WorldGuard:
         if problem is not None:
             raise ContractBroken(f"{method}() returned a bad observation: {problem}")
         return x
+
+    def contact(self, out, elapsed: int):
+        """``out`` from the event of ``world.act()``, checked in full; returned."""
+        problem = contact_problem(out, elapsed)
+        if problem is not None:
+            raise ContractBroken(f"act() answered a bad event: {problem}")
+        return out
+
+    def reflex(self, value, elapsed: int):
+        """``value`` of ``world.reflex()``'s event, checked; returned."""
+        problem = reflex_problem(value, elapsed)
+        if problem is not None:
+            raise ContractBroken(f"reflex() answered a bad event: {problem}")
+        return value
 
     def outcome(self, out, method: str, elapsed=None, ticks=None):
         """``out`` from ``world.<method>()``'s event, checked in full; returned."""

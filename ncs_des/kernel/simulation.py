@@ -5,8 +5,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
-import simpy
-
 from .changes import ChangeSchedule
 from .trial import run_trials
 
@@ -47,9 +45,9 @@ def simulate(world, agent: Agent, plan, changes=(), observers: Observers = Obser
     """Run the agent process from ``start`` to the end of the plan, or until
     ``stop()`` says so after a trial; return the environment (its ``now`` is
     the simulated time in ticks).  ``env``: an environment to run in (its
-    clock at ``start.now``), else a new one; ``log_actions``: each trial's
+    clock at ``start.now``), else the world's (``world.clock``); ``log_actions``: each trial's
     record carries its action log (:func:`~ncs_des.kernel.trial.run_trials`)."""
-    env = simpy.Environment(initial_time=start.now) if env is None else env
+    env = world.clock(start.now) if env is None else env
     schedule = ChangeSchedule(changes, after=start.trial)
     env.process(run_trials(env, world, agent, plan, schedule, observers, start.trial, stop, log_actions))
     env.run()

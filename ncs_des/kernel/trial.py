@@ -42,7 +42,7 @@ from simpy import Event
 from ..errors import ContractBroken
 from .guard import WorldGuard, extras_problem, placed
 from .outcomes import CAUSE_CODES, Cause, Outcome
-from .world import TimedWorld
+from .world import TimedWorld, acts_on_events
 
 if TYPE_CHECKING:
     from .agent import Agent
@@ -182,8 +182,70 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
     """Run ``ctx.action`` until it ends; return its :class:`Outcome`, whose
     ``duration`` is the action's whole length in ticks.
 
-    Each stretch is one world event, up to the next sensor sample (or the
-    action's or the trial's time limit).  At a sample the continuation stage
+    Each stretch the kernel waits on the first of its own timers and the
+    world's event (:meth:`~.world.TimedWorld.act`).  The timers -- the next
+    sensor sample, the action's time-out, the trial's time limit -- are one
+    timeout at the earliest of them, on a whole number of the world's
+    ``step_ticks``; the world's event is a bump or the goal, after which the
+    kernel waits on the world's :meth:`~.world.TimedWorld.reflex` and the
+    action ends.  When the timer fires first: at the trial's limit the
+    trial is truncated (``STEP_LIMIT``), at the action's the action times
+    out, else it is a sensor sample, where the continuation stage keeps or
+    drops the action (it may change ``ctx.action`` and ``ctx.action_set``
+    on the way).  A world with ``controls`` gets ``ctx.controls``, as the
+    decision set them.  ``guard``: checks the world's events and each
+    sampled input (None: unchecked)."""
+    duration = 0
+    in_trial = stats.elapsed
+    controls = {"controls": ctx.controls} if world.controls else {}  # set at the decision, kept while it runs
+    step = world.step_ticks
+    act, timeout = world.act, env.timeout
+    while True:
+        horizon = min(world.sample_ticks, world.max_action_ticks - duration,
+                      world.max_trial_ticks - in_trial - duration)
+        ticks = max(step, horizon - horizon % step)  # the timer on a whole world step, at least one
+        event = act(env, ctx.action, ticks, **controls)
+        timer = timeout(ticks)
+        if event is None:
+            yield timer
+        else:
+            if guard is not None and not isinstance(event, Event):
+                raise _not_an_event(event, "act")
+            start = env.now
+            yield env.any_of((event, timer))
+            if event.processed:  # the world's event, first or at the timer's tick: the action ends with it
+                contact = event.value if guard is None else guard.contact(event.value, env.now - start)
+                reflex = world.reflex(env, contact)
+                if guard is not None and not isinstance(reflex, Event):
+                    raise _not_an_event(reflex, "reflex")
+                start = env.now
+                after = yield reflex
+                if guard is not None:
+                    guard.reflex(after, env.now - start)
+                return Outcome(contact.reward, contact.terminated, duration + contact.duration + after, contact.cause)
+        duration += ticks
+        if in_trial + duration >= world.max_trial_ticks:
+            cause = STEP_LIMIT
+            break
+        if duration >= world.max_action_ticks:
+            cause = Cause.TIMEOUT
+            break
+        stats.causes[SENSOR_SAMPLE] += 1
+        x = world.observe()
+        if guard is not None and not (type(x) is ndarray and x.shape == guard.shape and x.dtype is guard.dtype
+                                      and isfinite(sum(x.tolist()))):  # fmt: skip
+            guard.observation(x, "observe")  # (a sum of finite values may overflow: the full check then passes it)
+        if not agent.continue_action(ctx, x):
+            cause = Cause.DROPPED
+            break
+    return Outcome(0.0, False, duration, cause)
+
+
+def perform_stretches(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
+    """:func:`perform_lasting` for a world that implements only the older
+    :meth:`~.world.TimedWorld.advance`: each stretch is one world event, up
+    to the next sensor sample (or the action's or the trial's time limit),
+    carrying its cause.  At a sample the continuation stage
     keeps or drops the action (it may change ``ctx.action`` and
     ``ctx.action_set`` on the way); a bump or the goal ends it.  A world with
     ``controls`` gets ``ctx.controls``, as the decision set them.  ``guard``:
@@ -233,6 +295,16 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
     return Outcome(answer.reward, answer.terminated, duration, cause)
 
 
+def performer(world):
+    """The sub-generator that performs one action of ``world``:
+    :func:`perform_move` for a :class:`World`, :func:`perform_lasting` for
+    a :class:`TimedWorld` (:func:`perform_stretches` when it implements only
+    ``advance``)."""
+    if not isinstance(world, TimedWorld):
+        return perform_move
+    return perform_lasting if acts_on_events(world) else perform_stretches
+
+
 class _Continues:
     """The agent of an action performed without a learner: the action runs to its end."""
 
@@ -249,8 +321,7 @@ def perform_action(env, world, ctx, stats: TrialStats, agent=None) -> Outcome:
     are counted into it); ``agent``: whose ``continue_action`` keeps or drops
     a lasting action at each sample (None: it runs to its end).  The caller
     records the outcome (:meth:`TrialStats.performed`)."""
-    perform = perform_lasting if isinstance(world, TimedWorld) else perform_move
-    process = env.process(perform(env, world, _Continues if agent is None else agent, ctx, stats))
+    process = env.process(performer(world)(env, world, _Continues if agent is None else agent, ctx, stats))
     env.run(until=process)
     return process.value
 
@@ -312,7 +383,7 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
     truncated (``Cause.STEP_LIMIT``) after ``max_steps_per_trial`` decisions
     or, in a timed world, ``world.max_trial_ticks`` without the goal."""
     timed = isinstance(world, TimedWorld)
-    perform = perform_lasting if timed else perform_move
+    perform = performer(world)
     guard = WorldGuard(world, timed)
     shape, f64, ndarray = guard.shape, guard.dtype, np.ndarray
     exploit_from = plan.trials - plan.exploit_trials
@@ -338,7 +409,7 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
                 if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
                     guard.observation(x, "observe")
             if env.now - stats.start < stats.elapsed:
-                raise ContractBroken(f"{'advance' if timed else 'perform'}() fired events before their durations: the "
+                raise ContractBroken(f"{performer(world).__name__}: the world fired events before their durations: the "
                                      f"trial's clock ran {env.now - stats.start} ticks for {stats.elapsed} of actions")
             taken.end(ctx)
             if trial_end is not None:

@@ -4,8 +4,11 @@ A world kind is a subclass of :class:`World` (or, when its actions last, of
 :class:`TimedWorld`) that sets the class attributes and implements the
 methods; :func:`ncs_des.worlds.check_world` checks an instance against this
 contract.  The kernel drives a :class:`World` one event per action
-(``perform``) and a :class:`TimedWorld` stretch by stretch (``advance``);
-that is the only difference the kernel makes between them.
+(``perform``) and a :class:`TimedWorld` stretch by stretch, waiting on the
+first of its own timers and the world's events (``act``, ``reflex``); that
+is the only difference the kernel makes between them.  A run's SimPy
+environment comes from the world (``clock``): a world on a real robot runs
+in wall-clock time.
 
 Inputs are 1-D float arrays of ``n_inputs`` values that the world does not
 change after returning them (the learner keys its match cache on them);
@@ -17,6 +20,7 @@ from __future__ import annotations
 from typing import ClassVar, Generic, Self, TypeVar
 
 import numpy as np
+import simpy
 
 from ..strict import Strict
 from .changes import ChangeBase
@@ -109,6 +113,13 @@ class World(Generic[C]):
         """The current input (after an action that did not end the trial)."""
         raise NotImplementedError
 
+    def clock(self, initial_time: int = 0) -> simpy.Environment:
+        """The SimPy environment a run of this world runs in, its clock at
+        ``initial_time`` ticks: a plain (as-fast-as-possible)
+        ``simpy.Environment`` unless the world's time is someone else's (a
+        robot over a link: ``simpy.rt.RealtimeEnvironment``)."""
+        return simpy.Environment(initial_time=initial_time)
+
     def perform(self, env, action: int):
         """Perform ``action``: a SimPy event whose value is an
         :class:`~ncs_des.kernel.outcomes.Outcome` and which fires ``duration``
@@ -133,9 +144,20 @@ class World(Generic[C]):
 
 
 class TimedWorld(World[C]):
-    """A world whose actions last (the robot arena): the kernel runs an action
-    stretch by stretch, each stretch one event ending at the next sensor
-    sample, bump or goal, until the action ends."""
+    """A world whose actions last (the robot arena, a robot over a link).
+
+    The kernel runs an action as a sequence of stretches.  Each stretch it
+    waits on the first of its own timers -- the next sensor sample, the
+    action's time-out, the trial's time limit, one SimPy timeout at the
+    earliest of them, on a whole number of :attr:`step_ticks` -- and of the
+    world's own event from :meth:`act`: a bump or the goal, which the world
+    triggers itself (the arena's physics predicts when; a link delivers it
+    when it comes).  After a bump or the goal the kernel waits on the
+    world's :meth:`reflex`.  At a sample the continuation stage keeps or
+    drops the action.
+
+    A world that implements only :meth:`advance` (one event per stretch,
+    carrying its cause) is driven that way, as before."""
 
     #: ticks between sensor samples of a running action
     sample_ticks: int
@@ -145,13 +167,48 @@ class TimedWorld(World[C]):
     max_trial_ticks: int
     #: real values an action takes besides its index (e.g. a turn rate); 0: none
     controls: int = 0
+    #: the world's own time step: the kernel's timers fall on whole steps of
+    #: it (at least one step), e.g. the arena's physics step
+    step_ticks: int = 1
+
+    def act(self, env, action: int, ticks: int, controls=None) -> simpy.Event | None:
+        """Drive ``action`` for the coming stretch of ``ticks`` ticks (to the
+        kernel's next timer; a whole number of :attr:`step_ticks`).
+
+        Return the world's own event of the stretch: a SimPy event that the
+        world triggers when the robot bumps or reaches the goal, valued an
+        :class:`~ncs_des.kernel.outcomes.Outcome` with cause ``BUMP`` or
+        ``GOAL`` whose ``duration`` is the ticks from the stretch's start to
+        the contact (0 to ``ticks``); or None when the world knows that none
+        comes in the stretch.  An event that has not fired when the kernel's
+        timer does is abandoned (a world on a link may hand the same pending
+        event to the next stretch).  A world event at the same tick as the
+        timer wins.  ``controls``: the action's ``controls`` real values,
+        passed (by keyword) only when the world has some.  The stretches of
+        one action may change ``action`` (the continuation stage)."""
+        raise NotImplementedError
+
+    def reflex(self, env, outcome) -> simpy.Event:
+        """The robot's own reflex after the bump or goal ``outcome`` of
+        :meth:`act` (bump: stop and reverse; goal: the lights switch, the
+        robot reverses and turns round): an event that fires when the reflex
+        is over, valued the whole number of its ticks that belong to the
+        action (the bump's reversal; 0 for the goal's turnaround, which is in
+        no trial)."""
+        return env.timeout(0, value=0)
 
     def advance(self, env, action: int, ticks: int, controls=None):
-        """Run ``action`` for up to ``ticks``: a SimPy event whose value is an
+        """The older, one-event-per-stretch interface (kept for worlds that
+        implement it instead of :meth:`act`): run ``action`` for up to
+        ``ticks``; a SimPy event whose value is an
         :class:`~ncs_des.kernel.outcomes.Outcome` for the stretch, with cause
         ``SENSOR_SAMPLE`` (the stretch ran out), ``BUMP`` or ``GOAL``.  A
         bump's reflex time is inside ``duration``; time the goal's reflex
-        takes is on the event but in no trial.  ``controls``: the action's
-        ``controls`` real values, passed (by keyword) only when the world
-        has some."""
+        takes is on the event but in no trial."""
         raise NotImplementedError
+
+
+def acts_on_events(world) -> bool:
+    """Whether the kernel drives ``world`` by :meth:`TimedWorld.act` (its
+    class implements it) rather than by :meth:`TimedWorld.advance`."""
+    return type(world).act is not TimedWorld.act

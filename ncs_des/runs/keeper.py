@@ -15,8 +15,6 @@ from __future__ import annotations
 import time
 from typing import Any
 
-import simpy
-
 from ..history.schema import CHECKPOINT_FILE, run_folder
 from ..history.segments import RunWriter, cut
 from ..kernel.simulation import Start
@@ -117,7 +115,6 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
         writer = RunWriter(folder, cfg.record, last, done=saved.done, steps=saved.steps)
         start, spent = Start(saved.next_trial, saved.now), saved.wall_seconds
     t0 = time.perf_counter()
-    env = simpy.Environment(initial_time=start.now)
     state: dict[str, Any] = {}
 
     def save(next_trial):
@@ -129,6 +126,7 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     observers = [keeper] + ([Progress(report)] if report else [])
     replicate = build_run(loaded, index, observers, births=cfg.record.births)
     world, pm, learner = replicate
+    env = world.clock(start.now)  # the world's time: simulated, or a robot's wall clock
     if saved is not None:
         checkpoint.restore(saved, world, learner, cfg.run.trials)
     checkpoint.check_state(world, round_trip=False)

@@ -7,7 +7,8 @@ Library code any world author can run (like Gymnasium's ``check_env``)::
 
 It checks the declared surface (kind, Config, change models, tick, sizes),
 then drives random actions through the world's own ``reset`` / ``observe`` /
-``perform`` (or ``advance``) on a private SimPy clock, checking every input
+``perform`` (or, for a world whose actions last, ``act`` and ``reflex``, or
+the older ``advance``) on a private SimPy clock, checking every input
 and every :class:`~ncs_des.kernel.outcomes.Outcome`.  Given a ``twin`` built
 the same way (same config, same seed), it also checks that the same actions
 give the same inputs and outcomes, bit for bit.  The first breach raises
@@ -34,8 +35,17 @@ from pydantic import BaseModel
 from ..entrypoints import OWN_DIST
 from ..errors import ScenarioError
 from ..kernel.changes import ChangeBase
-from ..kernel.guard import MOVE_CAUSES, STRETCH_CAUSES, extras_problem, observation_problem, outcome_problem
-from ..kernel.world import TimedWorld, World, WorldConfig
+from ..kernel.guard import (
+    MOVE_CAUSES,
+    STRETCH_CAUSES,
+    contact_problem,
+    extras_problem,
+    observation_problem,
+    outcome_problem,
+    reflex_problem,
+)
+from ..kernel.outcomes import Cause, Outcome
+from ..kernel.world import TimedWorld, World, WorldConfig, acts_on_events
 from .registry import world_class, world_kinds
 
 __all__ = ["MOVE_CAUSES", "STRETCH_CAUSES", "WorldCheckError", "check_third_party", "check_world"]
@@ -93,7 +103,7 @@ def _check_surface(world) -> str:
             f"{name}.{attr} must be an integer >= {low}, got {value!r}",
         )
     if isinstance(world, TimedWorld):
-        for attr in ("sample_ticks", "max_action_ticks", "max_trial_ticks"):
+        for attr in ("sample_ticks", "max_action_ticks", "max_trial_ticks", "step_ticks"):
             value = getattr(world, attr, None)
             _require(
                 isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1,
@@ -115,6 +125,32 @@ def _check_outcome(name: str, method: str, event, env, start, allowed, ticks=Non
     problem = outcome_problem(out, allowed, env.now - start, ticks)
     _require(problem is None, f"{name}.{method}() answered a bad outcome: {problem}")
     return out
+
+
+def _act_stretch(name: str, world, env, action: int, controls: dict) -> Outcome:
+    """One stretch of a sample period through ``act`` (and ``reflex`` after a
+    contact), as the kernel waits on it; the stretch's outcome (the reflex's
+    ticks in the action added to a contact's duration)."""
+    step = world.step_ticks
+    ticks = max(step, world.sample_ticks - world.sample_ticks % step)
+    start = env.now
+    event = world.act(env, action, ticks, **controls)
+    _require(event is None or isinstance(event, simpy.Event),
+             f"{name}.act() must return a SimPy event or None, got {type(event).__name__}")
+    timer = env.timeout(ticks)
+    env.run(until=timer if event is None else env.any_of((event, timer)))
+    if event is None or not event.processed:
+        return Outcome(0.0, False, ticks, Cause.SENSOR_SAMPLE)
+    out = event.value
+    problem = contact_problem(out, env.now - start)
+    _require(problem is None, f"{name}.act() answered a bad event: {problem}")
+    reflex = world.reflex(env, out)
+    _require(isinstance(reflex, simpy.Event), f"{name}.reflex() must return a SimPy event, got {type(reflex).__name__}")
+    start = env.now
+    env.run(until=reflex)
+    problem = reflex_problem(reflex.value, env.now - start)
+    _require(problem is None, f"{name}.reflex() answered a bad event: {problem}")
+    return out._replace(duration=out.duration + reflex.value)
 
 
 def _rollout(world, steps: int, seed: int, deadline: float = math.inf) -> list:
@@ -139,9 +175,11 @@ def _rollout(world, steps: int, seed: int, deadline: float = math.inf) -> list:
             n = world.controls
             _require(isinstance(n, int) and n >= 0, f"{name}.controls must be a whole number >= 0, got {n!r}")
             controls = {"controls": tuple(rng.uniform(0.0, 1.0, n).tolist())} if n else {}  # as the kernel passes them
-            out = _check_outcome(name, "advance", world.advance(env, action, world.sample_ticks, **controls), env,
-                                 start,
-                                 STRETCH_CAUSES, world.sample_ticks)  # fmt: skip
+            if acts_on_events(world):
+                out = _act_stretch(name, world, env, action, controls)
+            else:
+                out = _check_outcome(name, "advance", world.advance(env, action, world.sample_ticks, **controls), env,
+                                     start, STRETCH_CAUSES, world.sample_ticks)
         else:
             out = _check_outcome(name, "perform", world.perform(env, action), env, start, MOVE_CAUSES)
         if out.terminated:

@@ -2,8 +2,10 @@
 
 :class:`~ncs_des.worlds.arena.physics.Arena` is the physics and the sensors;
 this module makes it a :class:`~ncs_des.kernel.world.TimedWorld`: one tick is a
-millisecond, a running action is advanced to the next sensor sample, bump or
-goal, and each of those is one SimPy event carrying an :class:`Outcome`.
+millisecond.  For each stretch of a running action (up to the kernel's next
+timer) the physics predicts whether the robot bumps or reaches the goal;
+if it does, the world's event fires at the contact, and the reflex after it
+is a second event.
 
 * A bump (wall, box, the unlit bumper) stops the robot, which reverses
   ``bump_reverse`` metres; that time belongs to the interrupted action.
@@ -52,6 +54,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         self.n_actions = self.arena.n_actions
         self.controls = 1 if cfg.turn == "controlled" else 0  # the turn's sharpness
         self.dt = cfg.physics_dt_ms
+        self.step_ticks = cfg.physics_dt_ms  # the kernel's timers fall on whole physics steps
         self.sample_ticks = cfg.sample_period_ms
         self.max_action_ticks = cfg.max_action_ms
         self.max_trial_ticks = int(round(cfg.max_trial_seconds * self.TICKS_PER_SECOND))
@@ -59,6 +62,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         self._poses: list[tuple] = []
         self._clock = 0  # ticks of the poses logged
         self._turning = [0, 0.0]  # with turn = "controlled": the trial's ticks of turning, and of sharpness x ticks
+        self._reflex = (0, 0)  # the last contact's reflex: (ticks it takes, ticks of it in the action)
 
     @classmethod
     def from_config(cls, cfg: ArenaConfig, base_dir=None, rng=None) -> PhototaxisWorld:
@@ -91,11 +95,44 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
     def observe(self) -> np.ndarray:
         return self.arena.sense()
 
-    def advance(self, env, action: int, ticks: int, controls=None):
+    def act(self, env, action: int, ticks: int, controls=None):
         """Drive ``action`` for up to ``ticks`` (whole physics steps, at least
-        one); the returned event fires when the stretch is over.  With
-        ``turn = "controlled"``, ``controls`` is ``(u,)``, the turn's
-        sharpness in [0, 1] (:meth:`~.physics.Arena.motion`)."""
+        one); return the event of the bump or the goal if the physics meets
+        one in the stretch, firing at the contact, else None.  The reflex
+        after it (:meth:`reflex`) is simulated here too.  With ``turn =
+        "controlled"``, ``controls`` is ``(u,)``, the turn's sharpness in [0,
+        1] (:meth:`~.physics.Arena.motion`)."""
+        taken, contact, reflex, turnaround = self._drive(action, ticks, controls)
+        if contact is None:
+            return None
+        self._reflex = (reflex + turnaround, reflex)
+        if contact is Cause.BUMP:
+            return env.timeout(taken, value=Outcome(0.0, False, taken, Cause.BUMP))
+        return env.timeout(taken, value=Outcome(self.cfg.reward, True, taken, Cause.GOAL))
+
+    def reflex(self, env, outcome):
+        """The bump's reversal (in the action) or the goal's turnaround (in no trial), as :meth:`act` simulated it."""
+        lasts, in_action = self._reflex
+        return env.timeout(lasts, value=in_action)
+
+    def advance(self, env, action: int, ticks: int, controls=None):
+        """The stretch as one event (the older interface, for callers that
+        want it): :meth:`act` and :meth:`reflex` together, the bump's reflex
+        inside ``duration``, the goal's turnaround on the event only."""
+        taken, contact, reflex, turnaround = self._drive(action, ticks, controls)
+        if contact is Cause.BUMP:
+            answer = Outcome(0.0, False, taken + reflex, Cause.BUMP)
+        elif contact is Cause.GOAL:
+            answer = Outcome(self.cfg.reward, True, taken, Cause.GOAL)
+        else:
+            answer = Outcome(0.0, False, taken, Cause.SENSOR_SAMPLE)
+        return env.timeout(taken + reflex + turnaround, value=answer)
+
+    def _drive(self, action: int, ticks: int, controls) -> tuple[int, Cause | None, int, int]:
+        """Run the physics of one stretch: ``(ticks driven, contact or None,
+        ticks of the bump's reversal, ticks of the goal's turnaround)``; the
+        pose is logged at the contact's end (after a bump's reversal, at the
+        bumper for the goal)."""
         sharpness = None
         if self.controls:
             if controls is None or len(controls) != 1:
@@ -108,18 +145,13 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         if sharpness is not None and action != FORWARD:
             self._turning[0] += duration
             self._turning[1] += duration * clip_sharpness(sharpness)
-        turnaround = 0
+        reflex = turnaround = 0
         if contact is Cause.BUMP:
-            duration += self.arena.bump_reflex() * self.dt
-            answer = Outcome(0.0, False, duration, Cause.BUMP)
-        elif contact is Cause.GOAL:
-            answer = Outcome(self.cfg.reward, True, duration, Cause.GOAL)
-        else:
-            answer = Outcome(0.0, False, duration, Cause.SENSOR_SAMPLE)
-        self._log(duration)
+            reflex = self.arena.bump_reflex() * self.dt
+        self._log(duration + reflex)
         if contact is Cause.GOAL:  # after logging: the path ends at the bumper
             turnaround = self.arena.goal_reflex() * self.dt
-        return env.timeout(duration + turnaround, value=answer)
+        return duration, contact, reflex, turnaround
 
     def trial_extras(self) -> dict:
         """The trajectory: ``(n, 4)`` rows of (seconds into the trial, x, y, heading); with
