@@ -253,3 +253,27 @@ def test_check_world_drives_a_world_by_its_events():
     check_world(Probe(bump_at=250), steps=20)
     with pytest.raises(AssertionError, match=r"act\(\) answered a bad event"):
         check_world(Wrong(lambda env: env.timeout(10, value=Outcome(0.0, False, 99, Cause.BUMP))), steps=5)
+
+
+def test_a_run_ends_when_its_last_trial_does_not_at_an_abandoned_timer():
+    class Goes:
+        covers = ga_events = 0
+
+        def decide(self, x, explore, trial, time):
+            return Ctx()
+
+        def continue_action(self, ctx, x):
+            return True
+
+        def learn(self, ctx, outcome):
+            pass
+
+        def end_trial(self, ctx):
+            pass
+
+        def trial_fields(self):
+            return {}
+
+    # the goal 120 ticks into the first stretch, a 10-tick turnaround: the stretch's timer (at 200) is abandoned
+    env = simulate(Probe(bump_at=120, reflex_ticks=10, goal=True), Goes(), Plan(trials=1))
+    assert env.now == 130

@@ -44,11 +44,12 @@ def simulate(world, agent: Agent, plan, changes=(), observers: Observers = Obser
              log_actions: bool = False):
     """Run the agent process from ``start`` to the end of the plan, or until
     ``stop()`` says so after a trial; return the environment (its ``now`` is
-    the simulated time in ticks).  ``env``: an environment to run in (its
+    the simulated time in ticks, when the last trial ended).  ``env``: an environment to run in (its
     clock at ``start.now``), else the world's (``world.clock``); ``log_actions``: each trial's
     record carries its action log (:func:`~ncs_des.kernel.trial.run_trials`)."""
     env = world.clock(start.now) if env is None else env
     schedule = ChangeSchedule(changes, after=start.trial)
-    env.process(run_trials(env, world, agent, plan, schedule, observers, start.trial, stop, log_actions))
-    env.run()
+    agent_process = env.process(run_trials(env, world, agent, plan, schedule, observers, start.trial, stop,
+                                           log_actions))
+    env.run(until=agent_process)  # not to an empty schedule: a world's abandoned events and its own processes stay
     return env
