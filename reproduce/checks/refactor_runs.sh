@@ -3,7 +3,8 @@
 # each checkout with its own scenario files and its own .venv.  With two
 # checkouts (e.g. `git worktree add ../before HEAD~1`, then its README install
 # command), compare the two folders with compare_histories.py: a refactor must
-# leave every per-run dataset bit for bit as it was.
+# leave every per-run dataset bit for bit as it was.  Scenarios over the robot
+# link (*-robot.toml) are left out: they run on a robot's clock.
 # Usage: refactor_runs.sh CHECKOUT OUTDIR
 set -euo pipefail
 repo=$(cd "$1" && pwd); mkdir -p "$2"; out=$(cd "$2" && pwd)
@@ -12,6 +13,7 @@ cd "$repo"  # replicate processes of checkouts before 2026-12-17 import ncs_des 
 for s in "$repo"/scenarios/*.toml; do
   name=$(basename "$s" .toml)
   case "$name" in
+    *-robot) continue ;;  # a run over the robot link: wall-clock time, not reproducible bit for bit
     woods1-rbf|woods1-mlp) set=(--set run.trials=600) ;;
     woods1-nonstationary*) set=(--set run.trials=3000 --set run.exploit_trials=500 --set changes.0.at_trial=1500 --set record.snapshot_every=1000) ;;
     woods1*) set=(--set run.trials=3000 --set run.exploit_trials=500 --set record.snapshot_every=1000) ;;
