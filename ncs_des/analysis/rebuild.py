@@ -68,7 +68,10 @@ def rebuild(path, run: int = 0, snapshot: int = -1):
         raise HistoryError(f"{path}: cannot rebuild the run: {exc}") from None
     # named beside the history, not where the history says its scenario was: no folder a history names
     # reaches world code, and the world is made with base_dir None (nothing may be read)
-    loaded = Loaded(config.model_copy(update={"world": world_cfg}), path.parent / Path(scenario_file).name, text, [])
+    # and the rule-base a run started from (learner.init_from) is not read: the snapshot overwrites it
+    learner_cfg = config.learner.model_copy(update={"init_from": None})
+    loaded = Loaded(config.model_copy(update={"world": world_cfg, "learner": learner_cfg}),
+                    path.parent / Path(scenario_file).name, text, [])
     loaded.base_dir = None
     try:
         world, _pm, learner = build_run(loaded, int(run), world=world)

@@ -6,6 +6,7 @@
 ``ncs-des cells FILE.h5 [--run N] [--snapshot K] [--csv]``
 ``ncs-des rules FILE.h5 [--run N] [--snapshot K] [--top N] [--csv]``
 ``ncs-des trials FILE.h5 [--run N] [--slow F] [--csv]``
+``ncs-des export FILE.h5 [--run N] [--snapshot K] -o RULES.h5 [--force]``
 ``ncs-des sweep STUDY.toml -o DIR [--jobs J] [--dask [ADDRESS]]``
 ``ncs-des validate SCENARIO.toml [--set ...]``
 ``ncs-des plugins``
@@ -137,6 +138,15 @@ def _parser() -> argparse.ArgumentParser:
     ru.add_argument("--top", type=int, metavar="N", help="only the N fittest (default: 20, or all with --csv)")
     ru.add_argument("--csv", action="store_true",
                     help="every column as CSV (in a maze: the action advocated in each cell)")
+
+    ex = command("export", help="write one snapshot's rule-base of a history as a rule-base file "
+                                "(for [learner] init_from)")
+    ex.add_argument("history", help="history file (OUT.h5, or the OUT.h5.partial folder of a stopped run)")
+    ex.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    ex.add_argument("--snapshot", type=int, default=-1, metavar="K",
+                    help="snapshot index from 0, or negative from the end (default -1: the last)")  # fmt: skip
+    ex.add_argument("-o", "--output", required=True, help="rule-base file to write (HDF5)")
+    ex.add_argument("--force", action="store_true", help="replace an existing output file")
 
     command("plugins",
             help="list the plugins of each stage, the observers, their parameters, the world kinds, and problems")
@@ -549,6 +559,17 @@ def _value(value, missing):
     return value.item() if hasattr(value, "item") else value
 
 
+def cmd_export(args) -> int:
+    from ..analysis.export import export_rules
+
+    if not args.output.strip():
+        raise NcsError("-o: expected a rule-base file name, got an empty one")
+    facts = export_rules(args.history, args.run, args.snapshot, Path(args.output), args.force)
+    print(f"wrote {facts['path']}: {facts['rules']} rules of run {facts['source_run']}, snapshot "
+          f"{facts['source_snapshot']} (after trial {facts['source_trial']}) of {args.history}")
+    return 0
+
+
 def cmd_plugins(args) -> int:
     from ..plugins.registry import find_plugins
     from ..worlds.registry import world_kinds
@@ -578,6 +599,7 @@ COMMANDS = {
     "summary": cmd_summary,
     "cells": cmd_cells,
     "rules": cmd_rules,
+    "export": cmd_export,
     "trials": cmd_trials,
     "plugins": cmd_plugins,
     "bench": cmd_bench,
@@ -613,8 +635,9 @@ def main(argv=None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so that the flush at exit does not fail again
         return EXIT_BROKEN_PIPE
-    except NcsError as exc:
-        print(f"ncs-des: error: {exc}", file=sys.stderr)
+    except NcsError as exc:  # (several lines: one per problem, e.g. each way a rule-base file misfits)
+        for line in str(exc).splitlines() or [""]:
+            print(f"ncs-des: error: {line}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:  # before a run's own handlers were in place, or outside a run
         print("ncs-des: interrupted", file=sys.stderr)

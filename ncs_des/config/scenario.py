@@ -130,6 +130,11 @@ class LearnerConfig(Strict):
     match_cache: int | None = Field(
         None, ge=0, description="distinct inputs cached; default: the world's own choice (0 disables)"
     )
+    init_from: str | None = Field(
+        None, min_length=1, max_length=4096,
+        description="a rule-base file (ncs-des export) the run starts from in place of a seeded rule-base; "
+                    "relative to the scenario's folder; default: none (seeded)",
+    )  # fmt: skip
     plugins: PluginChoice
 
     @model_validator(mode="before")

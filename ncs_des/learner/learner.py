@@ -28,7 +28,7 @@ from ..errors import ContractBroken, NcsError
 from ..kernel import guard
 from ..kernel.outcomes import StepContext
 from ..plugins.calling import Hooks
-from ..rulebase import RESERVED, Population, RuleBatch
+from ..rulebase import RESERVED, TRAIT_INDEX, Population, RuleBatch
 from .births import OPERATOR_BYTES, BirthLog
 from .matchcache import MatchCache
 
@@ -166,6 +166,30 @@ class Learner:
         """The initial rule-base: ``population`` random rules with fitness f0."""
         n = self.params.population
         self._write(np.arange(n), self.new_rules(n), "init")
+        self.cache.clear()
+
+    def start_from(self, rules: dict) -> None:
+        """Start from ``rules`` in place of the seeded rule-base: per-rule
+        arrays by snapshot name (``fitness``, ``mu``, ``psi``, ``omega``,
+        ``hidden``, ``genes/<name>``, ``traits/<name>`` of every declared
+        trait), ``k <= population`` rules of this learner's layout (the caller
+        has checked them).  They take rows ``0 .. k-1``; the rows after keep
+        the rules :meth:`seed_population` drew (so the random stream is where
+        it is without ``init_from``).  Every rule is a founder: fresh ids from
+        0, no parents, birth step 0, logged as ``init``.  Call it before the
+        first decision."""
+        pop = self.pop
+        k = len(rules["fitness"])
+        genome, traits, hidden = pop.genome.copy(), pop.traits.copy(), pop.hidden.copy()
+        for name, cols in pop.layout.slices.items():
+            genome[:k, cols] = np.asarray(rules[f"genes/{name}"], dtype=np.float64).reshape(k, -1)
+        for name, row in pop.index.items():
+            traits[row, :k] = rules[name if name in TRAIT_INDEX else f"traits/{name}"]
+        hidden[:k] = rules["hidden"]
+        self.births.clear()
+        pop.ids[:] = -1
+        pop.next_id = 0
+        self._write(np.arange(pop.size), RuleBatch(pop.layout, genome, traits, hidden, index=pop.index), "init")
         self.cache.clear()
 
     def _write(self, rows, batch: RuleBatch, operator: str) -> None:

@@ -18,6 +18,7 @@ from ..plugins.calling import Hooks
 from ..plugins.manager import build_manager
 from ..plugins.registry import select
 from ..worlds.registry import make_world
+from .initial import start_from_file
 
 
 def run_seed(seed: int, index: int) -> np.random.SeedSequence:
@@ -43,7 +44,9 @@ def build_run(loaded, index: int, observers=(), births: bool = False, world=None
     """``(world, pm, learner)`` of replicate ``index``, seeded; ``observers``:
     extra observer instances (the recorder, a progress bar); ``births``: the
     learner keeps a birth log (for a history writer to drain); ``world``: one
-    already made, in place of the scenario's (a reader's, rebuilt from a history)."""
+    already made, in place of the scenario's (a reader's, rebuilt from a history).
+    With ``[learner] init_from`` the learner starts from that file's rules
+    (:mod:`.initial`), its random stream where it would be without."""
     cfg = loaded.config
     learner_seq, world_seq = run_streams(cfg.run.seed, index)
     if world is None:
@@ -52,6 +55,7 @@ def build_run(loaded, index: int, observers=(), births: bool = False, world=None
     cache = cfg.learner.match_cache if cfg.learner.match_cache is not None else world.default_cache
     rng = np.random.default_rng(learner_seq)
     learner = Learner(cfg.learner, world.n_inputs, world.n_actions, pm, rng, cache, births=births)
+    start_from_file(loaded, learner)  # [learner] init_from: its rules in place of the seeded ones
     return Replicate(world, pm, learner)
 
 

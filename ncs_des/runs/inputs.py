@@ -1,7 +1,7 @@
 """The files a run reads, and their contents' digests.
 
-:func:`input_files` names them (the scenario, and the world's own: a maze's
-map); :func:`digests` hashes them, for the root of a partial history, so that
+:func:`input_files` names them (the scenario, the world's own: a maze's
+map, and a rule-base file the run starts from); :func:`digests` hashes them, for the root of a partial history, so that
 ``--resume`` refuses one whose input has changed (:mod:`.resume`).
 """
 
@@ -12,12 +12,15 @@ from pathlib import Path
 
 from ..config.loading import Loaded
 from ..worlds.registry import world_class
+from .initial import init_from_path
 
 
 def input_files(loaded: Loaded) -> list[Path]:
-    """The files a run reads: the scenario, and the world's own (a maze's map)."""
+    """The files a run reads: the scenario, the world's own (a maze's map) and
+    the rule-base it starts from (``learner.init_from``)."""
     cfg = loaded.config.world
-    return [loaded.path, *world_class(cfg.kind).input_files(cfg, loaded.base_dir)]
+    rules = init_from_path(loaded)
+    return [loaded.path, *world_class(cfg.kind).input_files(cfg, loaded.base_dir), *([rules] if rules else [])]
 
 
 def digests(loaded: Loaded) -> dict:

@@ -21,6 +21,7 @@ from ..plugins.validation import check_combination
 from ..worlds.check import check_third_party
 from ..worlds.registry import make_world
 from . import checkpoint
+from .build import build_run
 from .memory import check_disk, check_memory, describe_disk
 
 
@@ -48,6 +49,8 @@ def check(loaded: Loaded, parallel: int = 1, folder=None, root: bool = False) ->
     short check_world, and (``folder``: where the history will be written) that
     its history fits on that disk (:mod:`.memory`), before any output exists.
     (Loading checked every key, and every selected plugin against the hooks.)
+    With ``learner.init_from``, the rule-base file is read and fitted to a
+    learner of the scenario (:mod:`.initial`).
     Errors name the scenario file and the key.  The world is built once, from
     ``default_rng(0)``; with ``root``, the attributes of it fresh are kept for
     the history's root file (a run that will write one)."""
@@ -63,6 +66,8 @@ def check(loaded: Loaded, parallel: int = 1, folder=None, root: bool = False) ->
         disk = describe_disk(*check_disk(cfg, world, folder), folder) if folder is not None else None
     except NcsError as exc:  # a ScenarioError or any other of the user's to fix: named by the scenario file
         raise ScenarioError(f"{loaded.path}: {exc}") from None
+    if cfg.learner.init_from is not None:  # the rule-base file read and fitted to a learner of the scenario
+        build_run(loaded, 0, world=world)  # (its errors name the scenario file and the key already)
     return Checked(loaded, parallel, disk, attrs)
 
 
