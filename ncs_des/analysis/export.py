@@ -21,8 +21,8 @@ from ..errors import OutputError
 from ..history.guarded import attribute, text_dataset
 from ..history.reader import opened, plugins_used, snapshot_index, snapshots, world_kind
 from ..history.rulefile import write_rule_file
-from ..version import __version__
 from ..runs.initial import representation_of
+from ..version import __version__
 from .rebuild import rebuild, resolved_config
 
 CHUNK = 1 << 20

@@ -16,6 +16,8 @@ keep the rules the learner seeded.
 
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -96,3 +98,24 @@ def start_from_file(loaded, learner) -> RuleFile | None:
     rows = chosen_rows(rules.arrays["fitness"], learner.pop.size)
     learner.start_from({name: value[rows] for name, value in rules.arrays.items()})
     return rules
+
+
+#: what a history's root attribute ``init_from`` copies of the rule-base file's own root attributes
+PROVENANCE = ("representation", "rules", "source_history", "source_sha256", "source_run", "source_snapshot",
+              "source_trial", "source_step", "created")
+
+
+def init_from_attrs(loaded) -> dict:
+    """The history's root attribute of a run started from a rule-base file:
+    ``{"init_from": JSON text}`` of the file's path and SHA-256 and its
+    :data:`PROVENANCE`; ``{}`` without ``init_from``."""
+    path = init_from_path(loaded)
+    if path is None:
+        return {}
+    try:
+        rules = read_rule_file(path)
+    except HistoryError as exc:
+        raise ScenarioError(f"{loaded.path}: {KEY}: {exc}") from None
+    record = {"path": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+              **{key: rules.facts[key] for key in PROVENANCE}}
+    return {"init_from": json.dumps(record, sort_keys=True)}

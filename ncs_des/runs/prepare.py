@@ -20,6 +20,7 @@ from ..history.schema import partial_path
 from ..history.segments import world_attrs, write_root
 from ..plugins.registry import select as select_plugins
 from ..worlds.registry import make_world
+from .initial import init_from_attrs
 from .inputs import digests, input_files
 from .partial import check_ours, mark
 from .resume import check_resumable, resume_state
@@ -66,7 +67,7 @@ def prepare(out: Path, loaded: Loaded, force: bool, resume: bool, say=None, root
         fresh.mkdir()
         mark(fresh)
         write_root(fresh, loaded, loaded.config.run.runs, None, select_plugins(loaded.config), digests(loaded),
-                   attrs=root)
+                   attrs={**root, **init_from_attrs(loaded)})
         pause_at("prepare")
         os.rename(fresh, partial)
         fsync_path(partial.parent)
