@@ -4,6 +4,11 @@ from one (checked against the scenario, parsed as data only)."""
 
 import hashlib
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import h5py
@@ -377,3 +382,36 @@ def test_phototaxis_from_an_export_is_deterministic_and_recorded(tmp_path):
     assert record["source_trial"] == 3 and record["source_history"] == str((tmp_path / "p.h5").resolve())
     with h5py.File(tmp_path / "p.h5") as f:
         assert "init_from" not in f.attrs  # a run without init_from: no attribute
+
+
+@pytest.mark.slow
+def test_resume_refuses_a_changed_rule_base_and_continues_with_the_same(small, tmp_path):
+    """The rule-base file is an input of the run: a stopped run resumes only while it is unchanged,
+    and then ends as the run that was never stopped."""
+    rules = hand_file(tmp_path / "r.h5", small)
+    kept = rules.read_bytes()
+    args = ["run", WOODS1, "--no-progress", *sets("run.runs=1", "run.trials=400", "run.exploit_trials=0",
+                                                    "learner.population=20", "record.flush_every=10",
+                                                    f"learner.init_from={rules}")]  # fmt: skip
+    assert cli(tmp_path, *args, "-o", "straight.h5").returncode == 0
+    proc = subprocess.Popen([sys.executable, "-m", "ncs_des", *map(str, args), "-o", "k.h5"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 60
+    while not list(tmp_path.glob("k.h5.partial/runs/0/seg-*")) and proc.poll() is None:
+        assert time.monotonic() < deadline, "no segment written in 60 s"
+        time.sleep(0.01)  # (polling a state: the first flushed segment)
+    os.killpg(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    if proc.returncode == 0:  # finished before the signal came: nothing to resume on this machine
+        pytest.skip("the run finished before it could be stopped")
+    assert proc.returncode == 143, err
+    with h5py.File(rules, "a") as f:
+        f.attrs["note"] = "changed"
+    done = cli(tmp_path, *args, "-o", "k.h5", "--resume")
+    assert done.returncode == 2 and f"the input {rules} has changed since it started" in done.stderr, done.stderr
+    rules.write_bytes(kept)
+    done = cli(tmp_path, *args, "-o", "k.h5", "--resume")
+    assert done.returncode == 0, done.stderr
+    for name in reader.trial_names(tmp_path / "straight.h5"):
+        assert np.array_equal(reader.trials(tmp_path / "k.h5", name), reader.trials(tmp_path / "straight.h5", name),
+                              equal_nan=True), name  # fmt: skip
