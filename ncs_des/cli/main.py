@@ -10,6 +10,8 @@
 ``ncs-des validate SCENARIO.toml [--set ...]``
 ``ncs-des plugins``
 ``ncs-des bench [--trials N] [--population P] [--seed S] [--repeat R] [--arena SCENARIO]``
+``ncs-des robot serve SCENARIO.toml [--address tcp://HOST:PORT] [--speed F] [--latency MS] [--jitter MS] [--drop P]
+[--disconnect-after S] [--seed N] [--set ...]``
 ``ncs-des --version``
 
 Errors the user can fix print one line (``ncs-des: error: ...``) and exit 2,
@@ -147,6 +149,25 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--seed", type=int, default=1, help="the benchmark scenario's run.seed (default 1)")
     b.add_argument("--repeat", type=int, default=3, help="timed repetitions; the best is reported")
     b.add_argument("--arena", metavar="SCENARIO", help="time this robot-arena scenario instead (simulated s per s)")
+
+    rb = command("robot", help="the robot link: serve a simulated LinuxBot (docs/robot.md)")
+    rsub = rb.add_subparsers(dest="robot_command", metavar="serve", required=True, parser_class=_Parser)
+    rs = rsub.add_parser("serve", parents=[common],  # type: ignore[list-item]  # (any parser can be a parent)
+                         help="serve the scenario's arena over the link as a simulated LinuxBot, until SIGINT/SIGTERM")
+    scenario_args(rs)
+    rs.add_argument("--address", metavar="tcp://HOST:PORT",
+                    help="where to listen (port 0: a free one, printed); default: the scenario's world.address")
+    rs.add_argument("--speed", type=float, default=1.0, metavar="F",
+                    help="the robot's clock runs F times wall time (default 1)")
+    rs.add_argument("--latency", type=float, default=0.0, metavar="MS",
+                    help="delay every message the robot sends by MS wall milliseconds (default 0)")
+    rs.add_argument("--jitter", type=float, default=0.0, metavar="MS",
+                    help="and by a further uniform 0..MS wall milliseconds, kept in order (default 0)")
+    rs.add_argument("--drop", type=float, default=0.0, metavar="P",
+                    help="drop each sensors or heartbeat message with probability P, never an event (default 0)")
+    rs.add_argument("--disconnect-after", type=float, metavar="S",
+                    help="close each connection S wall seconds after its hello (default: never)")
+    rs.add_argument("--seed", type=int, default=0, help="seed of the drops and the jitter (default 0)")
     return p
 
 
@@ -570,6 +591,56 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_robot(args) -> int:
+    """``robot serve``: the simulated LinuxBot, until SIGINT or SIGTERM (then one line, status 0)."""
+    import signal
+
+    from pydantic import ValidationError
+
+    from ..config.loading import read_data
+    from ..config.messages import format_validation
+    from ..errors import ScenarioError
+    from ..link.transport import listen
+    from ..runs.signals import name
+    from ..worlds.arena.config import ArenaConfig
+    from ..worlds.robot.linuxbot import Faults, Server, arena_table, table_address
+
+    if not (math.isfinite(args.speed) and 0 < args.speed <= 1e6):
+        raise NcsError(f"--speed {args.speed:g}: expected a rate above 0 and at most 1000000 (times wall time)")
+    faults = Faults(args.latency, args.jitter, args.drop, args.disconnect_after, args.seed)
+    problem = faults.problem()
+    if problem is not None:
+        raise NcsError(problem)
+    _, data, source = read_data(args.scenario, args.overrides)
+    world = data.get("world")
+    table = arena_table(world, source)
+    try:
+        cfg = ArenaConfig.model_validate(table)
+    except ValidationError as exc:
+        raise ScenarioError(format_validation(exc, f"{source}: world")) from None
+    address = args.address if args.address is not None else table_address(world)
+    if address is None:
+        raise NcsError(f"--address: expected tcp://HOST:PORT ({source} has no world.address)")
+    listener = listen(address)
+    server = Server(listener, cfg, args.speed, faults, say=lambda line: print(line, flush=True))
+    stopped_by: list[int] = []
+
+    def stop(signum, frame):
+        stopped_by.append(signum)
+        server.stop()
+
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        print(f"listening on {listener.address}", flush=True)
+        server.serve()
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    how = f"stopped by {name(stopped_by[0])}" if stopped_by else "stopped"
+    print(f"ncs-des robot serve: {how} after {server.connections} connections", flush=True)
+    return 0
+
+
 COMMANDS = {
     "run": cmd_run,
     "sweep": cmd_sweep,
@@ -581,6 +652,7 @@ COMMANDS = {
     "trials": cmd_trials,
     "plugins": cmd_plugins,
     "bench": cmd_bench,
+    "robot": cmd_robot,
 }
 
 

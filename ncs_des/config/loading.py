@@ -62,6 +62,17 @@ def as_recorded(resolved: dict, path, text: str, overrides=()) -> Loaded:
 def load(path, overrides=()) -> Loaded:
     """Read, override and validate a scenario file."""
     path = Path(path)
+    text, data, source = read_data(path, overrides)
+    notes: list[str] = []
+    config = scenario_from_dict(data, source, notes)
+    return Loaded(config, path, text, overrides, [f"{path}: {n}" for n in notes])
+
+
+def read_data(path, overrides=()) -> tuple[str, dict, str]:
+    """A scenario file read and overridden, not validated: ``(text, data, source)``, its
+    text, its tables with the ``--set KEY=VALUE`` ``overrides`` applied, and the source
+    its errors name (the file, and the keys set).  ``ScenarioError`` in one line."""
+    path = Path(path)
     text = read_text(path, "scenario")
     try:
         data = tomllib.loads(text)
@@ -84,6 +95,4 @@ def load(path, overrides=()) -> Loaded:
             raise ScenarioError(f"--set {key}: no such list item in {path}") from None
         pairs.append((key, value))
     source = str(path) + (" (with --set " + ", ".join(k for k, _ in pairs) + ")" if pairs else "")
-    notes: list[str] = []
-    config = scenario_from_dict(data, source, notes)
-    return Loaded(config, path, text, overrides, [f"{path}: {n}" for n in notes])
+    return text, data, source

@@ -1,0 +1,461 @@
+"""The simulated LinuxBot: the robot's side of the link, serving the pymunk arena
+(``ncs-des robot serve``; docs/robot.md).
+
+* :class:`LinuxBot` is one robot's behaviour, with no socket and no clock: it
+  answers the learner's messages and, as its robot time is advanced
+  (:meth:`LinuxBot.advance_to`), runs the arena's physics in whole physics steps
+  and says what it sends then -- a sensors message every sample period, a bump or
+  a goal when the arena's drive meets one, a ready when the arena's own reflex
+  (:meth:`~ncs_des.worlds.arena.physics.Arena.bump_reflex`, ``goal_reflex``) is over,
+  and a heartbeat when nothing else was sent for ``heartbeat_ms``.
+* :func:`serve_connection` drives one :class:`LinuxBot` over a
+  :class:`~ncs_des.link.transport.Connection` in step with the wall clock
+  (robot ms = wall seconds since the hello x 1000 x ``speed``), with the faults of
+  :class:`Faults` (latency, jitter, dropped sensors and heartbeats, a disconnect).
+* :class:`Server` accepts learners on a listener, one thread per connection, each
+  with an arena of its own.
+
+Robot time starts at 0 with the hello.  The sensor grid (every ``sample_period_ms``)
+starts at the hello and starts again at each ``trial_start`` and each ``ready``,
+both of which are followed at once by a sensors message.  A reflex runs the
+arena's reflex at the contact (the pose jumps to its end, so sensors during a
+reflex read the pose after it) and takes the reflex's physics steps of robot
+time; motor commands in it are ignored, and after ``ready`` the motors are off
+until the next motor command.  Changes of the scenario (``set_box``...) are not
+the robot's: the server keeps its arena as the ``[world]`` table built it.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import math
+import random
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from ...errors import ScenarioError
+from ...kernel.outcomes import Cause
+from ...link.protocol import (
+    ACTIONS,
+    CONTROLS,
+    PROTOCOL_VERSION,
+    Bump,
+    Error,
+    Goal,
+    Heartbeat,
+    Hello,
+    LinkClosed,
+    LinkError,
+    Message,
+    Motor,
+    Ready,
+    RobotHello,
+    Sensors,
+    Stop,
+    TrialStart,
+    encode,
+)
+from ...link.transport import Connection, Listener
+from ..arena.config import ArenaConfig
+from ..arena.physics import Arena
+
+_M = TypeVar("_M", bound=Message)
+ROBOT_NAME = "linuxbot-sim"
+#: the names of the readings a sensors message carries (light L, C, R; then IR L, C, R)
+LIGHT_NAMES = ("light0", "light1", "light2")
+IR_NAMES = ("ir0", "ir1", "ir2")
+#: the simulated robot's heartbeat period, robot milliseconds
+HEARTBEAT_MS = 500
+#: the keys of a ``kind = "robot"`` [world] that are the link's, left out of the arena's
+LINK_KEYS = ("address", "connect_timeout_s", "silence_timeout_s", "heartbeat_s", "strict_realtime")
+#: wall seconds the server waits for a learner's hello before it gives up on the connection
+HELLO_TIMEOUT_S = 10.0
+
+
+def input_names(ir: bool) -> tuple[str, ...]:
+    """The hello's ``inputs`` of an arena with (``ir``) or without IR."""
+    return LIGHT_NAMES + (IR_NAMES if ir else ())
+
+
+def arena_table(world: Any, source: str) -> dict:
+    """A scenario's ``[world]`` table as the arena's: of kind ``robot``, without
+    :data:`LINK_KEYS` and as kind ``arena``; of kind ``arena``, as it is.  Validate
+    the result with ``ArenaConfig.model_validate``.  ``ScenarioError`` (naming
+    ``source``) for anything but a table of one of those two kinds."""
+    if not isinstance(world, dict):
+        raise ScenarioError(f"{source}: world: expected a [world] table of kind \"robot\" or \"arena\"")
+    kind = world.get("kind")
+    if kind not in ("robot", "arena"):
+        raise ScenarioError(f"{source}: world.kind: the simulated LinuxBot serves an arena: expected \"robot\" "
+                            f"or \"arena\", got {kind!r}")  # fmt: skip
+    return {**{k: v for k, v in world.items() if k not in LINK_KEYS}, "kind": "arena"}
+
+
+def table_address(world: dict) -> str | None:
+    """A ``[world]`` table's ``address`` (None when it has none)."""
+    address = world.get("address")
+    return address if isinstance(address, str) else None
+
+
+class LinuxBot:
+    """One connection's simulated robot: its arena, its clock and what it sends.
+
+    Robot time ``now`` (ms since the hello) is always a whole number of physics
+    steps.  :meth:`handle` takes a learner's message at ``now``;
+    :meth:`advance_to` runs robot time on; both return the messages to send, in
+    order, each stamped with its robot time.  Protocol faults of the learner are
+    :class:`~ncs_des.link.protocol.LinkError` (the server answers them with an
+    error message and closes).  Counters: ``trials``, ``bumps``, ``goals``,
+    ``ignored`` (motor commands during a reflex)."""
+
+    def __init__(self, cfg: ArenaConfig, speed: float = 1.0, heartbeat_ms: int = HEARTBEAT_MS,
+                 name: str = ROBOT_NAME):  # fmt: skip
+        self.cfg = cfg
+        self.arena = Arena(cfg)
+        self.speed, self.heartbeat_ms, self.name = speed, heartbeat_ms, name
+        self.dt = cfg.physics_dt_ms
+        self.period = cfg.sample_period_ms
+        self.controlled = cfg.turn == "controlled"
+        self.now = 0
+        self.greeted = False
+        self.trials = self.bumps = self.goals = self.ignored = 0
+        self._action: int | None = None
+        self._sharpness: float | None = None
+        self._reflex_end: int | None = None
+        self._seq = 0
+        self._next_sample = self.period
+        self._last_sent = 0
+
+    # ------------------------------------------------------------ messages in
+    def hello(self) -> RobotHello:
+        """The robot's hello (robot time 0)."""
+        return RobotHello(self.name, input_names(self.cfg.ir), ACTIONS, CONTROLS if self.controlled else (),
+                          self.period, float(self.speed), self.heartbeat_ms, 0.0)  # fmt: skip
+
+    def handle(self, msg: Message) -> list[Message]:
+        """The learner's ``msg`` at robot time ``now``: what the robot sends at once."""
+        if not self.greeted:
+            if not isinstance(msg, Hello):
+                raise LinkError(f"expected the learner's hello first, got a {msg.type} message")
+            if msg.protocol != PROTOCOL_VERSION:
+                raise LinkError(f"the learner speaks protocol {msg.protocol}; this robot speaks {PROTOCOL_VERSION}")
+            self.greeted = True
+            return [self._sent(self.hello())]
+        if isinstance(msg, Hello):
+            raise LinkError("a second hello (the connection's first message is its only hello)")
+        if isinstance(msg, TrialStart):
+            self.trials += 1
+            return [self._sensors_now()]
+        if isinstance(msg, Motor):
+            self._motor(msg)
+        elif isinstance(msg, Stop):
+            self._action = self._sharpness = None
+        return []  # heartbeat: nothing to do; error: the server closes
+
+    def _motor(self, msg: Motor) -> None:
+        turning = msg.index != 0
+        if msg.sharpness is not None and not self.controlled:
+            raise LinkError(f"motor '{msg.action}': field 'sharpness': this robot's turns are fixed "
+                            "(its hello's controls are []), expected none")  # fmt: skip
+        if msg.sharpness is None and self.controlled and turning:
+            raise LinkError(f"motor '{msg.action}': field 'sharpness' missing: this robot's turns are "
+                            "controlled (its hello's controls are [\"sharpness\"])")  # fmt: skip
+        if self._reflex_end is not None:
+            self.ignored += 1  # the reflex has the wheels until ready
+            return
+        self._action, self._sharpness = msg.index, msg.sharpness
+
+    # ---------------------------------------------------------- messages out
+    def _sent(self, msg: _M) -> _M:
+        self._last_sent = self.now
+        return msg
+
+    def _sensors_now(self) -> Sensors:
+        """A reading now; the sensor grid starts again from now."""
+        self._next_sample = self.now + self.period
+        return self._sent(Sensors(float(self.now), tuple(float(v) for v in self.arena.sense())))
+
+    def _event(self, cls) -> Message:
+        self._seq += 1
+        return self._sent(cls(self._seq, float(self.now)))
+
+    def _next_heartbeat(self) -> int:
+        due = self._last_sent + self.heartbeat_ms
+        return -(-due // self.dt) * self.dt  # the first physics step at or after it
+
+    def next_due(self) -> int:
+        """Robot ms of the next thing the robot may send: the next sample, the reflex's
+        end, the next heartbeat, or (the wheels turning) the next physics step, where a
+        contact may begin."""
+        due = min(self._next_sample, self._next_heartbeat())
+        if self._reflex_end is not None:
+            due = min(due, self._reflex_end)
+        elif self._action is not None:
+            due = min(due, self.now + self.dt)
+        return max(due, self.now)
+
+    def advance_to(self, t_ms: float) -> list[Message]:
+        """Run robot time on to ``t_ms`` (to the last whole physics step at or before
+        it): the messages the robot sends on the way, in order."""
+        target = int(math.floor(t_ms / self.dt + 1e-9)) * self.dt
+        out: list[Message] = []
+        while self.now < target:
+            stop = min(target, self._next_sample, self._next_heartbeat())
+            if self._reflex_end is not None:
+                self.now = min(stop, self._reflex_end)
+                if self.now == self._reflex_end:
+                    self._reflex_end = None
+                    out.append(self._event(Ready))
+                    out.append(self._sensors_now())
+                    continue
+            elif self._action is not None:
+                steps = max(1, (stop - self.now) // self.dt)
+                taken, contact = self.arena.drive(self._action, steps, self._sharpness)
+                self.now += taken * self.dt
+                if contact is not None:
+                    self._contact(contact, out)
+                    continue
+            else:
+                self.now = stop
+            if self.now >= self._next_sample:
+                out.append(self._sensors_now())
+            elif self.now >= self._next_heartbeat():
+                out.append(self._sent(Heartbeat(float(self.now))))
+        return out
+
+    def _contact(self, contact: Cause, out: list[Message]) -> None:
+        """A bump or the goal at ``now``: its message, and the arena's reflex, which takes
+        its physics steps of robot time (ready at their end)."""
+        self._action = self._sharpness = None
+        if contact is Cause.GOAL:
+            self.goals += 1
+            out.append(self._event(Goal))
+            steps = self.arena.goal_reflex()
+        else:
+            self.bumps += 1
+            out.append(self._event(Bump))
+            steps = self.arena.bump_reflex()
+        self._reflex_end = self.now + steps * self.dt
+        if self._next_sample <= self.now:  # the contact fell on a sample: it is sent too
+            out.append(self._sensors_now())
+
+
+# -------------------------------------------------------------------- faults
+@dataclass(frozen=True)
+class Faults:
+    """The faults the server injects on every connection: every outgoing message
+    is delayed ``latency_ms`` plus a uniform ``0..jitter_ms`` (wall ms, kept in
+    order); each sensors or heartbeat message is dropped with probability ``drop``
+    (events never); the connection is closed ``disconnect_after_s`` wall seconds
+    after its hello (None: never).  ``seed``: of the drops and the jitter (the
+    connection's number is added to it)."""
+
+    latency_ms: float = 0.0
+    jitter_ms: float = 0.0
+    drop: float = 0.0
+    disconnect_after_s: float | None = None
+    seed: int = 0
+
+    def problem(self) -> str | None:
+        """Why these faults cannot be (a flag, its value, what was expected), or None."""
+        for flag, value in (("--latency", self.latency_ms), ("--jitter", self.jitter_ms)):
+            if not math.isfinite(value) or not 0 <= value <= 3_600_000:
+                return f"{flag} {value:g}: expected milliseconds from 0 to 3600000"
+        if not math.isfinite(self.drop) or not 0 <= self.drop <= 1:
+            return f"--drop {self.drop:g}: expected a probability from 0 to 1"
+        if self.disconnect_after_s is not None and not (math.isfinite(self.disconnect_after_s)
+                                                        and 0 < self.disconnect_after_s <= 1e9):  # fmt: skip
+            return f"--disconnect-after {self.disconnect_after_s:g}: expected seconds above 0"
+        return None
+
+
+class _Outbox:
+    """The connection's outgoing lines, each sent at its due wall time, in order, by a thread of its own
+    (without latency or jitter: sent at once, by the caller)."""
+
+    def __init__(self, conn: Connection, faults: Faults, rng: random.Random):
+        self.conn, self.faults, self.rng = conn, faults, rng
+        self.delayed = faults.latency_ms > 0 or faults.jitter_ms > 0
+        self._queue: collections.deque[tuple[float, bytes]] = collections.deque()
+        self._cv = threading.Condition()
+        self._last_due = 0.0
+        self._done = False
+        self.error: LinkError | None = None
+        self._thread = threading.Thread(target=self._run, daemon=True) if self.delayed else None
+        if self._thread is not None:
+            self._thread.start()
+
+    def put(self, msg: Message) -> bool:
+        """Send ``msg`` (or queue it, or drop it as the faults say): False if the link is gone."""
+        if self.error is not None:
+            return False
+        if isinstance(msg, Sensors | Heartbeat) and self.faults.drop and self.rng.random() < self.faults.drop:
+            return True
+        line = encode(msg)
+        if not self.delayed:
+            try:
+                self.conn.send_line(line)
+            except LinkClosed as exc:
+                self.error = exc
+                return False
+            return True
+        delay = (self.faults.latency_ms + self.rng.uniform(0.0, self.faults.jitter_ms)) / 1000.0
+        with self._cv:
+            self._last_due = max(self._last_due, time.monotonic() + delay)  # in order
+            self._queue.append((self._last_due, line))
+            self._cv.notify()
+        return True
+
+    def _run(self) -> None:
+        while True:
+            with self._cv:
+                while not self._queue and not self._done:
+                    self._cv.wait()
+                if not self._queue:
+                    return
+                due, line = self._queue[0]
+                left = due - time.monotonic()
+                if left > 0:
+                    self._cv.wait(left)
+                    continue
+                self._queue.popleft()
+            try:
+                self.conn.send_line(line)
+            except LinkClosed as exc:
+                self.error = exc
+                return
+
+    def close(self, flush_s: float = 0.0) -> None:
+        """Stop sending (after up to ``flush_s`` wall seconds for what is queued)."""
+        with self._cv:
+            if flush_s <= 0:
+                self._queue.clear()
+            self._done = True
+            self._cv.notify()
+        if self._thread is not None:
+            self._thread.join(flush_s + 1.0)
+
+
+# ---------------------------------------------------------------- the server
+def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, faults: Faults | None = None,
+                     number: int = 1, stopping: threading.Event | None = None) -> str:  # fmt: skip
+    """Serve one learner on ``conn`` until it closes, breaks the protocol, the
+    disconnect fault or ``stopping`` ends it; return the connection's one line."""
+    stopping = stopping if stopping is not None else threading.Event()
+    faults = faults if faults is not None else Faults()
+    bot = LinuxBot(cfg, speed)
+    outbox = _Outbox(conn, faults, random.Random(faults.seed + number))
+    why = "closed by the learner"
+    start = None
+    try:
+        first = conn.recv(HELLO_TIMEOUT_S)
+        if first is None:
+            raise LinkError(f"no hello within {HELLO_TIMEOUT_S:g} s")
+        start = time.monotonic()
+        for msg in bot.handle(first):
+            outbox.put(msg)
+        end = None if faults.disconnect_after_s is None else start + faults.disconnect_after_s
+        while not stopping.is_set():
+            wall = time.monotonic()
+            if end is not None and wall >= end:
+                why = f"disconnected after {faults.disconnect_after_s:g} s (--disconnect-after)"
+                break
+            for msg in bot.advance_to((wall - start) * 1000.0 * speed):
+                outbox.put(msg)
+            if outbox.error is not None:
+                why = f"the link broke ({outbox.error})"
+                break
+            wait = start + bot.next_due() / (1000.0 * speed) - time.monotonic()
+            if end is not None:
+                wait = min(wait, end - time.monotonic())
+            got = conn.recv(min(max(wait, 0.0), 0.5))  # at most 0.5 s: a stop is seen soon
+            if got is None:
+                continue
+            msg = got
+            for out in bot.advance_to((time.monotonic() - start) * 1000.0 * speed):
+                outbox.put(out)
+            if isinstance(msg, Error):
+                why = f"the learner reported an error: {msg.message[:200]}"
+                break
+            for out in bot.handle(msg):
+                outbox.put(out)
+        else:
+            why = "the server stopped"
+            outbox.put(Error("the simulated LinuxBot is stopping"))
+        outbox.close(flush_s=0.0 if end is not None and time.monotonic() >= end else 0.2)
+    except LinkClosed:
+        outbox.close()
+        why = "closed by the learner" if bot.greeted else "closed by the learner before its hello"
+    except LinkError as exc:
+        text = str(exc).removeprefix(f"{conn.address}: ")
+        why = f"refused: {text}"
+        outbox.close(flush_s=0.2)
+        with contextlib.suppress(LinkError):  # the learner may have gone already
+            conn.send(Error(text[:1000]))
+    finally:
+        conn.close()
+    robot_s = bot.now / 1000.0
+    return (f"connection {number} from {conn.address}: {why}; {robot_s:.1f} s of robot time, {bot.trials} trials, "
+            f"{bot.bumps} bumps, {bot.goals} goals")  # fmt: skip
+
+
+class Server:
+    """The simulated LinuxBot on ``listener``: each learner that connects is served
+    on a thread of its own, with a fresh arena of ``cfg``; ``say`` gets each
+    connection's one line.  :meth:`serve` runs until :meth:`stop`."""
+
+    def __init__(self, listener: Listener, cfg: ArenaConfig, speed: float = 1.0, faults: Faults | None = None,
+                 say=print):  # fmt: skip
+        self.listener, self.cfg, self.speed, self.say = listener, cfg, speed, say
+        self.faults = faults if faults is not None else Faults()
+        self.stopping = threading.Event()
+        self.connections = 0
+        self._threads: list[threading.Thread] = []
+        self._open: set[Connection] = set()
+        self._lock = threading.Lock()
+
+    def serve(self) -> None:
+        """Accept and serve learners until :meth:`stop` (then close every connection)."""
+        try:
+            while not self.stopping.is_set():
+                conn = self.listener.accept(timeout=0.2)
+                if conn is None:
+                    continue
+                self.connections += 1
+                thread = threading.Thread(target=self._serve_one, args=(conn, self.connections), daemon=True)
+                with self._lock:
+                    self._open.add(conn)
+                    self._threads = [t for t in self._threads if t.is_alive()] + [thread]
+                thread.start()
+        finally:
+            self.close()
+
+    def _serve_one(self, conn: Connection, number: int) -> None:
+        try:
+            line = serve_connection(conn, self.cfg, self.speed, self.faults, number, self.stopping)
+        except Exception as exc:  # a bug here must not take the server down: one line, and the next learner
+            line = f"connection {number} from {conn.address}: failed: {type(exc).__name__}: {exc}"
+            conn.close()
+        finally:
+            with self._lock:
+                self._open.discard(conn)
+        self.say(line)
+
+    def stop(self) -> None:
+        self.stopping.set()
+
+    def close(self, wait_s: float = 2.0) -> None:
+        """Stop, close the listener and every connection, and wait (``wait_s`` at most) for their threads."""
+        self.stopping.set()
+        self.listener.close()
+        with self._lock:
+            threads = list(self._threads)
+        deadline = time.monotonic() + wait_s
+        for thread in threads:
+            thread.join(max(0.0, deadline - time.monotonic()))
+        with self._lock:
+            for conn in list(self._open):
+                conn.close()
