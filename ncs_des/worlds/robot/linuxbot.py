@@ -94,9 +94,9 @@ def arena_table(world: Any, source: str) -> dict:
     return {**{k: v for k, v in world.items() if k not in LINK_KEYS}, "kind": "arena"}
 
 
-def table_address(world: dict) -> str | None:
+def table_address(world: Any) -> str | None:
     """A ``[world]`` table's ``address`` (None when it has none)."""
-    address = world.get("address")
+    address = world.get("address") if isinstance(world, dict) else None
     return address if isinstance(address, str) else None
 
 
