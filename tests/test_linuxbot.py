@@ -1,0 +1,457 @@
+"""The simulated LinuxBot (ncs_des/worlds/robot/linuxbot.py, ``ncs-des robot serve``; docs/robot.md).
+
+The robot's behaviour in robot time, in process (``LinuxBot``: no socket, no clock); the server on
+loopback in a thread (``Server``), spoken to with a raw socket and the stdlib's json; and, marked
+slow, the ``ncs-des robot serve`` process itself: its first line, the protocol, each fault flag,
+SIGTERM.  Every wait is a socket read with a timeout; robot time is counted by the messages' "t".
+
+Hand-computed numbers (the arena's defaults: 0.122 m/s, 10 ms physics steps, 0.12 m robot radius):
+from (1.1, 0.85) facing north the robot's edge is 1.7 - 0.85 - 0.12 = 0.73 m from the wall, 598.4
+steps of 1.22 mm: the contact begins in step 599, 5990 ms after the motor command; the 10 cm
+reversal takes ceil(0.1 / 0.00122) = 82 steps, 820 ms; the goal's half turn on the spot at
+2 x 0.122 / 0.1 = 2.44 rad/s takes ceil(pi / 0.0244) = 129 steps, so its reflex 820 + 1290 = 2110 ms.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import select
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from ncs_des.errors import ScenarioError
+from ncs_des.link import Bump, Goal, Hello, LinkError, Motor, Ready, RobotHello, Sensors, Stop, TrialStart
+from ncs_des.link.transport import listen
+from ncs_des.worlds.arena.config import ArenaConfig
+from ncs_des.worlds.arena.physics import Arena
+from ncs_des.worlds.robot.linuxbot import LINK_KEYS, Faults, LinuxBot, Server, arena_table
+
+NORTH = (1.1, 0.85, 90.0)  # facing the north wall, 0.73 m from it
+BUMP_MS, REVERSE_MS, GOAL_REFLEX_MS = 5990, 820, 2110
+WAIT = 10.0  # the longest any one read waits, wall seconds
+
+
+def bot(speed=1.0, **keys) -> LinuxBot:
+    robot = LinuxBot(ArenaConfig(kind="arena", **keys), speed=speed)
+    assert robot.handle(Hello("test", "s")) == [robot.hello()]
+    return robot
+
+
+def kinds(messages) -> list[str]:
+    return [m.type for m in messages if not isinstance(m, Sensors)]
+
+
+# ------------------------------------------------------ the robot in process
+def test_hello_says_what_the_robot_senses_and_does():
+    assert bot(speed=10).hello() == RobotHello("linuxbot-sim", ("light0", "light1", "light2"),
+                                               ("forward", "left", "right"), (), 100, 10.0, 500, 0.0, 1)  # fmt: skip
+    rich = bot(ir=True, turn="controlled", sample_period_ms=200).hello()
+    assert rich.inputs == ("light0", "light1", "light2", "ir0", "ir1", "ir2")
+    assert rich.controls == ("sharpness",) and rich.sample_period_ms == 200
+
+
+def test_sensors_every_sample_period_from_the_hello_and_at_once_at_a_trial_start():
+    robot = bot()
+    reading = tuple(Arena(ArenaConfig(kind="arena")).sense().tolist())  # the start pose's
+    out = robot.advance_to(2000)
+    assert [m.t for m in out] == [100.0 * k for k in range(1, 21)]
+    assert all(isinstance(m, Sensors) and m.values == reading for m in out)
+    assert robot.advance_to(2055) == [] and robot.now == 2050  # whole physics steps only
+    assert robot.handle(TrialStart(0)) == [Sensors(2050.0, reading)]
+    assert [m.t for m in robot.advance_to(2300)] == [2150.0, 2250.0]  # the grid starts again
+
+
+def test_driving_into_a_wall_bumps_reverses_10_cm_then_ready():
+    robot = bot(start_pose=NORTH)
+    robot.handle(Motor.of(0))
+    out = robot.advance_to(20000)
+    events = [m for m in out if not isinstance(m, Sensors)]
+    assert events == [Bump(1, float(BUMP_MS)), Ready(2, float(BUMP_MS + REVERSE_MS))]
+    x, y, heading = robot.arena.pose
+    assert x == pytest.approx(1.1) and heading == pytest.approx(math.pi / 2)
+    assert y == pytest.approx(0.85 + 599 * 0.00122 - 0.10, abs=1e-9)  # the reversal: 10 cm straight back
+    after = [m for m in out if isinstance(m, Sensors) and m.t >= BUMP_MS + REVERSE_MS]
+    assert after[0].t == BUMP_MS + REVERSE_MS  # a reading at once with ready, then the grid from there
+    assert [m.t for m in after[:3]] == [6810.0, 6910.0, 7010.0]
+    assert len({m.values for m in after}) == 1  # the motors are off after a reflex
+    assert (robot.bumps, robot.goals) == (1, 0)
+
+
+def test_a_motor_command_during_a_reflex_is_ignored():
+    robot = bot(start_pose=NORTH)
+    robot.handle(Motor.of(0))
+    assert kinds(robot.advance_to(BUMP_MS + 100)) == ["bump"]
+    robot.handle(Motor.of(0))  # forward again, in the reversal
+    assert robot.ignored == 1
+    out = robot.advance_to(BUMP_MS + 10_000)
+    assert kinds(out) == ["ready"]  # no second bump: the command was not kept for after the reflex
+    assert robot.arena.pose[1] == pytest.approx(0.85 + 599 * 0.00122 - 0.10, abs=1e-9)
+    robot.handle(Motor.of(0))  # after ready it drives again: into the wall, 10 cm (82 steps) away
+    assert kinds(robot.advance_to(BUMP_MS + 20_000)) == ["bump", "ready"]
+
+
+def test_the_lit_bumper_is_the_goal_the_lights_switch_and_the_robot_turns_round():
+    robot = bot()
+    assert robot.arena.lit == 1
+    robot.handle(TrialStart(0))
+    robot.handle(Motor.of(0))
+    events = [m for m in robot.advance_to(40_000) if not isinstance(m, Sensors)]
+    assert [type(m) for m in events] == [Goal, Ready]
+    assert events[1].t - events[0].t == GOAL_REFLEX_MS and events[1].seq == 2
+    assert robot.arena.lit == 0 and abs(robot.arena.pose[2]) == pytest.approx(math.pi)
+
+
+def test_a_turn_with_sharpness_and_stop():
+    robot = bot(turn="controlled")
+    robot.handle(Motor.of(1, 1.0))  # on the spot: 2 x 0.122 / 0.1 = 2.44 rad/s
+    robot.advance_to(500)
+    x, y, heading = robot.arena.pose
+    assert heading == pytest.approx(2.44 * 0.5) and (x, y) == pytest.approx((0.37, 0.85))
+    robot.handle(Stop())
+    robot.advance_to(1000)
+    assert robot.arena.pose[2] == pytest.approx(2.44 * 0.5)
+
+
+def test_heartbeats_when_nothing_else_is_sent():
+    robot = bot(sample_period_ms=2000)
+    out = robot.advance_to(4100)
+    assert [(m.type, m.t) for m in out] == [("heartbeat", 500.0), ("heartbeat", 1000.0), ("heartbeat", 1500.0),
+                                            ("sensors", 2000.0), ("heartbeat", 2500.0), ("heartbeat", 3000.0),
+                                            ("heartbeat", 3500.0), ("sensors", 4000.0)]  # fmt: skip
+
+
+@pytest.mark.parametrize("messages, words", [
+    ([TrialStart(0)], "expected the learner's hello first, got a trial_start message"),
+    ([Hello("c", "s", protocol=2)], "the learner speaks protocol 2; this robot speaks 1"),
+    ([Hello("c", "s"), Hello("c", "s")], "a second hello"),
+    ([Hello("c", "s"), Motor.of(1, 0.5)], "field 'sharpness': this robot's turns are fixed"),
+])  # fmt: skip
+def test_the_learners_protocol_faults(messages, words):
+    robot = LinuxBot(ArenaConfig(kind="arena"))
+    with pytest.raises(LinkError, match=words):
+        for msg in messages:
+            robot.handle(msg)
+
+
+def test_a_controlled_robot_needs_a_turns_sharpness():
+    robot = bot(turn="controlled")
+    robot.handle(Motor.of(0))  # forward needs none
+    with pytest.raises(LinkError, match="field 'sharpness' missing"):
+        robot.handle(Motor.of(2))
+
+
+def test_the_arena_of_a_world_table():
+    table = {"kind": "robot", "address": "tcp://h:1", "silence_timeout_s": 3.0, "heartbeat_s": 0.5,
+             "connect_timeout_s": 1.0, "strict_realtime": True, "ir": True, "box": True}  # fmt: skip
+    assert set(LINK_KEYS) <= set(table)
+    assert arena_table(table, "s.toml") == {"kind": "arena", "ir": True, "box": True}
+    assert arena_table({"kind": "arena", "ir": True}, "s.toml") == {"kind": "arena", "ir": True}
+    with pytest.raises(ScenarioError, match=r"s.toml: world.kind: .* expected \"robot\" or \"arena\", got 'grid'"):
+        arena_table({"kind": "grid"}, "s.toml")
+    with pytest.raises(ScenarioError, match="s.toml: world: expected a"):
+        arena_table(None, "s.toml")
+
+
+def test_faults_are_checked():
+    assert Faults().problem() is None
+    assert "--drop 1.5" in Faults(drop=1.5).problem()
+    assert "--jitter -1" in Faults(jitter_ms=-1).problem()
+    assert "--latency inf" in Faults(latency_ms=math.inf).problem()
+    assert "--disconnect-after 0" in Faults(disconnect_after_s=0).problem()
+
+
+# --------------------------------------------------- a raw protocol client
+class Raw:
+    """The learner's side with a plain socket and json: lines out, lines in, each read bounded."""
+
+    def __init__(self, port: int):
+        self.sock = socket.create_connection(("127.0.0.1", port), timeout=WAIT)
+        self.file = self.sock.makefile("rb")
+
+    def send(self, obj) -> None:
+        self.sock.sendall((json.dumps(obj) + "\n").encode())
+
+    def recv(self):
+        line = self.file.readline()
+        return json.loads(line) if line else None
+
+    def until(self, done, most: int = 2000) -> list:
+        """Messages up to and with the first for which ``done(msg)``, at most ``most``."""
+        got = []
+        for _ in range(most):
+            msg = self.recv()
+            assert msg is not None, f"closed after {got[-3:]}"
+            got.append(msg)
+            if done(msg):
+                return got
+        raise AssertionError(f"no end in {most} messages: {got[-3:]}")
+
+    def hello(self) -> dict:
+        self.send({"type": "hello", "protocol": 1, "client": "raw test", "scenario": "s"})
+        return self.recv()
+
+    def close(self) -> None:
+        self.file.close()
+        self.sock.close()
+
+
+def sensors_up_to(raw: Raw, t_ms: float) -> list[float]:
+    """The "t" of the sensors messages up to robot time ``t_ms`` (read until a message past it)."""
+    got = raw.until(lambda m: m.get("t", 0) > t_ms)
+    return [m["t"] for m in got if m["type"] == "sensors" and m["t"] <= t_ms]
+
+
+class InProcess:
+    """A :class:`Server` on a loopback port, on a thread; ``lines``: its connections' lines."""
+
+    def __init__(self, speed=20.0, faults=None, **keys):
+        self.lines: list[str] = []
+        listener = listen("tcp://127.0.0.1:0")
+        self.port = int(listener.address.rsplit(":", 1)[1])
+        self.server = Server(listener, ArenaConfig(kind="arena", **keys), speed, faults, say=self.lines.append)
+        self.thread = threading.Thread(target=self.server.serve, daemon=True)
+        self.thread.start()
+
+    def stop(self) -> None:
+        self.server.stop()
+        self.thread.join(WAIT)
+        assert not self.thread.is_alive()
+
+    def wait_lines(self, n: int) -> list[str]:
+        deadline = time.monotonic() + WAIT
+        while len(self.lines) < n and time.monotonic() < deadline:
+            self.thread.join(0.01)  # (a bounded wait on the server's state)
+        return self.lines
+
+
+@pytest.fixture
+def served():
+    servers = []
+
+    def start(**kw) -> InProcess:
+        servers.append(InProcess(**kw))
+        return servers[-1]
+
+    yield start
+    for s in servers:
+        s.stop()
+
+
+def test_the_server_in_process_speaks_the_protocol(served):
+    server = served(start_pose=list(NORTH))
+    raw = Raw(server.port)
+    hello = raw.hello()
+    assert hello == {"type": "hello", "protocol": 1, "robot": "linuxbot-sim", "inputs": ["light0", "light1", "light2"],
+                     "actions": ["forward", "left", "right"], "controls": [], "sample_period_ms": 100, "speed": 20.0,
+                     "heartbeat_ms": 500, "t": 0.0}  # fmt: skip
+    raw.send({"type": "trial_start", "trial": 0})
+    first = raw.until(lambda m: m["type"] == "sensors")[-1]
+    raw.send({"type": "motor", "action": "forward", "index": 0})
+    got = raw.until(lambda m: m["type"] == "ready")
+    bump, ready = [m for m in got if m["type"] in ("bump", "ready")]
+    assert bump["seq"] == 1 and ready["seq"] == 2 and ready["t"] - bump["t"] == REVERSE_MS
+    assert bump["t"] - first["t"] >= BUMP_MS  # the motor command came a little after the reading
+    raw.send({"type": "stop"})
+    raw.close()
+    line = server.wait_lines(1)[0]
+    assert line.startswith("connection 1 from tcp://127.0.0.1:") and "closed by the learner" in line
+    assert "1 trials, 1 bumps, 0 goals" in line
+
+
+def test_the_server_refuses_an_out_of_spec_message_with_an_error(served):
+    server = served()
+    raw = Raw(server.port)
+    raw.hello()
+    raw.send({"type": "motor", "action": "left", "index": 2})
+    got = raw.until(lambda m: m["type"] == "error")
+    assert got[-1]["message"] == "message 2 (motor): field 'index': expected 1 (the index of 'left'), got 2"
+    assert raw.recv() is None  # then it closes
+    assert "refused: message 2 (motor): field 'index'" in server.wait_lines(1)[0]
+
+
+def test_a_learner_of_another_protocol_gets_an_error(served):
+    server = served()
+    raw = Raw(server.port)
+    raw.send({"type": "hello", "protocol": 2, "client": "future", "scenario": ""})
+    assert raw.recv() == {"type": "error", "message": "the learner speaks protocol 2; this robot speaks 1"}
+    assert raw.recv() is None
+    server.wait_lines(1)
+
+
+def test_each_connection_has_its_own_arena(served):
+    server = served(start_pose=list(NORTH), speed=50.0)
+    first, second = Raw(server.port), Raw(server.port)
+    first.hello()
+    second.hello()
+    first.send({"type": "motor", "action": "forward", "index": 0})
+    assert first.until(lambda m: m["type"] == "bump")[-1]["seq"] == 1
+    second.send({"type": "trial_start", "trial": 0})
+    reading = second.until(lambda m: m["type"] == "sensors")[-1]["values"]
+    assert reading == list(Arena(ArenaConfig(kind="arena", start_pose=NORTH)).sense())  # still at the start
+    first.close()
+    second.close()
+    assert len(server.wait_lines(2)) == 2
+
+
+def test_drop_loses_sensors_never_events(served):
+    server = served(start_pose=list(NORTH), speed=50.0, faults=Faults(drop=0.5, seed=3))
+    raw = Raw(server.port)
+    assert raw.hello()["type"] == "hello"
+    got = sensors_up_to(raw, 3000)
+    assert 3 <= len(got) <= 27 and set(got) <= {100.0 * k for k in range(1, 31)}  # of 30, about half
+    raw.send({"type": "motor", "action": "forward", "index": 0})
+    events = [m for m in raw.until(lambda m: m["type"] == "ready") if m["type"] in ("bump", "ready")]
+    assert [m["seq"] for m in events] == [1, 2]
+    raw.close()
+
+
+def test_latency_delays_every_answer(served):
+    server = served(faults=Faults(latency_ms=300, jitter_ms=50))
+    raw = Raw(server.port)
+    sent = time.monotonic()
+    assert raw.hello()["type"] == "hello"
+    assert time.monotonic() - sent >= 0.3  # the answer to the hello, 300-350 ms late
+    ts = sensors_up_to(raw, 1000)
+    assert ts == [100.0 * k for k in range(1, 11)]  # all of them, in order
+    raw.close()
+
+
+def test_disconnect_after_closes_the_connection(served):
+    server = served(faults=Faults(disconnect_after_s=0.3))
+    raw = Raw(server.port)
+    start = time.monotonic()
+    raw.hello()
+    with pytest.raises(AssertionError, match="closed after"):
+        raw.until(lambda m: False)
+    assert time.monotonic() - start >= 0.3
+    assert "disconnected after 0.3 s (--disconnect-after)" in server.wait_lines(1)[0]
+
+
+# ------------------------------------------------------ ncs-des robot serve
+SCENARIO = """title = "robot over the link"
+[world]
+kind = "robot"
+address = "tcp://127.0.0.1:9"
+start_pose = [1.1, 0.85, 90.0]
+"""
+
+
+class Served:
+    """An ``ncs-des robot serve`` process on a free loopback port (its first stdout line names it)."""
+
+    def __init__(self, folder: Path, *flags: str):
+        scenario = folder / "robot.toml"
+        scenario.write_text(SCENARIO)
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "ncs_des", "robot", "serve", str(scenario), "--address", "tcp://127.0.0.1:0",
+             *flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
+        first = self.line()
+        assert first.startswith("listening on tcp://127.0.0.1:"), first
+        self.port = int(first.rsplit(":", 1)[1])
+
+    def line(self) -> str:
+        assert self.proc.stdout is not None
+        ready, _, _ = select.select([self.proc.stdout], [], [], 20.0)
+        assert ready, "no line from the server within 20 s"
+        return self.proc.stdout.readline().rstrip("\n")
+
+    def stop(self) -> tuple[int, str, str]:
+        self.proc.send_signal(signal.SIGTERM)
+        out, err = self.proc.communicate(timeout=20)
+        return self.proc.returncode, out, err
+
+
+@pytest.fixture
+def serve(tmp_path):
+    started = []
+
+    def start(*flags) -> Served:
+        started.append(Served(tmp_path, *flags))
+        return started[-1]
+
+    yield start
+    for s in started:
+        if s.proc.poll() is None:
+            s.proc.kill()
+            s.proc.communicate(timeout=20)
+
+
+@pytest.mark.slow
+def test_serve_speaks_the_protocol_and_sigterm_ends_it(serve):
+    server = serve("--speed", "20")
+    raw = Raw(server.port)
+    assert raw.hello()["speed"] == 20.0
+    assert sensors_up_to(raw, 1000) == [100.0 * k for k in range(1, 11)]
+    raw.send({"type": "trial_start", "trial": 0})
+    raw.send({"type": "motor", "action": "forward", "index": 0})
+    bump = raw.until(lambda m: m["type"] == "bump")[-1]
+    raw.send({"type": "motor", "action": "forward", "index": 0})  # during the reflex: ignored
+    got = raw.until(lambda m: m["type"] == "ready")
+    assert got[-1]["t"] - bump["t"] == REVERSE_MS
+    quiet = raw.until(lambda m: m["t"] >= got[-1]["t"] + 1000)  # a second of robot time after ready
+    assert not [m for m in quiet if m["type"] == "bump"]  # the ignored command did not drive it into the wall again
+    assert len({tuple(m["values"]) for m in quiet if m["type"] == "sensors"}) == 1
+    raw.close()
+    assert server.line().startswith("connection 1 from tcp://127.0.0.1:")
+    status, out, err = server.stop()
+    assert status == 0 and err == ""
+    assert out.splitlines() == ["ncs-des robot serve: stopped by SIGTERM after 1 connections"]
+
+
+@pytest.mark.slow
+def test_serve_latency(serve):
+    server = serve("--speed", "10", "--latency", "400", "--jitter", "20")
+    raw = Raw(server.port)
+    sent = time.monotonic()
+    raw.hello()
+    assert time.monotonic() - sent >= 0.4
+    assert sensors_up_to(raw, 500) == [100.0, 200.0, 300.0, 400.0, 500.0]
+    raw.close()
+    assert server.stop()[0] == 0
+
+
+@pytest.mark.slow
+def test_serve_drop(serve):
+    server = serve("--speed", "50", "--drop", "0.5", "--seed", "1")
+    raw = Raw(server.port)
+    raw.hello()
+    got = sensors_up_to(raw, 4000)
+    assert 4 <= len(got) <= 36  # of 40
+    raw.close()
+    assert server.stop()[0] == 0
+
+
+@pytest.mark.slow
+def test_serve_disconnect_after(serve):
+    server = serve("--disconnect-after", "0.5")
+    raw = Raw(server.port)
+    start = time.monotonic()
+    raw.hello()
+    while raw.recv() is not None:
+        assert time.monotonic() - start < WAIT
+    assert time.monotonic() - start >= 0.5
+    assert "disconnected after 0.5 s" in server.line()
+    assert server.stop()[0] == 0
+
+
+@pytest.mark.slow
+def test_serve_bad_flags_are_one_line(tmp_path):
+    (tmp_path / "a.toml").write_text(SCENARIO)
+    for flags, words in ((["--drop", "2"], "--drop 2: expected a probability from 0 to 1"),
+                         (["--speed", "-1"], "--speed -1: expected a rate above 0"),
+                         (["--address", "tcp://127.0.0.1"], "expected tcp://HOST:PORT"),
+                         (["--set", "world.ir=3"], "world: ir:")):  # fmt: skip
+        done = subprocess.run([sys.executable, "-m", "ncs_des", "robot", "serve", str(tmp_path / "a.toml"), *flags],
+                              capture_output=True, text=True, timeout=60)  # fmt: skip
+        assert done.returncode == 2 and done.stdout == "", (flags, done.stderr)
+        assert done.stderr.count("\n") == 1 and words in done.stderr and done.stderr.startswith("ncs-des: error:")
