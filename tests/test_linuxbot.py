@@ -455,3 +455,50 @@ def test_serve_bad_flags_are_one_line(tmp_path):
                               capture_output=True, text=True, timeout=60)  # fmt: skip
         assert done.returncode == 2 and done.stdout == "", (flags, done.stderr)
         assert done.stderr.count("\n") == 1 and words in done.stderr and done.stderr.startswith("ncs-des: error:")
+
+
+# ------------------------------------------------------ examples/robot_side.py
+ROBOT_SIDE = Path(__file__).resolve().parents[1] / "examples" / "robot_side.py"
+
+
+def test_robot_side_answers_help_and_imports_no_ncs_des():
+    done = subprocess.run([sys.executable, str(ROBOT_SIDE), "--help"], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "adapt the Robot class" in " ".join(done.stdout.split())
+    text = ROBOT_SIDE.read_text()
+    assert "ncs_des" not in text.replace("ncs-des", "") and "import numpy" not in text
+    for stub in ("def read_light_sensors(", "def set_motors(", "def bumper_pressed(", "def goal_reached("):
+        assert stub in text
+
+
+@pytest.mark.slow
+def test_robot_side_speaks_protocol_1_with_its_stub_world():
+    proc = subprocess.Popen([sys.executable, str(ROBOT_SIDE), "--address", "tcp://127.0.0.1:0", "--once"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        assert proc.stdout is not None
+        assert select.select([proc.stdout], [], [], 20.0)[0], "robot_side.py printed nothing in 20 s"
+        first = proc.stdout.readline()
+        assert first.startswith("listening on tcp://127.0.0.1:")
+        raw = Raw(int(first.rsplit(":", 1)[1]))
+        hello = raw.hello()
+        got = RobotHello(hello["robot"], tuple(hello["inputs"]), tuple(hello["actions"]), tuple(hello["controls"]),
+                         hello["sample_period_ms"], hello["speed"], hello["heartbeat_ms"], hello["t"])  # fmt: skip
+        assert got == RobotHello("robot-side-example", ("light0", "light1", "light2"))  # the defaults
+        raw.send({"type": "trial_start", "trial": 0})
+        start = raw.until(lambda m: m["type"] == "sensors")[-1]
+        raw.send({"type": "motor", "action": "forward", "index": 0})  # the stub's wall is 30 cm ahead: 2.5 s
+        got = raw.until(lambda m: m["type"] == "ready", most=200)
+        bump = next(m for m in got if m["type"] == "bump")
+        assert (bump["seq"], got[-1]["seq"]) == (1, 2)
+        assert got[-1]["t"] - bump["t"] == pytest.approx(820, abs=60)  # 10 cm back at 0.122 m/s
+        assert bump["t"] - start["t"] == pytest.approx(2459, abs=150)
+        readings = [m["values"] for m in got if m["type"] == "sensors"]
+        assert readings[0][1] < readings[-2][1]  # the stub's light grew nearer
+        raw.send({"type": "sensors", "t": 1, "values": [1]})  # out of spec from a learner
+        assert raw.until(lambda m: m["type"] == "error")[-1]["message"] == "unknown type 'sensors'"
+        raw.close()
+        assert proc.wait(timeout=20) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate(timeout=20)
