@@ -156,7 +156,7 @@ class Session:
             if sharpness is not None and not (isinstance(sharpness, (int, float)) and 0 <= sharpness <= 1):
                 self.refuse("motor: field 'sharpness': expected a number from 0 to 1")
             if not self.reflex:  # in a reflex the wheels are the reflex's
-                self.robot.set_motors(*wheels(action, sharpness, Robot.SPEED))
+                self.robot.set_motors(*wheels(action, sharpness, self.robot.SPEED))
         elif kind == "stop":
             self.robot.set_motors(0.0, 0.0)
         elif kind == "error":
@@ -169,13 +169,13 @@ class Session:
         """Stop, signal, then the reflex's timed phases: reverse 10 cm (and after the goal a half turn)."""
         self.robot.set_motors(0.0, 0.0)
         self.event("goal" if goal else "bump")
-        v = Robot.SPEED
+        v, robot = self.robot.SPEED, self.robot
         now = self.t()
-        end = now + Robot.REVERSE_M / v * 1000.0
+        end = now + robot.REVERSE_M / v * 1000.0
         self.reflex = [(now, (-v, -v))]
         if goal:
             self.reflex.append((end, (-v, v)))
-            end += math.pi * Robot.WHEEL_BASE / (2.0 * v) * 1000.0
+            end += math.pi * robot.WHEEL_BASE / (2.0 * v) * 1000.0
         self.reflex.append((end, "ready"))
         self.robot.set_motors(-v, -v)
 
@@ -229,7 +229,8 @@ def parse_address(text: str) -> tuple:
     return host.strip("[]"), int(port)
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The flags of the robot's side (an adapter adds its own)."""
     p = argparse.ArgumentParser(description="The robot's side of the ncs-des robot link, protocol 1 (docs/robot.md): "
                                             "adapt the Robot class to your robot.")  # fmt: skip
     p.add_argument("--address", default="tcp://0.0.0.0:5555", help="where to listen (port 0: any free one)")
@@ -241,14 +242,18 @@ def main(argv=None) -> int:
     p.add_argument("--learner-timeout", type=float, default=5.0,
                    help="stop the wheels and drop a learner silent this many seconds (default 5)")
     p.add_argument("--once", action="store_true", help="serve one learner, then exit")
-    args = p.parse_args(argv)
+    return p
+
+
+def serve(args, robot) -> int:
+    """Listen at ``args.address`` and serve learners, one at a time, with ``robot``'s body."""
     if args.sample_period_ms < 1 or args.heartbeat_ms < 1 or not args.learner_timeout > 0:
-        p.error("--sample-period-ms, --heartbeat-ms and --learner-timeout must be above 0")
+        raise SystemExit("robot_side.py: error: --sample-period-ms, --heartbeat-ms and --learner-timeout must be "
+                         "above 0")  # fmt: skip
     host, port = parse_address(args.address)
     listener = socket.create_server((host, port), family=socket.AF_INET6 if ":" in host else socket.AF_INET)
     bound = listener.getsockname()
     print(f"listening on tcp://{'[' + host + ']' if ':' in host else host}:{bound[1]}", flush=True)
-    robot = Robot()
     try:
         while True:
             sock, peer = listener.accept()
@@ -267,6 +272,10 @@ def main(argv=None) -> int:
         robot.set_motors(0.0, 0.0)
         print("robot_side.py: stopped", flush=True)
         return 0
+
+
+def main(argv=None) -> int:
+    return serve(build_parser().parse_args(argv), Robot())
 
 
 if __name__ == "__main__":
