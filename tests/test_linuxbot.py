@@ -502,3 +502,11 @@ def test_robot_side_speaks_protocol_1_with_its_stub_world():
         if proc.poll() is None:
             proc.kill()
         proc.communicate(timeout=20)
+
+
+def test_thymio_side_answers_help_without_tdmclient():
+    script = ROBOT_SIDE.with_name("thymio_side.py")
+    done = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True, timeout=60)
+    text = " ".join(done.stdout.split())
+    assert done.returncode == 0 and "UNTESTED ON HARDWARE" in text and "--tdm-addr" in text
+    assert "UNTESTED ON HARDWARE" in script.read_text().split("\n", 1)[0]
