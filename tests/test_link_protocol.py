@@ -237,6 +237,22 @@ def test_decode_raises_only_link_error_on_arbitrary_json_objects(obj, sender):
     assert decode(encode(msg), 1, sender) == msg  # what decodes encodes back to itself
 
 
+@settings(max_examples=600, deadline=None)
+@given(st.sampled_from([encode(m) for m in FROM_ROBOT + FROM_LEARNER]),
+       st.lists(st.tuples(st.integers(min_value=0), st.integers(min_value=0, max_value=255)), min_size=1, max_size=4),
+       senders)  # fmt: skip
+def test_decode_raises_only_link_error_on_damaged_lines(line, damage, sender):
+    data = bytearray(line)
+    for at, byte in damage:  # a few bytes overwritten: a robot's own bug, a corrupted buffer
+        data[at % len(data)] = byte
+    try:
+        msg = decode(bytes(data), 1, sender)
+    except LinkError as exc:
+        assert "\n" not in str(exc)
+        return
+    assert decode(encode(msg), 1, sender) == msg
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.floats(min_value=0, max_value=1e15), st.lists(st.floats(allow_nan=False, allow_infinity=False),
                                                          min_size=1, max_size=8))  # fmt: skip
