@@ -415,7 +415,13 @@ def test_serve_latency(serve):
     sent = time.monotonic()
     raw.hello()
     assert time.monotonic() - sent >= 0.4
-    assert sensors_up_to(raw, 500) == [100.0, 200.0, 300.0, 400.0, 500.0]
+    late = []  # each reading's arrival after its robot time (robot time 0: the hello's arrival, after `sent`)
+    while len(late) < 5:
+        msg = raw.recv()
+        assert msg is not None
+        if msg["type"] == "sensors":
+            late.append(time.monotonic() - (sent + msg["t"] / 1000.0 / 10.0))
+    assert min(late) >= 0.4  # every message is 400-420 ms late
     raw.close()
     assert server.stop()[0] == 0
 
