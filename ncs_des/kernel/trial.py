@@ -409,7 +409,8 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
                 if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
                     guard.observation(x, "observe")
             if env.now - stats.start < stats.elapsed:
-                raise ContractBroken(f"{performer(world).__name__}: the world fired events before their durations: the "
+                method = ("act" if acts_on_events(world) else "advance") if timed else "perform"
+                raise ContractBroken(f"{method}() fired events before their durations: the "
                                      f"trial's clock ran {env.now - stats.start} ticks for {stats.elapsed} of actions")
             taken.end(ctx)
             if trial_end is not None:
