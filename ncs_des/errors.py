@@ -63,3 +63,10 @@ def one_line(exc: BaseException) -> str:
     frames = traceback.extract_tb(root.__traceback__)
     where = f" (at {frames[-1].filename}:{frames[-1].lineno})" if frames else ""
     return f"{type(exc).__name__}: {text}{where}"
+
+
+class LinkLost(NcsError):
+    """What a run drives over a link (a robot) was lost or never reached: refused,
+    silent, closed.  A run of a world that checkpoints every trial keeps its last
+    trial boundary, and ``--resume`` continues it once the robot is back; the CLI
+    adds the command that does."""

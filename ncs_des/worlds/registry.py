@@ -37,6 +37,7 @@ BUILTIN_KINDS = {
     "grid": "ncs_des.worlds.grid:GridWorld",
     "arena": "ncs_des.worlds.arena:PhototaxisWorld",
     "gymnasium": "ncs_des.worlds.gymenv:GymWorld",
+    "robot": "ncs_des.worlds.robot:RobotWorld",
 }
 
 
