@@ -27,7 +27,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from ..errors import NcsError, one_line
+from ..errors import LinkLost, NcsError, one_line
 from ..version import __version__
 
 EXIT_FAILED = 1
@@ -196,12 +196,16 @@ def cmd_run(args) -> int:
     cfg = loaded.config
     total = cfg.run.runs * cfg.run.trials
     complete: list[str] = []
-    path, status = _stoppable(
-        args, total, f"{Path(args.scenario).stem} ({plural(cfg.run.runs, 'run')})", lambda progress: run_scenario(
-            loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume, say=_note,
-            complete=complete.append, ready=ready),
-        lambda: _resume_command(args, out), lambda: _resume_command(args, out, False),
-    )  # fmt: skip
+    try:
+        path, status = _stoppable(
+            args, total, f"{Path(args.scenario).stem} ({plural(cfg.run.runs, 'run')})", lambda progress: run_scenario(
+                loaded, out, force=args.force, jobs=args.jobs, progress=progress, resume=args.resume, say=_note,
+                complete=complete.append, ready=ready),
+            lambda: _resume_command(args, out), lambda: _resume_command(args, out, False),
+        )  # fmt: skip
+    except LinkLost as exc:  # a robot lost: the run is checkpointed at its last trial boundary
+        kept = f"; kept in {args.partial}" if args.partial.exists() else ""
+        raise LinkLost(f"{exc}{kept}; resume with: {_resume_command(args, out)}") from None
     if status is not None:
         return status
     args.stopped = f" after {path} was complete"

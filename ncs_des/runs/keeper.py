@@ -6,7 +6,9 @@ partial history.  If the folder holds a checkpoint, the run resumes from it
 afresh.  Its :class:`RunKeeper` observer, called last at every trial's end,
 hands the record to the run's :class:`~ncs_des.history.segments.RunWriter`,
 writes a checkpoint when one is due (``record.checkpoint_every`` trials, or
-``record.checkpoint_seconds`` of wall time) or when the run is asked to stop,
+``record.checkpoint_seconds`` of wall time; every trial for a world whose
+class sets ``checkpoints_every_trial``, a robot's, whose link may be lost
+mid-trial) or when the run is asked to stop,
 and then tells the kernel to stop.
 """
 
@@ -126,13 +128,20 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     observers = [keeper] + ([Progress(report)] if report else [])
     replicate = build_run(loaded, index, observers, births=cfg.record.births)
     world, pm, learner = replicate
+    if getattr(world, "checkpoints_every_trial", False):  # a robot: a lost link leaves the last trial boundary
+        keeper.every = 1
     env = world.clock(start.now)  # the world's time: simulated, or a robot's wall clock
     if saved is not None:
         checkpoint.restore(saved, world, learner, cfg.run.trials)
     checkpoint.check_state(world, round_trip=False)
     state.update(world=world, pm=pm, learner=learner)
     started = (lambda: checkpoint.restore_plugins(pm, learner, saved)) if saved is not None else None
-    run_replicate(loaded, index, replicate, start, keeper.should_stop, env, cfg.record.actions_every > 0, started)
+    try:
+        run_replicate(loaded, index, replicate, start, keeper.should_stop, env, cfg.record.actions_every > 0, started)
+    finally:
+        close = getattr(world, "close", None)  # a world on a link lets go of it (a robot is stopped)
+        if close is not None:
+            close()
     if keeper.stopped:
         return False
     wall = spent + time.perf_counter() - t0

@@ -35,10 +35,9 @@ naming the address and the message's number.
 
 from __future__ import annotations
 
+import contextlib
 import json
-import math
 import queue
-import socket
 import threading
 import time
 import weakref
@@ -51,257 +50,135 @@ import simpy.rt
 from ...errors import LinkLost, NcsError, ScenarioError
 from ...kernel.outcomes import Cause, Outcome
 from ...kernel.world import TimedWorld
+from ...link.protocol import (
+    CONTROLS,
+    PROTOCOL_VERSION,
+    Bump,
+    Error,
+    Goal,
+    Heartbeat,
+    Hello,
+    LinkClosed,
+    LinkError,
+    Motor,
+    Ready,
+    RobotHello,
+    Sensors,
+    Stop,
+    TrialStart,
+)
+from ...link.transport import connect
 from ..arena.config import ArenaConfig, SwapInputs
 from ..arena.physics import ACTION_NAMES
 from ..arena.world import optimal_time
-from .config import ADDRESS, RobotConfig
+from .config import RobotConfig
 
-PROTOCOL_VERSION = 1
-#: the longest line either side may send, bytes (the newline included)
-MAX_LINE = 65536
 #: the SimPy side looks at the robot's messages this often while an action runs, robot milliseconds
 POLL_TICKS = 5
 CLIENT = "ncs-des"
 LIGHT_NAMES = ("light0", "light1", "light2")
 IR_NAMES = ("ir0", "ir1", "ir2")
-ROBOT_TYPES = ("hello", "sensors", "bump", "goal", "ready", "heartbeat", "error")
 
 
-class OutOfSpec(ValueError):
-    """A robot message that is not the protocol's: the field and what was expected."""
-
-
-# ------------------------------------------------------------------ messages
-def _number(msg: dict, key: str, low: float = -math.inf) -> float:
-    value = msg.get(key)
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise OutOfSpec(f"field {key!r}: expected a number, got {_shown(value)}")
-    if not math.isfinite(value) or value < low:
-        raise OutOfSpec(f"field {key!r}: expected a finite number >= {low:g}, got {value!r}")
-    return float(value)
-
-
-def _whole(msg: dict, key: str, low: int = 0) -> int:
-    value = msg.get(key)
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise OutOfSpec(f"field {key!r}: expected a whole number >= {low}, got {_shown(value)}")
-    return value
-
-
-def _names(msg: dict, key: str) -> list[str]:
-    value = msg.get(key)
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise OutOfSpec(f"field {key!r}: expected a list of names, got {_shown(value)}")
-    return value
-
-
-def _shown(value) -> str:
-    text = "nothing (missing)" if value is None else json.dumps(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def decode(line: bytes) -> dict:
-    """One robot -> learner line as a checked message (a dict with ``type`` and its
-    fields, numbers as floats); :class:`OutOfSpec` names what is wrong."""
-    try:
-        msg = json.loads(line.decode("utf-8"), parse_constant=_no_constant)
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise OutOfSpec(f"not a JSON object ({type(exc).__name__}: {str(exc)[:80]})") from None
-    if not isinstance(msg, dict):
-        raise OutOfSpec(f"expected a JSON object, got {_shown(msg)}")
-    kind = msg.get("type")
-    if kind not in ROBOT_TYPES:
-        raise OutOfSpec(f"field 'type': expected one of {', '.join(ROBOT_TYPES)}, got {_shown(kind)}")
-    if kind == "error":
-        if not isinstance(msg.get("message"), str):
-            raise OutOfSpec(f"field 'message': expected a string, got {_shown(msg.get('message'))}")
-        return msg
-    msg["t"] = _number(msg, "t", 0.0)
-    if kind == "hello":
-        _whole(msg, "protocol", 0)
-        for key in ("inputs", "actions", "controls"):
-            _names(msg, key)
-        if not isinstance(msg.get("robot"), str):
-            raise OutOfSpec(f"field 'robot': expected a string, got {_shown(msg.get('robot'))}")
-        msg["sample_period_ms"] = _number(msg, "sample_period_ms", 0.0)
-        msg["speed"] = _number(msg, "speed", 0.0)
-        if msg["speed"] <= 0:
-            raise OutOfSpec(f"field 'speed': expected a number > 0, got {msg['speed']!r}")
-        msg["heartbeat_ms"] = _number(msg, "heartbeat_ms", 0.0)
-    elif kind == "sensors":
-        values = msg.get("values")
-        if not isinstance(values, list) or not all(isinstance(v, int | float) and not isinstance(v, bool)
-                                                   and math.isfinite(v) for v in values):  # fmt: skip
-            raise OutOfSpec(f"field 'values': expected a list of finite numbers, got {_shown(values)}")
-    elif kind in ("bump", "goal", "ready"):
-        _whole(msg, "seq", 1)
-    return msg
-
-
-def _no_constant(name: str):
-    raise OutOfSpec(f"a non-finite number ({name})")
-
-
-def encode(msg: dict) -> bytes:
-    """One learner -> robot message as its line."""
-    return json.dumps(msg, separators=(",", ":"), allow_nan=False).encode() + b"\n"
-
-
-def hello_mismatches(hello: dict, cfg: RobotConfig) -> list[str]:
+def hello_mismatches(hello: RobotHello, cfg: RobotConfig) -> list[str]:
     """What the robot's hello says that the scenario does not, one item per field:
     the field, the robot's value and the scenario's."""
     want = {
         "protocol": PROTOCOL_VERSION,
         "inputs": list(LIGHT_NAMES + (IR_NAMES if cfg.ir else ())),
         "actions": list(ACTION_NAMES),
-        "controls": ["sharpness"] if cfg.turn == "controlled" else [],
-        "sample_period_ms": float(cfg.sample_period_ms),
+        "controls": list(CONTROLS) if cfg.turn == "controlled" else [],
+        "sample_period_ms": cfg.sample_period_ms,
     }
     found = []
     for key, value in want.items():
-        if hello[key] != value:
-            found.append(f"{key}: the robot's is {json.dumps(hello[key])}, the scenario's {json.dumps(value)}")
+        got = getattr(hello, key)
+        got = list(got) if isinstance(got, tuple) else got
+        if got != value:
+            found.append(f"{key}: the robot's is {json.dumps(got)}, the scenario's {json.dumps(value)}")
     return found
 
 
 # ---------------------------------------------------------------- the link
-class Connection:
-    """One TCP connection to the robot: the socket, a reader thread that puts
-    every parsed message (or the end of the link) in ``inbox`` and keeps the
-    learner's heartbeat going, and :meth:`send`.  ``heard``: the wall time
-    (``time.monotonic``) of the last line received."""
+class Link:
+    """The learner's connection to the robot (:mod:`ncs_des.link.transport`) and a
+    reader thread that puts every message received, with its number, in ``inbox``
+    -- or, when the link ends, ``("closed", why)`` / ``("bad", why)`` -- and sends
+    the learner's heartbeat when nothing else went out for ``heartbeat_s``.
+    ``heard``: the wall time (``time.monotonic``) of the last message received."""
 
     def __init__(self, address: str, connect_timeout_s: float, heartbeat_s: float):
-        found = ADDRESS.fullmatch(address)
-        if found is None:
-            raise ScenarioError(f"address: expected tcp://HOST:PORT, got {address!r}")
         self.address = address
         self.heartbeat_s = heartbeat_s
-        host = found["host"].strip("[]")
         try:
-            self.sock = socket.create_connection((host, int(found["port"])), timeout=connect_timeout_s)
-        except TimeoutError:
-            raise LinkLost(f"{address}: no robot answered within connect_timeout_s = {connect_timeout_s:g} s") from None
-        except OSError as exc:
-            raise LinkLost(f"{address}: cannot connect: {exc.strerror or exc} (is the robot, or "
-                           "ncs-des robot serve, listening there?)") from None  # fmt: skip
-        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self.conn = connect(address, connect_timeout_s)
+        except LinkError as exc:
+            raise LinkLost(str(exc)) from None
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.heard = self.sent = time.monotonic()
-        self.received = 0  # lines received (a message's number is its place: the hello is 1)
-        self._lock = threading.Lock()
-        self._closed = threading.Event()
-        self._buffer = bytearray()
+        self._stop = threading.Event()
 
-    def hello(self, scenario: str, timeout_s: float) -> dict:
+    def hello(self, scenario: str, timeout_s: float) -> RobotHello:
         """Send the learner's hello and read the robot's, within ``timeout_s``; then start the reader."""
-        self.send({"type": "hello", "protocol": PROTOCOL_VERSION, "client": f"{CLIENT} {_version()}",
-                   "scenario": scenario})  # fmt: skip
+        self.send(Hello(client=f"{CLIENT} {_version()}", scenario=scenario))
         deadline = time.monotonic() + timeout_s
-        line = None
-        while line is None:
+        msg = None
+        while msg is None:
             left = deadline - time.monotonic()
             if left <= 0:
                 raise LinkLost(f"{self.address}: the robot accepted the connection but sent no hello within "
                                f"connect_timeout_s = {timeout_s:g} s")  # fmt: skip
-            self.sock.settimeout(left)
             try:
-                chunk = self.sock.recv(MAX_LINE)
-            except TimeoutError:
-                continue
-            except OSError as exc:
-                raise LinkLost(f"{self.address}: the connection failed before the robot's hello ({exc})") from None
-            if not chunk:
-                raise LinkLost(f"{self.address}: the robot closed the connection before its hello")
-            line = self._take(chunk)
-        msg = self._parse(line)
-        if msg["type"] == "error":
-            raise NcsError(f"{self.address}: the robot refused the connection: {msg['message']}")
-        if msg["type"] != "hello":
-            raise NcsError(f"{self.address}: message 1 from the robot: expected its hello, got a {msg['type']!r}")
-        self.sock.settimeout(min(0.05, self.heartbeat_s / 2))
+                msg = self.conn.recv(left)
+            except LinkClosed as exc:
+                raise LinkLost(f"{exc} (before its hello)") from None
+        if isinstance(msg, Error):
+            raise NcsError(f"{self.address}: the robot refused the connection: {msg.message}")
+        if not isinstance(msg, RobotHello):
+            raise NcsError(f"{self.address}: message 1 from the robot: expected its hello, got a {msg.type!r}")
+        self.heard = time.monotonic()
         threading.Thread(target=self._read, name=f"robot link {self.address}", daemon=True).start()
         return msg
 
-    def _take(self, chunk: bytes) -> bytes | None:
-        """Buffer ``chunk``; the first whole line, if one is there now."""
-        self._buffer += chunk
-        end = self._buffer.find(b"\n")
-        if end < 0:
-            if len(self._buffer) >= MAX_LINE:
-                raise NcsError(f"{self.address}: message {self.received + 1} from the robot: a line longer than "
-                               f"{MAX_LINE} bytes")  # fmt: skip
-            return None
-        line = bytes(self._buffer[:end])
-        del self._buffer[: end + 1]
-        return line
-
-    def _parse(self, line: bytes) -> dict:
-        self.received += 1
-        self.heard = time.monotonic()
-        if len(line) >= MAX_LINE:
-            raise NcsError(f"{self.address}: message {self.received} from the robot: a line longer than "
-                           f"{MAX_LINE} bytes")  # fmt: skip
-        try:
-            msg = decode(line)
-            msg["number"] = self.received
-            return msg
-        except OutOfSpec as exc:
-            raise NcsError(f"{self.address}: message {self.received} from the robot is out of spec: {exc}") from None
-
     def _read(self) -> None:
-        """The reader thread: lines into ``inbox`` until the link ends (then ``("closed", why)``)."""
-        while not self._closed.is_set():
+        """The reader thread: messages into ``inbox`` until the link ends."""
+        wait = min(0.05, self.heartbeat_s / 2)
+        while not self._stop.is_set():
             try:
-                chunk = self.sock.recv(MAX_LINE)
-            except TimeoutError:
-                chunk = None
-            except OSError as exc:
-                self.inbox.put(("closed", f"the connection failed ({exc})"))
-                return
-            if chunk == b"":
-                self.inbox.put(("closed", "the robot closed the connection"))
-                return
-            try:
-                line = self._take(chunk) if chunk else None
-                while line is not None:
-                    self.inbox.put(self._parse(line))
-                    line = self._take(b"")
+                msg = self.conn.recv(wait)
+                if msg is not None:
+                    self.heard = time.monotonic()
+                    self.inbox.put((self.conn.received, msg))
                 if time.monotonic() - self.sent >= self.heartbeat_s:
-                    self.send({"type": "heartbeat"})
-            except NcsError as exc:
-                self.inbox.put(("bad", str(exc)))
+                    self.send(Heartbeat())
+            except LinkClosed as exc:
+                if not self._stop.is_set():
+                    self.inbox.put(("closed", str(exc)))
                 return
             except LinkLost as exc:
                 self.inbox.put(("closed", str(exc)))
                 return
+            except LinkError as exc:
+                self.inbox.put(("bad", f"{exc} (out of the protocol's spec)"))
+                return
 
-    def send(self, msg: dict) -> None:
+    def send(self, msg) -> None:
         """Send one message (from either thread); a link that fails is :class:`LinkLost`."""
-        line = encode(msg)
-        with self._lock:
-            if self._closed.is_set():
-                raise LinkLost(f"{self.address}: the link is closed")
-            try:
-                self.sock.sendall(line)
-            except OSError as exc:
-                raise LinkLost(f"{self.address}: sending a {msg['type']!r} failed ({exc})") from None
-            self.sent = time.monotonic()
+        try:
+            self.conn.send(msg)
+        except LinkError as exc:
+            raise LinkLost(str(exc)) from None
+        self.sent = time.monotonic()
 
     def close(self, goodbye: bool = True) -> None:
         """Stop the robot's motors (``goodbye``) and close the link; closing twice does nothing."""
-        if self._closed.is_set():
+        if self._stop.is_set():
             return
+        self._stop.set()
         if goodbye:
-            try:
-                self.send({"type": "stop"})
-            except LinkLost:
-                pass
-        self._closed.set()
-        try:
-            self.sock.close()
-        except OSError:
-            pass
+            with contextlib.suppress(LinkLost):
+                self.send(Stop())
+        self.conn.close()
 
 
 def _version() -> str:
@@ -314,8 +191,9 @@ def _version() -> str:
 class RobotWorld(TimedWorld[RobotConfig]):
     """World ``robot``: the phototaxis task of the arena, on a robot reached over the link.
 
-    Public state: ``cfg``; ``link``, the :class:`Connection` once the run has
-    asked for its clock (None before, and in a world built by a check)."""
+    Public state: ``cfg``; ``link``, the :class:`Link` once the run has asked
+    for its clock (None before, and in a world built by a check); ``speed``,
+    the robot's clock rate from its hello; ``trial``, the trials started."""
 
     kind = "robot"
     Config = RobotConfig
@@ -333,26 +211,30 @@ class RobotWorld(TimedWorld[RobotConfig]):
         self.sample_ticks = cfg.sample_period_ms
         self.max_action_ticks = cfg.max_action_ms
         self.max_trial_ticks = int(round(cfg.max_trial_seconds * 1000))
-        self.link: Connection | None = None
+        self.link: Link | None = None
         self.speed = 1.0
-        self.trial = 0  # trials started (the next trial_start's number)
+        self.trial = 0
         self._order = list(range(self.n_inputs))  # the learner's input k is the robot's reading _order[k]
         self._env: Any = None
         self._origin = 0.0  # the env tick of robot time 0
         self._reading: np.ndarray | None = None
-        self._fresh = False
-        self._seq = 0
-        self._motor: tuple | None = None  # the last motor command sent this trial
-        self._contact: Any = None  # (event, stretch start tick) of the running stretch
-        self._stretch = 0  # stretch number: a poller of an older stretch stops
-        self._reflex: Any = None  # (event, contact message, tick) while a reflex runs
-        self._ready: dict | None = None  # a "ready" that came before reflex() asked for it
-        self._struck: dict | None = None  # a bump/goal that came with no stretch waiting
+        self._reading_t = 0.0  # its robot time
+        self._fresh = False  # a reading came since the last sample
+        self._seq = 0  # the last event message's seq
+        self._motor: tuple | None = None  # the last motor command sent, until a contact (then None)
+        self._contact: Any = None  # (event, start tick) of the running stretch
+        self._stretch = 0  # the stretch's number: the poller of an older one stops
+        self._reflex: Any = None  # [event or None, contact message, tick] while a reflex runs
+        self._ready: Ready | None = None  # the "ready" of a reflex not yet asked for
+        self._struck: Bump | Goal | None = None  # a bump or goal that came with no stretch running
         self._overruns = 0
         self._stale = 0
+        self._observed: Any = None  # the tick of the last observe()
+        self._reflexed = False  # a reflex ended since it
 
     @classmethod
     def from_config(cls, cfg: RobotConfig, base_dir=None, rng=None) -> RobotWorld:
+        """The world of ``cfg``; it connects to nothing until the run asks for its :meth:`clock`."""
         return cls(cfg)
 
     # ------------------------------------------------------------ its state
@@ -371,9 +253,9 @@ class RobotWorld(TimedWorld[RobotConfig]):
         self._order = [int(k) for k in order]
 
     # ------------------------------------------------------------ the clock
-    def clock(self, initial_time: int) -> simpy.Environment:
-        """Connect to the robot (hello checked against the scenario) and return the run's
-        realtime clock at ``initial_time``, running at the robot's speed."""
+    def clock(self, initial_time: int = 0) -> simpy.Environment:
+        """Connect to the robot (its hello checked against the scenario) and return the
+        run's realtime clock at ``initial_time``, running at the robot's speed."""
         self._connect()
         env = simpy.rt.RealtimeEnvironment(initial_time=initial_time, factor=self.tick_seconds / self.speed,
                                            strict=False)  # fmt: skip
@@ -384,22 +266,23 @@ class RobotWorld(TimedWorld[RobotConfig]):
         if self.link is not None:
             return
         cfg = self.cfg
-        link = Connection(cfg.address, cfg.connect_timeout_s, cfg.heartbeat_s)
+        link = Link(cfg.address, cfg.connect_timeout_s, cfg.heartbeat_s)
         try:
-            hello = link.hello(getattr(cfg, "title", "") or "", cfg.connect_timeout_s)
+            hello = link.hello("", cfg.connect_timeout_s)
             wrong = hello_mismatches(hello, cfg)
             if wrong:
-                raise ScenarioError(f"{cfg.address}: the robot {hello['robot']!r} does not fit the scenario's "
+                raise ScenarioError(f"{cfg.address}: the robot {hello.robot!r} does not fit the scenario's "
                                     f"[world]: {'; '.join(wrong)}")  # fmt: skip
         except BaseException:
             link.close(goodbye=False)
             raise
         self.link = link
-        self.speed = hello["speed"]
+        self.speed = hello.speed
+        self._seq = 0
         weakref.finalize(self, link.close)
 
     def close(self) -> None:
-        """Stop the robot and close the link (a run's end; the world can connect again)."""
+        """Stop the robot and close the link (the run's end; a later run connects again)."""
         if self.link is not None:
             self.link.close()
             self.link = None
@@ -410,55 +293,51 @@ class RobotWorld(TimedWorld[RobotConfig]):
         return time.monotonic() - self.link.heard
 
     def _lost(self, why: str) -> LinkLost:
-        kept = f"after trial {self.trial - 2}" if self.trial >= 2 else "of no trial yet"
-        return LinkLost(f"{self.cfg.address}: {why} in trial {self.trial - 1}; the run keeps its checkpoint "
+        trial = self.trial - 1
+        kept = f"after trial {trial - 1}" if trial >= 1 else "of no trial yet"
+        return LinkLost(f"{self.cfg.address}: {why}, in trial {max(trial, 0)}; the run keeps its checkpoint "
                         f"{kept} (--resume continues it once the robot is back)")  # fmt: skip
 
-    def _handle(self, msg) -> None:
+    def _handle(self, number, msg) -> None:
         """One message (or the link's end) from the reader thread, on the SimPy side."""
-        if isinstance(msg, tuple):
-            kind, why = msg
-            if kind == "bad":
-                raise NcsError(why)
+        if number == "bad":
+            raise NcsError(msg)
+        if number == "closed":
             assert self.link is not None
             self.link.close(goodbye=False)
-            raise self._lost(why)
-        kind = msg["type"]
-        if kind == "sensors":
-            values = msg["values"]
-            if len(values) != self.n_inputs:
-                raise NcsError(f"{self.cfg.address}: message {msg.get('number', '?')} from the robot is out of spec: "
-                               f"field 'values': expected {self.n_inputs} readings, got {len(values)}")
-            reading = np.array(values, dtype=np.float64)
-            self._reading = reading[self._order]
+            raise self._lost(msg)
+        if isinstance(msg, Sensors):
+            if len(msg.values) != self.n_inputs:
+                raise NcsError(f"{self.cfg.address}: message {number} (sensors) is out of the protocol's spec: "
+                               f"field 'values': expected the hello's {self.n_inputs} readings, got "
+                               f"{len(msg.values)}")  # fmt: skip
+            self._reading = np.array(msg.values, dtype=np.float64)[self._order]
+            self._reading_t = msg.t
             self._fresh = True
-        elif kind in ("bump", "goal", "ready"):
-            if msg["seq"] != self._seq + 1:
-                raise NcsError(f"{self.cfg.address}: the robot's {kind} has seq {msg['seq']}, expected "
+        elif isinstance(msg, Bump | Goal | Ready):
+            if msg.seq != self._seq + 1:
+                raise NcsError(f"{self.cfg.address}: message {number} ({msg.type}) has seq {msg.seq}, expected "
                                f"{self._seq + 1}: an event message was lost")  # fmt: skip
-            self._seq = msg["seq"]
-            if kind == "ready":
-                self._on_ready(msg)
+            self._seq = msg.seq
+            if isinstance(msg, Ready):
+                self._on_ready(number, msg)
             else:
                 self._on_contact(msg)
-        elif kind == "error":
-            raise self._lost(f"the robot reported an error: {msg['message']}")
-        elif kind == "hello":
-            raise NcsError(f"{self.cfg.address}: the robot sent a second hello")
+        elif isinstance(msg, Error):
+            raise self._lost(f"the robot reported an error ({msg.message})")
+        elif isinstance(msg, RobotHello):
+            raise NcsError(f"{self.cfg.address}: message {number} is a second hello (out of the protocol's spec)")
 
-    def _tick(self, t: float) -> int:
-        return int(round(self._origin + t))
-
-    def _on_contact(self, msg: dict) -> None:
+    def _on_contact(self, msg: Bump | Goal) -> None:
         env = self._env
         if self._contact is None or self._contact[0].triggered:
             self._struck = msg  # between stretches: the next stretch takes it at once
             self._reflex = [None, msg, env.now]
             return
         event, start = self._contact
-        ran = int(env.now - start)
-        duration = min(max(self._tick(msg["t"]) - start, 0), ran)
-        if msg["type"] == "bump":
+        at = int(round(self._origin + msg.t))  # the robot's time of the contact on the run's clock
+        duration = min(max(at - start, 0), int(env.now - start))
+        if isinstance(msg, Bump):
             event.succeed(Outcome(0.0, False, duration, Cause.BUMP))
         else:
             event.succeed(Outcome(self.cfg.reward, True, duration, Cause.GOAL))
@@ -466,40 +345,49 @@ class RobotWorld(TimedWorld[RobotConfig]):
         self._reflex = [None, msg, env.now]
         self._motor = None  # the robot ignores motors until ready, then waits for one
 
-    def _on_ready(self, msg: dict) -> None:
+    def _on_ready(self, number: int, msg: Ready) -> None:
         if self._reflex is None:
-            raise NcsError(f"{self.cfg.address}: the robot sent ready (seq {msg['seq']}) with no bump or goal before it")
+            raise NcsError(f"{self.cfg.address}: message {number} (ready, seq {msg.seq}) follows no bump or goal "
+                           "(out of the protocol's spec)")  # fmt: skip
         event, contact, at = self._reflex
         if event is None:
             self._ready = msg
             return
         self._finish_reflex(event, contact, at, msg)
 
-    def _finish_reflex(self, event, contact: dict, at, ready: dict) -> None:
-        ticks = 0
-        if contact["type"] == "bump":
-            ticks = min(max(int(round(ready["t"] - contact["t"])), 0), int(self._env.now - at))
-        self._reflex = None
-        self._ready = None
-        event.succeed(ticks)
+    def _finish_reflex(self, event, contact, at, ready: Ready) -> None:
+        """The reflex is over: its ticks (the bump's, robot time from bump to ready; the goal's 0),
+        once the run's clock has run them."""
+        self._reflex = self._ready = None
+        self._reflexed = True
+        if isinstance(contact, Goal):
+            event.succeed(0)
+            return
+        ticks = max(int(round(ready.t - contact.t)), 0)
+        wait = ticks - int(self._env.now - at)
+        if wait <= 0:
+            event.succeed(ticks)
+        else:
+            self._env.process(self._later(event, wait, ticks))
+
+    @staticmethod
+    def _later(event, wait: int, value):
+        yield event.env.timeout(wait)
+        event.succeed(value)
 
     def _drain(self) -> None:
+        """Handle the messages come so far; a robot silent too long is lost."""
         assert self.link is not None
         inbox = self.link.inbox
         while True:
             try:
-                msg = inbox.get_nowait()
+                number, msg = inbox.get_nowait()
             except queue.Empty:
                 break
-            self._handle(msg)
+            self._handle(number, msg)
         if self._silent() > self.cfg.silence_timeout_s:
             raise self._lost(f"the robot fell silent (no message for silence_timeout_s = "
                              f"{self.cfg.silence_timeout_s:g} s)")
-
-    def _wait_for_reading(self) -> None:
-        """Block (outside SimPy's time) until a reading comes."""
-        self._fresh = False
-        self._wait(lambda: self._fresh)
 
     def _wait(self, done) -> None:
         """Block (outside SimPy's time) handling messages until ``done()``, the robot
@@ -508,18 +396,19 @@ class RobotWorld(TimedWorld[RobotConfig]):
         while not done():
             left = self.cfg.silence_timeout_s - self._silent()
             try:
-                msg = self.link.inbox.get(timeout=max(left, 0.001))
+                number, msg = self.link.inbox.get(timeout=max(left, 0.001))
             except queue.Empty:
                 self._drain()  # raises once the silence is long enough
                 continue
-            self._handle(msg)
+            self._handle(number, msg)
 
     def _poll(self, env, stretch: int, ticks: int | None):
-        """A SimPy process: drain the robot's messages every :data:`POLL_TICKS` while stretch
-        ``stretch`` runs (``ticks`` long; None: until the reflex is over)."""
+        """A SimPy process: drain the robot's messages every :data:`POLL_TICKS` while
+        stretch ``stretch`` runs, ``ticks`` long (not at its last tick: the next stretch
+        drains first), or (``ticks`` None) until the reflex is over."""
         step = max(1, min(POLL_TICKS, self.sample_ticks))
         end = None if ticks is None else env.now + ticks
-        while end is None or env.now + step < end:  # (not at the stretch's end: the next stretch drains first)
+        while end is None or env.now + step < end:
             yield env.timeout(step)
             if self._stretch != stretch:
                 return
@@ -529,35 +418,41 @@ class RobotWorld(TimedWorld[RobotConfig]):
 
     # --------------------------------------------------------- the surface
     def reset(self) -> np.ndarray:
-        """Send ``trial_start`` and return the robot's answer, its first reading."""
+        """Send ``trial_start`` and return the robot's answer, its first reading.  A
+        bump or goal after the last trial's end is waited out (its reflex)."""
         if self.link is None:
             self._connect()  # (a driver that did not ask for the clock: the link all the same)
         assert self.link is not None
         self._drain()
-        self._struck = None  # a bump or goal after the trial's end belongs to no trial: its reflex is waited out
-        if self._reflex is not None:
+        self._struck = None  # a bump or goal after the trial's end belongs to no trial
+        if self._reflex is not None and self._reflex[0] is None:
             self._wait(lambda: self._ready is not None)
         self._reflex = self._ready = None
-        self.link.send({"type": "trial_start", "trial": self.trial})
+        self.link.send(TrialStart(self.trial))
         self.trial += 1
-        self._motor = None
-        self._contact = None
-        self._struck = None
+        self._motor = self._contact = None
         self._overruns = self._stale = 0
-        self._wait_for_reading()
         self._fresh = False
-        if self._env is not None:
-            env = self._env
+        self._wait(lambda: self._fresh)
+        self._fresh = False
+        env = self._env
+        if env is not None:
             if isinstance(env, simpy.rt.RealtimeEnvironment):
                 env.sync()  # the trial starts now: a lag behind the wall clock is forgiven
+            self._origin = env.now - self._reading_t
         assert self._reading is not None
         return self._reading.copy()
 
     def observe(self) -> np.ndarray:
-        """The newest reading (a fresh array); a sample with none since the last counts as stale."""
-        if not self._fresh:
+        """The newest reading (a fresh array).  A sample whose newest reading is more than
+        1.5 sample periods old (robot time; a reading lost) counts as stale -- not the input
+        of the decision after a sample, at the same tick, nor the one after a reflex."""
+        now = None if self._env is None else self._env.now
+        old = now is not None and now - (self._origin + self._reading_t) > 1.5 * self.sample_ticks
+        if old and now != self._observed and not self._reflexed:
             self._stale += 1
-        self._fresh = False
+        self._fresh = self._reflexed = False
+        self._observed = now
         assert self._reading is not None
         return self._reading.copy()
 
@@ -566,20 +461,19 @@ class RobotWorld(TimedWorld[RobotConfig]):
         stretch's event: it fires at the robot's bump or goal, if one comes in the ``ticks``."""
         if self._env is None:
             self._env = env
+            self._origin = env.now - self._reading_t
         self._check_realtime(env)
-        motor: tuple = (action,)
-        msg: dict[str, Any] = {"type": "motor", "action": ACTION_NAMES[action], "index": int(action)}
+        sharpness = None
         if self.controls:
             if controls is None or len(controls) != 1:
                 raise NcsError("world.turn = \"controlled\": every action needs a turn sharpness from the learner "
                                "(learner.plugins.select_action = \"roulette_controls\", and "
                                "params.any_positive.controls = 1)")  # fmt: skip
             sharpness = min(max(float(controls[0]), 0.0), 1.0)
-            msg["sharpness"] = sharpness
-            motor = (action, sharpness)
+        motor = (int(action), sharpness)
         assert self.link is not None
         if motor != self._motor:
-            self.link.send(msg)
+            self.link.send(Motor.of(int(action), sharpness))
             self._motor = motor
         self._stretch += 1
         event = env.event()
@@ -593,12 +487,9 @@ class RobotWorld(TimedWorld[RobotConfig]):
             env.process(self._poll(env, self._stretch, ticks))
         return event
 
-    def advance(self, env, action: int, ticks: int, controls=None):
-        raise NotImplementedError("a robot world is driven by act() and reflex() (the kernel's lasting actions)")
-
     def reflex(self, env, outcome) -> simpy.Event:
         """The event of the robot's reflex after ``outcome``'s bump or goal: it fires at the
-        robot's ``ready``, value the reflex's ticks that belong to the action (0 for the goal)."""
+        robot's ``ready``, valued the reflex's robot ticks (the bump's reversal; 0 for the goal)."""
         event = env.event()
         if self._reflex is None:  # (no contact pending: nothing to wait for)
             return event.succeed(0)
