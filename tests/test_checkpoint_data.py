@@ -36,7 +36,8 @@ from ncs_des.runs.keeper import record_run
 from helpers import assert_identical
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
+# (a robot scenario runs against its robot: tests/test_robot_faults.py resumes one over the link)
+SCENARIOS = sorted(p for p in (ROOT / "scenarios").glob("*.toml") if "robot" not in p.stem)
 
 
 def record(folder: Path, scenario: Path, overrides, stops=()) -> Path:

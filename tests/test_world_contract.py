@@ -14,6 +14,7 @@ from ncs_des.worlds import TimedWorld, World, WorldCheckError, check_world, make
 from ncs_des.worlds.arena import ArenaConfig, PhototaxisWorld
 from ncs_des.worlds.grid import GridConfig, GridWorld
 from ncs_des.worlds.gymenv import GymWorld
+from ncs_des.worlds.robot import RobotWorld
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
@@ -25,7 +26,8 @@ def twins(cfg, seed=0):
     )
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in SCENARIOS.glob("*.toml")))
+# (a robot scenario's world needs its robot: tests/test_robot_world.py drives it against a fake one)
+@pytest.mark.parametrize("name", sorted(p.name for p in SCENARIOS.glob("*.toml") if "robot" not in p.stem))
 def test_every_shipped_world_passes(name):
     cfg = load(SCENARIOS / name).config.world
     world, twin = twins(cfg)
@@ -35,7 +37,8 @@ def test_every_shipped_world_passes(name):
 def test_the_builtin_kinds_are_registered():
     kinds = world_kinds(installed=False)
     assert {k: [w.cls for w in v] for k, v in kinds.items()} == {"grid": [GridWorld], "arena": [PhototaxisWorld],
-                                                                 "gymnasium": [GymWorld]}  # fmt: skip
+                                                                 "gymnasium": [GymWorld],
+                                                                 "robot": [RobotWorld]}  # fmt: skip
     assert issubclass(PhototaxisWorld, TimedWorld) and not issubclass(GridWorld, TimedWorld)
 
 

@@ -51,7 +51,8 @@ Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the nam
 Worlds whose actions last (``actions_last``, the robot arena) add to
 ``trials/``: ``time_to_goal`` (simulated seconds), ``reached`` (1 if the goal
 ended the trial), ``bumps``, ``timeouts``, ``drops``, ``samples``,
-``actions``.
+``actions``; a robot over the link (world kind ``robot``) adds ``overruns``
+and ``stale_samples``.
 
 Every dataset has ``units`` and ``description`` attributes (:mod:`.names`).
 ``trials/trial`` is a dimension scale (HDF5's, as netCDF-4 reads them) that
@@ -93,6 +94,8 @@ TRIAL_DTYPES = {
     "drops": np.int64,
     "samples": np.int64,
     "actions": np.int64,
+    "overruns": np.int64,
+    "stale_samples": np.int64,
 }
 
 #: per-trial record entries kept for some trials only, each in its own group: record key -> group

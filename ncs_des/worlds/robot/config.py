@@ -28,9 +28,9 @@ def address_problem(address: str) -> str | None:
     """Why ``address`` is not ``tcp://HOST:PORT`` with PORT in 1..65535 (None: it is)."""
     found = ADDRESS.fullmatch(address)
     if found is None:
-        return f"expected tcp://HOST:PORT (e.g. tcp://127.0.0.1:5555), got {address!r}"
+        return "expected tcp://HOST:PORT (e.g. tcp://127.0.0.1:5555)"
     if not 1 <= int(found["port"]) <= 65535:
-        return f"expected a port in 1..65535, got {found['port']} in {address!r}"
+        return f"expected tcp://HOST:PORT with a port in 1..65535, not {found['port']}"
     return None
 
 
