@@ -438,7 +438,8 @@ class RobotWorld(TimedWorld[RobotConfig]):
         env = self._env
         if env is not None:
             if isinstance(env, simpy.rt.RealtimeEnvironment):
-                env.sync()  # the trial starts now: a lag behind the wall clock is forgiven
+                env.env_start = env.now  # the trial starts now: a lag behind the wall clock is forgiven
+                env.sync()  # (SimPy's sync() moves only the wall side of the mapping)
             self._origin = env.now - self._reading_t
         assert self._reading is not None
         return self._reading.copy()
