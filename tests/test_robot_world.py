@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from robot_fake import FakeRobot
 
 from ncs_des.config.loading import load
 from ncs_des.errors import LinkLost, NcsError, ScenarioError
@@ -24,8 +25,6 @@ from ncs_des.link.protocol import Motor, Stop, TrialStart
 from ncs_des.runs.validation import check
 from ncs_des.worlds.arena import SwapInputs
 from ncs_des.worlds.robot import RobotConfig, RobotWorld
-
-from robot_fake import FakeRobot
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "phototaxis-robot.toml"
@@ -126,9 +125,9 @@ def test_a_hello_that_does_not_fit_names_every_field_on_one_line():
 
 
 def test_the_ir_scenario_wants_six_inputs():
-    with FakeRobot() as robot:
-        with pytest.raises(ScenarioError, match=r'inputs: .* the scenario\'s \["light0", "light1", "light2", "ir0"'):
-            world_at(robot.address, ir=True).clock(0)
+    want = r'inputs: .* the scenario\'s \["light0", "light1", "light2", "ir0"'
+    with FakeRobot() as robot, pytest.raises(ScenarioError, match=want):
+        world_at(robot.address, ir=True).clock(0)
 
 
 # ---------------------------------------------------------- bump and goal
