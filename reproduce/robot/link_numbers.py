@@ -52,8 +52,9 @@ def main(argv=None) -> int:
     for (a, b, lm, ls), (_, _, sm, ss) in zip(blocks(link, args.block), blocks(sim, args.block), strict=False):
         pooled = float(np.sqrt((ls**2 + ss**2) / 2))
         print(f"{a:>4}-{b:<4} {lm:>8.1f} ({ls:>5.1f}) {sm:>8.1f} ({ss:>5.1f}) {lm - sm:>+11.1f} {pooled:>18.1f}")
+    reached = per_run(args.link, "reached").mean(), per_run(args.sim, "reached").mean()
     print(f"whole run: link {link.mean():.1f} s, simulation {sim.mean():.1f} s per trial; "
-          f"goal reached: link {per_run(args.link, 'reached').mean():.1%}, sim {per_run(args.sim, 'reached').mean():.1%}")
+          f"goal reached: link {reached[0]:.1%}, sim {reached[1]:.1%}")
     over, stale = per_run(args.link, "overruns"), per_run(args.link, "stale_samples")
     samples = per_run(args.link, "samples")
     print(f"overruns per trial: mean {over.mean():.2f}, median {np.median(over):.0f}, max {over.max():.0f}; "
