@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Learning over the link against pure simulation: 5 runs x TRIALS trials of
 # scenarios/phototaxis-robot.toml at --speed SPEED against one `ncs-des robot serve`
-# (the 5 runs in parallel, seeds 1-5, one replicate each), then the same 5 runs of
+# (seeds 1-5, one replicate each, PARALLEL of them at once), then the same 5 runs of
 # scenarios/phototaxis.toml in pure simulation (run.trials=TRIALS, seeds 1-5);
 # the histories go to OUT, the numbers (reproduce/robot/link_numbers.py) to stdout.
-# Usage: [OUT=/work/measure/robot] [SPEED=10] [TRIALS=100] reproduce/robot/link_learning.sh
+# Usage: [OUT=/work/measure/robot] [SPEED=10] [TRIALS=100] [PARALLEL=5] reproduce/robot/link_learning.sh
 # Run from the repository root after the README's install command.
 set -euo pipefail
 if [[ "${1:-}" == "--help" || "${1:-}" == "-h" ]]; then
@@ -26,8 +26,10 @@ for _ in $(seq 200); do  # the server's first line names its port
 done
 address=$(head -1 "$out/serve.out" | awk '{print $3}')
 echo "server at $address, speed $speed" >&2
+parallel=${PARALLEL:-5}
 pids=()
 for seed in 1 2 3 4 5; do
+  if (( ${#pids[@]} >= parallel )); then wait "${pids[0]}"; pids=("${pids[@]:1}"); fi
   "$ncs" run scenarios/phototaxis-robot.toml -o "$out/link-seed$seed.h5" --force --no-progress \
     --set world.address="$address" --set run.runs=1 --set run.seed=$seed --set run.trials="$trials" \
     > "$out/link-seed$seed.log" 2>&1 &
