@@ -51,8 +51,8 @@ NAMES: dict[str, tuple[str, str]] = {
     "trials/actions": ("1", "actions started in the trial (arena; the same as steps)"),
     "trials/overruns": ("1", "stretches of actions the learner drove more than a sample period behind the robot's "
                         "clock (robot)"),
-    "trials/stale_samples": ("1", "sensor samples whose newest reading was over 1.5 sample periods old: readings "
-                             "lost on the link (robot)"),
+    "trials/stale_samples": ("1", "sensor samples whose reading did not come within half a sample period: "
+                             "readings lost or late on the link (robot)"),
     "trials/<name>": ("unknown", "a per-trial value added by a world or plugin that ncs-des has no description of"),
     "trial_arrays/trial": ("1", "the trial's index, a copy of trials/trial: the dimension scale of trial_arrays"),
     "trial_arrays/hidden": ("1",

@@ -19,8 +19,9 @@ triggers the world's events:
   whose robot time (``ready.t - bump.t``) belongs to the action;
 * ``goal`` triggers it with the reward and ``terminated``; its ``ready``
   (the turnaround) belongs to no trial;
-* ``sensors`` is the newest reading (:meth:`observe`); a kernel sample with
-  no reading since the last one counts as a ``stale_samples`` of the trial.
+* ``sensors`` is the newest reading (:meth:`observe`: at a kernel sample, the
+  reading of that instant, waited for a little); a sample whose reading does
+  not come counts as a ``stale_samples`` of the trial.
 
 An overrun -- the learner more than one sample period behind the robot's
 clock when it drives the next stretch -- is counted per trial (``overruns``);
@@ -389,12 +390,17 @@ class RobotWorld(TimedWorld[RobotConfig]):
             raise self._lost(f"the robot fell silent (no message for silence_timeout_s = "
                              f"{self.cfg.silence_timeout_s:g} s)")
 
-    def _wait(self, done) -> None:
-        """Block (outside SimPy's time) handling messages until ``done()``, the robot
-        being silent at most ``silence_timeout_s``."""
+    def _wait(self, done, timeout_s: float | None = None) -> None:
+        """Block (outside SimPy's time) handling messages until ``done()`` or ``timeout_s``
+        of wall time (None: no limit), the robot being silent at most ``silence_timeout_s``."""
         assert self.link is not None
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
         while not done():
             left = self.cfg.silence_timeout_s - self._silent()
+            if deadline is not None:
+                if time.monotonic() >= deadline:
+                    return
+                left = min(left, deadline - time.monotonic())
             try:
                 number, msg = self.link.inbox.get(timeout=max(left, 0.001))
             except queue.Empty:
@@ -445,13 +451,28 @@ class RobotWorld(TimedWorld[RobotConfig]):
         return self._reading.copy()
 
     def observe(self) -> np.ndarray:
-        """The newest reading (a fresh array).  A sample whose newest reading is more than
-        1.5 sample periods old (robot time; a reading lost) counts as stale -- not the input
-        of the decision after a sample, at the same tick, nor the one after a reflex."""
-        now = None if self._env is None else self._env.now
-        old = now is not None and now - (self._origin + self._reading_t) > 1.5 * self.sample_ticks
-        if old and now != self._observed and not self._reflexed:
-            self._stale += 1
+        """The newest reading (a fresh array).  At a sample the reading of that instant is
+        waited for (wall time, at most half a sample period of robot time): the robot's
+        sensor grid and the kernel's sample timer fall on the same instants, and the
+        reading comes after them by the link's latency.  A sample whose reading did not
+        come within that wait (lost, or late) counts as stale, and the learner gets the
+        newest it has -- not the input of the decision after a sample, at the same tick,
+        nor the one after a reflex."""
+        self._contact = None  # no stretch runs now: a bump from here on ends the next one at once
+        env = self._env
+        now = None if env is None else env.now
+        if now is not None and now != self._observed and not self._reflexed and self.link is not None:
+            half = self.sample_ticks / 2
+            late = self._origin + self._reading_t < now - half  # the reading of this instant has not come yet
+            if late:  # wait for it until half a period after the instant (wall time; none if that is past)
+                if isinstance(env, simpy.rt.RealtimeEnvironment):
+                    until = env.real_start + (now + half - env.env_start) * env.factor - time.monotonic()
+                else:
+                    until = half * self.tick_seconds / self.speed
+                self._drain()
+                self._wait(lambda: self._origin + self._reading_t >= now - half, max(until, 0.0))
+                if self._origin + self._reading_t < now - half:
+                    self._stale += 1
         self._fresh = self._reflexed = False
         self._observed = now
         assert self._reading is not None
@@ -516,7 +537,7 @@ class RobotWorld(TimedWorld[RobotConfig]):
 
     def trial_extras(self) -> dict:
         """``overruns``: the stretches the learner drove more than a sample period late;
-        ``stale_samples``: the samples that found no reading since the last."""
+        ``stale_samples``: the samples whose reading did not come (:meth:`observe`)."""
         return {"overruns": self._overruns, "stale_samples": self._stale}
 
     def apply_change(self, change) -> None:
