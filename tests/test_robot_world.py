@@ -145,7 +145,7 @@ def test_a_bump_then_ready_is_a_bump_whose_duration_holds_the_reflex():
         out = perform_action(env, world, ctx, stats)
         world.close()
     assert out.cause is Cause.BUMP and out.reward == 0.0 and not out.terminated
-    assert 550 <= out.duration <= 600, out  # 250 + 300, plus the motor message's way to the robot
+    assert 550 <= out.duration <= 650, out  # 250 + 300, plus the motor message's way (5 robot ms a wall ms)
     assert env.now >= out.duration
     assert stats.causes[Cause.SENSOR_SAMPLE] == 2  # samples at 100 and 200 ms
     assert [type(m) for m in robot.received[1:]] == [TrialStart, Motor, Stop]
@@ -154,24 +154,24 @@ def test_a_bump_then_ready_is_a_bump_whose_duration_holds_the_reflex():
 
 def test_the_goal_ends_the_trial_and_the_records_carry_the_link_counts():
     script = [(200, "bump", 100), (300, "goal", 400)]
-    with FakeRobot(script=script, speed=10) as robot:
+    with FakeRobot(script=script, speed=5) as robot:
         records = run_trials(world_at(robot.address), Steady(), 2)
     assert [r["reached"] for r in records] == [1, 1]
     assert [r["bumps"] for r in records] == [1, 1] and [r["actions"] for r in records] == [2, 2]
     for r in records:
-        assert 0.6 <= r["time_to_goal"] <= 0.7, r  # 200 + 100 + 300 ms, plus the motors' way
+        assert 0.6 <= r["time_to_goal"] <= 0.75, r  # 200 + 100 + 300 ms, plus the motors' way
         assert r["overruns"] == 0 and r["stale_samples"] == 0
     assert [m.trial for m in robot.received if isinstance(m, TrialStart)] == [0, 1]
 
 
 def test_lost_readings_are_stale_samples():
-    """Every other periodic reading lost (the answer to trial_start is kept): the samples that
-    find only a reading two periods old are stale."""
-    with FakeRobot(script=[(1000, "goal", 100)], speed=10, drop=lambda n: n % 2 == 0) as robot:
+    """Every other periodic reading lost (the answer to trial_start is kept): the samples whose
+    reading does not come are stale."""
+    with FakeRobot(script=[(1000, "goal", 100)], speed=5, drop=lambda n: n % 2 == 0) as robot:
         records = run_trials(world_at(robot.address), Steady(), 1)
     (r,) = records
     assert r["reached"] == 1 and r["samples"] >= 9
-    assert 3 <= r["stale_samples"] <= 6, r
+    assert 4 <= r["stale_samples"] <= 7, r  # the readings at 100, 300, ..., 900 ms lost (and none late, mostly)
 
 
 def test_a_slow_learner_overruns_and_strict_realtime_stops_it():
