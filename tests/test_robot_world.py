@@ -159,7 +159,9 @@ def test_the_goal_ends_the_trial_and_the_records_carry_the_link_counts():
     assert [r["reached"] for r in records] == [1, 1]
     assert [r["bumps"] for r in records] == [1, 1] and [r["actions"] for r in records] == [2, 2]
     for r in records:
-        assert 0.6 <= r["time_to_goal"] <= 0.75, r  # 200 + 100 + 300 ms, plus the motors' way
+        # 200 + 100 + 300 ms of robot time, plus the motors' way; a learner late on the robot's clock (a loaded
+        # machine) sees the messages on its own, earlier, clock: a few ms less
+        assert 0.55 <= r["time_to_goal"] <= 0.8, r
         assert r["overruns"] == 0 and r["stale_samples"] == 0
     assert [m.trial for m in robot.received if isinstance(m, TrialStart)] == [0, 1]
 

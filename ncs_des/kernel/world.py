@@ -62,6 +62,9 @@ class World(Generic[C]):
     default_cache: int = 0
     #: what a trial ends at, as reports name it ("steps to food"; stored as the history's ``goal_name``)
     goal_name: ClassVar[str] = "goal"
+    #: checkpoint the run after every trial, whatever ``record.checkpoint_every`` says (a robot: its link may be
+    #: lost mid-trial, and the run then keeps its last trial boundary)
+    checkpoints_every_trial: ClassVar[bool] = False
     #: input width and number of actions (set by each instance)
     n_inputs: int
     n_actions: int
@@ -119,6 +122,11 @@ class World(Generic[C]):
         ``simpy.Environment`` unless the world's time is someone else's (a
         robot over a link: ``simpy.rt.RealtimeEnvironment``)."""
         return simpy.Environment(initial_time=initial_time)
+
+    def close(self) -> None:
+        """Let go of what the world holds outside this process (a robot's
+        link: the robot is stopped); called once when a run of it ends,
+        however it ends.  Default: nothing."""
 
     def perform(self, env, action: int):
         """Perform ``action``: a SimPy event whose value is an

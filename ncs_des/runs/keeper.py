@@ -128,7 +128,7 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     observers = [keeper] + ([Progress(report)] if report else [])
     replicate = build_run(loaded, index, observers, births=cfg.record.births)
     world, pm, learner = replicate
-    if getattr(world, "checkpoints_every_trial", False):  # a robot: a lost link leaves the last trial boundary
+    if world.checkpoints_every_trial:  # a robot: a lost link leaves the last trial boundary
         keeper.every = 1
     env = world.clock(start.now)  # the world's time: simulated, or a robot's wall clock
     if saved is not None:
@@ -139,9 +139,7 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     try:
         run_replicate(loaded, index, replicate, start, keeper.should_stop, env, cfg.record.actions_every > 0, started)
     finally:
-        close = getattr(world, "close", None)  # a world on a link lets go of it (a robot is stopped)
-        if close is not None:
-            close()
+        world.close()  # a world on a link lets go of it (a robot is stopped)
     if keeper.stopped:
         return False
     wall = spent + time.perf_counter() - t0
