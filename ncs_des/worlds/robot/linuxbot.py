@@ -38,31 +38,12 @@ from typing import Any, TypeVar
 
 from ...errors import ScenarioError
 from ...kernel.outcomes import Cause
-from ...link.protocol import (
-    ACTIONS,
-    CONTROLS,
-    PROTOCOL_VERSION,
-    Bump,
-    Error,
-    Goal,
-    Heartbeat,
-    Hello,
-    LinkClosed,
-    LinkError,
-    Message,
-    Motor,
-    Ready,
-    RobotHello,
-    Sensors,
-    Stop,
-    TrialStart,
-    encode,
-)
+from ...link import protocol as wire
 from ...link.transport import Connection, Listener
 from ..arena.config import ArenaConfig
 from ..arena.physics import Arena
 
-_M = TypeVar("_M", bound=Message)
+_M = TypeVar("_M", bound=wire.Message)
 ROBOT_NAME = "linuxbot-sim"
 #: the names of the readings a sensors message carries (light L, C, R; then IR L, C, R)
 LIGHT_NAMES = ("light0", "light1", "light2")
@@ -130,38 +111,40 @@ class LinuxBot:
         self._last_sent = 0
 
     # ------------------------------------------------------------ messages in
-    def hello(self) -> RobotHello:
+    def hello(self) -> wire.RobotHello:
         """The robot's hello (robot time 0)."""
-        return RobotHello(self.name, input_names(self.cfg.ir), ACTIONS, CONTROLS if self.controlled else (),
-                          self.period, float(self.speed), self.heartbeat_ms, 0.0)  # fmt: skip
+        controls = wire.CONTROLS if self.controlled else ()
+        return wire.RobotHello(self.name, input_names(self.cfg.ir), wire.ACTIONS, controls, self.period,
+                               float(self.speed), self.heartbeat_ms, 0.0)
 
-    def handle(self, msg: Message) -> list[Message]:
+    def handle(self, msg: wire.Message) -> list[wire.Message]:
         """The learner's ``msg`` at robot time ``now``: what the robot sends at once."""
         if not self.greeted:
-            if not isinstance(msg, Hello):
-                raise LinkError(f"expected the learner's hello first, got a {msg.type} message")
-            if msg.protocol != PROTOCOL_VERSION:
-                raise LinkError(f"the learner speaks protocol {msg.protocol}; this robot speaks {PROTOCOL_VERSION}")
+            if not isinstance(msg, wire.Hello):
+                raise wire.LinkError(f"expected the learner's hello first, got a {msg.type} message")
+            if msg.protocol != wire.PROTOCOL_VERSION:
+                raise wire.LinkError(f"the learner speaks protocol {msg.protocol}; "
+                                     f"this robot speaks {wire.PROTOCOL_VERSION}")
             self.greeted = True
             return [self._sent(self.hello())]
-        if isinstance(msg, Hello):
-            raise LinkError("a second hello (the connection's first message is its only hello)")
-        if isinstance(msg, TrialStart):
+        if isinstance(msg, wire.Hello):
+            raise wire.LinkError("a second hello (the connection's first message is its only hello)")
+        if isinstance(msg, wire.TrialStart):
             self.trials += 1
             return [self._sensors_now()]
-        if isinstance(msg, Motor):
+        if isinstance(msg, wire.Motor):
             self._motor(msg)
-        elif isinstance(msg, Stop):
+        elif isinstance(msg, wire.Stop):
             self._action = self._sharpness = None
         return []  # heartbeat: nothing to do; error: the server closes
 
-    def _motor(self, msg: Motor) -> None:
+    def _motor(self, msg: wire.Motor) -> None:
         turning = msg.index != 0
         if msg.sharpness is not None and not self.controlled:
-            raise LinkError(f"motor '{msg.action}': field 'sharpness': this robot's turns are fixed "
+            raise wire.LinkError(f"motor '{msg.action}': field 'sharpness': this robot's turns are fixed "
                             "(its hello's controls are []), expected none")  # fmt: skip
         if msg.sharpness is None and self.controlled and turning:
-            raise LinkError(f"motor '{msg.action}': field 'sharpness' missing: this robot's turns are "
+            raise wire.LinkError(f"motor '{msg.action}': field 'sharpness' missing: this robot's turns are "
                             "controlled (its hello's controls are [\"sharpness\"])")  # fmt: skip
         if self._reflex_end is not None:
             self.ignored += 1  # the reflex has the wheels until ready
@@ -173,12 +156,12 @@ class LinuxBot:
         self._last_sent = self.now
         return msg
 
-    def _sensors_now(self) -> Sensors:
+    def _sensors_now(self) -> wire.Sensors:
         """A reading now; the sensor grid starts again from now."""
         self._next_sample = self.now + self.period
-        return self._sent(Sensors(float(self.now), tuple(float(v) for v in self.arena.sense())))
+        return self._sent(wire.Sensors(float(self.now), tuple(float(v) for v in self.arena.sense())))
 
-    def _event(self, cls) -> Message:
+    def _event(self, cls) -> wire.Message:
         self._seq += 1
         return self._sent(cls(self._seq, float(self.now)))
 
@@ -197,18 +180,18 @@ class LinuxBot:
             due = min(due, self.now + self.dt)
         return max(due, self.now)
 
-    def advance_to(self, t_ms: float) -> list[Message]:
+    def advance_to(self, t_ms: float) -> list[wire.Message]:
         """Run robot time on to ``t_ms`` (to the last whole physics step at or before
         it): the messages the robot sends on the way, in order."""
         target = int(math.floor(t_ms / self.dt + 1e-9)) * self.dt
-        out: list[Message] = []
+        out: list[wire.Message] = []
         while self.now < target:
             stop = min(target, self._next_sample, self._next_heartbeat())
             if self._reflex_end is not None:
                 self.now = min(stop, self._reflex_end)
                 if self.now == self._reflex_end:
                     self._reflex_end = None
-                    out.append(self._event(Ready))
+                    out.append(self._event(wire.Ready))
                     out.append(self._sensors_now())
                     continue
             elif self._action is not None:
@@ -223,20 +206,20 @@ class LinuxBot:
             if self.now >= self._next_sample:
                 out.append(self._sensors_now())
             elif self.now >= self._next_heartbeat():
-                out.append(self._sent(Heartbeat(float(self.now))))
+                out.append(self._sent(wire.Heartbeat(float(self.now))))
         return out
 
-    def _contact(self, contact: Cause, out: list[Message]) -> None:
+    def _contact(self, contact: Cause, out: list[wire.Message]) -> None:
         """A bump or the goal at ``now``: its message, and the arena's reflex, which takes
         its physics steps of robot time (ready at their end)."""
         self._action = self._sharpness = None
         if contact is Cause.GOAL:
             self.goals += 1
-            out.append(self._event(Goal))
+            out.append(self._event(wire.Goal))
             steps = self.arena.goal_reflex()
         else:
             self.bumps += 1
-            out.append(self._event(Bump))
+            out.append(self._event(wire.Bump))
             steps = self.arena.bump_reflex()
         self._reflex_end = self.now + steps * self.dt
         if self._next_sample <= self.now:  # the contact fell on a sample: it is sent too
@@ -283,22 +266,22 @@ class _Outbox:
         self._cv = threading.Condition()
         self._last_due = 0.0
         self._done = False
-        self.error: LinkError | None = None
+        self.error: wire.LinkError | None = None
         self._thread = threading.Thread(target=self._run, daemon=True) if self.delayed else None
         if self._thread is not None:
             self._thread.start()
 
-    def put(self, msg: Message) -> bool:
+    def put(self, msg: wire.Message) -> bool:
         """Send ``msg`` (or queue it, or drop it as the faults say): False if the link is gone."""
         if self.error is not None:
             return False
-        if isinstance(msg, Sensors | Heartbeat) and self.faults.drop and self.rng.random() < self.faults.drop:
+        if isinstance(msg, wire.Sensors | wire.Heartbeat) and self.faults.drop and self.rng.random() < self.faults.drop:
             return True
-        line = encode(msg)
+        line = wire.encode(msg)
         if not self.delayed:
             try:
                 self.conn.send_line(line)
-            except LinkClosed as exc:
+            except wire.LinkClosed as exc:
                 self.error = exc
                 return False
             return True
@@ -324,7 +307,7 @@ class _Outbox:
                 self._queue.popleft()
             try:
                 self.conn.send_line(line)
-            except LinkClosed as exc:
+            except wire.LinkClosed as exc:
                 self.error = exc
                 return
 
@@ -353,7 +336,7 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
     try:
         first = conn.recv(HELLO_TIMEOUT_S)
         if first is None:
-            raise LinkError(f"no hello within {HELLO_TIMEOUT_S:g} s")
+            raise wire.LinkError(f"no hello within {HELLO_TIMEOUT_S:g} s")
         start = time.monotonic()
         for msg in bot.handle(first):
             outbox.put(msg)
@@ -377,24 +360,24 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
             msg = got
             for out in bot.advance_to((time.monotonic() - start) * 1000.0 * speed):
                 outbox.put(out)
-            if isinstance(msg, Error):
+            if isinstance(msg, wire.Error):
                 why = f"the learner reported an error: {msg.message[:200]}"
                 break
             for out in bot.handle(msg):
                 outbox.put(out)
         else:
             why = "the server stopped"
-            outbox.put(Error("the simulated LinuxBot is stopping"))
+            outbox.put(wire.Error("the simulated LinuxBot is stopping"))
         outbox.close(flush_s=0.0 if end is not None and time.monotonic() >= end else 0.2)
-    except LinkClosed:
+    except wire.LinkClosed:
         outbox.close()
         why = "closed by the learner" if bot.greeted else "closed by the learner before its hello"
-    except LinkError as exc:
+    except wire.LinkError as exc:
         text = str(exc).removeprefix(f"{conn.address}: ")
         why = f"refused: {text}"
         outbox.close(flush_s=0.2)
-        with contextlib.suppress(LinkError):  # the learner may have gone already
-            conn.send(Error(text[:1000]))
+        with contextlib.suppress(wire.LinkError):  # the learner may have gone already
+            conn.send(wire.Error(text[:1000]))
     finally:
         conn.close()
     robot_s = bot.now / 1000.0

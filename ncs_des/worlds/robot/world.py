@@ -51,23 +51,7 @@ import simpy.rt
 from ...errors import LinkLost, NcsError, ScenarioError
 from ...kernel.outcomes import Cause, Outcome
 from ...kernel.world import TimedWorld
-from ...link.protocol import (
-    CONTROLS,
-    PROTOCOL_VERSION,
-    Bump,
-    Error,
-    Goal,
-    Heartbeat,
-    Hello,
-    LinkClosed,
-    LinkError,
-    Motor,
-    Ready,
-    RobotHello,
-    Sensors,
-    Stop,
-    TrialStart,
-)
+from ...link import protocol as wire
 from ...link.transport import connect
 from ..arena.config import ArenaConfig, SwapInputs
 from ..arena.physics import ACTION_NAMES
@@ -81,14 +65,14 @@ LIGHT_NAMES = ("light0", "light1", "light2")
 IR_NAMES = ("ir0", "ir1", "ir2")
 
 
-def hello_mismatches(hello: RobotHello, cfg: RobotConfig) -> list[str]:
+def hello_mismatches(hello: wire.RobotHello, cfg: RobotConfig) -> list[str]:
     """What the robot's hello says that the scenario does not, one item per field:
     the field, the robot's value and the scenario's."""
     want = {
-        "protocol": PROTOCOL_VERSION,
+        "protocol": wire.PROTOCOL_VERSION,
         "inputs": list(LIGHT_NAMES + (IR_NAMES if cfg.ir else ())),
         "actions": list(ACTION_NAMES),
-        "controls": list(CONTROLS) if cfg.turn == "controlled" else [],
+        "controls": list(wire.CONTROLS) if cfg.turn == "controlled" else [],
         "sample_period_ms": cfg.sample_period_ms,
     }
     found = []
@@ -113,15 +97,15 @@ class Link:
         self.heartbeat_s = heartbeat_s
         try:
             self.conn = connect(address, connect_timeout_s)
-        except LinkError as exc:
+        except wire.LinkError as exc:
             raise LinkLost(str(exc)) from None
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.heard = self.sent = time.monotonic()
         self._stop = threading.Event()
 
-    def hello(self, scenario: str, timeout_s: float) -> RobotHello:
+    def hello(self, scenario: str, timeout_s: float) -> wire.RobotHello:
         """Send the learner's hello and read the robot's, within ``timeout_s``; then start the reader."""
-        self.send(Hello(client=f"{CLIENT} {_version()}", scenario=scenario))
+        self.send(wire.Hello(client=f"{CLIENT} {_version()}", scenario=scenario))
         deadline = time.monotonic() + timeout_s
         msg = None
         while msg is None:
@@ -131,11 +115,11 @@ class Link:
                                f"connect_timeout_s = {timeout_s:g} s")  # fmt: skip
             try:
                 msg = self.conn.recv(left)
-            except LinkClosed as exc:
+            except wire.LinkClosed as exc:
                 raise LinkLost(f"{exc} (before its hello)") from None
-        if isinstance(msg, Error):
+        if isinstance(msg, wire.Error):
             raise NcsError(f"{self.address}: the robot refused the connection: {msg.message}")
-        if not isinstance(msg, RobotHello):
+        if not isinstance(msg, wire.RobotHello):
             raise NcsError(f"{self.address}: message 1 from the robot: expected its hello, got a {msg.type!r}")
         self.heard = time.monotonic()
         threading.Thread(target=self._read, name=f"robot link {self.address}", daemon=True).start()
@@ -151,15 +135,15 @@ class Link:
                     self.heard = time.monotonic()
                     self.inbox.put((self.conn.received, msg))
                 if time.monotonic() - self.sent >= self.heartbeat_s:
-                    self.send(Heartbeat())
-            except LinkClosed as exc:
+                    self.send(wire.Heartbeat())
+            except wire.LinkClosed as exc:
                 if not self._stop.is_set():
                     self.inbox.put(("closed", str(exc)))
                 return
             except LinkLost as exc:
                 self.inbox.put(("closed", str(exc)))
                 return
-            except LinkError as exc:
+            except wire.LinkError as exc:
                 self.inbox.put(("bad", f"{exc} (out of the protocol's spec)"))
                 return
 
@@ -167,7 +151,7 @@ class Link:
         """Send one message (from either thread); a link that fails is :class:`LinkLost`."""
         try:
             self.conn.send(msg)
-        except LinkError as exc:
+        except wire.LinkError as exc:
             raise LinkLost(str(exc)) from None
         self.sent = time.monotonic()
 
@@ -178,7 +162,7 @@ class Link:
         self._stop.set()
         if goodbye:
             with contextlib.suppress(LinkLost):
-                self.send(Stop())
+                self.send(wire.Stop())
         self.conn.close()
 
 
@@ -226,8 +210,8 @@ class RobotWorld(TimedWorld[RobotConfig]):
         self._contact: Any = None  # (event, start tick) of the running stretch
         self._stretch = 0  # the stretch's number: the poller of an older one stops
         self._reflex: Any = None  # [event or None, contact message, tick] while a reflex runs
-        self._ready: Ready | None = None  # the "ready" of a reflex not yet asked for
-        self._struck: Bump | Goal | None = None  # a bump or goal that came with no stretch running
+        self._ready: wire.Ready | None = None  # the "ready" of a reflex not yet asked for
+        self._struck: wire.Bump | wire.Goal | None = None  # a bump or goal that came with no stretch running
         self._overruns = 0
         self._stale = 0
         self._observed: Any = None  # the tick of the last observe()
@@ -307,7 +291,7 @@ class RobotWorld(TimedWorld[RobotConfig]):
             assert self.link is not None
             self.link.close(goodbye=False)
             raise self._lost(msg)
-        if isinstance(msg, Sensors):
+        if isinstance(msg, wire.Sensors):
             if len(msg.values) != self.n_inputs:
                 raise NcsError(f"{self.cfg.address}: message {number} (sensors) is out of the protocol's spec: "
                                f"field 'values': expected the hello's {self.n_inputs} readings, got "
@@ -315,21 +299,21 @@ class RobotWorld(TimedWorld[RobotConfig]):
             self._reading = np.array(msg.values, dtype=np.float64)[self._order]
             self._reading_t = msg.t
             self._fresh = True
-        elif isinstance(msg, Bump | Goal | Ready):
+        elif isinstance(msg, wire.Bump | wire.Goal | wire.Ready):
             if msg.seq != self._seq + 1:
                 raise NcsError(f"{self.cfg.address}: message {number} ({msg.type}) has seq {msg.seq}, expected "
                                f"{self._seq + 1}: an event message was lost")  # fmt: skip
             self._seq = msg.seq
-            if isinstance(msg, Ready):
+            if isinstance(msg, wire.Ready):
                 self._on_ready(number, msg)
             else:
                 self._on_contact(msg)
-        elif isinstance(msg, Error):
+        elif isinstance(msg, wire.Error):
             raise self._lost(f"the robot reported an error ({msg.message})")
-        elif isinstance(msg, RobotHello):
+        elif isinstance(msg, wire.RobotHello):
             raise NcsError(f"{self.cfg.address}: message {number} is a second hello (out of the protocol's spec)")
 
-    def _on_contact(self, msg: Bump | Goal) -> None:
+    def _on_contact(self, msg: wire.Bump | wire.Goal) -> None:
         env = self._env
         if self._contact is None or self._contact[0].triggered:
             self._struck = msg  # between stretches: the next stretch takes it at once
@@ -338,7 +322,7 @@ class RobotWorld(TimedWorld[RobotConfig]):
         event, start = self._contact
         at = int(round(self._origin + msg.t))  # the robot's time of the contact on the run's clock
         duration = min(max(at - start, 0), int(env.now - start))
-        if isinstance(msg, Bump):
+        if isinstance(msg, wire.Bump):
             event.succeed(Outcome(0.0, False, duration, Cause.BUMP))
         else:
             event.succeed(Outcome(self.cfg.reward, True, duration, Cause.GOAL))
@@ -346,7 +330,7 @@ class RobotWorld(TimedWorld[RobotConfig]):
         self._reflex = [None, msg, env.now]
         self._motor = None  # the robot ignores motors until ready, then waits for one
 
-    def _on_ready(self, number: int, msg: Ready) -> None:
+    def _on_ready(self, number: int, msg: wire.Ready) -> None:
         if self._reflex is None:
             raise NcsError(f"{self.cfg.address}: message {number} (ready, seq {msg.seq}) follows no bump or goal "
                            "(out of the protocol's spec)")  # fmt: skip
@@ -356,12 +340,12 @@ class RobotWorld(TimedWorld[RobotConfig]):
             return
         self._finish_reflex(event, contact, at, msg)
 
-    def _finish_reflex(self, event, contact, at, ready: Ready) -> None:
+    def _finish_reflex(self, event, contact, at, ready: wire.Ready) -> None:
         """The reflex is over: its ticks (the bump's, robot time from bump to ready; the goal's 0),
         once the run's clock has run them."""
         self._reflex = self._ready = None
         self._reflexed = True
-        if isinstance(contact, Goal):
+        if isinstance(contact, wire.Goal):
             event.succeed(0)
             return
         ticks = max(int(round(ready.t - contact.t)), 0)
@@ -434,7 +418,7 @@ class RobotWorld(TimedWorld[RobotConfig]):
         if self._reflex is not None and self._reflex[0] is None:
             self._wait(lambda: self._ready is not None)
         self._reflex = self._ready = None
-        self.link.send(TrialStart(self.trial))
+        self.link.send(wire.TrialStart(self.trial))
         self.trial += 1
         self._motor = self._contact = None
         self._overruns = self._stale = 0
@@ -495,7 +479,7 @@ class RobotWorld(TimedWorld[RobotConfig]):
         motor = (int(action), sharpness)
         assert self.link is not None
         if motor != self._motor:
-            self.link.send(Motor.of(int(action), sharpness))
+            self.link.send(wire.Motor.of(int(action), sharpness))
             self._motor = motor
         self._stretch += 1
         event = env.event()
