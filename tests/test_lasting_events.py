@@ -29,6 +29,27 @@ class Ctx:
         self.match = self.action_set = ()
 
 
+class Steady:
+    """An agent for whole trials: every decision the same action, kept at every sample, nothing learnt."""
+
+    covers = ga_events = 0
+
+    def decide(self, x, explore, trial, time):
+        return Ctx()
+
+    def continue_action(self, ctx, x):
+        return True
+
+    def learn(self, ctx, outcome):
+        pass
+
+    def end_trial(self, ctx):
+        pass
+
+    def trial_fields(self):
+        return {}
+
+
 class Keeps:
     """A learner stand-in that keeps every action running, and counts the samples it was asked at."""
 
@@ -174,26 +195,8 @@ class Wrong(Probe):
 def checked(world):
     """Run one trial of ``world`` through the kernel's checked loop; the error it stops with."""
 
-    class One:
-        covers = ga_events = 0
-
-        def decide(self, x, explore, trial, time):
-            return Ctx()
-
-        continue_action = Keeps.continue_action
-        asked: list = []
-
-        def learn(self, ctx, outcome):
-            pass
-
-        def end_trial(self, ctx):
-            pass
-
-        def trial_fields(self):
-            return {}
-
     with pytest.raises(ContractBroken) as err:
-        simulate(world, One(), Plan(trials=1, max_steps_per_trial=3))
+        simulate(world, Steady(), Plan(trials=1, max_steps_per_trial=3))
     return str(err.value)
 
 
@@ -256,24 +259,6 @@ def test_check_world_drives_a_world_by_its_events():
 
 
 def test_a_run_ends_when_its_last_trial_does_not_at_an_abandoned_timer():
-    class Goes:
-        covers = ga_events = 0
-
-        def decide(self, x, explore, trial, time):
-            return Ctx()
-
-        def continue_action(self, ctx, x):
-            return True
-
-        def learn(self, ctx, outcome):
-            pass
-
-        def end_trial(self, ctx):
-            pass
-
-        def trial_fields(self):
-            return {}
-
     # the goal 120 ticks into the first stretch, a 10-tick turnaround: the stretch's timer (at 200) is abandoned
-    env = simulate(Probe(bump_at=120, reflex_ticks=10, goal=True), Goes(), Plan(trials=1))
+    env = simulate(Probe(bump_at=120, reflex_ticks=10, goal=True), Steady(), Plan(trials=1))
     assert env.now == 130
