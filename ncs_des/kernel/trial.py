@@ -224,21 +224,9 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
                     guard.reflex(after, env.now - start)
                 return Outcome(contact.reward, contact.terminated, duration + contact.duration + after, contact.cause)
         duration += ticks
-        if in_trial + duration >= world.max_trial_ticks:
-            cause = STEP_LIMIT
-            break
-        if duration >= world.max_action_ticks:
-            cause = Cause.TIMEOUT
-            break
-        stats.causes[SENSOR_SAMPLE] += 1
-        x = world.observe()
-        if guard is not None and not (type(x) is ndarray and x.shape == guard.shape and x.dtype is guard.dtype
-                                      and isfinite(sum(x.tolist()))):  # fmt: skip
-            guard.observation(x, "observe")  # (a sum of finite values may overflow: the full check then passes it)
-        if not agent.continue_action(ctx, x):
-            cause = Cause.DROPPED
-            break
-    return Outcome(0.0, False, duration, cause)
+        cause = _stretch_end(world, agent, ctx, stats, guard, in_trial + duration, duration)
+        if cause is not None:
+            return Outcome(0.0, False, duration, cause)
 
 
 def perform_stretches(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
@@ -278,21 +266,28 @@ def perform_stretches(env, world, agent, ctx, stats, guard: WorldGuard | None = 
         cause = answer.cause
         if cause is not SENSOR_SAMPLE:  # BUMP or GOAL: the world's own events
             break
-        if in_trial + duration >= world.max_trial_ticks:
-            cause = STEP_LIMIT
-            break
-        if duration >= world.max_action_ticks:
-            cause = Cause.TIMEOUT
-            break
-        stats.causes[SENSOR_SAMPLE] += 1
-        x = world.observe()
-        if guard is not None and not (type(x) is ndarray and x.shape == guard.shape and x.dtype is guard.dtype
-                                      and isfinite(sum(x.tolist()))):  # fmt: skip
-            guard.observation(x, "observe")  # (a sum of finite values may overflow: the full check then passes it)
-        if not agent.continue_action(ctx, x):
-            cause = Cause.DROPPED
+        cause = _stretch_end(world, agent, ctx, stats, guard, in_trial + duration, duration)
+        if cause is not None:
             break
     return Outcome(answer.reward, answer.terminated, duration, cause)
+
+
+def _stretch_end(world, agent, ctx, stats, guard, in_trial: int, duration: int):
+    """Where a stretch that ran out (no bump, no goal) leaves the action,
+    ``in_trial`` ticks into the trial and ``duration`` into the action: the
+    trial's limit (``STEP_LIMIT``), the action's time-out (``TIMEOUT``), else
+    a sensor sample, where the continuation stage keeps the action (None) or
+    drops it (``DROPPED``)."""
+    if in_trial >= world.max_trial_ticks:
+        return STEP_LIMIT
+    if duration >= world.max_action_ticks:
+        return Cause.TIMEOUT
+    stats.causes[SENSOR_SAMPLE] += 1
+    x = world.observe()
+    if guard is not None and not (type(x) is ndarray and x.shape == guard.shape and x.dtype is guard.dtype
+                                  and isfinite(sum(x.tolist()))):  # fmt: skip
+        guard.observation(x, "observe")  # (a sum of finite values may overflow: the full check then passes it)
+    return None if agent.continue_action(ctx, x) else Cause.DROPPED
 
 
 def performer(world):

@@ -133,13 +133,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         ticks of the bump's reversal, ticks of the goal's turnaround)``; the
         pose is logged at the contact's end (after a bump's reversal, at the
         bumper for the goal)."""
-        sharpness = None
-        if self.controls:
-            if controls is None or len(controls) != 1:
-                raise NcsError("world.turn = \"controlled\": every action needs a turn sharpness from the learner "
-                               "(learner.plugins.select_action = \"roulette_controls\", and "
-                               "params.any_positive.controls = 1)")  # fmt: skip
-            sharpness = controls[0]
+        sharpness = turn_sharpness(controls) if self.controls else None
         taken, contact = self.arena.drive(action, max(1, ticks // self.dt), sharpness)
         duration = taken * self.dt
         if sharpness is not None and action != FORWARD:
@@ -191,6 +185,16 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         in this arena with the box as it is now."""
         now = self.cfg.model_copy(update={"box": self.arena.box_present, "box_centre": self.arena.box_centre})
         return {"optimal_time": optimal_time(now)}
+
+
+def turn_sharpness(controls):
+    """The one control of a ``turn = "controlled"`` action, its turn's
+    sharpness; a one-line error when the learner gave none (or more)."""
+    if controls is None or len(controls) != 1:
+        raise NcsError("world.turn = \"controlled\": every action needs a turn sharpness from the learner "
+                       "(learner.plugins.select_action = \"roulette_controls\", and "
+                       "params.any_positive.controls = 1)")  # fmt: skip
+    return controls[0]
 
 
 def optimal_time(cfg: ArenaConfig, trials: int = 20, skip: int = 1) -> float:
