@@ -55,7 +55,7 @@ from ...link import protocol as wire
 from ...link.transport import connect
 from ..arena.config import ArenaConfig, SwapInputs
 from ..arena.physics import ACTION_NAMES
-from ..arena.world import optimal_time
+from ..arena.world import optimal_time, turn_sharpness
 from .config import RobotConfig
 
 #: the SimPy side looks at the robot's messages this often while an action runs, robot milliseconds
@@ -469,13 +469,7 @@ class RobotWorld(TimedWorld[RobotConfig]):
             self._env = env
             self._origin = env.now - self._reading_t
         self._check_realtime(env)
-        sharpness = None
-        if self.controls:
-            if controls is None or len(controls) != 1:
-                raise NcsError("world.turn = \"controlled\": every action needs a turn sharpness from the learner "
-                               "(learner.plugins.select_action = \"roulette_controls\", and "
-                               "params.any_positive.controls = 1)")  # fmt: skip
-            sharpness = min(max(float(controls[0]), 0.0), 1.0)
+        sharpness = min(max(float(turn_sharpness(controls)), 0.0), 1.0) if self.controls else None
         motor = (int(action), sharpness)
         assert self.link is not None
         if motor != self._motor:
