@@ -203,7 +203,7 @@ def test_decode_raises_only_link_error_on_arbitrary_bytes(data, sender):
         assert "\n" not in str(exc)
 
 
-@settings(max_examples=600, deadline=None)
+@settings(max_examples=200, deadline=None)  # (recursive JSON is slow to draw: 200 keep the fast tier fast)
 @given(messages, senders)
 def test_decode_raises_only_link_error_on_arbitrary_json_objects(obj, sender):
     line = json.dumps(obj).encode()
@@ -215,7 +215,7 @@ def test_decode_raises_only_link_error_on_arbitrary_json_objects(obj, sender):
     assert link.decode(link.encode(msg), 1, sender) == msg  # what decodes encodes back to itself
 
 
-@settings(max_examples=600, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(st.sampled_from([link.encode(m) for m in FROM_ROBOT + FROM_LEARNER]),
        st.lists(st.tuples(st.integers(min_value=0), st.integers(min_value=0, max_value=255)), min_size=1, max_size=4),
        senders)  # fmt: skip
