@@ -19,12 +19,15 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import HistoryError, ScenarioError
-from ..history.rulefile import RuleFile, read_rule_file
 from ..plugins.registry import select
+
+if TYPE_CHECKING:
+    from ..history.rulefile import RuleFile
 
 KEY = "learner.init_from"
 
@@ -81,6 +84,16 @@ def chosen_rows(fitness: np.ndarray, population: int) -> np.ndarray:
     return np.sort(np.argsort(-fitness, kind="stable")[:population])
 
 
+def _read(loaded, path: Path) -> RuleFile:
+    """The rule-base file at ``path``, read as data; a :class:`ScenarioError` naming the scenario and the key."""
+    from ..history.rulefile import read_rule_file  # lazy: h5py only for a run that starts from a file
+
+    try:
+        return read_rule_file(path)
+    except HistoryError as exc:
+        raise ScenarioError(f"{loaded.path}: {KEY}: {exc}") from None
+
+
 def start_from_file(loaded, learner) -> RuleFile | None:
     """Put the rules of the scenario's ``init_from`` file in ``learner`` (just
     built); None without one.  A file that cannot be read or does not fit is a
@@ -88,10 +101,7 @@ def start_from_file(loaded, learner) -> RuleFile | None:
     path = init_from_path(loaded)
     if path is None:
         return None
-    try:
-        rules = read_rule_file(path)
-    except HistoryError as exc:
-        raise ScenarioError(f"{loaded.path}: {KEY}: {exc}") from None
+    rules = _read(loaded, path)
     lines = differences(rules, learner, representation_of(loaded.config))
     if lines:
         raise ScenarioError("\n".join(f"{loaded.path}: {KEY}: {line}" for line in lines))
@@ -112,10 +122,7 @@ def init_from_attrs(loaded) -> dict:
     path = init_from_path(loaded)
     if path is None:
         return {}
-    try:
-        rules = read_rule_file(path)
-    except HistoryError as exc:
-        raise ScenarioError(f"{loaded.path}: {KEY}: {exc}") from None
+    rules = _read(loaded, path)
     record = {"path": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
               **{key: rules.facts[key] for key in PROVENANCE}}
     return {"init_from": json.dumps(record, sort_keys=True)}
