@@ -3,6 +3,7 @@
 ``ncs-des run SCENARIO.toml -o OUT.h5 [--set KEY=VALUE ...] [--runs N] [--jobs J] [--force | --resume]``
 ``ncs-des plot FILE.h5 [-o DIR] [--lineage [--run R] [--top N]]``, ``ncs-des plot STUDY_DIR --by KEY``
 ``ncs-des summary FILE.h5 | DIR [--csv]``
+``ncs-des compare A.h5 | DIR B.h5 | DIR [...] [--metric M ...] [--csv]``
 ``ncs-des cells FILE.h5 [--run N] [--snapshot K] [--csv]``
 ``ncs-des rules FILE.h5 [--run N] [--snapshot K] [--top N] [--csv]``
 ``ncs-des trials FILE.h5 [--run N] [--slow F] [--csv]``
@@ -111,6 +112,15 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("history", help="a history file, or a folder ncs-des sweep wrote")
     s.add_argument("--csv", action="store_true",
                    help="as CSV: a history's headline numbers (one row), or a study folder's table")
+
+    c = command("compare", help="compare histories or study points run by run: medians with bootstrap 95%% "
+                "intervals, Mann-Whitney U p-values and Vargha-Delaney A against the first")
+    c.add_argument("inputs", nargs="+", metavar="HISTORY",
+                   help="history files (each one group: its runs), or study folders (each point one group)")
+    c.add_argument("--metric", action="append", metavar="M",
+                   help="a per-run figure (repeatable; default: the headline one, exploit_steps in a maze, "
+                        "time_last in the arena)")  # fmt: skip
+    c.add_argument("--csv", action="store_true", help="as CSV: one row per metric and group")
 
     t = command("trials",
                 help="one run's slow trials, and where their time went (bumps, time-outs, drops, circling, revisits)")
@@ -460,6 +470,60 @@ def cmd_summary(args) -> int:
     return 0
 
 
+def _compare_groups(inputs) -> list[tuple[str, list[dict]]]:
+    """``(name, per-run figures)`` per group: a history is one (named by its path), a study folder one per point."""
+    from ..analysis.summary import per_run
+    from ..studies.table import is_study_folder, point_runs
+
+    groups = []
+    for item in inputs:
+        path = Path(item)
+        if is_study_folder(path):
+            groups += [(f"{item}: {name}", runs) for name, runs in point_runs(path)]
+        elif path.is_dir() and not path.name.endswith(".partial"):
+            raise NcsError(f"{item}: a folder without study.json: name a history (OUT.h5) or a folder ncs-des sweep "
+                           "wrote")  # fmt: skip
+        else:
+            groups.append((item, per_run(path)))
+    return groups
+
+
+def cmd_compare(args) -> int:
+    from ..analysis.compare import LEVEL, RESAMPLES, compare
+    from ..analysis.tables import aligned, format_csv
+
+    groups = _compare_groups(args.inputs)
+    known = sorted({k for _, runs in groups for r in runs for k in r})
+    if not known:
+        raise NcsError(f"{args.inputs[0]}: no runs to compare (no finished or partial run in any input)")
+    metrics = args.metric or ["time_last" if "time_last" in known else "exploit_steps"]
+    for m in metrics:
+        if m not in known:
+            raise NcsError(f"--metric {m}: not a per-run figure of these histories (known: {', '.join(known)})")
+    columns = ["metric", "group", "runs", "median", "ci_low", "ci_high", "U", "p", "A", "values"]
+    table = []
+    for m in metrics:
+        for row in compare([(name, [r.get(m, math.nan) for r in runs]) for name, runs in groups]):
+            table.append([m, row.group, len(row.values), row.median, row.low, row.high, row.u, row.p, row.a,
+                          " ".join(f"{_rounded(v, None)}" for v in row.values)])
+    if args.csv:
+        print(format_csv(columns, [[_rounded(c, None) for c in r] for r in table]), end="")
+        return 0
+    first = groups[0][0]
+    print(f"median [{LEVEL:.0%} bootstrap interval, {RESAMPLES} resamples]; against {first}: two-sided "
+          "Mann-Whitney U, its p, and Vargha-Delaney A = P(run > run of the first) + P(tie)/2")
+    for m in metrics:
+        body = []
+        for r in (r for r in table if r[0] == m):
+            ci = "-" if math.isnan(r[4]) else f"[{_cell(r[4])}, {_cell(r[5])}]"
+            p = "-" if math.isnan(r[7]) else f"{r[7]:.3g}"
+            body.append([r[1], str(r[2]), _cell(r[3]), ci, _cell(r[6]), p, _cell(r[8]),
+                         " ".join(_cell(float(v)) for v in r[9].split())])
+        print(f"\n{m}")
+        print(aligned(["group", "runs", "median", "95% interval", "U", "p", "A", "values"], body))
+    return 0
+
+
 def cmd_trials(args) -> int:
     from ..analysis.slow import slow_trials
     from ..analysis.tables import aligned, format_csv
@@ -672,6 +736,7 @@ COMMANDS = {
     "validate": cmd_validate,
     "plot": cmd_plot,
     "summary": cmd_summary,
+    "compare": cmd_compare,
     "cells": cmd_cells,
     "rules": cmd_rules,
     "export": cmd_export,

@@ -80,6 +80,21 @@ def study_table(folder) -> tuple[list[str], list[list]]:
     return columns, table
 
 
+def point_runs(folder) -> list[tuple[str, list[dict]]]:
+    """Per point of the study, in its order: its name (``point N (KEY = VALUE, ...)``) and
+    :func:`~ncs_des.analysis.summary.per_run` of the replicates it has done (finished or partial)."""
+    folder = Path(folder)
+    points, keys = study_points(folder)
+    out = []
+    for number, point in enumerate(points):
+        history = folder / point["file"]
+        source = history if history.is_file() else partial_path(history) if partial_path(history).is_dir() else None
+        settings = ", ".join(f"{k} = {point['values'][k]}" for k in keys)
+        out.append((f"point {number} ({settings})" if settings else f"point {number}",
+                    per_run(source) if source is not None else []))
+    return out
+
+
 def format_table(columns, rows) -> str:
     """The table as aligned text, ``mean +- half`` per figure."""
     fixed = columns.index("replicates") + 1
