@@ -501,24 +501,19 @@ def cmd_compare(args) -> int:
         if m not in known:
             raise NcsError(f"--metric {m}: not a per-run figure of these histories (known: {', '.join(known)})")
     columns = ["metric", "group", "runs", "median", "ci_low", "ci_high", "U", "p", "A", "values"]
-    table = []
-    for m in metrics:
-        for row in compare([(name, [r.get(m, math.nan) for r in runs]) for name, runs in groups]):
-            table.append([m, row.group, len(row.values), row.median, row.low, row.high, row.u, row.p, row.a,
-                          " ".join(f"{_rounded(v, None)}" for v in row.values)])
+    results = [(m, compare([(name, [r.get(m, math.nan) for r in runs]) for name, runs in groups])) for m in metrics]
     if args.csv:
-        print(format_csv(columns, [[_rounded(c, None) for c in r] for r in table]), end="")
+        table = [[m, r.group, len(r.values), *(_rounded(x, None) for x in (r.median, r.low, r.high, r.u, r.p, r.a)),
+                  " ".join(str(_rounded(v, None)) for v in r.values)] for m, rows in results for r in rows]
+        print(format_csv(columns, table), end="")
         return 0
-    first = groups[0][0]
-    print(f"median [{LEVEL:.0%} bootstrap interval, {RESAMPLES} resamples]; against {first}: two-sided "
+    print(f"median [{LEVEL:.0%} bootstrap interval, {RESAMPLES} resamples]; against {groups[0][0]}: two-sided "
           "Mann-Whitney U, its p, and Vargha-Delaney A = P(run > run of the first) + P(tie)/2")
-    for m in metrics:
-        body = []
-        for r in (r for r in table if r[0] == m):
-            ci = "-" if math.isnan(r[4]) else f"[{_cell(r[4])}, {_cell(r[5])}]"
-            p = "-" if math.isnan(r[7]) else f"{r[7]:.3g}"
-            body.append([r[1], str(r[2]), _cell(r[3]), ci, _cell(r[6]), p, _cell(r[8]),
-                         " ".join(_cell(float(v)) for v in r[9].split())])
+    for m, rows in results:
+        body = [[r.group, str(len(r.values)), _cell(r.median),
+                 "-" if math.isnan(r.low) else f"[{_cell(r.low)}, {_cell(r.high)}]",
+                 _cell(r.u), "-" if math.isnan(r.p) else f"{r.p:.3g}", _cell(r.a),
+                 " ".join(_cell(v) for v in r.values)] for r in rows]
         print(f"\n{m}")
         print(aligned(["group", "runs", "median", "95% interval", "U", "p", "A", "values"], body))
     return 0
