@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import assert_usage_error, cli
 from scipy import stats
 
 from ncs_des.analysis.compare import compare, mann_whitney, median_interval, vargha_delaney
 from ncs_des.analysis.summary import per_run
+
+from helpers import assert_usage_error, cli
 
 WOODS1 = Path(__file__).resolve().parents[1] / "scenarios" / "woods1.toml"
 
@@ -123,7 +124,8 @@ def test_compare_tests_each_group_against_the_first():
 def histories(tmp_path_factory):
     """Two short woods1 histories of 3 runs each, their seeds (and beta) differing."""
     folder = tmp_path_factory.mktemp("compare")
-    for name, extra in (("a.h5", ["--set", "run.seed=1"]), ("b.h5", ["--set", "run.seed=2", "--set", "learner.beta=0.9"])):
+    settings = (("a.h5", ["--set", "run.seed=1"]), ("b.h5", ["--set", "run.seed=2", "--set", "learner.beta=0.9"]))
+    for name, extra in settings:
         proc = cli(folder, "run", WOODS1, "-o", name, "--set", "run.trials=200", "--set", "run.exploit_trials=50",
                    "--runs", "3", *extra)  # fmt: skip
         assert proc.returncode == 0, proc.stderr
