@@ -19,6 +19,7 @@ from ..history.reader import (
     change_trials,
     hidden_distribution,
     logged_trials,
+    metadata,
     name_of,
     open_history,
     opened,
@@ -44,7 +45,8 @@ __all__ = [
     "advocacy", "alive_after", "ancestry", "class_counts", "descendants", "founders", "genealogy", "rules",
     "trials_frame",
     "action_log", "actions_last", "arena_summary", "births", "change_response", "change_trials", "format_summary",
-    "hidden_distribution", "logged_trials", "mean_over_runs", "name_of", "moving_average", "open_history", "opened",
+    "hidden_distribution", "logged_trials", "mean_over_runs", "metadata", "name_of", "moving_average", "open_history",
+    "opened",
     "plugins_used", "resolved_scenario", "run_indices", "run_mean_moving_average", "scenario_path", "scenario_text",
     "snapshots", "summary", "tick_seconds", "trajectory", "trajectory_trials", "trial_names", "trials", "world_kind",
 ]

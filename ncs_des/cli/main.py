@@ -442,7 +442,8 @@ def _refuse_folder(history) -> None:
 
 
 def cmd_summary(args) -> int:
-    from ..analysis import format_summary, summary
+    from ..analysis import format_summary, metadata, summary
+    from ..history.metadata import one_line
     from ..analysis.tables import format_csv
     from ..studies.table import format_table, is_study_folder, study_table
 
@@ -457,6 +458,7 @@ def cmd_summary(args) -> int:
         print(format_csv(list(row), [[_rounded(v, None) for v in row.values()]]), end="")
         return 0
     print(format_summary(s))
+    print(one_line(metadata(args.history)))
     return 0
 
 

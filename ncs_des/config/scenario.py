@@ -215,6 +215,9 @@ class RecordConfig(Strict):
     observers: tuple[str, ...] = Field(
         (), description="observer plugins to run beside the HDF5 recorder (parameters from [params.NAME])"
     )
+    host: bool = Field(
+        False, description="record the machine's name in the history's metadata (false: it is left out)"
+    )
 
 
 # ---------------------------------------------------------------- scenario

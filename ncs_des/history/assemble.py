@@ -35,7 +35,7 @@ import h5py
 import numpy as np
 
 from ..errors import HistoryError
-from . import checksum
+from . import checksum, metadata
 from .atomic import read_arrays, replacing
 from .names import describe
 from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder, where_in
@@ -488,7 +488,21 @@ def assemble(partial, dst: h5py.File, compress: bool = False) -> None:
     runs = dst.require_group("runs")
     for index in started_runs(partial):
         _assemble_run(partial, run_folder(partial, index), runs.create_group(str(index)), compress)
+    _complete_metadata(partial, dst)
     _describe(dst)
+
+
+def _complete_metadata(partial: Path, dst: h5py.File) -> None:
+    """The root's ``metadata`` with the runs' start and end times (:func:`.metadata.completed`);
+    a history without it (written before it was recorded) is left as it is."""
+    text = dst.attrs.get(metadata.ATTRIBUTE)
+    if text is None:
+        return
+    where = f"{partial}: {ROOT_FILE} attribute {metadata.ATTRIBUTE}"
+    meta = metadata.parse(text.decode("utf-8") if isinstance(text, bytes) else str(text), where)
+    planned = dst.attrs.get("runs_planned", 0)
+    runs = [dict(g.attrs) for g in dst["runs"].values()]
+    dst.attrs[metadata.ATTRIBUTE] = json.dumps(metadata.completed(meta, runs, int(planned)))
 
 
 def root_scenario(partial) -> tuple[str, dict]:

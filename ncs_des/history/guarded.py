@@ -33,7 +33,8 @@ ROOT_ATTRIBUTES = {
 }  # fmt: skip
 RUN_ATTRIBUTES = {
     "run_index": int, "trials_done": int, "steps_total": int, "complete": bool, "wall_seconds": float,
-    "sim_time": int, "sim_seconds": float, "optimal_steps": float, "optimal_time": float,
+    "sim_time": int, "sim_seconds": float, "optimal_steps": float, "optimal_time": float, "started": str,
+    "finished": str,
 }  # fmt: skip
 #: snapshot arrays with one entry per snapshot; the others are (snapshots, rules, ...)
 SNAPSHOT_COUNTERS = ("trial", "step")

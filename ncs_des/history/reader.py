@@ -38,6 +38,7 @@ import numpy as np
 from ..errors import HistoryError
 from ..kernel.outcomes import CAUSE_CODES
 from ..kernel.trial import ACTION_LOG_COLUMNS
+from . import metadata as run_metadata
 from .assemble import H5_ERRORS, in_memory, is_partial, library_message, source_name
 from .folder import check_folder
 from .guarded import (
@@ -352,3 +353,23 @@ def scenario_path(path) -> str:
     """The scenario file's path as it was given to ``ncs-des run``."""
     with opened(path) as f:
         return attribute(f, "scenario_path", str, "")
+
+
+def metadata(path) -> dict:
+    """Which code, machine and command wrote the history, and when (:mod:`.metadata`): a dict with
+    the keys ``version``, ``git_commit``, ``git_dirty``, ``python``, ``numpy``, ``h5py``,
+    ``pymunk``, ``cpus``, ``started``, ``finished``, ``command`` (and ``host`` where
+    ``record.host = true``), None for what is not known.  A history written before the metadata
+    was recorded gives None for all but the versions its ``versions`` attribute holds."""
+    with opened(path) as f:
+        where = f"{source_name(f)}: root attribute {run_metadata.ATTRIBUTE}"
+        text = attribute(f, run_metadata.ATTRIBUTE, str)
+        if text is not None:
+            return run_metadata.parse(text, where)
+        out = run_metadata.empty()
+        known = attribute(f, "versions", dict, {})
+        for key, package in (("version", "ncs-des"), ("python", "python"), ("numpy", "numpy"), ("h5py", "h5py"),
+                             ("pymunk", "pymunk")):
+            value = known.get(package)
+            out[key] = value if isinstance(value, str) and value != "absent" else None
+        return out

@@ -25,6 +25,7 @@ import h5py
 import numpy as np
 
 from ..kernel.world import TimedWorld
+from . import metadata
 from .atomic import TMP_SUFFIX, read_json, replacing, write_arrays, write_json
 from .schema import BIRTHS, END_FILE, FORMAT, FORMAT_VERSION, LOGGED, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
 
@@ -56,7 +57,8 @@ def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=No
     resolved scenario.  ``world``: a fresh world of the scenario (its kind,
     tick and optimum), or ``attrs``: :func:`world_attrs` of one, taken
     already; ``selection``: the plugins that serve the run; ``inputs``:
-    ``{path: sha256}`` of the files the run reads."""
+    ``{path: sha256}`` of the files the run reads.  The ``metadata`` attribute
+    (:mod:`.metadata`) is taken now: the code, the machine, the command line."""
     v = versions()
     with replacing(Path(folder) / ROOT_FILE) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["format"] = FORMAT
@@ -66,6 +68,7 @@ def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=No
         f.attrs["scenario_path"] = str(loaded.path)
         f.attrs["overrides"] = json.dumps(list(loaded.raw_overrides))
         f.attrs["runs_planned"] = runs_planned
+        f.attrs[metadata.ATTRIBUTE] = json.dumps(metadata.collect(bool(loaded.config.record.host)))
         if attrs is None and world is not None:
             attrs = world_attrs(world)
         if attrs is not None:

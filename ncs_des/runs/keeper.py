@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from ..history.metadata import utc_now
 from ..history.schema import CHECKPOINT_FILE, run_folder
 from ..history.segments import RunWriter, cut
 from ..kernel.simulation import Start
@@ -109,7 +110,8 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     last = cfg.run.trials - 1
     if saved is None:
         seq = run_seed(cfg.run.seed, index)
-        attrs = {"run_index": index, "seed_entropy": str(seq.entropy), "spawn_key": str(list(seq.spawn_key))}
+        attrs = {"run_index": index, "seed_entropy": str(seq.entropy), "spawn_key": str(list(seq.spawn_key)),
+                 "started": utc_now()}
         writer = RunWriter(folder, cfg.record, last, attrs=attrs)
         start, spent = Start(), 0.0
     else:
@@ -143,7 +145,7 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     if keeper.stopped:
         return False
     wall = spent + time.perf_counter() - t0
-    writer.finish({"wall_seconds": wall, "sim_time": int(env.now), "sim_seconds": env.now * world.tick_seconds,
-                   **world.optimum()})
+    writer.finish({"wall_seconds": wall, "finished": utc_now(), "sim_time": int(env.now),
+                   "sim_seconds": env.now * world.tick_seconds, **world.optimum()})
     saved_file.unlink(missing_ok=True)
     return True
