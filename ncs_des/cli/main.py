@@ -443,8 +443,8 @@ def _refuse_folder(history) -> None:
 
 def cmd_summary(args) -> int:
     from ..analysis import format_summary, metadata, summary
-    from ..history.metadata import one_line
     from ..analysis.tables import format_csv
+    from ..history.metadata import one_line
     from ..studies.table import format_table, is_study_folder, study_table
 
     if is_study_folder(args.history):

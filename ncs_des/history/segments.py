@@ -25,7 +25,7 @@ import h5py
 import numpy as np
 
 from ..kernel.world import TimedWorld
-from . import metadata
+from . import metadata as run_metadata
 from .atomic import TMP_SUFFIX, read_json, replacing, write_arrays, write_json
 from .schema import BIRTHS, END_FILE, FORMAT, FORMAT_VERSION, LOGGED, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
 
@@ -68,7 +68,7 @@ def write_root(folder: Path, loaded, runs_planned: int, world=None, selection=No
         f.attrs["scenario_path"] = str(loaded.path)
         f.attrs["overrides"] = json.dumps(list(loaded.raw_overrides))
         f.attrs["runs_planned"] = runs_planned
-        f.attrs[metadata.ATTRIBUTE] = json.dumps(metadata.collect(bool(loaded.config.record.host)))
+        f.attrs[run_metadata.ATTRIBUTE] = json.dumps(run_metadata.collect(bool(loaded.config.record.host)))
         if attrs is None and world is not None:
             attrs = world_attrs(world)
         if attrs is not None:
