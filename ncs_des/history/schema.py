@@ -22,12 +22,14 @@ Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the nam
                                    runs_planned,
                                    world_kind, goal_name, tick_seconds, actions_last, plugins (JSON: which plugin,
                                    package and version served each stage, and the observers),
-                                   and the fresh world's optimum (optimal_steps / optimal_time)
+                                   and the fresh world's optimum (optimal_steps / optimal_time),
+                                   metadata (JSON: code, machine, times and command line; .metadata)
     /scenario               the scenario file's text (string dataset: attributes are limited to 64 KiB)
     /scenario_resolved      the validated scenario after --set, as JSON (every default and plugin parameter)
     /runs/<i>               attrs: run_index, seed_entropy, spawn_key, wall_seconds, trials_done,
                                    steps_total, complete, sim_time (ticks), sim_seconds,
-                                   and the world's optimum at the run's end (optimal_steps / optimal_time)
+                                   and the world's optimum at the run's end (optimal_steps / optimal_time),
+                                   started, finished (UTC, ISO 8601)
     /runs/<i>/trials/<name> one entry per finished trial (kernel.trial.TrialStats.record), 1-D;
                                    trials/trial is the dimension scale of them all
     /runs/<i>/trial_arrays/<name>  per-trial arrays, (trials, ...): hidden_counts (trials, hidden_max + 1),
