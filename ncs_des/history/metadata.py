@@ -141,7 +141,7 @@ def parse(text: str, where: str) -> dict:
     for key, kind in wanted.items():
         item = value.get(key)
         ok = item is None or (isinstance(item, kind) and not (kind is int and isinstance(item, bool)))
-        if ok and kind is list:
+        if ok and kind is list and item is not None:
             ok = all(isinstance(a, str) for a in item)
         if not ok:
             raise HistoryError(f"{where}: {key} is {json.dumps(item)[:40]}, expected "
