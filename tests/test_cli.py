@@ -481,8 +481,9 @@ def test_summary_command(history):
     exploit, _, mu_last = _expected_numbers(path)
     assert f"exploit {exploit:.2f}" in proc.stdout
     assert f"last trial {mu_last:.3f}" in proc.stdout
-    # the same summary the run printed after "wrote ..."
-    assert proc.stdout.strip() in run_proc.stdout
+    # the same summary the run printed after "wrote ...", and a last line of the run's metadata
+    *lines, last = proc.stdout.strip().splitlines()
+    assert "\n".join(lines) in run_proc.stdout and last.startswith("metadata: ncs-des ")
 
 
 def test_summary_of_missing_history(tmp_path):
