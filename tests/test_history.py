@@ -201,7 +201,8 @@ def test_same_seed_is_bit_identical(hist):
     assert_same_datasets(hist["a"], hist["b"])
     for i in range(RUNS):
         a, b = run_attrs(hist["a"], i), run_attrs(hist["b"], i)
-        a.pop("wall_seconds"), b.pop("wall_seconds")
+        for clock in ("wall_seconds", "started", "finished"):  # the wall clock's, not the run's results
+            a.pop(clock), b.pop(clock)
         assert a == b
 
 
