@@ -13,6 +13,8 @@ from unittest import mock
 
 import h5py
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ncs_des import analysis as an
 from ncs_des.errors import HistoryError
@@ -95,15 +97,20 @@ def _checkout(folder: Path) -> Path:
 
 
 def test_the_dirty_flag_follows_tracked_changes_not_untracked_files(tmp_path):
-    if shutil.which("git") is None:
-        pytest.skip("no git")
-    package = _checkout(tmp_path / "clone")
-    head = _git("rev-parse", "HEAD", cwd=package.parent).strip()
-    assert md.git_state(package) == (head, False)
+    if shutil.which("git") is None or not (REPO / ".git").exists():
+        pytest.skip("not run from a git checkout")
+    clone = tmp_path / "clone"
+    _git("clone", "-q", str(REPO), str(clone), cwd=tmp_path)  # a clone of this checkout, at its HEAD
+    package = clone / "ncs_des"
+    assert md.git_state(package) == (_git("rev-parse", "HEAD").strip(), False)
     (package / "new.py").write_text("y = 2\n")  # untracked: as git describe --dirty, not dirty
-    assert md.git_state(package) == (head, False)
-    (package / "__init__.py").write_text("x = 2\n")
-    assert md.git_state(package) == (head, True)
+    assert md.git_state(package)[1] is False
+    with (package / "version.py").open("a") as f:  # a tracked file changed
+        f.write("# changed\n")
+    assert md.git_state(package) == (_git("rev-parse", "HEAD").strip(), True)
+    _git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qam", "changed", cwd=clone)
+    commit = _git("rev-parse", "HEAD", cwd=clone).strip()
+    assert commit != _git("rev-parse", "HEAD").strip() and md.git_state(package) == (commit, False)
 
 
 def test_no_checkout_or_no_git_gives_none_and_the_run_goes_on(tmp_path, monkeypatch):
@@ -233,3 +240,17 @@ replicates = 2
         meta = an.metadata(tmp_path / "out" / point)
         assert set(meta) == KEYS | {"host"} and meta["command"] == argv and meta["host"] == socket.gethostname()
         assert _time(meta["started"]) <= _time(meta["finished"])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(max_size=30),
+                    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(
+                        st.sampled_from([*KEYS, "host", "other"]), inner, max_size=6), max_leaves=12))
+def test_parsing_any_json_gives_the_keys_or_one_line(value):
+    try:
+        meta = md.parse(json.dumps(value), "x.h5: root attribute metadata")
+    except HistoryError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("x.h5: root attribute metadata")
+        return
+    assert isinstance(value, dict) and set(KEYS) <= set(meta) <= set(KEYS) | {"host"}
+    assert all(meta[k] == value.get(k) for k in meta)
