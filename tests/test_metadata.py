@@ -189,6 +189,8 @@ def test_a_bad_metadata_attribute_is_one_line(history, tmp_path, text, expected)
         an.metadata(bad)
     message = str(err.value)
     assert "\n" not in message and message.startswith(f"{bad}: root attribute metadata") and expected in message
+    with pytest.raises(HistoryError, match="root attribute metadata"):  # refused when opened, whatever is read
+        an.run_indices(bad)
 
 
 def test_the_history_times_are_the_first_start_and_the_last_end():

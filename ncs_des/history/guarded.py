@@ -23,6 +23,7 @@ import numpy as np
 
 from ..errors import HistoryError
 from . import checksum
+from . import metadata as run_metadata
 from .assemble import H5_ERRORS, json_object, library_message, source_name
 from .schema import COORDINATES, LOGGED, TRIAL_DTYPES
 
@@ -297,12 +298,20 @@ def resolved_json(f: h5py.File) -> dict | None:
     return resolved
 
 
+def root_metadata(f: h5py.File) -> dict | None:
+    """The root attribute ``metadata`` parsed and checked (:func:`.metadata.parse`), None if absent."""
+    text = attribute(f, run_metadata.ATTRIBUTE, str)
+    if text is None:
+        return None
+    return run_metadata.parse(text, f"{source_name(f)}: root attribute {run_metadata.ATTRIBUTE}")
+
+
 def check_history(f: h5py.File) -> None:
     """Check what the readers rely on, so that a damaged history is refused
     in one line when it is opened (:class:`HistoryError`): the root and run
     attributes of :data:`ROOT_ATTRIBUTES` / :data:`RUN_ATTRIBUTES` have their
-    types; ``/scenario`` and ``/scenario_resolved`` are one string each, the
-    latter a JSON object; ``runs``, ``runs/<i>``, ``trials``,
+    types, and ``metadata`` its keys' (:func:`root_metadata`); ``/scenario`` and
+    ``/scenario_resolved`` are one string each, the latter a JSON object; ``runs``, ``runs/<i>``, ``trials``,
     ``trial_arrays``, ``snapshots``, ``trajectories`` and ``action_logs`` are groups; the
     per-trial datasets hold numbers, 1-D (``trial_arrays``: 2-D or more);
     the snapshot arrays agree in their snapshots and rules.  And the structure:
@@ -312,6 +321,7 @@ def check_history(f: h5py.File) -> None:
     elsewhere is found by :func:`read_dataset`."""
     for key, kind in ROOT_ATTRIBUTES.items():
         attribute(f, key, kind)
+    root_metadata(f)
     text_dataset(f, "scenario")
     planned = attribute(f, "runs_planned", int)
     resolved = resolved_json(f)

@@ -51,6 +51,7 @@ from .guarded import (
     object_path,
     read_dataset,
     resolved_json,
+    root_metadata,
     run_groups,
     snapshot_datasets,
     text_dataset,
@@ -362,10 +363,9 @@ def metadata(path) -> dict:
     ``record.host = true``), None for what is not known.  A history written before the metadata
     was recorded gives None for all but the versions its ``versions`` attribute holds."""
     with opened(path) as f:
-        where = f"{source_name(f)}: root attribute {run_metadata.ATTRIBUTE}"
-        text = attribute(f, run_metadata.ATTRIBUTE, str)
-        if text is not None:
-            return run_metadata.parse(text, where)
+        recorded = root_metadata(f)
+        if recorded is not None:
+            return recorded
         out = run_metadata.empty()
         known = attribute(f, "versions", dict, {})
         for key, package in (("version", "ncs-des"), ("python", "python"), ("numpy", "numpy"), ("h5py", "h5py"),
