@@ -34,6 +34,7 @@ from .errors import NcsError
 from .kernel.outcomes import StepContext, step_outcome
 from .kernel.trial import Trial
 from .learner.learner import Learner
+from .plugins.context import RunContext
 from .plugins.manager import build_manager
 from .plugins.registry import select
 from .runs.build import run_streams
@@ -87,7 +88,8 @@ class NCSAgent:
                                np.random.default_rng(learner_seq),
                                self.encode.distinct)  # fmt: skip
         self.learner.hooks.notify("ncs_run_start", learner=self.learner,
-                                  world=_Spaces(self.encode.width, int(action_space.n)), run_index=run_index)
+                                  world=_Spaces(self.encode.width, int(action_space.n)), run_index=run_index,
+                                  context=RunContext(run_index))
         self.explore = explore
         self.trial = 0
         self._taken: Trial | None = None  # the trial in progress, made at its first act

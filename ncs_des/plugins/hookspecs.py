@@ -47,6 +47,7 @@ if TYPE_CHECKING:
     from ..kernel.world import World
     from ..learner.learner import Learner
     from ..rulebase import GeneSpec, RuleBatch
+    from .context import RunContext
 
 PROJECT = "ncs_des"
 hookspec = pluggy.HookspecMarker(PROJECT)
@@ -352,13 +353,16 @@ def ncs_validate(scenario: Scenario, world: World, n_outputs: int, genes: Mappin
 # Observers and the life cycle: every registered implementation is called.
 # --------------------------------------------------------------------------
 @observer_hook
-def ncs_run_start(learner: Learner, world: World, run_index: int) -> None:
+def ncs_run_start(learner: Learner, world: World, run_index: int, context: RunContext) -> None:
     """A run is about to start: the population is seeded, nothing has acted.
     Per-run set-up that needs the world (e.g. its ``tick_seconds``) goes here.
 
     :param learner: the learner.
     :param world: the run's world.
     :param run_index: the replicate, ``0 .. run.runs - 1``.
+    :param context: where and what the run is (:class:`~ncs_des.plugins.context.RunContext`:
+        its history, partial folder, replicate, and in a study its point); an
+        observer names its own files from it, so that no two runs share one.
     :return: nothing; ignored.
     """
 

@@ -15,6 +15,7 @@ import numpy as np
 from ..kernel.simulation import Observers, Start, simulate
 from ..learner.learner import Learner
 from ..plugins.calling import Hooks
+from ..plugins.context import RunContext
 from ..plugins.manager import build_manager
 from ..plugins.registry import select
 from ..worlds.registry import make_world
@@ -60,7 +61,7 @@ def build_run(loaded, index: int, observers=(), births: bool = False, world=None
 
 
 def run_replicate(loaded, index: int, replicate: Replicate, start: Start = Start(), stop=None, env=None,
-                  log_actions: bool = False, started=None):
+                  log_actions: bool = False, started=None, context: RunContext | None = None):
     """Run replicate ``index`` of ``loaded``, built (:func:`build_run`), from
     ``start`` to the end of its plan or until ``stop()`` says so after a trial
     (:func:`~ncs_des.kernel.simulation.simulate`); return the SimPy
@@ -69,10 +70,12 @@ def run_replicate(loaded, index: int, replicate: Replicate, start: Start = Start
     there), the trial loop with the observers' ``ncs_trial_end`` and
     ``ncs_change``, and ``ncs_run_end`` however the loop ends.  ``env``: an
     environment to run in (its clock at ``start.now``); ``log_actions``: the
-    records carry their action logs."""
+    records carry their action logs; ``context``: what the plugins' ``ncs_run_start``
+    is told of the run (by default only its replicate, :class:`~ncs_des.plugins.context.RunContext`)."""
     world, pm, learner = replicate
     hooks = Hooks(pm)
-    hooks.notify("ncs_run_start", learner=learner, world=world, run_index=index)
+    context = context if context is not None else RunContext(index)
+    hooks.notify("ncs_run_start", learner=learner, world=world, run_index=index, context=context)
     if started is not None:
         started()
     try:

@@ -15,11 +15,13 @@ and then tells the kernel to stop.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
-from ..history.schema import CHECKPOINT_FILE, run_folder
+from ..history.schema import CHECKPOINT_FILE, PARTIAL_SUFFIX, run_folder
 from ..history.segments import RunWriter, cut
 from ..kernel.simulation import Start
+from ..plugins.context import RunContext, StudyPoint
 from ..plugins.hookspecs import hookimpl
 from . import checkpoint
 from .build import build_run, run_replicate, run_seed
@@ -97,11 +99,23 @@ class Progress:
             self.pending = 0
 
 
-def record_run(loaded, index: int, partial, report=None, stop_requested=None) -> bool:
+def run_context(partial, index: int, point: StudyPoint | None = None, out=None) -> RunContext:
+    """The context of replicate ``index`` written into ``partial`` (its
+    history: ``partial`` without ``.partial``, unless ``out`` is given)."""
+    partial = Path(partial)
+    if out is None:
+        out = partial.with_name(partial.name.removesuffix(PARTIAL_SUFFIX))
+    return RunContext(index, Path(out), partial, point)
+
+
+def record_run(loaded, index: int, partial, report=None, stop_requested=None, point: StudyPoint | None = None,
+               out=None) -> bool:
     """Run (or resume) replicate ``index`` into its folder of ``partial``.
     ``report(n)``: progress, in trials; ``stop_requested()``: asked at each
-    trial boundary.  Returns True when the run completed, False when it
-    stopped at a checkpoint."""
+    trial boundary; ``point``: the study point it belongs to, and ``out``
+    the history it is for (by default ``partial`` without ``.partial``), for
+    the observers' context (:func:`run_context`).  Returns True when the run
+    completed, False when it stopped at a checkpoint."""
     cfg = loaded.config
     folder = run_folder(partial, index)
     saved_file = folder / CHECKPOINT_FILE
@@ -137,7 +151,8 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None) ->
     state.update(world=world, pm=pm, learner=learner)
     started = (lambda: checkpoint.restore_plugins(pm, learner, saved)) if saved is not None else None
     try:
-        run_replicate(loaded, index, replicate, start, keeper.should_stop, env, cfg.record.actions_every > 0, started)
+        run_replicate(loaded, index, replicate, start, keeper.should_stop, env, cfg.record.actions_every > 0, started,
+                      run_context(partial, index, point, out))
     finally:
         world.close()  # a world on a link lets go of it (a robot is stopped)
     if keeper.stopped:

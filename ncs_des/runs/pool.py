@@ -30,7 +30,9 @@ POLL_SECONDS = 0.2
 def start_worker(task: Task, report: bool) -> subprocess.Popen:
     """A worker process running ``task`` (reporting progress when ``report``), its stdout not blocking."""
     spec = {"scenario": str(task.loaded.path), "overrides": list(task.loaded.raw_overrides), "index": task.index,
-            "partial": str(task.partial), "report": report, "parent": os.getpid()}  # fmt: skip
+            "partial": str(task.partial), "report": report, "parent": os.getpid(),
+            "point": None if task.point is None else [task.point.number, task.point.name,
+                                                      [list(kv) for kv in task.point.settings]]}  # fmt: skip
     # the parent's packages, as it sees them
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     proc = subprocess.Popen(  # -P: no working directory before them, so a folder holding another ncs_des is not read

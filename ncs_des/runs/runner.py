@@ -158,7 +158,8 @@ def _run_here(tasks, progress, done, named) -> int | None:
                 if stopper.requested():
                     break
                 try:
-                    finished = record_run(task.loaded, task.index, task.partial, progress, stopper.requested)
+                    finished = record_run(task.loaded, task.index, task.partial, progress, stopper.requested,
+                                          task.point)
                 except Exception as exc:
                     if not named and not isinstance(exc, ContractBroken):  # a breach names its run, as a worker's does
                         raise

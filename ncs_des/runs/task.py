@@ -8,14 +8,17 @@ from typing import NamedTuple
 from ..config.loading import Loaded
 from ..errors import NcsError, RunFailed, one_line
 from ..history.schema import PARTIAL_SUFFIX
+from ..plugins.context import StudyPoint
 
 
 class Task(NamedTuple):
-    """One replicate to run: replicate ``index`` of ``loaded`` into the partial folder ``partial``."""
+    """One replicate to run: replicate ``index`` of ``loaded`` into the partial
+    folder ``partial``; ``point``: the study point it belongs to (its observers' context)."""
 
     loaded: Loaded
     partial: Path
     index: int  # type: ignore[assignment]  # (a field shadowing tuple.index; its name is kept)
+    point: StudyPoint | None = None
 
     def failed(self, exc: BaseException, history: bool = True) -> Exception:
         """``exc``, raised by this task, as an error whose message begins with

@@ -66,6 +66,19 @@ def _say(kind: str, value) -> None:
     print(f"{kind} {json.dumps(value)}", flush=True)
 
 
+def _point(value):
+    """The study point of the spec (``[number, name, [[key, value], ...]]`` or None), checked."""
+    from ..plugins.context import StudyPoint
+
+    if value is None:
+        return None
+    number, name, settings = value
+    if not (isinstance(number, int) and isinstance(name, str)
+            and all(isinstance(k, str) and isinstance(v, str) for k, v in settings)):
+        raise ValueError(f"spec point: expected [int, str, [[str, str], ...]], got {value!r}")
+    return StudyPoint(number, name, tuple((k, v) for k, v in settings))
+
+
 def main(spec: dict) -> int:
     from pathlib import Path
 
@@ -79,7 +92,7 @@ def main(spec: dict) -> int:
         text, resolved = root_scenario(spec["partial"])  # what the history records, not the file as it is now
         loaded = as_recorded(resolved, spec["scenario"], text, spec["overrides"])
         done = record_run(loaded, spec["index"], Path(spec["partial"]), report,
-                          lambda: bool(_stops) or _orphaned(spec["parent"]))
+                          lambda: bool(_stops) or _orphaned(spec["parent"]), _point(spec.get("point")))
     except NcsError as exc:
         _say("error", str(exc))  # the parent names the run (Task.failed)
         return 2

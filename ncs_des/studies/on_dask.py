@@ -29,7 +29,7 @@ from pathlib import Path
 
 from ..errors import NcsError
 from ..history.atomic import TMP_SUFFIX, fsync_path
-from ..history.schema import CHECKPOINT_FILE, run_folder
+from ..history.schema import CHECKPOINT_FILE, PARTIAL_SUFFIX, run_folder
 from ..runs.keeper import record_run
 from ..runs.signals import Aborted, Stopper
 
@@ -39,13 +39,19 @@ RETRIES = 3
 POLL_SECONDS = 0.1
 
 
-def replicate_files(loaded, index: int) -> dict[str, bytes]:
+def replicate_files(loaded, index: int, point=None, out=None) -> dict[str, bytes]:
     """Run replicate ``index`` of ``loaded`` here, in a scratch folder; the
-    files of its run folder by name (not the checkpoint)."""
+    files of its run folder by name (not the checkpoint).  ``point`` and
+    ``out`` (the history it is for) are its observers' context: an observer's
+    own files go beside ``out``, on a disk the worker shares, or nowhere."""
     with tempfile.TemporaryDirectory(prefix="ncs-des-task-") as scratch:
-        record_run(loaded, index, Path(scratch))
+        record_run(loaded, index, Path(scratch), point=point, out=out)
         folder = run_folder(scratch, index)
         return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.name != CHECKPOINT_FILE}
+
+
+def _history(partial: Path) -> Path:
+    return partial.with_name(partial.name.removesuffix(PARTIAL_SUFFIX))
 
 
 def put_replicate(partial: Path, index: int, files: dict[str, bytes]) -> None:
@@ -159,7 +165,8 @@ def run_on_dask(client, tasks, progress=None, done=None) -> int | None:
     with Stopper() as stopper:  # in place before the first task is submitted
         try:
             for t in tasks:
-                futures[client.submit(replicate_files, t.loaded, t.index, retries=RETRIES, pure=False)] = t
+                futures[client.submit(replicate_files, t.loaded, t.index, t.point,
+                                      _history(t.partial), retries=RETRIES, pure=False)] = t
             while futures and not stopper.requested():
                 ready = [f for f in futures if f.done()]
                 if not ready:

@@ -146,6 +146,11 @@ class Point:
     def file(self) -> str:
         return f"point-{self.number:03d}.h5"
 
+    @property
+    def name(self) -> str:
+        """A listed point's name, else its grid values (``key = value, ...``)."""
+        return str(self.values["name"]) if "name" in self.values else describe(self.values)
+
     def cells(self) -> dict[str, str]:
         """The values as the index and ``study.json`` show them."""
         return shown(self.values)

@@ -22,6 +22,7 @@ from ..errors import OutputError
 from ..history.assemble import run_complete
 from ..history.atomic import replacing
 from ..history.schema import partial_path
+from ..plugins.context import StudyPoint
 from ..runs.lock import OutputLock
 from ..runs.runner import Task, check_output, finish, prepare, run_tasks
 from ..runs.signals import Aborted, Interrupted, at_once
@@ -137,7 +138,8 @@ def _sweep(study: Study, out_dir: Path, jobs: int, progress, stack: ExitStack, c
         out = out_dir / p.file
         stack.enter_context(OutputLock(out))
         partial = prepare(out, p.loaded, force=False, resume=True, root=p.root)
-        todo = [] if partial is None else [Task(p.loaded, partial, i) for i in range(replicates)
+        point = StudyPoint(p.number, p.name, tuple(p.cells().items()))
+        todo = [] if partial is None else [Task(p.loaded, partial, i, point) for i in range(replicates)
                                            if not run_complete(partial, i)]
         skipped += (replicates - len(todo)) * p.loaded.config.run.trials
         tasks += todo

@@ -8,7 +8,9 @@ from ncs_des.plugins import Plugin, hookimpl
 class TrialLogParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    path: str = Field("trials-{run}.csv", description="CSV file per run; {run} is the run index")
+    path: str = Field("{history}.trials-{run}.csv",
+                      description="CSV file per run; {run} is the run index, {history} the history's path without "
+                                  ".h5 (in a sweep, each point's), {point} the study point's number (0 outside one)")
 
 
 class TrialLog(Plugin):
@@ -27,8 +29,10 @@ class TrialLog(Plugin):
         self.file = None  # per run: each run has its own instance
 
     @hookimpl
-    def ncs_run_start(self, learner, world, run_index):
-        self.path = self.params.path.format(run=run_index)
+    def ncs_run_start(self, learner, world, run_index, context):
+        history = context.beside("") if context.out is not None else "trials"
+        point = context.point.number if context.point is not None else 0
+        self.path = self.params.path.format(run=run_index, history=history, point=point)
 
     @hookimpl
     def ncs_trial_end(self, learner, record):
