@@ -34,6 +34,7 @@ plugin                          stage           module
 ``xcs_reinforcement``           reinforce       :mod:`.xcs`
 ``xcs_ga``                      discover        :mod:`.xcs`
 ``xcs_deletion``                delete          :mod:`.xcs`
+``tensorboard``                 (observer)      :mod:`.tensorboard` (the ``track`` extra)
 ==============================  ==============  =======================================
 """
 
@@ -48,6 +49,7 @@ from .mlp import MLP
 from .mutation import SelfAdaptiveMutation
 from .rbf import RBF
 from .selection import FitnessRouletteParents, InverseFitnessRouletteDeletion, RouletteActionSelection
+from .tensorboard import TensorBoardObserver
 from .tncs import TNCSContinuation, TNCSSemiMarkov, TNCSTrialEndGA
 from .traces import TNCSTraces
 from .xcs import XCSDeletion, XCSGeneticAlgorithm, XCSPredictionArray, XCSReinforcement
@@ -79,6 +81,7 @@ BUILTINS = (
     XCSReinforcement,
     XCSGeneticAlgorithm,
     XCSDeletion,
+    TensorBoardObserver,
 )
 
 #: the classes' old names, still answered with a DeprecationWarning

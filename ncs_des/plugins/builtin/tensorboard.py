@@ -1,0 +1,109 @@
+"""Observer ``tensorboard``: a run's per-trial scalars as TensorBoard event files, as it runs.
+
+``[record] observers = ["tensorboard"]`` writes, for every ``every``-th trial
+(``[params.tensorboard] every``, 1 by default), one event holding the trial's
+scalars (:data:`SCALARS`, those the world records: steps or time to goal,
+reward, the rule-base's mean mu, psi, omega and hidden nodes, the mean [M]
+and [A] sizes, covers, GA events, and in the arena bumps, time-outs and
+drops), at step = the trial's number.  The values are the record's, those the
+history stores under ``runs/<i>/trials/`` (as TensorBoard's 32-bit floats).
+
+The files go into ``OUT.tb/run-<i>/`` beside the history ``OUT.h5`` (a
+sweep's point ``DIR/point-NNN.h5``: ``DIR/point-NNN.tb/run-<i>/``), or with
+``dir`` set into ``DIR/<history's name>/run-<i>/``.  In a study each run also
+records its point's settings as TensorBoard hparams.
+
+Needs tensorboardX (``pip install 'ncs-des[track]'``): a scenario asking for
+this observer without it is refused before anything is written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from pydantic import Field
+
+from ...strict import Strict
+from ..base import Plugin
+from ..context import RunContext
+from ..hookspecs import hookimpl
+
+#: the record's scalars logged, in this order, those present in the record
+SCALARS = ("steps", "time_to_goal", "reached", "reward", "mean_fitness", "mean_mu", "mean_psi", "mean_omega",
+           "mean_hidden", "mean_match_size", "mean_action_size", "covers", "ga_events", "bumps", "timeouts", "drops")
+#: what a scenario asking for the observer without tensorboardX is told
+MISSING = "needs tensorboardX, which is not installed (pip install 'ncs-des[track]')"
+
+
+class TensorBoardParams(Strict):
+    dir: str = Field("", description="folder of the event files; empty: OUT.tb beside the history")
+    every: int = Field(1, ge=1, description="log every Nth trial (trials 0, N, 2N, ...)")
+
+
+def _installed() -> bool:
+    try:
+        import tensorboardX  # noqa: F401  # lazy: an optional dependency, the `track` extra
+    except ImportError:
+        return False
+    return True
+
+
+def log_folder(params: TensorBoardParams, context: RunContext) -> Path:
+    """Where run ``context.run_index``'s event files go."""
+    if params.dir:
+        name = context.out.name.removesuffix(".h5") if context.out is not None else "run"
+        base = Path(params.dir) / name
+    else:
+        base = context.beside(".tb") or Path("ncs-des.tb")
+    return base / f"run-{context.run_index}"
+
+
+class TensorBoardObserver(Plugin[TensorBoardParams]):
+    """Observer ``tensorboard`` (module docstring); one instance per run."""
+
+    name = "tensorboard"
+    Params = TensorBoardParams
+
+    def __init__(self, params: TensorBoardParams):
+        super().__init__(params)
+        self.writer: Any = None
+        self.summary: Any = None
+        self.tags: tuple[str, ...] | None = None
+
+    @hookimpl
+    def ncs_validate(self, scenario, world, n_outputs, genes):
+        return None if _installed() else MISSING
+
+    @hookimpl
+    def ncs_run_start(self, learner, world, run_index, context):
+        from tensorboardX import FileWriter  # lazy: an optional dependency, the `track` extra
+        from tensorboardX.proto.summary_pb2 import Summary  # lazy: as above
+
+        folder = log_folder(self.params, context)
+        folder.mkdir(parents=True, exist_ok=True)
+        self.writer = FileWriter(str(folder), flush_secs=10)
+        self.summary = Summary
+        if context.point is not None:
+            from tensorboardX.summary import hparams  # lazy: as above
+
+            hp = {"point": context.point.name, "point_number": context.point.number, **context.hparams}
+            for summary in hparams(hp, {"steps": 0.0} if "steps" in SCALARS else {}):
+                self.writer.add_summary(summary)
+
+    @hookimpl
+    def ncs_trial_end(self, learner, record):
+        trial = record["trial"]
+        if trial % self.params.every:
+            return
+        if self.tags is None:  # the record's keys are the same at every trial of a run
+            self.tags = tuple(k for k in SCALARS if k in record)
+        value = self.summary.Value
+        self.writer.add_summary(
+            self.summary(value=[value(tag=k, simple_value=float(record[k])) for k in self.tags]), trial)
+
+    @hookimpl
+    def ncs_run_end(self, learner, world, run_index):
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
