@@ -537,7 +537,7 @@ def test_observer_choices_are_checked(observers):
         "ncs_select_action; select it in learner.plugins, not as an observer"
     )
     assert refused(scenario(record={"observers": ["tally", "nope"]})) == (
-        "s.toml: record.observers.1: unknown observer plugin 'nope'; available: tally, vandal"
+        "s.toml: record.observers.1: unknown observer plugin 'nope'; available: tally, tensorboard, vandal"
     )
     assert "does not serve" not in refused(scenario(record={"observers": ["roulette"]}))
     assert refused(scenario(record={"observers": ["tally", "tally"]})).endswith("is listed twice")

@@ -8,8 +8,9 @@ own instance, so an instance may hold per-run state:
    model, filled from the scenario's ``[params.NAME]`` table) when the class
    declares one, else ``Plugin()``.  Keep it cheap and free of side effects:
    it runs in every replicate process.
-2. **run start**: ``ncs_run_start(learner, world, run_index)``, if implemented,
-   before the first trial.
+2. **run start**: ``ncs_run_start(learner, world, run_index, context)``, if
+   implemented (any subset of the arguments), before the first trial;
+   ``context`` is the run's :class:`~ncs_des.plugins.context.RunContext`.
 3. the stage and observer hooks it implements, during the run;
 4. **run end**: ``ncs_run_end(learner, world, run_index)``, if implemented.
 

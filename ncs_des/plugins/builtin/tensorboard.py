@@ -19,6 +19,8 @@ this observer without it is refused before anything is written.
 
 from __future__ import annotations
 
+import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +34,8 @@ from ..hookspecs import hookimpl
 #: the record's scalars logged, in this order, those present in the record
 SCALARS = ("steps", "time_to_goal", "reached", "reward", "mean_fitness", "mean_mu", "mean_psi", "mean_omega",
            "mean_hidden", "mean_match_size", "mean_action_size", "covers", "ga_events", "bumps", "timeouts", "drops")
+#: seconds between flushes of the event file (and at the run's end)
+FLUSH_SECONDS = 5.0
 #: what a scenario asking for the observer without tensorboardX is told
 MISSING = "needs tensorboardX, which is not installed (pip install 'ncs-des[track]')"
 
@@ -60,16 +64,24 @@ def log_folder(params: TensorBoardParams, context: RunContext) -> Path:
 
 
 class TensorBoardObserver(Plugin[TensorBoardParams]):
-    """Observer ``tensorboard`` (module docstring); one instance per run."""
+    """Observer ``tensorboard`` (module docstring); one instance per run.
+
+    Events are written in this thread, through tensorboardX's record writer
+    (TensorBoard's framing and checksums), from one event message made at the
+    first trial and refilled at each (a new message per trial costs ~30 us,
+    a refill ~4 us); the file is flushed every :data:`FLUSH_SECONDS` and at
+    the run's end, so that TensorBoard sees the run as it goes."""
 
     name = "tensorboard"
     Params = TensorBoardParams
 
     def __init__(self, params: TensorBoardParams):
         super().__init__(params)
-        self.writer: Any = None
-        self.summary: Any = None
-        self.tags: tuple[str, ...] | None = None
+        self.file: Any = None
+        self.event: Any = None
+        self.tags: tuple[str, ...] = ()
+        self.values: list[Any] = []
+        self.flushed = 0.0
 
     @hookimpl
     def ncs_validate(self, scenario, world, n_outputs, genes):
@@ -77,33 +89,51 @@ class TensorBoardObserver(Plugin[TensorBoardParams]):
 
     @hookimpl
     def ncs_run_start(self, learner, world, run_index, context):
-        from tensorboardX import FileWriter  # lazy: an optional dependency, the `track` extra
-        from tensorboardX.proto.summary_pb2 import Summary  # lazy: as above
+        from tensorboardX.proto.event_pb2 import Event  # lazy: an optional dependency, the `track` extra
+        from tensorboardX.record_writer import RecordWriter  # lazy: as above
 
         folder = log_folder(self.params, context)
         folder.mkdir(parents=True, exist_ok=True)
-        self.writer = FileWriter(str(folder), flush_secs=10)
-        self.summary = Summary
+        now = time.time()
+        self.file = RecordWriter(str(folder / f"events.out.tfevents.{int(now)}.ncs-des.{os.getpid()}"))
+        self.file.write(Event(wall_time=now, file_version="brain.Event:2").SerializeToString())
         if context.point is not None:
             from tensorboardX.summary import hparams  # lazy: as above
 
             hp = {"point": context.point.name, "point_number": context.point.number, **context.hparams}
-            for summary in hparams(hp, {"steps": 0.0} if "steps" in SCALARS else {}):
-                self.writer.add_summary(summary)
+            for summary in hparams(hp, {"steps": 0.0}):
+                self.file.write(Event(wall_time=now, summary=summary).SerializeToString())
+        self.file.flush()
+        self.flushed = time.monotonic()
+
+    def _template(self, record) -> None:
+        """The event message refilled at every trial, its tags those of :data:`SCALARS` in ``record``."""
+        from tensorboardX.proto.event_pb2 import Event  # lazy: as above
+        from tensorboardX.proto.summary_pb2 import Summary  # lazy: as above
+
+        self.tags = tuple(k for k in SCALARS if k in record)
+        self.event = Event(summary=Summary(value=[Summary.Value(tag=k, simple_value=0.0) for k in self.tags]))
+        self.values = list(self.event.summary.value)
 
     @hookimpl
     def ncs_trial_end(self, learner, record):
         trial = record["trial"]
         if trial % self.params.every:
             return
-        if self.tags is None:  # the record's keys are the same at every trial of a run
-            self.tags = tuple(k for k in SCALARS if k in record)
-        value = self.summary.Value
-        self.writer.add_summary(
-            self.summary(value=[value(tag=k, simple_value=float(record[k])) for k in self.tags]), trial)
+        if self.event is None:  # the record's keys are the same at every trial of a run
+            self._template(record)
+        for value, tag in zip(self.values, self.tags, strict=True):
+            value.simple_value = record[tag]
+        self.event.step = trial
+        self.event.wall_time = time.time()
+        self.file.write(self.event.SerializeToString())
+        if time.monotonic() - self.flushed >= FLUSH_SECONDS:
+            self.file.flush()
+            self.flushed = time.monotonic()
 
     @hookimpl
     def ncs_run_end(self, learner, world, run_index):
-        if self.writer is not None:
-            self.writer.close()
-            self.writer = None
+        if self.file is not None:
+            self.file.flush()
+            self.file.close()
+            self.file = None
