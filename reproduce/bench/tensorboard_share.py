@@ -1,0 +1,51 @@
+"""The tensorboard observer's own time per trial, against a run's time per trial (Woods1).
+
+Runs ``scenarios/woods1.toml`` for TRIALS trials (one replicate) with the observer, timing every call of its
+``ncs_trial_end`` inside the run (a wrapper around the method), and prints the observer's microseconds a trial,
+the run's, and the share; measured inside one run, so that the machine's other load scales both alike.
+
+Usage: .venv/bin/python reproduce/bench/tensorboard_share.py [TRIALS] [EVERY]   (defaults 3000, 1)
+"""
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def main(trials: int, every: int) -> None:
+    from ncs_des.config.loading import load
+    from ncs_des.plugins.builtin import tensorboard
+    from ncs_des.runs.runner import run_scenario
+
+    spent = [0.0, 0]
+    plain = tensorboard.TensorBoardObserver.ncs_trial_end
+
+    def timed(self, learner, record):
+        t0 = time.perf_counter()
+        plain(self, learner, record)
+        spent[0] += time.perf_counter() - t0
+        spent[1] += 1
+
+    timed.__dict__.update(plain.__dict__)  # the @hookimpl marker
+    timed.__qualname__ = plain.__qualname__  # a method of the class, for pluggy's inspection
+    tensorboard.TensorBoardObserver.ncs_trial_end = timed
+    with tempfile.TemporaryDirectory() as tmp:
+        loaded = load(REPO / "scenarios" / "woods1.toml",
+                      [f"run.trials={trials}", "run.exploit_trials=300", "run.runs=1",
+                       'record.observers=["tensorboard"]', f"params.tensorboard.every={every}"])
+        t0 = time.perf_counter()
+        run_scenario(loaded, Path(tmp) / "o.h5")
+        whole = time.perf_counter() - t0
+    print(f"# .venv/bin/python reproduce/bench/tensorboard_share.py {trials} {every}")
+    print(f"observer: {spent[0] * 1e6 / trials:.1f} us a trial ({spent[1]} calls, {spent[0]:.3f} s); "
+          f"run: {whole * 1e6 / trials:.1f} us a trial ({whole:.3f} s); share {spent[0] / whole:.2%}")
+
+
+if __name__ == "__main__":
+    if "--help" in sys.argv or "-h" in sys.argv:
+        print(__doc__)
+        sys.exit(0)
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000, int(sys.argv[2]) if len(sys.argv) > 2 else 1)
