@@ -3,11 +3,9 @@
 Runs ``scenarios/woods1.toml`` for TRIALS trials (one replicate) with the observer, timing every call of its
 ``ncs_trial_end`` inside the run (a wrapper around the method), and prints the observer's microseconds a trial,
 the run's, and the share; measured inside one run, so that the machine's other load scales both alike.
-
-Usage: .venv/bin/python reproduce/bench/tensorboard_share.py [TRIALS] [EVERY]   (defaults 3000, 1)
 """
 
-import sys
+import argparse
 import tempfile
 import time
 from pathlib import Path
@@ -45,7 +43,8 @@ def main(trials: int, every: int) -> None:
 
 
 if __name__ == "__main__":
-    if "--help" in sys.argv or "-h" in sys.argv:
-        print(__doc__)
-        sys.exit(0)
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000, int(sys.argv[2]) if len(sys.argv) > 2 else 1)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("trials", type=int, nargs="?", default=3000, help="trials of the run (default 3000)")
+    parser.add_argument("every", type=int, nargs="?", default=1, help="params.tensorboard.every (default 1)")
+    args = parser.parse_args()
+    main(args.trials, args.every)
