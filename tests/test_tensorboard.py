@@ -106,10 +106,14 @@ def hparams(folder: Path) -> dict:
     return {k: v.string_value or v.number_value for k, v in info.hparams.items()}
 
 
-@pytest.mark.parametrize("jobs", ["1", pytest.param("2", marks=pytest.mark.slow)])  # 2: worker processes
-def test_each_replicate_of_each_point_has_its_folder_and_the_points_settings(tmp_path, jobs):
+@pytest.mark.parametrize("how", [["--jobs", "1"], pytest.param(["--jobs", "2"], marks=pytest.mark.slow),
+                                 pytest.param(["--dask", "--jobs", "2"], marks=pytest.mark.slow)],
+                         ids=["here", "workers", "dask"])  # worker processes; a local Dask cluster (the same disk)
+def test_each_replicate_of_each_point_has_its_folder_and_the_points_settings(tmp_path, how):
+    if "--dask" in how:
+        pytest.importorskip("distributed")
     (tmp_path / "study.toml").write_text(STUDY, encoding="utf-8")
-    proc = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--no-progress", "--jobs", jobs)
+    proc = cli(tmp_path, "sweep", "study.toml", "-o", "out", "--no-progress", *how)
     assert proc.returncode == 0, proc.stderr
     for number, tau in enumerate(("0.05", "0.2")):
         for run in (0, 1):
