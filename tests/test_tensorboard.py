@@ -168,3 +168,38 @@ def test_the_example_csv_observer_writes_one_file_per_point_and_replicate(trial_
         for run in (0, 1):
             with open(tmp_path / f"point-00{number}.trials-{run}.csv", newline="") as f:
                 assert [int(r["steps"]) for r in csv.DictReader(f)] == [10 * number + run]
+
+
+def test_a_stopped_and_resumed_run_shows_each_trial_once(tmp_path):
+    """A run that logged trials past its checkpoint (after trial 24) before it was lost; resumed,
+    it marks trial 25 as a restart: TensorBoard's loader shows every trial once, with the history's values."""
+    from ncs_des.config.loading import load
+    from ncs_des.history.segments import write_root
+    from ncs_des.runs.keeper import record_run
+
+    loaded = load(WOODS1, [*SMALL, "run.runs=1", OBSERVE, "record.checkpoint_every=10"])
+    partial = tmp_path / "o.h5.partial"
+    partial.mkdir()
+    write_root(partial, loaded, 1)
+    calls = []
+    assert not record_run(loaded, 0, partial, stop_requested=lambda: calls.append(1) or len(calls) >= 25)
+    # as a run killed after its checkpoint would have: trials 25 .. 29 logged (with other values), then lost
+    from tensorboardX.proto.event_pb2 import Event
+    from tensorboardX.proto.summary_pb2 import Summary
+    from tensorboardX.record_writer import RecordWriter
+
+    (first,) = (tmp_path / "o.tb" / "run-0").iterdir()
+    lost = RecordWriter(str(first) + "x")  # read after the first file, before the resumed run's
+    for trial in range(25, 30):
+        lost.write(Event(step=trial, summary=Summary(value=[Summary.Value(tag="steps", simple_value=999.0)]))
+                   .SerializeToString())
+    lost.close()
+    assert record_run(loaded, 0, partial)
+    steps, values = scalars(tmp_path / "o.tb" / "run-0")["steps"]
+    assert steps == list(range(60))
+    from ncs_des.history.assemble import run_complete
+    from ncs_des.runs.finish import finish
+
+    assert run_complete(partial, 0)
+    finish(partial, tmp_path / "o.h5")
+    np.testing.assert_array_equal(values, analysis.trials(tmp_path / "o.h5", "steps")[0].astype(np.float32))

@@ -19,7 +19,6 @@ this observer without it is refused before anything is written.
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -70,7 +69,8 @@ class TensorBoardObserver(Plugin[TensorBoardParams]):
     (TensorBoard's framing and checksums), from one event message made at the
     first trial and refilled at each (a new message per trial costs ~30 us,
     a refill ~4 us); the file is flushed every :data:`FLUSH_SECONDS` and at
-    the run's end, so that TensorBoard sees the run as it goes."""
+    the run's end (and at a checkpoint), so that TensorBoard sees the run as it
+    goes.  A resumed run marks where it starts again (:meth:`ncs_restore`)."""
 
     name = "tensorboard"
     Params = TensorBoardParams
@@ -82,6 +82,7 @@ class TensorBoardObserver(Plugin[TensorBoardParams]):
         self.tags: tuple[str, ...] = ()
         self.values: list[Any] = []
         self.flushed = 0.0
+        self.next_trial = 0
 
     @hookimpl
     def ncs_validate(self, scenario, world, n_outputs, genes):
@@ -95,7 +96,8 @@ class TensorBoardObserver(Plugin[TensorBoardParams]):
         folder = log_folder(self.params, context)
         folder.mkdir(parents=True, exist_ok=True)
         now = time.time()
-        self.file = RecordWriter(str(folder / f"events.out.tfevents.{int(now)}.ncs-des.{os.getpid()}"))
+        # a new file at every start (a resumed run's too), in the order TensorBoard reads them (by name)
+        self.file = RecordWriter(str(folder / f"events.out.tfevents.{int(now):010d}.ncs-des.{time.time_ns():020d}"))
         self.file.write(Event(wall_time=now, file_version="brain.Event:2").SerializeToString())
         if context.point is not None:
             from tensorboardX.summary import hparams  # lazy: as above
@@ -118,6 +120,7 @@ class TensorBoardObserver(Plugin[TensorBoardParams]):
     @hookimpl
     def ncs_trial_end(self, learner, record):
         trial = record["trial"]
+        self.next_trial = trial + 1
         if trial % self.params.every:
             return
         if self.event is None:  # the record's keys are the same at every trial of a run
@@ -130,6 +133,27 @@ class TensorBoardObserver(Plugin[TensorBoardParams]):
         if time.monotonic() - self.flushed >= FLUSH_SECONDS:
             self.file.flush()
             self.flushed = time.monotonic()
+
+    @hookimpl
+    def ncs_checkpoint(self, learner):
+        if self.file is not None:
+            self.file.flush()
+        return {"next_trial": self.next_trial}
+
+    @hookimpl
+    def ncs_restore(self, learner, state):
+        """A resumed run: a ``SessionLog.START`` at the first trial it runs again,
+        so that TensorBoard's loader drops what the stopped run logged after its
+        checkpoint (its purge of orphaned data), and each trial shows once."""
+        from tensorboardX.proto.event_pb2 import Event, SessionLog  # lazy: as above
+
+        next_trial = state["next_trial"]
+        if type(next_trial) is not int or next_trial < 0:
+            raise ValueError(f"next_trial: expected an int >= 0, got {next_trial!r}")
+        self.next_trial = next_trial
+        start = Event(wall_time=time.time(), step=next_trial, session_log=SessionLog(status=SessionLog.START))
+        self.file.write(start.SerializeToString())
+        self.file.flush()
 
     @hookimpl
     def ncs_run_end(self, learner, world, run_index):
