@@ -130,8 +130,8 @@ def test_the_example_is_listed_with_its_package_and_parameters(site, tmp_path):
     assert "params.epsilon_greedy.epsilon  float in [0, 1] = 0.1" in out
     assert "tournament                         ncs-plugin-example 0.1.0" in out
     assert (
-        "trial_log                          ncs-plugin-example 0.1.0  "
-        "(ncs_checkpoint, ncs_restore, ncs_run_end, ncs_run_start, ncs_trial_end)"
+        "trial_log                          ncs-plugin-example 0.1.0\n"
+        "        (ncs_checkpoint, ncs_restore, ncs_run_end, ncs_run_start, ncs_trial_end)"
         in out
     )
     assert "corridor (ncs-plugin-example 0.1.0): changes flip_food" in out

@@ -146,7 +146,13 @@ def format_plugins(registry: Registry, worlds: dict | None = None) -> str:
         lines.append("    (none installed)")
     for spec in observers:
         hooks = ", ".join(sorted(spec.hooks | spec.wrappers))
-        lines.append(f"    {registry.ref_of(spec):<34} {spec.dist} {spec.version}  ({hooks})")
+        line = f"    {registry.ref_of(spec):<34} {spec.dist} {spec.version}  ({hooks})"
+        if len(line) > LINE:  # the hooks on lines of their own
+            line = f"    {registry.ref_of(spec):<34} {spec.dist} {spec.version}"
+            lines.append(line)
+            lines += textwrap.wrap(f"({hooks})", LINE, initial_indent=" " * 8, subsequent_indent=" " * 9)
+        else:
+            lines.append(line)
         lines += param_lines(spec)
     lines.append("World kinds ([world] kind = NAME):")
     for kind, found in sorted(worlds.items()):
