@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import HistoryError
 from . import checksum, metadata
-from .atomic import read_arrays, replacing
+from .atomic import json_object, read_arrays, replacing
 from .names import describe
 from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder, where_in
 from .segments import ORIGIN, segment_files, snapshot_files
@@ -75,18 +75,6 @@ def library_message(exc: BaseException, limit: int = 200) -> str:
     text = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
     text = " ".join(text.split()) or type(exc).__name__
     return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-def json_object(text: str, where: str) -> dict:
-    """``text`` parsed as a JSON object; else a :class:`HistoryError`:
-    ``<where> is not valid JSON (...)`` or ``<where> is JSON but not an object``."""
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise HistoryError(f"{where} is not valid JSON ({exc})") from None
-    if not isinstance(value, dict):
-        raise HistoryError(f"{where} is JSON but not an object")
-    return value
 
 
 def _attributes(partial: Path, path: Path) -> dict:

@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import HistoryError
+
 TMP_SUFFIX = ".tmp"
 
 
@@ -65,3 +67,15 @@ def write_json(path: Path, value) -> None:
 
 def read_json(path: Path):
     return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
+def json_object(text: str, where: str) -> dict:
+    """``text`` parsed as a JSON object; else a :class:`HistoryError`:
+    ``<where> is not valid JSON (...)`` or ``<where> is JSON but not an object``."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise HistoryError(f"{where} is not valid JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise HistoryError(f"{where} is JSON but not an object")
+    return value

@@ -34,6 +34,7 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 from ..errors import HistoryError
+from .atomic import json_object
 
 #: the root attribute that holds it
 ATTRIBUTE = "metadata"
@@ -130,12 +131,7 @@ def parse(text: str, where: str) -> dict:
     """The ``metadata`` attribute's text as a dict of :data:`KEYS` (and ``host`` if recorded),
     each value checked: text, a whole number, true/false, a list of text or null as its key
     wants; a bad one is a one-line :class:`HistoryError` naming ``where`` and the key."""
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise HistoryError(f"{where} is not valid JSON ({exc})") from None
-    if not isinstance(value, dict):
-        raise HistoryError(f"{where} is JSON but not an object")
+    value = json_object(text, where)
     wanted = dict(KEYS, **({HOST: str} if HOST in value else {}))
     out = {}
     for key, kind in wanted.items():
