@@ -9,6 +9,7 @@
 ``ncs-des trials FILE.h5 [--run N] [--slow F] [--csv]``
 ``ncs-des export FILE.h5 [--run N] [--snapshot K] -o RULES.h5 [--force]``
 ``ncs-des sweep STUDY.toml -o DIR [--jobs J] [--dask [ADDRESS]]``
+``ncs-des tune STUDY.toml -o DIR [--trials N] [--jobs J] [--dask [ADDRESS]]``
 ``ncs-des validate SCENARIO.toml [--set ...]``
 ``ncs-des plugins``
 ``ncs-des bench [--trials N] [--population P] [--seed S] [--repeat R] [--arena SCENARIO]``
@@ -87,6 +88,18 @@ def _parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+    tu = command("tune", help="search a scenario's settings with Optuna (TPE, median pruner), each trial a "
+                 "history; resumable")
+    tu.add_argument("study", help="tuning study TOML file (a base scenario, [set], [search], [objective], replicates)")
+    tu.add_argument("-o", "--output", required=True, help="folder for the trials' histories, the Optuna database, "
+                    "index.csv and study.json")
+    tu.add_argument("--trials", type=int, help="finished trials the study should have (default: the file's trials); "
+                    "a larger number continues it")
+    tu.add_argument("--jobs", type=int, default=1, help="trials run at once, in processes or Dask workers (default 1)")
+    tu.add_argument("--dask", nargs="?", const="", metavar="ADDRESS",
+                    help="run the trials on Dask: a LocalCluster of --jobs workers, or the scheduler at ADDRESS")
+    tu.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     v = command("validate", help="check a scenario without running it")
     scenario_args(v)
 
@@ -109,9 +122,10 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("--by", metavar="KEY", help="a study folder: overlay the points' curves, one line per value of KEY")
 
     s = command("summary", help="print a history's summary, or a study folder's table (one row per point)")
-    s.add_argument("history", help="a history file, or a folder ncs-des sweep wrote")
+    s.add_argument("history", help="a history file, or a folder ncs-des sweep or tune wrote")
     s.add_argument("--csv", action="store_true",
-                   help="as CSV: a history's headline numbers (one row), or a study folder's table")
+                   help="as CSV: a history's headline numbers (one row), a study folder's table, or a tuning "
+                        "study's trials (one row each)")
 
     c = command("compare", help="compare histories or study points run by run: medians with bootstrap 95%% "
                 "intervals, Mann-Whitney U p-values and Vargha-Delaney A against the first")
@@ -345,6 +359,43 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_tune(args) -> int:
+    from ..runs.validation import check
+    from ..studies.tune import load_tune, tune
+
+    if args.trials is not None and args.trials < 1:
+        raise NcsError(f"--trials: expected a whole number >= 1, got {args.trials}")
+    if args.dask:
+        from ..studies.dask_address import check_address
+
+        check_address(args.dask)
+    args.jobs = _jobs(args) if args.dask is None else max(1, args.jobs)
+    rerun = ["ncs-des", "tune", args.study, "-o", args.output]
+    rerun += (["--trials", str(args.trials)] if args.trials else []) + (["--jobs", str(args.jobs)] if args.jobs > 1 else [])
+    rerun += ["--dask", args.dask] if args.dask else ["--dask"] if args.dask == "" else []
+    args.stopped = f": before the study started; nothing was written; run again with: {shlex.join(rerun)}"
+    study = load_tune(args.study, lambda loaded: check(loaded, parallel=args.jobs))
+    args.partial, args.continue_with = Path(args.output), "the same command continues it"
+    _one_blas_thread(args.jobs)
+    trials = args.trials or study.config.trials
+    probe = study.loaded({})
+    total = trials * study.config.replicates * probe.config.run.trials
+    out, status = _stoppable(
+        args, total, f"{Path(args.study).stem} ({trials} trials x {study.config.replicates})",
+        lambda progress: tune(study, Path(args.output), trials=trials, jobs=args.jobs, progress=progress,
+                              dask=args.dask),
+        lambda: shlex.join(rerun),
+    )
+    if status is not None:
+        return status
+    from ..studies.tune_table import format_tune
+
+    args.stopped = f" after {out} was complete"
+    print(f"wrote {out} (index.csv, study.json, {study.config.storage} database)")
+    print(format_tune(out))
+    return 0
+
+
 def cmd_validate(args) -> int:
     from ..analysis.summary import plural
     from ..runs.runner import validate
@@ -398,6 +449,17 @@ def cmd_plot(args) -> int:
     from ..plotting.figures import compared, history_stem, plot_compare, plot_history
     from ..studies.table import is_study_folder
 
+    from ..studies.tune import is_tune_folder
+
+    if len(args.history) == 1 and is_tune_folder(args.history[0]) and args.by is None:
+        from ..plotting.tuning import plot_tune
+        from ..studies.tune import optuna_study
+
+        folder = Path(args.history[0])
+        for path in plot_tune(optuna_study(folder), Path(args.output_dir) if args.output_dir else folder,
+                              folder.name or "tune"):
+            print(f"wrote {path}")
+        return 0
     if args.by is not None:
         if len(args.history) != 1 or not is_study_folder(args.history[0]):
             raise NcsError("--by: name one study folder (one that ncs-des sweep wrote)")
@@ -457,6 +519,14 @@ def cmd_summary(args) -> int:
     from ..history.metadata import one_line
     from ..studies.table import format_table, is_study_folder, study_table
 
+    from ..studies.tune import is_tune_folder
+
+    if is_tune_folder(args.history):
+        from ..studies.tune_table import format_tune, trial_table
+
+        print(format_csv(*trial_table(args.history)) if args.csv else format_tune(args.history),
+              end="" if args.csv else "\n")
+        return 0
     if is_study_folder(args.history):
         table = study_table(args.history)
         print(format_csv(*table) if args.csv else format_table(*table), end="\n" if not args.csv else "")
@@ -730,6 +800,7 @@ def cmd_robot(args) -> int:
 COMMANDS = {
     "run": cmd_run,
     "sweep": cmd_sweep,
+    "tune": cmd_tune,
     "validate": cmd_validate,
     "plot": cmd_plot,
     "summary": cmd_summary,
@@ -764,7 +835,7 @@ def main(argv=None) -> int:
         os.environ["NCS_DES_DEBUG"] = "1"  # replicate processes inherit it
     try:
         # run and sweep: a signal outside the run's own handling (start-up, the last lines) stops at once, in one line
-        with at_once() if args.command in ("run", "sweep") else nullcontext():
+        with at_once() if args.command in ("run", "sweep", "tune") else nullcontext():
             return COMMANDS[args.command](args)
     except Aborted as exc:
         print(f"ncs-des: stopped by {name(exc.signum)}{getattr(args, 'stopped', '')}", file=sys.stderr)

@@ -45,3 +45,35 @@ class RunContext(NamedTuple):
     def hparams(self) -> dict[str, str]:
         """The point's settings as ``{key: value as TOML}`` (empty outside a study)."""
         return dict(self.point.settings) if self.point is not None else {}
+
+
+class TrialReport(NamedTuple):
+    """Where a tuning trial's run reports its intermediate values (``ncs-des tune``'s
+    median pruner, :mod:`ncs_des.plugins.pruning`): the study's ``storage``
+    (``sqlite:///PATH`` or ``journal:PATH``), its ``study`` name, the Optuna
+    ``trial`` number; every ``every`` trials the mean of the record's
+    ``series`` over them is reported at step ``offset + trials done``
+    (``offset``: the replicate times the run's trials); the pruner's
+    ``startup_trials`` and ``warmup_steps``."""
+
+    storage: str
+    study: str
+    trial: int
+    every: int
+    series: str
+    offset: int = 0
+    startup_trials: int = 5
+    warmup_steps: int = 0
+
+    def as_list(self) -> list:
+        """As JSON (a worker's spec)."""
+        return list(self)
+
+    @classmethod
+    def from_list(cls, value) -> TrialReport:
+        """From :meth:`as_list`'s JSON, each field checked (a ``ValueError`` otherwise)."""
+        kinds = (str, str, int, int, str, int, int, int)
+        if not (isinstance(value, list) and len(value) == len(kinds)
+                and all(isinstance(v, k) and not (k is int and isinstance(v, bool)) for v, k in zip(value, kinds, strict=True))):
+            raise ValueError(f"spec report: expected [str, str, int, int, str, int, int, int], got {value!r}")
+        return cls(*value)

@@ -22,8 +22,9 @@ from ..history.metadata import utc_now
 from ..history.schema import CHECKPOINT_FILE, PARTIAL_SUFFIX, run_folder
 from ..history.segments import RunWriter, cut
 from ..kernel.simulation import Start
-from ..plugins.context import RunContext, StudyPoint
+from ..plugins.context import RunContext, StudyPoint, TrialReport
 from ..plugins.hookspecs import hookimpl
+from ..plugins.pruning import PruningObserver
 from . import checkpoint
 from .build import build_run, run_replicate, run_seed
 
@@ -110,12 +111,14 @@ def run_context(partial, index: int, point: StudyPoint | None = None, out=None) 
 
 
 def record_run(loaded, index: int, partial, report=None, stop_requested=None, point: StudyPoint | None = None,
-               out=None) -> bool:
+               out=None, tuning: TrialReport | None = None) -> bool:
     """Run (or resume) replicate ``index`` into its folder of ``partial``.
     ``report(n)``: progress, in trials; ``stop_requested()``: asked at each
     trial boundary; ``point``: the study point it belongs to, and ``out``
     the history it is for (by default ``partial`` without ``.partial``), for
-    the observers' context (:func:`run_context`).  Returns True when the run
+    the observers' context (:func:`run_context`); ``tuning``: where a tuning
+    trial's run reports to (a :class:`~ncs_des.plugins.pruning.PruningObserver`
+    then watches it, and stops it when the trial is pruned).  Returns True when the run
     completed, False when it stopped at a checkpoint."""
     cfg = loaded.config
     folder = run_folder(partial, index)
@@ -140,8 +143,11 @@ def record_run(loaded, index: int, partial, report=None, stop_requested=None, po
                         next_trial=next_trial, now=int(env.now), done=writer.done, steps=writer.steps,
                         wall_seconds=spent + time.perf_counter() - t0)  # fmt: skip
 
-    keeper = RunKeeper(writer, cfg.record, last, save, stop_requested or (lambda: False))
-    observers = [keeper] + ([Progress(report)] if report else [])
+    asked = stop_requested or (lambda: False)
+    pruning = PruningObserver(tuning) if tuning is not None else None
+    keeper = RunKeeper(writer, cfg.record, last, save,
+                       asked if pruning is None else (lambda: asked() or pruning.stop_requested()))
+    observers = [keeper] + ([Progress(report)] if report else []) + ([pruning] if pruning is not None else [])
     replicate = build_run(loaded, index, observers, births=cfg.record.births)
     world, pm, learner = replicate
     if world.checkpoints_every_trial:  # a robot: a lost link leaves the last trial boundary

@@ -32,7 +32,8 @@ def start_worker(task: Task, report: bool) -> subprocess.Popen:
     spec = {"scenario": str(task.loaded.path), "overrides": list(task.loaded.raw_overrides), "index": task.index,
             "partial": str(task.partial), "report": report, "parent": os.getpid(),
             "point": None if task.point is None else [task.point.number, task.point.name,
-                                                      [list(kv) for kv in task.point.settings]]}  # fmt: skip
+                                                      [list(kv) for kv in task.point.settings]],
+            "tuning": None if task.tuning is None else task.tuning.as_list()}  # fmt: skip
     # the parent's packages, as it sees them
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     proc = subprocess.Popen(  # -P: no working directory before them, so a folder holding another ncs_des is not read

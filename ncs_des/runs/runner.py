@@ -159,7 +159,7 @@ def _run_here(tasks, progress, done, named) -> int | None:
                     break
                 try:
                     finished = record_run(task.loaded, task.index, task.partial, progress, stopper.requested,
-                                          task.point)
+                                          task.point, tuning=task.tuning)
                 except Exception as exc:
                     if not named and not isinstance(exc, ContractBroken):  # a breach names its run, as a worker's does
                         raise

@@ -8,17 +8,19 @@ from typing import NamedTuple
 from ..config.loading import Loaded
 from ..errors import NcsError, RunFailed, one_line
 from ..history.schema import PARTIAL_SUFFIX
-from ..plugins.context import StudyPoint
+from ..plugins.context import StudyPoint, TrialReport
 
 
 class Task(NamedTuple):
     """One replicate to run: replicate ``index`` of ``loaded`` into the partial
-    folder ``partial``; ``point``: the study point it belongs to (its observers' context)."""
+    folder ``partial``; ``point``: the study point it belongs to (its observers' context);
+    ``tuning``: where it reports, as a run of a tuning trial (:mod:`ncs_des.plugins.pruning`)."""
 
     loaded: Loaded
     partial: Path
     index: int  # type: ignore[assignment]  # (a field shadowing tuple.index; its name is kept)
     point: StudyPoint | None = None
+    tuning: TrialReport | None = None
 
     def failed(self, exc: BaseException, history: bool = True) -> Exception:
         """``exc``, raised by this task, as an error whose message begins with

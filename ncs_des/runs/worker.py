@@ -79,6 +79,13 @@ def _point(value):
     return StudyPoint(number, name, tuple((k, v) for k, v in settings))
 
 
+def _tuning(value):
+    """The spec's tuning report (:class:`~ncs_des.plugins.context.TrialReport` as a list, or None), checked."""
+    from ..plugins.context import TrialReport
+
+    return None if value is None else TrialReport.from_list(value)
+
+
 def main(spec: dict) -> int:
     from pathlib import Path
 
@@ -92,7 +99,8 @@ def main(spec: dict) -> int:
         text, resolved = root_scenario(spec["partial"])  # what the history records, not the file as it is now
         loaded = as_recorded(resolved, spec["scenario"], text, spec["overrides"])
         done = record_run(loaded, spec["index"], Path(spec["partial"]), report,
-                          lambda: bool(_stops) or _orphaned(spec["parent"]), _point(spec.get("point")))
+                          lambda: bool(_stops) or _orphaned(spec["parent"]), _point(spec.get("point")),
+                          tuning=_tuning(spec.get("tuning")))
     except NcsError as exc:
         _say("error", str(exc))  # the parent names the run (Task.failed)
         return 2

@@ -39,13 +39,14 @@ RETRIES = 3
 POLL_SECONDS = 0.1
 
 
-def replicate_files(loaded, index: int, point=None, out=None) -> dict[str, bytes]:
+def replicate_files(loaded, index: int, point=None, out=None, tuning=None) -> dict[str, bytes]:
     """Run replicate ``index`` of ``loaded`` here, in a scratch folder; the
     files of its run folder by name (not the checkpoint).  ``point`` and
     ``out`` (the history it is for) are its observers' context: an observer's
-    own files go beside ``out``, on a disk the worker shares, or nowhere."""
+    own files go beside ``out``, on a disk the worker shares, or nowhere;
+    ``tuning``: a tuning trial's report (its storage must be on a disk the worker shares)."""
     with tempfile.TemporaryDirectory(prefix="ncs-des-task-") as scratch:
-        record_run(loaded, index, Path(scratch), point=point, out=out)
+        record_run(loaded, index, Path(scratch), point=point, out=out, tuning=tuning)
         folder = run_folder(scratch, index)
         return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.name != CHECKPOINT_FILE}
 
@@ -166,7 +167,7 @@ def run_on_dask(client, tasks, progress=None, done=None) -> int | None:
         try:
             for t in tasks:
                 futures[client.submit(replicate_files, t.loaded, t.index, t.point,
-                                      _history(t.partial), retries=RETRIES, pure=False)] = t
+                                      _history(t.partial), t.tuning, retries=RETRIES, pure=False)] = t
             while futures and not stopper.requested():
                 ready = [f for f in futures if f.done()]
                 if not ready:

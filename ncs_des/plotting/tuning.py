@@ -1,0 +1,44 @@
+"""A tuning study's figures: its optimisation history and its parameters' importances (``ncs-des plot DIR``).
+
+Both are Optuna's own matplotlib visualisations; the importances are
+PED-ANOVA's (:class:`optuna.importance.PedAnovaImportanceEvaluator`), which
+needs no scikit-learn, over the complete trials.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any
+
+
+def plot_tune(study: Any, out_dir: Path, stem: str) -> list[Path]:
+    """Write ``STEM-optimisation-history.png`` and (with two or more complete
+    trials and a searched key) ``STEM-importances.png`` into ``out_dir``; their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna  # lazy: an optional dependency, the `tune` extra
+    from optuna.visualization import matplotlib as vis  # lazy: as above
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        ax = vis.plot_optimization_history(study)
+        ax.figure.tight_layout()
+        path = out_dir / f"{stem}-optimisation-history.png"
+        ax.figure.savefig(path, dpi=120)
+        plt.close(ax.figure)
+        written.append(path)
+        complete = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
+        if len(complete) >= 2 and study.best_trial.params:
+            evaluator = optuna.importance.PedAnovaImportanceEvaluator()
+            ax = vis.plot_param_importances(study, evaluator=evaluator)
+            ax.figure.tight_layout()
+            path = out_dir / f"{stem}-importances.png"
+            ax.figure.savefig(path, dpi=120)
+            plt.close(ax.figure)
+            written.append(path)
+    return written

@@ -1,0 +1,82 @@
+"""A tuning study's results from its ``study.json``: the best trial, the top
+ten, one row per trial (``ncs-des summary DIR``, ``--csv``).
+
+``study.json`` is read as data, each field checked; the Optuna database is not
+opened (:func:`ncs_des.studies.tune.optuna_study` opens it to plot).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from ..analysis.tables import aligned
+from ..errors import HistoryError
+
+TOP = 10
+
+
+def _trials(folder: Path) -> tuple[dict, list[dict]]:
+    """The record's study and its trials (file, values, state, value, trial), checked."""
+    record = folder / "study.json"
+    try:
+        data = json.loads(record.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise HistoryError(f"{record}: cannot be read ({exc})") from None
+    points = data.get("points") if isinstance(data, dict) else None
+    if not isinstance(points, list):
+        raise HistoryError(f"{record}: points: expected a list of trials")
+    for i, p in enumerate(points):
+        ok = (isinstance(p, dict) and isinstance(p.get("file"), str) and isinstance(p.get("values"), dict)
+              and isinstance(p.get("state"), str) and isinstance(p.get("trial"), int)
+              and (p.get("value") is None or isinstance(p.get("value"), int | float)))
+        if not ok:
+            raise HistoryError(f"{record}: points[{i}]: expected file, values, state, trial and a number or null "
+                               "value")  # fmt: skip
+    return data, points
+
+
+def _direction(data: dict) -> str:
+    objective = data.get("objective")
+    return objective.get("direction", "minimize") if isinstance(objective, dict) else "minimize"
+
+
+def ranked(folder) -> tuple[dict, list[dict]]:
+    """The study and its complete trials, best first (ties: the earlier trial first)."""
+    data, points = _trials(Path(folder))
+    sign = -1.0 if _direction(data) == "maximize" else 1.0
+    done = [p for p in points if p["state"] == "complete" and p["value"] is not None and math.isfinite(p["value"])]
+    return data, sorted(done, key=lambda p: (sign * p["value"], p["trial"]))
+
+
+def trial_table(folder) -> tuple[list[str], list[list]]:
+    """``(columns, rows)``: one row per trial, in its order: number, state, objective, each searched key, file."""
+    data, points = _trials(Path(folder))
+    keys = list(data.get("search") or {})
+    columns = ["trial", "state", "objective", *keys, "file"]
+    rows = [[p["trial"], p["state"], p["value"], *(p["values"].get(k, "") for k in keys), p["file"]] for p in points]
+    return columns, rows
+
+
+def format_tune(folder) -> str:
+    """The study's counts by state, its best trial and its top ten, as text."""
+    data, best = ranked(folder)
+    _, points = _trials(Path(folder))
+    objective = data.get("objective") or {}
+    keys = list(data.get("search") or {})
+    counts: dict[str, int] = {}
+    for p in points:
+        counts[p["state"]] = counts.get(p["state"], 0) + 1
+    what = f"{objective.get('combine', 'mean')} {objective.get('metric', '?')} ({_direction(data)})"
+    lines = [f"{folder}: {len(points)} trials ({', '.join(f'{n} {s}' for s, n in counts.items()) or 'none'}); "
+             f"objective: {what} over {data.get('replicates', '?')} replicates"]
+    if not best:
+        return "\n".join([*lines, "no complete trial yet"])
+    top = best[0]
+    lines.append(f"best: trial {top['trial']}, {top['value']:.6g} ({top['file']})")
+    lines += [f"  {k} = {top['values'].get(k, '')}" for k in keys]
+    lines.append(f"top {min(TOP, len(best))}:")
+    body = [[str(p["trial"]), f"{p['value']:.4g}", *(str(p["values"].get(k, "")) for k in keys)] for p in best[:TOP]]
+    lines.append(aligned(["trial", "objective", *keys], body))
+    return "\n".join(lines)
