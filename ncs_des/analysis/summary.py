@@ -53,7 +53,9 @@ def goal_name(f) -> str:
 def per_run(path) -> list[dict[str, float]]:
     """Each run's headline figures (NaN where a run has none): for every world
     ``final_mean_mu`` and ``final_mean_hidden`` (after its last trial); for a
-    maze ``exploit_steps`` and ``learning_steps_ma50`` (as :func:`summary`);
+    maze ``exploit_steps`` and ``learning_steps_ma50`` (as :func:`summary`)
+    and ``exploit_reached`` (the share of exploit trials paid a reward: in a
+    Gymnasium world those reaching the goal, in a maze all);
     for a world whose actions last ``time_last`` (mean time to goal over the
     last :data:`ARENA_WINDOW` trials) and ``reached_last`` (the share of those
     that reached the goal)."""
@@ -70,6 +72,10 @@ def per_run(path) -> list[dict[str, float]]:
                 row["reached_last"] = _mean(series(g, "reached")[-ARENA_WINDOW:])
             else:
                 row["exploit_steps"], row["learning_steps_ma50"] = r["exploit_steps"], r["learning_steps_ma50"]
+                reward, exploit = series(g, "reward"), series(g, "exploit")
+                n = min(len(reward), len(exploit))
+                paid = reward[:n][exploit[:n] == 1] > 0
+                row["exploit_reached"] = _mean(paid) if paid.size else math.nan
             out.append(row)
     return out
 

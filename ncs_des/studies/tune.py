@@ -85,8 +85,10 @@ STORAGE_FILES = {"sqlite": "optuna.db", "journal": "optuna.journal"}
 #: other names of per-run figures (:func:`ncs_des.analysis.summary.per_run`) an objective may use
 ALIASES = {"late_time_to_goal": "time_last", "reach_rate": "reached_last"}
 #: the per-run figures, and the per-trial series of the record a pruner reports (None: not prunable)
-SERIES = {"exploit_steps": "steps", "learning_steps_ma50": "steps", "time_last": "time_to_goal",
-          "reached_last": "reached", "final_mean_mu": None, "final_mean_hidden": None}  # fmt: skip
+#: (``exploit_reached`` reports the mean reward: in a Gymnasium world, the share reaching the goal times its reward)
+SERIES = {"exploit_steps": "steps", "learning_steps_ma50": "steps", "exploit_reached": "reward",
+          "time_last": "time_to_goal", "reached_last": "reached", "final_mean_mu": None,
+          "final_mean_hidden": None}  # fmt: skip
 
 Value = bool | int | float | str
 
@@ -166,7 +168,7 @@ class Pruning(Strict):
 
     every: int = Field(ge=1, description="trials of a run between two intermediate values")
     startup_trials: int = Field(5, ge=0, description="trials finished before any is pruned")
-    warmup_blocks: int = Field(1, ge=0, description="intermediate values of a trial before it may be pruned")
+    warmup_blocks: int = Field(1, ge=0, description="a trial's first intermediate values that never prune it")
 
 
 class TuneConfig(Strict):
@@ -317,7 +319,7 @@ class Slot:
         figure = tune.config.objective.figure
         if p is not None:
             report = TrialReport(storage, STUDY_NAME, self.number, p.every, str(SERIES[figure]),
-                                 index * self.loaded.config.run.trials, p.startup_trials, p.warmup_blocks * p.every)
+                                 index * self.loaded.config.run.trials, p.startup_trials, p.warmup_blocks * p.every + 1)
         point = StudyPoint(self.number, f"trial {self.number}", tuple(shown(self.params).items()))
         return Task(self.loaded, self.partial, index, point, report)
 
@@ -378,7 +380,7 @@ def _tune(t: Tune, out_dir: Path, target: int, jobs: int, progress, stack: ExitS
     pruner = None
     if t.config.pruning is not None:
         p = t.config.pruning
-        pruner = optuna.pruners.MedianPruner(n_startup_trials=p.startup_trials, n_warmup_steps=p.warmup_blocks * p.every)
+        pruner = optuna.pruners.MedianPruner(n_startup_trials=p.startup_trials, n_warmup_steps=p.warmup_blocks * p.every + 1)
     study = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction=t.config.objective.direction,
                                 load_if_exists=True, pruner=pruner)
     write_record(out_dir, t, study)
@@ -445,23 +447,29 @@ def _open(t: Tune, out_dir: Path, number: int, params: dict[str, Any], stack: Ex
 
 def write_record(out_dir: Path, t: Tune, study) -> None:
     """``study.json`` (the study and one point per trial: file, settings, state,
-    value) and ``index.csv`` (one row per trial), each written whole."""
+    value of a complete trial, last intermediate value and its step) and
+    ``index.csv`` (one row per trial), each written whole."""
+    import optuna  # lazy: an optional dependency, the `tune` extra
+
     keys = list(t.config.search)
     points, rows = [], []
     for ft in study.get_trials(deepcopy=False):
         values = shown({k: ft.params[k] for k in keys if k in ft.params})
         state = ft.state.name.lower()
-        value = ft.value if ft.value is not None else None
+        value = ft.value if ft.state == optuna.trial.TrialState.COMPLETE else None
+        last = ft.intermediate_values[max(ft.intermediate_values)] if ft.intermediate_values else None
         file = trial_file(ft.number)
         points.append({"file": file, "values": values, "overrides": t.overrides(dict(ft.params)), "state": state,
-                       "value": value, "trial": ft.number})
+                       "value": value, "trial": ft.number, "last_step": max(ft.intermediate_values, default=None),
+                       "last_reported": last})
         rows.append([ft.number, state, "" if value is None else repr(value), *values.values(), file,
-                     replicates_done(out_dir / file, t.config.replicates)])
+                     replicates_done(out_dir / file, t.config.replicates),
+                     "" if last is None else max(ft.intermediate_values), "" if last is None else repr(last)])
     with replacing(out_dir / RECORD) as tmp:
         tmp.write_text(json.dumps(t.record() | {"points": points}, indent=1), encoding="utf-8")
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(["trial", "state", "objective", *keys, "file", "replicates_done"])
+    writer.writerow(["trial", "state", "objective", *keys, "file", "replicates_done", "last_step", "last_reported"])
     writer.writerows(rows)
     with replacing(out_dir / INDEX) as tmp:
         tmp.write_text(text.getvalue(), encoding="utf-8")
