@@ -170,7 +170,7 @@ def assert_identical(a: Path, b: Path) -> None:
 
 #: what a test not marked ``slow`` may not start: a process of a learning run or
 #: sweep (``ncs-des run``/``sweep``, a run's worker) or a pip install
-RUN_COMMANDS = ("run", "sweep")
+RUN_COMMANDS = ("run", "sweep", "tune")
 
 
 def _command(words) -> str | None:

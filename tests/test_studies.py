@@ -436,7 +436,8 @@ def test_jobs_beyond_this_machine_are_not_capped_but_unused_with_a_scheduler(tmp
     assert "cannot reach the scheduler" in proc.stderr and "CPUs" not in proc.stderr
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "studies").glob("*.toml") if not p.name.startswith("tune-")))
+@pytest.mark.parametrize("name", sorted(p.name for p in (REPO / "studies").glob("*.toml")
+                                        if not p.name.startswith("tune-")))  # (tuning studies: test_tune.py)
 def test_every_shipped_study_is_valid(name):
     """Each study file under studies/ loads, and every point of it validates as ncs-des sweep would."""
     from ncs_des.runs.runner import validate

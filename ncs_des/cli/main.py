@@ -361,7 +361,7 @@ def cmd_sweep(args) -> int:
 
 def cmd_tune(args) -> int:
     from ..runs.validation import check
-    from ..studies.tune import load_tune, tune
+    from ..studies.tune import check_folder, load_tune, tune
 
     if args.trials is not None and args.trials < 1:
         raise NcsError(f"--trials: expected a whole number >= 1, got {args.trials}")
@@ -371,10 +371,12 @@ def cmd_tune(args) -> int:
         check_address(args.dask)
     args.jobs = _jobs(args) if args.dask is None else max(1, args.jobs)
     rerun = ["ncs-des", "tune", args.study, "-o", args.output]
-    rerun += (["--trials", str(args.trials)] if args.trials else []) + (["--jobs", str(args.jobs)] if args.jobs > 1 else [])
+    rerun += ["--trials", str(args.trials)] if args.trials else []
+    rerun += ["--jobs", str(args.jobs)] if args.jobs > 1 else []
     rerun += ["--dask", args.dask] if args.dask else ["--dask"] if args.dask == "" else []
     args.stopped = f": before the study started; nothing was written; run again with: {shlex.join(rerun)}"
     study = load_tune(args.study, lambda loaded: check(loaded, parallel=args.jobs))
+    check_folder(Path(args.output), study)  # before the progress bar
     args.partial, args.continue_with = Path(args.output), "the same command continues it"
     _one_blas_thread(args.jobs)
     trials = args.trials or study.config.trials
@@ -448,7 +450,6 @@ def _fixed_settings(folder) -> str:
 def cmd_plot(args) -> int:
     from ..plotting.figures import compared, history_stem, plot_compare, plot_history
     from ..studies.table import is_study_folder
-
     from ..studies.tune import is_tune_folder
 
     if len(args.history) == 1 and is_tune_folder(args.history[0]) and args.by is None:
@@ -518,7 +519,6 @@ def cmd_summary(args) -> int:
     from ..analysis.tables import format_csv
     from ..history.metadata import one_line
     from ..studies.table import format_table, is_study_folder, study_table
-
     from ..studies.tune import is_tune_folder
 
     if is_tune_folder(args.history):

@@ -24,21 +24,20 @@ def plot_tune(study: Any, out_dir: Path, stem: str) -> list[Path]:
 
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
+
+    def save(ax: Any, name: str) -> None:
+        figure = ax.get_figure(root=True)
+        figure.tight_layout()
+        path = out_dir / f"{stem}-{name}.png"
+        figure.savefig(path, dpi=120)
+        plt.close(figure)
+        written.append(path)
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        ax = vis.plot_optimization_history(study)
-        ax.figure.tight_layout()
-        path = out_dir / f"{stem}-optimisation-history.png"
-        ax.figure.savefig(path, dpi=120)
-        plt.close(ax.figure)
-        written.append(path)
+        save(vis.plot_optimization_history(study), "optimisation-history")
         complete = [t for t in study.get_trials(deepcopy=False) if t.state == optuna.trial.TrialState.COMPLETE]
         if len(complete) >= 2 and study.best_trial.params:
-            evaluator = optuna.importance.PedAnovaImportanceEvaluator()
-            ax = vis.plot_param_importances(study, evaluator=evaluator)
-            ax.figure.tight_layout()
-            path = out_dir / f"{stem}-importances.png"
-            ax.figure.savefig(path, dpi=120)
-            plt.close(ax.figure)
-            written.append(path)
+            save(vis.plot_param_importances(study, evaluator=optuna.importance.PedAnovaImportanceEvaluator()),
+                 "importances")
     return written

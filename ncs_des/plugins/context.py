@@ -74,6 +74,7 @@ class TrialReport(NamedTuple):
         """From :meth:`as_list`'s JSON, each field checked (a ``ValueError`` otherwise)."""
         kinds = (str, str, int, int, str, int, int, int)
         if not (isinstance(value, list) and len(value) == len(kinds)
-                and all(isinstance(v, k) and not (k is int and isinstance(v, bool)) for v, k in zip(value, kinds, strict=True))):
+                and all(isinstance(v, k) and not (k is int and isinstance(v, bool))
+                        for v, k in zip(value, kinds, strict=True))):
             raise ValueError(f"spec report: expected [str, str, int, int, str, int, int, int], got {value!r}")
         return cls(*value)

@@ -42,7 +42,9 @@ round with a TPE sampler seeded from the study's seed and the trial's number:
 the same study file, seed and ``--jobs`` give the same trials, resumed or not.
 With ``[pruning]``, each run reports the mean of the objective's per-trial
 series every ``every`` trials (:mod:`ncs_des.plugins.pruning`); a trial the
-median pruner stops keeps its partial history and is marked pruned.
+median pruner stops keeps its partial history and is marked pruned.  A
+trial whose run fails is marked failed, and the study stops with its error
+(the other trials in flight resume when it is run again).
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ import io
 import json
 import math
 import tomllib
+from decimal import Decimal
 from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
@@ -120,6 +123,9 @@ class Param(Strict):
             raise ValueError("a log range needs low > 0")
         if self.log and self.step is not None:
             raise ValueError("a log range takes no step")
+        if self.step is not None and (Decimal(str(self.high)) - Decimal(str(self.low))) % Decimal(str(self.step)):
+            # (as Optuna checks it, in decimal: it would otherwise move high, with a warning)
+            raise ValueError(f"high - low ({self.high} - {self.low}) is not a whole number of steps of {self.step}")
         return self
 
     @property
@@ -146,7 +152,7 @@ class Param(Strict):
 class Objective(Strict):
     """What a trial's value is: a per-run figure, combined over its replicates."""
 
-    metric: str = Field(description="a per-run figure of the summary (exploit_steps, late_time_to_goal, reach_rate, ...)")
+    metric: str = Field(description="a per-run figure (exploit_steps, late_time_to_goal, reach_rate, ...)")
     direction: Literal["minimize", "maximize"] = Field(description="whether smaller or larger is better")
     combine: Literal["mean", "median"] = Field("mean", description="how the replicates' values combine")
 
@@ -380,7 +386,8 @@ def _tune(t: Tune, out_dir: Path, target: int, jobs: int, progress, stack: ExitS
     pruner = None
     if t.config.pruning is not None:
         p = t.config.pruning
-        pruner = optuna.pruners.MedianPruner(n_startup_trials=p.startup_trials, n_warmup_steps=p.warmup_blocks * p.every + 1)
+        pruner = optuna.pruners.MedianPruner(n_startup_trials=p.startup_trials,
+                                             n_warmup_steps=p.warmup_blocks * p.every + 1)
     study = optuna.create_study(study_name=STUDY_NAME, storage=storage, direction=t.config.objective.direction,
                                 load_if_exists=True, pruner=pruner)
     write_record(out_dir, t, study)
@@ -403,12 +410,19 @@ def _tune(t: Tune, out_dir: Path, target: int, jobs: int, progress, stack: ExitS
             break
         tasks = [task for s in slots if (task := s.task(t, storage_name)) is not None]
         if tasks:
-            if client is None:
-                signum = run_tasks(tasks, jobs, progress, named=True)
-            else:
-                from .on_dask import run_on_dask  # lazy: dask is an optional dependency
+            try:
+                if client is None:
+                    signum = run_tasks(tasks, jobs, progress, named=True)
+                else:
+                    from .on_dask import run_on_dask  # lazy: dask is an optional dependency
 
-                signum = run_on_dask(client, tasks, progress)
+                    signum = run_on_dask(client, tasks, progress)
+            except Exception as exc:  # the trial whose run failed is marked failed; the others resume next time
+                for s in slots:
+                    if str(exc).startswith(f"{trial_file(s.number)} run "):
+                        study.tell(s.number, state=optuna.trial.TrialState.FAIL)
+                write_record(out_dir, t, study)
+                raise
             if signum is not None:
                 write_record(out_dir, t, study)
                 return signum
