@@ -335,21 +335,25 @@ def test_pruning_reports_from_worker_processes(tmp_path):
 def test_a_signal_stops_a_study_at_a_checkpoint_and_the_same_command_continues_it(tmp_path):
     """SIGINT while trial 0 runs: exit 130 and one line with the command; the trial is still running in the
     database; the same command resumes it from its checkpoint and the study ends as one never stopped."""
-    text = STUDY.replace("trials = 3", "trials = 2").replace('"run.trials" = 60', '"run.trials" = 3000')
+    text = STUDY.replace("trials = 3", "trials = 2").replace('"run.trials" = 60', '"run.trials" = 3000\n"record.checkpoint_every" = 50')
     write(tmp_path, text)
     proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "tune", "study.toml", "-o", "s", "--no-progress"],
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    partial = tmp_path / "s" / "trial-000.h5.partial" / "run-0"
+    partial = tmp_path / "s" / "trial-000.h5.partial" / "runs" / "0"
     deadline = 600.0
     import time
 
     start = time.monotonic()
-    while not any(partial.glob("segment-*")) and time.monotonic() - start < deadline and proc.poll() is None:
+    while not any(partial.glob("seg-*")) and time.monotonic() - start < deadline and proc.poll() is None:
         time.sleep(0.05)  # a bounded poll on state: the run's first segment on disk
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err
-    assert "the same command continues" in err or "tune study.toml -o s" in err, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ncs-des: stopped by SIGINT: "), err
+    assert lines[0].endswith("resume with: ncs-des tune study.toml -o s"), err
+    study = optuna.load_study(study_name="ncs-des", storage=f"sqlite:///{tmp_path / 's' / 'optuna.db'}")
+    assert [t.state.name for t in study.trials] == ["RUNNING"]
     again = cli(tmp_path, "tune", "study.toml", "-o", "s", "--no-progress")
     assert again.returncode == 0, again.stderr
     write(tmp_path, text, "study.toml")
