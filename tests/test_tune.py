@@ -363,3 +363,18 @@ def test_a_signal_stops_a_study_at_a_checkpoint_and_the_same_command_continues_i
     for n in range(2):
         assert_identical(tmp_path / "s" / f"trial-{n:03d}.h5", tmp_path / "w" / f"trial-{n:03d}.h5")
     assert not math.isnan(trials_of(tmp_path / "s")[0][2])
+
+
+@pytest.mark.slow
+def test_trials_on_a_local_dask_cluster_are_the_trials_of_the_process_pool(tmp_path):
+    """--dask: the trials' runs on a LocalCluster of two workers, reporting to the pruner from there; the same
+    trials, states and histories as --jobs 2 on processes."""
+    pytest.importorskip("distributed")
+    write(tmp_path, PRUNED.replace("startup_trials = 1", "startup_trials = 2"))
+    pool = cli(tmp_path, "tune", "study.toml", "-o", "pool", "--jobs", "2", "--no-progress", process=True)
+    dask = cli(tmp_path, "tune", "study.toml", "-o", "dask", "--dask", "--jobs", "2", "--no-progress", process=True)
+    assert pool.returncode == 0 and dask.returncode == 0, dask.stderr
+    assert trials_of(tmp_path / "pool") == trials_of(tmp_path / "dask")
+    for t in trials_of(tmp_path / "pool"):
+        if t[1] == "complete":
+            assert_identical(tmp_path / "pool" / f"trial-{t[0]:03d}.h5", tmp_path / "dask" / f"trial-{t[0]:03d}.h5")

@@ -81,7 +81,8 @@ def study_table(folder) -> tuple[list[str], list[list]]:
 
 
 def point_runs(folder) -> list[tuple[str, list[dict]]]:
-    """Per point of the study, in its order: its name (``point N (KEY = VALUE, ...)``) and
+    """Per point of the study, in its order: its name (``point N (KEY = VALUE, ...)``; a tuning
+    study's ``trial N (...)``) and
     :func:`~ncs_des.analysis.summary.per_run` of the replicates it has done (finished or partial)."""
     folder = Path(folder)
     points, keys = study_points(folder)
@@ -90,7 +91,8 @@ def point_runs(folder) -> list[tuple[str, list[dict]]]:
         history = folder / point["file"]
         source = history if history.is_file() else partial_path(history) if partial_path(history).is_dir() else None
         settings = ", ".join(f"{k} = {point['values'][k]}" for k in keys)
-        out.append((f"point {number} ({settings})" if settings else f"point {number}",
+        label = f"trial {point['trial']}" if "trial" in point else f"point {number}"  # a tuning study's trial
+        out.append((f"{label} ({settings})" if settings else label,
                     per_run(source) if source is not None else []))
     return out
 
