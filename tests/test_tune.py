@@ -335,7 +335,8 @@ def test_pruning_reports_from_worker_processes(tmp_path):
 def test_a_signal_stops_a_study_at_a_checkpoint_and_the_same_command_continues_it(tmp_path):
     """SIGINT while trial 0 runs: exit 130 and one line with the command; the trial is still running in the
     database; the same command resumes it from its checkpoint and the study ends as one never stopped."""
-    text = STUDY.replace("trials = 3", "trials = 2").replace('"run.trials" = 60', '"run.trials" = 3000\n"record.checkpoint_every" = 50')
+    longer = '"run.trials" = 3000\n"record.checkpoint_every" = 50'
+    text = STUDY.replace("trials = 3", "trials = 2").replace('"run.trials" = 60', longer)
     write(tmp_path, text)
     proc = subprocess.Popen([sys.executable, "-m", "ncs_des", "tune", "study.toml", "-o", "s", "--no-progress"],
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -54,9 +54,9 @@ import io
 import json
 import math
 import tomllib
-from decimal import Decimal
 from collections.abc import Callable
 from contextlib import ExitStack
+from decimal import Decimal
 from pathlib import Path
 from typing import Any, Literal
 
