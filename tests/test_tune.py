@@ -379,3 +379,13 @@ def test_trials_on_a_local_dask_cluster_are_the_trials_of_the_process_pool(tmp_p
     for t in trials_of(tmp_path / "pool"):
         if t[1] == "complete":
             assert_identical(tmp_path / "pool" / f"trial-{t[0]:03d}.h5", tmp_path / "dask" / f"trial-{t[0]:03d}.h5")
+
+
+@pytest.mark.parametrize("points", ['"x"', '[{"file": 3}]', '[{"file": "a.h5", "values": {}, "state": "complete", '
+                                    '"trial": 0, "value": "best"}]'])
+def test_a_damaged_study_record_is_one_line_in_summary(tmp_path, points):
+    """study.json is read as data, each trial's fields checked: a damaged one is one line naming the file."""
+    (tmp_path / "t").mkdir()
+    (tmp_path / "t" / "study.json").write_text(f'{{"kind": "tune", "points": {points}}}', encoding="utf-8")
+    line = assert_usage_error(cli(tmp_path, "summary", "t"))
+    assert "study.json" in line and "points" in line, line
