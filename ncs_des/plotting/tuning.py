@@ -27,6 +27,7 @@ def plot_tune(study: Any, out_dir: Path, stem: str) -> list[Path]:
 
     def save(ax: Any, name: str) -> None:
         figure = ax.get_figure(root=True)
+        figure.set_size_inches(10, 5)  # room for dotted keys as labels
         figure.tight_layout()
         path = out_dir / f"{stem}-{name}.png"
         figure.savefig(path, dpi=120)
