@@ -1,8 +1,10 @@
 """A tuning study's best settings against the shipped ones, on seeds the study never ran.
 
 Usage: python reproduce/tune/fresh_seeds.py TUNE_DIR SCENARIO OUT_DIR [--seeds 101 102 ...] [--runs R] [--jobs J]
+       [--trial N ...]
 
-Takes the best complete trial of TUNE_DIR (``ncs-des summary TUNE_DIR``), and runs
+Takes the best complete trial of TUNE_DIR (``ncs-des summary TUNE_DIR``), or the trials
+``--trial`` names, and runs
 SCENARIO twice per seed with ``ncs-des run``: as shipped, and with only the
 trial's searched keys set (the study's ``[set]``, e.g. a shorter run to tune
 cheaply, is left out, so both run at the scenario's own length).  Then it pools
@@ -34,22 +36,28 @@ def main() -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[101, 102, 103, 104, 105])
     p.add_argument("--runs", type=int, default=2, help="runs per seed (default 2)")
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--trial", type=int, nargs="+", help="these complete trials instead of the best (each its group)")
     args = p.parse_args()
     data, best = ranked(args.tune_dir)
     if not best:
         sys.exit(f"{args.tune_dir}: no complete trial")
-    top = best[0]
+    chosen = [best[0]] if not args.trial else [t for n in args.trial for t in best if t["trial"] == n]
+    if len(chosen) != len(args.trial or [0]):
+        sys.exit(f"--trial: not all of {args.trial} are complete trials of {args.tune_dir}")
     searched = list(data["search"])
-    sets = [o for o in top["overrides"] if o.split("=", 1)[0] in searched]
+    settings = {("best" if not args.trial else f"trial{t['trial']}"): [o for o in t["overrides"]
+                                                                       if o.split("=", 1)[0] in searched]
+                for t in chosen}  # fmt: skip
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ncs = [sys.executable, "-m", "ncs_des"]
     print(f"# {' '.join(sys.argv)}")
-    print(f"# best trial {top['trial']} of {args.tune_dir} (objective {top['value']:.6g}): {' '.join(sets)}")
+    for t, (name, sets) in zip(chosen, settings.items(), strict=True):
+        print(f"# {name}: trial {t['trial']} of {args.tune_dir} (objective {t['value']:.6g}): {' '.join(sets)}")
     print(f"# seeds {args.seeds}, {args.runs} runs each, the scenario's own run length")
-    groups: dict[str, list[dict]] = {"shipped": [], "best": []}
+    groups: dict[str, list[dict]] = {"shipped": [], **{name: [] for name in settings}}
     for seed in args.seeds:
-        for name, extra in (("shipped", []), ("best", sets)):
+        for name, extra in [("shipped", []), *settings.items()]:
             history = out / f"{name}-seed{seed}.h5"
             if not history.is_file():
                 cmd = [*ncs, "run", args.scenario, "-o", str(history), "--runs", str(args.runs), "--jobs",
@@ -66,7 +74,8 @@ def main() -> int:
             values = " ".join(f"{v:.4g}" for v in r.values)
             print(f"  {r.group:8s} runs {len(r.values):2d}  median {r.median:.4g} [{r.low:.4g}, {r.high:.4g}]  "
                   f"U {r.u:.4g}  p {r.p:.3g}  A {r.a:.3f}  values {values}")
-    print("\n" + json.dumps({"best_trial": top["trial"], "set": sets}))
+    print("\n" + json.dumps({name: {"trial": t["trial"], "set": sets}
+                             for t, (name, sets) in zip(chosen, settings.items(), strict=True)}))
     return 0
 
 
