@@ -125,8 +125,32 @@ def test_no_checkout_or_no_git_gives_none_and_the_run_goes_on(tmp_path, monkeypa
         assert md.git_state(package) != (None, None)
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))  # git missing
     assert md.git_state(md.PACKAGE_DIR) == (None, None)
-    meta = md.collect()
+    md.checkout_state.cache_clear()  # this process's state, taken again: without git
+    try:
+        meta = md.collect()
+        assert md.checkout_state.cache_info().currsize == 1  # taken once, and kept
+        assert md.collect()["git_commit"] is None
+    finally:
+        md.checkout_state.cache_clear()  # the later tests' histories: taken again, with git
     assert meta["git_commit"] is None and meta["git_dirty"] is None and meta["finished"] is None
+
+
+def test_the_checkout_state_is_taken_once_per_process(monkeypatch):
+    """collect() asks git once in a process (the code it runs is the code it
+    imported); git_state() asks every time."""
+    calls = []
+    real = md.git_state
+    monkeypatch.setattr(md, "git_state", lambda *a: calls.append(a) or real(*a))
+    md.checkout_state.cache_clear()
+    try:
+        first = md.collect()
+        assert len(calls) == 1
+        assert [(m["git_commit"], m["git_dirty"]) for m in (md.collect(), md.collect())] == [
+            (first["git_commit"], first["git_dirty"])] * 2
+        assert len(calls) == 1
+        assert md.git_state() == (first["git_commit"], first["git_dirty"]) and len(calls) == 2
+    finally:
+        md.checkout_state.cache_clear()
 
 
 def test_the_host_is_recorded_only_with_record_host(history, tmp_path):

@@ -8,7 +8,11 @@ of :data:`KEYS` (and ``host`` where ``record.host = true``):
   and whether its tracked files differed from it (untracked files do not
   count, as with ``git describe --dirty``); both null when ncs-des is not run
   from a checkout, or git is missing or does not answer within
-  :data:`GIT_TIMEOUT` seconds (a run never fails for git);
+  :data:`GIT_TIMEOUT` seconds (a run never fails for git); taken once per
+  process (:func:`checkout_state`): the code a process runs is the code it
+  imported, so a later edit of the checkout does not change what it runs, and
+  every history it prepares records the checkout as it was when the first one
+  was prepared (sparing the four git commands, ~10-25 ms, of each one after);
 * ``cpus``: ``os.cpu_count()`` of the machine that prepared the history;
 * ``started``, ``finished``: UTC times in ISO 8601; ``started`` is the first
   run's start and ``finished`` the last run's end (null until every planned
@@ -23,6 +27,7 @@ assembled, and :func:`parse` reads it back, checking each field.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import platform
@@ -83,6 +88,15 @@ def git_state(package_dir: Path = PACKAGE_DIR) -> tuple[str | None, bool | None]
     return commit, (None if status is None else bool(status))
 
 
+@functools.cache
+def checkout_state() -> tuple[str | None, bool | None]:
+    """:func:`git_state` of ncs-des's own source (:data:`PACKAGE_DIR`), taken at
+    the first call in this process and the same at every later one (the module
+    docstring says why); ``checkout_state.cache_clear()`` drops it, so that
+    the next call asks git again.  :func:`git_state` itself is never cached."""
+    return git_state()
+
+
 def _version(package: str) -> str | None:
     try:
         return importlib_metadata.version(package)
@@ -92,8 +106,9 @@ def _version(package: str) -> str | None:
 
 def collect(host: bool = False) -> dict:
     """The metadata as a run prepares its history: ``started`` now, ``finished`` null;
-    ``host`` (the machine's name) only if ``host``."""
-    commit, dirty = git_state()
+    ``host`` (the machine's name) only if ``host``; the commit and dirty flag
+    are this process's :func:`checkout_state`."""
+    commit, dirty = checkout_state()
     out = {
         "version": _version("ncs-des"), "git_commit": commit, "git_dirty": dirty,
         "python": platform.python_version(), "numpy": _version("numpy"), "h5py": _version("h5py"),
@@ -171,5 +186,5 @@ def one_line(meta: dict) -> str:
     return "metadata: " + "; ".join(parts)
 
 
-__all__ = ["ATTRIBUTE", "GIT_TIMEOUT", "HOST", "KEYS", "collect", "completed", "empty", "git_state", "one_line",
-           "parse", "utc_now"]
+__all__ = ["ATTRIBUTE", "GIT_TIMEOUT", "HOST", "KEYS", "checkout_state", "collect", "completed", "empty", "git_state",
+           "one_line", "parse", "utc_now"]
