@@ -385,7 +385,15 @@ def test_a_worker_killed_during_a_task_is_retried_and_the_files_are_the_same(lon
         assert_identical(tmp_path / "out" / f"point-{i:03d}.h5", long_swept / f"point-{i:03d}.h5")
 
 
-def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path):
+@pytest.fixture
+def quick_connect(monkeypatch):
+    """The client gives up on an unreachable scheduler after 0.5 s, not the 5 s it allows a real one."""
+    from ncs_des.studies import on_dask
+
+    monkeypatch.setattr(on_dask, "CONNECT_SECONDS", 0.5)
+
+
+def test_an_unreachable_scheduler_is_one_line_and_writes_nothing(tmp_path, quick_connect):
     line = assert_usage_error(
         cli(tmp_path, "sweep", write_study(tmp_path), "-o", "out", "--dask", "tcp://127.0.0.1:9", "--no-progress")
     )
@@ -414,7 +422,7 @@ def test_the_memory_check_counts_the_replicates_a_sweep_runs_at_once(tmp_path, m
     assert listing(tmp_path) == ["study.toml"]
 
 
-def test_jobs_beyond_this_machine_are_not_capped_but_unused_with_a_scheduler(tmp_path):
+def test_jobs_beyond_this_machine_are_not_capped_but_unused_with_a_scheduler(tmp_path, quick_connect):
     """--dask ADDRESS: the scheduler's workers run the replicates; --jobs is noted as unused, not capped at local
     CPUs."""
     proc = cli(

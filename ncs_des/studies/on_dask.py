@@ -37,6 +37,8 @@ from ..runs.signals import Aborted, Stopper
 RETRIES = 3
 #: how often the client looks for finished tasks (and at a signal)
 POLL_SECONDS = 0.1
+#: how long the client keeps trying to reach the scheduler at ``--dask ADDRESS`` before giving up
+CONNECT_SECONDS = 5.0
 
 
 def replicate_files(loaded, index: int, point=None, out=None) -> dict[str, bytes]:
@@ -82,6 +84,7 @@ def dask_client(address: str | None, jobs: int):
     user's), and so does this process's ``distributed`` logger while the
     local cluster lives (its nannies are here: a worker lost to a signal would
     be "Restarting worker"); with a scheduler's address, only while closing.
+    A scheduler not reached within :data:`CONNECT_SECONDS` is a one-line :class:`NcsError`.
     The local cluster's processes ignore SIGINT and SIGTERM (:func:`_without_stop_signals`)."""
     try:
         from distributed import Client, LocalCluster  # lazy: dask is an optional dependency
@@ -91,7 +94,7 @@ def dask_client(address: str | None, jobs: int):
     with ExitStack() as stack:
         if address:
             try:
-                client = Client(address, timeout="5s")
+                client = Client(address, timeout=f"{CONNECT_SECONDS}s")
             except OSError as exc:
                 raise NcsError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
         else:
