@@ -120,6 +120,23 @@ def test_bench_on_a_short_run_prints_no_nan_and_no_zero(capsys):
     assert status == 2 and err.startswith("ncs-des: error: bench --trials: ") and err.count("\n") == 1
 
 
+def test_bench_set_overrides_the_timed_scenario_after_the_options_and_names_its_keys(capsys):
+    status, out, err = run_cli(capsys, "bench", "--trials", "20", "--population", "50", "--repeat", "1",
+                               "--set", "learner.population=60", "--set", "run.trials=25")  # fmt: skip
+    assert status == 0, err
+    assert out.startswith("ncs-des bench: Woods1, P=60, GA on (p=0.25), 25 trials, best of 1, "
+                          "--set learner.population=60, --set run.trials=25; pid ")  # fmt: skip
+    status, out, err = run_cli(capsys, "bench", "--set", "run.trials=0")
+    assert (status, out) == (2, "")
+    assert err.startswith("ncs-des: error: bench (with --set run.trials): run.trials: ") and err.count("\n") == 1
+    status, out, err = run_cli(capsys, "bench", "--set", 'record.observers=["nope"]')
+    assert (status, out) == (2, "") and err.count("\n") == 1
+    assert err.startswith("ncs-des: error: bench (with --set record.observers): record.observers.0: unknown observer")
+    status, out, err = run_cli(capsys, "bench", "--set", "run.trials")
+    assert (status, out) == (2, "")
+    assert err == "ncs-des: error: --set 'run.trials': expected KEY=VALUE, e.g. --set run.trials=3000\n"
+
+
 # ------------------------------------------------------------------ plots
 
 

@@ -132,6 +132,34 @@ def test_without_tensorboardx_the_run_is_one_line_naming_the_extra(tmp_path, mon
     assert list(tmp_path.iterdir()) == []
 
 
+def test_bench_times_runs_with_the_observer_on_through_set(tmp_path, monkeypatch):
+    """``ncs-des bench --set`` turns the observer on in the timed runs: each repetition logs every trial into a
+    file of its own under ncs-des.tb/ (no history: a run without -o), the same run each time; without
+    tensorboardX it is refused in one line before anything is timed or written."""
+    proc = cli(tmp_path, "bench", "--trials", "20", "--population", "50", "--repeat", "2", *sets(OBSERVE))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[0].startswith(
+        'ncs-des bench: Woods1, P=50, GA on (p=0.25), 20 trials, best of 2, --set record.observers=["tensorboard"]; ')
+    files = sorted((tmp_path / "ncs-des.tb" / "run-0").iterdir())
+    assert len(files) == 2
+    first, second = (scalars(f) for f in files)
+    assert first["steps"][0] == list(range(20)) and (first["steps"][1] >= 1).all()
+    assert set(first) == set(second)
+    for tag in first:
+        np.testing.assert_array_equal(first[tag][1], second[tag][1], err_msg=tag)  # the same seeded run twice
+    arena = cli(tmp_path, "bench", "--arena", str(PHOTOTAXIS), "--trials", "2", "--repeat", "1",
+                "--set", "params.tensorboard.every=2", *sets(OBSERVE))  # fmt: skip
+    assert arena.returncode == 0, arena.stderr
+    assert "--set params.tensorboard.every=2, --set record.observers" in arena.stdout.splitlines()[0]
+    assert len(list((tmp_path / "ncs-des.tb" / "run-0").iterdir())) == 3
+    monkeypatch.setitem(sys.modules, "tensorboardX", None)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    line = assert_usage_error(cli(empty, "bench", "--trials", "20", "--repeat", "1", *sets(OBSERVE)))
+    assert "plugin 'tensorboard'" in line and "pip install 'ncs-des[track]'" in line, line
+    assert list(empty.iterdir()) == []
+
+
 # ------------------------------------------------------------- the context of a run, for any observer
 def test_the_context_names_a_file_beside_each_history():
     context = RunContext(1, Path("out/point-003.h5"), Path("out/point-003.h5.partial"), StudyPoint(3, "x", ()))

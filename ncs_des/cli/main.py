@@ -11,7 +11,7 @@
 ``ncs-des sweep STUDY.toml -o DIR [--jobs J] [--dask [ADDRESS]]``
 ``ncs-des validate SCENARIO.toml [--set ...]``
 ``ncs-des plugins``
-``ncs-des bench [--trials N] [--population P] [--seed S] [--repeat R] [--arena SCENARIO]``
+``ncs-des bench [--trials N] [--population P] [--seed S] [--repeat R] [--arena SCENARIO] [--set KEY=VALUE ...]``
 ``ncs-des robot serve SCENARIO.toml [--address tcp://HOST:PORT] [--speed F] [--latency MS] [--jitter MS] [--drop P]
 [--disconnect-after S] [--seed N] [--set ...]``
 ``ncs-des --version``
@@ -169,6 +169,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--seed", type=int, default=1, help="the benchmark scenario's run.seed (default 1)")
     b.add_argument("--repeat", type=int, default=3, help="timed repetitions; the best is reported")
     b.add_argument("--arena", metavar="SCENARIO", help="time this robot-arena scenario instead (simulated s per s)")
+    b.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key of the timed scenario by dotted path, after the options above, e.g. "
+                        "--set 'record.observers=[\"tensorboard\"]' (repeatable; an observer's files go where "
+                        "a run without -o puts them, e.g. ncs-des.tb/ here)")  # fmt: skip
 
     rb = command("robot", help="the robot link: serve a simulated LinuxBot (docs/robot.md)")
     rsub = rb.add_subparsers(dest="robot_command", metavar="serve", required=True, parser_class=_Parser)
@@ -671,9 +675,10 @@ def cmd_bench(args) -> int:
     if args.arena:
         from ..runs.bench import bench_arena
 
-        bench_arena(args.arena, args.trials, args.repeat)
+        bench_arena(args.arena, args.trials, args.repeat, args.overrides)
         return 0
-    bench(trials=args.trials, population=args.population, seed=args.seed, repeat=args.repeat)
+    bench(trials=args.trials, population=args.population, seed=args.seed, repeat=args.repeat,
+          overrides=args.overrides)
     return 0
 
 

@@ -82,17 +82,29 @@ def read_data(path, overrides=()) -> tuple[str, dict, str]:
         raise ScenarioError(f"{path}: not valid TOML: arrays or tables nested too deeply") from None
     except ValueError:  # an integer of more digits than Python converts (4,300)
         raise ScenarioError(f"{path}: not valid TOML: a number with too many digits to read") from None
-    pairs = []
+    keys = apply_overrides(data, overrides, path)
+    return text, data, str(path) + with_set(keys)
+
+
+def apply_overrides(data: dict, overrides, where) -> list[str]:
+    """Apply the ``--set KEY=VALUE`` ``overrides`` to ``data`` in order (the
+    value in TOML syntax, :func:`~.overrides.parse_value`); the keys set.  An
+    item without ``=``, or a list index ``data`` lacks (``where``: the scenario
+    it is named against), is a one-line :class:`ScenarioError`."""
+    keys = []
     for item in overrides:
         key, sep, raw = item.partition("=")
         key = key.strip()
         if not sep or not key:
             raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. --set run.trials=3000")
-        value = parse_value(raw.strip())
         try:
-            apply_override(data, key, value)
+            apply_override(data, key, parse_value(raw.strip()))
         except (IndexError, ValueError, TypeError):
-            raise ScenarioError(f"--set {key}: no such list item in {path}") from None
-        pairs.append((key, value))
-    source = str(path) + (" (with --set " + ", ".join(k for k, _ in pairs) + ")" if pairs else "")
-    return text, data, source
+            raise ScenarioError(f"--set {key}: no such list item in {where}") from None
+        keys.append(key)
+    return keys
+
+
+def with_set(keys) -> str:
+    """What a scenario's source adds for the keys ``--set`` gave: `` (with --set a, b)``, or nothing."""
+    return " (with --set " + ", ".join(keys) + ")" if keys else ""

@@ -15,12 +15,13 @@ from pathlib import Path
 import numpy as np
 from pydantic import ValidationError
 
-from ..config.loading import Loaded, load
+from ..config.loading import Loaded, apply_overrides, load, with_set
 from ..config.messages import format_validation
 from ..config.scenario import validate_scenario
 from ..errors import ScenarioError
 from ..plugins.hookspecs import hookimpl
 from .build import execute
+from .validation import check
 
 #: trials after which the rule-base has left its initial transient (random
 #: MLP rules match 8 inputs in 9, so [M] starts near 900 rules and shrinks to
@@ -44,22 +45,29 @@ class _Clock:
             self.mark = (time.perf_counter(), learner.step_count)
 
 
-def woods1(trials: int, population: int, seed: int) -> Loaded:
-    """The benchmark's scenario; a value it refuses is a :class:`ScenarioError` naming the option."""
+def woods1(trials: int, population: int, seed: int, overrides=()) -> Loaded:
+    """The benchmark's scenario, ``overrides`` (``--set KEY=VALUE``) applied
+    after the options; a value it refuses is a :class:`ScenarioError` naming
+    the option, or the keys ``--set`` gave."""
     options = {"learner.population": "--population", "run.trials": "--trials", "run.seed": "--seed"}
+    data = {
+        "title": "bench",
+        "world": {"kind": "grid", "map": "woods1"},
+        "learner": {"population": population},
+        "run": {"trials": trials, "exploit_trials": 0, "runs": 1, "seed": seed},
+    }
+    keys = apply_overrides(data, overrides, "the bench scenario")
     try:
-        cfg = validate_scenario(
-            {
-                "title": "bench",
-                "world": {"kind": "grid", "map": "woods1"},
-                "learner": {"population": population},
-                "run": {"trials": trials, "exploit_trials": 0, "runs": 1, "seed": seed},
-            }
-        )
+        cfg = validate_scenario(data)
     except ValidationError as exc:
         key = ".".join(str(p) for p in exc.errors()[0]["loc"])
-        raise ScenarioError(format_validation(exc, f"bench {options.get(key, key)}")) from None
-    return Loaded(cfg, Path("bench.toml"), "", [])
+        source = f"bench {options[key]}" if key in options and key not in keys else "bench" + with_set(keys)
+        raise ScenarioError(format_validation(exc, source)) from None
+    return Loaded(cfg, Path("bench.toml"), "", list(overrides))
+
+
+def _set(overrides) -> str:
+    return "".join(f", --set {item}" for item in overrides)
 
 
 def time_run(loaded: Loaded):
@@ -75,15 +83,20 @@ def time_run(loaded: Loaded):
     return learner.step_count, t1 - t0, steady
 
 
-def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int = 3) -> float:
+def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int = 3, overrides=()) -> float:
     """Print each run's steps per second, whole run and after the first :data:`TRANSIENT`
     trials (that figure only when the run is longer than the transient), and the best; return
-    the best whole-run rate."""
+    the best whole-run rate.  ``overrides``: ``--set KEY=VALUE`` on the benchmark's scenario
+    (:func:`woods1`), checked as ``ncs-des run`` checks a scenario before it is timed, and
+    named in the first line."""
     if repeat < 1:
         raise ScenarioError(f"bench --repeat: expected a whole number >= 1, got {repeat}")
-    loaded = woods1(trials, population, seed)
-    print(f"ncs-des bench: Woods1, P={population}, GA on (p={loaded.config.learner.ga_rate}), "
-          f"{trials} trials, best of {repeat}; pid {os.getpid()}, numpy {np.__version__}")
+    loaded = woods1(trials, population, seed, overrides)
+    check(loaded)
+    cfg = loaded.config
+    print(f"ncs-des bench: Woods1, P={cfg.learner.population}, GA on (p={cfg.learner.ga_rate}), "
+          f"{cfg.run.trials} trials, best of {repeat}{_set(overrides)}; pid {os.getpid()}, numpy {np.__version__}")
+    trials = cfg.run.trials
     steady_too = trials > TRANSIENT
     best = 0.0
     steadies = []
@@ -105,11 +118,14 @@ def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int
 
 
 def bench_arena(path, trials: int, repeat: int = 3, overrides=()) -> float:
-    """Best simulated-to-wall-clock ratio of one run of an arena scenario, one core."""
+    """Best simulated-to-wall-clock ratio of one run of an arena scenario, one core;
+    ``overrides``: ``--set KEY=VALUE`` on it, after ``trials``, checked as in :func:`bench`."""
     if repeat < 1:
         raise ScenarioError(f"bench --repeat: expected a whole number >= 1, got {repeat}")
     loaded = load(path, [f"run.trials={trials}", "run.runs=1", *overrides])
-    print(f"ncs-des bench: {path}, {trials} trials, one run, best of {repeat}; pid {os.getpid()}")
+    check(loaded)
+    print(f"ncs-des bench: {path}, {loaded.config.run.trials} trials, one run, best of {repeat}{_set(overrides)}; "
+          f"pid {os.getpid()}")
     best = 0.0
     for i in range(repeat):
         t0 = time.perf_counter()
