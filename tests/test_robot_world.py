@@ -144,6 +144,9 @@ def test_a_bump_then_ready_is_a_bump_whose_duration_holds_the_reflex():
         stats = TrialStats(0, True, env.now, None)
         out = perform_action(env, world, ctx, stats)
         world.close()
+        deadline = time.monotonic() + 5  # close() sent the Stop: the fake robot's thread reads it before it stops
+        while len(robot.received) < 4 and time.monotonic() < deadline:
+            time.sleep(0.01)
     assert out.cause is Cause.BUMP and out.reward == 0.0 and not out.terminated
     assert 550 <= out.duration <= 650, out  # 250 + 300, plus the motor message's way (5 robot ms a wall ms)
     assert env.now >= out.duration
