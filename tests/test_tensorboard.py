@@ -31,6 +31,7 @@ WOODS1 = REPO / "scenarios" / "woods1.toml"
 PHOTOTAXIS = REPO / "scenarios" / "phototaxis.toml"
 SMALL = ["run.trials=60", "run.exploit_trials=10", "learner.population=100"]
 OBSERVE = 'record.observers=["tensorboard"]'
+EVERY = "params.tensorboard.every=1"  # every trial (the default logs every 10th)
 
 
 def scalars(folder: Path) -> dict[str, tuple[list[int], np.ndarray]]:
@@ -46,7 +47,7 @@ def sets(*pairs: str) -> list[str]:
 
 
 def test_the_events_hold_every_trial_of_the_history_in_a_folder_per_run(tmp_path):
-    proc = cli(tmp_path, "run", str(WOODS1), "-o", "o.h5", "--no-progress", "--runs", "2", *sets(*SMALL, OBSERVE))
+    proc = cli(tmp_path, "run", str(WOODS1), "-o", "o.h5", "--no-progress", "--runs", "2", *sets(*SMALL, OBSERVE, EVERY))
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (tmp_path / "o.tb").iterdir()) == ["run-0", "run-1"]
     for run in (0, 1):
@@ -75,7 +76,7 @@ def test_every_nth_trial_into_the_folder_asked_for(tmp_path):
 @pytest.mark.slow
 def test_the_arena_logs_time_to_goal_bumps_timeouts_and_drops(tmp_path):
     proc = cli(tmp_path, "run", str(PHOTOTAXIS), "-o", "o.h5", "--no-progress", "--runs", "1",
-               *sets("run.trials=8", "run.exploit_trials=2", OBSERVE))
+               *sets("run.trials=8", "run.exploit_trials=2", OBSERVE, EVERY))
     assert proc.returncode == 0, proc.stderr
     got = scalars(tmp_path / "o.tb" / "run-0")
     for tag in ("time_to_goal", "reached", "bumps", "timeouts", "drops", "reward", "mean_mu"):
@@ -90,6 +91,7 @@ replicates = 2
 "run.exploit_trials" = 10
 "learner.population" = 100
 "record.observers" = ["tensorboard"]
+"params.tensorboard.every" = 1
 [grid]
 "learner.tau" = [0.05, 0.2]
 """
@@ -126,7 +128,7 @@ def test_each_replicate_of_each_point_has_its_folder_and_the_points_settings(tmp
 
 def test_without_tensorboardx_the_run_is_one_line_naming_the_extra(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "tensorboardX", None)  # import tensorboardX: ImportError
-    proc = cli(tmp_path, "run", str(WOODS1), "-o", "o.h5", "--no-progress", *sets(*SMALL, OBSERVE))
+    proc = cli(tmp_path, "run", str(WOODS1), "-o", "o.h5", "--no-progress", *sets(*SMALL, OBSERVE, EVERY))
     line = assert_usage_error(proc)
     assert "plugin 'tensorboard'" in line and "pip install 'ncs-des[track]'" in line, line
     assert list(tmp_path.iterdir()) == []
@@ -136,10 +138,11 @@ def test_bench_times_runs_with_the_observer_on_through_set(tmp_path, monkeypatch
     """``ncs-des bench --set`` turns the observer on in the timed runs: each repetition logs every trial into a
     file of its own under ncs-des.tb/ (no history: a run without -o), the same run each time; without
     tensorboardX it is refused in one line before anything is timed or written."""
-    proc = cli(tmp_path, "bench", "--trials", "20", "--population", "50", "--repeat", "2", *sets(OBSERVE))
+    proc = cli(tmp_path, "bench", "--trials", "20", "--population", "50", "--repeat", "2", *sets(OBSERVE, EVERY))
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines()[0].startswith(
-        'ncs-des bench: Woods1, P=50, GA on (p=0.25), 20 trials, best of 2, --set record.observers=["tensorboard"]; ')
+        'ncs-des bench: Woods1, P=50, GA on (p=0.25), 20 trials, best of 2, --set record.observers=["tensorboard"], '
+        '--set params.tensorboard.every=1; ')
     files = sorted((tmp_path / "ncs-des.tb" / "run-0").iterdir())
     assert len(files) == 2
     first, second = (scalars(f) for f in files)
@@ -205,7 +208,7 @@ def test_a_stopped_and_resumed_run_shows_each_trial_once(tmp_path):
     from ncs_des.history.segments import write_root
     from ncs_des.runs.keeper import record_run
 
-    loaded = load(WOODS1, [*SMALL, "run.runs=1", OBSERVE, "record.checkpoint_every=10"])
+    loaded = load(WOODS1, [*SMALL, "run.runs=1", OBSERVE, EVERY, "record.checkpoint_every=10"])
     partial = tmp_path / "o.h5.partial"
     partial.mkdir()
     write_root(partial, loaded, 1)
@@ -231,3 +234,11 @@ def test_a_stopped_and_resumed_run_shows_each_trial_once(tmp_path):
     assert run_complete(partial, 0)
     finish(partial, tmp_path / "o.h5")
     np.testing.assert_array_equal(values, analysis.trials(tmp_path / "o.h5", "steps")[0].astype(np.float32))
+
+
+def test_by_default_every_tenth_trial_is_logged(tmp_path):
+    """The default rate (``every = 10``: logging every trial costs more than 5% of bench's Woods1 trials)."""
+    proc = cli(tmp_path, "run", str(WOODS1), "-o", "o.h5", "--no-progress", "--runs", "1", *sets(*SMALL, OBSERVE))
+    assert proc.returncode == 0, proc.stderr
+    steps, _ = scalars(tmp_path / "o.tb" / "run-0")["steps"]
+    assert steps == [0, 10, 20, 30, 40, 50]

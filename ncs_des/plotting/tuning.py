@@ -15,10 +15,10 @@ from typing import Any
 def plot_tune(study: Any, out_dir: Path, stem: str) -> list[Path]:
     """Write ``STEM-optimisation-history.png`` and (with two or more complete
     trials and a searched key) ``STEM-importances.png`` into ``out_dir``; their paths."""
-    import matplotlib
+    import matplotlib  # lazy: a figure is drawn only when asked for
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: after the backend is chosen
     import optuna  # lazy: an optional dependency, the `tune` extra
     from optuna.visualization import matplotlib as vis  # lazy: as above
 

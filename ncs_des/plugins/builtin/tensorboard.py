@@ -1,7 +1,8 @@
 """Observer ``tensorboard``: a run's per-trial scalars as TensorBoard event files, as it runs.
 
 ``[record] observers = ["tensorboard"]`` writes, for every ``every``-th trial
-(``[params.tensorboard] every``, 1 by default), one event holding the trial's
+(``[params.tensorboard] every``, 10 by default: at 1 it costs more than 5%
+of ``ncs-des bench``'s Woods1 trials), one event holding the trial's
 scalars (:data:`SCALARS`, those the world records: steps or time to goal,
 reward, the rule-base's mean mu, psi, omega and hidden nodes, the mean [M]
 and [A] sizes, covers, GA events, and in the arena bumps, time-outs and
@@ -41,7 +42,7 @@ MISSING = "needs tensorboardX, which is not installed (pip install 'ncs-des[trac
 
 class TensorBoardParams(Strict):
     dir: str = Field("", description="folder of the event files; empty: OUT.tb beside the history")
-    every: int = Field(1, ge=1, description="log every Nth trial (trials 0, N, 2N, ...)")
+    every: int = Field(10, ge=1, description="log every Nth trial (trials 0, N, 2N, ...)")
 
 
 def _installed() -> bool:
