@@ -47,7 +47,8 @@ def sets(*pairs: str) -> list[str]:
 
 
 def test_the_events_hold_every_trial_of_the_history_in_a_folder_per_run(tmp_path):
-    proc = cli(tmp_path, "run", str(WOODS1), "-o", "o.h5", "--no-progress", "--runs", "2", *sets(*SMALL, OBSERVE, EVERY))
+    proc = cli(tmp_path, "run", str(WOODS1), "-o", "o.h5", "--no-progress", "--runs", "2",
+               *sets(*SMALL, OBSERVE, EVERY))
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (tmp_path / "o.tb").iterdir()) == ["run-0", "run-1"]
     for run in (0, 1):
