@@ -426,23 +426,34 @@ def _tune(t: Tune, out_dir: Path, target: int, jobs: int, progress, stack: ExitS
             if signum is not None:
                 write_record(out_dir, t, study)
                 return signum
-        states = {ft.number: ft.state for ft in study.get_trials(deepcopy=False)}
-        for s in list(slots):
-            if states[s.number] != running:  # pruned by its run's observer
-                slots.remove(s)
-            elif s.task(t, storage_name) is None:
-                if s.partial is not None:
-                    finish(s.partial, s.out)
-                value = objective_value(t, s.out)
-                if math.isnan(value):
-                    study.tell(s.number, state=optuna.trial.TrialState.FAIL)
-                    write_record(out_dir, t, study)
-                    raise NcsError(f"{out_dir / trial_file(s.number)}: objective {t.config.objective.metric!r} is "
-                                   "not a figure of these runs (no finite value); tune another metric")
-                study.tell(s.number, value)
-                slots.remove(s)
+        slots = _settle(t, study, slots, out_dir, storage_name)
         write_record(out_dir, t, study)
     return None
+
+
+def _settle(t: Tune, study, slots: list[Slot], out_dir: Path, storage_name: str) -> list[Slot]:
+    """After a round: tell Optuna the value of each trial whose replicates are all
+    complete (its history packed first); the slots still in flight."""
+    import optuna  # lazy: as above
+
+    states = {ft.number: ft.state for ft in study.get_trials(deepcopy=False)}
+    left = []
+    for s in slots:
+        if states[s.number] != optuna.trial.TrialState.RUNNING:  # pruned by its run's observer
+            continue
+        if s.task(t, storage_name) is not None:  # a replicate to run yet
+            left.append(s)
+            continue
+        if s.partial is not None:
+            finish(s.partial, s.out)
+        value = objective_value(t, s.out)
+        if math.isnan(value):
+            study.tell(s.number, state=optuna.trial.TrialState.FAIL)
+            write_record(out_dir, t, study)
+            raise NcsError(f"{out_dir / trial_file(s.number)}: objective {t.config.objective.metric!r} is "
+                           "not a figure of these runs (no finite value); tune another metric")
+        study.tell(s.number, value)
+    return left
 
 
 def _open(t: Tune, out_dir: Path, number: int, params: dict[str, Any], stack: ExitStack) -> Slot:
