@@ -25,11 +25,10 @@ REPO = Path(__file__).resolve().parents[1]
 WOODS1 = REPO / "scenarios" / "woods1.toml"
 
 STUDY = f"""\
-title = "tiny"
-scenario = "{WOODS1}"
-replicates = 2
 trials = 3
 seed = 7
+scenario = "{WOODS1}"
+replicates = 2
 [set]
 "run.trials" = 60
 "run.exploit_trials" = 10

@@ -39,7 +39,7 @@ import math
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 from pydantic import AfterValidator, Field, ValidationError, field_validator, model_validator
 
@@ -51,6 +51,8 @@ from ..errors import NcsError, ScenarioError
 from ..runs.validation import Checked
 from ..strict import Strict
 from ..textfiles import read_text
+
+M = TypeVar("M", bound=Strict)
 
 
 def _no_runs(table: dict) -> dict:
@@ -200,21 +202,27 @@ def _point_record(p: Point) -> dict:
     return record
 
 
-def load_study(path, validate_point: Callable[[Loaded], object] | None = None) -> Study:
-    """Read and validate a study file and every point of it (``validate_point(loaded)``
-    checks what loading cannot, e.g. :func:`ncs_des.runs.validation.check`; the
-    :class:`~ncs_des.runs.validation.Checked` it returns gives the point its ``root``).
-    A problem is a :class:`ScenarioError` naming the file, the point and the key."""
-    path = Path(path)
+def read_study_file(path: Path, model: type[M]) -> tuple[str, M]:
+    """A study file's text and its keys validated as ``model`` (a sweep's or a tuning
+    study's); a problem is a one-line :class:`ScenarioError` naming the file and the key."""
     text = read_text(path, "study")
     try:
         data = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, RecursionError, ValueError) as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
     try:
-        config = StudyConfig.model_validate(data)
+        return text, model.model_validate(data)
     except ValidationError as exc:
         raise ScenarioError(format_validation(exc, str(path))) from None
+
+
+def load_study(path, validate_point: Callable[[Loaded], object] | None = None) -> Study:
+    """Read and validate a study file and every point of it (``validate_point(loaded)``
+    checks what loading cannot, e.g. :func:`ncs_des.runs.validation.check`; the
+    :class:`~ncs_des.runs.validation.Checked` it returns gives the point its ``root``).
+    A problem is a :class:`ScenarioError` naming the file, the point and the key."""
+    path = Path(path)
+    text, config = read_study_file(path, StudyConfig)
     points = []
     listed = config.points or [Listed(name="-")]
     for number, (named, combo) in enumerate(itertools.product(listed, itertools.product(*config.grid.values()))):

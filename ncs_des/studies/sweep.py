@@ -32,11 +32,10 @@ RECORD = "study.json"
 INDEX = "index.csv"
 
 
-def check_folder(out_dir: Path, study: Study) -> None:
-    """Refuse a folder that is a file, has no parent, or holds another study
-    (naming the first difference).  Studies are compared by what decides
-    their results (scenario texts, replicates, every point's settings), not
-    by the paths they were named by, so the same study resumes from any folder."""
+def folder_record(out_dir: Path, what: str) -> dict | None:
+    """What ``out_dir/study.json`` records (None: a new or empty folder), after
+    refusing a folder that is a file, has no parent, or holds other files;
+    ``what``: the kind of study, for the messages ("a study", "a tuning study")."""
     if out_dir.exists() and not out_dir.is_dir():
         raise OutputError(f"{out_dir}: is a file, not a folder; name a folder for the study with -o")
     if not out_dir.parent.is_dir():
@@ -44,12 +43,27 @@ def check_folder(out_dir: Path, study: Study) -> None:
     record = out_dir / RECORD
     if not record.is_file():
         if out_dir.is_dir() and any(out_dir.iterdir()):
-            raise OutputError(f"{out_dir}: holds files but no {RECORD}; a study needs an empty or new folder")
-        return
+            raise OutputError(f"{out_dir}: holds files but no {RECORD}; {what} needs an empty or new folder")
+        return None
     try:
         then = json.loads(record.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise OutputError(f"{record}: cannot be read ({exc})") from None
+    if not isinstance(then, dict):
+        raise OutputError(f"{record}: cannot be read (not a JSON object)")
+    return then
+
+
+def check_folder(out_dir: Path, study: Study) -> None:
+    """Refuse a folder that is a file, has no parent, or holds another study
+    (naming the first difference).  Studies are compared by what decides
+    their results (scenario texts, replicates, every point's settings), not
+    by the paths they were named by, so the same study resumes from any folder."""
+    then = folder_record(out_dir, "a study")
+    if then is None:
+        return
+    if then.get("kind") == "tune":
+        raise OutputError(f"{out_dir}: holds a tuning study, not a sweep; use another -o")
     now = study.record()
     for key, what in (("scenario_text", "scenario"), ("replicates", "number of replicates")):
         if then.get(key) != now[key]:

@@ -53,7 +53,6 @@ import csv
 import io
 import json
 import math
-import tomllib
 from collections.abc import Callable
 from contextlib import ExitStack
 from decimal import Decimal
@@ -61,11 +60,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from .. import limits
 from ..config.loading import Loaded, load
-from ..config.messages import format_validation
 from ..config.overrides import format_value
 from ..errors import NcsError, OutputError, ScenarioError
 from ..history.atomic import replacing
@@ -77,8 +75,8 @@ from ..runs.runner import Task, check_output, finish, prepare, run_tasks
 from ..runs.signals import Aborted, Interrupted, at_once
 from ..strict import Strict
 from ..textfiles import read_text
-from .study import Settings, shown
-from .sweep import replicates_done
+from .study import Settings, read_study_file, shown
+from .sweep import folder_record, replicates_done
 
 RECORD = "study.json"
 INDEX = "index.csv"
@@ -247,15 +245,7 @@ def load_tune(path, validate_point: Callable[[Loaded], object] | None = None) ->
     ``[set]``, and each searched key at both ends of its range (or at every
     choice).  A problem is a one-line :class:`ScenarioError` naming the file and the key."""
     path = Path(path)
-    text = read_text(path, "study")
-    try:
-        data = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, RecursionError, ValueError) as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    try:
-        config = TuneConfig.model_validate(data)
-    except ValidationError as exc:
-        raise ScenarioError(format_validation(exc, str(path))) from None
+    text, config = read_study_file(path, TuneConfig)
     tune = Tune(path, text, config, read_text(path.parent / config.scenario, "scenario"), validate_point)
     try:
         tune.loaded({})
@@ -283,20 +273,10 @@ def trial_file(number: int) -> str:
 def check_folder(out_dir: Path, tune: Tune) -> None:
     """Refuse a folder that is a file, has no parent, holds a sweep or another
     tuning study (naming the first difference)."""
-    if out_dir.exists() and not out_dir.is_dir():
-        raise OutputError(f"{out_dir}: is a file, not a folder; name a folder for the study with -o")
-    if not out_dir.parent.is_dir():
-        raise OutputError(f"{out_dir}: folder {str(out_dir.parent)!r} does not exist")
-    record = out_dir / RECORD
-    if not record.is_file():
-        if out_dir.is_dir() and any(out_dir.iterdir()):
-            raise OutputError(f"{out_dir}: holds files but no {RECORD}; a tuning study needs an empty or new folder")
+    then = folder_record(out_dir, "a tuning study")
+    if then is None:
         return
-    try:
-        then = json.loads(record.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise OutputError(f"{record}: cannot be read ({exc})") from None
-    if not isinstance(then, dict) or then.get("kind") != "tune":
+    if then.get("kind") != "tune":
         raise OutputError(f"{out_dir}: holds a sweep, not a tuning study; use another -o")
     now = tune.record()
     for key, what in (("scenario_text", "scenario"), ("replicates", "number of replicates"), ("set", "[set]"),
