@@ -1,10 +1,10 @@
 """A tuning study's best settings against the shipped ones, on seeds the study never ran.
 
 Usage: python reproduce/tune/fresh_seeds.py TUNE_DIR SCENARIO OUT_DIR [--seeds 101 102 ...] [--runs R] [--jobs J]
-       [--trial N ...]
+       [--trial N ...] [--set KEY=VALUE ...]
 
 Takes the best complete trial of TUNE_DIR (``ncs-des summary TUNE_DIR``), or the trials
-``--trial`` names, and runs
+``--trial`` names (or, with ``--set``, those values: e.g. the tuned ones rounded), and runs
 SCENARIO twice per seed with ``ncs-des run``: as shipped, and with only the
 trial's searched keys set (the study's ``[set]``, e.g. a shorter run to tune
 cheaply, is left out, so both run at the scenario's own length).  Then it pools
@@ -37,6 +37,8 @@ def main() -> int:
     p.add_argument("--runs", type=int, default=2, help="runs per seed (default 2)")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--trial", type=int, nargs="+", help="these complete trials instead of the best (each its group)")
+    p.add_argument("--set", dest="sets", action="append", metavar="KEY=VALUE",
+                   help="instead of a trial, these settings (the group 'set'; repeatable)")
     args = p.parse_args()
     data, best = ranked(args.tune_dir)
     if not best:
@@ -48,6 +50,8 @@ def main() -> int:
     settings = {("best" if not args.trial else f"trial{t['trial']}"): [o for o in t["overrides"]
                                                                        if o.split("=", 1)[0] in searched]
                 for t in chosen}  # fmt: skip
+    if args.sets:
+        chosen, settings = [{"trial": "-", "value": float("nan")}], {"set": list(args.sets)}
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ncs = [sys.executable, "-m", "ncs_des"]
