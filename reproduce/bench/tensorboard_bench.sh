@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Cost of the tensorboard observer as `ncs-des bench` sees it: the same bench without and with
-# `--set 'record.observers=["tensorboard"]'` (its default rate, every trial), alternating ROUNDS times (default 8),
+# `--set 'record.observers=["tensorboard"]'` (at its default rate: every trial until
+# 2026-12-24, every 10th since), alternating ROUNDS times (default 8),
 # the order swapped every round (off-on, on-off, ...) so that neither side always runs first on a shared machine;
 # each run in a scratch folder (the observer's files go to ncs-des.tb/ there). Prints each round's two "best"
 # figures (steps/s whole run, or simulated s per s with --arena) and their ratio on/off (below 1: slower with the
@@ -10,7 +11,7 @@
 # e.g.   ROUNDS=10 bash reproduce/bench/tensorboard_bench.sh
 #        ROUNDS=10 bash reproduce/bench/tensorboard_bench.sh --arena scenarios/phototaxis.toml --trials 60
 #        ROUNDS=10 ON=params.tensorboard.every=10 bash reproduce/bench/tensorboard_bench.sh
-if [ "$1" = "--help" ] || [ "$1" = "-h" ]; then sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
+if [ "$1" = "--help" ] || [ "$1" = "-h" ]; then sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0; fi
 set -e
 cd "$(dirname "$0")/../.."
 repo=$(pwd)
