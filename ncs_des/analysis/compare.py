@@ -49,15 +49,16 @@ def median_interval(values, resamples: int = RESAMPLES, seed: int = SEED, level:
     return float(np.median(v)), float(low), float(high)
 
 
-def mann_whitney(x, y) -> tuple[float, float]:
+def mann_whitney(x, y, alternative: str = "two-sided") -> tuple[float, float]:
     """``(U, p)``: the Mann-Whitney U statistic of ``x`` (the number of pairs with
-    the x value above the y value, ties counting a half) and the two-sided p-value,
-    by :func:`scipy.stats.mannwhitneyu` (``method="auto"``).  NaN, NaN if either
-    sample is empty."""
+    the x value above the y value, ties counting a half) and the p-value, two-sided
+    or (``alternative`` "less" or "greater": that ``x`` tends to be smaller or larger)
+    one-sided, by :func:`scipy.stats.mannwhitneyu` (``method="auto"``).  NaN, NaN
+    if either sample is empty."""
     a, b = finite(x), finite(y)
     if not a.size or not b.size:
         return math.nan, math.nan
-    result = stats.mannwhitneyu(a, b, alternative="two-sided")
+    result = stats.mannwhitneyu(a, b, alternative=alternative)
     return float(result.statistic), float(result.pvalue)
 
 
