@@ -187,8 +187,8 @@ def test_compare_takes_a_study_folders_points_as_groups(histories, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize(("args", "expected"), [
     (["a.h5", "b.h5", "--metric", "time_to_nowhere"],
-     "--metric time_to_nowhere: not a per-run figure of these histories (known: exploit_steps, final_mean_hidden, "
-     "final_mean_mu, learning_steps_ma50)"),
+     "--metric time_to_nowhere: not a per-run figure of these histories (known: exploit_reached, exploit_steps, "
+     "final_mean_hidden, final_mean_mu, learning_steps_ma50)"),
     (["a.h5", "none.h5"], "none.h5"),
     (["a.h5", "."], "a folder without study.json"),
     (["a.h5", "notes.txt"], "notes.txt"),
