@@ -388,3 +388,25 @@ def test_a_damaged_study_record_is_one_line_in_summary(tmp_path, points):
     (tmp_path / "t" / "study.json").write_text(f'{{"kind": "tune", "points": {points}}}', encoding="utf-8")
     line = assert_usage_error(cli(tmp_path, "summary", "t"))
     assert "study.json" in line and "points" in line, line
+
+
+@pytest.mark.slow  # two short runs
+def test_exploit_reached_is_the_share_of_exploit_trials_paid_a_reward(tmp_path):
+    """The per-run figure FrozenLake is tuned on, against the history's datasets: of the exploit trials, those
+    whose reward is positive (the goal), per run; in Woods1, where every trial ends at food, 1."""
+    from ncs_des.analysis.summary import per_run
+
+    lake = REPO / "scenarios" / "frozenlake.toml"
+    proc = cli(tmp_path, "run", str(lake), "-o", "f.h5", "--no-progress", "--runs", "2", "--set", "run.trials=120",
+               "--set", "run.exploit_trials=40", "--set", "learner.population=200")
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(tmp_path / "f.h5") as f:
+        expected = []
+        for i in range(2):
+            reward, exploit = f[f"runs/{i}/trials/reward"][()], f[f"runs/{i}/trials/exploit"][()]
+            assert (exploit == 1).sum() == 40
+            expected.append(float((reward[exploit == 1] > 0).sum()) / 40)
+    assert [r["exploit_reached"] for r in per_run(tmp_path / "f.h5")] == expected
+    proc = cli(tmp_path, "run", str(WOODS1), "-o", "w.h5", "--no-progress", "--runs", "1", "--set", "run.trials=60",
+               "--set", "run.exploit_trials=10", "--set", "learner.population=100")
+    assert proc.returncode == 0 and per_run(tmp_path / "w.h5")[0]["exploit_reached"] == 1.0
