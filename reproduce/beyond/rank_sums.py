@@ -12,6 +12,7 @@ permutation p the numbers file printed (beyond_numbers.py's own count) beside it
 
 from __future__ import annotations
 
+import argparse
 import re
 import sys
 from pathlib import Path
@@ -23,10 +24,9 @@ LINE = re.compile(r"^(\S+): first trial with moving average <= 5: .*?per run \[(
 
 
 def main() -> int:
-    if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help"):
-        print(__doc__)
-        return 0
-    path = Path(sys.argv[1] if len(sys.argv) > 1 else "reproduce/beyond/beyond-numbers.txt")
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("numbers", nargs="?", default="reproduce/beyond/beyond-numbers.txt")
+    path = Path(p.parse_args().numbers)
     lines = path.read_text(encoding="utf-8").splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("# early:"))
     rows = []
