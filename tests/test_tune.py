@@ -410,3 +410,14 @@ def test_exploit_reached_is_the_share_of_exploit_trials_paid_a_reward(tmp_path):
     proc = cli(tmp_path, "run", str(WOODS1), "-o", "w.h5", "--no-progress", "--runs", "1", "--set", "run.trials=60",
                "--set", "run.exploit_trials=10", "--set", "learner.population=100")
     assert proc.returncode == 0 and per_run(tmp_path / "w.h5")[0]["exploit_reached"] == 1.0
+
+
+def test_without_optuna_tune_and_its_plot_are_one_line(tmp_path, monkeypatch):
+    write(tmp_path)
+    (tmp_path / "t").mkdir()
+    (tmp_path / "t" / "study.json").write_text('{"kind": "tune", "points": []}', encoding="utf-8")
+    monkeypatch.setitem(sys.modules, "optuna", None)
+    for args in (("tune", "study.toml", "-o", "new"), ("plot", "t")):
+        line = assert_usage_error(cli(tmp_path, *args))
+        assert "needs Optuna, which is not installed (pip install 'ncs-des[tune]')" in line, line
+    assert not (tmp_path / "new").exists()

@@ -364,9 +364,11 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_tune(args) -> int:
+    from ..plugins.pruning import require_optuna
     from ..runs.validation import check
     from ..studies.tune import check_folder, load_tune, tune
 
+    require_optuna("ncs-des tune")
     if args.trials is not None and args.trials < 1:
         raise NcsError(f"--trials: expected a whole number >= 1, got {args.trials}")
     if args.dask:
@@ -458,8 +460,10 @@ def cmd_plot(args) -> int:
 
     if len(args.history) == 1 and is_tune_folder(args.history[0]) and args.by is None:
         from ..plotting.tuning import plot_tune
+        from ..plugins.pruning import require_optuna
         from ..studies.tune import optuna_study
 
+        require_optuna("plotting a tuning study")
         folder = Path(args.history[0])
         for path in plot_tune(optuna_study(folder), Path(args.output_dir) if args.output_dir else folder,
                               folder.name or "tune"):

@@ -20,11 +20,20 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from ..errors import NcsError
 from .context import TrialReport
 from .hookspecs import hookimpl
 
 #: the storage text's prefixes: SQLite through Optuna's RDB storage, or its journal file
 SQLITE, JOURNAL = "sqlite:///", "journal:"
+
+
+def require_optuna(what: str) -> None:
+    """A one-line :class:`NcsError` when Optuna is not installed: ``what`` needs it."""
+    try:
+        import optuna  # noqa: F401  # lazy: an optional dependency, the `tune` extra
+    except ImportError:
+        raise NcsError(f"{what} needs Optuna, which is not installed (pip install 'ncs-des[tune]')") from None
 
 
 def open_storage(text: str) -> Any:
