@@ -9,6 +9,7 @@ import math
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import h5py
@@ -341,8 +342,6 @@ def test_a_signal_stops_a_study_at_a_checkpoint_and_the_same_command_continues_i
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = tmp_path / "s" / "trial-000.h5.partial" / "runs" / "0"
     deadline = 600.0
-    import time
-
     start = time.monotonic()
     while not any(partial.glob("seg-*")) and time.monotonic() - start < deadline and proc.poll() is None:
         time.sleep(0.05)  # a bounded poll on state: the run's first segment on disk

@@ -386,8 +386,7 @@ def cmd_tune(args) -> int:
     args.partial, args.continue_with = Path(args.output), "the same command continues it"
     _one_blas_thread(args.jobs)
     trials = args.trials or study.config.trials
-    probe = study.loaded({})
-    total = trials * study.config.replicates * probe.config.run.trials
+    total = trials * study.config.replicates * (study.base.config.run.trials if study.base is not None else 0)
     out, status = _stoppable(
         args, total, f"{Path(args.study).stem} ({trials} trials x {study.config.replicates})",
         lambda progress: tune(study, Path(args.output), trials=trials, jobs=args.jobs, progress=progress,

@@ -22,12 +22,19 @@ class Task(NamedTuple):
     point: StudyPoint | None = None
     tuning: TrialReport | None = None
 
+    def where(self, history: bool = True) -> str:
+        """How its errors begin: ``run I``, after its history's name with ``history``."""
+        where = f"run {self.index}"
+        return f"{self.partial.name.removesuffix(PARTIAL_SUFFIX)} {where}" if history else where
+
+    def raised(self, error: BaseException) -> bool:
+        """Whether ``error`` is one :meth:`failed` made of this task's (with its history)."""
+        return str(error).startswith(f"{self.where()}: ")
+
     def failed(self, exc: BaseException, history: bool = True) -> Exception:
         """``exc``, raised by this task, as an error whose message begins with
         the run it came from, and its history (a study's tasks write many)."""
-        where = f"run {self.index}"
-        if history:
-            where = f"{self.partial.name.removesuffix(PARTIAL_SUFFIX)} {where}"
+        where = self.where(history)
         if isinstance(exc, NcsError):
             return NcsError(f"{where}: {exc}")
         return RunFailed(f"{where}: {one_line(exc)}")

@@ -67,7 +67,6 @@ from ..config.loading import Loaded, load
 from ..config.overrides import format_value
 from ..errors import NcsError, OutputError, ScenarioError
 from ..history.atomic import replacing
-from ..history.schema import partial_path
 from ..plugins.context import StudyPoint, TrialReport
 from ..plugins.pruning import JOURNAL, SQLITE, open_storage
 from ..runs.lock import OutputLock
@@ -76,10 +75,8 @@ from ..runs.signals import Aborted, Interrupted, at_once
 from ..strict import Strict
 from ..textfiles import read_text
 from .study import Settings, read_study_file, shown
-from .sweep import folder_record, replicates_done
+from .sweep import INDEX, RECORD, folder_record, replicates_done
 
-RECORD = "study.json"
-INDEX = "index.csv"
 STUDY_NAME = "ncs-des"
 #: the database file of each storage
 STORAGE_FILES = {"sqlite": "optuna.db", "journal": "optuna.journal"}
@@ -216,6 +213,7 @@ class Tune:
         self.scenario = path.parent / config.scenario
         self.scenario_text = scenario_text
         self.validate_point = validate_point
+        self.base: Loaded | None = None  # the scenario with [set] alone, once load_tune has checked it
 
     def overrides(self, params: dict[str, Any]) -> list[str]:
         """The ``--set`` values of a trial with ``params``."""
@@ -248,7 +246,7 @@ def load_tune(path, validate_point: Callable[[Loaded], object] | None = None) ->
     text, config = read_study_file(path, TuneConfig)
     tune = Tune(path, text, config, read_text(path.parent / config.scenario, "scenario"), validate_point)
     try:
-        tune.loaded({})
+        tune.base = tune.loaded({})
     except NcsError as exc:
         raise ScenarioError(f"{path}: the scenario with [set]: {exc}") from None
     for key, param in config.search.items():
@@ -388,7 +386,8 @@ def _tune(t: Tune, out_dir: Path, target: int, jobs: int, progress, stack: ExitS
             slots.append(_open(t, out_dir, number, params, stack))
         if not slots:
             break
-        tasks = [task for s in slots if (task := s.task(t, storage_name)) is not None]
+        due = [(s, task) for s in slots if (task := s.task(t, storage_name)) is not None]
+        tasks = [task for _, task in due]
         if tasks:
             try:
                 if client is None:
@@ -398,8 +397,8 @@ def _tune(t: Tune, out_dir: Path, target: int, jobs: int, progress, stack: ExitS
 
                     signum = run_on_dask(client, tasks, progress)
             except Exception as exc:  # the trial whose run failed is marked failed; the others resume next time
-                for s in slots:
-                    if str(exc).startswith(f"{trial_file(s.number)} run "):
+                for s, task in due:
+                    if task.raised(exc):
                         study.tell(s.number, state=optuna.trial.TrialState.FAIL)
                 write_record(out_dir, t, study)
                 raise
@@ -502,7 +501,3 @@ def is_tune_folder(path) -> bool:
     except (OSError, ValueError, AttributeError):
         return False
 
-
-def partial_or_history(out: Path) -> Path | None:
-    """A trial's history, or its partial folder (a pruned or stopped trial), or None."""
-    return out if out.is_file() else partial_path(out) if partial_path(out).is_dir() else None

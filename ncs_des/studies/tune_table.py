@@ -13,13 +13,14 @@ from pathlib import Path
 
 from ..analysis.tables import aligned
 from ..errors import HistoryError
+from .sweep import RECORD
 
 TOP = 10
 
 
 def _trials(folder: Path) -> tuple[dict, list[dict]]:
     """The record's study and its trials (file, values, state, value, trial), checked."""
-    record = folder / "study.json"
+    record = folder / RECORD
     try:
         data = json.loads(record.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
@@ -27,6 +28,9 @@ def _trials(folder: Path) -> tuple[dict, list[dict]]:
     points = data.get("points") if isinstance(data, dict) else None
     if not isinstance(points, list):
         raise HistoryError(f"{record}: points: expected a list of trials")
+    for key in ("search", "objective"):
+        if not isinstance(data.get(key, {}), dict):
+            raise HistoryError(f"{record}: {key}: expected a table (a JSON object)")
     for i, p in enumerate(points):
         ok = (isinstance(p, dict) and isinstance(p.get("file"), str) and isinstance(p.get("values"), dict)
               and isinstance(p.get("state"), str) and isinstance(p.get("trial"), int)
@@ -38,16 +42,19 @@ def _trials(folder: Path) -> tuple[dict, list[dict]]:
 
 
 def _direction(data: dict) -> str:
-    objective = data.get("objective")
-    return objective.get("direction", "minimize") if isinstance(objective, dict) else "minimize"
+    return (data.get("objective") or {}).get("direction", "minimize")
 
 
 def ranked(folder) -> tuple[dict, list[dict]]:
     """The study and its complete trials, best first (ties: the earlier trial first)."""
     data, points = _trials(Path(folder))
+    return data, _best_first(data, points)
+
+
+def _best_first(data: dict, points: list[dict]) -> list[dict]:
     sign = -1.0 if _direction(data) == "maximize" else 1.0
     done = [p for p in points if p["state"] == "complete" and p["value"] is not None and math.isfinite(p["value"])]
-    return data, sorted(done, key=lambda p: (sign * p["value"], p["trial"]))
+    return sorted(done, key=lambda p: (sign * p["value"], p["trial"]))
 
 
 def trial_table(folder) -> tuple[list[str], list[list]]:
@@ -61,10 +68,10 @@ def trial_table(folder) -> tuple[list[str], list[list]]:
 
 def format_tune(folder) -> str:
     """The study's counts by state, its best trial and its top ten, as text."""
-    data, best = ranked(folder)
-    _, points = _trials(Path(folder))
+    data, points = _trials(Path(folder))
+    best = _best_first(data, points)
     objective = data.get("objective") or {}
-    keys = list(data.get("search") or {})
+    keys = list(data.get("search") or {})  # (both checked to be tables)
     counts: dict[str, int] = {}
     for p in points:
         counts[p["state"]] = counts.get(p["state"], 0) + 1
