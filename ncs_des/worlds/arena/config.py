@@ -57,8 +57,13 @@ class ArenaConfig(WorldConfig):
         "linear",
         description="IR reading between the range ends: linear in the distance, or in log(distance) (finer when near)",
     )
+    physics: Literal["events", "stepped"] = Field(
+        "events",
+        description="events: contacts predicted in closed form and scheduled as events, the pose in closed form "
+        "(one kernel tick is 1 us); stepped: pymunk stepped at physics_dt_ms (one tick is 1 ms), the reference",
+    )
     physics_dt_ms: int = Field(10, ge=1, le=MAX_PERIOD_MS,
-                               description="fixed physics step, milliseconds (one kernel tick is 1 ms)")
+                               description="physics = \"stepped\": the fixed physics step, milliseconds")
     sample_period_ms: int = Field(100, ge=1, le=MAX_PERIOD_MS,
                                   description="sensors are sampled this often while an action runs")
     max_action_ms: int = Field(5000, ge=1, le=MAX_ACTION_MS, description="an action running this long times out")
@@ -80,7 +85,8 @@ class ArenaConfig(WorldConfig):
 
     @model_validator(mode="after")
     def _periods(self):
-        if self.sample_period_ms % self.physics_dt_ms or self.max_action_ms % self.physics_dt_ms:
+        stepped = self.physics == "stepped"
+        if stepped and (self.sample_period_ms % self.physics_dt_ms or self.max_action_ms % self.physics_dt_ms):
             raise ValueError(
                 f"sample_period_ms ({self.sample_period_ms}) and max_action_ms ({self.max_action_ms}) "
                 f"must be multiples of physics_dt_ms ({self.physics_dt_ms})"

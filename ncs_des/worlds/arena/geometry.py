@@ -51,7 +51,12 @@ def step_problem(cfg) -> tuple[str, str] | None:
     keeps the centre on the near side of every segment and outside the box:
     ``speed <= robot_radius / 2 x (1 - COLLISION_BIAS^dt) / dt``, about
     ``3.16 x robot_radius`` per second whatever the step (0.368 m/s for the
-    default 0.12 m radius at 10 ms; the default speed is 0.122 m/s)."""
+    default 0.12 m radius at 10 ms; the default speed is 0.122 m/s).
+
+    The event arena (``physics = "events"``) finds contacts exactly and steps
+    nothing: no limit applies to it."""
+    if getattr(cfg, "physics", "stepped") != "stepped":
+        return None
     dt = cfg.physics_dt_ms / 1000.0
     step = cfg.speed * dt
     fastest = max_speed(cfg.robot_radius, cfg.physics_dt_ms)

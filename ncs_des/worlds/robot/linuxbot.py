@@ -41,7 +41,7 @@ from ...kernel.outcomes import Cause
 from ...link import protocol as wire
 from ...link.transport import Connection, Listener
 from ..arena.config import ArenaConfig
-from ..arena.physics import Arena
+from ..arena.stepped import SteppedArena as Arena
 
 _M = TypeVar("_M", bound=wire.Message)
 ROBOT_NAME = "linuxbot-sim"

@@ -1,0 +1,138 @@
+"""The event arena (``physics = "events"``, the default): motion in closed form, contacts predicted.
+
+Between two events the wheel speeds are constant, so the robot's path is a
+straight line or a circular arc (:class:`~.contacts.Motion`).  Nothing is
+stepped: :meth:`EventArena.start` fixes the motion from the robot's pose and
+predicts its first contact with the walls, the box and either bumper
+(:func:`~.contacts.first_contact`, against the pymunk space's own segments);
+:meth:`EventArena.move` puts the robot where the motion has taken it after
+some seconds (a sensor sample reads the pose so), and the reflexes are timed
+motions with their own contacts (a reversal blocked behind the robot ends
+early).  Time here is in seconds; the world turns it into kernel ticks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+
+from .config import ArenaConfig
+from .contacts import INF, Group, Motion, Segment, first_contact
+from .physics import BUMPERS, Arena, floats_ok
+
+
+class EventArena(Arena):
+    """The arena whose robot moves in closed form between predicted events.
+
+    Public state besides :class:`~.physics.Arena`'s: ``path`` (the current
+    :class:`~.contacts.Motion`, None at rest)."""
+
+    def __init__(self, cfg: ArenaConfig):
+        self._x = self._y = self._heading = 0.0
+        self.path: Motion | None = None
+        self._groups: tuple[Group, ...] = ()
+        super().__init__(cfg)
+
+    # ---------------------------------------------------------------- pose
+    def _where(self) -> tuple[float, float, float]:
+        return self._x, self._y, self._heading
+
+    def set_pose(self, x: float, y: float, heading: float) -> None:
+        """Teleport the robot, at rest."""
+        self._x, self._y, self._heading = float(x), float(y), float(heading)
+        self.path = None
+
+    def set_box(self, present: bool, centre=None) -> None:
+        super().set_box(present, centre)
+        self._groups = self._obstacles()
+
+    def _obstacles(self) -> tuple[Group, ...]:
+        """The space's static shapes as segment groups: the walls (never
+        skipped), each bumper and the box (skipped when out of reach)."""
+        walls: list[Segment] = []
+        box: list[Segment] = []
+        bumpers: dict[int, list[Segment]] = {kind: [] for kind in BUMPERS}
+        for shape in self.space.shapes:
+            if shape.body.body_type != pymunk.Body.STATIC:
+                continue
+            kind = shape.collision_type
+            if isinstance(shape, pymunk.Segment):
+                seg = Segment(shape.a.x, shape.a.y, shape.b.x, shape.b.y, kind)
+                bumpers.get(kind, walls).append(seg)
+            else:
+                pts = [shape.body.local_to_world(v) for v in shape.get_vertices()]
+                box.extend(Segment(a.x, a.y, b.x, b.y, kind) for a, b in zip(pts, pts[1:] + pts[:1], strict=True))
+        groups = [Group(0.0, 0.0, INF, tuple(walls))]
+        for k, kind in enumerate(BUMPERS):
+            lx, ly = self.light_positions[k]
+            groups.append(Group(lx, ly, self.cfg.bumper_radius, tuple(bumpers[kind])))
+        if box:
+            (cx, cy), (sx, sy) = self.box_centre, self.cfg.box_size
+            groups.append(Group(cx, cy, 0.5 * math.hypot(sx, sy), tuple(box)))
+        return tuple(groups)
+
+    # ------------------------------------------------------------ its state
+    def save_state(self) -> dict:
+        """The arena between two trials, as data: the robot's pose (at rest),
+        the lit light, the input permutation and every ``set_box`` so far."""
+        return {"position": [self._x, self._y], "angle": self._heading, "lit": self.lit, "perm": list(self._perm),
+                "box_log": [list(b) for b in self._box_log]}  # fmt: skip
+
+    def load_state(self, state: dict) -> None:
+        """Take back :meth:`save_state` into an arena built afresh from the same
+        config (raises ``ValueError`` on anything else)."""
+        self.load_changes(state)
+        if not floats_ok(state["position"], 2):
+            raise ValueError("position: expected two finite floats")
+        angle = state["angle"]
+        if type(angle) is not float or not math.isfinite(angle):
+            raise ValueError("angle: expected a finite float")
+        x, y = state["position"]
+        self.set_pose(x, y, angle)
+
+    # ------------------------------------------------------------- driving
+    def start(self, speed: float, turn: float) -> tuple[float, int]:
+        """Start driving at forward ``speed`` and ``turn`` rate from the pose;
+        return ``(seconds, collision type)`` of the first contact ahead
+        (``(inf, 0)``: none)."""
+        self.path = Motion(self._x, self._y, self._heading, speed, turn)
+        return first_contact(self.path, self.cfg.robot_radius, self._groups)
+
+    def move(self, seconds: float) -> None:
+        """Put the robot where the current motion has taken it ``seconds``
+        after it started (the motion holds: a later call measures from the
+        same start)."""
+        if self.path is not None:
+            self._x, self._y, self._heading = self.path.at(seconds)
+
+    def stop(self, seconds: float) -> None:
+        """End the current motion ``seconds`` after it started: the robot stands there."""
+        self.move(seconds)
+        self.path = None
+
+    def reverse(self) -> float:
+        """Back straight up ``bump_reverse`` metres at ``speed`` (less if the
+        robot's back meets something first); return the seconds it took."""
+        speed, dist = self.cfg.speed, self.cfg.bump_reverse
+        if dist == 0.0:
+            return 0.0
+        blocked, _ = self.start(-speed, 0.0)
+        seconds = min(dist / speed, blocked)
+        self.stop(seconds)
+        return seconds
+
+    def bump_reflex(self) -> float:
+        """The bump sensors' reflex: stop and reverse :meth:`reverse`; the seconds it took."""
+        return self.reverse()
+
+    def goal_reflex(self) -> float:
+        """At the lit bumper: the lights switch, the robot reverses as after a
+        bump and rotates 180 degrees in place; the seconds it took."""
+        self.set_lit(1 - self.lit)
+        backed = self.reverse()
+        rate = 2.0 * self.cfg.speed / self.cfg.wheel_base  # wheels at +-speed
+        half_turn = math.pi / rate
+        self.start(0.0, rate)
+        self.stop(half_turn)
+        return backed + half_turn
