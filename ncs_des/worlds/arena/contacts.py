@@ -30,6 +30,10 @@ from typing import NamedTuple
 
 #: a robot this close to a segment (metres beyond its radius) touches it
 TOUCH = 1e-9
+#: a turn slower than this (rad/s) is driven straight: its circle's radius (over 10^8 m at the
+#: default speed) is beyond what the closed form resolves, and over an hour's action the heading
+#: would drift less than 4e-6 rad
+STRAIGHT = 1e-9
 INF = math.inf
 TAU = math.tau
 
@@ -47,7 +51,7 @@ class Motion(NamedTuple):
     def at(self, t: float) -> tuple[float, float, float]:
         """The pose ``t`` seconds into the motion, in closed form."""
         x, y, a, v, w = self
-        if w == 0.0:
+        if abs(w) < STRAIGHT:
             return x + v * t * math.cos(a), y + v * t * math.sin(a), a
         rho, b = v / w, a + w * t
         return x + rho * (math.sin(b) - math.sin(a)), y - rho * (math.cos(b) - math.cos(a)), b
@@ -79,7 +83,7 @@ def first_contact(m: Motion, r: float, groups: Sequence[Group]) -> tuple[float, 
     if m.speed == 0.0:
         return INF, 0  # a disc turning on the spot sweeps nothing
     best, kind = INF, 0
-    straight = m.turn == 0.0
+    straight = abs(m.turn) < STRAIGHT
     for g in groups:
         if g.radius != INF and not _may_reach(m, r, g, straight):
             continue
