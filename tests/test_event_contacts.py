@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from ncs_des.kernel.outcomes import Cause
 from ncs_des.worlds.arena import BUMPERS, FORWARD, LEFT, RIGHT, ArenaConfig, PhototaxisWorld
-from ncs_des.worlds.arena.contacts import Group, Motion, Segment, first_contact
+from ncs_des.worlds.arena.contacts import Enclosure, Group, Motion, first_contact, segment
 from ncs_des.worlds.arena.events import EventArena
 from ncs_des.worlds.arena.physics import COLLISION_SLOP
 from ncs_des.worlds.arena.stepped import SteppedArena
@@ -39,9 +39,12 @@ def distance_to(seg, x: float, y: float) -> float:
 
 
 def clearance(arena: EventArena) -> float:
-    """The gap between the robot's disc and the nearest segment of the arena (negative: overlap)."""
+    """The gap between the robot's disc and the nearest wall or segment of the arena (negative: overlap)."""
     x, y, _ = arena.pose
-    return min(distance_to(s, x, y) for g in arena._groups for s in g.segments) - arena.cfg.robot_radius
+    walls, groups = arena.obstacles()
+    nearest = min(x - walls.x0, walls.x1 - x, y - walls.y0, walls.y1 - y,
+                  *(distance_to(s, x, y) for g in groups for s in g.segments))
+    return nearest - arena.cfg.robot_radius
 
 
 def inside_box(c: ArenaConfig, arena, x: float, y: float) -> bool:
@@ -137,12 +140,13 @@ def test_the_goal_reflex_switches_the_lights_reverses_and_turns_half_round():
 
 
 def test_the_event_world_fires_the_bump_on_the_first_microsecond_at_or_after_the_contact():
-    """The kernel's view: a drive at the north wall from a known pose, in ticks of 1 us."""
-    world = PhototaxisWorld(cfg(start_pose=(1.0, 0.6, 90.0)))
+    """The kernel's view: a drive at the north wall from a known pose, in ticks of 1 us; a
+    contact beyond the action's longest (5 s) is predicted again if the same motion goes on."""
+    world = PhototaxisWorld(cfg(start_pose=(1.0, 1.2, 90.0)))
     assert world.tick_seconds == 1e-6 and world.step_ticks == 1
     world.reset()
     env = simpy.Environment()
-    exact = (1.7 - 0.6 - R) / SPEED
+    exact = (1.7 - 1.2 - R) / SPEED  # 3.1 s: within the action's 5 s
     event = world.act(env, FORWARD, math.ceil(exact * 1e6))
     assert event is not None
     env.run(event)
@@ -151,14 +155,28 @@ def test_the_event_world_fires_the_bump_on_the_first_microsecond_at_or_after_the
     env.run(reflex)
     assert reflex.value == math.ceil(0.10 / SPEED * 1e6)
     # a stretch ending a tick before the contact: no event, and the pose is read at the stretch's end
-    world2 = PhototaxisWorld(cfg(start_pose=(1.0, 0.6, 90.0)))
+    world2 = PhototaxisWorld(cfg(start_pose=(1.0, 1.2, 90.0)))
     world2.reset()
     env2 = simpy.Environment()
     ticks = math.ceil(exact * 1e6) - 1
     assert world2.act(env2, FORWARD, ticks) is None
     env2.run(until=ticks)
     world2.observe()
-    assert world2.arena.pose[1] == pytest.approx(0.6 + SPEED * ticks * 1e-6, abs=1e-12)
+    assert world2.arena.pose[1] == pytest.approx(1.2 + SPEED * ticks * 1e-6, abs=1e-12)
+    far = PhototaxisWorld(cfg(start_pose=(1.0, 0.3, 90.0)))  # 10.5 s from the north wall
+    far.reset()
+    env3 = simpy.Environment()
+    five = 5_000_000
+    assert far.act(env3, FORWARD, five) is None
+    env3.run(until=five)
+    exact = (1.7 - 0.3 - R) / SPEED
+    event = far.act(env3, FORWARD, five)  # the same action decided again: the motion goes on
+    assert event is None
+    env3.run(until=2 * five)
+    event = far.act(env3, FORWARD, five)
+    assert event is not None
+    env3.run(event)
+    assert env3.now == pytest.approx(exact * 1e6, abs=1.0)  # within a tick of the exact contact
 
 
 # ------------------------------------------------------------- closed form alone
@@ -167,9 +185,10 @@ def test_the_event_world_fires_the_bump_on_the_first_microsecond_at_or_after_the
 def test_the_arc_contact_matches_a_fine_march_along_the_circle(heading, speed, sign, turn):
     """One segment, a circle: the closed form's first contact is where a march of 5,000
     points per turn first comes within the radius (to the march's resolution)."""
-    seg = Segment(0.0, 0.0, 1.0, 0.0, 7)
+    seg = segment(0.0, 0.0, 1.0, 0.0, 7)
     m = Motion(0.5, 0.3, heading, speed, sign * turn)
-    seconds, kind = first_contact(m, 0.12, (Group(0.0, 0.0, math.inf, (seg,)),))
+    far = Enclosure(-1e3, -1e3, 1e3, 1e3, 2)  # walls out of reach
+    seconds, kind = first_contact(m, 0.12, far, (Group(0.5, 0.0, 0.5, (seg,)),))
     period = math.tau / turn
     n = 5000
     marched = next((k * period / n for k in range(n + 1) if distance_to(seg, *m.at(k * period / n)[:2]) < 0.12), None)

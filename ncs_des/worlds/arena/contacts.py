@@ -30,6 +30,9 @@ from typing import NamedTuple
 
 #: a robot this close to a segment (metres beyond its radius) touches it
 TOUCH = 1e-9
+#: on a circle wider than this (metres) the closed form's root is refined by Newton's method: its
+#: equations lose digits as the radius grows (an end point's: about eps x radius / r radians)
+REFINE = 1.0
 #: a turn slower than this (rad/s) is driven straight: its circle's radius (over 10^8 m at the
 #: default speed) is beyond what the closed form resolves, and over an hour's action the heading
 #: would drift less than 4e-6 rad
@@ -49,26 +52,54 @@ class Motion(NamedTuple):
     turn: float
 
     def at(self, t: float) -> tuple[float, float, float]:
-        """The pose ``t`` seconds into the motion, in closed form."""
+        """The pose ``t`` seconds into the motion, in closed form (on a circle:
+        the chord of length ``2 v / w sin(w t / 2)`` at heading ``a + w t / 2``)."""
         x, y, a, v, w = self
         if abs(w) < STRAIGHT:
             return x + v * t * math.cos(a), y + v * t * math.sin(a), a
-        rho, b = v / w, a + w * t
-        return x + rho * (math.sin(b) - math.sin(a)), y - rho * (math.cos(b) - math.cos(a)), b
+        half = 0.5 * w * t
+        chord = 2.0 * v / w * math.sin(half)
+        return x + chord * math.cos(a + half), y + chord * math.sin(a + half), a + 2.0 * half
 
 
 class Segment(NamedTuple):
-    """An obstacle segment from ``(ax, ay)`` to ``(bx, by)``; ``kind``: its collision type."""
+    """An obstacle segment from ``(ax, ay)``, along the unit vector ``(ux, uy)``
+    for ``length`` metres; ``kind``: its collision type.  Made by :func:`segment`."""
 
     ax: float
     ay: float
     bx: float
     by: float
+    ux: float
+    uy: float
+    length: float
+    kind: int
+
+
+def segment(ax: float, ay: float, bx: float, by: float, kind: int) -> Segment:
+    """The segment from ``(ax, ay)`` to ``(bx, by)``, its direction worked out once."""
+    length = math.hypot(bx - ax, by - ay)
+    return Segment(ax, ay, bx, by, (bx - ax) / length, (by - ay) / length, length, kind)
+
+
+class Enclosure(NamedTuple):
+    """The walls of the rectangle ``[x0, x1] x [y0, y1]``, met from inside.
+
+    Inside it, the nearest wall's distance is the least of the four
+    distances to the walls' lines (the walls meet at the corners), so the
+    disc first touches a wall when its centre leaves the rectangle shrunk
+    by its radius: one division per axis on a line, one arcsine per wall on
+    a circle."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
     kind: int
 
 
 class Group(NamedTuple):
-    """Segments inside the circle of ``radius`` round ``(cx, cy)`` (``radius`` inf: never skipped)."""
+    """Segments inside the circle of ``radius`` round ``(cx, cy)``."""
 
     cx: float
     cy: float
@@ -76,54 +107,103 @@ class Group(NamedTuple):
     segments: tuple[Segment, ...]
 
 
-def first_contact(m: Motion, r: float, groups: Sequence[Group]) -> tuple[float, int]:
+def first_contact(m: Motion, r: float, walls: Enclosure, groups: Sequence[Group],
+                  horizon: float = INF) -> tuple[float, int]:
     """``(seconds, kind)`` of the first contact of a disc of radius ``r``
-    moving as ``m`` with a segment of ``groups``, or ``(inf, 0)`` if it
-    never touches one (a circle that stays clear; turning on the spot)."""
+    moving as ``m`` from inside ``walls`` with them or a segment of
+    ``groups``; ``(inf, 0)`` if it touches none within ``horizon`` seconds
+    (a contact later than that may be reported as none)."""
     if m.speed == 0.0:
         return INF, 0  # a disc turning on the spot sweeps nothing
-    best, kind = INF, 0
     straight = abs(m.turn) < STRAIGHT
-    for g in groups:
-        if g.radius != INF and not _may_reach(m, r, g, straight):
-            continue
-        for s in g.segments:
-            t = _line_contact(m, r, s) if straight else _arc_contact(m, r, s)
-            if t < best:
-                best, kind = t, s.kind
-    return best, kind
-
-
-def _may_reach(m: Motion, r: float, g: Group, straight: bool) -> bool:
-    """Whether the path may come within ``r`` of the group's bounding circle."""
-    reach = r + g.radius + TOUCH
-    if straight:  # the ray from the pose: its nearest point to the centre
-        dx, dy = math.cos(m.heading), math.sin(m.heading)
+    if straight:
+        best = _line_exit(m, r, walls)
+        reach = abs(m.speed) * min(best, horizon)  # the path that matters: up to the wall, or the horizon
+        c, d = math.cos(m.heading), math.sin(m.heading)
         if m.speed < 0.0:
-            dx, dy = -dx, -dy
+            c, d = -c, -d
+    else:
+        best = _arc_exit(m, r, walls)
+        rho = m.speed / m.turn
+        cx, cy = m.x - rho * math.sin(m.heading), m.y + rho * math.cos(m.heading)
+    kind = walls.kind if best != INF else 0
+    for g in groups:
+        near = r + g.radius + TOUCH
         ex, ey = g.cx - m.x, g.cy - m.y
-        along = ex * dx + ey * dy
-        if along < 0.0:
-            return ex * ex + ey * ey <= reach * reach
-        return abs(ex * dy - ey * dx) <= reach
-    rho = m.speed / m.turn
-    cx, cy = m.x - rho * math.sin(m.heading), m.y + rho * math.cos(m.heading)
-    return abs(math.hypot(g.cx - cx, g.cy - cy) - abs(rho)) <= reach
+        if straight:  # the group's circle within reach of the path, from the pose for `reach` metres
+            along = min(max(ex * c + ey * d, 0.0), reach)
+            if (ex - along * c) ** 2 + (ey - along * d) ** 2 > near * near:
+                continue
+            for s in g.segments:
+                t = _line_contact(m, r, s)
+                if t < best:
+                    best, kind = t, s.kind
+        else:  # the group's circle within reach of the path's circle
+            if abs(math.hypot(g.cx - cx, g.cy - cy) - abs(rho)) > near:
+                continue
+            for s in g.segments:
+                t = _arc_contact(m, r, s, cx, cy, rho)
+                if t < best:
+                    best, kind = t, s.kind
+    return (best, kind) if best <= horizon else (INF, 0)
+
+
+def _line_exit(m: Motion, r: float, walls: Enclosure) -> float:
+    """When the centre, moving straight, leaves the rectangle shrunk by ``r`` (0: moving out of it now)."""
+    vx, vy = m.speed * math.cos(m.heading), m.speed * math.sin(m.heading)
+    best = INF
+    for p, v, low, high in ((m.x, vx, walls.x0 + r, walls.x1 - r), (m.y, vy, walls.y0 + r, walls.y1 - r)):
+        if v > 0.0:
+            t = (high - p) / v
+        elif v < 0.0:
+            t = (low - p) / v
+        else:
+            continue
+        if t < best:
+            best = t
+    return max(best, 0.0)
+
+
+def _arc_exit(m: Motion, r: float, walls: Enclosure) -> float:
+    """When the centre, moving on a circle, leaves the rectangle shrunk by ``r`` (inf: it stays inside)."""
+    x0, y0, a0, v, w = m
+    if _line_exit(Motion(x0, y0, a0, v, 0.0), r, walls) <= TOUCH / abs(v):
+        return 0.0  # at a wall and moving out through it
+    rho = v / w
+    cx, cy = x0 - rho * math.sin(a0), y0 + rho * math.cos(a0)
+    best = INF
+    # x = cx + rho sin(phi), its rate v cos(phi); y = cy - rho cos(phi), its rate v sin(phi)
+    for line, outward in ((walls.x1 - r, 1.0), (walls.x0 + r, -1.0)):
+        q = (line - cx) / rho
+        if -1.0 <= q <= 1.0:
+            base = math.asin(q)
+            for phi in (base, math.pi - base):
+                if outward * v * math.cos(phi) > 0.0:
+                    t = _delay(phi, a0, w)
+                    if t < best:
+                        best = t
+    for line, outward in ((walls.y1 - r, 1.0), (walls.y0 + r, -1.0)):
+        q = (cy - line) / rho  # cos(phi)
+        if -1.0 <= q <= 1.0:
+            base = math.acos(q)
+            for phi in (base, -base):
+                if outward * v * math.sin(phi) > 0.0:
+                    t = _delay(phi, a0, w)
+                    if t < best:
+                        best = t
+    return _refined(m, best, lambda x, y: _wall_gap(x, y, walls) - r) if abs(rho) > REFINE and best != INF else best
 
 
 def _line_contact(m: Motion, r: float, s: Segment) -> float:
     """First entry of the centre, moving straight, into the segment's capsule (inf: none)."""
-    c, d = math.cos(m.heading), math.sin(m.heading)
-    if _touching(m.x, m.y, c * m.speed, d * m.speed, r, s):
-        return 0.0
-    vx, vy = m.speed * c, m.speed * d
-    ux, uy = s.bx - s.ax, s.by - s.ay
-    length = math.hypot(ux, uy)
-    ux, uy = ux / length, uy / length
+    vx, vy = m.speed * math.cos(m.heading), m.speed * math.sin(m.heading)
+    ux, uy, length = s.ux, s.uy, s.length
     px, py = m.x - s.ax, m.y - s.ay
-    best = INF
     # the long sides: the signed distance from the segment's line is s0 + t sv
     s0, sv = py * ux - px * uy, vy * ux - vx * uy
+    if abs(s0) <= r + TOUCH and _touching(px, py, vx, vy, r, s):
+        return 0.0
+    best = INF
     if abs(s0) > r and s0 * sv < 0.0:
         t = (abs(s0) - r) / abs(sv)
         if 0.0 <= (px + t * vx) * ux + (py + t * vy) * uy <= length:
@@ -143,16 +223,14 @@ def _line_contact(m: Motion, r: float, s: Segment) -> float:
     return best
 
 
-def _arc_contact(m: Motion, r: float, s: Segment) -> float:
-    """First entry of the centre, moving on a circle, into the segment's capsule (inf: none)."""
+def _arc_contact(m: Motion, r: float, s: Segment, cx: float, cy: float, rho: float) -> float:
+    """First entry of the centre, moving on the circle of radius ``rho`` (signed
+    ``speed / turn``) round ``(cx, cy)``, into the segment's capsule (inf: none)."""
     x0, y0, a0, v, w = m
-    if _touching(x0, y0, v * math.cos(a0), v * math.sin(a0), r, s):
+    ux, uy, length = s.ux, s.uy, s.length
+    px, py = x0 - s.ax, y0 - s.ay
+    if abs(py * ux - px * uy) <= r + TOUCH and _touching(px, py, v * math.cos(a0), v * math.sin(a0), r, s):
         return 0.0
-    rho = v / w
-    cx, cy = x0 - rho * math.sin(a0), y0 + rho * math.cos(a0)  # the circle's centre
-    ux, uy = s.bx - s.ax, s.by - s.ay
-    length = math.hypot(ux, uy)
-    ux, uy = ux / length, uy / length
     best = INF
     # the long sides: the signed distance from the segment's line is k + rho sin(phi - alpha),
     # phi the heading; its rate is v cos(phi - alpha)
@@ -190,7 +268,39 @@ def _arc_contact(m: Motion, r: float, s: Segment) -> float:
             t = _delay(phi, a0, w)
             if t < best:
                 best = t
-    return best
+    return _refined(m, best, lambda x, y: _gap(x, y, s) - r) if abs(rho) > REFINE and best != INF else best
+
+
+def _gap(x: float, y: float, s: Segment) -> float:
+    """The distance from ``(x, y)`` to the segment."""
+    px, py = x - s.ax, y - s.ay
+    along = min(max(px * s.ux + py * s.uy, 0.0), s.length)
+    return math.hypot(px - along * s.ux, py - along * s.uy)
+
+
+def _wall_gap(x: float, y: float, walls: Enclosure) -> float:
+    """The distance from ``(x, y)``, inside, to the nearest wall."""
+    return min(x - walls.x0, walls.x1 - x, y - walls.y0, walls.y1 - y)
+
+
+def _refined(m: Motion, t: float, gap) -> float:
+    """``t`` moved by Newton's method to where ``gap(x, y)`` (the distance to the
+    obstacle less the radius) is 0 along ``m``, its rate taken by a central
+    difference; ``t`` as it is if that does not settle within 1e-12 s."""
+    h = 1e-7
+    for _ in range(8):
+        x, y, _ = m.at(t)
+        g = gap(x, y)
+        xa, ya, _ = m.at(t + h)
+        xb, yb, _ = m.at(max(t - h, 0.0))
+        rate = (gap(xa, ya) - gap(xb, yb)) / (t + h - max(t - h, 0.0))
+        if rate >= 0.0:
+            return t  # not approaching there: leave the closed form's answer
+        step = g / rate
+        t = max(t - step, 0.0)
+        if abs(step) < 1e-12:
+            break
+    return t
 
 
 def _delay(phi: float, a0: float, w: float) -> float:
@@ -201,10 +311,9 @@ def _delay(phi: float, a0: float, w: float) -> float:
     return turned / abs(w)
 
 
-def _touching(x: float, y: float, vx: float, vy: float, r: float, s: Segment) -> bool:
-    """Whether a disc at ``(x, y)`` touches (or overlaps) the segment and its velocity points into it."""
-    ux, uy = s.bx - s.ax, s.by - s.ay
-    px, py = x - s.ax, y - s.ay
-    along = min(max((px * ux + py * uy) / (ux * ux + uy * uy), 0.0), 1.0)
-    dx, dy = px - along * ux, py - along * uy  # from the nearest point to the centre
+def _touching(px: float, py: float, vx: float, vy: float, r: float, s: Segment) -> bool:
+    """Whether a disc at ``(px, py)`` from the segment's start touches (or overlaps)
+    the segment and its velocity points into it."""
+    along = min(max(px * s.ux + py * s.uy, 0.0), s.length)
+    dx, dy = px - along * s.ux, py - along * s.uy  # from the nearest point to the centre
     return dx * dx + dy * dy <= (r + TOUCH) ** 2 and dx * vx + dy * vy < 0.0

@@ -18,8 +18,8 @@ import math
 import pymunk
 
 from .config import ArenaConfig
-from .contacts import INF, Group, Motion, Segment, first_contact
-from .physics import BUMPERS, Arena, floats_ok
+from .contacts import Enclosure, Group, Motion, Segment, first_contact, segment
+from .physics import BUMPERS, WALL, Arena, floats_ok
 
 
 class EventArena(Arena):
@@ -32,6 +32,8 @@ class EventArena(Arena):
         self._x = self._y = self._heading = 0.0
         self.path: Motion | None = None
         self._groups: tuple[Group, ...] = ()
+        #: the walls, as the contacts see them (the space's four wall segments)
+        self.walls = Enclosure(0.0, 0.0, cfg.width, cfg.height, WALL)
         super().__init__(cfg)
 
     # ---------------------------------------------------------------- pose
@@ -48,22 +50,20 @@ class EventArena(Arena):
         self._groups = self._obstacles()
 
     def _obstacles(self) -> tuple[Group, ...]:
-        """The space's static shapes as segment groups: the walls (never
-        skipped), each bumper and the box (skipped when out of reach)."""
-        walls: list[Segment] = []
+        """The space's static shapes besides the walls (:attr:`walls`) as
+        segment groups: each bumper and the box, skipped when out of reach."""
         box: list[Segment] = []
         bumpers: dict[int, list[Segment]] = {kind: [] for kind in BUMPERS}
         for shape in self.space.shapes:
-            if shape.body.body_type != pymunk.Body.STATIC:
-                continue
             kind = shape.collision_type
+            if shape.body.body_type != pymunk.Body.STATIC or kind == WALL:
+                continue
             if isinstance(shape, pymunk.Segment):
-                seg = Segment(shape.a.x, shape.a.y, shape.b.x, shape.b.y, kind)
-                bumpers.get(kind, walls).append(seg)
+                bumpers[kind].append(segment(shape.a.x, shape.a.y, shape.b.x, shape.b.y, kind))
             else:
                 pts = [shape.body.local_to_world(v) for v in shape.get_vertices()]
-                box.extend(Segment(a.x, a.y, b.x, b.y, kind) for a, b in zip(pts, pts[1:] + pts[:1], strict=True))
-        groups = [Group(0.0, 0.0, INF, tuple(walls))]
+                box.extend(segment(a.x, a.y, b.x, b.y, kind) for a, b in zip(pts, pts[1:] + pts[:1], strict=True))
+        groups = []
         for k, kind in enumerate(BUMPERS):
             lx, ly = self.light_positions[k]
             groups.append(Group(lx, ly, self.cfg.bumper_radius, tuple(bumpers[kind])))
@@ -92,12 +92,16 @@ class EventArena(Arena):
         self.set_pose(x, y, angle)
 
     # ------------------------------------------------------------- driving
-    def start(self, speed: float, turn: float) -> tuple[float, int]:
+    def start(self, speed: float, turn: float, horizon: float = math.inf) -> tuple[float, int]:
         """Start driving at forward ``speed`` and ``turn`` rate from the pose;
         return ``(seconds, collision type)`` of the first contact ahead
-        (``(inf, 0)``: none)."""
+        (``(inf, 0)``: none within ``horizon`` seconds)."""
         self.path = Motion(self._x, self._y, self._heading, speed, turn)
-        return first_contact(self.path, self.cfg.robot_radius, self._groups)
+        return first_contact(self.path, self.cfg.robot_radius, self.walls, self._groups, horizon)
+
+    def obstacles(self) -> tuple[Enclosure, tuple[Group, ...]]:
+        """The walls and the other segment groups the contacts are predicted against."""
+        return self.walls, self._groups
 
     def move(self, seconds: float) -> None:
         """Put the robot where the current motion has taken it ``seconds``
@@ -117,7 +121,7 @@ class EventArena(Arena):
         speed, dist = self.cfg.speed, self.cfg.bump_reverse
         if dist == 0.0:
             return 0.0
-        blocked, _ = self.start(-speed, 0.0)
+        blocked, _ = self.start(-speed, 0.0, dist / speed)
         seconds = min(dist / speed, blocked)
         self.stop(seconds)
         return seconds

@@ -235,6 +235,7 @@ class EventWorld(PhototaxisWorld):
         self._env: Any = None  # the clock of the action running
         self._moving: tuple | None = None  # (action, sharpness, speed, turn) of the motion, None at rest
         self._since = 0  # the tick the motion started at
+        self._until = 0  # the tick up to which its contact was predicted (an action's longest from its start)
         self._contact: tuple[int, float, int] | None = None  # its first contact: (tick, seconds into it, shape type)
         self._trial_start: int | None = None  # the tick of the trial's first action
 
@@ -286,10 +287,10 @@ class EventWorld(PhototaxisWorld):
         sharpness = self._sharpness(controls)
         speed, turn = self.arena.motion(action, sharpness)
         moving = self._moving
-        if moving is None or moving[2] != speed or moving[3] != turn:
-            self._settle(now)
-            seconds, kind = self.arena.start(speed, turn)
-            self._moving, self._since = (action, sharpness, speed, turn), now
+        if moving is None or moving[2] != speed or moving[3] != turn or now + ticks > self._until:
+            self._settle(now)  # (the same motion past its prediction's horizon: predicted afresh from here)
+            seconds, kind = self.arena.start(speed, turn, self.max_action_ticks / self.TICKS_PER_SECOND)
+            self._moving, self._since, self._until = (action, sharpness, speed, turn), now, now + self.max_action_ticks
             self._contact = None if seconds == math.inf else (now + self._ticks(seconds), seconds, kind)
         contact = self._contact
         if contact is None or contact[0] - now > ticks:
