@@ -1,15 +1,21 @@
 """The simulated LinuxBot (ncs_des/worlds/robot/linuxbot.py, ``ncs-des robot serve``; docs/robot.md).
 
-The robot's behaviour in robot time, in process (``LinuxBot``: no socket, no clock); the server on
-loopback in a thread (``Server``), spoken to with a raw socket and the stdlib's json; and, marked
-slow, the ``ncs-des robot serve`` process itself: its first line, the protocol, each fault flag,
-SIGTERM.  Every wait is a socket read with a timeout; robot time is counted by the messages' "t".
+The robot's behaviour in robot time, in process (``LinuxBot``: no socket, no clock), with each
+physics; the server on loopback in a thread (``Server``), spoken to with a raw socket and the stdlib's
+json; and, marked slow, the ``ncs-des robot serve`` process itself: its first line, the protocol, each
+fault flag, SIGTERM.  Every wait is a socket read with a timeout; robot time is counted by the
+messages' "t".
 
-Hand-computed numbers (the arena's defaults: 0.122 m/s, 10 ms physics steps, 0.12 m robot radius):
-from (1.1, 0.85) facing north the robot's edge is 1.7 - 0.85 - 0.12 = 0.73 m from the wall, 598.4
-steps of 1.22 mm: the contact begins in step 599, 5990 ms after the motor command; the 10 cm
-reversal takes ceil(0.1 / 0.00122) = 82 steps, 820 ms; the goal's half turn on the spot at
-2 x 0.122 / 0.1 = 2.44 rad/s takes ceil(pi / 0.0244) = 129 steps, so its reflex 820 + 1290 = 2110 ms.
+Hand-computed numbers (the arena's defaults: 0.122 m/s, 0.12 m robot radius, 0.1 m wheel base), from
+(1.1, 0.85) facing north, the robot's edge 1.7 - 0.85 - 0.12 = 0.73 m from the wall:
+
+* ``physics = "stepped"`` (10 ms physics steps): 598.4 steps of 1.22 mm, so the contact begins in step
+  599, 5990 ms after the motor command; the 10 cm reversal takes ceil(0.1 / 0.00122) = 82 steps,
+  820 ms; the goal's half turn on the spot at 2 x 0.122 / 0.1 = 2.44 rad/s takes ceil(pi / 0.0244) =
+  129 steps, so its reflex 820 + 1290 = 2110 ms.
+* ``physics = "events"`` (the default): the bump at 0.73 / 0.122 s = 5983.61 ms after the motor
+  command, exactly; the reversal 0.1 / 0.122 s = 819.67 ms; the goal's reflex 819.67 + pi / 2.44 s =
+  2107.21 ms.
 """
 
 from __future__ import annotations
@@ -29,25 +35,40 @@ from pathlib import Path
 import pytest
 
 from ncs_des.errors import ScenarioError
-from ncs_des.link import Bump, Goal, Hello, LinkError, Motor, Ready, RobotHello, Sensors, Stop, TrialStart
+from ncs_des.link import Bump, Goal, Heartbeat, Hello, LinkError, Motor, Ready, RobotHello, Sensors, Stop, TrialStart
 from ncs_des.link.transport import listen
+from ncs_des.worlds.arena import EventArena, SteppedArena
 from ncs_des.worlds.arena.config import ArenaConfig
-from ncs_des.worlds.arena.physics import Arena
 from ncs_des.worlds.robot.linuxbot import LINK_KEYS, Faults, LinuxBot, Server, arena_table
 
 NORTH = (1.1, 0.85, 90.0)  # facing the north wall, 0.73 m from it
-BUMP_MS, REVERSE_MS, GOAL_REFLEX_MS = 5990, 820, 2110
+BUMP_MS, REVERSE_MS, GOAL_REFLEX_MS = 5990, 820, 2110  # stepped
+#: events: the exact times (the arithmetic of the contact and the reflex, in their order)
+E_BUMP_MS = (0.85 - 0.12) / 0.122 * 1000.0
+E_REVERSE_MS = 0.1 / 0.122 * 1000.0
+E_GOAL_REFLEX_MS = (0.1 / 0.122 + math.pi / 2.44) * 1000.0
+#: the reversal's robot ms, by physics
+REVERSAL = {"stepped": REVERSE_MS, "events": E_REVERSE_MS}
 WAIT = 10.0  # the longest any one read waits, wall seconds
 
 
-def bot(speed=1.0, **keys) -> LinuxBot:
-    robot = LinuxBot(ArenaConfig(kind="arena", **keys), speed=speed)
+def bot(speed=1.0, physics="events", **keys) -> LinuxBot:
+    robot = LinuxBot(ArenaConfig(kind="arena", physics=physics, **keys), speed=speed)
     assert robot.handle(Hello("test", "s")) == [robot.hello()]
     return robot
 
 
 def kinds(messages) -> list[str]:
     return [m.type for m in messages if not isinstance(m, Sensors)]
+
+
+def start_reading(**keys) -> tuple[float, ...]:
+    """The reading at the arena's start pose."""
+    return tuple(SteppedArena(ArenaConfig(kind="arena", **keys)).sense().tolist())
+
+
+def test_the_numbers_above():
+    assert [round(ms, 3) for ms in (E_BUMP_MS, E_REVERSE_MS, E_GOAL_REFLEX_MS)] == [5983.607, 819.672, 2107.21]
 
 
 # ------------------------------------------------------ the robot in process
@@ -59,9 +80,14 @@ def test_hello_says_what_the_robot_senses_and_does():
     assert rich.controls == ("sharpness",) and rich.sample_period_ms == 200
 
 
-def test_sensors_every_sample_period_from_the_hello_and_at_once_at_a_trial_start():
-    robot = bot()
-    reading = tuple(Arena(ArenaConfig(kind="arena")).sense().tolist())  # the start pose's
+def test_the_physics_is_the_worlds():
+    assert isinstance(LinuxBot(ArenaConfig(kind="arena")).arena, EventArena)  # the default
+    assert isinstance(LinuxBot(ArenaConfig(kind="arena", physics="stepped")).arena, SteppedArena)
+
+
+def test_stepped_sensors_every_sample_period_from_the_hello_and_at_once_at_a_trial_start():
+    robot = bot(physics="stepped")
+    reading = start_reading()
     out = robot.advance_to(2000)
     assert [m.t for m in out] == [100.0 * k for k in range(1, 21)]
     assert all(isinstance(m, Sensors) and m.values == reading for m in out)
@@ -70,8 +96,20 @@ def test_sensors_every_sample_period_from_the_hello_and_at_once_at_a_trial_start
     assert [m.t for m in robot.advance_to(2300)] == [2150.0, 2250.0]  # the grid starts again
 
 
-def test_driving_into_a_wall_bumps_reverses_10_cm_then_ready():
-    robot = bot(start_pose=NORTH)
+def test_events_sensors_at_exact_multiples_of_the_period_from_the_hello_and_from_a_trial_start():
+    robot = bot()
+    reading = start_reading()
+    out = robot.advance_to(2000)
+    assert [m.t for m in out] == [100.0 * k for k in range(1, 21)]
+    assert all(isinstance(m, Sensors) and m.values == reading for m in out)
+    assert robot.advance_to(2055.25) == [] and robot.now == 2055.25  # no steps: robot time is what it is
+    assert robot.handle(TrialStart(0)) == [Sensors(2055.25, reading)]
+    assert [m.t for m in robot.advance_to(2400)] == [2155.25, 2255.25, 2355.25]  # the grid starts again
+    assert [m.t for m in robot.advance_to(100_000)][-1] == 2055.25 + 979 * 100  # origin + k x period
+
+
+def test_stepped_driving_into_a_wall_bumps_reverses_10_cm_then_ready():
+    robot = bot(physics="stepped", start_pose=NORTH)
     robot.handle(Motor.of(0))
     out = robot.advance_to(20000)
     events = [m for m in out if not isinstance(m, Sensors)]
@@ -86,47 +124,137 @@ def test_driving_into_a_wall_bumps_reverses_10_cm_then_ready():
     assert (robot.bumps, robot.goals) == (1, 0)
 
 
-def test_a_motor_command_during_a_reflex_is_ignored():
+def test_events_driving_into_a_wall_bumps_at_the_exact_contact_reverses_10_cm_then_ready():
     robot = bot(start_pose=NORTH)
+    robot.handle(Motor.of(0))
+    assert robot.next_due() == 100.0  # the next sample
+    out = robot.advance_to(20000)
+    events = [m for m in out if not isinstance(m, Sensors)]
+    assert events == [Bump(1, E_BUMP_MS), Ready(2, E_BUMP_MS + E_REVERSE_MS)]
+    x, y, heading = robot.arena.pose
+    assert (x, heading) == pytest.approx((1.1, math.pi / 2))
+    assert y == pytest.approx(1.7 - 0.12 - 0.10, abs=1e-12)  # at the wall, then 10 cm straight back
+    samples = [m.t for m in out if isinstance(m, Sensors)]
+    ready = E_BUMP_MS + E_REVERSE_MS
+    assert samples[:68] == [100.0 * k for k in range(1, 69)]  # the grid from the hello, through the reflex
+    assert samples[68:71] == [ready, ready + 100, ready + 200]  # a reading at once with ready, then the grid
+    assert len({m.values for m in out if isinstance(m, Sensors) and m.t >= ready}) == 1  # the motors are off
+    assert (robot.bumps, robot.goals) == (1, 0)
+
+
+def test_events_a_reading_while_driving_reads_the_pose_of_that_instant():
+    robot = bot(start_pose=NORTH)
+    robot.handle(Motor.of(0))
+    out = robot.advance_to(3000)
+    at = EventArena(ArenaConfig(kind="arena"))
+    for m in (out[0], out[-1]):  # 100 ms and 3 s into the drive
+        at.set_pose(1.1, 0.85 + 0.122 * m.t / 1000.0, math.pi / 2)
+        assert m.values == pytest.approx(tuple(at.sense()), abs=1e-12)
+    assert robot.arena.pose[1] == pytest.approx(0.85 + 0.366, abs=1e-12)  # the arena stands at robot time now
+
+
+def test_events_a_motor_command_at_any_robot_time_predicts_its_contact_from_there():
+    robot = bot(start_pose=NORTH)
+    robot.advance_to(1234.5)
+    robot.handle(Motor.of(0))
+    robot.advance_to(2234.5)
+    robot.handle(Stop())  # 0.122 m on: 0.608 m from the wall
+    assert robot.arena.pose[1] == pytest.approx(0.972, abs=1e-12)
+    robot.advance_to(3000.125)
+    robot.handle(Motor.of(0))
+    robot.advance_to(3500.0)
+    robot.handle(Motor.of(0))  # the same wheel speeds: the motion and its contact hold
+    out = robot.advance_to(20000)
+    bump = next(m for m in out if isinstance(m, Bump))
+    assert bump.t == pytest.approx(3000.125 + 0.608 / 0.122 * 1000.0, abs=1e-9)
+
+
+def test_events_the_next_due_is_the_predicted_contact_not_a_physics_step():
+    robot = LinuxBot(ArenaConfig(kind="arena", start_pose=NORTH, sample_period_ms=60_000), heartbeat_ms=100_000)
+    robot.handle(Hello("test", "s"))
+    robot.handle(Motor.of(0))
+    assert robot.next_due() == E_BUMP_MS
+    assert robot.advance_to(E_BUMP_MS - 1e-6) == []
+    assert robot.advance_to(E_BUMP_MS) == [Bump(1, E_BUMP_MS)]
+    assert robot.next_due() == E_BUMP_MS + E_REVERSE_MS  # the reflex's end
+    stepped = LinuxBot(ArenaConfig(kind="arena", start_pose=NORTH, sample_period_ms=60_000, physics="stepped"),
+                       heartbeat_ms=100_000)  # fmt: skip
+    stepped.handle(Hello("test", "s"))
+    stepped.handle(Motor.of(0))
+    assert stepped.next_due() == 10  # the next physics step
+
+
+@pytest.mark.parametrize("pose, action, sharpness", [
+    (NORTH, 0, None), ((1.1, 0.85, 30.0), 0, None), ((1.1, 1.45, 90.0), 1, None), ((0.3, 0.3, -100.0), 2, None),
+    ((1.6, 1.2, 45.0), 1, 0.1), ((1.0, 0.4, 200.0), 2, 0.05), ((1.5, 0.85, 0.0), 0, None),
+])  # fmt: skip
+def test_each_physics_bumps_at_the_same_time_within_a_physics_step(pose, action, sharpness):
+    controlled = {"turn": "controlled"} if sharpness is not None else {}
+    times = {}
+    for physics in ("stepped", "events"):
+        robot = bot(physics=physics, start_pose=pose, **controlled)
+        robot.handle(Motor.of(action, sharpness))
+        times[physics] = [(m.type, m.t) for m in robot.advance_to(60_000) if not isinstance(m, Sensors)]
+    (kind, stepped), (same, exact) = times["stepped"][0], times["events"][0]
+    assert kind == same and exact <= stepped <= exact + 10 + 1e-6  # the step of the contact, or the next
+
+
+@pytest.mark.parametrize("physics", ["stepped", "events"])
+def test_a_motor_command_during_a_reflex_is_ignored(physics):
+    robot = bot(physics=physics, start_pose=NORTH)
     robot.handle(Motor.of(0))
     assert kinds(robot.advance_to(BUMP_MS + 100)) == ["bump"]
     robot.handle(Motor.of(0))  # forward again, in the reversal
     assert robot.ignored == 1
     out = robot.advance_to(BUMP_MS + 10_000)
     assert kinds(out) == ["ready"]  # no second bump: the command was not kept for after the reflex
-    assert robot.arena.pose[1] == pytest.approx(0.85 + 599 * 0.00122 - 0.10, abs=1e-9)
-    robot.handle(Motor.of(0))  # after ready it drives again: into the wall, 10 cm (82 steps) away
+    y = 0.85 + 599 * 0.00122 - 0.10 if physics == "stepped" else 1.7 - 0.12 - 0.10
+    assert robot.arena.pose[1] == pytest.approx(y, abs=1e-9)
+    robot.handle(Motor.of(0))  # after ready it drives again: into the wall, 10 cm away
     assert kinds(robot.advance_to(BUMP_MS + 20_000)) == ["bump", "ready"]
 
 
-def test_the_lit_bumper_is_the_goal_the_lights_switch_and_the_robot_turns_round():
-    robot = bot()
+@pytest.mark.parametrize("physics, reflex_ms", [("stepped", GOAL_REFLEX_MS), ("events", E_GOAL_REFLEX_MS)])
+def test_the_lit_bumper_is_the_goal_the_lights_switch_and_the_robot_turns_round(physics, reflex_ms):
+    robot = bot(physics=physics)
     assert robot.arena.lit == 1
     robot.handle(TrialStart(0))
     robot.handle(Motor.of(0))
     events = [m for m in robot.advance_to(40_000) if not isinstance(m, Sensors)]
     assert [type(m) for m in events] == [Goal, Ready]
-    assert events[1].t - events[0].t == GOAL_REFLEX_MS and events[1].seq == 2
+    assert events[1].t - events[0].t == pytest.approx(reflex_ms, abs=1e-9) and events[1].seq == 2
     assert robot.arena.lit == 0 and abs(robot.arena.pose[2]) == pytest.approx(math.pi)
+    if physics == "events":  # the lit bumper's nearest point is 2.2 - 0.2 m; the start 0.2 + 0.05 + 0.12 m
+        assert events[0].t == pytest.approx((2.2 - 0.2 - 0.12 - 0.37) / 0.122 * 1000.0, abs=1e-9)
 
 
-def test_a_turn_with_sharpness_and_stop():
-    robot = bot(turn="controlled")
+@pytest.mark.parametrize("physics, stop_ms", [("stepped", 500), ("events", 500), ("events", 250.5)])
+def test_a_turn_with_sharpness_and_stop(physics, stop_ms):
+    robot = bot(physics=physics, turn="controlled")
     robot.handle(Motor.of(1, 1.0))  # on the spot: 2 x 0.122 / 0.1 = 2.44 rad/s
-    robot.advance_to(500)
+    robot.advance_to(stop_ms)
     x, y, heading = robot.arena.pose
-    assert heading == pytest.approx(2.44 * 0.5) and (x, y) == pytest.approx((0.37, 0.85))
+    assert heading == pytest.approx(2.44 * stop_ms / 1000) and (x, y) == pytest.approx((0.37, 0.85))
     robot.handle(Stop())
     robot.advance_to(1000)
-    assert robot.arena.pose[2] == pytest.approx(2.44 * 0.5)
+    assert robot.arena.pose[2] == pytest.approx(2.44 * stop_ms / 1000)
 
 
-def test_heartbeats_when_nothing_else_is_sent():
-    robot = bot(sample_period_ms=2000)
+@pytest.mark.parametrize("physics", ["stepped", "events"])
+def test_heartbeats_when_nothing_else_is_sent(physics):
+    robot = bot(physics=physics, sample_period_ms=2000)
     out = robot.advance_to(4100)
     assert [(m.type, m.t) for m in out] == [("heartbeat", 500.0), ("heartbeat", 1000.0), ("heartbeat", 1500.0),
                                             ("sensors", 2000.0), ("heartbeat", 2500.0), ("heartbeat", 3000.0),
                                             ("heartbeat", 3500.0), ("sensors", 4000.0)]  # fmt: skip
+
+
+def test_heartbeats_at_exact_times_with_events_and_on_physics_steps_when_stepped():
+    for physics, beat in (("stepped", 4720.0), ("events", 4725.5)):
+        robot = bot(physics=physics, sample_period_ms=2000)
+        robot.advance_to(4225.5)
+        robot.handle(TrialStart(0))  # at 4220 (stepped) or 4225.5
+        assert robot.advance_to(4800) == [Heartbeat(beat)]  # 500 ms after it
 
 
 @pytest.mark.parametrize("messages, words", [
@@ -246,8 +374,9 @@ def served():
         s.stop()
 
 
-def test_the_server_in_process_speaks_the_protocol(served):
-    server = served(start_pose=list(NORTH))
+@pytest.mark.parametrize("physics", ["stepped", "events"])
+def test_the_server_in_process_speaks_the_protocol(served, physics):
+    server = served(start_pose=list(NORTH), physics=physics)
     raw = Raw(server.port)
     hello = raw.hello()
     assert hello == {"type": "hello", "protocol": 1, "robot": "linuxbot-sim", "inputs": ["light0", "light1", "light2"],
@@ -258,8 +387,8 @@ def test_the_server_in_process_speaks_the_protocol(served):
     raw.send({"type": "motor", "action": "forward", "index": 0})
     got = raw.until(lambda m: m["type"] == "ready")
     bump, ready = [m for m in got if m["type"] in ("bump", "ready")]
-    assert bump["seq"] == 1 and ready["seq"] == 2 and ready["t"] - bump["t"] == REVERSE_MS
-    assert bump["t"] - first["t"] >= BUMP_MS  # the motor command came a little after the reading
+    assert bump["seq"] == 1 and ready["seq"] == 2 and ready["t"] - bump["t"] == pytest.approx(REVERSAL[physics])
+    assert bump["t"] - first["t"] >= E_BUMP_MS  # the motor command came a little after the reading
     raw.send({"type": "stop"})
     raw.close()
     line = server.wait_lines(1)[0]
@@ -296,7 +425,7 @@ def test_each_connection_has_its_own_arena(served):
     assert first.until(lambda m: m["type"] == "bump")[-1]["seq"] == 1
     second.send({"type": "trial_start", "trial": 0})
     reading = second.until(lambda m: m["type"] == "sensors")[-1]["values"]
-    assert reading == list(Arena(ArenaConfig(kind="arena", start_pose=NORTH)).sense())  # still at the start
+    assert tuple(reading) == start_reading(start_pose=NORTH)  # still at the start
     first.close()
     second.close()
     assert len(server.wait_lines(2)) == 2
@@ -387,8 +516,9 @@ def serve(tmp_path):
 
 
 @pytest.mark.slow
-def test_serve_speaks_the_protocol_and_sigterm_ends_it(serve):
-    server = serve("--speed", "20")
+@pytest.mark.parametrize("physics", ["stepped", "events"])
+def test_serve_speaks_the_protocol_and_sigterm_ends_it(serve, physics):
+    server = serve("--speed", "20", *(["--set", "world.physics=stepped"] if physics == "stepped" else []))
     raw = Raw(server.port)
     assert raw.hello()["speed"] == 20.0
     assert sensors_up_to(raw, 1000) == [100.0 * k for k in range(1, 11)]
@@ -397,7 +527,7 @@ def test_serve_speaks_the_protocol_and_sigterm_ends_it(serve):
     bump = raw.until(lambda m: m["type"] == "bump")[-1]
     raw.send({"type": "motor", "action": "forward", "index": 0})  # during the reflex: ignored
     got = raw.until(lambda m: m["type"] == "ready")
-    assert got[-1]["t"] - bump["t"] == REVERSE_MS
+    assert got[-1]["t"] - bump["t"] == pytest.approx(REVERSAL[physics], abs=1e-9)  # events: the default
     quiet = raw.until(lambda m: m["t"] >= got[-1]["t"] + 1000)  # a second of robot time after ready
     assert not [m for m in quiet if m["type"] == "bump"]  # the ignored command did not drive it into the wall again
     assert len({tuple(m["values"]) for m in quiet if m["type"] == "sensors"}) == 1

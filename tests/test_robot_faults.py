@@ -94,15 +94,17 @@ def resume(tmp_path, line: str) -> subprocess.CompletedProcess:
                           text=True, cwd=tmp_path, timeout=90)  # fmt: skip
 
 
-def test_a_short_run_over_the_link_records_overruns(tmp_path, serve):
-    server = serve("--speed", "50")
+@pytest.mark.parametrize("physics", ["stepped", "events"])  # the server's arena (events: the default)
+def test_a_short_run_over_the_link_records_overruns(tmp_path, serve, physics):
+    server = serve("--speed", "50", *(["--set", "world.physics=stepped"] if physics == "stepped" else []))
     proc = run(tmp_path, server.address, "--set", "run.trials=3", "--set", "world.max_trial_seconds=300")
     assert proc.returncode == 0, proc.stderr
     got = trials(tmp_path / "out.h5")
     assert got["trial"].tolist() == [0, 1, 2] and got["overruns"].dtype == np.int64
     assert (got["overruns"] >= 0).all() and (got["stale_samples"] >= 0).all()
     with h5py.File(tmp_path / "out.h5", "r") as f:
-        assert f.attrs["world_kind"] == "robot" and f.attrs["optimal_time"] == pytest.approx(11.98)
+        assert f.attrs["world_kind"] == "robot"
+        assert f.attrs["optimal_time"] == pytest.approx(11.967214)  # the event arena's (the learner's side)
 
 
 def test_a_refused_connection_is_one_line_with_the_resume_command(tmp_path):

@@ -92,7 +92,8 @@ def test_validate_needs_no_robot():
     loaded = load(SCENARIO, ["world.address=tcp://127.0.0.1:9"])
     checked = check(loaded, root=True)
     assert checked.root is not None and checked.root["world_kind"] == "robot"
-    assert checked.root["optimal_time"] == pytest.approx(11.98)  # the arena's scripted optimum (docs/parameters.md)
+    # the arena's scripted optimum, in the event arena (the stepped one's: 11.98 s, docs/parameters.md)
+    assert checked.root["optimal_time"] == pytest.approx(11.967214)
     world = RobotWorld(loaded.config.world)
     assert world.link is None and (world.n_inputs, world.n_actions, world.sample_ticks) == (3, 3, 100)
     assert world.max_trial_ticks == 300_000

@@ -3,15 +3,21 @@
 
 * :class:`LinuxBot` is one robot's behaviour, with no socket and no clock: it
   answers the learner's messages and, as its robot time is advanced
-  (:meth:`LinuxBot.advance_to`), runs the arena's physics in whole physics steps
-  and says what it sends then -- a sensors message every sample period, a bump or
-  a goal when the arena's drive meets one, a ready when the arena's own reflex
-  (:meth:`~ncs_des.worlds.arena.physics.Arena.bump_reflex`, ``goal_reflex``) is over,
-  and a heartbeat when nothing else was sent for ``heartbeat_ms``.
+  (:meth:`LinuxBot.advance_to`), says what it sends then -- a sensors message every
+  sample period, a bump or a goal when the arena's drive meets one, a ready when
+  the arena's own reflex (``bump_reflex``, ``goal_reflex``) is over, and a heartbeat
+  when nothing else was sent for ``heartbeat_ms``.  How the arena's physics gets to
+  a robot time is the ``[world] physics``'s (:data:`DRIVES`): :class:`EventDrive`
+  (``"events"``, the default) puts the robot where its motion has taken it, in
+  closed form, and knows the motion's first contact in advance, so robot time
+  jumps from one due thing to the next and every message has its exact robot
+  time; :class:`SteppedDrive` (``"stepped"``) runs whole physics steps and looks
+  for a contact after each.
 * :func:`serve_connection` drives one :class:`LinuxBot` over a
   :class:`~ncs_des.link.transport.Connection` in step with the wall clock
-  (robot ms = wall seconds since the hello x 1000 x ``speed``), with the faults of
-  :class:`Faults` (latency, jitter, dropped sensors and heartbeats, a disconnect).
+  (robot ms = wall seconds since the hello x 1000 x ``speed``), sleeping until
+  :meth:`LinuxBot.next_due` or a message, with the faults of :class:`Faults`
+  (latency, jitter, dropped sensors and heartbeats, a disconnect).
 * :class:`Server` accepts learners on a listener, one thread per connection, each
   with an arena of its own.
 
@@ -19,10 +25,10 @@ Robot time starts at 0 with the hello.  The sensor grid (every ``sample_period_m
 starts at the hello and starts again at each ``trial_start`` and each ``ready``,
 both of which are followed at once by a sensors message.  A reflex runs the
 arena's reflex at the contact (the pose jumps to its end, so sensors during a
-reflex read the pose after it) and takes the reflex's physics steps of robot
-time; motor commands in it are ignored, and after ``ready`` the motors are off
-until the next motor command.  Changes of the scenario (``set_box``...) are not
-the robot's: the server keeps its arena as the ``[world]`` table built it.
+reflex read the pose after it) and takes the reflex's time of robot time; motor
+commands in it are ignored, and after ``ready`` the motors are off until the next
+motor command.  Changes of the scenario (``set_box``...) are not the robot's: the
+server keeps its arena as the ``[world]`` table built it.
 """
 
 from __future__ import annotations
@@ -41,7 +47,9 @@ from ...kernel.outcomes import Cause
 from ...link import protocol as wire
 from ...link.transport import Connection, Listener
 from ..arena.config import ArenaConfig
-from ..arena.stepped import SteppedArena as Arena
+from ..arena.events import EventArena
+from ..arena.physics import BUMPERS
+from ..arena.stepped import SteppedArena
 
 _M = TypeVar("_M", bound=wire.Message)
 ROBOT_NAME = "linuxbot-sim"
@@ -81,13 +89,132 @@ def table_address(world: Any) -> str | None:
     return address if isinstance(address, str) else None
 
 
+class SteppedDrive:
+    """``physics = "stepped"``: the arena's physics in whole physics steps
+    (:class:`~ncs_des.worlds.arena.stepped.SteppedArena`), robot time a whole
+    number of them (ms).  The wheels are polled for a contact at every step."""
+
+    def __init__(self, cfg: ArenaConfig):
+        self.arena = SteppedArena(cfg)
+        self.dt = cfg.physics_dt_ms
+        self._wheels: tuple[int, float | None] | None = None  # (action, sharpness) while they turn
+
+    @property
+    def moving(self) -> bool:
+        return self._wheels is not None
+
+    def floor(self, t_ms: float) -> float:
+        """The last whole physics step at or before ``t_ms``."""
+        return int(math.floor(t_ms / self.dt + 1e-9)) * self.dt
+
+    def ceil(self, t_ms: float) -> float:
+        """The first whole physics step at or after ``t_ms`` (a whole number of ms)."""
+        return -(-int(t_ms) // self.dt) * self.dt
+
+    def wheels(self, now: float, action: int | None, sharpness: float | None = None) -> None:
+        """From ``now`` the wheels run ``action`` (None: off)."""
+        self._wheels = None if action is None else (action, sharpness)
+
+    def contact_due(self, now: float) -> float:
+        """When a contact may next begin, the wheels turning: the next physics step."""
+        return now + self.dt
+
+    def drive(self, now: float, stop: float) -> tuple[float, Cause | None]:
+        """Drive from ``now`` for the whole physics steps to ``stop`` (at least one):
+        the robot time reached, and the contact met there (the wheels then off), or None."""
+        assert self._wheels is not None
+        action, sharpness = self._wheels
+        taken, contact = self.arena.drive(action, max(1, int(stop - now) // self.dt), sharpness)
+        if contact is not None:
+            self._wheels = None
+        return now + taken * self.dt, contact
+
+    def bump_reflex(self) -> float:
+        """The arena's bump reflex, run at once; the robot ms it takes."""
+        return self.arena.bump_reflex() * self.dt
+
+    def goal_reflex(self) -> float:
+        """The arena's goal reflex, run at once; the robot ms it takes."""
+        return self.arena.goal_reflex() * self.dt
+
+
+class EventDrive:
+    """``physics = "events"``: the arena's motion in closed form
+    (:class:`~ncs_des.worlds.arena.events.EventArena`), robot time a float of ms.
+    A motor command that changes the wheel speeds starts a motion and predicts its
+    first contact (:meth:`EventArena.start`); nothing is stepped: driving to a
+    robot time puts the robot where the motion has taken it then
+    (:meth:`EventArena.move`), or at the contact, if that comes first."""
+
+    def __init__(self, cfg: ArenaConfig):
+        self.arena = EventArena(cfg)
+        self._since = 0.0  # robot ms the motion started at
+        self._motion: tuple[float, float] | None = None  # its (speed, turn), None at rest
+        self._contact: tuple[float, float, int] | None = None  # its first contact: (robot ms, seconds in, shape type)
+
+    @property
+    def moving(self) -> bool:
+        return self._motion is not None
+
+    def floor(self, t_ms: float) -> float:
+        return t_ms
+
+    def ceil(self, t_ms: float) -> float:
+        return t_ms
+
+    def wheels(self, now: float, action: int | None, sharpness: float | None = None) -> None:
+        """From ``now`` the wheels run ``action`` (None: off): a new motion, and its
+        contact predicted, unless the wheel speeds are the same as they were."""
+        motion = None if action is None else self.arena.motion(action, sharpness)
+        if motion == self._motion:
+            return
+        if self._motion is not None:
+            self.arena.stop((now - self._since) / 1000.0)
+        self._motion, self._since, self._contact = motion, now, None
+        if motion is not None:
+            seconds, kind = self.arena.start(*motion)
+            if seconds != math.inf:
+                self._contact = (now + seconds * 1000.0, seconds, kind)
+
+    def contact_due(self, now: float) -> float:
+        """The predicted contact's robot ms (inf: none ahead)."""
+        return math.inf if self._contact is None else self._contact[0]
+
+    def drive(self, now: float, stop: float) -> tuple[float, Cause | None]:
+        """Drive from ``now`` to ``stop``, or to the contact if it comes first (the robot
+        stands at its exact pose, the wheels off): the robot time reached, and the contact or None."""
+        contact = self._contact
+        if contact is None or contact[0] > stop:
+            self.arena.move((stop - self._since) / 1000.0)
+            return stop, None
+        at, seconds, kind = contact
+        self.arena.stop(seconds)
+        self._motion = self._contact = None
+        return max(at, now), (Cause.GOAL if kind == BUMPERS[self.arena.lit] else Cause.BUMP)
+
+    def bump_reflex(self) -> float:
+        """The arena's bump reflex, run at once; the robot ms it takes."""
+        return self.arena.bump_reflex() * 1000.0
+
+    def goal_reflex(self) -> float:
+        """The arena's goal reflex, run at once; the robot ms it takes."""
+        return self.arena.goal_reflex() * 1000.0
+
+
+#: the physics of each ``[world] physics``, as the robot drives it
+DRIVES: dict[str, type[SteppedDrive] | type[EventDrive]] = {"stepped": SteppedDrive, "events": EventDrive}
+
+
 class LinuxBot:
     """One connection's simulated robot: its arena, its clock and what it sends.
 
-    Robot time ``now`` (ms since the hello) is always a whole number of physics
-    steps.  :meth:`handle` takes a learner's message at ``now``;
-    :meth:`advance_to` runs robot time on; both return the messages to send, in
-    order, each stamped with its robot time.  Protocol faults of the learner are
+    The arena's physics is the ``[world] physics`` of ``cfg``, driven by a
+    :data:`DRIVES` strategy: with ``"stepped"`` robot time ``now`` (ms since the
+    hello) is always a whole number of physics steps; with ``"events"`` (the
+    default) it is any float, and every message goes out at its exact robot time.
+    :meth:`handle` takes a learner's message at ``now``; :meth:`advance_to` runs
+    robot time on; both return the messages to send, in order, each stamped with
+    its robot time.  Protocol faults of the learner are
     :class:`~ncs_des.link.protocol.LinkError` (the server answers them with an
     error message and closes).  Counters: ``trials``, ``bumps``, ``goals``,
     ``ignored`` (motor commands during a reflex)."""
@@ -95,20 +222,23 @@ class LinuxBot:
     def __init__(self, cfg: ArenaConfig, speed: float = 1.0, heartbeat_ms: int = HEARTBEAT_MS,
                  name: str = ROBOT_NAME):  # fmt: skip
         self.cfg = cfg
-        self.arena = Arena(cfg)
+        self.drive: SteppedDrive | EventDrive = DRIVES[cfg.physics](cfg)
+        self.arena = self.drive.arena
         self.speed, self.heartbeat_ms, self.name = speed, heartbeat_ms, name
-        self.dt = cfg.physics_dt_ms
         self.period = cfg.sample_period_ms
         self.controlled = cfg.turn == "controlled"
-        self.now = 0
+        self.now: float = self.drive.floor(0)
         self.greeted = False
         self.trials = self.bumps = self.goals = self.ignored = 0
-        self._action: int | None = None
-        self._sharpness: float | None = None
-        self._reflex_end: int | None = None
+        self._reflex_end: float | None = None
         self._seq = 0
-        self._next_sample = self.period
-        self._last_sent = 0
+        self._grid = (self.now, 1)  # the sensor grid: its origin and the next sample's number
+        self._last_sent = self.now
+
+    @property
+    def _next_sample(self) -> float:
+        origin, k = self._grid
+        return origin + k * self.period
 
     # ------------------------------------------------------------ messages in
     def hello(self) -> wire.RobotHello:
@@ -135,7 +265,7 @@ class LinuxBot:
         if isinstance(msg, wire.Motor):
             self._motor(msg)
         elif isinstance(msg, wire.Stop):
-            self._action = self._sharpness = None
+            self.drive.wheels(self.now, None)
         return []  # heartbeat: nothing to do; error: the server closes
 
     def _motor(self, msg: wire.Motor) -> None:
@@ -149,41 +279,42 @@ class LinuxBot:
         if self._reflex_end is not None:
             self.ignored += 1  # the reflex has the wheels until ready
             return
-        self._action, self._sharpness = msg.index, msg.sharpness
+        self.drive.wheels(self.now, msg.index, msg.sharpness)
 
     # ---------------------------------------------------------- messages out
     def _sent(self, msg: _M) -> _M:
         self._last_sent = self.now
         return msg
 
-    def _sensors_now(self) -> wire.Sensors:
-        """A reading now; the sensor grid starts again from now."""
-        self._next_sample = self.now + self.period
+    def _sensors_now(self, on_grid: bool = False) -> wire.Sensors:
+        """A reading now: the grid's next sample (``on_grid``), or one at once, from
+        which the sensor grid starts again."""
+        origin, k = self._grid
+        self._grid = (origin, k + 1) if on_grid else (self.now, 1)
         return self._sent(wire.Sensors(float(self.now), tuple(float(v) for v in self.arena.sense())))
 
     def _event(self, cls) -> wire.Message:
         self._seq += 1
         return self._sent(cls(self._seq, float(self.now)))
 
-    def _next_heartbeat(self) -> int:
-        due = self._last_sent + self.heartbeat_ms
-        return -(-due // self.dt) * self.dt  # the first physics step at or after it
+    def _next_heartbeat(self) -> float:
+        return self.drive.ceil(self._last_sent + self.heartbeat_ms)
 
-    def next_due(self) -> int:
+    def next_due(self) -> float:
         """Robot ms of the next thing the robot may send: the next sample, the reflex's
-        end, the next heartbeat, or (the wheels turning) the next physics step, where a
-        contact may begin."""
+        end, the next heartbeat, or (the wheels turning) the next time a contact may
+        begin (stepped: the next physics step; events: the predicted contact)."""
         due = min(self._next_sample, self._next_heartbeat())
         if self._reflex_end is not None:
             due = min(due, self._reflex_end)
-        elif self._action is not None:
-            due = min(due, self.now + self.dt)
+        elif self.drive.moving:
+            due = min(due, self.drive.contact_due(self.now))
         return max(due, self.now)
 
     def advance_to(self, t_ms: float) -> list[wire.Message]:
-        """Run robot time on to ``t_ms`` (to the last whole physics step at or before
-        it): the messages the robot sends on the way, in order."""
-        target = int(math.floor(t_ms / self.dt + 1e-9)) * self.dt
+        """Run robot time on to ``t_ms`` (stepped: to the last whole physics step at or
+        before it): the messages the robot sends on the way, in order."""
+        target = self.drive.floor(t_ms)
         out: list[wire.Message] = []
         while self.now < target:
             stop = min(target, self._next_sample, self._next_heartbeat())
@@ -194,34 +325,31 @@ class LinuxBot:
                     out.append(self._event(wire.Ready))
                     out.append(self._sensors_now())
                     continue
-            elif self._action is not None:
-                steps = max(1, (stop - self.now) // self.dt)
-                taken, contact = self.arena.drive(self._action, steps, self._sharpness)
-                self.now += taken * self.dt
+            elif self.drive.moving:
+                self.now, contact = self.drive.drive(self.now, stop)
                 if contact is not None:
                     self._contact(contact, out)
                     continue
             else:
                 self.now = stop
             if self.now >= self._next_sample:
-                out.append(self._sensors_now())
+                out.append(self._sensors_now(on_grid=True))
             elif self.now >= self._next_heartbeat():
                 out.append(self._sent(wire.Heartbeat(float(self.now))))
         return out
 
     def _contact(self, contact: Cause, out: list[wire.Message]) -> None:
         """A bump or the goal at ``now``: its message, and the arena's reflex, which takes
-        its physics steps of robot time (ready at their end)."""
-        self._action = self._sharpness = None
+        its time of robot time (ready at its end)."""
         if contact is Cause.GOAL:
             self.goals += 1
             out.append(self._event(wire.Goal))
-            steps = self.arena.goal_reflex()
+            lasts = self.drive.goal_reflex()
         else:
             self.bumps += 1
             out.append(self._event(wire.Bump))
-            steps = self.arena.bump_reflex()
-        self._reflex_end = self.now + steps * self.dt
+            lasts = self.drive.bump_reflex()
+        self._reflex_end = self.now + lasts
         if self._next_sample <= self.now:  # the contact fell on a sample: it is sent too
             out.append(self._sensors_now())
 
