@@ -281,3 +281,23 @@ def test_the_event_arena_never_overlaps_more_than_the_slop_through_a_whole_run()
     # millionth of pymunk's collision_slop; after every reflex it is clear
     assert max(abs(g) for g in at_contact) <= 1e-9 and min(at_contact) >= -COLLISION_SLOP * 1e-6
     assert min(after) >= -1e-9
+
+
+@pytest.mark.parametrize("pose, expected", [
+    ((1.1, 0.85), (1.1 + 0.2 + R, 0.85)),  # at the box's centre: out through the nearer side (x: 0.2 < 0.25)
+    ((1.1, 0.55), (1.1, 0.85 - 0.25 - R)),  # over the south side: out south
+    ((1.5, 0.85), (1.5, 0.85)),  # 0.2 m east of the box's east side: clear, left alone
+])
+def test_a_box_put_onto_the_robot_pushes_it_out_the_shortest_way(pose, expected):
+    """The default box (0.4 x 0.5 m at the centre, 1.1, 0.85) appearing where the robot is."""
+    arena = EventArena(cfg())
+    arena.set_pose(*pose, 0.3)
+    arena.set_box(True)
+    assert arena.pose[:2] == pytest.approx(expected, abs=1e-12) and arena.pose[2] == pytest.approx(0.3)
+    assert clearance(arena) >= -1e-12
+    # beside a corner: pushed out along the line from the corner, to touch it
+    arena.set_box(False)
+    arena.set_pose(1.3 + 0.05, 0.6 - 0.05, 0.0)
+    arena.set_box(True)
+    x, y, _ = arena.pose
+    assert math.hypot(x - 1.3, y - 0.6) == pytest.approx(R, abs=1e-12) and x - 1.3 == pytest.approx(0.6 - y)

@@ -46,8 +46,32 @@ class EventArena(Arena):
         self.path = None
 
     def set_box(self, present: bool, centre=None) -> None:
+        """As the base's; a box put onto the robot (a change at a simulated
+        time may) pushes it out, the shortest way, to touch the box's side."""
         super().set_box(present, centre)
         self._groups = self._obstacles()
+        if present:
+            self._push_out_of_box()
+
+    def _push_out_of_box(self) -> None:
+        (cx, cy), (sx, sy), r = self.box_centre, self.cfg.box_size, self.cfg.robot_radius
+        dx, dy = self._x - cx, self._y - cy
+        ox, oy = abs(dx) - sx / 2, abs(dy) - sy / 2  # the centre's distances outside the box's sides
+        if ox > 0.0 and oy > 0.0:  # beside a corner: touching unless farther than r from it
+            gap = math.hypot(ox, oy)
+            if gap >= r:
+                return
+            scale = r / gap
+            self._x = cx + math.copysign(sx / 2 + ox * scale, dx)
+            self._y = cy + math.copysign(sy / 2 + oy * scale, dy)
+        elif max(ox, oy) < r:  # over a side, or inside: out through the nearest side
+            if ox >= oy:
+                self._x = cx + math.copysign(sx / 2 + r, dx)
+            else:
+                self._y = cy + math.copysign(sy / 2 + r, dy)
+        else:
+            return
+        self.path = None
 
     def _obstacles(self) -> tuple[Group, ...]:
         """The space's static shapes besides the walls (:attr:`walls`) as
