@@ -12,12 +12,10 @@ import simpy
 
 from ncs_des.errors import ContractBroken
 from ncs_des.kernel.outcomes import Cause, Outcome
-from ncs_des.kernel.simulation import Observers, Plan, simulate
-from ncs_des.kernel.trial import TrialStats, perform_action, perform_lasting, perform_stretches, performer
-from ncs_des.kernel.world import TimedWorld, WorldConfig, acts_on_events
+from ncs_des.kernel.simulation import Plan, simulate
+from ncs_des.kernel.trial import TrialStats, perform_action, perform_lasting, perform_move, performer
+from ncs_des.kernel.world import TimedWorld, World, WorldConfig
 from ncs_des.worlds import check_world
-from ncs_des.worlds.arena import ArenaConfig, PhototaxisWorld
-from ncs_des.worlds.arena.scripted import ScriptedAgent
 
 
 class Ctx:
@@ -175,12 +173,21 @@ def test_a_drop_at_a_sample_ends_the_action():
 
 
 def test_which_driver():
-    class Legacy(TimedWorld):
-        def advance(self, env, action, ticks, controls=None):
-            return env.timeout(ticks, value=Outcome(0.0, False, ticks, Cause.SENSOR_SAMPLE))
+    """One way to drive each kind of world: a timed world's actions by its events, a world's by its one event."""
+    assert performer(Probe()) is perform_lasting
+    assert performer(World()) is perform_move
+    assert not hasattr(TimedWorld, "advance")  # the older one-event-per-stretch interface is gone
 
-    assert acts_on_events(Probe()) and performer(Probe()) is perform_lasting
-    assert not acts_on_events(Legacy()) and performer(Legacy()) is perform_stretches
+
+def test_a_trial_limit_off_the_world_step_ends_at_the_first_whole_step_past_it():
+    """The timers fall on whole world steps, at least one: a trial limit that is not a whole number of
+    steps (250 ticks, steps of 30) is met at the step that passes it, 270, as a truncation."""
+    world = Probe(sample=100, max_action=10_000, max_trial=250, step=30)
+    agent = Keeps()
+    out, env, stats = run_one(world, agent)
+    assert world.asked == [90, 90, 60, 30]
+    assert out == Outcome(0.0, False, 270, Cause.STEP_LIMIT) and env.now == 270
+    assert len(agent.asked) == 3 and stats.causes[Cause.SENSOR_SAMPLE] == 3
 
 
 class Wrong(Probe):
@@ -219,37 +226,6 @@ def test_a_bad_reflex_is_blamed_on_the_world():
 
     message = checked(BadReflex(bump_at=50))
     assert "reflex() answered a bad event" in message and "0 .. 5, got 9" in message
-
-
-def arena_cfg(**kw):
-    return ArenaConfig(kind="arena", **kw)
-
-
-class OneEventPerStretch(PhototaxisWorld):
-    """The arena driven through its older ``advance`` (one event per stretch)."""
-
-    act = TimedWorld.act
-
-
-@pytest.mark.parametrize("cfg", [arena_cfg(), arena_cfg(box=True, ir=True), arena_cfg(max_trial_seconds=20.005)])
-def test_the_arena_on_events_is_the_arena_stretch_by_stretch(cfg):
-    """The event-driven loop gives the same trials as the one-event-per-stretch
-    loop, bit for bit: the same physics steps, samples, bumps and clock (the
-    last case: a trial limit off the physics step, as the older loop met it)."""
-    records = []
-    for cls in (PhototaxisWorld, OneEventPerStretch):
-        world = cls(cfg)
-        got = []
-        observers = Observers(trial_end=lambda learner, record, got=got: got.append(dict(record)))
-        env = simulate(world, ScriptedAgent(world.arena), Plan(trials=4, max_steps_per_trial=2**62),
-                       observers=observers)
-        records.append((got, env.now))
-    (new, now_new), (old, now_old) = records
-    assert now_new == now_old
-    for a, b in zip(new, old, strict=True):
-        assert a.keys() == b.keys()
-        for key in a:
-            assert np.array_equal(np.asarray(a[key]), np.asarray(b[key])), key
 
 
 def test_check_world_drives_a_world_by_its_events():

@@ -31,8 +31,6 @@ from .outcomes import Cause, Outcome
 #: causes a world's ``perform`` may answer with (``STEP_LIMIT``: the world truncated the trial, as a Gymnasium
 #: env does); the others are the kernel's or the learner's
 MOVE_CAUSES = frozenset({Cause.ACTION_END, Cause.GOAL, Cause.BUMP, Cause.TIMEOUT, Cause.STEP_LIMIT})
-#: causes a timed world's ``advance`` may answer with
-STRETCH_CAUSES = frozenset({Cause.SENSOR_SAMPLE, Cause.BUMP, Cause.GOAL})
 F64 = np.dtype(np.float64)
 
 
@@ -62,14 +60,11 @@ def observation_problem(x, n_inputs: int) -> str | None:
     return None
 
 
-def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
+def outcome_problem(out, allowed, elapsed=None) -> str | None:
     """An :class:`~ncs_des.kernel.outcomes.Outcome`: a finite reward, a bool
     ``terminated`` exactly when the cause is ``GOAL``, a duration of a whole number
     of ticks >= 1, a cause in ``allowed``.  ``elapsed``: ticks from the
-    action's start to the event (None: not checked), at least the duration;
-    ``ticks``: the stretch asked for, which a ``SENSOR_SAMPLE`` may not exceed
-    (when it is >= 1: the kernel asks for less at a trial's time limit, and
-    the world then ends the stretch as it sees fit)."""
+    action's start to the event (None: not checked), at least the duration."""
     if not isinstance(out, Outcome):
         return f"expected an Outcome as the event's value, got {_show(out)}"
     reward, done, duration, cause = out
@@ -86,8 +81,6 @@ def outcome_problem(out, allowed, elapsed=None, ticks=None) -> str | None:
     if elapsed is not None and elapsed < duration:
         return (f"expected the event to fire at least duration = {duration} ticks after the action started, "
                 f"got {elapsed}")
-    if ticks is not None and cause is Cause.SENSOR_SAMPLE and duration > ticks >= 1:
-        return f"expected a sensor_sample stretch of at most the {ticks} ticks asked for, got {duration}"
     return None
 
 
@@ -215,16 +208,17 @@ def placed(exc: ContractBroken, world, trial: int, step: int) -> ContractBroken:
 class WorldGuard:
     """The run's check of one world's answers.  The kernel tests the cheap
     part inline (``shape``, ``dtype``, the last two accepted outcomes ``ok``
-    and ``ok_before``) and
-    calls :meth:`observation` / :meth:`outcome` when it fails."""
+    and ``ok_before``) and calls :meth:`observation` / :meth:`outcome` (a
+    world's ``perform``), :meth:`contact` and :meth:`reflex` (a timed world's
+    events) when it fails.  ``timed``: not used (kept for its callers; a timed
+    world's events have checks of their own)."""
 
-    __slots__ = ("n_inputs", "shape", "dtype", "allowed", "ok", "ok_before")
+    __slots__ = ("n_inputs", "shape", "dtype", "ok", "ok_before")
 
-    def __init__(self, world, timed: bool):
+    def __init__(self, world):
         self.n_inputs = world.n_inputs
         self.shape = (world.n_inputs,)
         self.dtype = F64
-        self.allowed = STRETCH_CAUSES if timed else MOVE_CAUSES
         # the last two Outcome objects accepted (a maze's move and its meal): immutable, so the same object is the same
         # answer
         self.ok = self.ok_before = None
@@ -250,9 +244,9 @@ class WorldGuard:
             raise ContractBroken(f"reflex() answered a bad event: {problem}")
         return value
 
-    def outcome(self, out, method: str, elapsed=None, ticks=None):
-        """``out`` from ``world.<method>()``'s event, checked in full; returned."""
-        problem = outcome_problem(out, self.allowed, elapsed, ticks)
+    def outcome(self, out, method: str, elapsed=None):
+        """``out`` from ``world.<method>()``'s event (``perform``), checked in full; returned."""
+        problem = outcome_problem(out, MOVE_CAUSES, elapsed)
         if problem is not None:
             raise ContractBroken(f"{method}() answered a bad outcome: {problem}")
         if out is not self.ok:

@@ -76,6 +76,17 @@ class World(Generic[C]):
         raise NotImplementedError
 
     @classmethod
+    def takes_timed_changes(cls, cfg: C) -> bool:
+        """Whether a world of ``cfg`` takes changes at simulated times
+        (``[[changes]] at_time``, :mod:`.changes`) besides those between trials
+        (``at_trial``).  Default False: a scenario with an ``at_time`` change for
+        it is refused.  A world that says True is driven on as the kernel applies
+        a change at its tick, mid-action: a :class:`TimedWorld` gets a new
+        :meth:`TimedWorld.act` of the same action from that tick on (its
+        contacts predicted again), so its state may change between two stretches."""
+        return False
+
+    @classmethod
     def input_files(cls, cfg: C, base_dir) -> list:
         """The files a world of ``cfg`` reads (a run refuses to write over them)."""
         return []
@@ -162,10 +173,10 @@ class TimedWorld(World[C]):
     triggers itself (the arena's physics predicts when; a link delivers it
     when it comes).  After a bump or the goal the kernel waits on the
     world's :meth:`reflex`.  At a sample the continuation stage keeps or
-    drops the action.
-
-    A world that implements only :meth:`advance` (one event per stretch,
-    carrying its cause) is driven that way, as before."""
+    drops the action.  A timed change (``[[changes]] at_time``, for a world
+    whose :meth:`~World.takes_timed_changes` says so) that comes due first
+    ends the stretch too: the kernel applies it and calls :meth:`act` again
+    with the same action and controls for the rest of the way to its timer."""
 
     #: ticks between sensor samples of a running action
     sample_ticks: int
@@ -181,7 +192,10 @@ class TimedWorld(World[C]):
 
     def act(self, env, action: int, ticks: int, controls=None) -> simpy.Event | None:
         """Drive ``action`` for the coming stretch of ``ticks`` ticks (to the
-        kernel's next timer; a whole number of :attr:`step_ticks`).
+        kernel's next timer, or to the next timed change; a whole number of
+        :attr:`step_ticks`).  The next stretch of the same action may follow a
+        change the kernel applied in between (:meth:`World.apply_change`): what
+        this call predicted of the stretch ends with it.
 
         Return the world's own event of the stretch: a SimPy event that the
         world triggers when the robot bumps or reaches the goal, valued an
@@ -204,19 +218,3 @@ class TimedWorld(World[C]):
         action (the bump's reversal; 0 for the goal's turnaround, which is in
         no trial)."""
         return env.timeout(0, value=0)
-
-    def advance(self, env, action: int, ticks: int, controls=None):
-        """The older, one-event-per-stretch interface (kept for worlds that
-        implement it instead of :meth:`act`): run ``action`` for up to
-        ``ticks``; a SimPy event whose value is an
-        :class:`~ncs_des.kernel.outcomes.Outcome` for the stretch, with cause
-        ``SENSOR_SAMPLE`` (the stretch ran out), ``BUMP`` or ``GOAL``.  A
-        bump's reflex time is inside ``duration``; time the goal's reflex
-        takes is on the event but in no trial."""
-        raise NotImplementedError
-
-
-def acts_on_events(world) -> bool:
-    """Whether the kernel drives ``world`` by :meth:`TimedWorld.act` (its
-    class implements it) rather than by :meth:`TimedWorld.advance`."""
-    return type(world).act is not TimedWorld.act

@@ -7,8 +7,8 @@ Library code any world author can run (like Gymnasium's ``check_env``)::
 
 It checks the declared surface (kind, Config, change models, tick, sizes),
 then drives random actions through the world's own ``reset`` / ``observe`` /
-``perform`` (or, for a world whose actions last, ``act`` and ``reflex``, or
-the older ``advance``) on a private SimPy clock, checking every input
+``perform`` (or, for a world whose actions last, ``act`` and ``reflex``) on a
+private SimPy clock, checking every input
 and every :class:`~ncs_des.kernel.outcomes.Outcome`.  Given a ``twin`` built
 the same way (same config, same seed), it also checks that the same actions
 give the same inputs and outcomes, bit for bit.  The first breach raises
@@ -37,7 +37,6 @@ from ..errors import ScenarioError
 from ..kernel.changes import ChangeBase
 from ..kernel.guard import (
     MOVE_CAUSES,
-    STRETCH_CAUSES,
     contact_problem,
     extras_problem,
     observation_problem,
@@ -45,10 +44,10 @@ from ..kernel.guard import (
     reflex_problem,
 )
 from ..kernel.outcomes import Cause, Outcome
-from ..kernel.world import TimedWorld, World, WorldConfig, acts_on_events
+from ..kernel.world import TimedWorld, World, WorldConfig
 from .registry import world_class, world_kinds
 
-__all__ = ["MOVE_CAUSES", "STRETCH_CAUSES", "WorldCheckError", "check_third_party", "check_world"]
+__all__ = ["MOVE_CAUSES", "WorldCheckError", "check_third_party", "check_world"]
 
 
 class WorldCheckError(AssertionError):
@@ -118,11 +117,11 @@ def _check_input(name: str, method: str, x, n_inputs: int) -> np.ndarray:
     return x
 
 
-def _check_outcome(name: str, method: str, event, env, start, allowed, ticks=None):
+def _check_outcome(name: str, method: str, event, env, start, allowed):
     _require(isinstance(event, simpy.Event), f"{name}.{method}() must return a SimPy event, got {type(event).__name__}")
     env.run(until=event)
     out = event.value
-    problem = outcome_problem(out, allowed, env.now - start, ticks)
+    problem = outcome_problem(out, allowed, env.now - start)
     _require(problem is None, f"{name}.{method}() answered a bad outcome: {problem}")
     return out
 
@@ -175,11 +174,7 @@ def _rollout(world, steps: int, seed: int, deadline: float = math.inf) -> list:
             n = world.controls
             _require(isinstance(n, int) and n >= 0, f"{name}.controls must be a whole number >= 0, got {n!r}")
             controls = {"controls": tuple(rng.uniform(0.0, 1.0, n).tolist())} if n else {}  # as the kernel passes them
-            if acts_on_events(world):
-                out = _act_stretch(name, world, env, action, controls)
-            else:
-                out = _check_outcome(name, "advance", world.advance(env, action, world.sample_ticks, **controls), env,
-                                     start, STRETCH_CAUSES, world.sample_ticks)
+            out = _act_stretch(name, world, env, action, controls)
         else:
             out = _check_outcome(name, "perform", world.perform(env, action), env, start, MOVE_CAUSES)
         if out.terminated:
