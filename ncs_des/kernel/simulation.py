@@ -24,7 +24,10 @@ class Plan(NamedTuple):
 class Observers(NamedTuple):
     """Callables the trial loop calls by keyword, or None to skip the work:
     ``trial_end(learner=, record=)`` after each trial and
-    ``change(learner=, world=, change=, trial=)`` after each scheduled change.
+    ``change(learner=, world=, change=, trial=, index=, time=)`` after each
+    scheduled change (``trial``: the trial it fired in, before its first
+    action for an ``at_trial`` change; ``index``: its place in
+    ``[[changes]]``; ``time``: simulated seconds since the run began).
     (The learner calls the step observers itself.)"""
 
     trial_end: Callable | None = None
@@ -33,7 +36,10 @@ class Observers(NamedTuple):
 
 class Start(NamedTuple):
     """Where a resumed run starts: its next trial and the clock at that moment
-    (the world must stand where it stood then, changes included)."""
+    (the world must stand where it stood then, changes included: the
+    ``at_trial`` ones before ``trial`` and, when ``trial`` > 0, the timed ones
+    due by ``now``, which a run fires by the end of the action they come due
+    in, so before the trial boundary it was stopped at)."""
 
     trial: int = 0
     now: int = 0
@@ -48,7 +54,7 @@ def simulate(world, agent: Agent, plan, changes=(), observers: Observers = Obser
     clock at ``start.now``), else the world's (``world.clock``); ``log_actions``: each trial's
     record carries its action log (:func:`~ncs_des.kernel.trial.run_trials`)."""
     env = world.clock(start.now) if env is None else env
-    schedule = ChangeSchedule(changes, after=start.trial)
+    schedule = ChangeSchedule(changes, after=start.trial, now=start.now, tick_seconds=world.tick_seconds)
     agent_process = env.process(run_trials(env, world, agent, plan, schedule, observers, start.trial, stop,
                                            log_actions))
     env.run(until=agent_process)  # not to an empty schedule: a world's abandoned events and its own processes stay

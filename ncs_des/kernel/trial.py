@@ -42,7 +42,7 @@ from simpy import Event
 from ..errors import ContractBroken
 from .guard import WorldGuard, extras_problem, placed
 from .outcomes import CAUSE_CODES, Cause, Outcome
-from .world import TimedWorld, acts_on_events
+from .world import TimedWorld
 
 if TYPE_CHECKING:
     from .agent import Agent
@@ -163,10 +163,11 @@ def _not_an_event(event, method: str) -> ContractBroken:
     return ContractBroken(f"{method}() returned {type(event).__name__}, expected a SimPy event (e.g. env.timeout)")
 
 
-def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
+def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None, changes=None):
     """Perform ``ctx.action`` as the world's one event; return its outcome,
     checked by ``guard`` (None: unchecked; the clock is checked per trial,
-    by :func:`run_trials`)."""
+    by :func:`run_trials`).  ``changes``: not used (a timed change due during
+    the event applies when it ends, :func:`run_trials`)."""
     if guard is None:
         return (yield world.perform(env, ctx.action))
     event = world.perform(env, ctx.action)
@@ -178,7 +179,27 @@ def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None)
     return out
 
 
-def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
+class TimedChanges:
+    """The timed changes of a run as an action meets them: ``next_tick`` (the
+    tick of the next pending one, :data:`~.changes.NEVER` if none) and
+    ``fire(now)``, which applies those due by tick ``now`` in the trial
+    ``trial`` (set by the trial loop) and announces each."""
+
+    __slots__ = ("schedule", "world", "announce", "trial")
+
+    def __init__(self, schedule, world, announce=None, trial: int = 0):
+        self.schedule, self.world, self.announce, self.trial = schedule, world, announce, trial
+
+    @property
+    def next_tick(self) -> float:
+        return self.schedule.next_tick
+
+    def fire(self, now: int) -> None:
+        self.schedule.fire(self.world, self.trial, now, self.announce)
+
+
+def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = None,
+                    changes: TimedChanges | None = None):
     """Run ``ctx.action`` until it ends; return its :class:`Outcome`, whose
     ``duration`` is the action's whole length in ticks.
 
@@ -194,7 +215,16 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
     drops the action (it may change ``ctx.action`` and ``ctx.action_set``
     on the way).  A world with ``controls`` gets ``ctx.controls``, as the
     decision set them.  ``guard``: checks the world's events and each
-    sampled input (None: unchecked)."""
+    sampled input (None: unchecked).
+
+    ``changes``: the run's pending timed changes (None: there are none).  When
+    the next one comes due before the timer, the stretch ends at its tick (on
+    the first whole world step at or after it): the kernel applies it (and any
+    other due then), announces it, and drives the same action with the same
+    controls on to the timer in a new stretch -- no sample is counted and the
+    continuation stage is not asked.  A change due at the timer's own tick
+    applies before the sample reads the world; a world event at the change's
+    tick wins, and the change applies after its reflex (:func:`run_trials`)."""
     duration = 0
     in_trial = stats.elapsed
     controls = {"controls": ctx.controls} if world.controls else {}  # set at the decision, kept while it runs
@@ -204,72 +234,42 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
         horizon = min(world.sample_ticks, world.max_action_ticks - duration,
                       world.max_trial_ticks - in_trial - duration)
         ticks = max(step, horizon - horizon % step)  # the timer on a whole world step, at least one
-        event = act(env, ctx.action, ticks, **controls)
-        timer = timeout(ticks)
-        if event is None:
-            yield timer
-        else:
-            if guard is not None and not isinstance(event, Event):
-                raise _not_an_event(event, "act")
-            start = env.now
-            yield env.any_of((event, timer))
-            if event.processed:  # the world's event, first or at the timer's tick: the action ends with it
-                contact = event.value if guard is None else guard.contact(event.value, env.now - start)
-                reflex = world.reflex(env, contact)
-                if guard is not None and not isinstance(reflex, Event):
-                    raise _not_an_event(reflex, "reflex")
+        ran = 0  # ticks of the way to the timer run so far (stretches end early only at a timed change)
+        while True:
+            part = ticks - ran
+            if changes is not None:
+                until = changes.next_tick - env.now
+                if until < part:  # (a due change has fired: until >= 1) the stretch ends at the change's tick
+                    part = max(step, -(-int(until) // step) * step)
+            event = act(env, ctx.action, part, **controls)
+            timer = timeout(part)
+            if event is None:
+                yield timer
+            else:
+                if guard is not None and not isinstance(event, Event):
+                    raise _not_an_event(event, "act")
                 start = env.now
-                after = yield reflex
-                if guard is not None:
-                    guard.reflex(after, env.now - start)
-                return Outcome(contact.reward, contact.terminated, duration + contact.duration + after, contact.cause)
+                yield env.any_of((event, timer))
+                if event.processed:  # the world's event, first or at the timer's tick: the action ends with it
+                    contact = event.value if guard is None else guard.contact(event.value, env.now - start)
+                    reflex = world.reflex(env, contact)
+                    if guard is not None and not isinstance(reflex, Event):
+                        raise _not_an_event(reflex, "reflex")
+                    start = env.now
+                    after = yield reflex
+                    if guard is not None:
+                        guard.reflex(after, env.now - start)
+                    return Outcome(contact.reward, contact.terminated, duration + ran + contact.duration + after,
+                                   contact.cause)
+            ran += part
+            if changes is not None and env.now >= changes.next_tick:
+                changes.fire(env.now)
+            if ran >= ticks:
+                break
         duration += ticks
         cause = _stretch_end(world, agent, ctx, stats, guard, in_trial + duration, duration)
         if cause is not None:
             return Outcome(0.0, False, duration, cause)
-
-
-def perform_stretches(env, world, agent, ctx, stats, guard: WorldGuard | None = None):
-    """:func:`perform_lasting` for a world that implements only the older
-    :meth:`~.world.TimedWorld.advance`: each stretch is one world event, up
-    to the next sensor sample (or the action's or the trial's time limit),
-    carrying its cause.  At a sample the continuation stage
-    keeps or drops the action (it may change ``ctx.action`` and
-    ``ctx.action_set`` on the way); a bump or the goal ends it.  A world with
-    ``controls`` gets ``ctx.controls``, as the decision set them.  ``guard``:
-    checks each stretch's event and outcome and each sampled input (None:
-    unchecked)."""
-    duration = 0
-    in_trial = stats.elapsed
-    controls = {"controls": ctx.controls} if world.controls else {}  # set at the decision, kept while it runs
-    while True:
-        horizon = min(world.sample_ticks, world.max_action_ticks - duration,
-                      world.max_trial_ticks - in_trial - duration)
-        if guard is None:
-            answer = yield world.advance(env, ctx.action, horizon, **controls)
-        else:
-            start = env.now
-            event = world.advance(env, ctx.action, horizon, **controls)
-            if not isinstance(event, Event):
-                raise _not_an_event(event, "advance")
-            answer = yield event
-            # the common stretch tested inline, the full check only when this fails: a sample, not done, a whole
-            # duration within the ticks asked for and those the clock ran, a finite reward (r - r is 0 for no other)
-            d = answer.duration if type(answer) is Outcome else None
-            r = answer.reward if d is not None else None
-            ran = env.now - start
-            if not (type(d) is int and 1 <= d <= ran and (d <= horizon or horizon < 1)
-                    and answer.cause is SENSOR_SAMPLE and answer.terminated is False
-                    and (type(r) is float or type(r) is int) and r - r == 0):  # fmt: skip
-                guard.outcome(answer, "advance", ran, horizon)
-        duration += answer.duration
-        cause = answer.cause
-        if cause is not SENSOR_SAMPLE:  # BUMP or GOAL: the world's own events
-            break
-        cause = _stretch_end(world, agent, ctx, stats, guard, in_trial + duration, duration)
-        if cause is not None:
-            break
-    return Outcome(answer.reward, answer.terminated, duration, cause)
 
 
 def _stretch_end(world, agent, ctx, stats, guard, in_trial: int, duration: int):
@@ -293,11 +293,8 @@ def _stretch_end(world, agent, ctx, stats, guard, in_trial: int, duration: int):
 def performer(world):
     """The sub-generator that performs one action of ``world``:
     :func:`perform_move` for a :class:`World`, :func:`perform_lasting` for
-    a :class:`TimedWorld` (:func:`perform_stretches` when it implements only
-    ``advance``)."""
-    if not isinstance(world, TimedWorld):
-        return perform_move
-    return perform_lasting if acts_on_events(world) else perform_stretches
+    a :class:`TimedWorld`."""
+    return perform_lasting if isinstance(world, TimedWorld) else perform_move
 
 
 class _Continues:
@@ -376,17 +373,36 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
     after each trial's observers, True to end the run there; ``log_actions``:
     each record carries the trial's ``action_log``.  A trial is
     truncated (``Cause.STEP_LIMIT``) after ``max_steps_per_trial`` decisions
-    or, in a timed world, ``world.max_trial_ticks`` without the goal."""
+    or, in a timed world, ``world.max_trial_ticks`` without the goal.
+
+    The changes due apply at the start of each trial, before the world's
+    ``reset``: the ``at_trial`` ones and any timed one whose tick has come
+    (``at_time = 0``).  A timed change that comes due while an action's
+    stretch runs applies at its tick (:func:`perform_lasting`); one that comes
+    due while none runs (a reflex, a world's one-event action) applies when
+    the action's outcome is in, before anything else (the learner has not
+    seen the outcome yet).  Each is announced to ``observers.change`` with
+    the trial it fired in, its index in ``[[changes]]`` and the simulated
+    time, in seconds since the run began.  With no timed change pending this
+    costs one test of a local flag per action."""
     timed = isinstance(world, TimedWorld)
     perform = performer(world)
-    guard = WorldGuard(world, timed)
+    guard = WorldGuard(world)
     shape, f64, ndarray = guard.shape, guard.dtype, np.ndarray
     exploit_from = plan.trials - plan.exploit_trials
     max_steps = plan.max_steps_per_trial
     trial_end, change = observers.trial_end, observers.change
-    announce = None if change is None else (lambda c, t: change(learner=agent, world=world, change=c, trial=t))
+    tick = world.tick_seconds
+    announce = None if change is None else (
+        lambda i, c, t, now: change(learner=agent, world=world, change=c, trial=t, index=i, time=now * tick))
+    fire = schedule.fire
+    pending = TimedChanges(schedule, world, announce) if schedule.timed else None  # None: no timed change, ever
     for trial in range(first, plan.trials):
-        schedule.apply_due(world, trial, announce)
+        fire(world, trial, env.now, announce)
+        if pending is not None:
+            pending.trial = trial
+            if not schedule.timed:
+                pending = None
         explore = trial < exploit_from
         stats = None
         try:  # free until something raises: a breach gets its trial and step
@@ -397,14 +413,16 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
             stats = taken.stats
             while True:
                 ctx = taken.decide(x)
-                outcome = yield from perform(env, world, agent, ctx, stats, guard)
+                outcome = yield from perform(env, world, agent, ctx, stats, guard, pending)
+                if pending is not None and env.now >= schedule.next_tick:  # due during a reflex, or a one-event action
+                    fire(world, trial, env.now, announce)
                 if taken.learn(ctx, outcome):
                     break
                 x = world.observe()
                 if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
                     guard.observation(x, "observe")
             if env.now - stats.start < stats.elapsed:
-                method = ("act" if acts_on_events(world) else "advance") if timed else "perform"
+                method = "act" if timed else "perform"
                 raise ContractBroken(f"{method}() fired events before their durations: the "
                                      f"trial's clock ran {env.now - stats.start} ticks for {stats.elapsed} of actions")
             taken.end(ctx)

@@ -392,13 +392,20 @@ def ncs_trial_end(learner: Learner, record: Mapping[str, Any]) -> None:
 
 
 @observer_hook
-def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int) -> None:
-    """A scheduled non-stationary change was applied.
+def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int, index: int, time: float) -> None:
+    """A scheduled non-stationary change was applied.  An implementation may
+    take only some of the parameters (``index`` and ``time`` came later).
 
     :param learner: the learner.
     :param world: the world, changed.
     :param change: the change (its ``kind`` and keys).
-    :param trial: the trial it was applied before.
+    :param trial: the trial it fired in: for ``at_trial``, the trial it was
+        applied before; for ``at_time``, the trial running (or about to start)
+        when its time came.
+    :param index: its place in the scenario's ``[[changes]]``, from 0.
+    :param time: when it was applied, in simulated seconds since the run
+        began (``at_time`` rounded to the world's tick, or later when it came
+        due during a reflex).
     :return: nothing; ignored.
     """
 
