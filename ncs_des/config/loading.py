@@ -102,7 +102,31 @@ def apply_overrides(data: dict, overrides, where) -> list[str]:
         except (IndexError, ValueError, TypeError):
             raise ScenarioError(f"--set {key}: no such list item in {where}") from None
         keys.append(key)
+    _one_time(data, keys)
     return keys
+
+
+#: the keys that say when a change applies: a change has one of them
+WHEN = ("at_trial", "at_time")
+
+
+def _one_time(data: dict, keys) -> None:
+    """``--set changes.<i>.at_time=S`` replaces that change's ``at_trial`` (and
+    ``--set changes.<i>.at_trial=K`` its ``at_time``): both say when it
+    applies.  A change whose two keys are both set by ``--set`` keeps both, and
+    validation refuses it."""
+    changes = data.get("changes")
+    if not isinstance(changes, list):
+        return
+    given: dict[int, set[str]] = {}
+    for key in keys:
+        parts = key.split(".")
+        if len(parts) == 3 and parts[0] == "changes" and parts[1].isdigit() and parts[2] in WHEN:
+            given.setdefault(int(parts[1]), set()).add(parts[2])
+    for index, which in given.items():
+        if len(which) == 1 and index < len(changes) and isinstance(changes[index], dict):
+            other = WHEN[1 - WHEN.index(next(iter(which)))]
+            changes[index].pop(other, None)
 
 
 def with_set(keys) -> str:

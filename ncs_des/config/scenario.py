@@ -19,6 +19,7 @@ reads a file and its ``--set`` overrides.
 
 from __future__ import annotations
 
+import json
 from typing import Annotated, Any
 
 from pydantic import (
@@ -229,7 +230,7 @@ def _change_dispatch(models: dict, world_kind: str):
         if isinstance(item, BaseModel):
             return item
         if not isinstance(item, dict):
-            raise invalid((), f"expected a table with a kind and at_trial, got {item!r}")
+            raise invalid((), f"expected a table with a kind and at_trial (or at_time), got {item!r}")
         kind = item.get("kind")
         if not isinstance(kind, (str, type(None))):
             raise invalid(("kind",), f"expected the name of a change kind (one of: {expected})")
@@ -349,13 +350,37 @@ class Scenario(Strict):
 
     @model_validator(mode="after")
     def _change_times(self):
+        """An ``at_trial`` before the run's end; an ``at_time`` only for a world
+        that takes timed changes (whether it can come within the run is checked
+        with the world built, :func:`ncs_des.runs.validation.check`)."""
         for i, c in enumerate(self.changes):
-            if c.at_trial >= self.run.trials:
+            if c.at_time is not None:
+                if not takes_timed_changes(self.world):
+                    raise invalid(("changes", i, "at_time"),
+                                  f"world kind {json.dumps(self.world.kind)} applies changes between trials only "
+                                  "(use at_trial)")  # fmt: skip
+            elif c.at_trial is not None and c.at_trial >= self.run.trials:
                 raise invalid(
                     ("changes", i, "at_trial"),
                     f"{c.at_trial} is not before the end of the run ({self.run.trials} trials)",
                 )
         return self
+
+
+def takes_timed_changes(world: WorldConfig) -> bool:
+    """Whether the world of ``world`` takes changes at simulated times
+    (``World.takes_timed_changes``); a world kind whose answer is not a bool,
+    or raises, is refused in one line."""
+    cls = world_class(world.kind)
+    try:
+        answer = cls.takes_timed_changes(world)
+    except Exception as exc:  # noqa: BLE001 - a package's code: its failure is one line naming it
+        raise invalid(("world", "kind"), f"{cls.__module__}.{cls.__qualname__}.takes_timed_changes() raised "
+                                         f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}") from None
+    if not isinstance(answer, bool):
+        raise invalid(("world", "kind"), f"{cls.__module__}.{cls.__qualname__}.takes_timed_changes() returned "
+                                         f"{answer!r}, expected True or False")
+    return answer
 
 
 def validate_scenario(data: dict, notes: list | None = None) -> Scenario:

@@ -16,7 +16,8 @@ import numpy as np
 from ..config.loading import Loaded
 from ..errors import NcsError, ScenarioError
 from ..history.segments import world_attrs
-from ..kernel.changes import replay
+from ..kernel.changes import change_tick, replay
+from ..kernel.world import TimedWorld
 from ..plugins.validation import check_combination
 from ..worlds.check import check_third_party
 from ..worlds.registry import make_world
@@ -60,6 +61,7 @@ def check(loaded: Loaded, parallel: int = 1, folder=None, root: bool = False) ->
         attrs = world_attrs(world) if root else None  # before a change or a state round trip alters it
         check_combination(cfg, world)  # each plugin's ncs_validate
         checkpoint.check_state(world)
+        check_change_times(cfg, world)
         replay(world, cfg.changes)
         check_memory(cfg, world, parallel)
         check_third_party(cfg.world, loaded.base_dir)  # a package's world kind: a short seeded check_world
@@ -69,6 +71,25 @@ def check(loaded: Loaded, parallel: int = 1, folder=None, root: bool = False) ->
     if cfg.learner.init_from is not None:  # the rule-base file read and fitted to a learner of the scenario
         build_run(loaded, 0, world=world)  # (its errors name the scenario file and the key already)
     return Checked(loaded, parallel, disk, attrs)
+
+
+def check_change_times(cfg, world) -> None:
+    """Refuse a timed change (``at_time``) that no run of ``cfg`` can reach: in a
+    :class:`~ncs_des.kernel.world.TimedWorld` one whose tick is beyond
+    ``run.trials`` trials at the trials' time limit (``max_trial_ticks``) each.
+    (Time outside the trials, a goal's turnaround, is not counted: a change
+    that only it could reach is refused as well.)  A world whose actions are
+    one event declares no such limit: nothing is refused."""
+    if not isinstance(world, TimedWorld):
+        return
+    limit = cfg.run.trials * world.max_trial_ticks
+    for i, change in enumerate(cfg.changes):
+        if change.timed and change_tick(change, world.tick_seconds) > limit:
+            seconds = limit * world.tick_seconds
+            raise ScenarioError(
+                f"changes.{i}.at_time: {change.at_time:g} s is beyond the run, which can never fire it: expected at "
+                f"most {seconds:g} s ({cfg.run.trials} trials of at most {world.max_trial_ticks * world.tick_seconds:g}"
+                " s each)")  # fmt: skip
 
 
 def validate(loaded: Loaded, parallel: int = 1, folder=None) -> str | None:
