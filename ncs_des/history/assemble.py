@@ -38,7 +38,7 @@ from ..errors import HistoryError
 from . import checksum, metadata
 from .atomic import json_object, read_arrays, replacing
 from .names import describe
-from .schema import BIRTHS, COORDINATES, END_FILE, LOGGED, ROOT_FILE, RUN_FILE, run_folder, where_in
+from .schema import BIRTHS, COORDINATES, END_FILE, FIELD_LOGS, LOGGED, ROOT_FILE, RUN_FILE, run_folder, where_in
 from .segments import ORIGIN, segment_files, snapshot_files
 
 LOGGED_GROUPS = frozenset(LOGGED.values())
@@ -220,10 +220,12 @@ def _segment_range(partial: Path, path: Path) -> tuple[int, int, int]:
     return first, done, steps
 
 
-def _births_fields(partial: Path, path: Path, dtype: np.dtype) -> tuple:
+def _log_fields(partial: Path, path: Path, dtype: np.dtype, log: str = BIRTHS) -> tuple:
+    """The fields of a segment's structured ``log`` array (the births, the changes fired)."""
     if dtype.names is None:
-        raise HistoryError(f"{where_in(partial, path)}: its {BIRTHS!r} array has no fields (the file is damaged)")
+        raise HistoryError(f"{where_in(partial, path)}: its {log!r} array has no fields (the file is damaged)")
     return dtype.names
+
 
 
 def _misfit(partial: Path, folder: Path, key: str, shapes) -> HistoryError:
@@ -245,13 +247,15 @@ class _Column:
 
 class _Plan(NamedTuple):
     """The first pass over a run's segments: the ``paths`` read (from trial 0 while they follow on
-    from each other); for each, its ``trials`` and ``births`` counts and the set of its ``names``
-    (the same set object for segments alike: the plan grows by a few words a segment); the
-    ``columns`` (``{key: _Column}``: per-trial arrays and births); the run's trials and steps."""
+    from each other); for each, its ``trials`` count, its ``logs``' counts (``{log: entries}`` of
+    :data:`~.schema.FIELD_LOGS`: births, changes fired; one dict for segments alike) and the set of
+    its ``names`` (the same set object for segments alike: the plan grows by a few words a segment);
+    the ``columns`` (``{key: _Column}``: per-trial arrays and the logs' fields); the run's trials and
+    steps."""
 
     paths: list
     trials: list
-    births: list
+    logs: list
     names: list
     columns: dict
     done: int
@@ -259,30 +263,33 @@ class _Plan(NamedTuple):
 
 
 def _segments(partial: Path, folder: Path) -> _Plan:
-    """:class:`_Plan` of a run's segments, from their member names, ``_segment`` and births' header
+    """:class:`_Plan` of a run's segments, from their member names, ``_segment`` and the logs' headers
     (and an array's header the first time its name is met)."""
     plan = _Plan([], [], [], [], {}, 0, 0)
     columns = plan.columns
     logged: set[str] = set()
     alike: dict[frozenset[str], frozenset[str]] = {}  # one set object for segments alike
+    counted: dict[tuple, dict[str, int]] = {}  # one dict of log counts for segments alike
     done = steps = 0
     for first, path in segment_files(folder):
         if first != done:
             break
-        headers = _headers(partial, path, lambda name: name == BIRTHS or name not in columns)
+        headers = _headers(partial, path, lambda name: name in FIELD_LOGS or name not in columns)
         headers.pop("_segment", None)
         headers.pop(ORIGIN, None)  # the run it belongs to: checked by .folder before the readers assemble
         start, done, steps = _segment_range(partial, path)
         named: list[str] = []
-        births = 0
-        log = headers.pop(BIRTHS, None)
-        if log is not None:
+        counts = dict.fromkeys(FIELD_LOGS, 0)
+        for group in FIELD_LOGS:
+            log = headers.pop(group, None)
+            if log is None:
+                continue
             shape, dtype = log
             if not shape:
-                raise _misfit(partial, folder, BIRTHS, [shape])
-            births = shape[0]
-            for field in _births_fields(partial, path, dtype):
-                key = f"{BIRTHS}/{field}"
+                raise _misfit(partial, folder, group, [shape])
+            counts[group] = shape[0]
+            for field in _log_fields(partial, path, dtype, group):
+                key = f"{group}/{field}"
                 named.append(key)
                 if key not in columns:
                     columns[key] = _Column(shape[1:] + dtype[field].shape, dtype[field].base)
@@ -293,7 +300,7 @@ def _segments(partial: Path, folder: Path) -> _Plan:
                     raise HistoryError(f"{where_in(partial, path)}: {key!r} is in two segments of the run")
                 logged.add(key)
                 continue
-            if group not in ("trials", "trial_arrays", BIRTHS) or not name:
+            if group not in ("trials", "trial_arrays", *FIELD_LOGS) or not name:
                 raise HistoryError(f"{where_in(partial, folder)}: the segments hold an unknown array {key!r}")
             if group == "trial_arrays" and name in COORDINATES:
                 raise HistoryError(f"{where_in(partial, folder)}: a per-trial array is named {name!r}, the "
@@ -306,10 +313,11 @@ def _segments(partial: Path, folder: Path) -> _Plan:
             named.append(key)
         names = frozenset(named)
         for key in names:
-            columns[key].total += births if key.startswith(f"{BIRTHS}/") else done - start
+            group = key.partition("/")[0]
+            columns[key].total += counts[group] if group in counts else done - start
         plan.paths.append(path)
         plan.trials.append(done - start)
-        plan.births.append(births)
+        plan.logs.append(counted.setdefault(tuple(counts.values()), counts))
         plan.names.append(alike.setdefault(names, names))
     return plan._replace(done=done, steps=steps)
 
@@ -337,16 +345,18 @@ def _pack_segments(partial: Path, folder: Path, g: h5py.Group, compress: bool) -
         arrays = _arrays(partial, path)
         arrays.pop("_segment", None)
         arrays.pop(ORIGIN, None)
-        log = arrays.pop(BIRTHS, None)
-        if log is not None:
-            arrays.update({f"{BIRTHS}/{field}": log[field] for field in _births_fields(partial, path, log.dtype)})
+        for log_name in FIELD_LOGS:
+            log = arrays.pop(log_name, None)
+            if log is not None:
+                arrays.update({f"{log_name}/{field}": log[field]
+                               for field in _log_fields(partial, path, log.dtype, log_name)})
         for key, value in arrays.items():
             group, _, name = key.partition("/")
             if group in LOGGED_GROUPS:
                 _put(g.require_group(group), name, value, compress)
                 continue
             c = columns.get(key) if key in plan.names[i] else None
-            rows = plan.births[i] if group == BIRTHS else plan.trials[i]
+            rows = plan.logs[i][group] if group in FIELD_LOGS else plan.trials[i]
             if c is None or value.ndim == 0 or value.shape != (rows, *c.row) or value.dtype != c.dtype:
                 raise _misfit(partial, folder, key, [value.shape, (rows, *c.row) if c else ()])
             c.parts.append(value)

@@ -25,7 +25,7 @@ from ..errors import HistoryError
 from . import checksum
 from . import metadata as run_metadata
 from .assemble import H5_ERRORS, json_object, library_message, source_name
-from .schema import COORDINATES, LOGGED, TRIAL_DTYPES
+from .schema import CHANGES_FIRED, COORDINATES, FIRED_DTYPE, LOGGED, TRIAL_DTYPES
 
 #: attributes the readers use, with the type each must have (others are not read)
 ROOT_ATTRIBUTES = {
@@ -275,9 +275,34 @@ def snapshot_datasets(g: h5py.Group) -> dict[str, h5py.Dataset]:
     return found
 
 
+def fired_datasets(g: h5py.Group) -> dict[str, h5py.Dataset]:
+    """A run's ``changes_fired/`` datasets by field (``index``, ``trial``, ``time``), ``{}`` when it has
+    none (no change fired, or a history from before the record); checked: all three, 1-D numbers of
+    one length, ``index`` and ``trial`` whole numbers."""
+    c = member(g, CHANGES_FIRED, h5py.Group)
+    if c is None:
+        return {}
+    found = {}
+    for field in FIRED_DTYPE.names or ():
+        ds = member(c, field, h5py.Dataset)
+        if ds is None:
+            raise HistoryError(f"{source_name(g.file)}: {object_path(c)} has no {field!r} array")
+        numbers(ds, 1)
+        if field != "time" and ds.dtype.kind not in "iu":
+            raise HistoryError(f"{source_name(g.file)}: {object_path(ds)} holds values of type {ds.dtype}, "
+                               "expected whole numbers")
+        found[field] = ds
+    lengths = {ds.shape[0] for ds in found.values()}
+    if len(lengths) > 1:
+        shown = ", ".join(f"{object_path(ds)} {ds.shape}" for ds in found.values())
+        raise HistoryError(f"{source_name(g.file)}: the changes_fired arrays disagree: {shown}")
+    return found
+
+
 def resolved_json(f: h5py.File) -> dict | None:
     """``/scenario_resolved`` parsed, None if absent; checked where the readers use it:
-    its sections are objects, ``changes`` a list of them each with a whole-number ``at_trial``."""
+    its sections are objects, ``changes`` a list of them each with a whole-number ``at_trial``
+    or a number ``at_time``."""
     text = text_dataset(f, "scenario_resolved")
     if text is None:
         return None
@@ -292,6 +317,11 @@ def resolved_json(f: h5py.File) -> dict | None:
     if not isinstance(changes, list) or not all(isinstance(c, dict) for c in changes):
         raise HistoryError(f"{where}: changes is not a list of objects")
     for i, c in enumerate(changes):
+        if "at_time" in c and "at_trial" not in c:
+            at = c["at_time"]
+            if not isinstance(at, (int, float)) or isinstance(at, bool):
+                raise HistoryError(f"{where}: changes[{i}].at_time is {json.dumps(at)[:40]}, expected a number")
+            continue
         at = c.get("at_trial")
         if not isinstance(at, int) or isinstance(at, bool):
             raise HistoryError(f"{where}: changes[{i}].at_trial is {json.dumps(at)[:40]}, expected a whole number")
@@ -314,9 +344,10 @@ def check_history(f: h5py.File) -> None:
     ``/scenario_resolved`` are one string each, the latter a JSON object; ``runs``, ``runs/<i>``, ``trials``,
     ``trial_arrays``, ``snapshots``, ``trajectories`` and ``action_logs`` are groups; the
     per-trial datasets hold numbers, 1-D (``trial_arrays``: 2-D or more);
-    the snapshot arrays agree in their snapshots and rules.  And the structure:
-    no run beyond ``runs_planned``, each run's rows as :func:`check_rows` says,
-    the same per-trial names in every run with rows.  Data is not read (but
+    the snapshot arrays agree in their snapshots and rules, the
+    ``changes_fired`` arrays in length (:func:`fired_datasets`).  And the
+    structure: no run beyond ``runs_planned``, each run's rows as
+    :func:`check_rows` says, the same per-trial names in every run with rows.  Data is not read (but
     the scenario's, and each run's ``trial`` and ``steps``): a damaged chunk
     elsewhere is found by :func:`read_dataset`."""
     for key, kind in ROOT_ATTRIBUTES.items():
@@ -339,6 +370,7 @@ def check_history(f: h5py.File) -> None:
         if data:
             names[index] = set(data)
         snapshot_datasets(g)
+        fired_datasets(g)
         for group in LOGGED.values():
             member(g, group, h5py.Group)
     _same_names(f, names)

@@ -113,6 +113,11 @@ NAMES: dict[str, tuple[str, str]] = {
     "births/mu": ("1", "its mutation rate mu as it entered"),
     "births/psi": ("1", "its constructivism rate psi as it entered"),
     "births/omega": ("1", "its node-addition rate omega as it entered"),
+    "changes_fired/index": ("1", "the scenario change applied, by its place in [[changes]] (from 0); one entry per "
+                            "change the run applied, in the order it applied them"),
+    "changes_fired/trial": ("1", "the trial it fired in: an at_trial change's at_trial, a timed change's trial "
+                            "running (or about to start) when its time came"),
+    "changes_fired/time": ("s", "when it was applied, in simulated seconds since the run began"),
 }  # fmt: skip
 
 _RUN = re.compile(r"^/?runs/\d+/")

@@ -45,6 +45,7 @@ from .guarded import (
     as_text,  # noqa: F401 - part of the reader's API, as before
     attribute,
     check_history,
+    fired_datasets,
     member,
     members,
     numbers,
@@ -316,9 +317,70 @@ def resolved_scenario(path) -> dict:
         return resolved
 
 
-def change_trials(path) -> list[int]:
-    """``at_trial`` of each non-stationary change, in scenario order (for marking plots)."""
-    return [c["at_trial"] for c in resolved_scenario(path).get("changes", [])]
+def changes_fired(path, run: int) -> dict[str, np.ndarray]:
+    """The scenario changes run ``run`` applied, one entry each in the order it
+    applied them (``runs/<i>/changes_fired``): ``index`` (its place in
+    ``[[changes]]``), ``trial`` (the trial it fired in) and ``time`` (simulated
+    seconds since the run began).  A run that applied none has no record, and
+    neither has a history written before the record was kept: for those, the
+    ``at_trial`` changes before the trials the run did are given (what the run
+    applied: by trial, file order within one), each at the start of its trial
+    (``time`` NaN where the history has no ``trials/start_time``)."""
+    with opened(path) as f:
+        g = run_group(f, run)
+        found = fired_datasets(g)
+        resolved = resolved_json(f)
+        changes = resolved.get("changes", []) if resolved is not None else []
+        if found:
+            out = {key: read_dataset(ds) for key, ds in found.items()}
+            index = out["index"]
+            if index.size and (index.min() < 0 or index.max() >= len(changes)):
+                raise HistoryError(f"{source_name(f)}: {object_path(found['index'])} names a change outside "
+                                   f"0..{len(changes) - 1}, the scenario's [[changes]] (the file is damaged)")
+            return {"index": index.astype(np.int64), "trial": out["trial"].astype(np.int64),
+                    "time": out["time"].astype(np.float64)}
+        done = attribute(g, "trials_done", int)
+        if done is None:
+            done = len(series(g, "steps"))
+        start = series(g, "start_time") * tick_seconds(f)
+        rows = sorted((c["at_trial"], i) for i, c in enumerate(changes) if "at_trial" in c and c["at_trial"] < done)
+    return {
+        "index": np.array([i for _, i in rows], dtype=np.int64),
+        "trial": np.array([t for t, _ in rows], dtype=np.int64),
+        "time": np.array([start[t] if t < len(start) else np.nan for t, _ in rows], dtype=np.float64),
+    }
+
+
+def fired_changes(path, run: int) -> list[tuple[int, int]]:
+    """``(index, trial)`` of each change run ``run`` applied, in order (:func:`changes_fired`): what
+    :func:`ncs_des.kernel.changes.replay` takes as ``fired``."""
+    fired = changes_fired(path, run)
+    return list(zip(fired["index"].tolist(), fired["trial"].tolist(), strict=True))
+
+
+def change_trials(path, run: int | None = None) -> list[int]:
+    """The trial of each non-stationary change, in scenario order (for marking
+    plots): an ``at_trial`` change's ``at_trial``; a change ``at_time``, which
+    fires at a simulated time and so at a trial that differs from run to run,
+    the trial it fired in (:func:`changes_fired`): in run ``run``, or with
+    ``run`` None the median over the runs it fired in (of two middle ones the
+    lower: a trial some run fired it in).  A timed change that fired in no run
+    (of those asked) is left out."""
+    with opened(path) as f:
+        changes = resolved_scenario(f).get("changes", [])
+        if all("at_trial" in c for c in changes):
+            return [c["at_trial"] for c in changes]
+        runs = [i for i, _ in run_groups(f)] if run is None else [int(run)]
+        fired = [changes_fired(f, r) for r in runs]
+    out = []
+    for i, c in enumerate(changes):
+        if "at_trial" in c:
+            out.append(c["at_trial"])
+            continue
+        at = sorted(int(t) for record in fired for t in record["trial"][record["index"] == i][:1])
+        if at:
+            out.append(at[(len(at) - 1) // 2])
+    return out
 
 
 # ------------------------------------------------------- what the run was

@@ -10,6 +10,8 @@ read as the same layout::
     OUT.h5.partial/runs/<i>/seg-<t>.npz   the rows of trials t ..: trials/<name>, trial_arrays/<name>,
                                        trajectories/<trial>, action_logs/<trial>, births (one structured array of
                                        ncs_des.learner.births.BIRTH_DTYPE; before 2026-12-17 births/<field>),
+                                       changes_fired (one structured array of FIRED_DTYPE, the changes applied
+                                       during the segment's trials),
                                        and _segment = [first, next, steps so far], _origin (the run's
                                        index and seed as JSON text: writer.run_origin; not before 2026-12-20)
     OUT.h5.partial/runs/<i>/snap-<t>.npz  a snapshot after t trials
@@ -49,6 +51,10 @@ Layout of the file (``ncs_des.history.reader`` reads it; scripts rely on the nam
                                    operator (init, cover, ga or a plugin's name), trial, step, row,
                                    replaced_id, replaced_fitness (the rule it overwrote; -1 and NaN for none),
                                    and its fitness, hidden, mu, psi and omega as it entered
+    /runs/<i>/changes_fired/<field>   one entry per scenario change the run applied, in the order it applied
+                                   them (FIRED_DTYPE): index (in [[changes]]), trial (the trial it fired in),
+                                   time (simulated seconds since the run began); absent in a run that applied
+                                   none, and in a history written before it was recorded (before 2026-12-25)
 
 Worlds whose actions last (``actions_last``, the robot arena) add to
 ``trials/``: ``time_to_goal`` (simulated seconds), ``reached`` (1 if the goal
@@ -106,6 +112,12 @@ LOGGED = {"trajectory": "trajectories", "action_log": "action_logs"}
 COORDINATES = ("trial", "hidden")
 #: the group of the birth log (ncs_des.learner.births): one entry per rule written, a dataset per field
 BIRTHS = "births"
+#: the group of the record of the scenario changes a run applied: one entry per change fired, a dataset per field
+CHANGES_FIRED = "changes_fired"
+#: a change fired: its index in [[changes]], the trial it fired in, and when (simulated seconds since the run began)
+FIRED_DTYPE = np.dtype([("index", np.int64), ("trial", np.int64), ("time", np.float64)])
+#: the logs kept as one structured array per segment, a dataset per field in OUT.h5
+FIELD_LOGS = (BIRTHS, CHANGES_FIRED)
 
 STRING = h5py.string_dtype("utf-8")
 

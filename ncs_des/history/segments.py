@@ -27,7 +27,19 @@ import numpy as np
 from ..kernel.world import TimedWorld
 from . import metadata as run_metadata
 from .atomic import TMP_SUFFIX, read_json, replacing, write_arrays, write_json
-from .schema import BIRTHS, END_FILE, FORMAT, FORMAT_VERSION, LOGGED, ROOT_FILE, RUN_FILE, STRING, TRIAL_DTYPES
+from .schema import (
+    BIRTHS,
+    CHANGES_FIRED,
+    END_FILE,
+    FIRED_DTYPE,
+    FORMAT,
+    FORMAT_VERSION,
+    LOGGED,
+    ROOT_FILE,
+    RUN_FILE,
+    STRING,
+    TRIAL_DTYPES,
+)
 
 
 def versions() -> dict:
@@ -126,10 +138,12 @@ def cut(folder: Path, trial: int) -> None:
 class RunWriter:
     """Writes one run's records into its folder of a partial history.
 
-    ``add`` takes each trial's record; rows are written every
-    ``record.flush_every`` trials as a segment, and snapshots every
-    ``record.snapshot_every`` trials.  ``done`` / ``steps``: the trials and
-    steps already in the folder (a resumed run starts from its checkpoint's)."""
+    ``add`` takes each trial's record and ``fired`` each scenario change the
+    run applied (before the record of the trial it fired in); rows are written
+    every ``record.flush_every`` trials as a segment, with the changes fired
+    in their trials, and snapshots every ``record.snapshot_every`` trials.
+    ``done`` / ``steps``: the trials and steps already in the folder (a
+    resumed run starts from its checkpoint's)."""
 
     def __init__(self, folder: Path, record_cfg, last_trial: int, attrs: dict | None = None, done: int = 0,
                  steps: int = 0):
@@ -145,6 +159,7 @@ class RunWriter:
         self.buffer: dict[str, list] = {}
         # "trajectories/<trial>" and "action_logs/<trial>" of the trials buffered
         self.logged: dict[str, np.ndarray] = {}
+        self.changes: list[tuple[int, int, float]] = []  # (index, trial, time) of each change fired since the flush
         self.done = done
         self.steps = steps
         self.first = done  # the first trial of the rows buffered
@@ -169,6 +184,11 @@ class RunWriter:
         elif self.done - self.first >= self.cfg.flush_every:
             self.flush(learner)
 
+    def fired(self, index: int, trial: int, time: float) -> None:
+        """Scenario change ``index`` was applied in trial ``trial``, ``time``
+        simulated seconds into the run (written with that trial's segment)."""
+        self.changes.append((int(index), int(trial), float(time)))
+
     def _every(self, every: int, trial: int) -> bool:
         """Is ``trial`` one of every ``every``-th trial and the last (``every`` 0: none)?"""
         return bool(every) and (trial % every == 0 or trial == self.last_trial)
@@ -190,8 +210,10 @@ class RunWriter:
         births = log.drain() if log is not None else ()
         if len(births):  # one structured array (one entry of the .npz, not one per field): the assembler splits it
             arrays[BIRTHS] = births
+        if self.changes:  # as the births: one structured array
+            arrays[CHANGES_FIRED] = np.array(self.changes, dtype=FIRED_DTYPE)
         write_arrays(self.folder / f"seg-{self.first:09d}.npz", arrays)
-        self.buffer, self.logged = {}, {}
+        self.buffer, self.logged, self.changes = {}, {}, []
         self.first = self.done
 
     def snapshot(self, learner) -> None:

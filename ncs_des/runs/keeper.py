@@ -4,7 +4,8 @@
 partial history.  If the folder holds a checkpoint, the run resumes from it
 (the rows and snapshots after it are dropped first); otherwise it starts
 afresh.  Its :class:`RunKeeper` observer, called last at every trial's end,
-hands the record to the run's :class:`~ncs_des.history.segments.RunWriter`,
+hands the record to the run's :class:`~ncs_des.history.segments.RunWriter`
+(and each scenario change applied, as it fires: ``changes_fired``),
 writes a checkpoint when one is due (``record.checkpoint_every`` trials, or
 ``record.checkpoint_seconds`` of wall time; every trial for a world whose
 class sets ``checkpoints_every_trial``, a robot's, whose link may be lost
@@ -67,6 +68,10 @@ class RunKeeper:
             self.save(trial + 1)
             self.saved_at = time.monotonic()
             self.stopped = stop
+
+    @hookimpl
+    def ncs_change(self, trial, index, time):
+        self.writer.fired(index, trial, time)
 
     def should_stop(self) -> bool:
         return self.stopped
