@@ -17,6 +17,8 @@ from ..history.reader import (
     actions_last,
     births,
     change_trials,
+    changes_fired,
+    fired_changes,
     hidden_distribution,
     logged_trials,
     metadata,
@@ -44,7 +46,8 @@ from .summary import arena_summary, change_response, format_summary, summary
 __all__ = [
     "advocacy", "alive_after", "ancestry", "class_counts", "descendants", "founders", "genealogy", "rules",
     "trials_frame",
-    "action_log", "actions_last", "arena_summary", "births", "change_response", "change_trials", "format_summary",
+    "action_log", "actions_last", "arena_summary", "births", "change_response", "change_trials", "changes_fired",
+    "fired_changes", "format_summary",
     "hidden_distribution", "logged_trials", "mean_over_runs", "metadata", "name_of", "moving_average", "open_history",
     "opened",
     "plugins_used", "resolved_scenario", "run_indices", "run_mean_moving_average", "scenario_path", "scenario_text",

@@ -7,7 +7,16 @@ from pathlib import Path
 from ..config.loading import Loaded, scenario_from_dict
 from ..config.moved import migrate_v1
 from ..errors import HistoryError, ScenarioError
-from ..history.reader import name_of, opened, resolved_scenario, scenario_path, scenario_text, snapshot_index, snapshots
+from ..history.reader import (
+    fired_changes,
+    name_of,
+    opened,
+    resolved_scenario,
+    scenario_path,
+    scenario_text,
+    snapshot_index,
+    snapshots,
+)
 from ..kernel.changes import replay
 from ..plugins.registry import find_plugins
 from ..runs.build import build_run
@@ -47,8 +56,11 @@ def rebuild(path, run: int = 0, snapshot: int = -1):
 
     The learner is built as the run built it (same scenario, plugins and
     seeds), then its population is overwritten with the snapshot; the world
-    has every scenario change with ``at_trial < trial`` applied, in order (a
-    change at ``at_trial == trial`` takes effect after the snapshot was taken).
+    has every scenario change the run applied in the trials before ``trial``
+    applied again, in the order it applied them: each with ``at_trial <
+    trial`` (a change at ``at_trial == trial`` takes effect after the snapshot
+    was taken), and each timed one (``at_time``) that fired in a trial before
+    it (the history's ``changes_fired``, :func:`~ncs_des.history.reader.fired_changes`).
     """
     path = Path(path)
     with opened(path) as f:
@@ -56,6 +68,7 @@ def rebuild(path, run: int = 0, snapshot: int = -1):
         snaps = snapshots(f, run)
         text = scenario_text(f)
         config = resolved_config(f)
+        fired = fired_changes(f, run)
     k = snapshot_index(snaps, snapshot, run, path)
     trial = int(snaps["trial"][k])
 
@@ -75,7 +88,7 @@ def rebuild(path, run: int = 0, snapshot: int = -1):
     loaded.base_dir = None
     try:
         world, _pm, learner = build_run(loaded, int(run), world=world)
-        replay(world, config.changes, trial - 1)
+        replay(world, config.changes, trial - 1, fired)
     except ScenarioError as exc:
         raise HistoryError(f"{path}: cannot rebuild the run: {exc}") from None
 

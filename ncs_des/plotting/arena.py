@@ -28,11 +28,13 @@ from ..worlds.arena import BOX, BUMPERS, Arena, ArenaConfig, PhototaxisWorld
 COLOURS = {BOX: "saddlebrown"}
 
 
-def arena_at(scenario: dict, trial: int) -> Arena:
-    """The arena of a resolved scenario as it stood during ``trial`` (its changes replayed)."""
+def arena_at(scenario: dict, trial: int, fired=None) -> Arena:
+    """The arena of a resolved scenario as it stood during ``trial`` (its changes replayed: those
+    before the trial, and a timed one that fired during it; ``fired``: the run's record of the changes
+    it applied, :func:`~ncs_des.history.reader.fired_changes`, None: the ``at_trial`` ones due)."""
     world_cfg = cast(ArenaConfig, world_config(scenario["world"]))  # (an arena's scenario)
     world = PhototaxisWorld(world_cfg)
-    replay(world, change_list(scenario.get("changes", []), world_cfg), trial)
+    replay(world, change_list(scenario.get("changes", []), world_cfg), trial, fired)
     return world.arena
 
 
@@ -86,12 +88,13 @@ def plot_trajectory(path, out: Path, run: int = 0, trial=None) -> Path:
         rows = an.trajectory(f, run, trial)
         log = an.action_log(f, run, trial) if trial in an.logged_trials(f, run, "action_logs") else None
         scenario = an.resolved_scenario(f)
+        fired = an.fired_changes(f, run)
     if len(rows) == 0:
         raise HistoryError(f"{name}: the trajectory of run {run}, trial {trial} is empty")
     if "world" not in scenario:
         raise HistoryError(f"{name}: /scenario_resolved has no world")
     try:
-        arena = arena_at(scenario, trial)
+        arena = arena_at(scenario, trial, fired)
     except ValidationError as exc:
         raise HistoryError(f"{name}: /scenario_resolved: {format_validation(exc, 'world')}") from None
     end = rows[-1, 1:3]

@@ -17,7 +17,9 @@ count and highest value in the legend), so a clipped curve says so.
 The exploit phase (GA off, deterministic selection) is shaded and labelled;
 non-stationary changes are dotted vertical lines.  The x axis is the trial's
 index from 0, as ``ncs-des trials`` and ``plot --trajectory`` number trials,
-so a change ``at_trial = k`` (applied before trial k) sits at x = k - 0.5.
+so a change ``at_trial = k`` (applied before trial k) sits at x = k - 0.5, and
+a change ``at_time`` before the trial it fired in (the median over the runs of a
+figure of all runs).
 A moving average's title gives the window it spans (50, or the run's length
 when shorter).
 
@@ -153,9 +155,11 @@ def _shade_exploit(ax, f) -> None:
         ax.axvspan(cols[0] - 0.5, cols[-1] + 0.5, color="0.88", zorder=0, label="exploit phase")
 
 
-def mark_changes(ax, f) -> None:
-    """Dotted vertical line before the first trial of each non-stationary change (none if the scenario is missing)."""
-    changes = sorted(set(an.change_trials(f))) if "scenario_resolved" in f else []
+def mark_changes(ax, f, run: int | None = None) -> None:
+    """Dotted vertical line before the first trial of each non-stationary change (none if the scenario is
+    missing): a change ``at_time`` before the trial it fired in, in run ``run`` (None: the median over the
+    runs, :func:`~ncs_des.history.reader.change_trials`)."""
+    changes = sorted(set(an.change_trials(f, run))) if "scenario_resolved" in f else []
     for i, t in enumerate(changes):
         ax.axvline(t - 0.5, color="k", ls=":", lw=1.0, label="change" if i == 0 else None)
 

@@ -36,7 +36,7 @@ def plot_muller(path, out: Path, run: int = 0) -> Path:
         colours = [f"C{i % 10}" for i in range(share.shape[1])]
         labels = [f"{h} hidden" for h in counts.columns]
         ax.stackplot(x, share.T, labels=labels, colors=colours, linewidth=0)
-        mark_changes(ax, f)
+        mark_changes(ax, f, run)
     ax.set_ylim(0.0, 1.0)
     ax.set_xlim(1, max(len(share), 2))
     return finish(fig, ax, out, outside=True)
@@ -80,7 +80,7 @@ def plot_ancestry(path, out: Path, run: int = 0, top: int = 10) -> Path:
     with an.opened(path) as f:
         fig, ax = new_axes(title_of(f, path, f"ancestry of the {len(leaves)} fittest final rules, run {run}"),
                            "line of descent")
-        mark_changes(ax, f)
+        mark_changes(ax, f, run)
     levels = sorted(set(hidden.tolist()))
     colour = {h: f"C{h % 10}" for h in levels}
     ax.add_collection(LineCollection(segments, colors=[colour[int(hidden[i])] for i in joined.tolist()],
