@@ -36,6 +36,18 @@ def build():
     return _build
 
 
+@pytest.fixture
+def ticker(monkeypatch):
+    """World kind ``ticker`` (:mod:`timed_world`, a timed world that takes timed changes) as a built-in,
+    for the length of a test, in this process only (so a run of it runs with one job)."""
+    from ncs_des.worlds import registry
+
+    monkeypatch.setitem(registry.BUILTIN_KINDS, "ticker", "timed_world:TickerWorld")
+    from timed_world import TickerWorld
+
+    return TickerWorld
+
+
 # ------------------------------------------------------------- the test tiers
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_setup(item):

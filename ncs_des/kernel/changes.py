@@ -79,9 +79,20 @@ class ChangeBase(Strict):
         return self.at_time is not None
 
 
-def change_tick(change: ChangeBase, tick_seconds: float) -> int:
-    """The tick of the run's clock at which timed ``change`` fires: ``round(at_time / tick_seconds)``."""
-    return round(change.at_time / tick_seconds)  # type: ignore[operator]  # (a timed change: at_time is set)
+def change_tick(change: ChangeBase, tick_seconds: float) -> int | float:
+    """The tick of the run's clock at which timed ``change`` fires: ``round(at_time / tick_seconds)``
+    (:data:`NEVER` for a time beyond every tick a float holds)."""
+    ticks = change.at_time / tick_seconds  # type: ignore[operator]  # (a timed change: at_time is set)
+    return round(ticks) if math.isfinite(ticks) else NEVER
+
+
+def tick_time(ticks: int, tick_seconds: float) -> float:
+    """``ticks`` of the clock in seconds: ``ticks x tick_seconds``, by a division where the tick is
+    a whole fraction of a second (0.001, 1e-6: 700 ticks are 0.7 s, not 0.7000000000000001)."""
+    per_second = round(1.0 / tick_seconds)
+    if per_second >= 1 and per_second * tick_seconds == 1.0:
+        return ticks / per_second
+    return ticks * tick_seconds
 
 
 class ChangeSchedule:
@@ -131,7 +142,7 @@ class ChangeSchedule:
         moment), and call ``announce(index, change, trial, now)`` after each
         (``index``: its place in ``[[changes]]``).  A change the world refuses
         is a :class:`ScenarioError` whose key starts ``changes.<i>.``."""
-        due = []  # (tick, trial, index, change): the moment it came due, then file order
+        due: list[tuple] = []  # (tick, trial, index, change): the moment it came due, then file order
         pending, timed = self._pending, self._timed
         while pending and pending[0][1].at_trial <= trial:
             index, change = pending.pop(0)

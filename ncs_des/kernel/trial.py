@@ -40,6 +40,7 @@ import numpy as np
 from simpy import Event
 
 from ..errors import ContractBroken
+from .changes import tick_time
 from .guard import WorldGuard, extras_problem, placed
 from .outcomes import CAUSE_CODES, Cause, Outcome
 from .world import TimedWorld
@@ -394,7 +395,7 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
     trial_end, change = observers.trial_end, observers.change
     tick = world.tick_seconds
     announce = None if change is None else (
-        lambda i, c, t, now: change(learner=agent, world=world, change=c, trial=t, index=i, time=now * tick))
+        lambda i, c, t, now: change(learner=agent, world=world, change=c, trial=t, index=i, time=tick_time(now, tick)))
     fire = schedule.fire
     pending = TimedChanges(schedule, world, announce) if schedule.timed else None  # None: no timed change, ever
     for trial in range(first, plan.trials):

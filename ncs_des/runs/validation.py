@@ -84,7 +84,7 @@ def check_change_times(cfg, world) -> None:
         return
     limit = cfg.run.trials * world.max_trial_ticks
     for i, change in enumerate(cfg.changes):
-        if change.timed and change_tick(change, world.tick_seconds) > limit:
+        if change.timed and change_tick(change, world.tick_seconds) > limit:  # (NEVER for a time past every tick)
             seconds = limit * world.tick_seconds
             raise ScenarioError(
                 f"changes.{i}.at_time: {change.at_time:g} s is beyond the run, which can never fire it: expected at "
