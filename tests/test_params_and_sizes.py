@@ -417,6 +417,8 @@ def test_every_logged_trajectory_stays_inside_the_arena(
     import simpy
     from pydantic import ValidationError
 
+    from ncs_des.kernel.outcomes import Cause, StepContext
+    from ncs_des.kernel.trial import TrialStats, perform_action
     from ncs_des.worlds.arena.config import ArenaConfig
     from ncs_des.worlds.arena.geometry import max_speed
     from ncs_des.worlds.arena.world import PhototaxisWorld
@@ -433,11 +435,17 @@ def test_every_logged_trajectory_stays_inside_the_arena(
     cx, cy = width / 2, height / 2
     for _trial in range(2):
         world.reset()
-        for _ in range(40):
-            action = int(rng.integers(3))
-            controls = (float(rng.random()),) if turn == "controlled" else None
-            world.advance(env, action, int(rng.integers(1, 201)) * dt_ms, controls=controls)
+        stats = TrialStats(0, True, env.now, None)
+        for _ in range(40):  # actions through the kernel's act and reflex, each to its end (at most 200 steps)
+            ctx = StepContext(None)
+            ctx.action = int(rng.integers(3))
+            ctx.controls = (float(rng.random()),) if turn == "controlled" else None
+            out = perform_action(env, world, ctx, stats)
+            stats.performed(out, ctx)
+            if out.terminated or out.cause is Cause.STEP_LIMIT:
+                break
         path = world.trial_extras()["trajectory"]
+        assert len(path) > 1
         x, y = path[:, 1], path[:, 2]
         assert (x >= radius - slack).all() and (x <= width - radius + slack).all(), (x.min(), x.max())
         assert (y >= radius - slack).all() and (y <= height - radius + slack).all(), (y.min(), y.max())
