@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from ncs_des.kernel.outcomes import Cause
-from ncs_des.worlds.arena import BUMPERS, FORWARD, LEFT, RIGHT, Arena, ArenaConfig, EventArena, SteppedArena, optimal_time
+from ncs_des.worlds.arena import FORWARD, LEFT, RIGHT, Arena, ArenaConfig, EventArena, SteppedArena, optimal_time
 from ncs_des.worlds.arena.geometry import START_CLEARANCE
-from ncs_des.worlds.arena.physics import WALL
+from ncs_des.worlds.arena.physics import BUMPERS, WALL
 
 PHYSICS = ("events", "stepped")
 both = pytest.mark.parametrize("physics", PHYSICS)
