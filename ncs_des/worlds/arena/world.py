@@ -139,7 +139,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         """Log the pose ``ticks`` after the last one logged."""
         self._clock += ticks
         x, y, heading = self.arena.pose
-        self._poses.append((self._clock / self.TICKS_PER_SECOND, x, y, heading))
+        self._poses.append((self._clock * self.tick_seconds, x, y, heading))  # as the kernel: ticks x tick_seconds
 
     # ------------------------------------------------------------- changes
     def apply_change(self, change) -> None:
