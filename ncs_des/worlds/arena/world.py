@@ -286,7 +286,9 @@ class EventWorld(PhototaxisWorld):
         sharpness = self._sharpness(controls)
         speed, turn = self.arena.motion(action, sharpness)
         moving = self._moving
-        if moving is None or moving[2] != speed or moving[3] != turn:
+        # a new motion when the wheels change, or the action on the same wheels (a turn at sharpness 0
+        # after forward): the time of each is counted as its own action's (turn_sharpness)
+        if moving is None or moving[0] != action or moving[2] != speed or moving[3] != turn:
             self._settle(now)
             seconds, kind = self.arena.start(speed, turn)
             self._moving, self._since = (action, sharpness, speed, turn), now
