@@ -8,13 +8,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import simpy
 
 from ncs_des.config.loading import load
-from ncs_des.kernel.outcomes import StepContext
+from ncs_des.kernel.outcomes import Cause, StepContext
+from ncs_des.kernel.trial import TrialStats, perform_lasting
 from ncs_des.plugins.builtin.controls import controls_of
 from ncs_des.runs.build import build_run
 from ncs_des.worlds.arena.config import ArenaConfig
+from ncs_des.worlds.arena.events import EventArena
 from ncs_des.worlds.arena.physics import FIXED_SHARPNESS, FORWARD, LEFT, RIGHT, Arena
+from ncs_des.worlds.arena.stepped import SteppedArena
 from ncs_des.worlds.arena.world import PhototaxisWorld
 from ncs_des.worlds.check import check_world
 
@@ -22,11 +26,29 @@ from helpers import cli
 
 REPO = Path(__file__).resolve().parents[1]
 CONTINUOUS = REPO / "scenarios" / "phototaxis-continuous.toml"
+both = pytest.mark.parametrize("physics", ["events", "stepped"])
 
 
-def test_a_turn_at_a_sharpness_by_hand():
+def make_arena(physics: str, **kw) -> Arena:
+    cfg = ArenaConfig(kind="arena", physics=physics, **kw)
+    return EventArena(cfg) if physics == "events" else SteppedArena(cfg)
+
+
+def drive(arena: Arena, action: int, seconds: float, sharpness=None) -> None:
+    """Drive ``action`` at ``sharpness`` for ``seconds`` in either arena (in open space: no contact)."""
+    if isinstance(arena, SteppedArena):
+        steps = round(seconds * 1000 / arena.dt_ms)
+        assert arena.drive(action, steps, sharpness) == (steps, None)
+    else:
+        assert isinstance(arena, EventArena)
+        assert arena.start(*arena.motion(action, sharpness))[0] > seconds
+        arena.stop(seconds)
+
+
+@both
+def test_a_turn_at_a_sharpness_by_hand(physics):
     """speed s, wheel base b: the inner wheel at s (1 - 2u), so forward s (1 - u) and turn 2 s u / b."""
-    arena = Arena(ArenaConfig(kind="arena", turn="controlled"))
+    arena = make_arena(physics, turn="controlled")
     s, b = arena.cfg.speed, arena.cfg.wheel_base
     assert arena.motion(LEFT, 0.0) == (s, 0.0)
     assert arena.motion(LEFT, 1.0) == (0.0, pytest.approx(2 * s / b))
@@ -35,20 +57,23 @@ def test_a_turn_at_a_sharpness_by_hand():
     assert arena.motion(LEFT, FIXED_SHARPNESS) == pytest.approx(arena.motion(LEFT))  # the fixed turn
 
 
-def test_the_fixed_sharpness_drives_as_the_fixed_turn():
+@both
+def test_the_fixed_sharpness_drives_as_the_fixed_turn(physics):
     poses = []
     for sharpness in (None, FIXED_SHARPNESS):
-        arena = Arena(ArenaConfig(kind="arena"))
+        arena = make_arena(physics)
         for action in (LEFT, FORWARD, RIGHT, RIGHT):
-            arena.drive(action, 30, sharpness)
+            drive(arena, action, 0.3, sharpness)
         poses.append(np.array(arena.pose))
     assert poses[1] == pytest.approx(poses[0], abs=1e-12)
 
 
-def test_the_controlled_arena_passes_the_world_checker():
-    world = PhototaxisWorld(ArenaConfig(kind="arena", turn="controlled"))
+@both
+def test_the_controlled_arena_passes_the_world_checker(physics):
+    cfg = ArenaConfig(kind="arena", turn="controlled", physics=physics)
+    world = PhototaxisWorld(cfg)
     assert world.controls == 1
-    check_world(world, PhototaxisWorld(ArenaConfig(kind="arena", turn="controlled")), steps=60)
+    check_world(world, PhototaxisWorld(cfg), steps=60)
 
 
 def continuous_learner():
@@ -129,17 +154,56 @@ def test_a_mismatched_scenario_is_one_line(tmp_path, sets, expected):
     assert len(bad.stderr.strip().splitlines()) == 1 and expected in bad.stderr, bad.stderr
 
 
-def test_the_trial_records_its_mean_turn_sharpness():
-    """Left at 0.5 for 0.1 s, right at 1.0 for 0.2 s, forward (whose sharpness counts for nothing) for 0.1 s:
-    (0.5 x 100 + 1.0 x 200) / 300 ticks.  A trial with no turn records NaN."""
-    import simpy
+class Samples:
+    """A learner stand-in for ``perform_lasting``: keeps the action at its first ``keep`` samples, then drops it."""
 
-    world = PhototaxisWorld(ArenaConfig(kind="arena", turn="controlled"))
-    env = simpy.Environment()
+    def __init__(self, keep: int):
+        self.keep = keep
+
+    def continue_action(self, ctx, x) -> bool:
+        self.keep -= 1
+        return self.keep >= 0
+
+
+def run_actions(world, plan) -> list:
+    """Run ``(action, sharpness, sample periods)`` one after another in one trial of ``world``
+    (each dropped at the sample ending it); the outcomes."""
+    env, stats, outs = simpy.Environment(), TrialStats(0, True, 0, None), []
+    for action, u, periods in plan:
+        ctx = StepContext(world.observe())
+        ctx.action, ctx.controls = action, (u,)
+        out = yield_value(env, perform_lasting(env, world, Samples(periods - 1), ctx, stats))
+        stats.performed(out, ctx)
+        outs.append(out)
+    return outs
+
+
+def yield_value(env, generator):
+    proc = env.process(generator)
+    env.run(until=proc)
+    return proc.value
+
+
+@both
+def test_the_trial_records_its_mean_turn_sharpness(physics):
+    """Left at 0.5 for 0.1 s, right at 1.0 for 0.2 s, forward (whose sharpness counts for nothing) for 0.1 s:
+    (0.5 x 0.1 + 1.0 x 0.2) / 0.3 s.  A trial with no turn records NaN."""
+    world = PhototaxisWorld(ArenaConfig(kind="arena", turn="controlled", physics=physics))
     world.reset()
     assert np.isnan(world.trial_extras()["turn_sharpness"])
-    for action, u, ticks in ((LEFT, 0.5, 100), (RIGHT, 1.0, 200), (FORWARD, 0.9, 100)):
-        out = world.advance(env, action, ticks, controls=(u,)).value
-        assert out.duration == ticks
-    assert world.trial_extras()["turn_sharpness"] == pytest.approx(250 / 300)
-    assert "turn_sharpness" not in PhototaxisWorld(ArenaConfig(kind="arena")).trial_extras()
+    world.reset()
+    outs = run_actions(world, ((LEFT, 0.5, 1), (RIGHT, 1.0, 2), (FORWARD, 0.9, 1)))
+    period = world.sample_ticks
+    assert [(o.cause, o.duration) for o in outs] == [(Cause.DROPPED, n * period) for n in (1, 2, 1)]
+    assert world.trial_extras()["turn_sharpness"] == pytest.approx(0.25 / 0.3)
+    assert "turn_sharpness" not in PhototaxisWorld(ArenaConfig(kind="arena", physics=physics)).trial_extras()
+
+
+@both
+def test_a_turn_at_sharpness_zero_after_forward_counts_as_a_turn(physics):
+    """Forward for 0.1 s, then left at sharpness 0 (its wheels as forward's) for 0.1 s, then left at 1.0
+    for 0.1 s: the trial's turns are 0.1 s at 0 and 0.1 s at 1, a mean of 0.5, whichever physics."""
+    world = PhototaxisWorld(ArenaConfig(kind="arena", turn="controlled", physics=physics))
+    world.reset()
+    run_actions(world, ((FORWARD, 0.9, 1), (LEFT, 0.0, 1), (LEFT, 1.0, 1)))
+    assert world.trial_extras()["turn_sharpness"] == pytest.approx(0.5)
