@@ -5,8 +5,8 @@ A checkpoint holds arrays and JSON values only and is read with
 (``World.save_state`` / ``load_state``), plugins theirs through the state
 hooks; a resumed run is bit for bit the run that never stopped -- here for
 every shipped scenario, and for the arena stopped at every trial boundary,
-one of them with the robot in contact with a wall.  A tampered checkpoint is
-one line, status 2, and nothing in it is executed.
+one of them with the robot in contact with a wall, in both of its physics.
+A tampered checkpoint is one line, status 2, and nothing in it is executed.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import shutil
 import zipfile
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 
@@ -79,12 +80,27 @@ def test_every_shipped_scenario_resumed_at_each_trial_is_bit_identical(scenario,
     assert_identical(record(tmp_path / "a", scenario, over), record(tmp_path / "b", scenario, over, (1, 2)))
 
 
-ARENA_IN_CONTACT = ["run.trials=7", "run.exploit_trials=0"]
+ARENA_IN_CONTACT = ["run.trials=7", "run.exploit_trials=0", "world.physics=stepped"]
+
+
+@pytest.mark.parametrize("physics", ["events", "stepped"])
+@pytest.mark.parametrize("name", ["phototaxis", "phototaxis-obstacle"])
+def test_the_arena_resumed_at_every_boundary_is_bit_identical(tmp_path, name, physics):
+    """Four short trials of the plain and the box arena, stopped after each of the first three
+    and resumed from the checkpoint: the history of the run that never stopped, bit for bit
+    (at least one trial is cut at its time limit, the robot stopped mid-motion)."""
+    scenario = ROOT / "scenarios" / f"{name}.toml"
+    over = ["run.trials=4", "run.exploit_trials=1", "world.max_trial_seconds=10", f"world.physics={physics}",
+            "learner.population=100"]
+    whole = record(tmp_path / "a", scenario, over)
+    assert_identical(whole, record(tmp_path / "b", scenario, over, (1, 1, 1)))
+    with h5py.File(whole, "r") as f:
+        assert not f["runs/0/trials/reached"][()].all()
 
 
 @pytest.mark.slow
 def test_the_arena_stopped_at_every_boundary_even_in_contact_is_bit_identical(tmp_path):
-    """The obstacle arena's trial 5 ends with the robot touching a wall (one
+    """The stepped obstacle arena's trial 5 ends with the robot touching a wall (one
     cached contact, which the robot faces): the old pickling resumed it
     differently from trial 6 on.  Restored, every boundary goes on exactly."""
     scenario = ROOT / "scenarios" / "phototaxis-obstacle.toml"
@@ -316,13 +332,16 @@ def round_trip(state):
     return statedata.unpack(statedata.loads(text), arrays)
 
 
-@pytest.mark.parametrize("name", ["woods1", "phototaxis-obstacle", "frozenlake", "cartpole"])
-def test_every_built_in_world_kind_round_trips_its_state(name):
-    world = fresh(ROOT / "scenarios" / f"{name}.toml")
+@pytest.mark.parametrize("name, sets", [
+    ("woods1", ()), ("phototaxis-obstacle", ()), ("phototaxis-obstacle", ("world.physics=stepped",)),
+    ("frozenlake", ()), ("cartpole", ()),
+])  # fmt: skip
+def test_every_built_in_world_kind_round_trips_its_state(name, sets):
+    world = fresh(ROOT / "scenarios" / f"{name}.toml", sets)
     checkpoint.check_state(world)
     world.reset()
     state = world.save_state()
-    other = fresh(ROOT / "scenarios" / f"{name}.toml")
+    other = fresh(ROOT / "scenarios" / f"{name}.toml", sets)
     other.load_state(round_trip(state))
     assert statedata.same(round_trip(other.save_state()), round_trip(state))
 
@@ -339,21 +358,26 @@ def test_a_gymnasium_world_resumed_draws_the_same_episodes():
         assert a.env.unwrapped.s == b.env.unwrapped.s
 
 
-@pytest.mark.parametrize("edit, expected", [
-    (lambda s: s.update(lit=2), "lit"),
-    (lambda s: s.update(perm=[0, 0, 1, 2, 3, 4]), "perm"),
-    (lambda s: s.update(position=[float("nan"), 0.0]), "position"),
-    (lambda s: s["space"].update(stamp=-1), "space.stamp"),
-    (lambda s: s["space"]["arbiters"].append({"a": 0}), "space.arbiters"),
-    (lambda s: s["space"].update(touching=[[1.0, 0.0, 99]]), "space.touching"),
-    (lambda s: s.update(box_log=[[True, None], ["x", None]]), "box_log"),
+EVERY_PHYSICS = ("events", "stepped")
+
+
+@pytest.mark.parametrize("physics, edit, expected", [
+    *((p, lambda s: s.update(lit=2), "lit") for p in EVERY_PHYSICS),
+    *((p, lambda s: s.update(perm=[0, 0, 1, 2, 3, 4]), "perm") for p in EVERY_PHYSICS),
+    *((p, lambda s: s.update(position=[float("nan"), 0.0]), "position") for p in EVERY_PHYSICS),
+    *((p, lambda s: s.update(angle=math.inf), "angle") for p in EVERY_PHYSICS),
+    *((p, lambda s: s.update(box_log=[[True, None], ["x", None]]), "box_log") for p in EVERY_PHYSICS),
+    ("stepped", lambda s: s["space"].update(stamp=-1), "space.stamp"),
+    ("stepped", lambda s: s["space"]["arbiters"].append({"a": 0}), "space.arbiters"),
+    ("stepped", lambda s: s["space"].update(touching=[[1.0, 0.0, 99]]), "space.touching"),
 ])  # fmt: skip
-def test_a_tampered_arena_state_is_refused(edit, expected):
-    world = fresh(ROOT / "scenarios" / "phototaxis-obstacle.toml")
+def test_a_tampered_arena_state_is_refused(physics, edit, expected):
+    sets = [f"world.physics={physics}"]
+    world = fresh(ROOT / "scenarios" / "phototaxis-obstacle.toml", sets)
     state = round_trip(world.save_state())
     edit(state["arena"])
     with pytest.raises(ValueError, match=expected.replace(".", r"\.")):
-        fresh(ROOT / "scenarios" / "phototaxis-obstacle.toml").load_state(state)
+        fresh(ROOT / "scenarios" / "phototaxis-obstacle.toml", sets).load_state(state)
 
 
 class Stateless(World):
@@ -451,24 +475,53 @@ def test_a_checkpoint_file_has_no_pickle_in_it(stopped):
 
 
 def test_an_arena_resumed_against_a_wall_goes_on_exactly():
-    """The robot driven into the west wall and stopped there (no reflex yet):
+    """The stepped robot driven into the west wall and stopped there (no reflex yet):
     the state holds the contact on its body, and a resumed arena then drives,
     bumps and reverses exactly as the original (without the contact, its
     first drive into the wall would run a full stretch instead of one step)."""
     from ncs_des.worlds.arena.physics import FORWARD, LEFT, RIGHT
 
     scenario = ROOT / "scenarios" / "phototaxis-obstacle.toml"
-    world = fresh(scenario)
+    world = fresh(scenario, ["world.physics=stepped"])
     a = world.arena
     a.set_pose(a.cfg.robot_radius + 0.05, 0.3, math.pi)
     assert a.drive(FORWARD, 500)[1] is not None  # touching the wall now
     state = round_trip(world.save_state())
     assert len(state["arena"]["space"]["touching"]) == 1 and len(state["arena"]["space"]["arbiters"]) == 1
-    other = fresh(scenario)
+    other = fresh(scenario, ["world.physics=stepped"])
     other.load_state(state)
     b = other.arena
     for action, steps in ((FORWARD, 50), (LEFT, 30), (FORWARD, 400), (RIGHT, 80), (FORWARD, 400)):
         assert a.drive(action, steps) == b.drive(action, steps)
         assert a.pose == b.pose and a.steps == b.steps
+        assert a.bump_reflex() == b.bump_reflex()
+        assert a.pose == b.pose and np.array_equal(a.sense(), b.sense())
+
+
+def test_an_event_arena_resumed_against_a_wall_goes_on_exactly():
+    """The event robot driven into the west wall and stopped at the contact (no reflex yet):
+    its state is its pose, and a resumed arena meets the same contacts at the same times,
+    the first at once (it faces the wall), and stands at the same poses, bit for bit."""
+    from ncs_des.worlds.arena.physics import FORWARD, LEFT, RIGHT, WALL
+
+    scenario = ROOT / "scenarios" / "phototaxis-obstacle.toml"
+    world = fresh(scenario)
+    a = world.arena
+    a.set_pose(a.cfg.robot_radius + 0.05, 0.3, math.pi)
+    seconds, kind = a.start(*a.motion(FORWARD))
+    assert kind == WALL and seconds == pytest.approx(0.05 / a.cfg.speed, rel=1e-12)
+    a.stop(seconds)  # touching the wall now
+    state = round_trip(world.save_state())
+    assert set(state["arena"]) == {"position", "angle", "lit", "perm", "box_log"}
+    other = fresh(scenario)
+    other.load_state(state)
+    b = other.arena
+    assert b.pose == a.pose and b.start(*b.motion(FORWARD)) == a.start(*a.motion(FORWARD)) == (0.0, WALL)
+    for action, seconds in ((FORWARD, 0.5), (LEFT, 0.3), (FORWARD, 4.0), (RIGHT, 0.8), (FORWARD, 4.0)):
+        contact = a.start(*a.motion(action))
+        assert b.start(*b.motion(action)) == contact
+        a.stop(min(seconds, contact[0]))
+        b.stop(min(seconds, contact[0]))
+        assert a.pose == b.pose
         assert a.bump_reflex() == b.bump_reflex()
         assert a.pose == b.pose and np.array_equal(a.sense(), b.sense())

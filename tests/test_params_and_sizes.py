@@ -376,8 +376,9 @@ def test_a_well_formed_dask_address_passes_the_check():
 # ============================================================ section 6: arena physics
 @pytest.mark.parametrize(("speed", "ok"), [(0.122, True), (0.36, True), (0.37, False), (20.0, False), (1e6, False)])
 def test_a_speed_that_could_pass_a_wall_is_refused(capsys, speed, ok):
-    """The bound: speed <= robot_radius / 2 x (1 - 0.9^(60 dt)) / dt, 0.368 m/s with the defaults."""
-    argv = ["validate", SCENARIOS / "phototaxis-obstacle.toml", "--set", f"world.speed={speed}"]
+    """The stepped arena's bound: speed <= robot_radius / 2 x (1 - 0.9^(60 dt)) / dt, 0.368 m/s with the defaults."""
+    argv = ["validate", SCENARIOS / "phototaxis-obstacle.toml", "--set", "world.physics=stepped",
+            "--set", f"world.speed={speed}"]  # fmt: skip
     if ok:
         assert main([str(a) for a in argv]) == 0
         return
@@ -386,16 +387,59 @@ def test_a_speed_that_could_pass_a_wall_is_refused(capsys, speed, ok):
 
 
 def test_a_reflex_of_too_many_physics_steps_is_refused(capsys):
-    line = one_error(capsys, ["validate", SCENARIOS / "phototaxis.toml", "--set", "world.speed=1e-9"])
+    argv = ["validate", SCENARIOS / "phototaxis.toml", "--set", "world.physics=stepped", "--set", "world.speed=1e-9"]
+    line = one_error(capsys, argv)
     assert "world.speed: a reflex would take 15,707,963,268 physics steps" in line, line
+
+
+@pytest.mark.parametrize("speed", [0.37, 20.0, 1e6, 1e-9])
+def test_the_event_arena_takes_speeds_the_stepped_one_refuses(speed):
+    """The event arena finds contacts exactly and steps nothing: neither bound applies to it."""
+    argv = ["validate", SCENARIOS / "phototaxis-obstacle.toml", "--set", f"world.speed={speed}"]
+    assert main([str(a) for a in argv]) == 0
 
 
 from hypothesis import HealthCheck, assume, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 
+class Wanders:
+    """An agent of random actions (and turn sharpnesses), each dropped at a sample with chance 1/4."""
+
+    covers = ga_events = 0
+
+    def __init__(self, seed: int, controls: bool):
+        import numpy as np
+
+        self.rng, self.controls = np.random.default_rng(seed), controls
+
+    def decide(self, x, explore, trial, time):
+        import numpy as np
+
+        from ncs_des.kernel.outcomes import StepContext
+
+        ctx = StepContext(x)
+        ctx.action = int(self.rng.integers(3))
+        ctx.controls = (float(self.rng.random()),) if self.controls else None
+        ctx.match = ctx.match_actions = ctx.action_set = np.empty(0, dtype=np.int64)
+        return ctx
+
+    def continue_action(self, ctx, x):
+        return bool(self.rng.random() < 0.75)
+
+    def learn(self, ctx, outcome):
+        pass
+
+    def end_trial(self, ctx):
+        pass
+
+    def trial_fields(self):
+        return {}
+
+
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
+    physics=st.sampled_from(["events", "stepped"]),
     speed_share=st.floats(0.05, 1.0),
     reverse=st.sampled_from([0.0, 0.1]),
     radius=st.floats(0.05, 0.3),
@@ -407,40 +451,86 @@ from hypothesis import strategies as st  # noqa: E402
     seed=st.integers(0, 2**32 - 1),
 )
 def test_every_logged_trajectory_stays_inside_the_arena(
-    speed_share, reverse, radius, dt_ms, width, height, box, turn, seed
+    physics, speed_share, reverse, radius, dt_ms, width, height, box, turn, seed
 ):
-    """Over valid settings up to the speed bound (``speed_share`` of it), with and
-    without a reversal after a bump, drives chosen at random: every logged pose
-    keeps the robot's centre inside the walls and outside the box, less half its
-    radius (the most overlap the bound allows)."""
+    """Over valid settings up to the stepped arena's speed bound (``speed_share`` of
+    it), with and without a reversal after a bump, actions chosen at random and run
+    through the kernel: every logged pose keeps the robot's centre inside the walls
+    and outside the box, less half its radius in the stepped arena (the most overlap
+    the bound allows), less a nanometre in the event arena (its contacts are exact)."""
     import numpy as np
-    import simpy
     from pydantic import ValidationError
 
+    from ncs_des.kernel.simulation import Observers, Plan, simulate
     from ncs_des.worlds.arena.config import ArenaConfig
     from ncs_des.worlds.arena.geometry import max_speed
     from ncs_des.worlds.arena.world import PhototaxisWorld
 
     speed = speed_share * max_speed(radius, dt_ms)
     try:
-        cfg = ArenaConfig(kind="arena", speed=speed, bump_reverse=reverse, robot_radius=radius, physics_dt_ms=dt_ms,
-                          width=width, height=height, box=box, box_size=(0.3, 0.3), turn=turn,
-                          sample_period_ms=100 * dt_ms, max_action_ms=200 * dt_ms)  # fmt: skip
+        cfg = ArenaConfig(kind="arena", physics=physics, speed=speed, bump_reverse=reverse, robot_radius=radius,
+                          physics_dt_ms=dt_ms, width=width, height=height, box=box, box_size=(0.3, 0.3), turn=turn,
+                          sample_period_ms=100 * dt_ms, max_action_ms=200 * dt_ms,
+                          max_trial_seconds=400 * dt_ms / 1000)  # fmt: skip
     except ValidationError:
         assume(False)
-    world, env, rng = PhototaxisWorld(cfg), simpy.Environment(), np.random.default_rng(seed)
-    slack = radius / 2  # the most a contact may overlap (the bound's margin)
+    world = PhototaxisWorld(cfg)
+    paths = []
+    observers = Observers(trial_end=lambda learner, record: paths.append(record["trajectory"]))
+    simulate(world, Wanders(seed, turn == "controlled"), Plan(trials=2, max_steps_per_trial=40), observers=observers)
+    slack = radius / 2 if physics == "stepped" else 1e-9  # the most a contact may overlap
     cx, cy = width / 2, height / 2
-    for _trial in range(2):
-        world.reset()
-        for _ in range(40):
-            action = int(rng.integers(3))
-            controls = (float(rng.random()),) if turn == "controlled" else None
-            world.advance(env, action, int(rng.integers(1, 201)) * dt_ms, controls=controls)
-        path = world.trial_extras()["trajectory"]
+    for path in paths:
         x, y = path[:, 1], path[:, 2]
         assert (x >= radius - slack).all() and (x <= width - radius + slack).all(), (x.min(), x.max())
         assert (y >= radius - slack).all() and (y <= height - radius + slack).all(), (y.min(), y.max())
         if box:
             dx, dy = np.maximum(np.abs(x - cx) - 0.15, 0), np.maximum(np.abs(y - cy) - 0.15, 0)
             assert (np.hypot(dx, dy) >= radius - slack).all()
+
+
+@pytest.mark.slow
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    speed=st.floats(0.3, 3.0),
+    reverse=st.sampled_from([0.0, 0.05, 0.1]),
+    radius=st.floats(0.05, 0.3),
+    width=st.floats(1.2, 3.0),
+    height=st.floats(1.0, 2.5),
+    box=st.booleans(),
+    turn=st.sampled_from(["fixed", "controlled"]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_the_event_arena_never_overlaps_a_wall_or_the_box_between_its_contacts(
+    speed, reverse, radius, width, height, box, turn, seed
+):
+    """The event arena at any speed (no bound applies to it), sampled every millisecond, so
+    that a contact it failed to predict would show as the robot's centre past a wall or in
+    the box at the next sample: every logged pose keeps within a nanometre of the walls' and
+    the box's capsules."""
+    import numpy as np
+    from pydantic import ValidationError
+
+    from ncs_des.kernel.simulation import Observers, Plan, simulate
+    from ncs_des.worlds.arena.config import ArenaConfig
+    from ncs_des.worlds.arena.world import PhototaxisWorld
+
+    try:
+        cfg = ArenaConfig(kind="arena", speed=speed, bump_reverse=reverse, robot_radius=radius, width=width,
+                          height=height, box=box, box_size=(0.3, 0.3), turn=turn, sample_period_ms=1,
+                          max_action_ms=400, max_trial_seconds=1.5)  # fmt: skip
+    except ValidationError:
+        assume(False)
+    world = PhototaxisWorld(cfg)
+    records = []
+    observers = Observers(trial_end=lambda learner, record: records.append(record))
+    simulate(world, Wanders(seed, turn == "controlled"), Plan(trials=2, max_steps_per_trial=2000), observers=observers)
+    cx, cy = width / 2, height / 2
+    for record in records:
+        path = record["trajectory"]
+        x, y = path[:, 1], path[:, 2]
+        assert (x >= radius - 1e-9).all() and (x <= width - radius + 1e-9).all(), (x.min(), x.max())
+        assert (y >= radius - 1e-9).all() and (y <= height - radius + 1e-9).all(), (y.min(), y.max())
+        if box:
+            dx, dy = np.maximum(np.abs(x - cx) - 0.15, 0), np.maximum(np.abs(y - cy) - 0.15, 0)
+            assert (np.hypot(dx, dy) >= radius - 1e-9).all()
