@@ -3,6 +3,7 @@ readings and outcomes, truncation, seeded determinism, rendering and bad argumen
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 import warnings
@@ -70,10 +71,11 @@ def test_the_trial_limit_is_truncation_not_termination():
 
 
 def test_a_seeded_env_repeats_itself():
-    for env_id in ("ncs_des/Woods1-v0", "ncs_des/Phototaxis-v0"):
+    for env_id, kw in (("ncs_des/Woods1-v0", {}), ("ncs_des/Phototaxis-v0", {}),
+                       ("ncs_des/Phototaxis-v0", {"arena": {"physics": "stepped"}})):  # fmt: skip
         runs = []
         for _ in range(2):
-            env = gym.make(env_id)
+            env = gym.make(env_id, **kw)
             env.action_space.seed(11)
             trace = [env.reset(seed=4)[0].tolist()]
             for _ in range(12):
@@ -87,16 +89,21 @@ def test_a_seeded_env_repeats_itself():
     assert len(starts) > 3  # the seed draws the start cell
 
 
-def test_one_arena_step_is_one_action_until_a_timeout_bump_or_the_goal():
+@pytest.mark.parametrize("physics", ["events", "stepped"])
+def test_one_arena_step_is_one_action_until_a_timeout_bump_or_the_goal(physics):
     """Straight ahead from the start: two 5 s time-outs, then the lit bumper 2.4 s later (the robot
     starts in front of the unlit light facing the lit one).  A 7 s episode is truncated by its second step."""
-    env = gym.make("ncs_des/Phototaxis-v0")
+    arena = {"physics": physics}
+    env = gym.make("ncs_des/Phototaxis-v0", arena=arena)
     env.reset(seed=0)
     causes = [env.step(0) for _ in range(3)]
     assert [c[4]["cause"] for c in causes] == ["timeout", "timeout", "goal"]
     assert [c[4]["duration"] for c in causes[:2]] == [5.0, 5.0] and 0 < causes[2][4]["duration"] < 5.0
     assert causes[2][1:4] == (1000.0, True, False) and causes[0][1:4] == (0.0, False, False)
-    short = gym.make("ncs_des/Phototaxis-v0", max_episode_seconds=7.0, max_action_seconds=5.0)
+    if physics == "events":  # 2.2 - 0.2 - 0.12 - 0.37 = 1.51 m from the start, on its microsecond, less the 10 s
+        goal = math.ceil(1.51 / 0.122 * 1_000_000) - 10_000_000
+        assert causes[2][4]["duration"] == pytest.approx(goal / 1_000_000, abs=1e-9)
+    short = gym.make("ncs_des/Phototaxis-v0", max_episode_seconds=7.0, max_action_seconds=5.0, arena=arena)
     short.reset(seed=0)
     assert short.step(0)[3] is False
     _, _, terminated, truncated, info = short.step(0)
@@ -131,7 +138,9 @@ def test_a_maze_from_a_text_map(tmp_path):
     [
         (lambda: MazeEnv(render_mode="human"), "render_mode"),
         (lambda: MazeEnv(max_steps=0), "max_steps"),
-        (lambda: gym.make("ncs_des/Phototaxis-v0", max_action_seconds=0.005), "max_action_ms"),
+        (lambda: gym.make("ncs_des/Phototaxis-v0", max_action_seconds=0.005, arena={"physics": "stepped"}),
+         "max_action_ms"),  # 5 ms: not a whole number of the stepped arena's 10 ms physics steps
+        (lambda: gym.make("ncs_des/Phototaxis-v0", max_action_seconds=0.0004), "max_action_ms"),  # 0 ms
         (lambda: gym.make("ncs_des/Phototaxis-v0", arena={"turn": "controlled"}), "controlled"),
     ],
 )

@@ -11,7 +11,7 @@ import pytest
 from ncs_des.config.loading import load
 from ncs_des.kernel.outcomes import Cause, Outcome
 from ncs_des.worlds import TimedWorld, World, WorldCheckError, check_world, make_world, world_kinds
-from ncs_des.worlds.arena import ArenaConfig, PhototaxisWorld
+from ncs_des.worlds.arena import ArenaConfig, EventWorld, PhototaxisWorld, SteppedWorld
 from ncs_des.worlds.grid import GridConfig, GridWorld
 from ncs_des.worlds.gymenv import GymWorld
 from ncs_des.worlds.robot import RobotWorld
@@ -122,14 +122,30 @@ def test_a_broken_world_fails_with_a_clear_message(world, twin, message):
         check_world(world, twin=twin)
 
 
-def test_a_timed_world_with_a_bad_clock_fails():
-    class Slack(PhototaxisWorld):
+@pytest.mark.parametrize("base, physics", [(EventWorld, "events"), (SteppedWorld, "stepped")])
+def test_a_timed_world_with_a_bad_clock_fails(base, physics):
+    class Slack(base):
         def __init__(self, cfg):
             super().__init__(cfg)
             self.sample_ticks = 0
 
     with pytest.raises(WorldCheckError, match=r"Slack\.sample_ticks must be a whole number of ticks >= 1, got 0"):
-        check_world(Slack(ArenaConfig(kind="arena")))
+        check_world(Slack(ArenaConfig(kind="arena", physics=physics)))
+
+
+@pytest.mark.parametrize("name", ["phototaxis.toml", "phototaxis-obstacle.toml", "phototaxis-continuous.toml"])
+def test_the_stepped_arena_passes_too(name):
+    """The shipped arena scenarios run the event arena (the default); the stepped reference passes as well."""
+    cfg = load(SCENARIOS / name, ["world.physics=stepped"]).config.world
+    world, twin = twins(cfg)
+    assert isinstance(world, SteppedWorld)
+    check_world(world, twin=twin, steps=120)
+
+
+def test_an_arena_world_is_built_in_its_physics():
+    assert type(PhototaxisWorld(ArenaConfig(kind="arena"))) is EventWorld
+    assert type(PhototaxisWorld(ArenaConfig(kind="arena", physics="stepped"))) is SteppedWorld
+    assert (EventWorld.tick_seconds, SteppedWorld.tick_seconds) == (1e-6, 1e-3)
 
 
 def test_a_wrong_config_kind_fails():
