@@ -59,6 +59,17 @@ def arena(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.fixture(scope="module")
+def stepped_arena(tmp_path_factory) -> Path:
+    """The arena history of the stepped physics (1 ms ticks), short trials."""
+    out = tmp_path_factory.mktemp("stepped") / "s.h5"
+    status = main(["run", str(SCENARIOS / "phototaxis.toml"), "-o", str(out), "--no-progress", "--set", "run.trials=3",
+                   "--set", "run.runs=1", "--set", "learner.population=60", "--set", "world.physics=stepped",
+                   "--set", "world.max_trial_seconds=20"])  # fmt: skip
+    assert status == 0
+    return out
+
+
 @pytest.fixture
 def captured(monkeypatch) -> list:
     """The axes of every figure :mod:`ncs_des.plotting.figures` finishes, drawn."""
@@ -198,11 +209,12 @@ def test_plot_of_a_study_folder_says_what_to_do_and_by_plots_carry_the_settings(
 # ------------------------------------------------------------------ tables and names
 
 
-def test_trials_csv_has_no_float_noise(woods, arena, capsys):
+def test_trials_csv_has_no_float_noise(woods, arena, stepped_arena, capsys):
     from ncs_des.cli.main import _rounded
 
     assert _rounded(17.199999999999996, 3) == 17.2 and repr(_rounded(16.592592592592592, None)) == "16.5925926"
-    for history in (woods, arena):
+    # seconds to the tick: the maze's and the stepped arena's to 3 places at most, the event arena's 1 us tick to 6
+    for history, places in ((woods, 3), (arena, 6), (stepped_arena, 3)):
         status, out, err = run_cli(capsys, "trials", history, "--slow", "0", "--csv")
         assert status == 0, err
         rows = list(csv.DictReader(io.StringIO(out)))
@@ -212,7 +224,7 @@ def test_trials_csv_has_no_float_noise(woods, arena, capsys):
                 digits = value.replace("-", "").replace(".", "").lstrip("0")
                 assert len(digits) <= 9, (column, value)
                 if column == "time_s" or column.endswith("_s"):
-                    assert len(value.partition(".")[2]) <= 3, (column, value)  # the arena's 1 ms tick
+                    assert len(value.partition(".")[2]) <= places, (column, value)
 
 
 def test_rules_and_cells_name_a_snapshot_alike_and_take_both_forms(woods, capsys):
