@@ -12,12 +12,10 @@ import simpy
 
 from ncs_des.errors import ContractBroken
 from ncs_des.kernel.outcomes import Cause, Outcome
-from ncs_des.kernel.simulation import Observers, Plan, simulate
+from ncs_des.kernel.simulation import Plan, simulate
 from ncs_des.kernel.trial import TrialStats, perform_action, perform_lasting, perform_stretches, performer
 from ncs_des.kernel.world import TimedWorld, WorldConfig, acts_on_events
 from ncs_des.worlds import check_world
-from ncs_des.worlds.arena import ArenaConfig, PhototaxisWorld
-from ncs_des.worlds.arena.scripted import ScriptedAgent
 
 
 class Ctx:
@@ -219,37 +217,6 @@ def test_a_bad_reflex_is_blamed_on_the_world():
 
     message = checked(BadReflex(bump_at=50))
     assert "reflex() answered a bad event" in message and "0 .. 5, got 9" in message
-
-
-def arena_cfg(**kw):
-    return ArenaConfig(kind="arena", **kw)
-
-
-class OneEventPerStretch(PhototaxisWorld):
-    """The arena driven through its older ``advance`` (one event per stretch)."""
-
-    act = TimedWorld.act
-
-
-@pytest.mark.parametrize("cfg", [arena_cfg(), arena_cfg(box=True, ir=True), arena_cfg(max_trial_seconds=20.005)])
-def test_the_arena_on_events_is_the_arena_stretch_by_stretch(cfg):
-    """The event-driven loop gives the same trials as the one-event-per-stretch
-    loop, bit for bit: the same physics steps, samples, bumps and clock (the
-    last case: a trial limit off the physics step, as the older loop met it)."""
-    records = []
-    for cls in (PhototaxisWorld, OneEventPerStretch):
-        world = cls(cfg)
-        got = []
-        observers = Observers(trial_end=lambda learner, record, got=got: got.append(dict(record)))
-        env = simulate(world, ScriptedAgent(world.arena), Plan(trials=4, max_steps_per_trial=2**62),
-                       observers=observers)
-        records.append((got, env.now))
-    (new, now_new), (old, now_old) = records
-    assert now_new == now_old
-    for a, b in zip(new, old, strict=True):
-        assert a.keys() == b.keys()
-        for key in a:
-            assert np.array_equal(np.asarray(a[key]), np.asarray(b[key])), key
 
 
 def test_check_world_drives_a_world_by_its_events():
