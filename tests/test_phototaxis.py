@@ -318,3 +318,23 @@ def test_cli_plots_an_arena_history_and_refuses_a_missing_trajectory(tmp_path):
     assert {f"p-vs-q-{n}.png" for n in ("steps", "mean_match_size", "time_to_goal")} <= {
         p.name for p in (tmp_path / "cmp").iterdir()
     }
+
+
+@pytest.mark.parametrize("physics", [
+    pytest.param("events", marks=pytest.mark.xfail(strict=True, reason=(
+        "event arena bug: with bump_reverse = 0 a robot pressed against a wall meets it again at once in every "
+        "action (0 ticks, the heading unchanged): it can never turn away and simulated time stands still"))),
+    "stepped",
+])  # fmt: skip
+def test_a_robot_pressed_against_a_wall_without_a_reversal_can_still_turn_away(physics):
+    """bump_reverse = 0: the robot bumps head-on into the south wall and stays touching it.  A
+    left turn then still turns it (the stepped arena: a physics step's rotation per action)
+    and takes time; in the event arena each turn is a contact at once, of 0 ticks."""
+    w = world(physics, bump_reverse=0.0)
+    w.arena.set_pose(1.1, 0.12 + 0.05, -math.pi / 2)  # 5 cm from the south wall, facing it
+    outcome, _, _ = run_one(w, FORWARD, Decider(keep=True))
+    assert outcome.cause == BUMP
+    heading = w.arena.pose[2]
+    outcomes = [run_one(w, LEFT, Decider(keep=True))[0] for _ in range(3)]
+    assert all(o.duration > 0 for o in outcomes), outcomes
+    assert w.arena.pose[2] > heading  # turned counter-clockwise, away from the wall
