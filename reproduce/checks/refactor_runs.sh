@@ -5,7 +5,10 @@
 # command), compare the two folders with compare_histories.py: a refactor must
 # leave every per-run dataset bit for bit as it was.  Scenarios over the robot
 # link (*-robot.toml) are left out: they run on a robot's clock.
-# Usage: refactor_runs.sh CHECKOUT OUTDIR
+# ARENA_SET: extra --set arguments for the arena scenarios (phototaxis*), e.g.
+# ARENA_SET="--set world.physics=stepped" to hold a checkout with the event arena to the stepped arena's
+# arithmetic (a checkout before the event arena has no such key: leave it unset there).
+# Usage: [ARENA_SET=...] refactor_runs.sh CHECKOUT OUTDIR
 set -euo pipefail
 repo=$(cd "$1" && pwd); mkdir -p "$2"; out=$(cd "$2" && pwd)
 ncs="$repo/.venv/bin/ncs-des"
@@ -17,8 +20,9 @@ for s in "$repo"/scenarios/*.toml; do
     woods1-rbf|woods1-mlp) set=(--set run.trials=600) ;;
     woods1-nonstationary*) set=(--set run.trials=3000 --set run.exploit_trials=500 --set changes.0.at_trial=1500 --set record.snapshot_every=1000) ;;
     woods1*) set=(--set run.trials=3000 --set run.exploit_trials=500 --set record.snapshot_every=1000) ;;
-    phototaxis-swap) set=(--set run.trials=40 --set changes.0.at_trial=20 --set record.snapshot_every=20 --set record.trajectory_every=10) ;;
-    phototaxis*) set=(--set run.trials=40 --set record.snapshot_every=20 --set record.trajectory_every=10) ;;
+    phototaxis-box-appears) continue ;;  # a change at a simulated time: the event arena only, new with it
+    phototaxis-swap) set=(--set run.trials=40 --set changes.0.at_trial=20 --set record.snapshot_every=20 --set record.trajectory_every=10 ${ARENA_SET:-}) ;;
+    phototaxis*) set=(--set run.trials=40 --set record.snapshot_every=20 --set record.trajectory_every=10 ${ARENA_SET:-}) ;;
   esac
   "$ncs" run "$s" -o "$out/$name.h5" --force --runs 2 --jobs 2 --no-progress "${set[@]}" > "$out/$name.txt"
 done

@@ -139,7 +139,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
         """Log the pose ``ticks`` after the last one logged."""
         self._clock += ticks
         x, y, heading = self.arena.pose
-        self._poses.append((self._clock / self.TICKS_PER_SECOND, x, y, heading))
+        self._poses.append((self._clock * self.tick_seconds, x, y, heading))  # as the kernel: ticks x tick_seconds
 
     # ------------------------------------------------------------- changes
     def apply_change(self, change) -> None:
@@ -287,8 +287,12 @@ class EventWorld(PhototaxisWorld):
         sharpness = self._sharpness(controls)
         speed, turn = self.arena.motion(action, sharpness)
         moving = self._moving
-        if moving is None or moving[2] != speed or moving[3] != turn or now + ticks > self._until:
-            self._settle(now)  # (the same motion past its prediction's horizon: predicted afresh from here)
+        # a new motion when the wheels change, or the action on the same wheels (a turn at sharpness 0
+        # after forward: the time of each is counted as its own action's, turn_sharpness), or the same
+        # motion past its prediction's horizon (predicted afresh from here)
+        if (moving is None or moving[0] != action or moving[2] != speed or moving[3] != turn
+                or now + ticks > self._until):
+            self._settle(now)
             seconds, kind = self.arena.start(speed, turn, self.max_action_ticks / self.TICKS_PER_SECOND)
             self._moving, self._since, self._until = (action, sharpness, speed, turn), now, now + self.max_action_ticks
             self._contact = None if seconds == math.inf else (now + self._ticks(seconds), seconds, kind)
