@@ -44,7 +44,7 @@ from ncs_des.worlds.robot.linuxbot import LINK_KEYS, Faults, LinuxBot, Server, a
 NORTH = (1.1, 0.85, 90.0)  # facing the north wall, 0.73 m from it
 BUMP_MS, REVERSE_MS, GOAL_REFLEX_MS = 5990, 820, 2110  # stepped
 #: events: the exact times (the arithmetic of the contact and the reflex, in their order)
-E_BUMP_MS = (0.85 - 0.12) / 0.122 * 1000.0
+E_BUMP_MS = ((1.7 - 0.12) - 0.85) / 0.122 * 1000.0  # the centre reaches the wall less the radius
 E_REVERSE_MS = 0.1 / 0.122 * 1000.0
 E_GOAL_REFLEX_MS = (0.1 / 0.122 + math.pi / 2.44) * 1000.0
 #: the reversal's robot ms, by physics
