@@ -474,3 +474,13 @@ def test_validate_scenario_refuses_a_table_without_a_time():
     with pytest.raises(Exception, match="at_trial"):
         validate_scenario({"world": {"kind": "grid", "map": "woods1"}, "changes": [{"kind": "set_cell",
                                                                                     "cell": [1, 1], "to": "tree"}]})
+
+
+def test_the_stepped_arena_refuses_at_time_naming_its_physics(tmp_path):
+    proc = cli(REPO / "scenarios", "validate", "phototaxis-box-appears.toml", "--set", "world.physics=stepped")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        'ncs-des: error: phototaxis-box-appears.toml (with --set world.physics): changes.0.at_time: world kind '
+        '"arena" with physics = "stepped" applies changes between trials only (use at_trial, or world.physics = '
+        '"events")']
+    assert cli(REPO / "scenarios", "validate", "phototaxis-box-appears.toml").returncode == 0

@@ -356,9 +356,13 @@ class Scenario(Strict):
         for i, c in enumerate(self.changes):
             if c.at_time is not None:
                 if not takes_timed_changes(self.world):
+                    physics = getattr(self.world, "physics", None)  # the arena's: only its event physics times them
+                    stepped = physics == "stepped"
+                    hint = " (use at_trial, or world.physics = \"events\")" if stepped else " (use at_trial)"
+                    which = f" with physics = {json.dumps(physics)}" if stepped else ""
                     raise invalid(("changes", i, "at_time"),
-                                  f"world kind {json.dumps(self.world.kind)} applies changes between trials only "
-                                  "(use at_trial)")  # fmt: skip
+                                  f"world kind {json.dumps(self.world.kind)}{which} applies changes between trials "
+                                  f"only{hint}")  # fmt: skip
             elif c.at_trial is not None and c.at_trial >= self.run.trials:
                 raise invalid(
                     ("changes", i, "at_trial"),
