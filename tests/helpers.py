@@ -201,3 +201,22 @@ def launches_slow_work(argv) -> str | None:
     if module.startswith("pip") and _command(rest) == "install":
         return "a pip install"
     return None
+
+
+class InertAgent:
+    """The do-nothing rest of a kernel agent (``Agent``) for tests whose agents only decide:
+    every action kept at every sample, nothing learnt, no trial fields.  A subclass gives ``decide``."""
+
+    covers = ga_events = 0
+
+    def continue_action(self, ctx, x):
+        return True
+
+    def learn(self, ctx, outcome):
+        pass
+
+    def end_trial(self, ctx):
+        pass
+
+    def trial_fields(self):
+        return {}

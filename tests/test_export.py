@@ -255,7 +255,8 @@ def test_not_a_file_not_hdf5(tmp_path):
 
 
 VALUES = st.one_of(
-    st.integers(-(2**63), 2**63 - 1), st.floats(allow_nan=True), st.text(max_size=30),
+    st.integers(-(2**63), 2**63 - 1), st.floats(allow_nan=True),
+    st.text(st.characters(exclude_characters="\x00"), max_size=30),  # (h5py cannot store a NUL in an attribute)
     st.lists(st.integers(-5, 30), max_size=4).map(json.dumps), st.dictionaries(
         st.sampled_from(["w_hidden", "w_out", "x", "1a"]), st.lists(st.integers(-2, 20), max_size=4)).map(json.dumps),
 )  # fmt: skip

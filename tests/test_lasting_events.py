@@ -17,6 +17,8 @@ from ncs_des.kernel.trial import TrialStats, perform_action, perform_lasting, pe
 from ncs_des.kernel.world import TimedWorld, World, WorldConfig
 from ncs_des.worlds import check_world
 
+from helpers import InertAgent
+
 
 class Ctx:
     """The two fields of a decision that performing an action reads."""
@@ -27,25 +29,11 @@ class Ctx:
         self.match = self.action_set = ()
 
 
-class Steady:
+class Steady(InertAgent):
     """An agent for whole trials: every decision the same action, kept at every sample, nothing learnt."""
-
-    covers = ga_events = 0
 
     def decide(self, x, explore, trial, time):
         return Ctx()
-
-    def continue_action(self, ctx, x):
-        return True
-
-    def learn(self, ctx, outcome):
-        pass
-
-    def end_trial(self, ctx):
-        pass
-
-    def trial_fields(self):
-        return {}
 
 
 class Keeps:

@@ -19,6 +19,7 @@ from ncs_des.cli import main
 from ncs_des.config.loading import load, scenario_from_dict
 from ncs_des.errors import ScenarioError
 
+from helpers import InertAgent
 from test_plugins import install
 
 REPO = Path(__file__).resolve().parents[1]
@@ -403,10 +404,8 @@ from hypothesis import HealthCheck, assume, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 
-class Wanders:
+class Wanders(InertAgent):
     """An agent of random actions (and turn sharpnesses), each dropped at a sample with chance 1/4."""
-
-    covers = ga_events = 0
 
     def __init__(self, seed: int, controls: bool):
         import numpy as np
@@ -426,15 +425,6 @@ class Wanders:
 
     def continue_action(self, ctx, x):
         return bool(self.rng.random() < 0.75)
-
-    def learn(self, ctx, outcome):
-        pass
-
-    def end_trial(self, ctx):
-        pass
-
-    def trial_fields(self):
-        return {}
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])

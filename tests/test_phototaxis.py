@@ -23,6 +23,8 @@ from ncs_des.runs.build import execute
 from ncs_des.runs.runner import run_scenario
 from ncs_des.worlds.arena import FORWARD, LEFT, RIGHT, ArenaConfig, PhototaxisWorld
 
+from helpers import InertAgent
+
 BUMP, DROPPED, GOAL, STEP_LIMIT, TIMEOUT = Cause.BUMP, Cause.DROPPED, Cause.GOAL, Cause.STEP_LIMIT, Cause.TIMEOUT
 
 
@@ -148,11 +150,10 @@ def test_trial_time_limit_ends_the_action(physics):
     assert outcome.cause == STEP_LIMIT and outcome.duration == w.TICKS_PER_SECOND // 4
 
 
-class Cycles:
+class Cycles(InertAgent):
     """An agent whose decisions do not depend on the samples: the actions in turn, each kept at
     every sample until a bump, the goal or its time-out ends it."""
 
-    covers = ga_events = 0
     ACTIONS = (FORWARD, LEFT, FORWARD, RIGHT, RIGHT)
 
     def __init__(self):
@@ -164,18 +165,6 @@ class Cycles:
         ctx.match = ctx.match_actions = ctx.action_set = np.empty(0, dtype=np.int64)
         self.k += 1
         return ctx
-
-    def continue_action(self, ctx, x):
-        return True
-
-    def learn(self, ctx, outcome):
-        pass
-
-    def end_trial(self, ctx):
-        pass
-
-    def trial_fields(self):
-        return {}
 
 
 @pytest.mark.parametrize("box", [False, True])
