@@ -9,7 +9,7 @@ Usage: .venv/bin/python reproduce/arena/box_appears_numbers.py HISTORY.h5
 
 from __future__ import annotations
 
-import sys
+import argparse
 
 import numpy as np
 
@@ -44,6 +44,7 @@ def main(path: str) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        sys.exit(__doc__)
-    main(sys.argv[1])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("history", metavar="HISTORY.h5", help="the history of scenarios/phototaxis-box-appears.toml")
+    args = ap.parse_args()
+    main(args.history)

@@ -13,7 +13,7 @@ Usage: .venv/bin/python reproduce/arena/events_vs_stepped.py STEPPED_DIR EVENTS_
 
 from __future__ import annotations
 
-import sys
+import argparse
 
 import numpy as np
 
@@ -25,7 +25,7 @@ SCENARIOS = (("Fig. 8", "phototaxis"), ("Fig. 9 (the box)", "phototaxis-obstacle
 BLOCK = 50
 
 
-def per_run(path: str) -> dict[str, np.ndarray]:
+def per_run(path: str, swapped: bool) -> dict[str, np.ndarray]:
     t = an.trials(path, "time_to_goal")
     reached = an.trials(path, "reached")
     n = t.shape[1]
@@ -35,7 +35,7 @@ def per_run(path: str) -> dict[str, np.ndarray]:
            "final_mean_hidden": an.trials(path, "mean_hidden")[:, -1],
            "final_mean_mu": an.trials(path, "mean_mu")[:, -1],
            "bumps_late": np.nanmean(an.trials(path, "bumps")[:, 100:], axis=1)}
-    if n >= 400:
+    if swapped:  # Fig. 11: the block just after the swap
         out["after_swap_350_399"] = np.nanmean(t[:, 350:400], axis=1)
     out["_blocks"] = blocks
     return out
@@ -43,7 +43,8 @@ def per_run(path: str) -> dict[str, np.ndarray]:
 
 def main(stepped_dir: str, events_dir: str) -> None:
     for label, name in SCENARIOS:
-        s, e = per_run(f"{stepped_dir}/{name}.h5"), per_run(f"{events_dir}/{name}.h5")
+        swapped = name == "phototaxis-swap"
+        s, e = per_run(f"{stepped_dir}/{name}.h5", swapped), per_run(f"{events_dir}/{name}.h5", swapped)
         print(f"## {label}: {name}, {len(s['time_last'])} stepped runs, {len(e['time_last'])} event runs")
         for key in s:
             if key.startswith("_"):
@@ -62,6 +63,8 @@ def main(stepped_dir: str, events_dir: str) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 3:
-        sys.exit(__doc__)
-    main(sys.argv[1], sys.argv[2])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("stepped_dir", metavar="STEPPED_DIR", help="the stepped histories, NAME.h5 each")
+    ap.add_argument("events_dir", metavar="EVENTS_DIR", help="the event histories")
+    args = ap.parse_args()
+    main(args.stepped_dir, args.events_dir)

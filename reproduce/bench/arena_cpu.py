@@ -13,8 +13,8 @@ Usage: .venv/bin/python reproduce/bench/arena_cpu.py [SCENARIO [TRIALS [ROUNDS]]
 
 from __future__ import annotations
 
+import argparse
 import statistics
-import sys
 import time
 
 from ncs_des.kernel.simulation import Observers, Plan, simulate
@@ -71,5 +71,9 @@ def main(path: str = "scenarios/phototaxis.toml", trials: int = 60, rounds: int 
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    main(*(args[:1] or ["scenarios/phototaxis.toml"]), *(int(a) for a in args[1:3]))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenario", nargs="?", default="scenarios/phototaxis.toml", help="an arena scenario")
+    ap.add_argument("trials", nargs="?", type=int, default=60, help="trials a learner run (default 60)")
+    ap.add_argument("rounds", nargs="?", type=int, default=6, help="rounds, each both physics (default 6)")
+    args = ap.parse_args()
+    main(args.scenario, args.trials, args.rounds)
