@@ -39,35 +39,31 @@ def run_cli(capsys, *argv) -> tuple[int, str, str]:
     return status, out, err
 
 
+def short_run(tmp_path_factory, name: str, scenario: str, *sets: str) -> Path:
+    """A one-run history of a shipped scenario with ``--set`` overrides, in a fresh folder."""
+    out = tmp_path_factory.mktemp(name) / f"{name}.h5"
+    args = [x for s in ("run.runs=1", *sets) for x in ("--set", s)]
+    assert main(["run", str(SCENARIOS / scenario), "-o", str(out), "--no-progress", *args]) == 0
+    return out
+
+
 @pytest.fixture(scope="module")
 def woods(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("woods") / "w.h5"
-    status = main(["run", str(SCENARIOS / "woods1.toml"), "-o", str(out), "--no-progress", "--set", "run.trials=12",
-                   "--set", "run.exploit_trials=2", "--set", "run.runs=1", "--set", "learner.population=100",
-                   "--set", "record.snapshot_every=5"])  # fmt: skip
-    assert status == 0
-    return out
+    return short_run(tmp_path_factory, "woods", "woods1.toml", "run.trials=12", "run.exploit_trials=2",
+                     "learner.population=100", "record.snapshot_every=5")
 
 
 @pytest.fixture(scope="module")
 def arena(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("arena") / "a.h5"
-    status = main(["run", str(SCENARIOS / "phototaxis.toml"), "-o", str(out), "--no-progress", "--set", "run.trials=3",
-                   "--set", "run.runs=1", "--set", "learner.population=100", "--set", "record.trajectory_every=1",
-                   "--set", "record.actions_every=1"])  # fmt: skip
-    assert status == 0
-    return out
+    return short_run(tmp_path_factory, "arena", "phototaxis.toml", "run.trials=3", "learner.population=100",
+                     "record.trajectory_every=1", "record.actions_every=1")
 
 
 @pytest.fixture(scope="module")
 def stepped_arena(tmp_path_factory) -> Path:
     """The arena history of the stepped physics (1 ms ticks), short trials."""
-    out = tmp_path_factory.mktemp("stepped") / "s.h5"
-    status = main(["run", str(SCENARIOS / "phototaxis.toml"), "-o", str(out), "--no-progress", "--set", "run.trials=3",
-                   "--set", "run.runs=1", "--set", "learner.population=60", "--set", "world.physics=stepped",
-                   "--set", "world.max_trial_seconds=20"])  # fmt: skip
-    assert status == 0
-    return out
+    return short_run(tmp_path_factory, "stepped", "phototaxis.toml", "run.trials=3", "learner.population=60",
+                     "world.physics=stepped", "world.max_trial_seconds=20")
 
 
 @pytest.fixture
