@@ -24,12 +24,16 @@ from typing import Any
 
 import numpy as np
 
+from ..compiled import step as compiled_step
+from ..compiled.step import needs_cover
+from ..compiled.stream import stream_of
 from ..errors import ContractBroken, NcsError
 from ..kernel import guard
 from ..kernel.outcomes import StepContext
 from ..plugins.calling import Hooks
 from ..rulebase import RESERVED, TRAIT_INDEX, Population, RuleBatch
 from .births import OPERATOR_BYTES, BirthLog
+from .fused import fused_settings
 from .matchcache import MatchCache
 
 EMPTY = np.empty(0, dtype=np.int64)
@@ -112,6 +116,10 @@ class Learner:
         self.ga_events = 0
         self.trial = 0  # the trial of the last decision: the birth log's trial
         self.births = BirthLog(births)
+        #: the run's random stream as compiled stages draw from it (:mod:`ncs_des.compiled.stream`)
+        self.stream = stream_of(rng)
+        #: the fused step's settings when every stage it covers is built in (:mod:`.fused`), else None
+        self.fused = fused_settings(pm, params, len(self.pop.index), self.pop.layout.size)
         self.seed_population()
 
     # ------------------------------------------------------------ checks
@@ -318,13 +326,19 @@ class Learner:
         ctx = StepContext(x, explore, self.step_count, trial, trial_time)
         self.trial = trial
         ctx.match, ctx.match_actions = self.cache.lookup(x)
-        ctx.match_fitness = self.pop.fitness[ctx.match]
-        covered = self._cover(learner=self, ctx=ctx)
-        if covered is not None and len(self._rows("ncs_cover", covered)):
-            self.covers += 1
-            ctx.covered = len(covered)
-            ctx.match, ctx.match_actions = self.cache.lookup(x)
+        fused = self.fused
+        if fused is None or needs_cover(self.pop.fitness, ctx.match, self.params.phi):
             ctx.match_fitness = self.pop.fitness[ctx.match]
+            covered = self._cover(learner=self, ctx=ctx)
+            if covered is not None and len(self._rows("ncs_cover", covered)):
+                self.covers += 1
+                ctx.covered = len(covered)
+                ctx.match, ctx.match_actions = self.cache.lookup(x)
+                ctx.match_fitness = self.pop.fitness[ctx.match]
+        if fused is not None:
+            ctx.action, ctx.match_fitness, ctx.in_action_set, ctx.action_set = compiled_step.decide(
+                self.pop.fitness, ctx.match, ctx.match_actions, self.n_actions, explore, self.stream)
+            return ctx
         action = self._select_action(learner=self, ctx=ctx)
         if type(action) is not int or not 0 <= action < self.n_actions:
             self._check("ncs_select_action", guard.action_problem(action, self.n_actions))
@@ -337,19 +351,42 @@ class Learner:
         """Reinforce the decision with the world's ``outcome``, then discovery
         (in the learning phase only)."""
         ctx.outcome = outcome
-        carried = self._reinforce(learner=self, ctx=ctx)
-        if carried is not None and carried is not ctx.action_set and (type(carried) is not ndarray or len(carried)
-                                                                        or carried.dtype.kind not in "iu"):
-            self._rows("ncs_reinforce", carried)  # (an empty integer array, the end of a chain, needs no more)
-        self.prev_action_set = EMPTY if carried is None else carried
-        if ctx.explore:
-            events = self._discover(learner=self, ctx=ctx)
-            if type(events) is not int or events < 0:
-                self._check("ncs_discover", guard.count_problem(events))
-            self.ga_events += events or 0
+        if self.fused is not None:
+            self._learn_fused(ctx, outcome, self.fused)
+        else:
+            carried = self._reinforce(learner=self, ctx=ctx)
+            if carried is not None and carried is not ctx.action_set and (type(carried) is not ndarray or len(carried)
+                                                                            or carried.dtype.kind not in "iu"):
+                self._rows("ncs_reinforce", carried)  # (an empty integer array, the end of a chain, needs no more)
+            self.prev_action_set = EMPTY if carried is None else carried
+            if ctx.explore:
+                events = self._discover(learner=self, ctx=ctx)
+                if type(events) is not int or events < 0:
+                    self._check("ncs_discover", guard.count_problem(events))
+                self.ga_events += events or 0
         self.step_count += 1
         if self._observe_step is not None:
             self._observe_step(learner=self, ctx=ctx)
+
+    def _learn_fused(self, ctx: StepContext, outcome, fused) -> None:
+        """:meth:`learn`'s reinforcement and discovery as one compiled call
+        (:func:`ncs_des.compiled.step.learn`), then the GA event's bookkeeping."""
+        pop, layout = self.pop, self.pop.layout
+        carried, events, written = compiled_step.learn(
+            pop.traits, pop.genome, pop.hidden, pop.parents, pop.birth, pop.ids, pop.next_id, self.step_count,
+            ctx.action_set, self.prev_action_set, ctx.match, ctx.in_action_set, fused.zcs, float(outcome.reward),
+            bool(outcome.terminated), bool(ctx.explore), fused.ga, layout.connected, layout.hidden_max, layout.low,
+            layout.high, self.stream, fused.born)
+        self.prev_action_set = carried
+        if events:
+            self.ga_events += 1
+            first = pop.next_id
+            pop.next_id += len(written)
+            if self.births.enabled:
+                genome, traits, hidden, parents, old_ids, old_fitness = (a.copy() for a in fused.born)
+                batch = RuleBatch(layout, genome, traits, hidden, parents, pop.index)
+                self.births.add(written, batch, "ga", self.trial, self.step_count, first, (old_ids, old_fitness))
+            self.cache.refresh(written)
 
     def end_trial(self, ctx: StepContext) -> None:
         """Close a trial: discovery's trial-end call (learning phase), and no

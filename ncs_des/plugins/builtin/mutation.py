@@ -4,7 +4,8 @@ Each offspring first adapts its own rate, ``mu' = mu * exp(N(0, 1))`` (kept
 within ``[0, rate_max]``, the allowed range the paper seeds from), then every
 connected gene mutates with probability ``mu'`` by adding ``N(0, 1)``
 (``step`` scales it), and is clipped to the gene's bounds.  ``rate_max`` and
-``step`` are ``[params.self_adaptive]``.  Genes of disconnected hidden nodes are left alone: they do not exist
+``step`` are ``[params.self_adaptive]``.  The arithmetic is compiled
+(:mod:`ncs_des.compiled.mutation`).  Genes of disconnected hidden nodes are left alone: they do not exist
 in the rule until constructivism connects the node with fresh weights.
 """
 
@@ -13,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from ...compiled import mutation as kernels
+from ...compiled.stream import stream_of
 from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
@@ -27,26 +30,17 @@ class MutationParams(RateCap):
 
 
 def self_adapt(rate: np.ndarray, rng, rate_max: float) -> np.ndarray:
-    """``rate * exp(N(0,1))`` per rule, capped at ``rate_max``."""
-    return np.minimum(rate * np.exp(rng.standard_normal(len(rate))), rate_max)
+    """``rate * exp(N(0,1))`` per rule, capped at ``rate_max`` (a new array)."""
+    out = np.array(rate, dtype=np.float64)
+    kernels.self_adapt(out, rate_max, stream_of(rng))
+    return out
 
 
 def mutate_genes(batch, rate: np.ndarray, rng, step: float) -> None:
     """Per-gene mutation of ``batch`` at per-rule ``rate``, in place."""
     layout = batch.layout
-    g = batch.genome
-    hit = rng.random(g.shape) < rate[:, None]
-    if batch.hidden.min() < layout.hidden_max:  # some nodes disconnected: leave their genes alone
-        hit &= layout.connected[batch.hidden]
-    where = hit.nonzero()
-    noise = rng.standard_normal(len(where[0]))
-    values = g[where] + (noise if step == 1.0 else step * noise)
-    if layout.common_bounds is not None:  # only mutated genes can leave their bounds
-        values = np.clip(values, *layout.common_bounds)
-    elif layout.bounded:
-        cols = where[1]
-        values = np.minimum(np.maximum(values, layout.low[cols]), layout.high[cols])
-    g[where] = values
+    kernels.mutate_genes(batch.genome, batch.hidden, np.ascontiguousarray(rate, dtype=np.float64), layout.connected,
+                         layout.hidden_max, layout.low, layout.high, float(step), stream_of(rng))
 
 
 class SelfAdaptiveMutation(Plugin[MutationParams]):

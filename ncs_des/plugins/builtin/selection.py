@@ -2,58 +2,53 @@
 
 All three are the same wheel (:func:`roulette`) over different weights:
 the summed fitness each action has in [M] (ZCS action selection), rule fitness
-(parents) and reciprocal fitness (deletion).
+(parents) and reciprocal fitness (deletion).  The arithmetic is compiled
+(:mod:`ncs_des.compiled.roulette`); the functions here take a numpy
+``Generator`` and draw from its stream.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ...compiled import roulette as wheels
+from ...compiled.stream import stream_of
 from ...oldpaths import renamed
 from ..base import P, Plugin
 from ..hookspecs import hookimpl
 
 #: fitness floor for the reciprocal in deletion (a zero-fitness rule is then
 #: the likeliest victim, not a division error).
-TINY = 1e-300
+TINY = wheels.TINY
+
+
+def _floats(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def spin(cum: np.ndarray, rng) -> int:
     """One draw from cumulative weights ``cum`` (whose total is positive)."""
-    i = int(cum.searchsorted(rng.random() * cum[-1], side="right"))
-    return i if i < len(cum) else len(cum) - 1  # u * total rounding up to total
+    return int(wheels.spin(_floats(cum), stream_of(rng)))
 
 
 def roulette(weights: np.ndarray, rng, n: int = 1) -> np.ndarray:
     """``n`` indices drawn with replacement, each with probability
     ``weights[i] / sum(weights)``.  Zero-weight entries are never drawn; all
     weights zero draws uniformly."""
-    cum = np.add.accumulate(weights)
-    if not cum[-1] > 0:
-        return rng.integers(0, len(weights), n)
-    if n == 1:
-        return np.array([spin(cum, rng)])
-    idx = cum.searchsorted(rng.random(n) * cum[-1], side="right")
-    return np.minimum(idx, len(cum) - 1, out=idx)
+    return wheels.wheel(_floats(weights), n, stream_of(rng))
 
 
 def one_after_another(weights: np.ndarray, arriving: np.ndarray, rng) -> np.ndarray:
     """Deletion of ``len(arriving)`` rows, one after the other, each drawn by
-    roulette on ``weights`` (modified in place) and its slot then weighing
-    ``arriving[j]``, as its newcomer will (the ``incoming`` contract of
-    ``ncs_select_deletion``)."""
-    rows = np.empty(len(arriving), dtype=np.int64)
-    for j in range(len(arriving)):
-        rows[j] = r = spin(np.add.accumulate(weights), rng)
-        weights[r] = arriving[j]
-    return rows
+    roulette on ``weights`` (a float64 array, modified in place) and its slot
+    then weighing ``arriving[j]``, as its newcomer will (the ``incoming``
+    contract of ``ncs_select_deletion``)."""
+    return wheels.one_after_another(weights, _floats(arriving), stream_of(rng))
 
 
 def inverse(f: np.ndarray) -> np.ndarray:
     """``1 / f`` (a new array), with zero fitness floored at :data:`TINY`."""
-    with np.errstate(divide="ignore"):
-        w = 1.0 / f
-    return w if np.isfinite(w.sum()) else 1.0 / np.maximum(f, TINY)
+    return wheels.reciprocal(_floats(f))
 
 
 def match_fitness(learner, ctx) -> np.ndarray:
@@ -76,15 +71,8 @@ class RouletteActionSelection(Plugin[P]):
 
     @hookimpl
     def ncs_select_action(self, learner, ctx):
-        if len(ctx.match) == 0:
-            return int(learner.rng.integers(0, learner.n_actions))
-        w = action_fitness(learner, ctx)
-        if not ctx.explore:
-            return int(w.argmax()) if w.any() else int(ctx.match_actions[0])
-        cum = w.cumsum()
-        if not cum[-1] > 0:  # all advocates have zero fitness
-            return int(ctx.match_actions[learner.rng.integers(0, len(ctx.match_actions))])
-        return spin(cum, learner.rng)
+        return int(wheels.select_action(ctx.match_actions, _floats(match_fitness(learner, ctx)), learner.n_actions,
+                                        bool(ctx.explore), stream_of(learner.rng)))
 
 
 class FitnessRouletteParents(Plugin[None]):
@@ -106,10 +94,9 @@ class InverseFitnessRouletteDeletion(Plugin[None]):
 
     @hookimpl
     def ncs_select_deletion(self, learner, n, incoming):
-        w = inverse(learner.pop.fitness)
         if incoming is None:
-            return roulette(w, learner.rng, n)
-        return one_after_another(w, 1.0 / np.maximum(incoming.fitness, TINY), learner.rng)
+            return roulette(inverse(learner.pop.fitness), learner.rng, n)
+        return wheels.victims(learner.pop.fitness, _floats(incoming.fitness), stream_of(learner.rng))
 
 #: the classes' old names (each now its plugin's name), still answered with a DeprecationWarning
 __getattr__ = renamed(__name__, {"InverseFitnessDeletion": "InverseFitnessRouletteDeletion"})

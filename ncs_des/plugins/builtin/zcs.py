@@ -12,29 +12,18 @@ Per step, in this order:
    the trial ended (then [A]-1 is cleared).
 
 A rule can be in both [A] and [A]-1 (it matched two successive states and
-advocated both actions); the order above then applies to it in turn.
+advocated both actions); the order above then applies to it in turn.  The
+arithmetic is compiled: :func:`ncs_des.compiled.bucket.pay_and_tax`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ...compiled import bucket
 from ...oldpaths import renamed
 from ..base import P, Plugin
 from ..hookspecs import hookimpl
-
-
-def bucket_brigade(f, action_set, prev_action_set, beta, gamma, reward):
-    """Steps 1, 2 and 4 on fitness array ``f`` in place; returns the bucket."""
-    fa = f[action_set]
-    bucket = beta * fa.sum()
-    if reward and len(action_set):  # steps 1 and 4 touch only [A]: one write (additions commute with step 2)
-        f[action_set] = fa * (1.0 - beta) + beta * reward / len(action_set)
-    else:
-        f[action_set] = fa * (1.0 - beta)
-    if len(prev_action_set):
-        f[prev_action_set] += gamma * bucket / len(prev_action_set)
-    return bucket
 
 
 def tax(f, rows, tau):
@@ -48,9 +37,8 @@ def pay_and_tax(learner, ctx, gamma: float, reward: float) -> None:
     only in these two).  The tax touches [M]-[A] only, disjoint from the
     reward's [A]: paying it after step 4 equals paying it between 2 and 4."""
     p = learner.params
-    f = learner.pop.fitness
-    bucket_brigade(f, ctx.action_set, learner.prev_action_set, p.beta, gamma, reward)
-    tax(f, ctx.match[~ctx.in_action_set], p.tau)
+    bucket.pay_and_tax(learner.pop.fitness, ctx.action_set, learner.prev_action_set, ctx.match, ctx.in_action_set,
+                       p.beta, gamma, float(reward), p.tau)
 
 
 class ZCSBucketBrigade(Plugin[P]):
