@@ -1,0 +1,242 @@
+"""The compiled kernels (ncs_des.compiled) against numpy, and the fused step against the stages one by one.
+
+A compiled stage must give the bits its numpy original gave: the same random numbers drawn in the
+same order, sums added in numpy's pairwise order, the same element-wise arithmetic.  Each kernel is
+checked here against the numpy code it replaced (written out below as the oracle), on inputs
+Hypothesis draws, and the fused step against a run whose stages are called one at a time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ncs_des.compiled import bucket, jit, mutation, roulette, sums
+from ncs_des.compiled.stream import integers, random, standard_normal, stream_of
+from ncs_des.plugins.hookspecs import hookimpl
+from ncs_des.runs.build import execute
+
+from conftest import make_loaded
+
+seeds = st.integers(0, 2**63)
+weights = st.lists(st.floats(0, 1e6, allow_nan=False) | st.just(0.0), min_size=1, max_size=300)
+
+
+# ------------------------------------------------------------- the random stream
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, kinds=st.lists(st.sampled_from(["random", "normal", "int"]), min_size=1, max_size=60),
+       n=st.integers(1, 2**32))
+def test_draws_from_a_kernel_are_numpys_draws_in_the_same_stream(seed, kinds, n):
+    compiled, plain = np.random.default_rng(seed), np.random.default_rng(seed)
+    s = stream_of(compiled)
+    for i, kind in enumerate(kinds):
+        if i % 3 == 2:  # numpy's own calls on the compiled generator in between: one state
+            assert compiled.random() == plain.random()
+        elif kind == "random":
+            assert random(s) == plain.random()
+        elif kind == "normal":
+            assert standard_normal(s) == plain.standard_normal()
+        else:
+            assert integers(s, n) == plain.integers(0, n)
+    assert compiled.bit_generator.state == plain.bit_generator.state
+
+
+def test_a_million_normals_take_every_branch_of_the_ziggurat():
+    """The tail (idx 0) and wedge branches are rare: a million draws reach both, and match numpy."""
+    import numba
+
+    @numba.njit
+    def normals(s, n):
+        out = np.empty(n)
+        for i in range(n):
+            out[i] = standard_normal(s)
+        return out
+
+    compiled, plain = np.random.default_rng(11), np.random.default_rng(11)
+    drawn = normals(stream_of(compiled), 1_000_000)
+    assert np.array_equal(drawn, plain.standard_normal(1_000_000))
+    assert np.abs(drawn).max() > 3.6  # past the ziggurat's base strip (r = 3.654): the tail branch ran
+
+
+def test_a_restored_state_is_the_state_the_kernels_draw_from():
+    rng = np.random.default_rng(3)
+    s = stream_of(rng)
+    saved = rng.bit_generator.state
+    first = [random(s) for _ in range(5)]
+    rng.bit_generator.state = saved  # as Learner.restore does: in place, the addresses stay right
+    assert [random(s) for _ in range(5)] == first
+
+
+# ------------------------------------------------------------- sums and wheels
+@settings(max_examples=60, deadline=None)
+@given(values=st.lists(st.floats(-1e300, 1e300, allow_nan=False), max_size=1200),
+       scale=st.sampled_from([1e-300, 1e-5, 1.0, 1e5]))
+def test_total_is_numpys_pairwise_sum_bit_for_bit(values, scale):
+    a = np.array(values, dtype=np.float64) * scale
+    assert sums.total(a) == a.sum() or (np.isnan(a.sum()) and np.isnan(sums.total(a)))
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 8, 9, 127, 128, 129, 255, 256, 1000, 4099])
+def test_total_at_the_block_edges(n):
+    a = np.random.default_rng(n).random(n) * 1e3
+    assert sums.total(a) == a.sum()
+
+
+def numpy_wheel(w, rng, n):  # selection.roulette before it was compiled
+    cum = np.add.accumulate(w)
+    if not cum[-1] > 0:
+        return rng.integers(0, len(w), n)
+    if n == 1:
+        i = int(cum.searchsorted(rng.random() * cum[-1], side="right"))
+        return np.array([min(i, len(cum) - 1)])
+    idx = cum.searchsorted(rng.random(n) * cum[-1], side="right")
+    return np.minimum(idx, len(cum) - 1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(w=weights, n=st.integers(1, 4), seed=seeds)
+def test_the_wheel_is_the_numpy_wheel(w, n, seed):
+    a = np.array(w)
+    compiled, plain = np.random.default_rng(seed), np.random.default_rng(seed)
+    assert np.array_equal(roulette.wheel(a, n, stream_of(compiled)), numpy_wheel(a, plain, n))
+    assert compiled.random() == plain.random()
+
+
+def test_the_wheel_draws_by_hand():
+    """Weights 1, 0, 3: cumulative 1, 1, 4; u * 4 below 1 picks 0, from 1 on picks 2, never 1."""
+    cum = np.array([1.0, 1.0, 4.0])
+    assert [roulette.pick(cum, u) for u in (0.0, 0.99, 1.0, 3.99, 4.0)] == [0, 0, 2, 2, 2]
+
+
+@settings(max_examples=40, deadline=None)
+@given(f=st.lists(st.floats(0, 1e3) | st.just(0.0), min_size=2, max_size=200),
+       incoming=st.lists(st.floats(0, 1e3), min_size=1, max_size=3), seed=seeds)
+def test_victims_one_after_another_as_numpy_drew_them(f, incoming, seed):
+    f, incoming = np.array(f), np.array(incoming)
+    compiled, plain = np.random.default_rng(seed), np.random.default_rng(seed)
+    with np.errstate(divide="ignore", over="ignore"):
+        w = 1.0 / f
+    w = w if np.isfinite(w.sum()) else 1.0 / np.maximum(f, roulette.TINY)
+    assert np.array_equal(roulette.reciprocal(f), w)
+    expected = []
+    for arriving in 1.0 / np.maximum(incoming, roulette.TINY):
+        cum = np.add.accumulate(w)
+        expected.append(min(int(cum.searchsorted(plain.random() * cum[-1], side="right")), len(w) - 1))
+        w[expected[-1]] = arriving
+    assert roulette.victims(f, incoming, stream_of(compiled)).tolist() == expected
+
+
+def test_action_selection_by_hand():
+    """[M] advocates 0, 2, 2 with fitness 1, 2, 5: sums 1, 0, 7; exploit takes 2; explore draws u
+    and takes 0 below 1/8, else 2."""
+    actions, fit = np.array([0, 2, 2]), np.array([1.0, 2.0, 5.0])
+    assert roulette.select_action(actions, fit, 3, False, stream_of(np.random.default_rng(0))) == 2
+    rng = np.random.default_rng(5)
+    u = np.random.default_rng(5).random()
+    assert roulette.select_action(actions, fit, 3, True, stream_of(rng)) == (0 if u * 8 < 1 else 2)
+    assert roulette.select_action(actions, np.zeros(3), 3, False, stream_of(rng)) == 0  # no fitness: [M]'s first
+
+
+# ------------------------------------------------------------- reinforcement and mutation
+def test_the_bucket_brigade_by_hand():
+    """beta 0.5, gamma 0.8, tau 0.1, reward 100; f = 10, 20, 30, 40, 50; [M] = 0, 1, 2 with [A] = 0, 1;
+    [A]-1 = 1, 4.  Bucket 0.5 * 30 = 15; [A]: f/2 + 0.5 * 100 / 2 -> 30, 35; [A]-1 gets 0.8 * 15 / 2 = 6
+    each -> rule 1 41, rule 4 56; rule 2 taxed -> 27."""
+    f = np.array([10.0, 20, 30, 40, 50])
+    paid = bucket.pay_and_tax(f, np.array([0, 1]), np.array([1, 4]), np.array([0, 1, 2]),
+                              np.array([True, True, False]), 0.5, 0.8, 100.0, 0.1)
+    assert paid == 15.0
+    assert f.tolist() == [30.0, 41.0, 27.0, 40.0, 56.0]
+
+
+def numpy_mutation(genome, hidden, rate, connected, hidden_max, low, high, step, rng):  # mutate_genes before
+    hit = rng.random(genome.shape) < rate[:, None]
+    if hidden.min() < hidden_max:
+        hit &= connected[hidden]
+    where = hit.nonzero()
+    noise = rng.standard_normal(len(where[0]))
+    genome[where] = np.minimum(np.maximum(genome[where] + step * noise, low[where[1]]), high[where[1]])
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, k=st.integers(1, 4), size=st.integers(1, 40), hidden_max=st.integers(1, 4),
+       step=st.sampled_from([1.0, 0.3]), bounded=st.booleans())
+def test_mutation_is_the_numpy_mutation(seed, k, size, hidden_max, step, bounded):
+    setup = np.random.default_rng(seed ^ 1)
+    genome = setup.uniform(-1, 1, (k, size))
+    hidden = setup.integers(0, hidden_max + 1, k)
+    rate = setup.uniform(0, 1, k)
+    node = setup.integers(-1, hidden_max, size)
+    connected = np.array([node < h for h in range(hidden_max + 1)])
+    low, high = (np.full(size, -1.0), np.full(size, 1.0)) if bounded else (np.full(size, -np.inf), np.full(size, np.inf))
+    expected = genome.copy()
+    compiled, plain = np.random.default_rng(seed), np.random.default_rng(seed)
+    numpy_mutation(expected, hidden, rate, connected, hidden_max, low, high, step, plain)
+    mutation.mutate_genes(genome, hidden, rate, connected, hidden_max, low, high, step, stream_of(compiled))
+    assert np.array_equal(genome, expected)
+    rates, plain_rates = rate.copy(), np.minimum(rate * np.exp(plain.standard_normal(k)), 0.5)
+    mutation.self_adapt(rates, 0.5, stream_of(compiled))
+    assert np.array_equal(rates, plain_rates)
+
+
+# ------------------------------------------------------------- the fused step
+class WrappedSelection:
+    """A wrapper on the action-selection hook that changes nothing: the learner must then call the
+    stages one by one (a wrapper sees every call), and learn exactly what the fused step learns."""
+
+    name = "wrapped-selection"
+
+    @hookimpl(wrapper=True)
+    def ncs_select_action(self, learner, ctx):
+        return (yield)
+
+
+def test_the_fused_step_learns_what_the_stages_learn_one_by_one():
+    loaded = make_loaded(learner={"population": 200}, run={"trials": 300, "max_steps_per_trial": 200})
+    _, fused, _ = execute(loaded, 0, [])
+    _, staged, _ = execute(loaded, 0, [WrappedSelection()])
+    assert fused.fused is not None and staged.fused is None
+    assert fused.ga_events > 100 and fused.step_count == staged.step_count
+    for key, value in fused.pop.state().items():
+        assert np.array_equal(value, staged.pop.state()[key]), key
+    assert fused.rng.bit_generator.state == staged.rng.bit_generator.state
+    assert np.array_equal(fused.births.drain(), staged.births.drain())
+
+
+def test_a_plugin_other_than_the_built_in_turns_the_fused_step_off(build):
+    from ncs_des.learner.fused import fused_settings
+    from ncs_des.plugins.builtin.selection import RouletteActionSelection
+
+    class Mine(RouletteActionSelection):  # a subclass is not the built-in: it may change anything
+        name = "mine"
+
+    _, pm, learner = build()
+    assert learner.fused is not None
+    size = learner.pop.layout.size
+    assert fused_settings(pm, learner.params, 4, size) is not None
+    builtin = pm.get_plugin("roulette")
+    pm.unregister(builtin)
+    mine = Mine.__new__(Mine)
+    mine.__dict__.update(builtin.__dict__)
+    pm.register(mine, name="roulette")
+    assert fused_settings(pm, learner.params, 4, size) is None
+    _, _, wrapped = build(observers=[WrappedSelection()])
+    assert wrapped.fused is None
+
+
+# ------------------------------------------------------------- the cache
+def test_the_cache_is_dropped_when_any_source_changes(tmp_path, monkeypatch):
+    (tmp_path / "a.py").write_text("x = 1\n")
+    cache = tmp_path / "__pycache__"
+    monkeypatch.setattr(jit, "HERE", tmp_path)
+    monkeypatch.setattr(jit, "CACHE", cache)
+    monkeypatch.setattr(jit, "STAMP", cache / "numba-sources.sha256")
+    jit.drop_stale_cache()
+    (cache / "a.f-1.py311.nbi").write_text("index")
+    jit.drop_stale_cache()  # same sources: kept
+    assert (cache / "a.f-1.py311.nbi").exists()
+    (tmp_path / "b.py").write_text("y = 2\n")  # another module of the package changed
+    jit.drop_stale_cache()
+    assert not (cache / "a.f-1.py311.nbi").exists()
