@@ -43,7 +43,8 @@ relative to the sets it was in.  Four plugins, one per stage:
 Covering is the scenario's covering stage: a new rule starts with the
 declared values (p_I, e_I, experience 0, as_size 1, time stamp 0) and the
 fitness covering gives it.  Choices the two papers leave open are the
-parameters below; docs/parameters.md gives each with its source.
+parameters below; docs/parameters.md gives each with its source.  The
+arithmetic is compiled (:mod:`ncs_des.compiled.xcs`).
 """
 
 from __future__ import annotations
@@ -51,25 +52,23 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from ...compiled import sums
+from ...compiled import xcs as kernels
+from ...compiled.stream import stream_of
 from ...oldpaths import renamed
 from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
-from .selection import TINY, one_after_another, roulette
+from .selection import one_after_another, roulette
 
 
 def prediction_array(learner, ctx) -> np.ndarray:
     """PA(a) for every action: the fitness-weighted mean prediction of [M]'s
     members advocating a (their plain mean if their fitness sums to 0; NaN
     for an action nobody in [M] advocates)."""
-    pop, n = learner.pop, learner.n_actions
-    p, f, acts = pop.trait("prediction")[ctx.match], pop.fitness[ctx.match], ctx.match_actions
-    weight = np.bincount(acts, weights=f, minlength=n)
-    count = np.bincount(acts, minlength=n)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        weighted = np.bincount(acts, weights=p * f, minlength=n) / weight
-        plain = np.bincount(acts, weights=p, minlength=n) / count
-    return np.where(weight > 0, weighted, plain)
+    pop = learner.pop
+    return kernels.prediction_array(pop.trait("prediction"), pop.fitness, ctx.match, ctx.match_actions,
+                                    learner.n_actions)
 
 
 class PredictionArrayParams(Strict):
@@ -85,12 +84,10 @@ class XCSPredictionArray(Plugin[PredictionArrayParams]):
 
     @hookimpl
     def ncs_select_action(self, learner, ctx):
-        if len(ctx.match) == 0:
-            return int(learner.rng.integers(0, learner.n_actions))
-        if ctx.explore and learner.rng.random() < self.params.p_explore:
-            advocated = np.unique(ctx.match_actions)
-            return int(advocated[learner.rng.integers(0, len(advocated))])
-        return int(np.nanargmax(prediction_array(learner, ctx)))
+        pop = learner.pop
+        return int(kernels.select_action(pop.trait("prediction"), pop.fitness, ctx.match, ctx.match_actions,
+                                         learner.n_actions, bool(ctx.explore), self.params.p_explore,
+                                         stream_of(learner.rng)))
 
 
 class ReinforcementParams(Strict):
@@ -106,20 +103,8 @@ class ReinforcementParams(Strict):
 
 def update_set(pop, rows: np.ndarray, payoff: float, p: ReinforcementParams) -> None:
     """Butz & Wilson's update of the rules ``rows`` (one set, no repeats) towards ``payoff``, in place."""
-    if not len(rows):
-        return
-    exp, pred, err = pop.trait("experience"), pop.trait("prediction"), pop.trait("error")
-    size, acc, fit = pop.trait("as_size"), pop.trait("accuracy"), pop.fitness
-    exp[rows] += 1.0
-    rate = np.where(exp[rows] < 1.0 / p.beta, 1.0 / exp[rows], p.beta)
-    pred[rows] += rate * (payoff - pred[rows])
-    err[rows] += rate * (np.abs(payoff - pred[rows]) - err[rows])
-    size[rows] += rate * (len(rows) - size[rows])
-    e = err[rows]
-    with np.errstate(divide="ignore"):
-        kappa = np.where(e < p.epsilon0, 1.0, p.alpha * (e / p.epsilon0) ** -p.nu)
-    acc[rows] = kappa
-    fit[rows] += p.beta * (kappa / kappa.sum() - fit[rows])
+    kernels.update_set(pop.trait("experience"), pop.trait("prediction"), pop.trait("error"), pop.trait("as_size"),
+                       pop.trait("accuracy"), pop.fitness, rows, float(payoff), p.beta, p.epsilon0, p.alpha, p.nu)
 
 
 class XCSReinforcement(Plugin[ReinforcementParams]):
@@ -146,7 +131,7 @@ class XCSReinforcement(Plugin[ReinforcementParams]):
         previous = learner.prev_action_set
         credited: tuple[np.ndarray, ...] = ()
         if len(previous):
-            best = np.nanmax(prediction_array(learner, ctx)) if len(ctx.match) else 0.0
+            best = kernels.best_of(prediction_array(learner, ctx))[1] if len(ctx.match) else 0.0
             update_set(pop, previous, self.last_reward + p.gamma * best, p)
             credited = (previous,)
         reward = float(ctx.outcome.reward)
@@ -188,7 +173,7 @@ class XCSGeneticAlgorithm(Plugin[GAParams]):
         """The GA in set ``rows`` if it is due there (1), else nothing (0)."""
         pop, step = learner.pop, float(learner.step_count)
         stamp = pop.trait("time_stamp")
-        if not len(rows) or step - stamp[rows].mean() <= self.params.theta_ga:
+        if not kernels.ga_due(stamp, rows, step, self.params.theta_ga):
             return 0
         stamp[rows] = step
         parents = rows[roulette(pop.fitness[rows], learner.rng, 2)]
@@ -211,9 +196,9 @@ class DeletionParams(Strict):
 
 def deletion_votes(pop, fitness, size, experience, p: DeletionParams) -> np.ndarray:
     """Each rule's deletion vote: ``size``, times mean F / F where experienced and unfit."""
-    mean = pop.fitness.mean()
-    weak = (experience > p.theta_del) & (fitness < p.delta * mean)
-    return np.where(weak, size * mean / np.maximum(fitness, TINY), size)
+    mean = sums.total(pop.fitness) / pop.size
+    return kernels.deletion_votes(mean, np.ascontiguousarray(fitness), np.ascontiguousarray(size),
+                                  np.ascontiguousarray(experience), p.theta_del, p.delta)
 
 
 class XCSDeletion(Plugin[DeletionParams]):
