@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ncs_des.compiled import bucket, jit, mutation, roulette, sums
+from ncs_des.compiled import bucket, constructivism, jit, mutation, roulette, sums, xcs
 from ncs_des.compiled.stream import integers, random, standard_normal, stream_of
 from ncs_des.plugins.hookspecs import hookimpl
 from ncs_des.runs.build import execute
@@ -181,6 +181,73 @@ def test_mutation_is_the_numpy_mutation(seed, k, size, hidden_max, step, bounded
     assert np.array_equal(rates, plain_rates)
 
 
+def numpy_construction(genome, hidden, psi, omega, node, low, high, hidden_max, rng):  # construct() before
+    psi[:] = np.minimum(psi * np.exp(rng.standard_normal(len(psi))), 1.0)
+    omega[:] = np.minimum(omega * np.exp(rng.standard_normal(len(omega))), 1.0)
+    event, add = rng.random(len(hidden)) < psi, rng.random(len(hidden)) < omega
+    if not event.any():
+        return
+    grow, shrink = event & add & (hidden < hidden_max), event & ~add & (hidden > 1)
+    for i in np.flatnonzero(grow).tolist():
+        cols = np.flatnonzero(node == hidden[i])
+        genome[i, cols] = rng.uniform(low[cols], high[cols])
+    hidden[grow] += 1
+    hidden[shrink] -= 1
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, k=st.integers(1, 4), size=st.integers(1, 30), hidden_max=st.integers(1, 4))
+def test_constructivism_is_the_numpy_constructivism(seed, k, size, hidden_max):
+    setup = np.random.default_rng(seed ^ 2)
+    genome, hidden = setup.uniform(-1, 1, (k, size)), setup.integers(1, hidden_max + 1, k)
+    psi, omega = setup.uniform(0, 1, k), setup.uniform(0, 1, k)
+    node, low = setup.integers(-1, hidden_max, size), setup.uniform(-2, 0, size)
+    high = low + setup.uniform(0, 2, size)
+    want = [a.copy() for a in (genome, hidden, psi, omega)]
+    compiled, plain = np.random.default_rng(seed), np.random.default_rng(seed)
+    numpy_construction(*want, node, low, high, hidden_max, plain)
+    constructivism.construct(genome, hidden, psi, omega, node, low, high, hidden_max, 1.0, stream_of(compiled))
+    for got, expected in zip((genome, hidden, psi, omega), want, strict=True):
+        assert np.array_equal(got, expected)
+    assert compiled.random() == plain.random()
+
+
+def numpy_update(exp, pred, err, size, acc, fit, rows, payoff, beta, eps0, alpha, nu):  # update_set before
+    exp[rows] += 1.0
+    rate = np.where(exp[rows] < 1.0 / beta, 1.0 / exp[rows], beta)
+    pred[rows] += rate * (payoff - pred[rows])
+    err[rows] += rate * (np.abs(payoff - pred[rows]) - err[rows])
+    size[rows] += rate * (len(rows) - size[rows])
+    e = err[rows]
+    with np.errstate(divide="ignore"):
+        kappa = np.where(e < eps0, 1.0, alpha * (e / eps0) ** -nu)
+    acc[rows] = kappa
+    fit[rows] += beta * (kappa / kappa.sum() - fit[rows])
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, n=st.integers(1, 60), payoff=st.floats(-1e3, 1e3))
+def test_the_xcs_set_update_is_the_numpy_update(seed, n, payoff):
+    setup = np.random.default_rng(seed)
+    traits = [setup.uniform(0, 30, 80) for _ in range(6)]
+    traits[0] = setup.integers(0, 12, 80).astype(float)  # experience: either side of 1 / beta
+    rows = setup.choice(80, n, replace=False)
+    want = [t.copy() for t in traits]
+    numpy_update(*want, rows, payoff, 0.2, 10.0, 0.1, 5.0)
+    xcs.update_set(*traits, rows, payoff, 0.2, 10.0, 0.1, 5.0)
+    for got, expected in zip(traits, want, strict=True):
+        assert np.array_equal(got, expected)
+
+
+def test_the_prediction_array_by_hand():
+    """[M] = rules 0, 1, 2 advocating 1, 1, 0; p = 10, 20, 30; F = 1, 3, 0: PA(1) = (10 + 60) / 4 = 17.5,
+    PA(0) the plain mean 30 (its fitness sums to 0), PA(2) NaN; the best is action 0."""
+    pa = xcs.prediction_array(np.array([10.0, 20, 30]), np.array([1.0, 3, 0]), np.array([0, 1, 2]),
+                              np.array([1, 1, 0]), 3)
+    assert pa[:2].tolist() == [30.0, 17.5] and np.isnan(pa[2])
+    assert xcs.best_of(pa) == (0, 30.0)
+
+
 # ------------------------------------------------------------- the fused step
 class WrappedSelection:
     """A wrapper on the action-selection hook that changes nothing: the learner must then call the
@@ -193,8 +260,10 @@ class WrappedSelection:
         return (yield)
 
 
-def test_the_fused_step_learns_what_the_stages_learn_one_by_one():
-    loaded = make_loaded(learner={"population": 200}, run={"trials": 300, "max_steps_per_trial": 200})
+@pytest.mark.parametrize("construction", ["none", "self_adaptive_constructivism"])
+def test_the_fused_step_learns_what_the_stages_learn_one_by_one(construction):
+    loaded = make_loaded(learner={"population": 200, "plugins": {"constructivism": construction}},
+                         run={"trials": 300, "max_steps_per_trial": 200})
     _, fused, _ = execute(loaded, 0, [])
     _, staged, _ = execute(loaded, 0, [WrappedSelection()])
     assert fused.fused is not None and staged.fused is None

@@ -2,7 +2,7 @@
 default (:class:`ncs_des.learner.fused.FusedStep` decides when):
 roulette action selection over [M], the ZCS bucket brigade, and the ZCS
 genetic algorithm with fitness-roulette parents, self-adaptive mutation, no
-constructivism and inverse-fitness-roulette deletion.  Each is the same
+or self-adaptive constructivism and inverse-fitness-roulette deletion.  Each is the same
 kernel the built-in plugin calls on its own (:mod:`.roulette`,
 :mod:`.bucket`, :mod:`.mutation`), composed here without a return to Python
 between stages, so the fused step and the stage-by-stage one give the same
@@ -16,14 +16,16 @@ from __future__ import annotations
 import numpy as np
 
 from .bucket import pay_and_tax
+from .constructivism import construct
 from .jit import kernel
 from .mutation import mutate_genes, self_adapt
 from .roulette import select_action, victims, wheel
 from .stream import random
 from .sums import total
 
-# GA settings, by position in the ``ga`` array of :func:`learn`
-GA_RATE, RATE_MAX, STEP = range(3)
+# GA settings, by position in the ``ga`` array of :func:`learn` (CONSTRUCT: 1.0 for self-adaptive
+# constructivism, 0.0 for none)
+GA_RATE, RATE_MAX, STEP, CONSTRUCT, CONSTRUCT_RATE_MAX = range(5)
 
 
 @kernel
@@ -44,11 +46,14 @@ def decide(f, match, match_actions, n_actions, explore, s):
 
 @kernel
 def learn(traits, genome, hidden, parents, birth, ids, next_id, step, action_set, prev_action_set, match,
-          in_action_set, zcs, reward, terminated, explore, ga, connected, hidden_max, low, high, s, born):
+          in_action_set, zcs, reward, terminated, explore, ga, connected, hidden_max, low, high, node, init_low,
+          init_high, s, born):
     """Reinforce, then (``explore``) maybe one GA event; returns ``([A]-1 for
     the next step, GA events, rows written or an empty array)``.
 
-    ``zcs``: ``(beta, gamma, tau)``; ``ga``: ``(ga_rate, rate_max, step)``;
+    ``zcs``: ``(beta, gamma, tau)``; ``ga``: ``(ga_rate, rate_max, step,
+    constructs, constructivism's rate_max)``; ``node``, ``init_low``,
+    ``init_high``: the genome layout's columns (constructivism's new nodes);
     ``born``: scratch where an event leaves its offspring for the birth log
     (``genome``, ``traits``, ``hidden``, ``parents``) and the ids and fitness
     of the rules they replaced."""
@@ -73,6 +78,9 @@ def learn(traits, genome, hidden, parents, birth, ids, next_id, step, action_set
         kid_traits[0, j] = f[chosen[j]]
     self_adapt(kid_traits[1], ga[RATE_MAX], s)
     mutate_genes(kid_genome, kid_hidden, kid_traits[1], connected, hidden_max, low, high, ga[STEP], s)
+    if ga[CONSTRUCT]:
+        construct(kid_genome, kid_hidden, kid_traits[2], kid_traits[3], node, init_low, init_high, hidden_max,
+                  ga[CONSTRUCT_RATE_MAX], s)
     written = victims(f, kid_traits[0], s)
     for j in range(2):
         old_ids[j] = ids[written[j]]

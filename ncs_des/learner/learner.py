@@ -376,7 +376,7 @@ class Learner:
             pop.traits, pop.genome, pop.hidden, pop.parents, pop.birth, pop.ids, pop.next_id, self.step_count,
             ctx.action_set, self.prev_action_set, ctx.match, ctx.in_action_set, fused.zcs, float(outcome.reward),
             bool(outcome.terminated), bool(ctx.explore), fused.ga, layout.connected, layout.hidden_max, layout.low,
-            layout.high, self.stream, fused.born)
+            layout.high, layout.node, layout.init_low, layout.init_high, self.stream, fused.born)
         self.prev_action_set = carried
         if events:
             self.ga_events += 1

@@ -15,11 +15,11 @@ that would leave that range changes nothing (the rates still adapt).
 
 from __future__ import annotations
 
-import numpy as np
-
+from ...compiled import constructivism as kernels
+from ...compiled.stream import stream_of
 from ..base import Plugin
 from ..hookspecs import hookimpl
-from .mutation import RateCap, self_adapt
+from .mutation import RateCap
 
 
 class NoConstructivism(Plugin[None]):
@@ -33,22 +33,11 @@ class NoConstructivism(Plugin[None]):
 
 
 def construct(batch, rng, rate_max: float) -> None:
-    """Self-adaptive constructivism on ``batch`` in place."""
-    batch.psi[:] = self_adapt(batch.psi, rng, rate_max)
-    batch.omega[:] = self_adapt(batch.omega, rng, rate_max)
-    n = len(batch)
-    event = rng.random(n) < batch.psi
-    add = rng.random(n) < batch.omega
-    if not event.any():
-        return
+    """Self-adaptive constructivism on ``batch`` in place (compiled:
+    :func:`ncs_des.compiled.constructivism.construct`)."""
     layout = batch.layout
-    grow = event & add & (batch.hidden < layout.hidden_max)
-    shrink = event & ~add & (batch.hidden > 1)
-    for i in np.flatnonzero(grow).tolist():  # at most a few offspring per GA event
-        cols = layout.node_columns(int(batch.hidden[i]))
-        batch.genome[i, cols] = rng.uniform(layout.init_low[cols], layout.init_high[cols])
-    batch.hidden[grow] += 1
-    batch.hidden[shrink] -= 1
+    kernels.construct(batch.genome, batch.hidden, batch.psi, batch.omega, layout.node, layout.init_low,
+                      layout.init_high, layout.hidden_max, float(rate_max), stream_of(rng))
 
 
 class SelfAdaptiveConstructivism(Plugin[RateCap]):
