@@ -19,14 +19,11 @@ from helpers import make
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
-class FixedRandom:
-    """An rng whose ``random()`` returns the given values in turn."""
-
-    def __init__(self, *values):
-        self.values = list(values)
-
-    def random(self):
-        return self.values.pop(0)
+def first_draw_near(u: float) -> np.random.Generator:
+    """A generator whose first ``random()`` is within 0.01 of ``u`` (the compiled wheels draw from a
+    numpy generator's own stream, so the test picks a seed rather than faking the draw)."""
+    seed = next(s for s in range(10_000) if abs(np.random.default_rng(s).random() - u) < 0.01)
+    return np.random.default_rng(seed)
 
 
 def stub_learner(fitness, advocated, u=None, tau=0.1):
@@ -36,7 +33,7 @@ def stub_learner(fitness, advocated, u=None, tau=0.1):
     return SimpleNamespace(
         pop=SimpleNamespace(fitness=np.asarray(fitness, dtype=np.float64)),
         params=SimpleNamespace(tau=tau),
-        rng=FixedRandom(*(() if u is None else (u,))),
+        rng=first_draw_near(0.5 if u is None else u),
         n_actions=3,
         advocacy=lambda rows, inputs: advocated[rows][None, :],
     )
@@ -55,17 +52,21 @@ X = np.zeros(3)
 def test_no_member_matches_drops_with_the_whole_action_set():
     learner = stub_learner([10.0, 20.0, 30.0], [-1, -1, -1])
     ctx = running(1, [0, 1, 2])
+    before = learner.rng.bit_generator.state
     assert continue_or_drop(learner, ctx, X) is False
     assert ctx.action_set.tolist() == [0, 1, 2]
     assert learner.pop.fitness.tolist() == [10.0, 20.0, 30.0]  # nobody taxed
+    assert learner.rng.bit_generator.state == before  # no roulette: nothing drawn
 
 
 def test_all_members_match_the_same_action_continue_unchanged():
     learner = stub_learner([10.0, 20.0, 30.0], [1, 1, 1])
     ctx = running(1, [0, 1, 2])
+    before = learner.rng.bit_generator.state
     assert continue_or_drop(learner, ctx, X) is True
     assert ctx.action == 1 and ctx.action_set.tolist() == [0, 1, 2]
     assert learner.pop.fitness.tolist() == [10.0, 20.0, 30.0]
+    assert learner.rng.bit_generator.state == before  # no roulette: nothing drawn
 
 
 def test_pick_in_drop_set_drops_and_leaves_only_the_drop_set():
@@ -91,9 +92,11 @@ def test_continue_set_switches_to_the_action_it_now_backs_most():
     # all match, but rows 1 and 2 (fitness 20 + 30) now advocate action 2 against row 0's 10 for action 1
     learner = stub_learner([10.0, 20.0, 30.0], [1, 2, 2], tau=0.1)
     ctx = running(1, [0, 1, 2])
+    before = learner.rng.bit_generator.state
     assert continue_or_drop(learner, ctx, X) is True
     assert ctx.action == 2 and ctx.action_set.tolist() == [1, 2]
     assert learner.pop.fitness.tolist() == pytest.approx([9.0, 20.0, 30.0])  # row 0 treated as [D]
+    assert learner.rng.bit_generator.state == before  # no roulette: nothing drawn
 
 
 # ------------------------------------------------------------- semi-Markov
