@@ -37,12 +37,14 @@ class _Clock:
     def __init__(self):
         self.trials = 0
         self.mark = None
+        self.cpu_mark = None
 
     @hookimpl
     def ncs_trial_end(self, learner, record):
         self.trials += 1
         if self.trials == TRANSIENT:
             self.mark = (time.perf_counter(), learner.step_count)
+            self.cpu_mark = time.process_time()
 
 
 def woods1(trials: int, population: int, seed: int, overrides=()) -> Loaded:
@@ -71,16 +73,19 @@ def _set(overrides) -> str:
 
 
 def time_run(loaded: Loaded):
-    """``(steps, seconds, steady_rate)`` of one run of ``loaded`` (records built
-    every trial); ``steady_rate`` is steps/s after the first TRANSIENT trials."""
+    """``(steps, seconds, steady_rate, steady_cpu_rate)`` of one run of ``loaded``
+    (records built every trial); the steady rates are steps per second of wall
+    time and of this process's CPU time after the first TRANSIENT trials (the
+    CPU figure is the one to compare on a shared machine)."""
     clock = _Clock()
     t0 = time.perf_counter()
     _, learner, _ = execute(loaded, 0, [clock])
-    t1 = time.perf_counter()
-    steady = float("nan")
-    if clock.mark is not None and learner.step_count > clock.mark[1]:
+    t1, c1 = time.perf_counter(), time.process_time()
+    steady = steady_cpu = float("nan")
+    if clock.mark is not None and clock.cpu_mark is not None and learner.step_count > clock.mark[1]:
         steady = (learner.step_count - clock.mark[1]) / (t1 - clock.mark[0])
-    return learner.step_count, t1 - t0, steady
+        steady_cpu = (learner.step_count - clock.mark[1]) / max(c1 - clock.cpu_mark, 1e-9)
+    return learner.step_count, t1 - t0, steady, steady_cpu
 
 
 def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int = 3, overrides=()) -> float:
@@ -99,18 +104,22 @@ def bench(trials: int = 4000, population: int = 1000, seed: int = 1, repeat: int
     trials = cfg.run.trials
     steady_too = trials > TRANSIENT
     best = 0.0
-    steadies = []
+    steadies, cpus = [], []
     for i in range(repeat):
-        steps, secs, steady = time_run(loaded)
+        steps, secs, steady, cpu = time_run(loaded)
         rate = steps / secs
         best = max(best, rate)
         steadies.append(steady)
+        cpus.append(cpu)
         after = f"; after trial {TRANSIENT}: {steady:,.0f} steps/s" if steady_too and np.isfinite(steady) else ""
+        after += f" ({cpu:,.0f} per CPU-second)" if steady_too and np.isfinite(cpu) else ""
         print(f"  run {i + 1}: {steps} steps in {secs:.2f} s = {rate:,.0f} steps/s{after}")
     print(f"best: {best:,.0f} environment steps per second (one core), whole run")
     finite = [v for v in steadies if np.isfinite(v)]
     if steady_too and finite:
         print(f"best: {max(finite):,.0f} environment steps per second (one core), after the first {TRANSIENT} trials")
+        print(f"best: {max(v for v in cpus if np.isfinite(v)):,.0f} environment steps per CPU-second, "
+              f"after the first {TRANSIENT} trials")
     else:
         print(f"(no figure after the first {TRANSIENT} trials, the rule-base's transient: the run has {trials}; "
               f"--trials above {TRANSIENT} gives one)")

@@ -40,7 +40,7 @@ def main(trials: int, every: int, bench: bool = False) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             sets = ['record.observers=["tensorboard"]', f"params.tensorboard.every={every}",
                     f"params.tensorboard.dir={tmp}"]
-            _, whole, _ = time_run(woods1(trials, 1000, 1, sets))
+            _, whole, _, _ = time_run(woods1(trials, 1000, 1, sets))
         print(f"# .venv/bin/python reproduce/bench/tensorboard_share.py {trials} {every} --bench")
         print(f"observer: {spent[0] * 1e6 / trials:.1f} us a trial ({spent[1]} calls, {spent[0]:.3f} s); "
               f"run: {whole * 1e6 / trials:.1f} us a trial ({whole:.3f} s); share {spent[0] / whole:.2%}")
