@@ -51,9 +51,11 @@ def select_action(prediction, fitness, match, match_actions, n_actions, explore,
     probability ``p_explore`` when exploring, else the best of the prediction array."""
     if len(match) == 0:
         return integers(s, n_actions)
-    if explore and random(s) < p_explore:
-        advocated = np.unique(match_actions)
-        return advocated[integers(s, len(advocated))]
+    if explore and random(s) < p_explore:  # np.unique(match_actions)[integers(...)]: the advocated in order
+        seen = np.zeros(n_actions, dtype=np.bool_)
+        for a in match_actions:
+            seen[a] = True
+        return np.flatnonzero(seen)[integers(s, seen.sum())]
     return best_of(prediction_array(prediction, fitness, match, match_actions, n_actions))[0]
 
 
