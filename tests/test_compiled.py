@@ -170,7 +170,8 @@ def test_mutation_is_the_numpy_mutation(seed, k, size, hidden_max, step, bounded
     rate = setup.uniform(0, 1, k)
     node = setup.integers(-1, hidden_max, size)
     connected = np.array([node < h for h in range(hidden_max + 1)])
-    low, high = (np.full(size, -1.0), np.full(size, 1.0)) if bounded else (np.full(size, -np.inf), np.full(size, np.inf))
+    edge = 1.0 if bounded else np.inf
+    low, high = np.full(size, -edge), np.full(size, edge)
     expected = genome.copy()
     compiled, plain = np.random.default_rng(seed), np.random.default_rng(seed)
     numpy_mutation(expected, hidden, rate, connected, hidden_max, low, high, step, plain)
@@ -309,3 +310,45 @@ def test_the_cache_is_dropped_when_any_source_changes(tmp_path, monkeypatch):
     (tmp_path / "b.py").write_text("y = 2\n")  # another module of the package changed
     jit.drop_stale_cache()
     assert not (cache / "a.f-1.py311.nbi").exists()
+
+
+# ------------------------------------------------------------- edges the compiled paths must take
+def test_empty_sets_and_zero_weights_draw_as_numpy_does():
+    compiled, plain = np.random.default_rng(21), np.random.default_rng(21)
+    s = stream_of(compiled)
+    empty = np.empty(0, dtype=np.int64)
+    assert roulette.select_action(empty, np.empty(0), 4, True, s) == plain.integers(0, 4)  # no [M]: any action
+    assert np.array_equal(roulette.wheel(np.zeros(5), 3, s), plain.integers(0, 5, 3))  # no fitness: uniform
+    actions = np.array([2, 0, 2])
+    assert roulette.select_action(actions, np.zeros(3), 4, True, s) == actions[plain.integers(0, 3)]
+    f = np.array([1.0, 2.0])
+    assert bucket.pay_and_tax(f, empty, empty, empty, np.empty(0, dtype=np.bool_), 0.2, 0.7, 100.0, 0.1) == 0.0
+    assert f.tolist() == [1.0, 2.0]  # an empty [A] pays and earns nothing
+    assert compiled.bit_generator.state == plain.bit_generator.state
+
+
+def test_zero_fitness_is_the_likeliest_victim_not_a_division_error():
+    f = np.array([5.0, 0.0, 5.0])
+    w = roulette.reciprocal(f)
+    assert w[1] == 1.0 / roulette.TINY and w[0] == 0.2  # 1/0 floored at TINY: finite weights
+    assert roulette.victims(f, np.array([1.0]), stream_of(np.random.default_rng(0))).tolist() == [1]
+
+
+def test_the_smallest_rule_base_runs_the_fused_step():
+    """Two rules (a scenario's least): both offspring of a GA event can overwrite the same row."""
+    loaded = make_loaded(learner={"population": 2, "hidden": 1, "hidden_max": 1},
+                         run={"trials": 20, "max_steps_per_trial": 30})
+    _, fused, _ = execute(loaded, 0, [])
+    _, staged, _ = execute(loaded, 0, [WrappedSelection()])
+    assert fused.fused is not None and fused.ga_events > 0
+    for key, value in fused.pop.state().items():
+        assert np.array_equal(value, staged.pop.state()[key]), key
+
+
+def test_mutation_keeps_genes_within_their_bounds():
+    rng = np.random.default_rng(4)
+    genome = rng.uniform(-1, 1, (3, 50))
+    low, high = np.full(50, -0.5), np.full(50, 0.25)
+    mutation.mutate_genes(genome, np.array([4, 4, 4]), np.ones(3), np.ones((5, 50), dtype=bool), 4, low, high, 10.0,
+                          stream_of(rng))  # every gene hit by a step of s.d. 10
+    assert genome.min() == -0.5 and genome.max() == 0.25
