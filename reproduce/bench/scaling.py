@@ -6,8 +6,9 @@ Usage: .venv/bin/python reproduce/bench/scaling.py [--checkout PATH] [--sizes 10
 At each size P, one after the other, each in its own subprocess (one thread):
   * ncs-des bench (the ZCS-style NCS on Woods1): ``PATH/.venv/bin/ncs-des bench --population P --trials T
     --repeat 1``, T from --ncs-trials (fewer at large P, so that a point takes at most a minute or two),
-    and ``bench --trials 1`` at P, the startup (imports, checks, building P rules) whose CPU time the
-    net rate leaves out;
+    and ``bench --trials 1`` at P, the startup (imports, checks, building P rules, and the first trial,
+    the same trial as the long run's with the same seed): the net rate is the steps of trials 2..T over
+    the CPU seconds of the difference;
   * XCSF ternary and XCSF neural on the same Woods1 (reproduce/bench/versus_xcsf.py's xcsf_woods1: its
     explore/exploit alternation, make_xcs's settings, pop_size P), CPU time of the trial loop, for a
     number of steps (--ternary-steps, --neural-steps: fewer at large P), the last trial cut short there.
@@ -175,10 +176,11 @@ def main(argv=None) -> None:
         point = {}
         start = vx.ncs_bench(checkout, 1, p, args.seed, wait4=True)
         run = vx.ncs_bench(checkout, trials["ncs"][i], p, args.seed, wait4=True)
-        net = run["cpu"] - start["cpu"]
+        # trials 2..T: the startup run (same seed and P) is the run's first trial, so the difference is exact
+        net, net_steps = run["cpu"] - start["cpu"], run["steps"] - start["steps"]
         point["zcs"] = {**run, "trials": trials["ncs"][i], "startup": start["cpu"],
                         "rate_wall": run["steps"] / run["wall"], "rate_cpu": run["steps"] / run["cpu"],
-                        "rate_net": run["steps"] / net if net > 0 else float("nan")}  # fmt: skip
+                        "rate_net": net_steps / net if net > 0 else float("nan")}  # fmt: skip
         for kind in ("ternary", "neural"):
             r = xcsf_point(kind, p, trials[kind][i], args.seed)
             point[kind] = {**r, "rate_wall": r["steps"] / r["wall"],
@@ -193,8 +195,8 @@ def main(argv=None) -> None:
         args.out.write_text(text, encoding="utf-8")
     if args.figure:
         plot(sizes, points, args.figure,
-             f"Woods1, one core: ncs-des at {vx.checkout_commit(checkout)} against XCSF "
-             f"({started:%Y-%m-%d})")  # fmt: skip
+             f"Woods1, one core, {started:%Y-%m-%d}: ncs-des bench against XCSF (PyPI xcsf)\n"
+             f"ncs-des at {vx.checkout_commit(checkout)}")  # fmt: skip
 
 
 def report(args, checkout, sizes, points, started, load0, load1) -> str:
@@ -205,9 +207,10 @@ def report(args, checkout, sizes, points, started, load0, load1) -> str:
         f"# {started:%Y-%m-%d %H:%M} UTC; ncs-des checkout {checkout} at {vx.checkout_commit(checkout)}; harness at "
         f"{vx.checkout_commit(REPO)}; xcsf {metadata.version('xcsf')}; {os.cpu_count()} cores, load average "
         f"{load0[0]:.1f} before, {load1[0]:.1f} after",
-        "# steps/s on Woods1, one core. CPU: ncs-des the bench subprocess's CPU time, net: less that of `bench",
-        "# --trials 1` at the same P (startup); XCSF the trial loop's process_time. wall: ncs-des the run as the",
-        "# bench prints it, XCSF the loop's perf_counter. One measurement per point; XCSF trials: those begun.",
+        "# steps/s on Woods1, one core. CPU: ncs-des the bench subprocess's CPU time; net: its steps and CPU less",
+        "# those of `bench --trials 1` at the same P and seed (startup and trial 1); XCSF the trial loop's",
+        "# process_time. wall: ncs-des the run as the bench prints it, XCSF the loop's perf_counter. One",
+        "# measurement per point; XCSF trials: those begun (the last one cut short at the step budget).",
         f"# ncs-des bench --trials {args.ncs_trials}; XCSF ternary steps {args.ternary_steps}, "
         f"neural {args.neural_steps}",
         "",

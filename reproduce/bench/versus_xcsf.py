@@ -22,7 +22,8 @@ Each round measures, in an order that rotates from round to round:
 
 Timing.  ncs-des: the steps and seconds the bench prints (wall time of the run itself), and the
 subprocess's CPU time from resource.getrusage(RUSAGE_CHILDREN) before and after it; "CPU" rates divide
-the steps by all of the subprocess's CPU, "net" rates by that less the round's startup-* CPU.  XCSF:
+the steps by all of the subprocess's CPU, "net" rates the steps less startup-*'s by that CPU less
+startup-*'s (medians over the rounds: startup and a first trial).  XCSF:
 time.process_time and time.perf_counter around the trial loop (building XCSF, which fills its
 population with random rules, is outside it).  Every process runs with one thread (OMP, OpenBLAS,
 MKL, numba; XCSF's omp_num_threads = 1).  Wall rates suffer from whatever else the machine runs;
@@ -146,8 +147,10 @@ def checkout_commit(checkout: Path) -> str:
         return subprocess.run(["git", "-C", str(checkout), *args], capture_output=True, text=True).stdout.strip()
 
     commit = git("rev-parse", "--short", "HEAD") or "unknown commit"
-    dirty = git("status", "--porcelain", "--untracked-files=no")
-    return commit + (" with uncommitted changes" if dirty else "")
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", "ncs_des", "pyproject.toml")
+    code = git("log", "-1", "--format=%h", "--", "ncs_des", "pyproject.toml")
+    return commit + (f" (ncs_des/, pyproject.toml last changed at {code})" if code and code != commit else "") + (
+        " with uncommitted changes to ncs_des/ or pyproject.toml" if dirty else "")
 
 
 # ------------------------------------------------------------------------------------------------- XCSF
@@ -240,11 +243,15 @@ def fmt_range(values, digits: int = 0) -> str:
     return f"{med} ({f.format(min(values))}-{f.format(max(values))})"
 
 
-def rates(m: dict, startup: float | None) -> dict:
-    """Steps per second of measurement ``m``: wall, cpu, net (cpu less ``startup``), steady."""
+def rates(m: dict, startup: tuple[float, float] | None) -> dict:
+    """Steps per second of measurement ``m``: wall, cpu, net (steps and cpu less ``startup``'s
+    (steps, cpu); None: as cpu), steady."""
     out = {"wall": m["steps"] / m["wall"], "cpu": m["steps"] / m["cpu"], "steady": m.get("steady")}
-    net = m["cpu"] - startup if startup is not None else None
-    out["net"] = m["steps"] / net if net and net > 0 else (out["cpu"] if startup is None else None)
+    if startup is None:
+        out["net"] = out["cpu"]
+    else:
+        net = m["cpu"] - startup[1]
+        out["net"] = (m["steps"] - startup[0]) / net if net > 0 else None
     return out
 
 
@@ -318,7 +325,9 @@ def report(args, checkout: Path, results: list[dict], only: list[str], started, 
 
     def startup(name):  # the median over rounds: one `bench --trials 1` is as noisy as the runs
         key = "startup-acc" if name.startswith("acc") else "startup-zcs"
-        return statistics.median(row[key]["cpu"] for row in results) if key in results[0] else None
+        if key not in results[0]:
+            return None
+        return tuple(statistics.median(row[key][k] for row in results) for k in ("steps", "cpu"))
 
     per = {name: [rates(row[name], startup(name) if name not in ("ternary", "neural") else None)
                   for row in results] for name in only}  # fmt: skip
@@ -334,8 +343,9 @@ def report(args, checkout: Path, results: list[dict], only: list[str], started, 
         f"{args.neural_trials} (neural) trials, explore and exploit in turn, at most {args.xcsf_max_steps:,} steps",
         "# steps/s: median (min-max) over rounds. wall: ncs-des as its bench prints it (the run alone), XCSF the",
         "# loop's perf_counter; CPU: ncs-des the subprocess's whole CPU time (getrusage RUSAGE_CHILDREN), XCSF the",
-        "# loop's process_time; net: ncs-des CPU less the median CPU of `bench --trials 1` (startup; rough when the",
-        "# startup is a large share of the run: it varies by tenths of a second), XCSF as CPU.",
+        "# loop's process_time; net: ncs-des steps and CPU less the median steps and CPU of `bench --trials 1`",
+        "# (startup and a trial; rough when the startup is a large share of the run: it varies by tenths of a",
+        "# second), XCSF as CPU.",
         "",
     ]
     names = {"zcs": "ncs-des ZCS-style NCS, Woods1 (bench)", "acc": "ncs-des accuracy-based NCS, Woods1 (bench --set)",
