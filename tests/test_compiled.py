@@ -352,3 +352,13 @@ def test_mutation_keeps_genes_within_their_bounds():
     mutation.mutate_genes(genome, np.array([4, 4, 4]), np.ones(3), np.ones((5, 50), dtype=bool), 4, low, high, 10.0,
                           stream_of(rng))  # every gene hit by a step of s.d. 10
     assert genome.min() == -0.5 and genome.max() == 0.25
+
+
+@settings(max_examples=40, deadline=None)
+@given(acts=st.lists(st.integers(-1, 8), max_size=300))
+def test_the_match_set_is_numpys(acts):
+    from ncs_des.compiled.matching import match_set
+
+    a = np.array(acts, dtype=np.int64)
+    rows, actions = match_set(a)
+    assert np.array_equal(rows, (a >= 0).nonzero()[0]) and np.array_equal(actions, a[a >= 0])

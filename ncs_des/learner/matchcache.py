@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..compiled.matching import match_set
+
 
 class MatchCache:
     """``compute(rows, inputs) -> int array (len(inputs), len(rows))``.
@@ -43,9 +45,7 @@ class MatchCache:
         """Return ``(match_rows, match_actions)`` for input ``x``."""
         if self.capacity == 0:
             self.misses += 1
-            acts = self._compute(None, x[None, :])[0]
-            rows = (acts >= 0).nonzero()[0]
-            return rows, acts[rows]
+            return match_set(self._compute(None, x[None, :])[0])
         if self._pending:
             self._flush()
         key = x.tobytes()
@@ -61,9 +61,7 @@ class MatchCache:
             self._sets.append(None)
         sets = self._sets[slot]
         if sets is None:
-            acts = self._table[slot]
-            rows = (acts >= 0).nonzero()[0]
-            sets = self._sets[slot] = (rows, acts[rows])
+            sets = self._sets[slot] = match_set(self._table[slot])
         return sets
 
     def state(self) -> dict:
