@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import select
 import signal
 import socket
@@ -36,10 +37,10 @@ import pytest
 
 from ncs_des.errors import ScenarioError
 from ncs_des.link import Bump, Goal, Heartbeat, Hello, LinkError, Motor, Ready, RobotHello, Sensors, Stop, TrialStart
-from ncs_des.link.transport import listen
+from ncs_des.link.transport import Connection, listen
 from ncs_des.worlds.arena import EventArena, SteppedArena
 from ncs_des.worlds.arena.config import ArenaConfig
-from ncs_des.worlds.robot.linuxbot import LINK_KEYS, Faults, LinuxBot, Server, arena_table
+from ncs_des.worlds.robot.linuxbot import LINK_KEYS, Faults, LinuxBot, Server, arena_table, serve_connection
 
 NORTH = (1.1, 0.85, 90.0)  # facing the north wall, 0.73 m from it
 BUMP_MS, REVERSE_MS, GOAL_REFLEX_MS = 5990, 820, 2110  # stepped
@@ -394,6 +395,52 @@ def test_the_server_in_process_speaks_the_protocol(served, physics):
     line = server.wait_lines(1)[0]
     assert line.startswith("connection 1 from tcp://127.0.0.1:") and "closed by the learner" in line
     assert "1 trials, 1 bumps, 0 goals" in line
+
+
+class GoneAfter(Connection):
+    """The server's side of a real loopback connection whose learner, as soon as the server has read
+    its message of type ``last``, closes with a reset (its unread messages discarded, SO_LINGER 0);
+    once the reset has reached the server's socket (select: it is readable), every later read gets
+    nothing, so the server's next send meets the broken link before any read sees the close: the
+    order the race of test_the_server_in_process_speaks_the_protocol takes now and then, every time."""
+
+    def __init__(self, server_side: Connection, learner: socket.socket, last: type):
+        super().__init__(server_side.sock, "learner", server_side.address)
+        self.learner, self.last, self.gone = learner, last, False
+
+    def recv(self, timeout):
+        if self.gone:
+            return None  # the close is there to read, but this read got nothing first
+        msg = super().recv(timeout)
+        if isinstance(msg, self.last):
+            self.learner.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, b"\x01\0\0\0\0\0\0\0")
+            self.learner.close()
+            assert select.select([self.sock], [], [], WAIT)[0], "no reset reached the server"
+            self.gone = True
+        return msg
+
+
+@pytest.mark.parametrize(("messages", "last", "why"), [
+    # after its stop, the run's end, a broken send is the learner's close ...
+    (["trial_start", "stop"], Stop, "closed by the learner"),
+    # ... and before it, a broken link
+    (["trial_start", "motor"], Motor, r"the link broke \({at}: the connection broke while sending \((Connection "
+                                      r"reset by peer|Broken pipe)\)\)"),
+], ids=["after-stop", "mid-run"])  # fmt: skip
+def test_a_send_broken_by_the_learners_close_after_its_stop_is_a_close(messages, last, why):
+    with listen("tcp://127.0.0.1:0") as listener:
+        learner = socket.create_connection(("127.0.0.1", int(listener.address.rsplit(":", 1)[1])), timeout=WAIT)
+        server_side = listener.accept(WAIT)
+    wire = {"trial_start": {"type": "trial_start", "trial": 0}, "stop": {"type": "stop"},
+            "motor": {"type": "motor", "action": "forward", "index": 0}}  # fmt: skip
+    hello = {"type": "hello", "protocol": 1, "client": "raw test", "scenario": "s"}
+    learner.sendall(b"".join((json.dumps(m) + "\n").encode() for m in [hello] + [wire[k] for k in messages]))
+    conn = GoneAfter(server_side, learner, last)
+    line = serve_connection(conn, ArenaConfig(kind="arena", start_pose=list(NORTH)), speed=20.0)
+    assert conn.gone and conn.sent >= 2  # the hello and the trial's first reading, before the reset
+    at = server_side.address
+    assert re.match(f"connection 1 from {re.escape(at)}: {why.format(at=re.escape(at))}; ", line), line
+    assert "1 trials, 0 bumps, 0 goals" in line
 
 
 def test_the_server_refuses_an_out_of_spec_message_with_an_error(served):

@@ -461,6 +461,7 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
     outbox = _Outbox(conn, faults, random.Random(faults.seed + number))
     why = "closed by the learner"
     start = None
+    said_stop = False  # the learner's last command was stop, the run's end: it closes next
     try:
         first = conn.recv(HELLO_TIMEOUT_S)
         if first is None:
@@ -477,7 +478,9 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
             for msg in bot.advance_to((wall - start) * 1000.0 * speed):
                 outbox.put(msg)
             if outbox.error is not None:
-                why = f"the link broke ({outbox.error})"
+                # after its stop the learner closes: a send it did not wait for meets a broken pipe or
+                # a reset (whether that send or the read of its close comes first is a race), a close
+                why = "closed by the learner" if said_stop else f"the link broke ({outbox.error})"
                 break
             wait = start + bot.next_due() / (1000.0 * speed) - time.monotonic()
             if end is not None:
@@ -491,6 +494,8 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
             if isinstance(msg, wire.Error):
                 why = f"the learner reported an error: {msg.message[:200]}"
                 break
+            if not isinstance(msg, wire.Heartbeat):
+                said_stop = isinstance(msg, wire.Stop)
             for out in bot.handle(msg):
                 outbox.put(out)
         else:
