@@ -397,47 +397,61 @@ def test_the_server_in_process_speaks_the_protocol(served, physics):
     assert "1 trials, 1 bumps, 0 goals" in line
 
 
+LINES = {"trial_start": {"type": "trial_start", "trial": 0}, "stop": {"type": "stop"},
+         "motor": {"type": "motor", "action": "forward", "index": 0}}
+
+
+def lines(*names) -> bytes:
+    return b"".join((json.dumps(LINES[n]) + "\n").encode() for n in names)
+
+
 class GoneAfter(Connection):
     """The server's side of a real loopback connection whose learner, as soon as the server has read
-    its message of type ``last``, closes with a reset (its unread messages discarded, SO_LINGER 0);
-    once the reset has reached the server's socket (select: it is readable), every later read gets
-    nothing, so the server's next send meets the broken link before any read sees the close: the
-    order the race of test_the_server_in_process_speaks_the_protocol takes now and then, every time."""
+    its message of type ``after``, sends ``tail`` and closes with a reset (SO_LINGER 0), which has
+    reached the server's socket (poll: hung up) before the server goes on.  With ``deaf``, every later
+    read gets nothing, as if the server's send came before the read of the close.  Either way the
+    server's next send meets the broken link first: the orders the race of
+    test_the_server_in_process_speaks_the_protocol takes now and then, every time."""
 
-    def __init__(self, server_side: Connection, learner: socket.socket, last: type):
+    def __init__(self, server_side: Connection, learner: socket.socket, after: type, tail: bytes, deaf: bool):
         super().__init__(server_side.sock, "learner", server_side.address)
-        self.learner, self.last, self.gone = learner, last, False
+        self.learner, self.after, self.tail, self.deaf = learner, after, tail, deaf
+        self.gone = False
 
     def recv(self, timeout):
-        if self.gone:
+        if self.gone and self.deaf:
             return None  # the close is there to read, but this read got nothing first
         msg = super().recv(timeout)
-        if isinstance(msg, self.last):
+        if isinstance(msg, self.after) and not self.gone:
+            self.learner.sendall(self.tail)
             self.learner.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, b"\x01\0\0\0\0\0\0\0")
             self.learner.close()
-            assert select.select([self.sock], [], [], WAIT)[0], "no reset reached the server"
+            hung_up = select.poll()
+            hung_up.register(self.sock, select.POLLHUP | select.POLLERR)
+            assert hung_up.poll(WAIT * 1000), "no reset reached the server"
             self.gone = True
         return msg
 
 
-@pytest.mark.parametrize(("messages", "last", "why"), [
-    # after its stop, the run's end, a broken send is the learner's close ...
-    (["trial_start", "stop"], Stop, "closed by the learner"),
-    # ... and before it, a broken link
-    (["trial_start", "motor"], Motor, r"the link broke \({at}: the connection broke while sending \((Connection "
-                                      r"reset by peer|Broken pipe)\)\)"),
-], ids=["after-stop", "mid-run"])  # fmt: skip
-def test_a_send_broken_by_the_learners_close_after_its_stop_is_a_close(messages, last, why):
+@pytest.mark.parametrize(("after", "tail", "deaf", "why"), [
+    # after its stop, the run's end, a send broken by the learner's close is that close: the stop read ...
+    (Stop, b"", True, "closed by the learner"),
+    # ... or not read yet when the send broke (the server's reading after the trial start)
+    (TrialStart, lines("stop"), False, "closed by the learner"),
+    # before it, a broken link
+    (TrialStart, lines("motor"), False, r"the link broke \({at}: the connection broke while sending \((Connection "
+                                        r"reset by peer|Broken pipe)\)\)"),
+], ids=["stop-read", "stop-unread", "mid-run"])  # fmt: skip
+def test_a_send_broken_by_the_learners_close_after_its_stop_is_a_close(after, tail, deaf, why):
     with listen("tcp://127.0.0.1:0") as listener:
         learner = socket.create_connection(("127.0.0.1", int(listener.address.rsplit(":", 1)[1])), timeout=WAIT)
         server_side = listener.accept(WAIT)
-    wire = {"trial_start": {"type": "trial_start", "trial": 0}, "stop": {"type": "stop"},
-            "motor": {"type": "motor", "action": "forward", "index": 0}}  # fmt: skip
     hello = {"type": "hello", "protocol": 1, "client": "raw test", "scenario": "s"}
-    learner.sendall(b"".join((json.dumps(m) + "\n").encode() for m in [hello] + [wire[k] for k in messages]))
-    conn = GoneAfter(server_side, learner, last)
+    first = ["trial_start", "stop"] if after is Stop else ["trial_start"]
+    learner.sendall((json.dumps(hello) + "\n").encode() + lines(*first))
+    conn = GoneAfter(server_side, learner, after, tail, deaf)
     line = serve_connection(conn, ArenaConfig(kind="arena", start_pose=list(NORTH)), speed=20.0)
-    assert conn.gone and conn.sent >= 2  # the hello and the trial's first reading, before the reset
+    assert conn.gone and conn.sent >= 1  # the hello, before the reset
     at = server_side.address
     assert re.match(f"connection 1 from {re.escape(at)}: {why.format(at=re.escape(at))}; ", line), line
     assert "1 trials, 0 bumps, 0 goals" in line

@@ -8,8 +8,11 @@ package with pip and drives it through the command line.
 
 from __future__ import annotations
 
+import importlib.metadata
+import os
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pluggy
@@ -138,6 +141,49 @@ def test_entry_point_plugin_is_discovered_with_its_distribution(always_north):
     assert spec.hooks == {"ncs_select_action"}
     with pytest.raises(LookupError):
         find_plugins(installed=False).find("always_north")
+
+
+def test_the_entry_point_scan_is_read_once_and_again_when_a_folder_on_the_path_changes(tmp_path, monkeypatch):
+    """The installed distributions are read once (each read opens every one's metadata), and again
+    when a distribution appears in a folder already on ``sys.path`` (its modification time moves)."""
+    from ncs_des import entrypoints
+
+    reads = []
+    real = importlib.metadata.entry_points
+
+    def counting(**kwargs):
+        reads.append(kwargs["group"])
+        return real(**kwargs)
+
+    monkeypatch.setattr(importlib.metadata, "entry_points", counting)
+    monkeypatch.setattr(entrypoints, "_SCAN", counting)
+    monkeypatch.setattr(entrypoints, "_scans", {})
+    site = tmp_path / "site"
+    site.mkdir()
+    past = time.time_ns() - 60 * 10**9
+    os.utime(site, ns=(past, past))
+    settled = time.time_ns() - 5 * 10**9  # the path's folders that changed in the last seconds are read each time
+    path = [str(site)] + [p for p in sys.path
+                          if not os.path.exists(p or ".") or os.stat(p or ".").st_mtime_ns < settled]  # fmt: skip
+    monkeypatch.setattr(sys, "path", path)
+
+    def names():
+        return {ep.name for ep in entrypoints.entry_points("ncs_des.plugins")}
+
+    assert "late_arrival" not in names() and reads == ["ncs_des.plugins"]
+    assert "late_arrival" not in names() and reads == ["ncs_des.plugins"]  # not read again
+    (site / "late_plugin.py").write_text(textwrap.dedent(PLUGIN_SRC), encoding="utf-8")
+    info = site / "late_plugin-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: late-plugin\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[ncs_des.plugins]\nlate_arrival = late_plugin:AlwaysNorth\n")
+    os.utime(site, ns=(past + 10**9, past + 10**9))  # a second later than before, and long ago: the key alone
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)  # (a __pycache__ in site would change it again)
+    try:
+        assert "late_arrival" in names() and reads == ["ncs_des.plugins"] * 2
+        assert "late_arrival" in names() and reads == ["ncs_des.plugins"] * 2
+    finally:
+        sys.modules.pop("late_plugin", None)
 
 
 def test_every_builtin_passes_its_own_checks():

@@ -343,6 +343,11 @@ def turn_sharpness(controls):
     return controls[0]
 
 
+#: optimal_time's answers by (the arena's config as JSON, trials, skip): the scripted run is a function
+#: of them alone, and each run of a scenario (each segment of a resumed one) asks for it again
+_optimal_times: dict[tuple[str, int, int], float] = {}
+
+
 def optimal_time(cfg: ArenaConfig, trials: int = 20, skip: int = 1) -> float:
     """Mean simulated seconds from a trial's start to the goal under
     :class:`ScriptedAgent` in a fresh arena of ``cfg``, through the kernel's
@@ -353,7 +358,17 @@ def optimal_time(cfg: ArenaConfig, trials: int = 20, skip: int = 1) -> float:
     The mean is over trials ``skip .. trials - 1``: trial 0's start is set by
     hand (head-on and symmetric, which costs the reactive controller ~49 s of
     bumping at a box corner), while every later trial starts from a goal
-    turnaround, which is how every trial of the paper's robot starts."""
+    turnaround, which is how every trial of the paper's robot starts.  Computed once per
+    configuration in a process."""
+    key = (cfg.model_dump_json(), trials, skip)
+    if key not in _optimal_times:
+        if len(_optimal_times) >= 256:
+            _optimal_times.clear()
+        _optimal_times[key] = _optimal_time(cfg, trials, skip)
+    return _optimal_times[key]
+
+
+def _optimal_time(cfg: ArenaConfig, trials: int, skip: int) -> float:
     world = PhototaxisWorld(cfg)
     ends = []
     observers = Observers(trial_end=lambda learner, record: ends.append((record["duration"], record["reached"])))

@@ -451,6 +451,17 @@ class _Outbox:
 
 
 # ---------------------------------------------------------------- the server
+def _last_command(conn: Connection) -> wire.Message | None:
+    """The learner's last message but heartbeats among those it sent before the link broke and not read
+    yet (each read waits 10 ms at most: they are here already or never come); None if none."""
+    last = None
+    with contextlib.suppress(wire.LinkError):  # its end, or a broken line: what came before it counts
+        while (msg := conn.recv(0.01)) is not None:
+            if not isinstance(msg, wire.Heartbeat):
+                last = msg
+    return last
+
+
 def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, faults: Faults | None = None,
                      number: int = 1, stopping: threading.Event | None = None) -> str:  # fmt: skip
     """Serve one learner on ``conn`` until it closes, breaks the protocol, the
@@ -479,7 +490,10 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
                 outbox.put(msg)
             if outbox.error is not None:
                 # after its stop the learner closes: a send it did not wait for meets a broken pipe or
-                # a reset (whether that send or the read of its close comes first is a race), a close
+                # a reset (whether that send or the read of its close comes first is a race; its stop
+                # may still be unread), a close
+                last = _last_command(conn)
+                said_stop = isinstance(last, wire.Stop) if last is not None else said_stop
                 why = "closed by the learner" if said_stop else f"the link broke ({outbox.error})"
                 break
             wait = start + bot.next_due() / (1000.0 * speed) - time.monotonic()
