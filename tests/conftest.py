@@ -48,6 +48,19 @@ def ticker(monkeypatch):
     return TickerWorld
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _no_fsync():
+    """In the test processes, ``os.fsync`` returns at once: the files of a history are still written,
+    closed and renamed into place as they are (a process killed at any moment, which the slow tests'
+    subprocesses are, leaves what it leaves with or without it), but not forced to the disk, which
+    only a power cut could tell and which costs milliseconds a file on a busy machine."""
+    import os
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(os, "fsync", lambda fd: None)
+        yield
+
+
 # ------------------------------------------------------------- the test tiers
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_setup(item):

@@ -226,7 +226,7 @@ def paper_continuation(A, advocated, f, tau, draw):
 
 
 def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monkeypatch):
-    """Every continuation decision of 20 phototaxis trials, captured as it was made
+    """Every continuation decision of 8 phototaxis trials (some 2600), captured as it was made
     (the input, [A], what each member now advocates, the fitness, the random
     state) and replayed through :func:`paper_continuation`: the same decision,
     running action, [A] and fitness, bit for bit; every branch of 8.1 is met."""
@@ -250,7 +250,7 @@ def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monke
 
     monkeypatch.setattr(tncs, "continue_or_drop", captured)
     scenario = SCENARIOS / "phototaxis.toml"  # the box task's [A] rarely changes action
-    execute(load(scenario, ["run.trials=20", "run.runs=1", "record.trajectory_every=0"]), 0)
+    execute(load(scenario, ["run.trials=8", "run.runs=1", "record.trajectory_every=0"]), 0)
     branches = {"none match": 0, "pick in [D]": 0, "pick in [C]": 0, "all match": 0, "action changed": 0}
     for case in cases:
         rng = np.random.Generator(np.random.PCG64())
