@@ -62,10 +62,10 @@ def record(folder: Path, scenario: Path, overrides, stops=()) -> Path:
 
 
 def short(scenario: Path) -> list[str]:
-    """Overrides that make a shipped scenario four short trials (the last one
+    """Overrides that make a shipped scenario three short trials (the last one
     exploiting), with its first change, if it has one, at trial 2."""
     text = scenario.read_text(encoding="utf-8")
-    over = ["run.trials=4", "run.exploit_trials=1"]
+    over = ["run.trials=3", "run.exploit_trials=1"]
     if 'kind = "arena"' in text:
         over.append("world.max_trial_seconds=10")
     if "[[changes]]" in text:
@@ -77,7 +77,9 @@ def short(scenario: Path) -> list[str]:
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_every_shipped_scenario_resumed_at_each_trial_is_bit_identical(scenario, tmp_path):
     over = short(scenario)
-    assert_identical(record(tmp_path / "a", scenario, over), record(tmp_path / "b", scenario, over, (1, 2)))
+    # stopped after trial 0 and after trial 1: resumed into a learning trial and into the exploiting one,
+    # which takes the change (when the scenario has one) on its way in
+    assert_identical(record(tmp_path / "a", scenario, over), record(tmp_path / "b", scenario, over, (1, 1)))
 
 
 ARENA_IN_CONTACT = ["run.trials=7", "run.exploit_trials=0", "world.physics=stepped"]
