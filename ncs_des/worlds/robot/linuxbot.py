@@ -451,6 +451,17 @@ class _Outbox:
 
 
 # ---------------------------------------------------------------- the server
+def _last_command(conn: Connection) -> wire.Message | None:
+    """The learner's last message but heartbeats among those it sent before the link broke and not read
+    yet (each read waits 10 ms at most: they are here already or never come); None if none."""
+    last = None
+    with contextlib.suppress(wire.LinkError):  # its end, or a broken line: what came before it counts
+        while (msg := conn.recv(0.01)) is not None:
+            if not isinstance(msg, wire.Heartbeat):
+                last = msg
+    return last
+
+
 def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, faults: Faults | None = None,
                      number: int = 1, stopping: threading.Event | None = None) -> str:  # fmt: skip
     """Serve one learner on ``conn`` until it closes, breaks the protocol, the
@@ -461,6 +472,7 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
     outbox = _Outbox(conn, faults, random.Random(faults.seed + number))
     why = "closed by the learner"
     start = None
+    said_stop = False  # the learner's last command was stop, the run's end: it closes next
     try:
         first = conn.recv(HELLO_TIMEOUT_S)
         if first is None:
@@ -477,7 +489,12 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
             for msg in bot.advance_to((wall - start) * 1000.0 * speed):
                 outbox.put(msg)
             if outbox.error is not None:
-                why = f"the link broke ({outbox.error})"
+                # after its stop the learner closes: a send it did not wait for meets a broken pipe or
+                # a reset (whether that send or the read of its close comes first is a race; its stop
+                # may still be unread), a close
+                last = _last_command(conn)
+                said_stop = isinstance(last, wire.Stop) if last is not None else said_stop
+                why = "closed by the learner" if said_stop else f"the link broke ({outbox.error})"
                 break
             wait = start + bot.next_due() / (1000.0 * speed) - time.monotonic()
             if end is not None:
@@ -491,6 +508,8 @@ def serve_connection(conn: Connection, cfg: ArenaConfig, speed: float = 1.0, fau
             if isinstance(msg, wire.Error):
                 why = f"the learner reported an error: {msg.message[:200]}"
                 break
+            if not isinstance(msg, wire.Heartbeat):
+                said_stop = isinstance(msg, wire.Stop)
             for out in bot.handle(msg):
                 outbox.put(out)
         else:
