@@ -18,7 +18,7 @@ if not new and importlib.util.find_spec("ncs_des.kernel.process") is None:
     sys.exit("kernel_overhead.py: old: this ncs_des has no kernel/process.py; "
              "run it with a checkout from before f5884ad (its .venv, from its root)")
 if new:
-    from ncs_des.kernel.events import StepContext
+    from ncs_des.kernel.outcomes import StepContext
     from ncs_des.kernel.simulation import Observers, simulate
     from ncs_des.worlds.grid import MAPS_DIR, GridWorld, parse_map
 else:
