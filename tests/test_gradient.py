@@ -71,7 +71,7 @@ def test_the_gradient_is_the_forward_pass_derivative(build):
     grads = advocated_gradient(pop.genes_of(rows), pop.hidden[rows], x, action, True)
 
     def out(genes):
-        return learner.pm.hook.ncs_forward(learner=learner, genes=genes, hidden=pop.hidden[rows], inputs=x[None])[0][
+        return learner.stages.forward(learner=learner, genes=genes, hidden=pop.hidden[rows], inputs=x[None])[0][
             :, action
         ]
 

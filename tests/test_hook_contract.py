@@ -16,8 +16,9 @@ import pluggy
 import pytest
 
 from ncs_des.cli import main
-from ncs_des.plugins import hookimpl, hookspecs, stages
-from ncs_des.plugins.calling import Hooks
+from ncs_des.errors import ContractBroken
+from ncs_des.plugins import checked, hookimpl, hookspecs, signatures, stages
+from ncs_des.plugins.calling import ATTRIBUTE, Hooks, Stages
 from ncs_des.plugins.manager import build_manager
 from ncs_des.plugins.registry import ALL_HOOKS, inspect_plugin
 from ncs_des.runs import checkpoint
@@ -63,12 +64,98 @@ def test_the_stage_lists_are_derived_from_the_hookspecs():
     assert not hasattr(stages, "STATE_HOOKS")  # it was used nowhere
 
 
-def test_the_learner_has_a_caller_for_every_stage_hook(build):
+def test_the_learner_holds_one_typed_call_per_stage_hook(build):
     _, pm, learner = build()
-    for hook in hookspecs.hooks_of(hookspecs.STAGE):
-        assert getattr(learner, "_" + hook.removeprefix("ncs_")) == Hooks(pm).stage(hook)
-    declared = {name for name in vars(type(learner)).get("__annotations__", {}) if name.startswith("_")}
-    assert declared == {"_" + hook.removeprefix("ncs_") for hook in hookspecs.hooks_of(hookspecs.STAGE)}
+    assert isinstance(learner.stages, Stages)
+    declared = set(vars(Stages).get("__annotations__", {}))
+    assert declared == set(ATTRIBUTE.values()) and set(ATTRIBUTE) == set(hookspecs.hooks_of(hookspecs.STAGE))
+    assert learner.stages.checked == frozenset()  # the built-ins: called as they are, no check around them
+    for hook, attribute in ATTRIBUTE.items():
+        assert getattr(learner.stages, attribute) == Hooks(pm).stage(hook), hook
+        assert not hasattr(learner, "_" + hook.removeprefix("ncs_"))  # no second way, set on the learner
+
+
+@pytest.mark.parametrize("hook", sorted(signatures.SIGNATURE))
+def test_each_stage_call_is_typed_as_its_hookspec(hook):
+    """The Protocol mypy checks a stage call against is the hookspec: the same
+    arguments, keyword only, of the same types, and the same return type."""
+    spec = inspect.signature(getattr(hookspecs, hook))
+    call = inspect.signature(signatures.SIGNATURE[hook].__call__)
+    arguments = [p for p in call.parameters.values() if p.name != "self"]
+    assert [p.name for p in arguments] == list(spec.parameters)
+    assert all(p.kind is inspect.Parameter.KEYWORD_ONLY for p in arguments)
+    assert [p.annotation for p in arguments] == [p.annotation for p in spec.parameters.values()]
+    assert call.return_annotation == spec.return_annotation
+    assert set(signatures.SIGNATURE) == set(hookspecs.hooks_of(hookspecs.STAGE))
+
+
+class ThirdPartyChooser:
+    """A plugin of no built-in, serving select_action: its answers are checked."""
+
+    name = "chooser"
+    answer = 0
+
+    @hookimpl
+    def ncs_select_action(self, learner, ctx):
+        return self.answer
+
+
+def with_chooser(answer):
+    """The default selection, with select_action served by a :class:`ThirdPartyChooser` (package tests)."""
+    from dataclasses import replace
+
+    from ncs_des.plugins.registry import Chosen, select
+
+    chooser = type("Chooser", (ThirdPartyChooser,), {"answer": answer})
+    selection = select(make_loaded().config)
+    spec = inspect_plugin("chooser", "tests", "0", chooser)
+    return replace(selection, stages={**selection.stages, "select_action": Chosen(spec)})
+
+
+def test_a_third_party_stage_gets_the_checked_call_and_a_built_in_does_not():
+    from ncs_des.plugins.registry import select
+
+    pm = build_manager(select(make_loaded().config))
+    built_in = Stages(pm)
+    assert built_in.checked == frozenset()
+    assert built_in.select_action is Hooks(pm).stage("ncs_select_action")  # the built-in's own function
+    third = build_manager(with_chooser(0))
+    stages_ = Stages(third)
+    assert stages_.checked == {"ncs_select_action"}
+    assert stages_.select_action is not Hooks(third).stage("ncs_select_action")  # the checked call around it
+    assert stages_.reinforce is Hooks(third).stage("ncs_reinforce")  # the other stages: built-ins, as they are
+    learner = type("Seen", (), {"n_actions": 8})()
+    assert stages_.select_action(learner=learner, ctx=None) == 0
+    wild = Stages(build_manager(with_chooser(8)))
+    with pytest.raises(ContractBroken) as info:
+        wild.select_action(learner=learner, ctx=None)
+    assert str(info.value) == ("plugin 'chooser' (package tests), hook ncs_select_action: returned a bad value: "
+                               "expected an action, an integer 0 .. 7, got 8")
+
+
+def test_a_manager_that_does_not_say_which_plugins_are_built_in_gets_checked_stages(build):
+    _, pm, _ = build()
+    raw = pluggy.PluginManager(hookspecs.PROJECT)
+    raw.add_hookspecs(hookspecs)
+    for name, plugin in pm.list_name_plugin():
+        raw.register(plugin, name=name)
+    assert Stages(raw).checked == set(checked.CHECKS)  # the stages with a check; the others have none
+
+
+def test_the_former_shortcuts_call_the_stages(build):
+    """``learner.select_parents``, ``mutate`` and ``construct`` (docs/plugins.md before ``learner.stages``)
+    still work, for plugins written against them: each is the stage's call."""
+    _, _, learner = build(learner={"population": 30})
+    calls = []
+    stages_ = learner.stages
+    stages_.select_parents = lambda learner, n: calls.append(("parents", n)) or np.arange(n)
+    stages_.mutate = lambda learner, batch: calls.append(("mutate", len(batch)))
+    stages_.construct = lambda learner, batch: calls.append(("construct", len(batch)))
+    parents = learner.select_parents(2)
+    batch = learner.pop.take(parents)
+    learner.mutate(batch)
+    learner.construct(batch)
+    assert calls == [("parents", 2), ("mutate", 2), ("construct", 2)]
 
 
 @pytest.mark.parametrize("name", sorted(hookspecs.CATEGORY))
@@ -256,17 +343,13 @@ def test_a_wrapped_stage_gives_the_same_run_as_the_fast_path():
     assert np.array_equal(wrapped.pop.fitness, plain.pop.fitness)
 
 
-def test_the_former_callers_still_work_and_say_they_are_deprecated(build):
+def test_the_former_callers_are_gone_and_serving_stays(build):
     from ncs_des.plugins import manager
 
     _, pm, _ = build()
-    with pytest.warns(DeprecationWarning, match="Hooks"):
-        fn = manager.stage_caller(pm, "ncs_select_action")
-    assert fn == Hooks(pm).stage("ncs_select_action")
-    with pytest.warns(DeprecationWarning):
-        assert set(manager.stage_callers(pm)) == set(hookspecs.hooks_of(hookspecs.STAGE))
-    with pytest.warns(DeprecationWarning):
-        assert manager.observer_caller(pm, "ncs_step") is None
+    for former in ("stage_caller", "stage_callers", "observer_caller"):
+        assert not hasattr(manager, former)  # replaced by Stages(pm) and Hooks(pm).observer
+    assert not hasattr(Hooks, "stages")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert manager.serving(pm, "ncs_select_action").startswith("plugin 'roulette' (package ")

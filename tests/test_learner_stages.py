@@ -49,14 +49,14 @@ def fix_deletions(monkeypatch, learner, rows):
     """The deletion stage returns ``rows`` one call at a time (and fails past them)."""
     queue = list(rows)
     monkeypatch.setattr(
-        learner,
-        "_select_deletion",
+        learner.stages,
+        "select_deletion",
         lambda learner, n, incoming: np.array([queue.pop(0) for _ in range(n)], dtype=np.int64),
     )
 
 
 def fix_parents(monkeypatch, learner, rows):
-    monkeypatch.setattr(learner, "_select_parents", lambda learner, n: np.array(rows[:n], dtype=np.int64))
+    monkeypatch.setattr(learner.stages, "select_parents", lambda learner, n: np.array(rows[:n], dtype=np.int64))
 
 
 def tolerance(p: float, n: int, sds: float = 4.5) -> float:
@@ -145,17 +145,17 @@ def test_mlp_axis_order_many_rules_many_inputs():
 def test_learner_hidden_nodes_beyond_count_do_not_change_advocacy(build):
     world, _, learner = build(learner={"population": 20, "hidden": 2, "hidden_max": 4})
     xs = np.array(woods1_inputs(world))
-    out0 = learner.pm.hook.ncs_forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
+    out0 = learner.stages.forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
     layout = learner.pop.layout
     rng = np.random.default_rng(11)
     for j in (2, 3):
         cols = layout.node_columns(j)
         assert len(cols) == 17 + 9  # input weights + bias of node j, and its weight into each output
         learner.pop.genome[:, cols] = rng.uniform(-5, 5, (20, len(cols)))
-    out1 = learner.pm.hook.ncs_forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
+    out1 = learner.stages.forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
     assert np.array_equal(out0, out1)
     learner.pop.genome[:, layout.node_columns(1)] += 0.5  # a connected node does matter
-    out2 = learner.pm.hook.ncs_forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
+    out2 = learner.stages.forward(learner=learner, genes=learner.pop.genes, hidden=learner.pop.hidden, inputs=xs)
     assert not np.allclose(out1, out2)
 
 
@@ -165,10 +165,10 @@ def test_mlp_without_bias_ignores_bias_genes(build):
     g = learner.pop.genes
     g["w_hidden"][:, :, -1] = 0.9
     g["w_out"][:, :, -1] = 0.9
-    a = learner.pm.hook.ncs_forward(learner=learner, genes=g, hidden=learner.pop.hidden, inputs=xs)
+    a = learner.stages.forward(learner=learner, genes=g, hidden=learner.pop.hidden, inputs=xs)
     g["w_hidden"][:, :, -1] = -0.4
     g["w_out"][:, :, -1] = -0.4
-    b = learner.pm.hook.ncs_forward(learner=learner, genes=g, hidden=learner.pop.hidden, inputs=xs)
+    b = learner.stages.forward(learner=learner, genes=g, hidden=learner.pop.hidden, inputs=xs)
     assert np.array_equal(a, b)
 
 
@@ -216,7 +216,7 @@ def test_zcs_no_reward(build):
     learner, ctx = _zcs_setup(build)
     assert ctx.action_set.tolist() == [0, 1, 3]
     ctx.outcome = Outcome(0.0, False)
-    carried = learner.pm.hook.ncs_reinforce(learner=learner, ctx=ctx)
+    carried = learner.stages.reinforce(learner=learner, ctx=ctx)
     # bucket = 0.9 * (10 + 20 + 40) = 63; [A] keeps 10 %; [A]-1 shares 0.3 * 63 = 18.9 -> 9.45 each
     expected = [1.0, 2.0, 27.0, 4.0 + 9.45, 45.0, 60.0, 70.0 + 9.45, 80.0, 90.0, 100.0]
     np.testing.assert_allclose(learner.pop.fitness, expected, rtol=1e-12)
@@ -226,7 +226,7 @@ def test_zcs_no_reward(build):
 def test_zcs_reward_and_done(build):
     learner, ctx = _zcs_setup(build)
     ctx.outcome = Outcome(1000.0, True)
-    carried = learner.pm.hook.ncs_reinforce(learner=learner, ctx=ctx)
+    carried = learner.stages.reinforce(learner=learner, ctx=ctx)
     # as above, plus 0.9 * 1000 / 3 = 300 to each member of [A]
     expected = [301.0, 302.0, 27.0, 313.45, 45.0, 60.0, 79.45, 80.0, 90.0, 100.0]
     np.testing.assert_allclose(learner.pop.fitness, expected, rtol=1e-12)
@@ -237,7 +237,7 @@ def test_zcs_reward_without_done_keeps_action_set(build):
     learner, ctx = _zcs_setup(build)
     learner.prev_action_set = np.array([], dtype=np.int64)
     ctx.outcome = Outcome(100.0, False)
-    carried = learner.pm.hook.ncs_reinforce(learner=learner, ctx=ctx)
+    carried = learner.stages.reinforce(learner=learner, ctx=ctx)
     # no [A]-1: the bucket is lost; reward 0.9 * 100 / 3 = 30 each
     expected = [31.0, 32.0, 27.0, 34.0, 45.0, 60.0, 70.0, 80.0, 90.0, 100.0]
     np.testing.assert_allclose(learner.pop.fitness, expected, rtol=1e-12)
@@ -280,7 +280,7 @@ def test_cover_empty_match_set(build, monkeypatch):
     assert len(ctx.match) == 0
     fix_deletions(monkeypatch, learner, [6])
     next_id = learner.pop.next_id
-    rows = learner.pm.hook.ncs_cover(learner=learner, ctx=ctx)
+    rows = learner.stages.cover(learner=learner, ctx=ctx)
     assert list(rows) == [6]
     assert learner.pop.fitness[6] == 22.0
     assert learner.advocacy(np.array([6]), x[None])[0, 0] >= 0
@@ -311,7 +311,7 @@ def test_cover_weak_match_set(build, monkeypatch):
     x = world.sensor((4, 2))
     ctx = ctx_of([0, 1], [2, 2], x=x)
     fix_deletions(monkeypatch, learner, [9])
-    rows = learner.pm.hook.ncs_cover(learner=learner, ctx=ctx)
+    rows = learner.stages.cover(learner=learner, ctx=ctx)
     assert list(rows) == [9]
     assert learner.pop.fitness[9] == 4.0
     assert learner.pop.fitness[:2].tolist() == [1.0, 0.5]
@@ -330,7 +330,7 @@ def test_cover_strong_match_set_does_nothing(build, fitness):
     learner.pop.fitness[:] = fitness
     genome, ids = learner.pop.genome.copy(), learner.pop.ids.copy()
     ctx = ctx_of([0, 1], [2, 2], x=world.sensor((4, 2)))
-    rows = learner.pm.hook.ncs_cover(learner=learner, ctx=ctx)
+    rows = learner.stages.cover(learner=learner, ctx=ctx)
     assert rows is None or len(rows) == 0
     assert np.array_equal(learner.pop.genome, genome)
     assert np.array_equal(learner.pop.ids, ids)
@@ -437,7 +437,7 @@ def test_deletion_zero_fitness_is_likeliest_victim(build):
     learner.pop.fitness[:] = 20.0
     learner.pop.fitness[4] = 0.0
     learner.rng = np.random.default_rng(1)
-    rows = learner.select_deletion(2000)
+    rows = learner.stages.select_deletion(learner=learner, n=2000, incoming=None)
     assert np.all(rows == 4)
 
 
@@ -469,7 +469,7 @@ def test_self_adaptive_mutation_replicates_the_draws(build):
     batch.mu[:] = [0.2, 0.05, 0.9]
     g0 = batch.genome.copy()
     learner.rng = np.random.default_rng(2024)
-    learner.mutate(batch)
+    learner.stages.mutate(learner=learner, batch=batch)
 
     ref = np.random.default_rng(2024)
     z = ref.standard_normal(3)
@@ -492,7 +492,7 @@ def test_mutation_rate_is_log_normal(build):
     batch = learner.pop.take(np.zeros(4000, dtype=np.int64))
     batch.mu[:] = 1e-4  # far below rate_max: the cap never applies
     learner.rng = np.random.default_rng(5)
-    learner.mutate(batch)
+    learner.stages.mutate(learner=learner, batch=batch)
     z = np.log(batch.mu / 1e-4)
     assert abs(z.mean()) < 0.07
     assert abs(z.std() - 1.0) < 0.05
@@ -504,7 +504,7 @@ def test_mutation_rate_capped_at_rate_max(build):
     batch.mu[:] = 0.25
     learner.rng = np.random.default_rng(8)
     z = np.random.default_rng(8).standard_normal(500)
-    learner.mutate(batch)
+    learner.stages.mutate(learner=learner, batch=batch)
     assert batch.mu.max() == 0.3
     expected = [min(0.25 * math.exp(v), 0.3) for v in z]
     np.testing.assert_allclose(batch.mu, expected, rtol=1e-14)
@@ -517,7 +517,7 @@ def test_mutation_rate_zero_changes_nothing(build):
     batch.mu[:] = 0.0
     g0 = batch.genome.copy()
     for _ in range(20):
-        learner.mutate(batch)
+        learner.stages.mutate(learner=learner, batch=batch)
     assert np.array_equal(batch.genome, g0)
     assert batch.mu.tolist() == [0.0] * 4
 
@@ -527,7 +527,7 @@ def test_mutation_rate_one_changes_every_connected_gene_only(build):
     batch = learner.pop.take([0, 1, 2, 3])
     batch.genome[:] = 0.0
     batch.mu[:] = 1e9  # mu' = min(mu * exp(N), rate_max = 1) = 1 for any realistic draw
-    learner.mutate(batch)
+    learner.stages.mutate(learner=learner, batch=batch)
     assert batch.mu.tolist() == [1.0] * 4
     alive = _connected_mask(1)
     assert np.all(batch.genome[:, alive] != 0.0)
@@ -544,7 +544,7 @@ def test_mutation_unbounded_weights(build):
     batch = learner.pop.take([0, 1, 2, 3])
     batch.genome[:] = 0.0
     batch.mu[:] = 1e9
-    learner.mutate(batch)
+    learner.stages.mutate(learner=learner, batch=batch)
     g = batch.genome
     assert np.all(g != 0.0)
     assert np.abs(g).max() > 3.0
@@ -573,7 +573,7 @@ def test_match_cache_is_exact_after_many_insertions(build, capacity):
         if i % 25 == 0:  # a covering insertion too
             x = xs[int(rng.integers(len(xs)))]
             ctx = ctx_of([], [], x=x)
-            learner.pm.hook.ncs_cover(learner=learner, ctx=ctx)
+            learner.stages.cover(learner=learner, ctx=ctx)
     for x in xs:
         check(x)
 

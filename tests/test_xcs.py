@@ -126,7 +126,7 @@ def test_prediction_array_weighs_predictions_by_fitness(xcs):
     learner.rng = np.random.default_rng(0)
     ctx = context(learner, [3, 4, 5], [0, 0, 2], -1)
     ctx.explore = False
-    assert learner.select_action(ctx) == 0  # exploit: the best
+    assert learner.stages.select_action(learner=learner, ctx=ctx) == 0  # exploit: the best
 
 
 def test_reinforcement_credits_the_previous_set_with_the_discounted_best_prediction(xcs):
@@ -137,15 +137,15 @@ def test_reinforcement_credits_the_previous_set_with_the_discounted_best_predict
     pop = learner.pop
     pop.trait("prediction")[:4] = [10.0, 10.0, 200.0, 10.0]
     first = context(learner, [0, 1], [1, 1], 1, reward=5.0)
-    learner.prev_action_set = learner._reinforce(learner=learner, ctx=first)
+    learner.prev_action_set = learner.stages.reinforce(learner=learner, ctx=first)
     assert first.credited == () and learner.prev_action_set.tolist() == [0, 1]
     assert pop.trait("experience")[:2].tolist() == [0.0, 0.0]
     second = context(learner, [2], [4], 4)
-    learner.prev_action_set = learner._reinforce(learner=learner, ctx=second)
+    learner.prev_action_set = learner.stages.reinforce(learner=learner, ctx=second)
     assert [c.tolist() for c in second.credited] == [[0, 1]]
     assert pop.trait("prediction")[:2].tolist() == [147.0, 147.0] and learner.prev_action_set.tolist() == [2]
     third = context(learner, [2, 3], [4, 6], 6, reward=1000.0, done=True)
-    carried = learner._reinforce(learner=learner, ctx=third)
+    carried = learner.stages.reinforce(learner=learner, ctx=third)
     assert len(carried) == 0 and [c.tolist() for c in third.credited] == [[2], [3]]
     assert pop.trait("prediction")[2] == pytest.approx(0.71 * 200.0) and pop.trait("prediction")[3] == 1000.0
 
@@ -156,20 +156,21 @@ def test_the_ga_runs_in_a_credited_set_only_when_it_is_due(xcs, monkeypatch):
     experience 0 and stamp 30."""
     _, learner = xcs
     pop = learner.pop
-    monkeypatch.setattr(learner, "mutate", lambda batch: None)
-    monkeypatch.setattr(learner, "_select_deletion", lambda learner, n, incoming: np.array([8, 9]))
+    monkeypatch.setattr(learner.stages, "mutate", lambda learner, batch: None)
+    monkeypatch.setattr(learner.stages, "select_deletion", lambda learner, n, incoming: np.array([8, 9]))
     learner.step_count = 30
     rows = np.array([1, 2])
     pop.trait("time_stamp")[rows] = [0.0, 10.0]
     ctx = context(learner, [1, 2], [0, 0], 0)
     ctx.credited = (rows,)
-    assert learner._discover(learner=learner, ctx=ctx) == 0 and pop.trait("time_stamp")[rows].tolist() == [0.0, 10.0]
+    assert learner.stages.discover(learner=learner, ctx=ctx) == 0
+    assert pop.trait("time_stamp")[rows].tolist() == [0.0, 10.0]
     pop.trait("time_stamp")[rows] = 0.0
     pop.fitness[rows] = [0.4, 0.0]  # roulette on fitness: both offspring copy rule 1
     pop.trait("error")[rows] = [8.0, 3.0]
     pop.trait("experience")[rows] = [12.0, 4.0]
     ids = pop.ids.copy()
-    assert learner._discover(learner=learner, ctx=ctx) == 1
+    assert learner.stages.discover(learner=learner, ctx=ctx) == 1
     assert pop.trait("time_stamp")[[1, 2, 8, 9]].tolist() == [30.0] * 4
     assert pop.parents[[8, 9], 0].tolist() == [ids[1], ids[1]]
     assert pop.fitness[[8, 9]].tolist() == pytest.approx([0.04, 0.04]) and pop.trait("error")[[8, 9]].tolist() == [

@@ -75,7 +75,7 @@ def cell_report(world, learner) -> list[dict]:
         if len(match):  # the exploit choice, as the scenario's selection stage makes it
             ctx = StepContext(explore=False)
             ctx.match, ctx.match_actions = match, acts[match]
-            action = learner.select_action(ctx)
+            action = learner.stages.select_action(learner=learner, ctx=ctx)
             action_set = match[ctx.match_actions == action]
         f = pop.fitness[action_set]
         h = pop.hidden[action_set].astype(np.float64)

@@ -8,26 +8,23 @@ from what the reinforcement stage returns, cleaned of overwritten rules,
 cleared between trials), the step counter and the event counters the history
 records.
 
-It also checks what each stage returns before anything uses it (an action
-in ``0 .. n_actions - 1``, rows of the rule-base, ``n`` parents or victims,
-arrays of the shapes the hooks promise; :mod:`ncs_des.kernel.guard`), and
-each new input's finiteness as the match cache first sees it: a breach is
-:class:`~ncs_des.errors.ContractBroken` naming the plugin, its package and
-its hook.  The checks are cheap tests first (a type and a range, an
-identity) and the full check only when one fails.
+The stages are ``self.stages`` (:class:`~ncs_des.plugins.calling.Stages`),
+each called one way, typed by its hookspec.  What a third-party stage returns
+is checked before anything uses it by its checked call, chosen when the
+stages are built (:mod:`ncs_des.plugins.checked`); the built-ins' are called
+as they are.  The learner checks each new input's finiteness as the match
+cache first sees it: a breach is :class:`~ncs_des.errors.ContractBroken`
+(naming the plugin, its package and its hook, for a stage's).
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
 from ..errors import ContractBroken, NcsError
 from ..kernel import guard
 from ..kernel.outcomes import StepContext
-from ..plugins.calling import Hooks
+from ..plugins.calling import Hooks, Stages
 from ..rulebase import RESERVED, TRAIT_INDEX, Population, RuleBatch
 from .births import OPERATOR_BYTES, BirthLog
 from .matchcache import MatchCache
@@ -66,26 +63,11 @@ class Learner:
     ``params``: the scenario's ``[learner]`` table; ``pm``: the run's plugin
     manager; ``cache_capacity``: distinct inputs to cache (0 for continuous
     inputs); ``births``: keep the birth log ``births`` (:mod:`.births`; the
-    history writer drains it).  Plugins read
-    ``pop``, ``rng``, ``params``, ``n_actions`` and ``prev_action_set``; only
-    the learner writes them.
+    history writer drains it).  Plugins see it as a
+    :class:`~ncs_des.plugins.view.LearnerView`: they read ``pop``, ``rng``,
+    ``params``, ``n_actions`` and ``prev_action_set`` (only the learner
+    writes them) and call stages through ``stages``.
     """
-
-    # one caller per stage hook, set in __init__ from the hookspecs (``_`` + the
-    # hook's name without ``ncs_``); declared here for type checkers only
-    _gene_specs: Callable[..., Any]
-    _forward: Callable[..., Any]
-    _match: Callable[..., Any]
-    _n_outputs: Callable[..., Any]
-    _cover: Callable[..., Any]
-    _select_action: Callable[..., Any]
-    _continue: Callable[..., Any]
-    _reinforce: Callable[..., Any]
-    _discover: Callable[..., Any]
-    _select_parents: Callable[..., Any]
-    _mutate: Callable[..., Any]
-    _construct: Callable[..., Any]
-    _select_deletion: Callable[..., Any]
 
     def __init__(self, params, n_inputs: int, n_actions: int, pm, rng, cache_capacity: int = 0, births: bool = False):
         self.params = params
@@ -94,15 +76,11 @@ class Learner:
         self.rng = rng
         self.pm = pm
         self.hooks = hooks = Hooks(pm)
-        stage = hooks.stages()
-        for hook, call in stage.items():  # every stage hook: self._forward (ncs_forward), self._match...
-            setattr(self, "_" + hook.removeprefix("ncs_"), call)
+        self.stages = stages = Stages(hooks)
         self._observe_step = hooks.observer("ncs_step")
 
-        self.n_outputs = stage["ncs_n_outputs"](params=params, n_actions=n_actions)
-        if guard.count_problem(self.n_outputs) is not None or not self.n_outputs:
-            self._check("ncs_n_outputs", f"expected a whole number of output nodes >= 1, got {self.n_outputs!r}")
-        specs = stage["ncs_gene_specs"](params=params, n_inputs=n_inputs, n_outputs=self.n_outputs)
+        self.n_outputs = stages.n_outputs(params=params, n_actions=n_actions)
+        specs = stages.gene_specs(params=params, n_inputs=n_inputs, n_outputs=self.n_outputs)
         self.pop = Population(params.population, specs, params.hidden_max, declared_traits(hooks, params))
         self.cache = MatchCache(self._advocacy_of_new, params.population, n_inputs, cache_capacity)
         self.prev_action_set = EMPTY
@@ -114,28 +92,7 @@ class Learner:
         self.births = BirthLog(births)
         self.seed_population()
 
-    # ------------------------------------------------------------ checks
-    def _check(self, hook: str, problem: str | None) -> None:
-        """Raise :class:`~ncs_des.errors.ContractBroken` blaming ``hook``'s plugin for ``problem``, if any."""
-        if problem is not None:
-            raise ContractBroken(f"returned a bad value: {problem}", self.hooks.serving(hook))
-
-    def _rows_ok(self, rows, n: int | None = None) -> bool:
-        """The cheap test of rows a stage returned: a 1-D integer array of ``n``
-        (if given) rows of the rule-base.  False: ask :func:`~.guard.rows_problem`."""
-        if type(rows) is ndarray and rows.ndim == 1 and rows.dtype.kind in "iu" and (n is None or len(rows) == n):
-            if not len(rows):
-                return True
-            low, high = guard.bounds(rows)
-            return low >= 0 and high < self.pop.size
-        return False
-
-    def _rows(self, hook: str, rows, n: int | None = None):
-        """``rows`` returned by ``hook``, checked: ``n`` (if given) rows of the rule-base."""
-        if not self._rows_ok(rows, n):
-            self._check(hook, guard.rows_problem(rows, self.pop.size, n))
-        return rows
-
+    # ------------------------------------------------------------ the match cache
     def _advocacy_of_new(self, rows, inputs) -> np.ndarray:
         """The match cache's ``compute``: :meth:`advocacy`; ``rows`` None is an
         input the cache has not seen (or has dropped), whose values are checked
@@ -143,7 +100,7 @@ class Learner:
         if rows is None:
             if not np.isfinite(inputs).all():
                 raise ContractBroken(f"the world's observation: {guard.observation_problem(inputs[0], self.n_inputs)}")
-            return self.advocacy_of(self.pop.genes, self.pop.hidden, inputs, check_range=True)
+            return self.advocacy_of(self.pop.genes, self.pop.hidden, inputs)
         return self.advocacy_of(self.pop.genes_of(rows), self.pop.hidden[rows], inputs)
 
     # ------------------------------------------------------------ rule-base
@@ -212,8 +169,7 @@ class Learner:
         if len(operator.encode("utf-8")) > OPERATOR_BYTES:
             raise ValueError(f"learner.replace: operator name {operator[:40]!r} is longer than {OPERATOR_BYTES} bytes "
                              f"of UTF-8 (the birth log's operator field)")  # fmt: skip
-        rows = self._rows("ncs_select_deletion", self._select_deletion(learner=self, n=len(batch), incoming=batch),
-                          len(batch))
+        rows = self.stages.select_deletion(learner=self, n=len(batch), incoming=batch)
         self._write(rows, batch, operator)  # a repeated row ends with its last newcomer
         # the old rules are gone: their cached answers are recomputed, and they
         # leave the previous action set (not paid for what their predecessors did)
@@ -250,67 +206,39 @@ class Learner:
             hidden = pop.hidden[rows]
         return self.advocacy_of(genes, hidden, inputs)
 
-    def advocacy_of(self, genes: dict, hidden, inputs, check_range: bool = False) -> np.ndarray:
-        """As :meth:`advocacy`, for rules given by their genes (e.g. a batch).
-        The stages' answers are checked for shape and dtype; ``check_range``:
-        the advocated values too (``-1 .. n_actions - 1``), as the match cache
-        asks for the whole rule-base's answers to an input it has not seen
-        (a few rows' answers -- a GA's offspring in the cache, [A] at a
-        sensor sample, a covering candidate -- are not range-checked)."""
-        out = self._forward(learner=self, genes=genes, hidden=hidden, inputs=inputs)
-        shape = (len(inputs), len(hidden), self.n_outputs)
-        if type(out) is not ndarray or out.shape != shape:
-            self._check("ncs_forward", guard.array_problem(out, shape, "fiub", "activations (inputs, rules, outputs)"))
-        acts = self._match(learner=self, outputs=out)
-        if type(acts) is ndarray and acts.shape == shape[:2] and acts.dtype.kind in "iu":
-            if not check_range or not acts.size:
-                return acts
-            low, high = guard.bounds(acts)
-            if low >= -1 and high < self.n_actions:
-                return acts
-        self._check("ncs_match", guard.advocacy_problem(acts, shape[:2], self.n_actions))
-        return acts
-        self._check("ncs_match", guard.advocacy_problem(acts, shape[:2], self.n_actions))
-        return acts
+    def advocacy_of(self, genes: dict, hidden, inputs) -> np.ndarray:
+        """As :meth:`advocacy`, for rules given by their genes (e.g. a batch):
+        the representation's forward pass, then the match stage."""
+        stages = self.stages
+        return stages.match(learner=self, outputs=stages.forward(learner=self, genes=genes, hidden=hidden,
+                                                                 inputs=inputs))
 
     def outputs(self, rows, inputs) -> np.ndarray:
         """The networks' raw outputs of rules ``rows`` for each of ``inputs``:
         shape ``(len(inputs), len(rows), n_outputs)`` (the representation's forward pass)."""
-        return self._forward(learner=self, genes=self.pop.genes_of(rows), hidden=self.pop.hidden[rows], inputs=inputs)
+        return self.stages.forward(learner=self, genes=self.pop.genes_of(rows), hidden=self.pop.hidden[rows],
+                                   inputs=inputs)
 
-    # ------------------------------------------------------ stage shortcuts
-    def select_action(self, ctx: StepContext) -> int:
-        action = self._select_action(learner=self, ctx=ctx)
-        if type(action) is not int or not 0 <= action < self.n_actions:
-            self._check("ncs_select_action", guard.action_problem(action, self.n_actions))
-        return action
-
+    # ------------------------------------------------------ the kernel's call
     def continue_action(self, ctx: StepContext, x) -> bool:
         """The continuation stage on a sensor sample of the running action
-        (checked: a bool, and the action and [A] it may have changed)."""
-        action, chosen = ctx.action, ctx.action_set
-        keep = self._continue(learner=self, ctx=ctx, x=x)
-        if type(keep) is not bool:
-            self._check("ncs_continue", guard.flag_problem(keep))
-        if ctx.action is not action:
-            self._check("ncs_continue", guard.action_problem(ctx.action, self.n_actions) and
-                        f"ctx.action: {guard.action_problem(ctx.action, self.n_actions)}")  # fmt: skip
-        if ctx.action_set is not chosen and not self._rows_ok(ctx.action_set):
-            self._check("ncs_continue", guard.rows_problem(ctx.action_set, self.pop.size) and
-                        f"ctx.action_set: {guard.rows_problem(ctx.action_set, self.pop.size)}")  # fmt: skip
-        return keep
+        (what the kernel asks of an :class:`~ncs_des.kernel.agent.Agent`)."""
+        return self.stages.continue_(learner=self, ctx=ctx, x=x)
 
-    def select_parents(self, n: int):
-        return self._rows("ncs_select_parents", self._select_parents(learner=self, n=n), n)
-
-    def select_deletion(self, n: int, incoming=None):
-        return self._rows("ncs_select_deletion", self._select_deletion(learner=self, n=n, incoming=incoming), n)
+    # ------------------------------------------------------ the former shortcuts
+    # A plugin calls a stage through ``learner.stages``; these three were the
+    # way before it (docs/plugins.md), kept for plugins written against them.
+    def select_parents(self, n: int) -> np.ndarray:
+        """``stages.select_parents(learner=self, n=n)``."""
+        return self.stages.select_parents(learner=self, n=n)
 
     def mutate(self, batch: RuleBatch) -> None:
-        self._mutate(learner=self, batch=batch)
+        """``stages.mutate(learner=self, batch=batch)``."""
+        self.stages.mutate(learner=self, batch=batch)
 
     def construct(self, batch: RuleBatch) -> None:
-        self._construct(learner=self, batch=batch)
+        """``stages.construct(learner=self, batch=batch)``."""
+        self.stages.construct(learner=self, batch=batch)
 
     # ------------------------------------------------------------ one step
     def decide(self, x, explore: bool = True, trial: int = 0, trial_time: int = 0) -> StepContext:
@@ -319,15 +247,14 @@ class Learner:
         self.trial = trial
         ctx.match, ctx.match_actions = self.cache.lookup(x)
         ctx.match_fitness = self.pop.fitness[ctx.match]
-        covered = self._cover(learner=self, ctx=ctx)
-        if covered is not None and len(self._rows("ncs_cover", covered)):
+        stages = self.stages
+        covered = stages.cover(learner=self, ctx=ctx)
+        if covered is not None and len(covered):
             self.covers += 1
             ctx.covered = len(covered)
             ctx.match, ctx.match_actions = self.cache.lookup(x)
             ctx.match_fitness = self.pop.fitness[ctx.match]
-        action = self._select_action(learner=self, ctx=ctx)
-        if type(action) is not int or not 0 <= action < self.n_actions:
-            self._check("ncs_select_action", guard.action_problem(action, self.n_actions))
+        action = stages.select_action(learner=self, ctx=ctx)
         ctx.action = action
         ctx.in_action_set = ctx.match_actions == action
         ctx.action_set = ctx.match[ctx.in_action_set]
@@ -337,16 +264,11 @@ class Learner:
         """Reinforce the decision with the world's ``outcome``, then discovery
         (in the learning phase only)."""
         ctx.outcome = outcome
-        carried = self._reinforce(learner=self, ctx=ctx)
-        if carried is not None and carried is not ctx.action_set and (type(carried) is not ndarray or len(carried)
-                                                                        or carried.dtype.kind not in "iu"):
-            self._rows("ncs_reinforce", carried)  # (an empty integer array, the end of a chain, needs no more)
+        stages = self.stages
+        carried = stages.reinforce(learner=self, ctx=ctx)
         self.prev_action_set = EMPTY if carried is None else carried
         if ctx.explore:
-            events = self._discover(learner=self, ctx=ctx)
-            if type(events) is not int or events < 0:
-                self._check("ncs_discover", guard.count_problem(events))
-            self.ga_events += events or 0
+            self.ga_events += stages.discover(learner=self, ctx=ctx) or 0
         self.step_count += 1
         if self._observe_step is not None:
             self._observe_step(learner=self, ctx=ctx)
@@ -357,10 +279,7 @@ class Learner:
         state)."""
         if ctx is not None and ctx.explore:
             ctx.trial_end = True
-            events = self._discover(learner=self, ctx=ctx)
-            if type(events) is not int or events < 0:
-                self._check("ncs_discover", guard.count_problem(events))
-            self.ga_events += events or 0
+            self.ga_events += self.stages.discover(learner=self, ctx=ctx) or 0
         self.prev_action_set = EMPTY
 
     # ------------------------------------------------------ save and load

@@ -1,15 +1,21 @@
-"""Calling a run's hooks: :class:`Hooks`, the one caller every part of ncs-des uses.
+"""Calling a run's hooks: :class:`Stages`, the learner's one way to call a
+stage, and :class:`Hooks`, the caller of every other hook.
 
 Each category of hook (:data:`ncs_des.plugins.hookspecs.CATEGORY`) is called
 its own way:
 
 * a **stage** hook (``firstresult``, one implementation: the plugin chosen for
-  the stage): :meth:`Hooks.stage` gives a plain callable.  With exactly one
-  implementation and no wrapper, that callable *is* the implementation's
-  function (or a small adapter passing only the arguments it takes): pluggy's
-  call reduces to calling it, and calling it directly saves about a
-  microsecond per call (measured: 1.4 us through pluggy, 0.04 us direct),
-  which is a tenth of a Woods1 step.
+  the stage) is an attribute of :class:`Stages`, typed by its
+  :mod:`~.signatures` Protocol (``stages.forward(learner=..., genes=...,
+  hidden=..., inputs=...)``): the learner holds one, ``learner.stages``, and a
+  plugin calls another stage through it.  With exactly one implementation and
+  no wrapper, that callable *is* the implementation's function
+  (:meth:`Hooks.stage`; or a small adapter passing only the arguments it
+  takes): pluggy's call reduces to calling it, and calling it directly saves
+  about a microsecond per call (measured: 1.4 us through pluggy, 0.04 us
+  direct), which is a tenth of a Woods1 step.  A stage served (or wrapped) by
+  a plugin that is not a built-in is the checked call of :mod:`.checked`,
+  chosen when the run is built: the built-ins are trusted.
 * an **observer** hook: :meth:`Hooks.observer` gives a callable that calls
   every implementation, last registered first (pluggy's order), or ``None``
   if nothing observes it; without wrappers it calls the functions directly,
@@ -32,12 +38,28 @@ wrap it.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from typing import Any
 
 import pluggy
 
 from . import hookspecs
+from .checked import CHECKS, checked
+from .signatures import (
+    Construct,
+    Continue,
+    Cover,
+    Discover,
+    Forward,
+    GeneSpecs,
+    Match,
+    Mutate,
+    NOutputs,
+    Reinforce,
+    SelectAction,
+    SelectDeletion,
+    SelectParents,
+)
 
 #: the categories called plugin by plugin (:meth:`Hooks.each`)
 _APART = (hookspecs.STATE, hookspecs.TRAITS, hookspecs.VALIDATION)
@@ -99,9 +121,13 @@ class Hooks:
             return fn
         return lambda **kw: fn(**{a: kw[a] for a in own_args})
 
-    def stages(self) -> dict[str, Callable[..., Any]]:
-        """``{hook name: callable}`` (:meth:`stage`) of every stage hook."""
-        return {hook: self.stage(hook) for hook in hookspecs.hooks_of(hookspecs.STAGE)}
+    def trusted(self, hook_name: str) -> bool:
+        """Whether every implementation of stage ``hook_name`` (wrappers
+        included) is a built-in plugin's: the manager's ``builtins`` names
+        them (:func:`~.manager.build_manager`; a manager without, none)."""
+        builtins: Collection[str] = getattr(self.pm, "builtins", ())
+        impls = self._caller(hook_name, hookspecs.STAGE).get_hookimpls()
+        return all(i.plugin_name in builtins for i in impls)
 
     def observer(self, hook_name: str) -> Callable[..., list] | None:
         """A callable equivalent to ``pm.hook.<hook_name>`` for an observer
@@ -156,3 +182,45 @@ class Hooks:
             cls = type(impl.plugin)
             label = f"plugin {impl.plugin_name!r} ({cls.__module__}.{cls.__qualname__})"
         return f"{label}, hook {hook_name}"
+
+
+#: ``{stage hook: its attribute on Stages}``: the hook's name without ``ncs_``
+#: (``continue_`` for ``ncs_continue``, ``continue`` being a Python keyword)
+ATTRIBUTE: dict[str, str] = {
+    hook: hook.removeprefix("ncs_") + ("_" if hook == "ncs_continue" else "")
+    for hook in hookspecs.hooks_of(hookspecs.STAGE)
+}
+
+
+class Stages:
+    """The stages of one run, each the one callable the learner (and a plugin,
+    through ``learner.stages``) calls it by, typed by its hookspec
+    (:mod:`.signatures`), arguments by keyword.
+
+    Built once, from the run's plugin manager ``pm`` (or its :class:`Hooks`)
+    as the registry filled it from the scenario: each is :meth:`Hooks.stage`
+    (the implementation's own function when nothing wraps it), and for a
+    stage not served by built-ins alone, its checked call (:mod:`.checked`).
+    ``checked``: the hooks whose calls are checked (those of :data:`.checked.CHECKS`
+    that a third-party plugin serves or wraps)."""
+
+    gene_specs: GeneSpecs
+    forward: Forward
+    match: Match
+    n_outputs: NOutputs
+    cover: Cover
+    select_action: SelectAction
+    continue_: Continue
+    reinforce: Reinforce
+    discover: Discover
+    select_parents: SelectParents
+    mutate: Mutate
+    construct: Construct
+    select_deletion: SelectDeletion
+
+    def __init__(self, pm: pluggy.PluginManager | Hooks):
+        hooks = pm if isinstance(pm, Hooks) else Hooks(pm)
+        self.checked: frozenset[str] = frozenset(h for h in ATTRIBUTE if h in CHECKS and not hooks.trusted(h))
+        for hook, attribute in ATTRIBUTE.items():
+            call = hooks.stage(hook)
+            setattr(self, attribute, checked(hook, call, hooks.serving(hook)) if hook in self.checked else call)

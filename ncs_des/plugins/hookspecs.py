@@ -41,13 +41,12 @@ import pluggy
 if TYPE_CHECKING:
     import numpy as np
 
-    from ..config.scenario import LearnerConfig, Scenario
     from ..kernel.changes import ChangeBase
     from ..kernel.outcomes import StepContext
     from ..kernel.world import World
-    from ..learner.learner import Learner
     from ..rulebase import GeneSpec, RuleBatch
     from .context import RunContext
+    from .view import LearnerParams, LearnerView, ScenarioView
 
 PROJECT = "ncs_des"
 hookspec = pluggy.HookspecMarker(PROJECT)
@@ -101,7 +100,7 @@ validation_hook = _declare(VALIDATION)
 # Stage: representation (what a rule is and how it processes an input)
 # --------------------------------------------------------------------------
 @traits_hook
-def ncs_rule_traits(params: LearnerConfig) -> dict[str, float]:
+def ncs_rule_traits(params: LearnerParams) -> dict[str, float]:
     """Declare per-rule real values this plugin keeps (a prediction, an error,
     a time stamp...) beside fitness, mu, psi and omega.  Any selected plugin
     may implement it; called once, when the learner is built.
@@ -122,7 +121,7 @@ def ncs_rule_traits(params: LearnerConfig) -> dict[str, float]:
 
 
 @stage_hook("representation")
-def ncs_gene_specs(params: LearnerConfig, n_inputs: int, n_outputs: int) -> dict[str, GeneSpec]:
+def ncs_gene_specs(params: LearnerParams, n_inputs: int, n_outputs: int) -> dict[str, GeneSpec]:
     """Declare the genome of a rule.
 
     Seeding, masking of disconnected nodes, mutation and constructivism all
@@ -142,7 +141,8 @@ def ncs_gene_specs(params: LearnerConfig, n_inputs: int, n_outputs: int) -> dict
 
 
 @stage_hook("representation")
-def ncs_forward(learner: Learner, genes: dict[str, np.ndarray], hidden: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+def ncs_forward(learner: LearnerView, genes: dict[str, np.ndarray], hidden: np.ndarray,
+                inputs: np.ndarray) -> np.ndarray:
     """Compute the output activations of some rules for some inputs.
 
     Called on match-cache misses and for replaced rows, never per rule.
@@ -160,7 +160,7 @@ def ncs_forward(learner: Learner, genes: dict[str, np.ndarray], hidden: np.ndarr
 # Stage: matching
 # --------------------------------------------------------------------------
 @stage_hook("match")
-def ncs_match(learner: Learner, outputs: np.ndarray) -> np.ndarray:
+def ncs_match(learner: LearnerView, outputs: np.ndarray) -> np.ndarray:
     """Turn output activations into advocated actions.
 
     A pure function of ``outputs``: its result is cached per distinct input.
@@ -173,7 +173,7 @@ def ncs_match(learner: Learner, outputs: np.ndarray) -> np.ndarray:
 
 
 @stage_hook("match")
-def ncs_n_outputs(params: LearnerConfig, n_actions: int) -> int:
+def ncs_n_outputs(params: LearnerParams, n_actions: int) -> int:
     """Say how many output nodes a rule needs under this matching rule.
 
     :param params: the scenario's ``[learner]`` table.
@@ -187,7 +187,7 @@ def ncs_n_outputs(params: LearnerConfig, n_actions: int) -> int:
 # Stage: covering
 # --------------------------------------------------------------------------
 @stage_hook("cover")
-def ncs_cover(learner: Learner, ctx: StepContext) -> np.ndarray | None:
+def ncs_cover(learner: LearnerView, ctx: StepContext) -> np.ndarray | None:
     """Decide whether [M] needs covering and, if so, write new rule(s) that
     match ``ctx.x`` (through ``learner.replace``).
 
@@ -203,7 +203,7 @@ def ncs_cover(learner: Learner, ctx: StepContext) -> np.ndarray | None:
 # Stage: action selection
 # --------------------------------------------------------------------------
 @stage_hook("select_action")
-def ncs_select_action(learner: Learner, ctx: StepContext) -> int:
+def ncs_select_action(learner: LearnerView, ctx: StepContext) -> int:
     """Choose the action to perform from [M].
 
     :param learner: the learner.
@@ -218,7 +218,7 @@ def ncs_select_action(learner: Learner, ctx: StepContext) -> int:
 # Stage: continuation (worlds whose actions last; T-NCS, paper section 8.1)
 # --------------------------------------------------------------------------
 @stage_hook("continuation")
-def ncs_continue(learner: Learner, ctx: StepContext, x: np.ndarray) -> bool:
+def ncs_continue(learner: LearnerView, ctx: StepContext, x: np.ndarray) -> bool:
     """Keep or drop the running action at a sensor sample.
 
     Only called in worlds whose actions last (the arena); a grid move is never
@@ -238,7 +238,7 @@ def ncs_continue(learner: Learner, ctx: StepContext, x: np.ndarray) -> bool:
 # Stage: reinforcement
 # --------------------------------------------------------------------------
 @stage_hook("reinforce")
-def ncs_reinforce(learner: Learner, ctx: StepContext) -> np.ndarray | None:
+def ncs_reinforce(learner: LearnerView, ctx: StepContext) -> np.ndarray | None:
     """Update fitness after the world answered ``ctx.outcome``.
 
     ``learner.prev_action_set`` is the previous action set [A]-1 (read only:
@@ -259,11 +259,12 @@ def ncs_reinforce(learner: Learner, ctx: StepContext) -> np.ndarray | None:
 # Stage: discovery (the genetic algorithm) and its sub-stages
 # --------------------------------------------------------------------------
 @stage_hook("discover")
-def ncs_discover(learner: Learner, ctx: StepContext) -> int | None:
+def ncs_discover(learner: LearnerView, ctx: StepContext) -> int | None:
     """Decide whether to run the GA now and run it (through the parent
     selection, mutation, constructivism and deletion stages:
-    ``learner.select_parents``, ``learner.mutate``, ``learner.construct``,
-    ``learner.replace``).
+    ``learner.stages.select_parents``, ``learner.stages.mutate``,
+    ``learner.stages.construct``, and ``learner.replace``, which calls the
+    deletion stage).
 
     Called after reinforcement on every step of the learning phase
     (``ctx.outcome`` set) and once more when a learning trial ends, with
@@ -277,7 +278,7 @@ def ncs_discover(learner: Learner, ctx: StepContext) -> int | None:
 
 
 @stage_hook("select_parents")
-def ncs_select_parents(learner: Learner, n: int) -> np.ndarray:
+def ncs_select_parents(learner: LearnerView, n: int) -> np.ndarray:
     """Choose GA parents over the whole rule-base.
 
     :param learner: the learner.
@@ -287,7 +288,7 @@ def ncs_select_parents(learner: Learner, n: int) -> np.ndarray:
 
 
 @stage_hook("mutate")
-def ncs_mutate(learner: Learner, batch: RuleBatch) -> None:
+def ncs_mutate(learner: LearnerView, batch: RuleBatch) -> None:
     """Mutate offspring in place, including any self-adaptive rates they carry.
 
     :param learner: the learner.
@@ -297,7 +298,7 @@ def ncs_mutate(learner: Learner, batch: RuleBatch) -> None:
 
 
 @stage_hook("constructivism")
-def ncs_construct(learner: Learner, batch: RuleBatch) -> None:
+def ncs_construct(learner: LearnerView, batch: RuleBatch) -> None:
     """Apply constructivism to offspring in place (connect or disconnect hidden nodes).
 
     :param learner: the learner.
@@ -307,7 +308,7 @@ def ncs_construct(learner: Learner, batch: RuleBatch) -> None:
 
 
 @stage_hook("delete")
-def ncs_select_deletion(learner: Learner, n: int, incoming: RuleBatch | None) -> np.ndarray:
+def ncs_select_deletion(learner: LearnerView, n: int, incoming: RuleBatch | None) -> np.ndarray:
     """Choose the rows new rules overwrite.
 
     :param learner: the learner.
@@ -325,7 +326,7 @@ def ncs_select_deletion(learner: Learner, n: int, incoming: RuleBatch | None) ->
 # Validation: every selected plugin that implements it is called.
 # --------------------------------------------------------------------------
 @validation_hook
-def ncs_validate(scenario: Scenario, world: World, n_outputs: int, genes: Mapping[str, GeneSpec]) -> str | None:
+def ncs_validate(scenario: ScenarioView, world: World, n_outputs: int, genes: Mapping[str, GeneSpec]) -> str | None:
     """Say whether this plugin can run with the rest of the scenario: the
     world, the other stages' plugins, the parameters.  Called by
     ``ncs-des validate`` (and before ``run`` and every point of a ``sweep``
@@ -353,7 +354,7 @@ def ncs_validate(scenario: Scenario, world: World, n_outputs: int, genes: Mappin
 # Observers and the life cycle: every registered implementation is called.
 # --------------------------------------------------------------------------
 @observer_hook
-def ncs_run_start(learner: Learner, world: World, run_index: int, context: RunContext) -> None:
+def ncs_run_start(learner: LearnerView, world: World, run_index: int, context: RunContext) -> None:
     """A run is about to start: the population is seeded, nothing has acted.
     Per-run set-up that needs the world (e.g. its ``tick_seconds``) goes here.
 
@@ -368,7 +369,7 @@ def ncs_run_start(learner: Learner, world: World, run_index: int, context: RunCo
 
 
 @observer_hook
-def ncs_step(learner: Learner, ctx: StepContext) -> None:
+def ncs_step(learner: LearnerView, ctx: StepContext) -> None:
     """A decision step finished (reinforcement and discovery done).  Keep it
     cheap: it runs every step.
 
@@ -379,7 +380,7 @@ def ncs_step(learner: Learner, ctx: StepContext) -> None:
 
 
 @observer_hook
-def ncs_trial_end(learner: Learner, record: Mapping[str, Any]) -> None:
+def ncs_trial_end(learner: LearnerView, record: Mapping[str, Any]) -> None:
     """A trial ended.
 
     :param learner: the learner.
@@ -392,7 +393,7 @@ def ncs_trial_end(learner: Learner, record: Mapping[str, Any]) -> None:
 
 
 @observer_hook
-def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int, index: int, time: float) -> None:
+def ncs_change(learner: LearnerView, world: World, change: ChangeBase, trial: int, index: int, time: float) -> None:
     """A scheduled non-stationary change was applied.  An implementation may
     take only some of the parameters (``index`` and ``time`` came later).
 
@@ -411,7 +412,7 @@ def ncs_change(learner: Learner, world: World, change: ChangeBase, trial: int, i
 
 
 @state_hook
-def ncs_checkpoint(learner: Learner) -> Any:
+def ncs_checkpoint(learner: LearnerView) -> Any:
     """A checkpoint is being written, between two trials: return this plugin's
     per-run state as data (None for nothing to save).  Stage plugins and
     observers alike.
@@ -430,7 +431,7 @@ def ncs_checkpoint(learner: Learner) -> Any:
 
 
 @state_hook
-def ncs_restore(learner: Learner, state: Any) -> None:
+def ncs_restore(learner: LearnerView, state: Any) -> None:
     """A run resumes from a checkpoint: take back what :func:`ncs_checkpoint`
     returned.  Called after ``ncs_run_start``, before the first trial run
     again; only for plugins that saved a state.
@@ -445,7 +446,7 @@ def ncs_restore(learner: Learner, state: Any) -> None:
 
 
 @observer_hook
-def ncs_run_end(learner: Learner, world: World, run_index: int) -> None:
+def ncs_run_end(learner: LearnerView, world: World, run_index: int) -> None:
     """The run finished (or was stopped by an error); flush what you hold.
 
     :param learner: the learner.

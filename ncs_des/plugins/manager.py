@@ -3,29 +3,30 @@
 :func:`build_manager` creates a fresh :class:`pluggy.PluginManager` per run
 and registers a new instance of each selected plugin (stage plugins and
 ``[record] observers``) plus the run's own observers (the HDF5 recorder, the
-progress bar).  Its hooks are called through :class:`~.calling.Hooks`
-(``stage_caller``, ``stage_callers`` and ``observer_caller``, the former way,
-remain as deprecated aliases of it).
+progress bar).  Its stages are called through :class:`~.calling.Stages`,
+its other hooks through :class:`~.calling.Hooks`.
 """
 
 from __future__ import annotations
 
-import warnings
-
 import pluggy
 
 from . import hookspecs
+from .builtin import BUILTINS
 from .calling import Hooks
-from .registry import Selection
+from .registry import BUILTIN_DIST, Selection
 
 
 class RunManager(pluggy.PluginManager):
     """A run's plugin manager: also knows, for :func:`serving`, the package
-    each registered plugin came from (``labels``: name -> ``plugin 'x' (package P)``)."""
+    each registered plugin came from (``labels``: name -> ``plugin 'x' (package P)``),
+    and which are built-in plugins (``builtins``: their names; their stages
+    are trusted, :class:`~.calling.Stages`)."""
 
     def __init__(self, project_name: str):
         super().__init__(project_name)
         self.labels: dict[str, str] = {}
+        self.builtins: set[str] = set()
 
 
 def build_manager(selection: Selection | None = None, observers=()) -> pluggy.PluginManager:
@@ -37,33 +38,12 @@ def build_manager(selection: Selection | None = None, observers=()) -> pluggy.Pl
         for chosen in selection.unique():
             pm.register(chosen.instantiate(), name=chosen.spec.name)
             pm.labels[chosen.spec.name] = chosen.spec.label
+            if chosen.spec.dist == BUILTIN_DIST and chosen.spec.obj in BUILTINS:
+                pm.builtins.add(chosen.spec.name)
     for obs in observers:
         pm.register(obs, name=getattr(obs, "name", None))
     pm.check_pending()
     return pm
-
-
-def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"ncs_des.plugins.manager.{old} is deprecated; use ncs_des.plugins.calling.{new}", DeprecationWarning,
-                  stacklevel=3)
-
-
-def stage_caller(pm: pluggy.PluginManager, hook_name: str):
-    """Deprecated: ``Hooks(pm).stage(hook_name)``."""
-    _deprecated("stage_caller", "Hooks(pm).stage(hook_name)")
-    return Hooks(pm).stage(hook_name)
-
-
-def stage_callers(pm: pluggy.PluginManager) -> dict:
-    """Deprecated: ``Hooks(pm).stages()``."""
-    _deprecated("stage_callers", "Hooks(pm).stages()")
-    return Hooks(pm).stages()
-
-
-def observer_caller(pm, hook_name: str):
-    """Deprecated: ``Hooks(pm).observer(hook_name)``."""
-    _deprecated("observer_caller", "Hooks(pm).observer(hook_name)")
-    return Hooks(pm).observer(hook_name)
 
 
 def serving(pm, hook_name: str) -> str:

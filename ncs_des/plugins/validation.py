@@ -10,7 +10,7 @@ line naming the plugin and its package; the caller names the scenario file.
 from __future__ import annotations
 
 from ..errors import NcsError, one_line
-from .calling import Hooks
+from .calling import Hooks, Stages
 from .manager import build_manager
 from .registry import select
 
@@ -20,9 +20,9 @@ def check_combination(scenario, world) -> None:
     observers); raise :class:`NcsError` with the first refusal."""
     selection = select(scenario)
     hooks = Hooks(build_manager(selection))
-    stage = hooks.stages()
-    n_outputs = stage["ncs_n_outputs"](params=scenario.learner, n_actions=world.n_actions)
-    genes = stage["ncs_gene_specs"](params=scenario.learner, n_inputs=world.n_inputs, n_outputs=n_outputs)
+    stages = Stages(hooks)
+    n_outputs = stages.n_outputs(params=scenario.learner, n_actions=world.n_actions)
+    genes = stages.gene_specs(params=scenario.learner, n_inputs=world.n_inputs, n_outputs=n_outputs)
     labels = {c.spec.name: c.spec.label for c in selection.unique()}
     order = list(labels)
     calls = sorted(hooks.each("ncs_validate"), key=lambda c: order.index(c.name) if c.name in order else len(order))

@@ -34,7 +34,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 from ..learner.births import BIRTH_DTYPE
-from ..plugins.calling import Hooks
+from ..plugins.calling import Stages
 from ..plugins.manager import build_manager
 from ..plugins.registry import select
 
@@ -75,9 +75,9 @@ def estimate(cfg, n_inputs: int, n_actions: int, default_cache: int = 0) -> dict
 
 def _genes(cfg, n_inputs: int, n_actions: int) -> tuple[int, int]:
     """``(numbers of one rule's genes, outputs)`` of the selected representation."""
-    stage = Hooks(build_manager(select(cfg))).stages()
-    n_outputs = stage["ncs_n_outputs"](params=cfg.learner, n_actions=n_actions)
-    specs = stage["ncs_gene_specs"](params=cfg.learner, n_inputs=n_inputs, n_outputs=n_outputs)
+    stages = Stages(build_manager(select(cfg)))
+    n_outputs = stages.n_outputs(params=cfg.learner, n_actions=n_actions)
+    specs = stages.gene_specs(params=cfg.learner, n_inputs=n_inputs, n_outputs=n_outputs)
     return sum(math.prod(spec.shape) for spec in specs.values()), n_outputs
 
 

@@ -19,13 +19,13 @@ def reproduce(learner, n_offspring: int = 2) -> None:
     """One GA invocation: select, copy with fitness donation, vary, replace."""
     pop = learner.pop
     f = pop.fitness
-    parents = learner.select_parents(n_offspring)
+    parents = learner.stages.select_parents(learner=learner, n=n_offspring)
     batch = pop.take(parents)
     for j, row in enumerate(parents.tolist()):
         f[row] *= 0.5
         batch.fitness[j] = f[row]
-    learner.mutate(batch)
-    learner.construct(batch)
+    learner.stages.mutate(learner=learner, batch=batch)
+    learner.stages.construct(learner=learner, batch=batch)
     learner.replace(batch, "ga")
 
 

@@ -197,8 +197,8 @@ class XCSGeneticAlgorithm(Plugin[GAParams]):
         batch.trait("error")[:] *= self.params.error_reduction
         batch.trait("experience")[:] = 0.0
         batch.trait("time_stamp")[:] = step
-        learner.mutate(batch)
-        learner.construct(batch)
+        learner.stages.mutate(learner=learner, batch=batch)
+        learner.stages.construct(learner=learner, batch=batch)
         learner.replace(batch, "xcs_ga")
         return 1
 
