@@ -29,6 +29,11 @@ real-valued ``controls``).  A plugin changes rules only through the learner (``l
 rules, ``learner.adjust`` for a step on the genes of rules in place) and the
 rule-base's trait rows (``learner.pop.fitness``, ``learner.pop.trait(name)``).
 A plugin's own parameters are on the plugin (``self.params``), not on the learner.
+
+The ``learner`` argument is typed :class:`~ncs_des.plugins.view.LearnerView`
+(what a plugin may read and call), not the concrete learner; a plugin calls
+another stage through ``learner.stages`` (:class:`~ncs_des.plugins.calling.Stages`,
+each stage's call typed as its specification here, :mod:`.signatures`).
 """
 
 from __future__ import annotations
