@@ -188,10 +188,11 @@ def xcsf_woods1(kind: str, trials: int, pop_size: int = 1000, seed: int = 1, wor
     trial may circle until the 10,000-step limit), and return the trials begun as trials."""
     import numpy as np
 
-    from ncs_des.worlds.grid import FOOD, GridWorld
+    from ncs_des.worlds.grid import GridWorld
     from ncs_des.worlds.grid.maps import parse_map, read_map_text
 
-    max_steps = _xcsf_woods1().MAX_STEPS
+    xw = _xcsf_woods1()
+    max_steps = xw.MAX_STEPS
     text = read_map_text(world_map, None) if world_map == "woods1" else Path(world_map).read_text(encoding="utf-8")
     world = GridWorld(parse_map(text, world_map), 1000.0, rng=np.random.default_rng(seed))
     xcs = make_xcsf(kind, world.n_inputs, 8, pop_size, seed)
@@ -203,21 +204,7 @@ def xcsf_woods1(kind: str, trials: int, pop_size: int = 1000, seed: int = 1, wor
             break
         begun += 1
         explore = t % 2 == 0
-        x = world.reset()
-        xcs.init_trial()
-        for n in range(1, max_steps + 1):  # noqa: B007 - n, the trial's steps, is read after the loop
-            xcs.init_step()
-            action = xcs.decision(x.astype(np.float64), explore)
-            target = world.target(world.pos, action)
-            done = world.grid[target] == FOOD
-            if not done:
-                world.pos = target
-            xcs.update(1000.0 if done else 0.0, bool(done))
-            xcs.end_step()
-            x = world.observe()
-            if done or steps + n >= budget:
-                break
-        xcs.end_trial()
+        n, done = xw.xcsf_trial(xcs, world, explore, min(max_steps, budget - steps))
         steps += n
         if not explore and done:
             exploit.append(n)

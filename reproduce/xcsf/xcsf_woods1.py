@@ -49,6 +49,28 @@ def make_xcs(x_dim: int, n_actions: int, pop_size: int, gamma: float, e0: float,
     )  # fmt: skip
 
 
+def xcsf_trial(xcs, world, explore: bool, limit: int = MAX_STEPS) -> tuple[int, bool]:
+    """One trial of XCSF's reinforcement loop on ``world`` (a ``GridWorld``): ``(steps, reached the
+    food)``, at most ``limit`` steps."""
+    x = world.reset()
+    xcs.init_trial()
+    done = False
+    for n in range(1, limit + 1):  # noqa: B007 - n, the trial's steps, is read after the loop
+        xcs.init_step()
+        action = xcs.decision(x.astype(np.float64), explore)
+        target = world.target(world.pos, action)
+        done = world.grid[target] == FOOD
+        if not done:
+            world.pos = target
+        xcs.update(1000.0 if done else 0.0, bool(done))
+        xcs.end_step()
+        x = world.observe()
+        if done:
+            break
+    xcs.end_trial()
+    return n, bool(done)
+
+
 def xcsf_run(trials: int, exploit: int, seed: int = 1) -> tuple[float, float]:
     world = GridWorld(parse_map(read_map_text("woods1", None), "woods1"), 1000.0, rng=np.random.default_rng(seed))
     xcs = make_xcs(world.n_inputs, 8, 1000, 0.71, 10.0, seed)
@@ -56,21 +78,7 @@ def xcsf_run(trials: int, exploit: int, seed: int = 1) -> tuple[float, float]:
     start = time.perf_counter()
     for t in range(trials):
         explore = t < trials - exploit
-        x = world.reset()
-        xcs.init_trial()
-        for n in range(1, MAX_STEPS + 1):  # noqa: B007 - n, the trial's steps, is read after the loop
-            xcs.init_step()
-            action = xcs.decision(x.astype(np.float64), explore)
-            target = world.target(world.pos, action)
-            done = world.grid[target] == FOOD
-            if not done:
-                world.pos = target
-            xcs.update(1000.0 if done else 0.0, bool(done))
-            xcs.end_step()
-            x = world.observe()
-            if done:
-                break
-        xcs.end_trial()
+        n, _ = xcsf_trial(xcs, world, explore)
         steps_total += n
         if not explore:
             exploit_steps.append(n)
