@@ -56,6 +56,7 @@ def main() -> None:
     for (path, _line, name), row in stats.stats.items():  # type: ignore[attr-defined]
         key = part_of(f"{path}:{name}")
         shares[key] = shares.get(key, 0.0) + row[2]
+    print("# .venv/bin/python reproduce/bench/step_profile.py > reproduce/bench/step-profile.txt")
     print(f"# reproduce/bench/step-profile.txt: cProfile of the bench run (Woods1, P = 1000, {trials} trials, "
           f"GA on), {learner.step_count} steps, fused step {'on' if learner.fused is not None else 'off'}; "
           f"own time by part, {total:.2f} s in all ({total / learner.step_count * 1e6:.1f} us a step under cProfile)")

@@ -92,6 +92,7 @@ def main() -> None:
             self.rng = rng
 
     box_type = jitclass([("rng", numba.typeof(rng))])(Box)
+    print("# .venv/bin/python reproduce/bench/stream_dispatch.py > reproduce/bench/stream-dispatch.txt")
     print(f"# reproduce/bench/stream-dispatch.txt: numba {numba.__version__}, numpy {np.__version__}; "
           f"microseconds per call, {calls:,} calls each")
     c = rng.bit_generator.ctypes
