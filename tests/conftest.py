@@ -26,6 +26,21 @@ def make_loaded(learner=None, run=None, world=None, changes=(), params=None, rec
     return Loaded(validate_scenario(data), Path("t.toml"), "", [])
 
 
+def pytest_configure(config):
+    """On a machine whose compiled kernels are not cached yet (a fresh clone: CI), compile them once
+    here, in the controlling process, before the workers and their subprocesses start: else each
+    would compile the same kernels at the same time (about 22 CPU-seconds each)."""
+    cache = Path(__file__).resolve().parents[1] / "ncs_des" / "compiled" / "__pycache__"
+    if hasattr(config, "workerinput") or any(cache.glob("step.learn-*.nbi")):
+        return
+    from ncs_des.runs.build import execute
+
+    for learner in ({}, {"plugins": {"constructivism": "self_adaptive_constructivism"}},
+                    {"plugins": {"select_action": "xcs_prediction_array", "reinforce": "xcs_reinforcement",
+                                 "discover": "xcs_ga", "delete": "xcs_deletion"}}):  # fmt: skip
+        execute(make_loaded({"population": 20, **learner}, {"trials": 5}), 0, [])
+
+
 @pytest.fixture
 def build():
     """``build(learner={...}, run={...}, params={...}, observers=[...]) -> (world, pm, learner)``."""
