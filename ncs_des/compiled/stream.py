@@ -28,6 +28,7 @@ from numba.np.random._constants import fi_double, ki_double, wi_double, ziggurat
 
 from .jit import kernel
 
+#: positions in a stream array (:func:`stream_of`)
 STATE, NEXT_UINT64, NEXT_UINT32, NEXT_DOUBLE = range(4)
 
 
@@ -72,21 +73,16 @@ _double = _caller(ir.DoubleType(), types.float64)
 
 
 @kernel
-def next_uint64(s):
-    return _uint64(s[1], s[0])
-
-
-@kernel
 def random(s):
     """``rng.random()``: one double in [0, 1)."""
-    return _double(s[3], s[0])
+    return _double(s[NEXT_DOUBLE], s[STATE])
 
 
 @kernel
 def standard_normal(s):
     """``rng.standard_normal()``: numpy's ziggurat, draw for draw."""
     while True:
-        r = _uint64(s[1], s[0])
+        r = _uint64(s[NEXT_UINT64], s[STATE])
         idx = r & 0xFF
         r >>= 8
         sign = r & 0x1
@@ -98,14 +94,16 @@ def standard_normal(s):
             return x
         if idx == 0:
             while True:
-                xx = -ziggurat_nor_inv_r * np.log1p(-_double(s[3], s[0]))
-                yy = -np.log1p(-_double(s[3], s[0]))
+                xx = -ziggurat_nor_inv_r * np.log1p(-_double(s[NEXT_DOUBLE], s[STATE]))
+                yy = -np.log1p(-_double(s[NEXT_DOUBLE], s[STATE]))
                 if yy + yy > xx * xx:
                     if (rabs >> 8) & 0x1:
                         return -(ziggurat_nor_r + xx)
                     return ziggurat_nor_r + xx
-        elif (fi_double[idx - 1] - fi_double[idx]) * _double(s[3], s[0]) + fi_double[idx] < np.exp(-0.5 * x * x):
-            return x
+        else:
+            u = _double(s[NEXT_DOUBLE], s[STATE])
+            if (fi_double[idx - 1] - fi_double[idx]) * u + fi_double[idx] < np.exp(-0.5 * x * x):
+                return x
 
 
 @kernel
@@ -116,13 +114,13 @@ def integers(s, n):
     if rng == 0:
         return 0
     if n - 1 == 0xFFFFFFFF:
-        return np.int64(_uint32(s[2], s[0]))
+        return np.int64(_uint32(s[NEXT_UINT32], s[STATE]))
     excl = np.uint64(rng) + np.uint64(1)
-    m = np.uint64(_uint32(s[2], s[0])) * excl
+    m = np.uint64(_uint32(s[NEXT_UINT32], s[STATE])) * excl
     leftover = m & np.uint64(0xFFFFFFFF)
     if leftover < excl:
         threshold = (np.uint64(0xFFFFFFFF) - np.uint64(rng)) % excl
         while leftover < threshold:
-            m = np.uint64(_uint32(s[2], s[0])) * excl
+            m = np.uint64(_uint32(s[NEXT_UINT32], s[STATE])) * excl
             leftover = m & np.uint64(0xFFFFFFFF)
     return np.int64(m >> np.uint64(32))

@@ -8,10 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import kernel
+from .roulette import TINY
 from .stream import integers, random
 from .sums import total
-
-TINY = 1e-300
 
 
 @kernel

@@ -26,11 +26,6 @@ def _floats(a) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def spin(cum: np.ndarray, rng) -> int:
-    """One draw from cumulative weights ``cum`` (whose total is positive)."""
-    return int(wheels.spin(_floats(cum), stream_of(rng)))
-
-
 def roulette(weights: np.ndarray, rng, n: int = 1) -> np.ndarray:
     """``n`` indices drawn with replacement, each with probability
     ``weights[i] / sum(weights)``.  Zero-weight entries are never drawn; all
