@@ -14,7 +14,7 @@ import math
 
 import pytest
 import simpy
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from ncs_des.kernel.outcomes import Cause
@@ -199,6 +199,25 @@ def test_the_arc_contact_matches_a_fine_march_along_the_circle(heading, speed, s
         assert distance_to(seg, *m.at(seconds)[:2]) == pytest.approx(0.12, abs=1e-9)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(0.05, 0.5), st.sampled_from([-1.0, 1.0]), st.floats(-9.0, -1.0),
+       st.floats(-0.6, 0.6))
+def test_a_slight_turn_meets_a_segment_where_it_touches_it_and_nowhere_before(heading, speed, sign, exponent, y):
+    """A circle of 1 m to 5e8 m (a turn of 10^exponent rad/s) towards a segment 1.5 m
+    ahead: at the predicted contact the disc touches it (to 1e-9 m), and a march of 4,000
+    points up to there finds no overlap before."""
+    seg = segment(2.0, y - 0.3, 2.0, y + 0.3, 7)
+    turn = sign * 10.0 ** exponent
+    m = Motion(0.5, 0.0, heading * 0.25, speed, turn)  # heading within 45 degrees of the segment
+    walls = Enclosure(-1e3, -1e3, 1e3, 1e3, 2)  # out of reach
+    seconds, kind = first_contact(m, 0.12, walls, (Group(2.0, y, 0.3, (seg,)),))
+    if kind != 7:  # it passes the segment's end (to the far walls): the march finds no overlap either
+        assert seconds > 40.0 and all(distance_to(seg, *m.at(k * 0.01)[:2]) > 0.12 - 1e-9 for k in range(4000))
+        return
+    assert distance_to(seg, *m.at(seconds)[:2]) == pytest.approx(0.12, abs=1e-9)
+    assert all(distance_to(seg, *m.at(seconds * k / 4000)[:2]) > 0.12 - 1e-9 for k in range(4000))
+
+
 # ------------------------------------------------------------ against the stepped arena
 @st.composite
 def drives(draw):
@@ -216,12 +235,15 @@ def drives(draw):
     y = draw(st.floats(R + 0.002, height - R - 0.002))
     heading = draw(st.floats(-math.pi, math.pi))
     action = draw(st.sampled_from([FORWARD, LEFT, RIGHT]))
-    sharpness = draw(st.one_of(st.none(), st.floats(0.0, 0.95)))
+    # slight turns too: their circles' radii (over 10^6 m below 1e-7) are where equations lose digits
+    sharpness = draw(st.one_of(st.none(), st.floats(0.0, 0.95), st.floats(1e-11, 1e-4)))
     return c, (x, y, heading), action, sharpness
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
 @given(drives())
+@example((cfg(width=2.0, height=2.0, turn="controlled", start_pose=(1.0, 0.13, 90.0)), (1.0, 1.0, 0.0),
+          LEFT, 1e-9))  # a circle of 5e7 m, at the goal's bumper: once 1 s late, once a division by zero
 def test_the_event_contact_is_within_one_physics_step_before_the_stepped_one(drive):
     agrees_with_the_stepped_arena(drive)
 

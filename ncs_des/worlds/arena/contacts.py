@@ -16,7 +16,11 @@ end.  :func:`first_contact` solves that entry exactly:
 Only entries count (the distance falling through ``r``), so a robot that
 touches something and moves away from it is free; one that touches it and
 moves into it touches it again at once (time 0).  A circle is periodic, so
-its first contact, if any, is within one turn.  Broad phase: a group of
+its first contact, if any, is within one turn.  On a wide circle (the
+slow turns of a small sharpness, radius over :data:`FAR`) these equations
+about the far-off centre lose digits, so there they are solved in the
+robot's own frame: each is a quadratic in tan(theta / 2), theta the angle
+turned (:func:`_turned`).  Broad phase: a group of
 segments (a bumper, the box) is skipped when the path never comes within
 ``r`` of the group's bounding circle.  The design and its accuracy are in
 docs/arena.md.
@@ -30,9 +34,10 @@ from typing import NamedTuple
 
 #: a robot this close to a segment (metres beyond its radius) touches it
 TOUCH = 1e-9
-#: on a circle wider than this (metres) the closed form's root is refined by Newton's method: its
-#: equations lose digits as the radius grows (an end point's: about eps x radius / r radians)
-REFINE = 1.0
+#: on a circle wider than this (metres) a contact is solved in the robot's frame (:func:`_turned`):
+#: the circle's centre is then far away, and equations about it lose digits as the radius grows
+#: (an end point's: the robot's radius is lost beside the circle's once it passes about 10^6 m)
+FAR = 1.0
 #: a turn slower than this (rad/s) is driven straight: its circle's radius (over 10^8 m at the
 #: default speed) is beyond what the closed form resolves, and over an hour's action the heading
 #: would drift less than 4e-6 rad
@@ -125,6 +130,7 @@ def first_contact(m: Motion, r: float, walls: Enclosure, groups: Sequence[Group]
     else:
         best = _arc_exit(m, r, walls)
         rho = m.speed / m.turn
+        far = abs(rho) > FAR
         cx, cy = m.x - rho * math.sin(m.heading), m.y + rho * math.cos(m.heading)
     kind = walls.kind if best != INF else 0
     for g in groups:
@@ -142,7 +148,7 @@ def first_contact(m: Motion, r: float, walls: Enclosure, groups: Sequence[Group]
             if abs(math.hypot(g.cx - cx, g.cy - cy) - abs(rho)) > near:
                 continue
             for s in g.segments:
-                t = _arc_contact(m, r, s, cx, cy, rho)
+                t = _far_arc_contact(m, r, s) if far else _arc_contact(m, r, s, cx, cy, rho)
                 if t < best:
                     best, kind = t, s.kind
     return (best, kind) if best <= horizon else (INF, 0)
@@ -170,6 +176,8 @@ def _arc_exit(m: Motion, r: float, walls: Enclosure) -> float:
     if _line_exit(Motion(x0, y0, a0, v, 0.0), r, walls) <= TOUCH / abs(v):
         return 0.0  # at a wall and moving out through it
     rho = v / w
+    if abs(rho) > FAR:
+        return _far_arc_exit(m, r, walls)
     cx, cy = x0 - rho * math.sin(a0), y0 + rho * math.cos(a0)
     best = INF
     # x = cx + rho sin(phi), its rate v cos(phi); y = cy - rho cos(phi), its rate v sin(phi)
@@ -191,7 +199,23 @@ def _arc_exit(m: Motion, r: float, walls: Enclosure) -> float:
                     t = _delay(phi, a0, w)
                     if t < best:
                         best = t
-    return _refined(m, best, lambda x, y: _wall_gap(x, y, walls) - r) if abs(rho) > REFINE and best != INF else best
+    return best
+
+
+def _far_arc_exit(m: Motion, r: float, walls: Enclosure) -> float:
+    """:func:`_arc_exit` on a wide circle, solved in the robot's frame."""
+    x0, y0, a0, v, w = m
+    rho, c, d = v / w, math.cos(a0), math.sin(a0)
+    best = INF
+    # x = x0 + rho (cos a0 sin(theta) - sin a0 (1 - cos(theta)))
+    # y = y0 + rho (sin a0 sin(theta) + cos a0 (1 - cos(theta)))
+    for p, along, across, lines, rate in ((x0, c, -d, (walls.x1 - r, walls.x0 + r), math.cos),
+                                         (y0, d, c, (walls.y1 - r, walls.y0 + r), math.sin)):
+        for line, outward in zip(lines, (1.0, -1.0), strict=True):
+            for t in _turned(w, p - line, rho * along, rho * across):
+                if t < best and outward * v * rate(a0 + w * t) > 0.0:
+                    best = t
+    return best
 
 
 def _line_contact(m: Motion, r: float, s: Segment) -> float:
@@ -268,39 +292,66 @@ def _arc_contact(m: Motion, r: float, s: Segment, cx: float, cy: float, rho: flo
             t = _delay(phi, a0, w)
             if t < best:
                 best = t
-    return _refined(m, best, lambda x, y: _gap(x, y, s) - r) if abs(rho) > REFINE and best != INF else best
+    return best
 
 
-def _gap(x: float, y: float, s: Segment) -> float:
-    """The distance from ``(x, y)`` to the segment."""
-    px, py = x - s.ax, y - s.ay
-    along = min(max(px * s.ux + py * s.uy, 0.0), s.length)
-    return math.hypot(px - along * s.ux, py - along * s.uy)
+def _far_arc_contact(m: Motion, r: float, s: Segment) -> float:
+    """:func:`_arc_contact` on a wide circle, solved in the robot's frame: the
+    pose after turning theta is the start plus ``rho (sin(theta) h + (1 - cos(theta)) l)``,
+    ``h`` the start's heading and ``l`` its left."""
+    x0, y0, a0, v, w = m
+    ux, uy, length = s.ux, s.uy, s.length
+    px, py = x0 - s.ax, y0 - s.ay
+    c, d = math.cos(a0), math.sin(a0)
+    if abs(py * ux - px * uy) <= r + TOUCH and _touching(px, py, v * c, v * d, r, s):
+        return 0.0
+    rho = v / w
+    best = INF
+    # the long sides: the signed distance from the segment's line, k0 + rho (fh sin(theta) + fl (1 - cos(theta)))
+    k0, fh, fl = py * ux - px * uy, d * ux - c * uy, c * ux + d * uy
+    for side in (r, -r):
+        for t in _turned(w, k0 - side, rho * fh, rho * fl):
+            a = a0 + w * t
+            if t < best and side * v * (math.sin(a) * ux - math.cos(a) * uy) < 0.0:
+                x, y, _ = m.at(t)
+                if 0.0 <= (x - s.ax) * ux + (y - s.ay) * uy <= length:
+                    best = t
+    # the end discs: |centre - end|^2 - r^2 = |e|^2 - r^2 + 2 rho (e.h) sin(theta)
+    # + 2 rho (e.l + rho) (1 - cos(theta)), e = start - end
+    for ex, ey in ((px, py), (x0 - s.bx, y0 - s.by)):
+        for t in _turned(w, ex * ex + ey * ey - r * r, 2.0 * rho * (ex * c + ey * d),
+                         2.0 * rho * (ey * c - ex * d + rho)):
+            if t < best:
+                x, y, a = m.at(t)
+                if ((x - x0 + ex) * math.cos(a) + (y - y0 + ey) * math.sin(a)) * v < 0.0:
+                    best = t  # approaching the end point
+    return best
 
 
-def _wall_gap(x: float, y: float, walls: Enclosure) -> float:
-    """The distance from ``(x, y)``, inside, to the nearest wall."""
-    return min(x - walls.x0, walls.x1 - x, y - walls.y0, walls.y1 - y)
-
-
-def _refined(m: Motion, t: float, gap) -> float:
-    """``t`` moved by Newton's method to where ``gap(x, y)`` (the distance to the
-    obstacle less the radius) is 0 along ``m``, its rate taken by a central
-    difference; ``t`` as it is if that does not settle within 1e-12 s."""
-    h = 1e-7
-    for _ in range(8):
-        x, y, _ = m.at(t)
-        g = gap(x, y)
-        xa, ya, _ = m.at(t + h)
-        xb, yb, _ = m.at(max(t - h, 0.0))
-        rate = (gap(xa, ya) - gap(xb, yb)) / (t + h - max(t - h, 0.0))
-        if rate >= 0.0:
-            return t  # not approaching there: leave the closed form's answer
-        step = g / rate
-        t = max(t - step, 0.0)
-        if abs(step) < 1e-12:
-            break
-    return t
+def _turned(w: float, k: float, s: float, c: float) -> tuple[float, ...]:
+    """The times ``t`` in one turn at which ``k + s sin(theta) + c (1 - cos(theta))``
+    is 0, theta = ``w t``.  With z = tan(theta / 2) that is the quadratic
+    ``(k + 2c) z^2 + 2s z + k = 0``, solved without cancellation however small
+    theta is (a circle's chord against its radius)."""
+    a = k + 2.0 * c
+    if a == 0.0:
+        zs = (-k / (2.0 * s),) if s != 0.0 else ()
+        thetas = tuple(2.0 * math.atan(z) for z in zs) + (math.pi,)
+    else:
+        disc = s * s - a * k
+        if disc < 0.0:
+            return ()
+        q = -(s + math.copysign(math.sqrt(disc), s))
+        zs = (q / a, k / q) if q != 0.0 else (0.0,)
+        thetas = tuple(2.0 * math.atan(z) for z in zs)
+    times = []
+    for theta in thetas:
+        if w < 0.0:
+            theta = -theta
+        if theta < 0.0:
+            theta += TAU
+        times.append(theta / abs(w))
+    return tuple(times)
 
 
 def _delay(phi: float, a0: float, w: float) -> float:
