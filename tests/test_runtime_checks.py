@@ -152,6 +152,8 @@ def offer(monkeypatch, worlds=None, plugins=None):
     }
 
     def entry_points(**kwargs):
+        if "group" not in kwargs:  # every group at once (numba asks so, when it first compiles): as it is
+            return real(**kwargs)
         found = list(real(**kwargs))
         for name, cls, dist in extra.get(kwargs.get("group"), []):
             found.append(SimpleNamespace(name=name, value=f"{cls.__module__}:{cls.__qualname__}",
@@ -206,7 +208,8 @@ def assert_stopped(folder, status, err, *parts):
 WORLD_CASES = [
     (NanReward, "perform() answered a bad outcome: expected Outcome.reward a finite number, got nan"),
     (ZeroDuration, "perform() answered a bad outcome: expected Outcome.duration a whole number of ticks >= 1, got 0"),
-    (NanObservation, "the world's observation: expected finite values, got nan at index 3 (1 of 16 not finite)"),
+    (NanObservation,
+     "observe() returned a bad observation: expected finite values, got nan at index 3 (1 of 16 not finite)"),
     (IntObservation, "observe() returned a bad observation: expected a float array, got dtype int64"),
     (WrongShape, "observe() returned a bad observation: expected shape (16,) (n_inputs), got shape (14,)"),
 ]
@@ -387,7 +390,38 @@ def test_a_world_whose_events_fire_before_their_durations_is_refused_by_both(bui
     _, _, learner = build(learner={"population": 50})
     with pytest.raises(
         ContractBroken,
-        match=r"world 'grid' \(test_runtime_checks\.Hasty\) at trial 0 after \d+ steps: "
-        r"perform\(\) fired events before their durations: the trial's clock ran 0 ticks",
+        match=r"world 'grid' \(test_runtime_checks\.Hasty\) at trial 0 after 0 steps: perform\(\) answered a bad "
+        r"outcome: expected the event to fire at least duration = 1 ticks after the action started, got 0",
     ):
         simulate(grid(Hasty), learner, Plan(trials=3, max_steps_per_trial=50))
+
+
+def test_our_worlds_run_unchecked_and_a_subclass_from_elsewhere_behind_the_checked_world():
+    """The grid and the arena are called as they are; a subclass defined outside ncs_des (Hasty, here)
+    and the gymnasium world (its answers are another program's) run behind CheckedWorld, which
+    passes a kept contract through unchanged: the same input object, the same outcome."""
+    import simpy
+
+    from ncs_des.kernel.guard import CheckedWorld, checked_world
+    from ncs_des.worlds.arena import ArenaConfig, PhototaxisWorld
+    from ncs_des.worlds.gymenv import GymWorld
+
+    plain = grid(GridWorld)
+    assert checked_world(plain) is plain
+    arena = PhototaxisWorld(ArenaConfig(kind="arena"))
+    assert checked_world(arena) is arena
+    assert not GymWorld.trusted
+    hasty = grid(Hasty)
+    wrapped = checked_world(hasty)
+    assert isinstance(wrapped, CheckedWorld) and wrapped.world is hasty and wrapped.n_actions == hasty.n_actions
+    inner = grid(type("Elsewhere", (GridWorld,), {}))
+    checked, twin = checked_world(inner), grid(GridWorld)
+    assert isinstance(checked, CheckedWorld)
+    assert np.array_equal(checked.reset(), twin.reset())
+    env, env_twin = simpy.Environment(), simpy.Environment()
+    for action in (0, 3, 5, 1):
+        e, t = checked.perform(env, action), twin.perform(env_twin, action)
+        env.run(e)
+        env_twin.run(t)
+        assert env.now == env_twin.now and e.value == t.value
+        assert np.array_equal(checked.observe(), twin.observe())

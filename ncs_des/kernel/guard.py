@@ -10,12 +10,14 @@ partial history kept), so what one refuses the other refuses.
 A run calls them only when a cheap test fails (``type(a) is int`` and a
 range for an action; the very ``Outcome`` object accepted last; an input's
 type, shape and dtype by attribute), so a world or a plugin that keeps the
-contract costs a few comparisons a step.  An input's finiteness is checked
+contract costs a few comparisons a step; a built-in world or plugin costs
+none (it is called unchecked).  An input's finiteness is checked
 when the match cache first sees it (:class:`~ncs_des.learner.Learner`): an
 input it has seen is byte for byte one already checked.
 
-:class:`WorldGuard` is the kernel's side: it names the world when a check
-fails; :func:`placed` adds the trial and the step.
+:class:`CheckedWorld` is the kernel's side: the world of a run whose world
+is not one of ours (:func:`checked_world`), each answer checked as it comes;
+:func:`placed` names the world, the trial and the step of a breach.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from simpy.events import URGENT, Event
 
 from ..entrypoints import OWN_DIST, WORLD_GROUP, entry_points
 from ..errors import ContractBroken
@@ -205,50 +208,120 @@ def placed(exc: ContractBroken, world, trial: int, step: int) -> ContractBroken:
     return ContractBroken(exc.what, exc.who or world_label(world), f" at trial {trial} after {step} steps")
 
 
-class WorldGuard:
-    """The run's check of one world's answers.  The kernel tests the cheap
-    part inline (``shape``, ``dtype``, the last two accepted outcomes ``ok``
-    and ``ok_before``) and calls :meth:`observation` / :meth:`outcome` (a
-    world's ``perform``), :meth:`contact` and :meth:`reflex` (a timed world's
-    events) when it fails.  ``timed``: not used (kept for its callers; a timed
-    world's events have checks of their own)."""
+def trusted(world) -> bool:
+    """Whether ``world``'s answers are this package's own arithmetic (its class
+    says :attr:`~.world.World.trusted` and is one of ours, not a subclass from
+    elsewhere): the kernel then calls it as it is, unchecked."""
+    cls = type(world)
+    return bool(getattr(cls, "trusted", False)) and cls.__module__.startswith("ncs_des.")
 
-    __slots__ = ("n_inputs", "shape", "dtype", "ok", "ok_before")
+
+def checked_world(world):
+    """``world`` as the trial loop calls it: itself if :func:`trusted`, else a
+    :class:`CheckedWorld` around it."""
+    return world if trusted(world) else CheckedWorld(world)
+
+
+class CheckedWorld:
+    """``world`` with each answer checked as it comes, behind the same methods
+    and attributes (read through to ``world``).
+
+    ``reset`` and ``observe`` return the input once it keeps its contract
+    (:func:`observation_problem`; the cheap test first: type, shape, dtype
+    and a finite sum).  ``perform``, ``act`` and ``reflex`` return an event
+    that fires with the world's event, at the same tick and before anything
+    else due then, once its value is checked (:func:`outcome_problem` with the
+    ticks since the call, :func:`contact_problem`, :func:`reflex_problem`).
+    A breach raises :class:`~ncs_des.errors.ContractBroken`, from the method
+    or, for an event, in the process that waits on it; the trial loop then
+    names the world, the trial and the step (:func:`placed`)."""
 
     def __init__(self, world):
-        self.n_inputs = world.n_inputs
-        self.shape = (world.n_inputs,)
-        self.dtype = F64
-        # the last two Outcome objects accepted (a maze's move and its meal): immutable, so the same object is the same
-        # answer
-        self.ok = self.ok_before = None
+        self.world = world
+        self._shape = (world.n_inputs,)
+        # the last two Outcome objects accepted (a maze's move and its meal): immutable, so the same object is the
+        # same answer
+        self._ok = self._ok_before = None
 
-    def observation(self, x, method: str):
-        """``x`` from ``world.<method>()``, checked in full (finiteness included); returned."""
-        problem = observation_problem(x, self.n_inputs)
-        if problem is not None:
-            raise ContractBroken(f"{method}() returned a bad observation: {problem}")
+    def __getattr__(self, name: str):
+        return getattr(self.world, name)
+
+    def reset(self):
+        return self._observation(self.world.reset(), "reset")
+
+    def observe(self):
+        return self._observation(self.world.observe(), "observe")
+
+    def perform(self, env, action: int):
+        return self._event(env, self.world.perform(env, action), "perform", self._outcome)
+
+    def act(self, env, action: int, ticks: int, **controls):
+        event = self.world.act(env, action, ticks, **controls)
+        return None if event is None else self._event(env, event, "act", _contact)
+
+    def reflex(self, env, outcome):
+        return self._event(env, self.world.reflex(env, outcome), "reflex", _reflex)
+
+    def _observation(self, x, method: str):
+        if not (type(x) is np.ndarray and x.shape == self._shape and x.dtype is F64
+                and math.isfinite(sum(x.tolist()))):  # fmt: skip
+            problem = observation_problem(x, self.world.n_inputs)  # (a finite sum may overflow: this passes it)
+            if problem is not None:
+                raise ContractBroken(f"{method}() returned a bad observation: {problem}")
         return x
 
-    def contact(self, out, elapsed: int):
-        """``out`` from the event of ``world.act()``, checked in full; returned."""
-        problem = contact_problem(out, elapsed)
-        if problem is not None:
-            raise ContractBroken(f"act() answered a bad event: {problem}")
-        return out
+    def _event(self, env, event, method: str, check):
+        if not isinstance(event, Event):
+            raise ContractBroken(f"{method}() returned {type(event).__name__}, expected a SimPy event "
+                                 "(e.g. env.timeout)")
+        return Checked(env, event, check)
 
-    def reflex(self, value, elapsed: int):
-        """``value`` of ``world.reflex()``'s event, checked; returned."""
-        problem = reflex_problem(value, elapsed)
-        if problem is not None:
-            raise ContractBroken(f"reflex() answered a bad event: {problem}")
-        return value
-
-    def outcome(self, out, method: str, elapsed=None):
-        """``out`` from ``world.<method>()``'s event (``perform``), checked in full; returned."""
+    def _outcome(self, out, elapsed: int):
+        if (out is self._ok or out is self._ok_before) and type(out) is Outcome and elapsed >= out.duration:
+            return out
         problem = outcome_problem(out, MOVE_CAUSES, elapsed)
         if problem is not None:
-            raise ContractBroken(f"{method}() answered a bad outcome: {problem}")
-        if out is not self.ok:
-            self.ok, self.ok_before = out, self.ok
+            raise ContractBroken(f"perform() answered a bad outcome: {problem}")
+        if out is not self._ok:
+            self._ok, self._ok_before = out, self._ok
         return out
+
+
+def _contact(out, elapsed: int):
+    problem = contact_problem(out, elapsed)
+    if problem is not None:
+        raise ContractBroken(f"act() answered a bad event: {problem}")
+    return out
+
+
+def _reflex(value, elapsed: int):
+    problem = reflex_problem(value, elapsed)
+    if problem is not None:
+        raise ContractBroken(f"reflex() answered a bad event: {problem}")
+    return value
+
+
+class Checked(Event):
+    """A world's event, checked: fires (urgently, so before any other event due
+    at that tick) with the world's event's value once ``check(value, ticks
+    since the call)`` returns it, or fails with what ``check`` raised (or with
+    the world's event's own failure)."""
+
+    def __init__(self, env, event: Event, check):
+        super().__init__(env)
+        self._check, self._called = check, env.now
+        if event.processed:  # an event already past: its value is there now
+            self._arrived(event)
+        else:
+            event.callbacks.append(self._arrived)
+
+    def _arrived(self, event: Event) -> None:
+        if event.ok:
+            try:
+                self._value, self._ok = self._check(event.value, self.env.now - self._called), True
+            except ContractBroken as exc:
+                self._value, self._ok = exc, False
+        else:
+            event.defused = True
+            self._value, self._ok = event.value, False
+        self.env.schedule(self, URGENT)

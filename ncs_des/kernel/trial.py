@@ -17,12 +17,13 @@ decision at a time (decide, then learn from the outcome, and close the trial):
 the loop drives it, and so does a user's own loop (:class:`ncs_des.agent.NCSAgent`);
 :func:`perform_action` performs one action outside the loop (an environment's step).
 
-Every answer of the world is checked as it comes (:mod:`.guard`: an input's
-type, shape and dtype, its finiteness when the learner first sees it, each
-event and :class:`Outcome`, each trial's extras), and so is every stage's
-return (by the learner); a breach stops the run with
-:class:`~ncs_des.errors.ContractBroken` naming the world, or the plugin and
-its hook, and the trial and step.
+A world that is not one of ours runs behind a :class:`~.guard.CheckedWorld`,
+which checks each answer as it comes (an input's type, shape, dtype and
+finiteness, each event and :class:`Outcome`), as the learner checks what a
+third-party stage returns; each trial's extras are checked here.  A breach
+stops the run with :class:`~ncs_des.errors.ContractBroken` naming the world,
+or the plugin and its hook, and the trial and step.  The loops below read as
+the algorithm: the checks are in the wrapper.
 
 The agent is a :class:`~ncs_des.learner.Learner` or anything with the same
 ``decide``, ``continue_action``, ``learn``, ``end_trial`` and
@@ -32,16 +33,14 @@ scripted controller is one): an :class:`~ncs_des.kernel.agent.Agent`.
 
 from __future__ import annotations
 
-from math import isfinite
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from simpy import Event
 
 from ..errors import ContractBroken
 from .changes import tick_time
-from .guard import WorldGuard, extras_problem, placed
+from .guard import checked_world, extras_problem, placed
 from .outcomes import CAUSE_CODES, Cause, Outcome
 from .world import TimedWorld
 
@@ -50,7 +49,6 @@ if TYPE_CHECKING:
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
 NO_CAUSES = dict.fromkeys(Cause, 0)
-ndarray = np.ndarray
 #: the causes the loops test on every step, as module names (an enum member
 #: lookup on the class costs ~90 ns, a module global ~20 ns)
 SENSOR_SAMPLE, STEP_LIMIT = Cause.SENSOR_SAMPLE, Cause.STEP_LIMIT
@@ -159,25 +157,11 @@ class TrialStats:
         return record
 
 
-def _not_an_event(event, method: str) -> ContractBroken:
-    """The breach of a world method that did not return a SimPy event (SimPy would blame the kernel)."""
-    return ContractBroken(f"{method}() returned {type(event).__name__}, expected a SimPy event (e.g. env.timeout)")
-
-
-def perform_move(env, world, agent, ctx, stats, guard: WorldGuard | None = None, changes=None):
-    """Perform ``ctx.action`` as the world's one event; return its outcome,
-    checked by ``guard`` (None: unchecked; the clock is checked per trial,
-    by :func:`run_trials`).  ``changes``: not used (a timed change due during
-    the event applies when it ends, :func:`run_trials`)."""
-    if guard is None:
-        return (yield world.perform(env, ctx.action))
-    event = world.perform(env, ctx.action)
-    if not isinstance(event, Event):
-        raise _not_an_event(event, "perform")
-    out = yield event
-    if out is not guard.ok and out is not guard.ok_before:
-        guard.outcome(out, "perform")
-    return out
+def perform_move(env, world, agent, ctx, stats, changes=None):
+    """Perform ``ctx.action`` as the world's one event; return its outcome.
+    ``changes``: not used (a timed change due during the event applies when
+    it ends, :func:`run_trials`)."""
+    return (yield world.perform(env, ctx.action))
 
 
 class TimedChanges:
@@ -199,8 +183,7 @@ class TimedChanges:
         self.schedule.fire(self.world, self.trial, now, self.announce)
 
 
-def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = None,
-                    changes: TimedChanges | None = None):
+def perform_lasting(env, world, agent, ctx, stats, changes: TimedChanges | None = None):
     """Run ``ctx.action`` until it ends; return its :class:`Outcome`, whose
     ``duration`` is the action's whole length in ticks.
 
@@ -215,8 +198,7 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
     out, else it is a sensor sample, where the continuation stage keeps or
     drops the action (it may change ``ctx.action`` and ``ctx.action_set``
     on the way).  A world with ``controls`` gets ``ctx.controls``, as the
-    decision set them.  ``guard``: checks the world's events and each
-    sampled input (None: unchecked).
+    decision set them.
 
     ``changes``: the run's pending timed changes (None: there are none).  When
     the next one comes due before the timer, the stretch ends at its tick (on
@@ -247,19 +229,10 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
             if event is None:
                 yield timer
             else:
-                if guard is not None and not isinstance(event, Event):
-                    raise _not_an_event(event, "act")
-                start = env.now
                 yield env.any_of((event, timer))
                 if event.processed:  # the world's event, first or at the timer's tick: the action ends with it
-                    contact = event.value if guard is None else guard.contact(event.value, env.now - start)
-                    reflex = world.reflex(env, contact)
-                    if guard is not None and not isinstance(reflex, Event):
-                        raise _not_an_event(reflex, "reflex")
-                    start = env.now
-                    after = yield reflex
-                    if guard is not None:
-                        guard.reflex(after, env.now - start)
+                    contact = event.value
+                    after = yield world.reflex(env, contact)
                     return Outcome(contact.reward, contact.terminated, duration + ran + contact.duration + after,
                                    contact.cause)
             ran += part
@@ -268,12 +241,12 @@ def perform_lasting(env, world, agent, ctx, stats, guard: WorldGuard | None = No
             if ran >= ticks:
                 break
         duration += ticks
-        cause = _stretch_end(world, agent, ctx, stats, guard, in_trial + duration, duration)
+        cause = _stretch_end(world, agent, ctx, stats, in_trial + duration, duration)
         if cause is not None:
             return Outcome(0.0, False, duration, cause)
 
 
-def _stretch_end(world, agent, ctx, stats, guard, in_trial: int, duration: int):
+def _stretch_end(world, agent, ctx, stats, in_trial: int, duration: int):
     """Where a stretch that ran out (no bump, no goal) leaves the action,
     ``in_trial`` ticks into the trial and ``duration`` into the action: the
     trial's limit (``STEP_LIMIT``), the action's time-out (``TIMEOUT``), else
@@ -284,11 +257,7 @@ def _stretch_end(world, agent, ctx, stats, guard, in_trial: int, duration: int):
     if duration >= world.max_action_ticks:
         return Cause.TIMEOUT
     stats.causes[SENSOR_SAMPLE] += 1
-    x = world.observe()
-    if guard is not None and not (type(x) is ndarray and x.shape == guard.shape and x.dtype is guard.dtype
-                                  and isfinite(sum(x.tolist()))):  # fmt: skip
-        guard.observation(x, "observe")  # (a sum of finite values may overflow: the full check then passes it)
-    return None if agent.continue_action(ctx, x) else Cause.DROPPED
+    return None if agent.continue_action(ctx, world.observe()) else Cause.DROPPED
 
 
 def performer(world):
@@ -386,10 +355,8 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
     the trial it fired in, its index in ``[[changes]]`` and the simulated
     time, in seconds since the run began.  With no timed change pending this
     costs one test of a local flag per action."""
-    timed = isinstance(world, TimedWorld)
     perform = performer(world)
-    guard = WorldGuard(world)
-    shape, f64, ndarray = guard.shape, guard.dtype, np.ndarray
+    checked = checked_world(world)  # the world's answers, checked unless it is one of ours
     exploit_from = plan.trials - plan.exploit_trials
     max_steps = plan.max_steps_per_trial
     trial_end, change = observers.trial_end, observers.change
@@ -407,25 +374,17 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
         explore = trial < exploit_from
         stats = None
         try:  # free until something raises: a breach gets its trial and step
-            x = world.reset()
-            if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
-                guard.observation(x, "reset")
+            x = checked.reset()
             taken = Trial(agent, trial, explore, env.now, log_actions, max_steps)
             stats = taken.stats
             while True:
                 ctx = taken.decide(x)
-                outcome = yield from perform(env, world, agent, ctx, stats, guard, pending)
+                outcome = yield from perform(env, checked, agent, ctx, stats, pending)
                 if pending is not None and env.now >= schedule.next_tick:  # due during a reflex, or a one-event action
                     fire(world, trial, env.now, announce)
                 if taken.learn(ctx, outcome):
                     break
-                x = world.observe()
-                if type(x) is not ndarray or x.shape != shape or x.dtype is not f64:
-                    guard.observation(x, "observe")
-            if env.now - stats.start < stats.elapsed:
-                method = "act" if timed else "perform"
-                raise ContractBroken(f"{method}() fired events before their durations: the "
-                                     f"trial's clock ran {env.now - stats.start} ticks for {stats.elapsed} of actions")
+                x = checked.observe()
             taken.end(ctx)
             if trial_end is not None:
                 trial_end(learner=agent, record=frozen(stats.record(agent, world)))

@@ -65,6 +65,9 @@ class World(Generic[C]):
     #: checkpoint the run after every trial, whatever ``record.checkpoint_every`` says (a robot: its link may be
     #: lost mid-trial, and the run then keeps its last trial boundary)
     checkpoints_every_trial: ClassVar[bool] = False
+    #: its answers are this package's own arithmetic, tested as such: a run calls it unchecked (a kind from a
+    #: package, or a subclass of a built-in kind defined elsewhere, runs behind :class:`~.guard.CheckedWorld`)
+    trusted: ClassVar[bool] = False
     #: input width and number of actions (set by each instance)
     n_inputs: int
     n_actions: int

@@ -334,6 +334,7 @@ def _turned(w: float, k: float, s: float, c: float) -> tuple[float, ...]:
     ``(k + 2c) z^2 + 2s z + k = 0``, solved without cancellation however small
     theta is (a circle's chord against its radius)."""
     a = k + 2.0 * c
+    zs: tuple[float, ...]
     if a == 0.0:
         zs = (-k / (2.0 * s),) if s != 0.0 else ()
         thetas = tuple(2.0 * math.atan(z) for z in zs) + (math.pi,)

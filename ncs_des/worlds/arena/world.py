@@ -54,6 +54,7 @@ class PhototaxisWorld(TimedWorld[ArenaConfig]):
     ``arena`` (the space and sensors, e.g. for drawing)."""
 
     kind = "arena"
+    trusted = True
     Config = ArenaConfig
     changes = (SwapInputs, SetBox, SetLit)
     default_cache = 0  # real-valued inputs never repeat

@@ -33,6 +33,7 @@ class GridWorld(World[GridConfig]):
     ``blank_cells``, ``pos`` (the animat's cell during a trial)."""
 
     kind = "grid"
+    trusted = True
     Config = GridConfig
     changes = (MoveFood, SetCell)
     n_actions = len(MOVES)
