@@ -362,3 +362,83 @@ def test_the_match_set_is_numpys(acts):
     a = np.array(acts, dtype=np.int64)
     rows, actions = match_set(a)
     assert np.array_equal(rows, (a >= 0).nonzero()[0]) and np.array_equal(actions, a[a >= 0])
+
+
+# ------------------------------------------------------------- the forward passes
+def fma_sum(w, x) -> float:
+    """A weighted sum as the forward kernels state it: one rounding per term, in index order
+    (each product and sum exact in fractions, then rounded: a fused multiply-add)."""
+    from fractions import Fraction
+
+    s = 0.0
+    for a, b in zip(w, x, strict=True):
+        s = float(Fraction(a) * Fraction(b) + Fraction(s))
+    return s
+
+
+def test_an_mlp_rule_by_hand():
+    """One rule, two inputs, two hidden nodes (one connected), two outputs."""
+    from ncs_des.compiled import forward
+
+    w_hidden = np.array([[[0.5, -1.0, 0.25], [9.0, 9.0, 9.0]]])  # node 0: 0.5 x0 - x1 + 0.25; node 1 disconnected
+    w_out = np.array([[[2.0, 7.0, -0.5], [-1.0, 3.0, 0.0]]])
+    x = np.array([[1.0, 0.5]])
+    out = forward.mlp(w_hidden, w_out, np.array([1]), x, True)
+    h = 1.0 / (1.0 + np.exp(-(0.5 - 0.5 + 0.25)))
+    assert out.shape == (1, 2, 1)
+    assert out[0, :, 0] == pytest.approx([1 / (1 + np.exp(-(2.0 * h - 0.5))), 1 / (1 + np.exp(h))], abs=1e-15)
+    # no bias: the last column ignored
+    h0 = 1.0 / (1.0 + np.exp(0.0))
+    assert forward.mlp(w_hidden, w_out, np.array([1]), x, False)[0, 0, 0] == 1 / (1 + np.exp(-2.0 * h0))
+
+
+def test_an_rbf_rule_by_hand():
+    from ncs_des.compiled import forward
+
+    centres = np.array([[[1.0, 2.0], [0.0, 0.0]]])
+    spreads = np.array([[0.5, 1.0]])
+    w_out = np.array([[[2.0, -1.0, 0.5]]])
+    x = np.array([[1.5, 2.0], [0.0, 0.0]])
+    out = forward.rbf(centres, spreads, w_out, np.array([2]), x, True)
+    for u, (a, b) in enumerate(((np.exp(-0.25 / 0.5), np.exp(-6.25 / 2.0)), (np.exp(-5.0 / 0.5), 1.0))):
+        assert out[0, 0, u] == pytest.approx(2.0 * a - b + 0.5, abs=1e-15)
+    one = forward.rbf(centres, spreads, w_out, np.array([1]), x, False)  # node 1 disconnected, no bias
+    assert one[0, 0, 0] == pytest.approx(2.0 * np.exp(-0.5), abs=1e-15)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=seeds, k=st.integers(1, 30), H=st.integers(1, 5), n_in=st.integers(1, 20), n_out=st.integers(1, 9),
+       U=st.integers(1, 6), bias=st.booleans())
+def test_the_forward_passes_sum_in_the_stated_order_for_one_input_as_for_many(seed, k, H, n_in, n_out, U, bias):
+    """Every output is the chain of fused multiply-adds in index order (checked in exact
+    fractions), and a rule's answer to an input is the same alone as in a batch."""
+    from ncs_des.compiled import forward
+
+    g = np.random.default_rng(seed)
+    hidden = g.integers(0, H + 1, k)
+    w_hidden, w_out = g.uniform(-1, 1, (k, H, n_in + 1)), g.uniform(-1, 1, (k, n_out, H + 1))
+    x = g.uniform(0, 1, (U, n_in))
+    out = forward.mlp(w_hidden, w_out, hidden, x, bias)
+    centres, spreads = g.uniform(0, 1, (k, H, n_in)), g.uniform(0.2, 1, (k, H))
+    rbf = forward.rbf(centres, spreads, w_out, hidden, x, bias)
+    for u in range(U):
+        assert np.array_equal(forward.mlp(w_hidden, w_out, hidden, x[u:u + 1], bias)[:, :, 0], out[:, :, u])
+        assert np.array_equal(forward.rbf(centres, spreads, w_out, hidden, x[u:u + 1], bias)[:, :, 0], rbf[:, :, u])
+    r, o, u = g.integers(k), g.integers(n_out), g.integers(U)
+    n = hidden[r]
+    pre = [fma_sum(w_hidden[r, j, :n_in], x[u]) + (w_hidden[r, j, n_in] if bias else 0.0) for j in range(n)]
+    h = [1.0 / (np.exp(-p) + 1.0) for p in pre]
+    s = fma_sum(w_out[r, o, :n], h) + (w_out[r, o, H] if bias else 0.0)
+    assert out[r, o, u] == 1.0 / (np.exp(-s) + 1.0)
+    d2 = [float(np.sum((centres[r, j] - x[u]) ** 2)) for j in range(n)]  # numpy's pairwise sum of the squares
+    phi = [np.exp(-d2[j] / (2.0 * (spreads[r, j] * spreads[r, j]))) for j in range(n)]
+    assert rbf[r, o, u] == fma_sum(w_out[r, o, :n], phi) + (w_out[r, o, H] if bias else 0.0)
+
+
+def test_the_forward_passes_of_an_empty_rule_base():
+    from ncs_des.compiled import forward
+
+    x = np.zeros((3, 4))
+    assert forward.mlp(np.zeros((0, 2, 5)), np.zeros((0, 3, 3)), np.zeros(0, dtype=np.int64), x, True).shape == (0, 3, 3)
+    assert forward.rbf(np.zeros((0, 2, 4)), np.zeros((0, 2)), np.zeros((0, 3, 3)), np.zeros(0, dtype=np.int64),
+                       x, True).shape == (0, 3, 3)

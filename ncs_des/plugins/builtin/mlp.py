@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from ...compiled import forward
 from ...rulebase import GeneSpec
 from ...strict import Bounds, Range, Strict
 from ..base import Plugin
@@ -35,26 +36,6 @@ class WeightParams(Strict):
         (-1.0, 1.0),
         description="weights clipped to this after mutation ('maximum allowed range'); [-inf, inf]: unbounded"
     )
-
-
-def sigmoid_(z):
-    """The logistic function, in place (the forward pass owns its temporaries)."""
-    np.negative(z, out=z)
-    np.exp(z, out=z)
-    z += 1.0
-    return np.reciprocal(z, out=z)
-
-
-def output_layer(w_out, h, bias: bool = True) -> np.ndarray:
-    """Weighted sums of hidden activations ``h`` ``(k, H, U)`` by ``w_out``
-    ``(k, n_out, H + 1)`` (bias last), as ``(k, n_out, U)``: transpose with
-    ``.transpose(2, 0, 1)`` for the hook's ``(U, k, n_out)``.  Shared by every
-    representation whose outputs are a weighted sum of its hidden nodes."""
-    H = h.shape[1]
-    out = np.matmul(w_out[:, :, :H], h)
-    if bias:
-        out += w_out[:, :, H:]
-    return out
 
 
 def hidden_mask(hidden, hidden_max: int) -> np.ndarray:
@@ -80,14 +61,11 @@ class MLP(Plugin[WeightParams]):
 
     @hookimpl
     def ncs_forward(self, learner, genes, hidden, inputs):
-        w_h = genes["w_hidden"]  # (k, H, I+1), bias last
-        k, H, width = w_h.shape
-        # one 2-D product for all rules' hidden nodes, then the biases
-        bias = self.params.bias
-        pre = w_h[:, :, :-1].reshape(k * H, width - 1) @ np.asarray(inputs, dtype=np.float64).T
-        if bias:
-            pre += w_h[:, :, -1].reshape(k * H, 1)
-        h = sigmoid_(pre).reshape(k, H, -1)  # (k, H, U)
-        if hidden.min() < H:
-            h *= hidden_mask(hidden, H)
-        return sigmoid_(output_layer(genes["w_out"], h, bias)).transpose(2, 0, 1)
+        # compiled: each weighted sum a chain of fused multiply-adds in index order (ncs_des/compiled/forward.py)
+        out = forward.mlp(genes["w_hidden"], genes["w_out"], hidden, as_inputs(inputs), self.params.bias)
+        return out.transpose(2, 0, 1)  # (k, n_out, U) as the hook's (U, k, n_out)
+
+
+def as_inputs(inputs) -> np.ndarray:
+    """The hook's ``inputs`` as a C-ordered float64 ``(U, I)`` array."""
+    return np.ascontiguousarray(inputs, dtype=np.float64)

@@ -29,11 +29,12 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field, field_validator
 
+from ...compiled import forward
 from ...rulebase import GeneSpec
 from ...strict import Range
 from ..base import Plugin
 from ..hookspecs import hookimpl
-from .mlp import WeightParams, hidden_mask, output_layer
+from .mlp import WeightParams, as_inputs
 
 
 class RBFParams(WeightParams):
@@ -68,11 +69,7 @@ class RBF(Plugin[RBFParams]):
 
     @hookimpl
     def ncs_forward(self, learner, genes, hidden, inputs):
-        c = genes["centres"]  # (k, H, I)
-        s = genes["spreads"]  # (k, H)
-        x = np.asarray(inputs, dtype=np.float64)  # (U, I)
-        d2 = ((c[:, :, None, :] - x[None, None, :, :]) ** 2).sum(axis=-1)  # (k, H, U)
-        h = np.exp(-d2 / (2.0 * s[:, :, None] ** 2))
-        if hidden.min() < c.shape[1]:
-            h *= hidden_mask(hidden, c.shape[1])
-        return output_layer(genes["w_out"], h, self.params.bias).transpose(2, 0, 1)
+        # compiled, in a stated order (ncs_des/compiled/forward.py)
+        out = forward.rbf(genes["centres"], genes["spreads"], genes["w_out"], hidden, as_inputs(inputs),
+                          self.params.bias)
+        return out.transpose(2, 0, 1)  # (k, n_out, U) as the hook's (U, k, n_out)
