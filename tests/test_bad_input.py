@@ -242,6 +242,7 @@ def mutate(data: dict, path: tuple, edit: tuple) -> None:
         holder["no_such_key"] = edit[1]
 
 
+@pytest.mark.slow  # 3.5-7 s of CPU: the fast tier's heaviest (reproduce/checks/suite-times.txt)
 @settings(max_examples=80, deadline=timedelta(seconds=30), suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(name=st.sampled_from(SHIPPED), data=st.data())
 def test_fuzz_mutated_scenarios(tmp_path_factory, name, data):
@@ -294,6 +295,7 @@ def map_rows(draw):
     return rows
 
 
+@pytest.mark.slow  # 3.5-7 s of CPU: the fast tier's heaviest (reproduce/checks/suite-times.txt)
 @settings(max_examples=80, deadline=timedelta(seconds=30), suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(rows=map_rows(), junk=st.one_of(st.just(b""), st.binary(max_size=8)), toroidal=st.booleans())
 def test_fuzz_mutated_maps(tmp_path_factory, rows, junk, toroidal):

@@ -442,3 +442,49 @@ def test_the_forward_passes_of_an_empty_rule_base():
     assert forward.mlp(np.zeros((0, 2, 5)), np.zeros((0, 3, 3)), np.zeros(0, dtype=np.int64), x, True).shape == (0, 3, 3)
     assert forward.rbf(np.zeros((0, 2, 4)), np.zeros((0, 2)), np.zeros((0, 3, 3)), np.zeros(0, dtype=np.int64),
                        x, True).shape == (0, 3, 3)
+
+
+# ------------------------------------------------------------- matching
+def numpy_extra_node(outputs, theta):
+    """The numpy ``extra_node`` the kernel replaced (the oracle)."""
+    best = np.argmax(outputs, axis=-1)
+    miss = best == outputs.shape[-1] - 1
+    if theta > 0:
+        miss |= outputs.max(axis=-1) <= theta
+    return np.where(miss, -1, best)
+
+
+def numpy_any_positive(outputs, controls, theta):
+    if controls:
+        outputs = outputs[..., : outputs.shape[-1] - controls]
+    return np.where(outputs.max(axis=-1) > theta, np.argmax(outputs, axis=-1), -1)
+
+
+# coarse values, so that ties (and ties with the threshold) are common; NaN now and then
+coarse = st.sampled_from([-1.0, -0.5, -0.0, 0.0, 0.1, 0.25, 0.5, 1.0, np.nan])
+
+
+@settings(max_examples=80, deadline=None)
+@given(U=st.integers(1, 3), k=st.integers(0, 12), n_out=st.integers(1, 6), controls=st.integers(0, 2),
+       theta=st.sampled_from([0.0, 0.1, 0.5]), data=st.data())
+def test_the_match_stages_are_numpys_argmax_and_max_ties_and_nan_included(U, k, n_out, controls, theta, data):
+    from ncs_des.compiled import matching
+
+    outputs = np.array(data.draw(st.lists(coarse, min_size=U * k * (n_out + controls),
+                                          max_size=U * k * (n_out + controls)))).reshape(U, k, n_out + controls)
+    view = np.ascontiguousarray(outputs.transpose(1, 2, 0)).transpose(2, 0, 1)  # the forward pass's layout
+    for x in (outputs, view):
+        got = matching.extra_node(x, theta)
+        assert got.dtype == np.int64 and np.array_equal(got, numpy_extra_node(x, theta))
+        assert np.array_equal(matching.any_positive(x, n_out, theta), numpy_any_positive(x, controls, theta))
+
+
+def test_the_match_stages_by_hand():
+    from ncs_des.compiled import matching
+
+    outputs = np.array([[[0.2, 0.7, 0.1], [0.3, 0.3, 0.3], [0.1, 0.2, 0.9], [0.05, 0.04, 0.0]]])
+    # extra_node: the last node highest is a miss; an exact tie goes to the lowest index
+    assert matching.extra_node(outputs, 0.0).tolist() == [[1, 0, -1, 0]]
+    assert matching.extra_node(outputs, 0.1).tolist() == [[1, 0, -1, -1]]  # 0.05 is not above 0.1
+    # any_positive on the first two outputs (the third a control)
+    assert matching.any_positive(outputs, 2, 0.1).tolist() == [[1, 0, 1, -1]]

@@ -201,6 +201,7 @@ def test_rules_command_prints_the_fittest_first_and_csv_has_every_column(moved):
         assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and message in bad.stderr, bad.stderr
 
 
+@pytest.mark.slow  # 3.5-7 s of CPU: the fast tier's heaviest (reproduce/checks/suite-times.txt)
 def test_a_run_without_a_birth_log_is_one_line(tmp_path):
     done = cli(tmp_path, "run", CONSTRUCT, "-o", "off.h5", *SETS, "--set", "run.runs=1", "--set", "run.trials=40",
                "--set", "run.exploit_trials=5", "--set", "changes.0.at_trial=20",

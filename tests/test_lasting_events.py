@@ -226,3 +226,16 @@ def test_a_run_ends_when_its_last_trial_does_not_at_an_abandoned_timer():
     # the goal 120 ticks into the first stretch, a 10-tick turnaround: the stretch's timer (at 200) is abandoned
     env = simulate(Probe(bump_at=120, reflex_ticks=10, goal=True), Steady(), Plan(trials=1))
     assert env.now == 130
+
+
+def test_a_bad_event_kept_over_several_stretches_is_blamed_once_on_the_world():
+    """A world that hands the same pending event to every stretch of an action (as Probe does) and
+    answers it badly: the breach reaches the trial loop, named and placed, not SimPy's own loop."""
+    class LateAndBad(Probe):
+        def _contact(self, env):
+            yield env.timeout(self.bump_at)
+            self.pending.succeed("bump")
+
+    message = checked(LateAndBad(bump_at=250, sample=100))  # three stretches before the event
+    assert "act() answered a bad event: expected an Outcome" in message
+    assert "LateAndBad) at trial 0 after 0 steps: " in message and message.startswith("world 'probe' (test_lasting_events.")

@@ -46,6 +46,7 @@ def sets(*pairs: str) -> list[str]:
     return [a for p in pairs for a in ("--set", p)]
 
 
+@pytest.mark.slow  # 3.5-7 s of CPU: the fast tier's heaviest (reproduce/checks/suite-times.txt)
 def test_the_events_hold_every_trial_of_the_history_in_a_folder_per_run(tmp_path):
     proc = cli(tmp_path, "run", str(WOODS1), "-o", "o.h5", "--no-progress", "--runs", "2",
                *sets(*SMALL, OBSERVE, EVERY))

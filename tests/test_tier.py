@@ -148,6 +148,7 @@ replicates = 2
 """
 
 
+@pytest.mark.slow  # 3.5-7 s of CPU: the fast tier's heaviest (reproduce/checks/suite-times.txt)
 def test_a_tiny_sweep_in_process_is_indexed_summarised_plotted_and_rerun_as_nothing(tmp_path):
     """What test_studies checks of a sweep with worker processes, in this
     process and small: the index, each point a history of its settings, the
@@ -256,6 +257,7 @@ def test_a_dask_task_s_files_put_in_place_are_the_replicate_the_process_would_wr
     assert_identical(*histories)
 
 
+@pytest.mark.slow  # 3.5-7 s of CPU: the fast tier's heaviest (reproduce/checks/suite-times.txt)
 def test_a_short_constructivism_run_gives_its_lineage_plots_and_rules_in_process(tmp_path):
     """What test_genealogy checks on two 300-trial runs of P = 1000, on one of
     30 trials of P = 60: ``plot --lineage`` draws the Muller plot and the

@@ -1,6 +1,9 @@
-"""[M] from a row of the match cache: the rules that advocate something
-(action >= 0) and what each advocates, in row order (numpy's
-``(acts >= 0).nonzero()[0]`` and ``acts[rows]``, in one call)."""
+"""Matching: the advocated actions of the built-in match stages
+(:func:`extra_node`, :func:`any_positive`: numpy's ``argmax`` and ``max``,
+NaN included), and [M] from a row of the match cache (:func:`match_set`:
+the rules that advocate something, action >= 0, and what each advocates,
+in row order; numpy's ``(acts >= 0).nonzero()[0]`` and ``acts[rows]`` in one
+call)."""
 
 from __future__ import annotations
 
@@ -24,3 +27,48 @@ def match_set(acts):
             actions[j] = acts[i]
             j += 1
     return rows, actions
+
+
+@kernel
+def _argmax_and_max(outputs, i, j, width):
+    """numpy's ``argmax`` and ``max`` of ``outputs[i, j, :width]``: the first
+    highest, or the first NaN (which both numpy calls take as the highest)."""
+    best, top = 0, outputs[i, j, 0]
+    if top != top:
+        return 0, top
+    for o in range(1, width):
+        v = outputs[i, j, o]
+        if v != v:
+            return o, v
+        if v > top:
+            best, top = o, v
+    return best, top
+
+
+@kernel
+def extra_node(outputs, threshold):
+    """``extra_node`` matching of ``(U, k, n_actions + 1)`` outputs: the highest
+    output's action, -1 where that is the last ("not for me") node or, with a
+    ``threshold`` above 0, where the highest is not above it."""
+    U, k, width = outputs.shape
+    acts = np.empty((U, k), dtype=np.int64)
+    for i in range(U):
+        for j in range(k):
+            best, top = _argmax_and_max(outputs, i, j, width)
+            miss = best == width - 1 or (threshold > 0 and top <= threshold)
+            acts[i, j] = -1 if miss else best
+    return acts
+
+
+@kernel
+def any_positive(outputs, n_actions, threshold):
+    """``any_positive`` matching of ``(U, k, n_actions + controls)`` outputs: the
+    highest of the first ``n_actions`` outputs' action where it is above
+    ``threshold``, else -1."""
+    U, k, _ = outputs.shape
+    acts = np.empty((U, k), dtype=np.int64)
+    for i in range(U):
+        for j in range(k):
+            best, top = _argmax_and_max(outputs, i, j, n_actions)
+            acts[i, j] = best if top > threshold else -1
+    return acts

@@ -324,4 +324,6 @@ class Checked(Event):
         else:
             event.defused = True
             self._value, self._ok = event.value, False
+        if not self._ok:  # delivered to a process that waits on it; dropped if none does (a stretch's abandoned event)
+            self.defused = True
         self.env.schedule(self, URGENT)

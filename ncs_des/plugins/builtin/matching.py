@@ -22,12 +22,21 @@ what RBF rules need to be specific (see ``ncs_des.plugins.builtin.rbf``).
 
 from __future__ import annotations
 
-import numpy as np
 from pydantic import Field
 
+from ...compiled import matching
 from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
+
+
+def along_last(kernel, outputs, *args):
+    """``kernel`` (of ``(U, k, n)`` outputs) on outputs of any shape: the advocated
+    actions along the last axis, shaped as the others (the hook's outputs are
+    ``(U, k, n)``; a caller may pass one rule-base's ``(k, n)``)."""
+    if outputs.ndim == 3:
+        return kernel(outputs, *args)
+    return kernel(outputs.reshape((-1, 1, outputs.shape[-1])), *args).reshape(outputs.shape[:-1])
 
 
 class MatchParams(Strict):
@@ -48,12 +57,7 @@ class ExtraNodeMatch(Plugin[MatchParams]):
 
     @hookimpl
     def ncs_match(self, learner, outputs):
-        best = np.argmax(outputs, axis=-1)
-        miss = best == outputs.shape[-1] - 1
-        theta = self.params.threshold
-        if theta > 0:
-            miss |= outputs.max(axis=-1) <= theta
-        return np.where(miss, -1, best)
+        return along_last(matching.extra_node, outputs, float(self.params.threshold))
 
 
 class AnyPositiveParams(MatchParams):
@@ -76,7 +80,5 @@ class AnyPositiveMatch(Plugin[AnyPositiveParams]):
 
     @hookimpl
     def ncs_match(self, learner, outputs):
-        if self.params.controls:
-            outputs = outputs[..., : outputs.shape[-1] - self.params.controls]
-        best = np.argmax(outputs, axis=-1)
-        return np.where(outputs.max(axis=-1) > self.params.threshold, best, -1)
+        n_actions = outputs.shape[-1] - self.params.controls
+        return along_last(matching.any_positive, outputs, n_actions, float(self.params.threshold))
