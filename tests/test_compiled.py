@@ -439,7 +439,8 @@ def test_the_forward_passes_of_an_empty_rule_base():
     from ncs_des.compiled import forward
 
     x = np.zeros((3, 4))
-    assert forward.mlp(np.zeros((0, 2, 5)), np.zeros((0, 3, 3)), np.zeros(0, dtype=np.int64), x, True).shape == (0, 3, 3)
+    none = np.zeros(0, dtype=np.int64)
+    assert forward.mlp(np.zeros((0, 2, 5)), np.zeros((0, 3, 3)), none, x, True).shape == (0, 3, 3)
     assert forward.rbf(np.zeros((0, 2, 4)), np.zeros((0, 2)), np.zeros((0, 3, 3)), np.zeros(0, dtype=np.int64),
                        x, True).shape == (0, 3, 3)
 

@@ -238,4 +238,5 @@ def test_a_bad_event_kept_over_several_stretches_is_blamed_once_on_the_world():
 
     message = checked(LateAndBad(bump_at=250, sample=100))  # three stretches before the event
     assert "act() answered a bad event: expected an Outcome" in message
-    assert "LateAndBad) at trial 0 after 0 steps: " in message and message.startswith("world 'probe' (test_lasting_events.")
+    assert message.startswith("world 'probe' (test_lasting_events.")
+    assert "LateAndBad) at trial 0 after 0 steps: " in message

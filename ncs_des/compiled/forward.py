@@ -14,6 +14,7 @@ library's ``exp``, as numpy's are on x86-64 machines without AVX-512.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from llvmlite import ir
@@ -24,15 +25,17 @@ from .jit import kernel
 from .sums import total
 
 
-@intrinsic
-def fma(typingctx, a, b, c):
-    """``a * b + c`` rounded once (LLVM's ``llvm.fma``)."""
+def _fused_multiply_add(typingctx, a, b, c):
     def codegen(context, builder, signature, args):
         d = ir.DoubleType()
         fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
         return builder.call(fn, args)
 
     return types.float64(types.float64, types.float64, types.float64), codegen
+
+
+#: ``fma(a, b, c)``: ``a * b + c`` rounded once (LLVM's ``llvm.fma``), in compiled code
+fma: Any = intrinsic(_fused_multiply_add)
 
 
 @kernel
