@@ -489,3 +489,48 @@ def test_the_match_stages_by_hand():
     assert matching.extra_node(outputs, 0.1).tolist() == [[1, 0, -1, -1]]  # 0.05 is not above 0.1
     # any_positive on the first two outputs (the third a control)
     assert matching.any_positive(outputs, 2, 0.1).tolist() == [[1, 0, 1, -1]]
+
+
+# ------------------------------------------------------------- T-NCS continuation
+def numpy_continue_or_drop(f, A, acts, n_actions, tau, rng):
+    """The numpy decision the kernel replaced (the oracle): (continue?, action, set)."""
+    from ncs_des.plugins.builtin.selection import roulette
+
+    still = acts >= 0
+    if not still.any():
+        return False, None, A
+    if not still.all():
+        if not still[roulette(f[A], rng)[0]]:
+            return False, None, A[~still]
+        if tau:
+            f[A[~still]] *= 1.0 - tau
+        A, acts = A[still], acts[still]
+    sums = np.bincount(acts, weights=f[A], minlength=n_actions)
+    best = int(np.argmax(sums))
+    same = acts == best
+    if not same.all():
+        if tau:
+            f[A[~same]] *= 1.0 - tau
+        A = A[same]
+    return True, best, A
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=seeds, size=st.integers(1, 30), n_actions=st.integers(1, 4), tau=st.sampled_from([0.0, 0.1]),
+       data=st.data())
+def test_the_tncs_continuation_is_the_numpy_one_draw_for_draw(seed, size, n_actions, tau, data):
+    from ncs_des.compiled import continuation
+
+    g = np.random.default_rng(seed)
+    f = g.choice([0.0, 1.0, 2.5, 20.0], 40)  # ties and zero fitness are common
+    A = np.sort(g.choice(40, size, replace=False)).astype(np.int64)
+    acts = np.array(data.draw(st.lists(st.integers(-1, n_actions - 1), min_size=size, max_size=size)), dtype=np.int64)
+    f1, f2 = f.copy(), f.copy()
+    r1, r2 = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    keep, best, kept = numpy_continue_or_drop(f1, A, acts, n_actions, tau, r1)
+    answer, action, got = continuation.decide(f2, A, acts, n_actions, tau, stream_of(r2))
+    assert (answer == continuation.CONTINUE) is keep and np.array_equal(got, kept) and np.array_equal(f1, f2)
+    assert (answer == continuation.DROP) is (not keep and kept is A)
+    if keep:
+        assert action == best
+    assert r1.random() == r2.random()  # the same draws, the stream left in the same state

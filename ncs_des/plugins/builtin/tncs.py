@@ -44,43 +44,34 @@ from typing import TypeVar
 import numpy as np
 from pydantic import Field
 
+from ...compiled import continuation
+from ...compiled.stream import stream_of
 from ...kernel.outcomes import Cause
 from ...oldpaths import renamed
 from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
 from .ga import reproduce
-from .selection import roulette
 from .zcs import pay_and_tax, tax
 
 EMPTY = np.empty(0, dtype=np.int64)
 
 
 def continue_or_drop(learner, ctx, x) -> bool:
-    """The section 8.1 decision on ``ctx`` (modified in place); True: continue."""
+    """The section 8.1 decision on ``ctx`` (modified in place); True: continue.
+    The arithmetic is compiled (:func:`ncs_des.compiled.continuation.decide`)."""
     A = ctx.action_set
     if not len(A):
         return False
     acts = learner.advocacy(A, x[None, :])[0]
-    still = acts >= 0
-    if not still.any():
+    answer, action, kept = continuation.decide(learner.pop.fitness, A, acts, learner.n_actions,
+                                               float(learner.params.tau), stream_of(learner.rng))
+    if answer == continuation.DROP:
         return False
-    f = learner.pop.fitness
-    tau = learner.params.tau
-    if not still.all():
-        if not still[roulette(f[A], learner.rng)[0]]:
-            ctx.action_set = A[~still]
-            return False
-        tax(f, A[~still], tau)
-        A, acts = A[still], acts[still]
-    sums = np.bincount(acts, weights=f[A], minlength=learner.n_actions)
-    best = int(np.argmax(sums))
-    same = acts == best
-    if not same.all():
-        tax(f, A[~same], tau)
-        A = A[same]
-    ctx.action = best
-    ctx.action_set = A
+    ctx.action_set = kept
+    if answer == continuation.DROP_TO_LEFT:
+        return False
+    ctx.action = int(action)
     return True
 
 

@@ -1,0 +1,61 @@
+"""T-NCS's continuation at a sensor sample (paper section 8.1), given what
+the running action set's members advocate now: drop the action, or keep it
+with the set that still advocates the best-supported action, taxing the
+members that left.  :func:`ncs_des.plugins.builtin.tncs.continue_or_drop`'s
+arithmetic, draw for draw."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import kernel
+from .roulette import wheel
+
+#: what :func:`decide` answers: drop the action, set as it was; drop it, [A] now the members that left; go on
+DROP, DROP_TO_LEFT, CONTINUE = 0, 1, 2
+
+
+@kernel
+def _tax(f, rows, tau):
+    if tau != 0.0:
+        for r in rows:
+            f[r] *= 1.0 - tau
+
+
+@kernel
+def decide(f, A, acts, n_actions, tau, s):
+    """``(answer, action, set)`` for action set ``A`` (rows) whose members now
+    advocate ``acts`` (-1: no match), fitness ``f`` (taxed in place at rate
+    ``tau``), drawing from stream ``s``: :data:`DROP` (nobody still matches,
+    or a member drawn by roulette on fitness no longer does: then
+    :data:`DROP_TO_LEFT`, ``set`` the members that left), or :data:`CONTINUE`
+    with the action of the highest summed fitness among those still matching
+    and ``set`` its advocates (the others taxed)."""
+    still = acts >= 0
+    n_still = 0
+    for v in still:
+        n_still += v
+    if n_still == 0:
+        return DROP, -1, A
+    if n_still < len(A):
+        weights = np.empty(len(A))
+        for i in range(len(A)):
+            weights[i] = f[A[i]]
+        if not still[wheel(weights, 1, s)[0]]:
+            return DROP_TO_LEFT, -1, A[~still]
+        _tax(f, A[~still], tau)
+        A, acts = A[still], acts[still]
+    sums = np.zeros(n_actions)  # np.bincount with weights: in the members' order
+    for i in range(len(A)):
+        sums[acts[i]] += f[A[i]]
+    best = 0
+    for a in range(1, n_actions):  # np.argmax: the first highest, or the first NaN
+        if sums[best] != sums[best]:
+            break
+        if not sums[a] <= sums[best]:
+            best = a
+    same = acts == best
+    if not same.all():
+        _tax(f, A[~same], tau)
+        A = A[same]
+    return CONTINUE, best, A
