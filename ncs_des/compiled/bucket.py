@@ -31,3 +31,11 @@ def pay_and_tax(f, action_set, prev_action_set, match, in_action_set, beta, gamm
             if not in_action_set[i]:
                 f[match[i]] *= kept
     return bucket
+
+
+@kernel
+def tax(f, rows, tau):
+    """``f -= tau * f`` for ``rows``, in place (``zcs.tax``'s arithmetic)."""
+    if tau != 0.0:
+        for r in rows:
+            f[r] *= 1.0 - tau

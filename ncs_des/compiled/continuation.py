@@ -8,18 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .bucket import tax
 from .jit import kernel
+from .matching import first_highest
 from .roulette import wheel
 
 #: what :func:`decide` answers: drop the action, set as it was; drop it, [A] now the members that left; go on
 DROP, DROP_TO_LEFT, CONTINUE = 0, 1, 2
-
-
-@kernel
-def _tax(f, rows, tau):
-    if tau != 0.0:
-        for r in rows:
-            f[r] *= 1.0 - tau
 
 
 @kernel
@@ -43,19 +38,14 @@ def decide(f, A, acts, n_actions, tau, s):
             weights[i] = f[A[i]]
         if not still[wheel(weights, 1, s)[0]]:
             return DROP_TO_LEFT, -1, A[~still]
-        _tax(f, A[~still], tau)
+        tax(f, A[~still], tau)
         A, acts = A[still], acts[still]
     sums = np.zeros(n_actions)  # np.bincount with weights: in the members' order
     for i in range(len(A)):
         sums[acts[i]] += f[A[i]]
-    best = 0
-    for a in range(1, n_actions):  # np.argmax: the first highest, or the first NaN
-        if sums[best] != sums[best]:
-            break
-        if not sums[a] <= sums[best]:
-            best = a
+    best = first_highest(sums)[0]  # np.argmax
     same = acts == best
     if not same.all():
-        _tax(f, A[~same], tau)
+        tax(f, A[~same], tau)
         A = A[same]
     return CONTINUE, best, A

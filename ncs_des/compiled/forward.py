@@ -58,7 +58,7 @@ def _output_layer(w_out, h, hidden, bias, out):
 
 @kernel
 def _sigmoid(z):
-    """``1 / (1 + exp(-z))``, as ``mlp.sigmoid_``'s four steps."""
+    """``1 / (exp(-z) + 1)``: numpy's former four steps (negate, exp, add 1, reciprocal), in one."""
     return 1.0 / (math.exp(-z) + 1.0)
 
 

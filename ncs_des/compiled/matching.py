@@ -30,14 +30,14 @@ def match_set(acts):
 
 
 @kernel
-def _argmax_and_max(outputs, i, j, width):
-    """numpy's ``argmax`` and ``max`` of ``outputs[i, j, :width]``: the first
-    highest, or the first NaN (which both numpy calls take as the highest)."""
-    best, top = 0, outputs[i, j, 0]
+def first_highest(values):
+    """numpy's ``argmax`` and ``max`` of a 1-D array: the first highest entry
+    and its value, or the first NaN (which both numpy calls take as the highest)."""
+    best, top = 0, values[0]
     if top != top:
         return 0, top
-    for o in range(1, width):
-        v = outputs[i, j, o]
+    for o in range(1, len(values)):
+        v = values[o]
         if v != v:
             return o, v
         if v > top:
@@ -54,7 +54,7 @@ def extra_node(outputs, threshold):
     acts = np.empty((U, k), dtype=np.int64)
     for i in range(U):
         for j in range(k):
-            best, top = _argmax_and_max(outputs, i, j, width)
+            best, top = first_highest(outputs[i, j, :width])
             miss = best == width - 1 or (threshold > 0 and top <= threshold)
             acts[i, j] = -1 if miss else best
     return acts
@@ -69,6 +69,6 @@ def any_positive(outputs, n_actions, threshold):
     acts = np.empty((U, k), dtype=np.int64)
     for i in range(U):
         for j in range(k):
-            best, top = _argmax_and_max(outputs, i, j, n_actions)
+            best, top = first_highest(outputs[i, j, :n_actions])
             acts[i, j] = best if top > threshold else -1
     return acts

@@ -24,11 +24,12 @@ from collections.abc import Callable
 import numpy as np
 from pydantic import Field
 
+from ...compiled import sums
+from ...compiled.step import needs_cover
 from ...errors import NcsError
 from ...strict import Strict
 from ..base import Plugin
 from ..hookspecs import hookimpl
-from .selection import match_fitness
 
 
 class CoverError(NcsError):
@@ -81,11 +82,10 @@ class RandomMatchingCover(Plugin[CoverParams]):
     @hookimpl
     def ncs_cover(self, learner, ctx):
         f = learner.pop.fitness
-        mean = f.sum() / len(f)
-        if len(ctx.match) and match_fitness(learner, ctx).sum() >= learner.params.phi * mean:
+        if not needs_cover(f, ctx.match, learner.params.phi):
             return None
         rule = matching_random_rule(learner, ctx.x, self.params, self.draw, self.name)
-        rule.fitness[:] = mean
+        rule.fitness[:] = sums.total(f) / len(f)
         return learner.replace(rule, "cover")
 
 
