@@ -160,7 +160,6 @@ class Population:
         self.traits = np.zeros((len(self.index), size))
         self.fitness, self.mu, self.psi, self.omega = self.traits[:4]  # row views: never rebind them
         self.hidden = np.zeros(size, dtype=np.int64)
-        self.hidden_levels = np.arange(hidden_max + 1)  # 0 .. hidden_max, for averaging a count histogram
         self.ids = np.full(size, -1, dtype=np.int64)
         self.parents = np.full((size, 2), -1, dtype=np.int64)
         self.birth = np.zeros(size, dtype=np.int64)
@@ -211,18 +210,3 @@ class Population:
                 raise KeyError(key)
             view[...] = state[key]
         self.next_id = int(self.ids.max()) + 1 if self.size else 0
-
-    def summary(self) -> dict:
-        """``mean_fitness``, ``mean_mu``, ``mean_psi``, ``mean_omega``,
-        ``mean_hidden`` and ``hidden_counts`` (rules with 0 .. hidden_max
-        connected hidden nodes) of the rule-base as it is now."""
-        fitness, mu, psi, omega = (self.traits[:4].sum(axis=1) / self.size).tolist()
-        hidden_counts = np.bincount(self.hidden, minlength=self.hidden_max + 1)
-        return {
-            "mean_mu": mu,
-            "mean_fitness": fitness,
-            "mean_hidden": float(hidden_counts @ self.hidden_levels) / self.size,
-            "hidden_counts": hidden_counts,
-            "mean_psi": psi,
-            "mean_omega": omega,
-        }

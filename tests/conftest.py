@@ -31,7 +31,7 @@ def pytest_configure(config):
     here, in the controlling process, before the workers and their subprocesses start: else each
     would compile the same kernels at the same time (about 22 CPU-seconds each)."""
     cache = Path(__file__).resolve().parents[1] / "ncs_des" / "compiled" / "__pycache__"
-    if hasattr(config, "workerinput") or any(cache.glob("step.learn-*.nbi")):
+    if hasattr(config, "workerinput") or any(cache.glob("moves.moves-*.nbi")):
         return
     from ncs_des.runs.build import execute
 

@@ -11,17 +11,51 @@ chosen ``ctx.action`` in the world, asks :meth:`~Agent.continue_action` at
 each sensor sample of a lasting action, hands the world's answer to
 :meth:`~Agent.learn`, and closes the trial with :meth:`~Agent.end_trial`; the
 trial's record adds :meth:`~Agent.trial_fields` and the growth of
-``covers`` and ``ga_events`` over the trial.
+``covers`` and ``ga_events`` over the trial.  In a world of one-tick moves
+given as a table (:meth:`~.world.World.move_table`) an agent may take a
+trial's moves itself, in one compiled call: an agent with a ``mover()``
+method (:class:`MovingAgent`) that returns a :class:`Mover` does; one
+without it, or whose ``mover()`` returns None, takes every decision through
+:meth:`~Agent.decide`, one at a time.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 if TYPE_CHECKING:
     import numpy as np
 
     from .outcomes import Outcome, StepContext
+    from .trial import Trial
+    from .world import MoveTable
+
+
+class Moved(NamedTuple):
+    """What a :class:`Mover` did: ``taken`` moves (ticks), leaving the world
+    in ``state``; ``ended``: the last decision's context when the trial
+    ended, else None, and then the next decision is the kernel's to take
+    the ordinary way (``decide``, ``perform``, ``learn``) before it asks
+    the mover again."""
+
+    taken: int
+    state: int
+    ended: StepContext | None
+
+
+class Mover(Protocol):
+    """An agent's way of taking a trial's moves from a :class:`~.world.MoveTable` in one call."""
+
+    def moves(self, table: MoveTable, state: int, trial: Trial) -> Moved:
+        """Take moves of ``trial`` from ``state`` until the trial ends or a
+        decision the mover leaves to the kernel, counting each in
+        ``trial.stats`` and learning from it as :meth:`Trial.learn` would.
+
+        :param table: the world now (it does not change during the call)
+        :param state: where the world stands
+        :param trial: the trial, its counts so far and its decision cap
+        :return: what was done (used)"""
+        ...
 
 
 class Agent(Protocol):
@@ -59,4 +93,12 @@ class Agent(Protocol):
 
     def trial_fields(self) -> dict:
         """The agent's part of the trial's record (``{}``: none)."""
+        ...
+
+
+class MovingAgent(Agent, Protocol):
+    """An :class:`Agent` that may take a trial's moves itself."""
+
+    def mover(self) -> Mover | None:
+        """Its :class:`Mover`, or None where it has none for this run."""
         ...

@@ -45,7 +45,7 @@ from .outcomes import CAUSE_CODES, Cause, Outcome
 from .world import TimedWorld
 
 if TYPE_CHECKING:
-    from .agent import Agent
+    from .agent import Agent, Mover
 
 #: a count of nothing per cause, copied for each trial (cheaper than building it)
 NO_CAUSES = dict.fromkeys(Cause, 0)
@@ -357,6 +357,10 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
     costs one test of a local flag per action."""
     perform = performer(world)
     checked = checked_world(world)  # the world's answers, checked unless it is one of ours
+    # a trusted world of one-tick moves, with no timed change and no action log: the agent may take the moves
+    tabled = checked is world and not schedule.timed and not log_actions and world.move_table() is not None
+    find = getattr(agent, "mover", None) if tabled else None
+    mover = find() if find is not None else None
     exploit_from = plan.trials - plan.exploit_trials
     max_steps = plan.max_steps_per_trial
     trial_end, change = observers.trial_end, observers.change
@@ -377,14 +381,17 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
             x = checked.reset()
             taken = Trial(agent, trial, explore, env.now, log_actions, max_steps)
             stats = taken.stats
-            while True:
-                ctx = taken.decide(x)
-                outcome = yield from perform(env, checked, agent, ctx, stats, pending)
-                if pending is not None and env.now >= schedule.next_tick:  # due during a reflex, or a one-event action
-                    fire(world, trial, env.now, announce)
-                if taken.learn(ctx, outcome):
-                    break
-                x = checked.observe()
+            if mover is not None:
+                ctx = yield from take_moves(env, world, mover, taken)
+            else:
+                while True:
+                    ctx = taken.decide(x)
+                    outcome = yield from perform(env, checked, agent, ctx, stats, pending)
+                    if pending is not None and env.now >= schedule.next_tick:  # due in a reflex or a one-event action
+                        fire(world, trial, env.now, announce)
+                    if taken.learn(ctx, outcome):
+                        break
+                    x = checked.observe()
             taken.end(ctx)
             if trial_end is not None:
                 trial_end(learner=agent, record=frozen(stats.record(agent, world)))
@@ -394,6 +401,26 @@ def run_trials(env, world, agent: Agent, plan, schedule, observers, first: int =
             raise placed(exc, world, trial, 0 if stats is None else stats.steps) from exc
         if stop is not None and stop():
             return
+
+
+def take_moves(env, world, mover: Mover, taken: Trial):
+    """Run trial ``taken`` in a world of one-tick moves (a :class:`~.world.MoveTable`)
+    through the agent's ``mover``, which takes the moves it can in one call
+    each, the clock advanced by their ticks; a decision it leaves is taken
+    the ordinary way (:meth:`Trial.decide`, the world's ``perform``,
+    :meth:`Trial.learn`).  Returns the trial's last decision's context."""
+    table = world.move_table()
+    while True:
+        moved = mover.moves(table, world.move_state(), taken)
+        if moved.taken:
+            yield env.timeout(moved.taken)
+        world.enter_state(moved.state)
+        if moved.ended is not None:
+            return moved.ended
+        ctx = taken.decide(world.observe())
+        outcome = yield world.perform(env, ctx.action)
+        if taken.learn(ctx, outcome):
+            return ctx
 
 
 def frozen(record: dict) -> MappingProxyType:

@@ -17,7 +17,7 @@ actions are integers ``0 .. n_actions - 1``.
 
 from __future__ import annotations
 
-from typing import ClassVar, Generic, Self, TypeVar
+from typing import ClassVar, Generic, NamedTuple, Self, TypeVar
 
 import numpy as np
 import simpy
@@ -31,6 +31,21 @@ class WorldConfig(Strict):
     narrows ``kind`` to a ``Literal`` of its own name."""
 
     kind: str
+
+
+class MoveTable(NamedTuple):
+    """A world of one-tick moves as tables (:meth:`World.move_table`), for a
+    learner that takes a trial's moves in one compiled call.  States are
+    numbered ``0 ..``: ``inputs[state]`` is the input read there (a
+    ``(states, n_inputs)`` float64 array), ``targets[state, action]`` the
+    state a move leads to (``(states, n_actions)`` int64; the state itself
+    where the move is blocked), or -1 where it reaches the goal, which ends
+    the trial, pays ``goal_reward`` and leaves the agent where it was.  Every
+    other move pays nothing and ends as ``Cause.ACTION_END``."""
+
+    inputs: np.ndarray
+    targets: np.ndarray
+    goal_reward: float
 
 
 #: a world kind's ``Config`` (for type checkers: ``class GridWorld(World[GridConfig])``)
@@ -141,6 +156,23 @@ class World(Generic[C]):
         """Let go of what the world holds outside this process (a robot's
         link: the robot is stopped); called once when a run of it ends,
         however it ends.  Default: nothing."""
+
+    def move_table(self) -> MoveTable | None:
+        """This world as it is now as a :class:`MoveTable`, if its actions are
+        moves of one tick with no other effect (the grid), else None (the
+        default).  The trial loop then lets a learner that can (the
+        kernel's :class:`~.agent.Mover`) take the moves from the table, and
+        tells the world where they left it (:meth:`enter_state`); it asks
+        again after a change."""
+        return None
+
+    def move_state(self) -> int:
+        """The current state's number in :meth:`move_table` (after ``reset``)."""
+        raise NotImplementedError
+
+    def enter_state(self, state: int) -> None:
+        """Stand in state ``state`` of :meth:`move_table`, as the moves taken from it left the world."""
+        raise NotImplementedError
 
     def perform(self, env, action: int):
         """Perform ``action``: a SimPy event whose value is an

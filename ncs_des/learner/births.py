@@ -47,8 +47,13 @@ class BirthLog:
         """The rules of ``batch`` were just written at ``rows`` with ids
         ``first_id ..``; ``replaced``: ``(ids, fitness)`` of the rules at
         ``rows`` just before (copies; ignored for ``operator`` ``"init"``)."""
-        self._events.append((rows, batch.parents, batch.traits, batch.hidden, operator, trial, step, first_id,
-                             *replaced))
+        self.add_rows(rows, batch.parents, batch.traits, batch.hidden, operator, trial, step, first_id, replaced)
+
+    def add_rows(self, rows, parents, traits, hidden, operator: str, trial: int, step: int, first_id: int,
+                 replaced) -> None:
+        """:meth:`add` of a batch given by its parents ``(n, 2)``, traits
+        ``(n_traits, n)`` and hidden counts ``(n,)``."""
+        self._events.append((rows, parents, traits, hidden, operator, trial, step, first_id, *replaced))
 
     def drain(self) -> np.ndarray:
         """The births since the last call, in the order they happened; the log is then empty."""

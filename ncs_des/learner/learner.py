@@ -24,6 +24,7 @@ import numpy as np
 from ..compiled import step as compiled_step
 from ..compiled.step import needs_cover
 from ..compiled.stream import stream_of
+from ..compiled.summary import rule_summary
 from ..errors import ContractBroken, NcsError
 from ..kernel import guard
 from ..kernel.outcomes import StepContext
@@ -32,6 +33,7 @@ from ..rulebase import RESERVED, TRAIT_INDEX, Population, RuleBatch
 from .births import OPERATOR_BYTES, BirthLog
 from .fused import fused_settings
 from .matchcache import MatchCache
+from .moves import CompiledMoves, compiled_mover
 
 EMPTY = np.empty(0, dtype=np.int64)
 ndarray = np.ndarray
@@ -98,7 +100,18 @@ class Learner:
         self.stream = stream_of(rng)
         #: the fused step's settings when every stage it covers is built in (:mod:`.fused`), else None
         self.fused = fused_settings(pm, params, len(self.pop.index), self.pop.layout.size)
+        self._mover = compiled_mover(self)
         self.seed_population()
+
+    @property
+    def has_step_observers(self) -> bool:
+        """Whether a plugin observes each step (``ncs_step``)."""
+        return self._observe_step is not None
+
+    def mover(self) -> CompiledMoves | None:
+        """The learner's compiled moves in a world of one-tick moves (:mod:`.moves`), or None where
+        a stage, a step observer or the lack of a match cache asks for each decision in turn."""
+        return self._mover
 
     # ------------------------------------------------------------ the match cache
     def _advocacy_of_new(self, rows, inputs) -> np.ndarray:
@@ -348,6 +361,11 @@ class Learner:
         self.births.clear()  # this learner's own seeding, now overwritten
 
     def trial_fields(self) -> dict:
-        """The rule-base's part of a trial record: mean fitness and rates, and
-        the distribution of connected hidden nodes."""
-        return self.pop.summary()
+        """The rule-base's part of a trial record as it is now: ``mean_fitness``,
+        ``mean_mu``, ``mean_psi``, ``mean_omega``, ``mean_hidden`` and
+        ``hidden_counts`` (rules with 0 .. hidden_max connected hidden nodes)."""
+        pop = self.pop
+        means, hidden_counts, mean_hidden = rule_summary(pop.traits, 4, pop.hidden, pop.hidden_max)
+        fitness, mu, psi, omega = means.tolist()
+        return {"mean_mu": mu, "mean_fitness": fitness, "mean_hidden": mean_hidden, "hidden_counts": hidden_counts,
+                "mean_psi": psi, "mean_omega": omega}

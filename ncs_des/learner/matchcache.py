@@ -35,11 +35,14 @@ class MatchCache:
         self._sets: list[tuple | None] = []  # per slot: (match rows, their actions) or None when stale
         self._pending: list[int] = []  # overwritten rows not yet recomputed
         self.misses = 0
+        #: grows whenever an input takes or loses a slot (a compiled caller's :meth:`slots_of` stays valid until then)
+        self.generation = 0
 
     def clear(self) -> None:
         self._slot.clear()
         self._sets.clear()
         self._pending.clear()
+        self.generation += 1
 
     def lookup(self, x: np.ndarray):
         """Return ``(match_rows, match_actions)`` for input ``x``."""
@@ -56,6 +59,7 @@ class MatchCache:
                 self.clear()
             slot = len(self._sets)
             self._slot[key] = slot
+            self.generation += 1
             self._inputs[slot] = x
             self._table[slot] = self._compute(None, x[None, :])[0]
             self._sets.append(None)
@@ -86,6 +90,7 @@ class MatchCache:
         self._sets = [None] * n
         self._pending = state["pending"].tolist()
         self.misses = int(state["misses"])
+        self.generation += 1
 
     def refresh(self, rows) -> None:
         """Mark overwritten ``rows`` for recomputation.
@@ -94,6 +99,33 @@ class MatchCache:
         GA event (and a covering rule) cost one batched forward pass."""
         if self._sets:
             self._pending.extend(rows.tolist())
+
+    # ------------------------------------------- for a compiled caller (:mod:`.moves`)
+    def slots_of(self, inputs) -> np.ndarray:
+        """The table row of each of ``inputs`` (-1: not cached)."""
+        slot = self._slot
+        return np.array([slot.get(x.tobytes(), -1) for x in inputs], dtype=np.int64)
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(table, inputs)`` of the cached inputs, live: the table for a
+        compiled caller to read and recompute rows of, between
+        :meth:`take_pending` and :meth:`changed`."""
+        n = len(self._sets)
+        return self._table[:n], self._inputs[:n]
+
+    def take_pending(self) -> list[int]:
+        """The overwritten rows awaiting recomputation, which the caller now
+        owns: it recomputes them in :meth:`rows`' table before its next read
+        of it, and says so with :meth:`changed`."""
+        pending, self._pending = self._pending, []
+        return pending
+
+    def changed(self, pending) -> None:
+        """A compiled caller recomputed rows of :meth:`rows`' table, and leaves
+        the overwritten rows ``pending`` for the next lookup."""
+        self._sets = [None] * len(self._sets)
+        if len(pending):
+            self.refresh(pending)
 
     def _flush(self) -> None:
         rows = np.array(sorted(set(self._pending)), dtype=np.int64)

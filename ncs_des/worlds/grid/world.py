@@ -18,7 +18,7 @@ import numpy as np
 
 from ...errors import ScenarioError
 from ...kernel.outcomes import Cause, Outcome
-from ...kernel.world import World
+from ...kernel.world import MoveTable, World
 from .config import GridConfig, MoveFood, SetCell
 from .maps import BLANK, FOOD, NAMES, TREE, check_grid, map_path, parse_map, read_map_text
 
@@ -45,6 +45,8 @@ class GridWorld(World[GridConfig]):
     blank_cells: list[tuple[int, ...]]
     _obs: dict[tuple[int, ...], np.ndarray]
     _next: dict[tuple[int, ...], list]
+    _number: dict[tuple[int, ...], int]  # blank cell -> its state in the move table
+    _table: MoveTable
 
     def __init__(self, grid: np.ndarray, reward: float = 1000.0, toroidal: bool = True, rng=None):
         self.grid = np.array(grid, dtype=np.int64)
@@ -106,6 +108,11 @@ class GridWorld(World[GridConfig]):
             obs.setflags(write=False)
             self._obs[(r, c)] = obs
             self._next[(r, c)] = targets
+        number = {cell: k for k, cell in enumerate(self.blank_cells)}
+        self._number = number
+        inputs = np.array([self._obs[cell] for cell in self.blank_cells], dtype=np.float64).reshape(-1, self.n_inputs)
+        goes = [[-1 if self.grid[t] == FOOD else number[t] for t in self._next[cell]] for cell in self.blank_cells]
+        self._table = MoveTable(inputs, np.array(goes, dtype=np.int64).reshape(-1, len(MOVES)), self.reward)
 
     def save_state(self) -> dict:
         """``grid`` (the map as the changes left it), ``pos`` and ``rng`` (the
@@ -161,6 +168,16 @@ class GridWorld(World[GridConfig]):
     def perform(self, env, action: int):
         """The kernel's view: a move is an event of one tick."""
         return env.timeout(1, self.move(action))
+
+    def move_table(self) -> MoveTable:
+        """The blank cells in ``blank_cells`` order, their readings and where each move goes (-1: food)."""
+        return self._table
+
+    def move_state(self) -> int:
+        return self._number[self.pos]
+
+    def enter_state(self, state: int) -> None:
+        self.pos = self.blank_cells[state]
 
     # ------------------------------------------------------------- changes
     def apply_change(self, change) -> None:

@@ -1,0 +1,139 @@
+"""A trial's moves in one compiled call: the paper's NCS in a world of
+one-tick moves given as tables (a grid maze), where every stage is built in.
+
+:func:`moves` repeats, move after move, what the kernel's trial loop and the
+learner do for one decision of the fused step (:mod:`.step`): the match
+cache's lookup (its row of advocated actions, recomputed first for the rows
+the GA overwrote, with the MLP's forward pass and ``extra_node`` matching),
+covering's trigger, :func:`~.step.decide`, the world's move from its table,
+the trial's counts, and :func:`~.step.learn`.  It stops, and hands back to
+Python, where the trial ends, before a decision it cannot take (an input
+the cache has not seen, or covering), after ``limit`` moves, or when its
+birth buffer is full; the caller then takes that one decision the ordinary
+way.  Each stage is the kernel the stage-by-stage path calls, in the same
+order on the same stream: the two give the same bits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .forward import mlp
+from .jit import kernel
+from .matching import extra_node, match_set
+from .step import decide, learn, needs_cover
+
+#: why :func:`moves` stopped
+ENDED, SLOW, LIMIT = range(3)
+#: the counters of a run of moves, by position in ``counts`` (``CELL``: the
+#: world's state; ``STEP``: the learner's step count; ``TRIAL_STEPS``...: the
+#: trial's; ``GOALS``...: the causes of the moves' ends; ``EVENTS``: GA events
+#: in the birth buffer)
+(CELL, STEP, NEXT_ID, GA_EVENTS, TRIAL_STEPS, MATCH_SUM, ACTION_SUM, MOVED, GOALS, STEP_LIMITS, REACHED, EVENTS,
+ PENDING) = range(13)
+#: the MLP's genome layout and matching, by position in ``net``: the first
+#: column of ``w_hidden`` and ``w_out``, ``hidden_max``, inputs + 1, outputs,
+#: bias (1 or 0)
+WH_START, WO_START, H, WIDTH, N_OUT, BIAS = range(6)
+
+
+@kernel
+def advocate(genome, hidden, rows, inputs, net, threshold, table):
+    """Recompute ``table[u, rows]`` for every input ``u``: rules ``rows``'
+    MLP outputs (:func:`~.forward.mlp`), then ``extra_node`` matching."""
+    k = len(rows)
+    n_hidden, width, n_out = net[H], net[WIDTH], net[N_OUT]
+    w_hidden = np.empty((k, n_hidden, width))
+    w_out = np.empty((k, n_out, n_hidden + 1))
+    for j in range(k):
+        w_hidden[j] = genome[rows[j], net[WH_START]:net[WH_START] + n_hidden * width].reshape((n_hidden, width))
+        w_out[j] = genome[rows[j], net[WO_START]:net[WO_START] + n_out * (n_hidden + 1)].reshape((n_out, n_hidden + 1))
+    out = mlp(w_hidden, w_out, hidden[rows], inputs, net[BIAS] == 1)
+    acts = extra_node(np.ascontiguousarray(out.transpose((2, 0, 1))), threshold)
+    for u in range(len(inputs)):
+        for j in range(k):
+            table[u, rows[j]] = acts[u, j]
+
+
+@kernel
+def moves(counts, reward, limit, max_steps, slot_of, targets, goal_reward, table, cached, pending, prev_action_set,
+          explore, net, threshold, traits, genome, hidden, parents, birth, ids, zcs, ga, phi, n_actions, connected,
+          hidden_max, low, high, node, init_low, init_high, s, born, log):
+    """Take up to ``limit`` moves of a trial from state ``counts[CELL]``;
+    return ``(why stopped, [A]-1, the last action)``.
+
+    ``counts``: the counters above, updated in place; ``reward``: the trial's
+    reward so far, one float, summed into in order; ``max_steps``: the
+    trial's decision cap (0: none); ``slot_of[state]``: the cache row of a
+    state's input (-1: not cached); ``targets[state, action]``: the state a
+    move leads to, -1 for the goal, which pays ``goal_reward``; ``table``,
+    ``cached``: the match cache's rows and inputs; ``pending``: rows to
+    recompute before the next lookup (``counts[PENDING]`` of them);
+    ``log``: the birth buffer, one entry per GA event (rows written, their
+    offspring's parents, traits and hidden counts, the replaced ids and
+    fitness, the step and first id), ``counts[EVENTS]`` of them filled.
+    The rest are :func:`~.step.learn`'s."""
+    f = traits[0]
+    n_slots = len(cached)
+    rows_log, parents_log, traits_log, hidden_log, old_ids_log, old_fitness_log, step_log, first_log = log
+    capacity = len(step_log)
+    action = -1
+    for _ in range(limit):
+        if counts[PENDING]:
+            rows = np.unique(pending[:counts[PENDING]])
+            advocate(genome, hidden, rows, cached, net, threshold, table)
+            counts[PENDING] = 0
+        cell = counts[CELL]
+        slot = slot_of[cell]
+        if slot < 0:
+            return SLOW, prev_action_set, action
+        match, match_actions = match_set(table[slot])
+        if needs_cover(f, match, phi):
+            return SLOW, prev_action_set, action
+        action, _, in_a, action_set = decide(f, match, match_actions, n_actions, explore, s)
+        target = targets[cell, action]
+        terminated = target < 0
+        paid = goal_reward if terminated else 0.0
+        counts[MATCH_SUM] += len(match)
+        counts[ACTION_SUM] += len(action_set)
+        limited = not terminated and max_steps > 0 and counts[TRIAL_STEPS] + 1 >= max_steps
+        counts[TRIAL_STEPS] += 1
+        reward[0] += paid
+        if terminated:
+            counts[GOALS] += 1
+        elif limited:
+            counts[STEP_LIMITS] += 1
+        else:
+            counts[MOVED] += 1
+        counts[REACHED] = terminated
+        step = counts[STEP]
+        next_id = counts[NEXT_ID]
+        prev_action_set, events, written = learn(
+            traits, genome, hidden, parents, birth, ids, next_id, step, action_set, prev_action_set, match, in_a,
+            zcs, paid, terminated, explore, ga, connected, hidden_max, low, high, node, init_low, init_high, s, born)
+        if events:
+            counts[GA_EVENTS] += 1
+            counts[NEXT_ID] = next_id + len(written)
+            e = counts[EVENTS]
+            kid_genome, kid_traits, kid_hidden, kid_parents, old_ids, old_fitness = born
+            rows_log[e] = written
+            parents_log[e] = kid_parents
+            traits_log[e] = kid_traits
+            hidden_log[e] = kid_hidden
+            old_ids_log[e] = old_ids
+            old_fitness_log[e] = old_fitness
+            step_log[e] = step
+            first_log[e] = next_id
+            counts[EVENTS] = e + 1
+            if n_slots:
+                for j in range(len(written)):
+                    pending[counts[PENDING]] = written[j]
+                    counts[PENDING] += 1
+        counts[STEP] = step + 1
+        if not terminated:
+            counts[CELL] = target
+        if terminated or limited:
+            return ENDED, prev_action_set, action
+        if counts[EVENTS] == capacity or counts[PENDING] + 2 > len(pending):
+            return LIMIT, prev_action_set, action
+    return LIMIT, prev_action_set, action
