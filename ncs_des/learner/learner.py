@@ -326,7 +326,7 @@ class Learner:
         """Close a trial: discovery's trial-end call (learning phase), and no
         bucket carried over into the next trial (it starts from an unrelated
         state)."""
-        if ctx is not None and ctx.explore:
+        if ctx is not None and ctx.explore and self.fused is None:  # (the fused step's GA does nothing then)
             ctx.trial_end = True
             self.ga_events += self.stages.discover(learner=self, ctx=ctx) or 0
         self.prev_action_set = EMPTY

@@ -122,10 +122,9 @@ class MatchCache:
 
     def changed(self, pending) -> None:
         """A compiled caller recomputed rows of :meth:`rows`' table, and leaves
-        the overwritten rows ``pending`` for the next lookup."""
+        the overwritten rows ``pending`` (a list) for the next lookup."""
         self._sets = [None] * len(self._sets)
-        if len(pending):
-            self.refresh(pending)
+        self._pending.extend(pending)
 
     def _flush(self) -> None:
         rows = np.array(sorted(set(self._pending)), dtype=np.int64)

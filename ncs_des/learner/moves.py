@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..compiled import moves as compiled_moves
-from ..compiled.moves import BIAS, CELL, ENDED, N_OUT, NEXT_ID, PENDING, STEP, TRIAL_STEPS, WH_START, WIDTH, WO_START, H
+from ..compiled.moves import BIAS, ENDED, N_OUT, WH_START, WIDTH, WO_START, H
 from ..kernel.agent import Moved
 from ..kernel.outcomes import Cause, StepContext
 from ..plugins.builtin.matching import ExtraNodeMatch
@@ -73,12 +73,11 @@ class CompiledMoves:
         learner, counts, stats = self.learner, self.counts, trial.stats
         cache, pop = learner.cache, learner.pop
         waiting = cache.take_pending()
-        if len(waiting) + 2 > len(self.pending):  # (more than a call leaves: a restored cache's)
-            self.pending = np.empty(len(waiting) + 2 * EVENTS_PER_CALL + 2, dtype=np.int64)
-        self.pending[:len(waiting)] = waiting
-        counts[:] = 0
-        counts[CELL], counts[STEP], counts[NEXT_ID] = state, learner.step_count, pop.next_id
-        counts[TRIAL_STEPS], counts[PENDING] = stats.steps, len(waiting)
+        if waiting:
+            if len(waiting) + 2 > len(self.pending):  # (more than a call leaves: a restored cache's)
+                self.pending = np.empty(len(waiting) + 2 * EVENTS_PER_CALL + 2, dtype=np.int64)
+            self.pending[:len(waiting)] = waiting
+        counts[:] = (state, learner.step_count, pop.next_id, 0, stats.steps, 0, 0, 0, 0, 0, 0, 0, len(waiting))
         self.reward[0] = stats.reward
         cached_table, cached_inputs = cache.rows()
         why, carried, action = compiled_moves.moves(
@@ -93,7 +92,7 @@ class CompiledMoves:
         learner.step_count = step_count
         learner.ga_events += ga_events
         pop.next_id = next_id
-        cache.changed(self.pending[:pending].copy())
+        cache.changed(self.pending[:pending].tolist())
         if events and learner.births.enabled:
             self._log_births(trial.number, events)
         stats.steps = steps
