@@ -99,8 +99,16 @@ def test_the_move_table_of_a_small_maze_by_hand():
             assert table.targets[state, action] == expected
 
 
+XCS = {"select_action": "xcs_prediction_array", "reinforce": "xcs_reinforcement", "discover": "xcs_ga",
+       "delete": "xcs_deletion"}
+
+
 @pytest.mark.parametrize("learner, run", [
     ({"population": 200}, {"trials": 300, "max_steps_per_trial": 200}),
+    ({"population": 200, "plugins": XCS}, {"trials": 300, "max_steps_per_trial": 200}),
+    ({"population": 40, "phi": 20.0, "plugins": XCS}, {"trials": 200, "exploit_trials": 50, "max_steps_per_trial": 6}),
+    ({"population": 100, "plugins": {**XCS, "constructivism": "self_adaptive_constructivism"}},
+     {"trials": 200, "exploit_trials": 20, "max_steps_per_trial": 50}),
     # a small rule-base covers often; a low cap truncates trials; the last trials exploit
     ({"population": 30}, {"trials": 200, "exploit_trials": 50, "max_steps_per_trial": 6}),
     ({"population": 100, "plugins": {"constructivism": "self_adaptive_constructivism"}},
@@ -110,15 +118,21 @@ def test_compiled_moves_give_the_history_of_one_decision_at_a_time(learner, run)
     compiled, stepped = both(make_loaded(learner=learner, run=run))
     assert_same(compiled, stepped)
     rows = compiled[2]
-    assert sum(r["covers"] for r in rows) > 0 and sum(r["ga_events"] for r in rows) > 0
+    assert sum(r["ga_events"] for r in rows) > 0
+    if learner["population"] <= 40:
+        assert sum(r["covers"] for r in rows) > 0  # a small rule-base covers
     if run["max_steps_per_trial"] < 10:
         assert any(r["steps"] == run["max_steps_per_trial"] for r in rows)  # some trials hit the cap
 
 
-def test_a_full_birth_buffer_returns_mid_trial_and_loses_nothing(monkeypatch):
-    """With room for 3 GA events a call, a trial's moves come back to Python again and again."""
+@pytest.mark.parametrize("learner", [{"ga_rate": 1.0}, {"plugins": XCS, "params": {"xcs_ga": {"theta_ga": 0.0}}}])
+def test_a_full_birth_buffer_returns_mid_trial_and_loses_nothing(monkeypatch, learner):
+    """With room for 3 GA events a call (2 are kept free: the accuracy-based GA may run twice in a step),
+    a trial's moves come back to Python again and again."""
     monkeypatch.setattr(learner_moves, "EVENTS_PER_CALL", 3)
-    loaded = make_loaded(learner={"population": 100, "ga_rate": 1.0}, run={"trials": 60, "max_steps_per_trial": 40})
+    settings = {key: value for key, value in learner.items() if key != "params"}
+    loaded = make_loaded(learner={"population": 100, **settings}, run={"trials": 60, "max_steps_per_trial": 40},
+                         params=learner.get("params"))
     compiled, stepped = both(loaded)
     assert len(compiled[1].mover().log[0]) == 3
     assert_same(compiled, stepped)
@@ -132,10 +146,10 @@ def test_the_learner_decides_one_step_at_a_time_where_the_compiled_moves_do_not_
     assert rbf.mover() is None  # not the MLP
     _, _, observed = build(observers=[EachStep()])
     assert observed.mover() is None  # a step observer sees each step
-    _, _, staged = build(learner={"plugins": {"select_action": "xcs_prediction_array",
-                                              "reinforce": "xcs_reinforcement", "discover": "xcs_ga",
-                                              "delete": "xcs_deletion"}})  # fmt: skip
-    assert staged.fused is None and staged.mover() is None
+    _, _, accuracy = build(learner={"plugins": XCS})
+    assert accuracy.fused is None and accuracy.mover().accuracy is not None  # the accuracy-based NCS's own
+    _, _, mixed = build(learner={"plugins": {**XCS, "delete": "inverse_fitness_roulette"}})
+    assert mixed.fused is None and mixed.mover() is None  # a mixture neither compiled credit repeats
 
 
 def test_an_action_log_takes_the_decisions_one_at_a_time_and_records_the_same_trials():

@@ -22,9 +22,14 @@ from .forward import mlp
 from .jit import kernel
 from .matching import extra_node, match_set
 from .step import decide, learn, needs_cover
+from .xcs import P_EXPLORE, PREDICTION, reinforce, reproduce
+from .xcs import select_action as xcs_select_action
 
 #: why :func:`moves` stopped
 ENDED, SLOW, LIMIT = range(3)
+#: the credit of :func:`moves`: the ZCS of :mod:`.step` (roulette, bucket brigade, ZCS GA), or the
+#: accuracy-based NCS of :mod:`.xcs` (prediction array, XCS update, the GA in the credited sets)
+ZCS, XCS = range(2)
 #: the counters of a run of moves, by position in ``counts`` (``CELL``: the
 #: world's state; ``STEP``: the learner's step count; ``TRIAL_STEPS``...: the
 #: trial's; ``GOALS``...: the causes of the moves' ends; ``EVENTS``: GA events
@@ -56,9 +61,43 @@ def advocate(genome, hidden, rows, inputs, net, threshold, table):
 
 
 @kernel
+def _event(counts, log, pending, n_slots, written, born, step):
+    """A GA event of ``step`` wrote its offspring (``born``) at ``written``, with
+    ids from ``counts[NEXT_ID]``: into the birth buffer, and the rows into ``pending``."""
+    rows_log, parents_log, traits_log, hidden_log, old_ids_log, old_fitness_log, step_log, first_log = log
+    kid_genome, kid_traits, kid_hidden, kid_parents, old_ids, old_fitness = born
+    e = counts[EVENTS]
+    rows_log[e] = written
+    parents_log[e] = kid_parents
+    traits_log[e] = kid_traits
+    hidden_log[e] = kid_hidden
+    old_ids_log[e] = old_ids
+    old_fitness_log[e] = old_fitness
+    step_log[e] = step
+    first_log[e] = counts[NEXT_ID]
+    counts[EVENTS] = e + 1
+    counts[GA_EVENTS] += 1
+    counts[NEXT_ID] += len(written)
+    if n_slots:
+        for j in range(len(written)):
+            pending[counts[PENDING]] = written[j]
+            counts[PENDING] += 1
+
+
+@kernel
+def _without(rows, written):
+    """``rows`` less the ``written`` ones (an overwritten rule leaves [A]-1)."""
+    keep = np.ones(len(rows), dtype=np.bool_)
+    for i in range(len(rows)):
+        for w in written:
+            keep[i] &= rows[i] != w
+    return rows[keep]
+
+
+@kernel
 def moves(counts, reward, limit, max_steps, slot_of, targets, goal_reward, table, cached, pending, prev_action_set,
           explore, net, threshold, traits, genome, hidden, parents, birth, ids, zcs, ga, phi, n_actions, connected,
-          hidden_max, low, high, node, init_low, init_high, s, born, log):
+          hidden_max, low, high, node, init_low, init_high, s, born, log, credit, xcs, at, last_reward):
     """Take up to ``limit`` moves of a trial from state ``counts[CELL]``;
     return ``(why stopped, [A]-1, the last action)``.
 
@@ -71,12 +110,13 @@ def moves(counts, reward, limit, max_steps, slot_of, targets, goal_reward, table
     recompute before the next lookup (``counts[PENDING]`` of them);
     ``log``: the birth buffer, one entry per GA event (rows written, their
     offspring's parents, traits and hidden counts, the replaced ids and
-    fitness, the step and first id), ``counts[EVENTS]`` of them filled.
-    The rest are :func:`~.step.learn`'s."""
+    fitness, the step and first id), ``counts[EVENTS]`` of them filled;
+    ``credit``: :data:`ZCS` (``zcs``, ``ga``: :func:`~.step.learn`'s) or
+    :data:`XCS` (``xcs``, ``at``, ``last_reward``: :func:`~.xcs.reinforce`'s
+    and :func:`~.xcs.reproduce`'s).  The rest are :func:`~.step.learn`'s."""
     f = traits[0]
     n_slots = len(cached)
-    rows_log, parents_log, traits_log, hidden_log, old_ids_log, old_fitness_log, step_log, first_log = log
-    capacity = len(step_log)
+    capacity = len(log[6])
     action = -1
     for _ in range(limit):
         if counts[PENDING]:
@@ -90,7 +130,13 @@ def moves(counts, reward, limit, max_steps, slot_of, targets, goal_reward, table
         match, match_actions = match_set(table[slot])
         if needs_cover(f, match, phi):
             return SLOW, prev_action_set, action
-        action, _, in_a, action_set = decide(f, match, match_actions, n_actions, explore, s)
+        if credit == ZCS:
+            action, _, in_a, action_set = decide(f, match, match_actions, n_actions, explore, s)
+        else:
+            action = xcs_select_action(traits[at[PREDICTION]], f, match, match_actions, n_actions, explore,
+                                       xcs[P_EXPLORE], s)
+            in_a = match_actions == action
+            action_set = match[in_a]
         target = targets[cell, action]
         terminated = target < 0
         paid = goal_reward if terminated else 0.0
@@ -107,33 +153,30 @@ def moves(counts, reward, limit, max_steps, slot_of, targets, goal_reward, table
             counts[MOVED] += 1
         counts[REACHED] = terminated
         step = counts[STEP]
-        next_id = counts[NEXT_ID]
-        prev_action_set, events, written = learn(
-            traits, genome, hidden, parents, birth, ids, next_id, step, action_set, prev_action_set, match, in_a,
-            zcs, paid, terminated, explore, ga, connected, hidden_max, low, high, node, init_low, init_high, s, born)
-        if events:
-            counts[GA_EVENTS] += 1
-            counts[NEXT_ID] = next_id + len(written)
-            e = counts[EVENTS]
-            kid_genome, kid_traits, kid_hidden, kid_parents, old_ids, old_fitness = born
-            rows_log[e] = written
-            parents_log[e] = kid_parents
-            traits_log[e] = kid_traits
-            hidden_log[e] = kid_hidden
-            old_ids_log[e] = old_ids
-            old_fitness_log[e] = old_fitness
-            step_log[e] = step
-            first_log[e] = next_id
-            counts[EVENTS] = e + 1
-            if n_slots:
-                for j in range(len(written)):
-                    pending[counts[PENDING]] = written[j]
-                    counts[PENDING] += 1
+        if credit == ZCS:
+            prev_action_set, events, written = learn(
+                traits, genome, hidden, parents, birth, ids, counts[NEXT_ID], step, action_set, prev_action_set,
+                match, in_a, zcs, paid, terminated, explore, ga, connected, hidden_max, low, high, node, init_low,
+                init_high, s, born)
+            if events:
+                _event(counts, log, pending, n_slots, written, born, step)
+        else:
+            previous = prev_action_set
+            prev_action_set, credited_previous, credited_now = reinforce(
+                traits, at, previous, action_set, match, match_actions, n_actions, paid, terminated, last_reward, xcs)
+            for k in range(2 if explore else 0):  # the GA in each set credited: [A]-1, then [A] at the goal
+                if credited_previous if k == 0 else credited_now:
+                    written = reproduce(traits, at, genome, hidden, parents, birth, ids, counts[NEXT_ID], step,
+                                        previous if k == 0 else action_set, xcs, connected, hidden_max, low, high,
+                                        node, init_low, init_high, s, born)
+                    if len(written):
+                        _event(counts, log, pending, n_slots, written, born, step)
+                        prev_action_set = _without(prev_action_set, written)
         counts[STEP] = step + 1
         if not terminated:
             counts[CELL] = target
         if terminated or limited:
             return ENDED, prev_action_set, action
-        if counts[EVENTS] == capacity or counts[PENDING] + 2 > len(pending):
+        if counts[EVENTS] + 2 > capacity or counts[PENDING] + 4 > len(pending):
             return LIMIT, prev_action_set, action
     return LIMIT, prev_action_set, action

@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .constructivism import construct
 from .jit import kernel
-from .roulette import TINY
+from .mutation import mutate_genes, self_adapt
+from .roulette import TINY, one_after_another, wheel
 from .stream import integers, random
 from .sums import total
 
@@ -95,3 +97,91 @@ def deletion_votes(mean, fitness, size, experience, theta_del, delta):
         weak = experience[i] > theta_del and fitness[i] < delta * mean
         out[i] = size[i] * mean / max(fitness[i], TINY) if weak else size[i]
     return out
+
+
+# ------------------------------------------------------------- one step, fused (:mod:`.moves`)
+#: the accuracy-based settings, by position in the ``xcs`` array of :func:`reinforce` and :func:`reproduce`
+(BETA, GAMMA, EPSILON0, ALPHA, NU, THETA_GA, FITNESS_REDUCTION, ERROR_REDUCTION, THETA_DEL, DELTA, P_EXPLORE,
+ RATE_MAX, STEP, CONSTRUCT, CONSTRUCT_RATE_MAX) = range(15)
+#: the rows of the accuracy-based traits in ``traits``, by position in the ``rows`` array
+PREDICTION, ERROR, ACCURACY, EXPERIENCE, AS_SIZE, TIME_STAMP = range(6)
+
+
+@kernel
+def _update(traits, at, rows, payoff, xcs):
+    update_set(traits[at[EXPERIENCE]], traits[at[PREDICTION]], traits[at[ERROR]], traits[at[AS_SIZE]],
+               traits[at[ACCURACY]], traits[0], rows, payoff, xcs[BETA], xcs[EPSILON0], xcs[ALPHA], xcs[NU])
+
+
+@kernel
+def reinforce(traits, at, prev_action_set, action_set, match, match_actions, n_actions, reward, terminated,
+              last_reward, xcs):
+    """``xcs_reinforcement``: ``[A]-1`` updated towards ``last_reward[0] + gamma
+    max PA`` (if not empty), and ``[A]`` towards ``reward`` if the trial
+    ended; returns ``([A] carried, [A]-1 credited, [A] credited)``;
+    ``last_reward[0]`` becomes ``reward`` when the trial goes on."""
+    credited_previous = len(prev_action_set) > 0
+    if credited_previous:
+        best = 0.0
+        if len(match):
+            best = best_of(prediction_array(traits[at[PREDICTION]], traits[0], match, match_actions, n_actions))[1]
+        _update(traits, at, prev_action_set, last_reward[0] + xcs[GAMMA] * best, xcs)
+    if terminated:
+        _update(traits, at, action_set, reward, xcs)
+        return action_set[:0], credited_previous, True
+    last_reward[0] = reward
+    return action_set, credited_previous, False
+
+
+@kernel
+def reproduce(traits, at, genome, hidden, parents, birth, ids, next_id, step, rows, xcs, connected, hidden_max, low,
+              high, node, init_low, init_high, s, born):
+    """``xcs_ga`` in set ``rows`` if it is due: the members' time stamps set
+    to ``step``; two parents by roulette on fitness in the set, copied with
+    fitness and error reduced, experience 0 and the stamp; self-adaptive
+    mutation and (``xcs[CONSTRUCT]``) constructivism; ``xcs_deletion``'s
+    victims one after the other; the offspring written there with ids
+    ``next_id ..``.  Returns the rows written (none: not due); ``born`` as in
+    :func:`~.step.learn`."""
+    stamp = traits[at[TIME_STAMP]]
+    when = float(step)
+    if not ga_due(stamp, rows, when, xcs[THETA_GA]):
+        return rows[:0]
+    for r in rows:
+        stamp[r] = when
+    f = traits[0]
+    chosen = wheel(f[rows], 2, s)
+    kid_genome, kid_traits, kid_hidden, kid_parents, old_ids, old_fitness = born
+    for j in range(2):
+        row = rows[chosen[j]]
+        kid_genome[j] = genome[row]
+        kid_traits[:, j] = traits[:, row]
+        kid_hidden[j] = hidden[row]
+        kid_parents[j, 0] = ids[row]
+        kid_parents[j, 1] = -1
+        kid_traits[0, j] *= xcs[FITNESS_REDUCTION]
+        kid_traits[at[ERROR], j] *= xcs[ERROR_REDUCTION]
+        kid_traits[at[EXPERIENCE], j] = 0.0
+        kid_traits[at[TIME_STAMP], j] = when
+    self_adapt(kid_traits[1], xcs[RATE_MAX], s)
+    mutate_genes(kid_genome, kid_hidden, kid_traits[1], connected, hidden_max, low, high, xcs[STEP], s)
+    if xcs[CONSTRUCT]:
+        construct(kid_genome, kid_hidden, kid_traits[2], kid_traits[3], node, init_low, init_high, hidden_max,
+                  xcs[CONSTRUCT_RATE_MAX], s)
+    mean = total(f) / len(f)
+    votes = deletion_votes(mean, f, traits[at[AS_SIZE]], traits[at[EXPERIENCE]], xcs[THETA_DEL], xcs[DELTA])
+    arriving = deletion_votes(mean, kid_traits[0].copy(), kid_traits[at[AS_SIZE]].copy(),
+                              kid_traits[at[EXPERIENCE]].copy(), xcs[THETA_DEL], xcs[DELTA])
+    written = one_after_another(votes, arriving, s)
+    for j in range(2):
+        old_ids[j] = ids[written[j]]
+        old_fitness[j] = f[written[j]]
+    for j in range(2):  # one after the other: a repeated row keeps its last newcomer
+        row = written[j]
+        genome[row] = kid_genome[j]
+        traits[:, row] = kid_traits[:, j]
+        hidden[row] = kid_hidden[j]
+        parents[row] = kid_parents[j]
+        birth[row] = step
+        ids[row] = next_id + j
+    return written

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..compiled import xcs as xcs_kernels
 from ..compiled.step import CONSTRUCT, CONSTRUCT_RATE_MAX, GA_RATE, RATE_MAX, STEP
 from ..plugins.builtin.constructivism import NoConstructivism, SelfAdaptiveConstructivism
 from ..plugins.builtin.covering import CentredRandomCover, RandomMatchingCover
 from ..plugins.builtin.ga import ZCSGeneticAlgorithm
 from ..plugins.builtin.mutation import SelfAdaptiveMutation
 from ..plugins.builtin.selection import FitnessRouletteParents, InverseFitnessRouletteDeletion, RouletteActionSelection
+from ..plugins.builtin.xcs import XCSDeletion, XCSGeneticAlgorithm, XCSPredictionArray, XCSReinforcement
 from ..plugins.builtin.zcs import ZCSBucketBrigade
 
 #: stage hook -> the built-in plugin classes the fused step repeats
@@ -67,3 +69,52 @@ def fused_settings(pm, params, n_traits: int, genome_size: int) -> FusedSettings
     mutation = plugins["ncs_mutate"]
     assert isinstance(mutation, SelfAdaptiveMutation)
     return FusedSettings(params, mutation, plugins["ncs_construct"], n_traits, genome_size)
+
+
+#: stage hook -> the built-in plugin classes of the accuracy-based NCS that the compiled moves repeat
+#: (:mod:`.moves`; its GA draws its parents itself, so any parent selection goes with it)
+XCS_REPEATS: dict[str, tuple[type, ...]] = {
+    "ncs_cover": (RandomMatchingCover, CentredRandomCover),
+    "ncs_select_action": (XCSPredictionArray,),
+    "ncs_reinforce": (XCSReinforcement,),
+    "ncs_discover": (XCSGeneticAlgorithm,),
+    "ncs_mutate": (SelfAdaptiveMutation,),
+    "ncs_construct": (NoConstructivism, SelfAdaptiveConstructivism),
+    "ncs_select_deletion": (XCSDeletion,),
+}
+
+
+class AccuracySettings:
+    """What the compiled moves of the accuracy-based NCS read besides the
+    rule-base: the four plugins' parameters as one array, the rows of their
+    traits, scratch for one GA event's offspring, and the reinforcement
+    plugin, which keeps the reward [A]-1 was paid (``last_reward``) between steps."""
+
+    def __init__(self, plugins: dict, index: dict, genome_size: int):
+        x = xcs_kernels
+        select, credit, ga = plugins["ncs_select_action"], plugins["ncs_reinforce"], plugins["ncs_discover"]
+        delete, mutation, construction = plugins["ncs_select_deletion"], plugins["ncs_mutate"], plugins["ncs_construct"]
+        settings = np.empty(15)
+        c, g, d = credit.params, ga.params, delete.params
+        settings[[x.BETA, x.GAMMA, x.EPSILON0, x.ALPHA, x.NU]] = c.beta, c.gamma, c.epsilon0, c.alpha, c.nu
+        settings[[x.THETA_GA, x.FITNESS_REDUCTION]] = g.theta_ga, g.fitness_reduction
+        settings[x.ERROR_REDUCTION] = g.error_reduction
+        settings[[x.THETA_DEL, x.DELTA, x.P_EXPLORE]] = d.theta_del, d.delta, select.params.p_explore
+        settings[[x.RATE_MAX, x.STEP]] = mutation.params.rate_max, mutation.params.step
+        constructs = isinstance(construction, SelfAdaptiveConstructivism)
+        settings[[x.CONSTRUCT, x.CONSTRUCT_RATE_MAX]] = constructs, construction.params.rate_max if constructs else 1.0
+        self.xcs = settings
+        self.at = np.array([index[name] for name in ("prediction", "error", "accuracy", "experience", "as_size",
+                                                     "time_stamp")], dtype=np.int64)
+        self.reinforcement: XCSReinforcement = credit
+        self.born = (np.empty((2, genome_size)), np.empty((len(index), 2)), np.empty(2, dtype=np.int64),
+                     np.empty((2, 2), dtype=np.int64), np.empty(2, dtype=np.int64), np.empty(2))
+
+
+def accuracy_settings(pm, index: dict, genome_size: int) -> AccuracySettings | None:
+    """The accuracy-based NCS's settings if every stage the compiled moves
+    repeat is its built-in plugin (:data:`XCS_REPEATS`), else None."""
+    plugins = {hook: serving(pm, hook) for hook in XCS_REPEATS}
+    if any(type(plugins[hook]) not in classes for hook, classes in XCS_REPEATS.items()):
+        return None
+    return AccuracySettings(plugins, index, genome_size)

@@ -16,12 +16,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..compiled import moves as compiled_moves
-from ..compiled.moves import BIAS, ENDED, N_OUT, WH_START, WIDTH, WO_START, H
+from ..compiled.moves import BIAS, ENDED, N_OUT, WH_START, WIDTH, WO_START, XCS, ZCS, H
 from ..kernel.agent import Moved
 from ..kernel.outcomes import Cause, StepContext
 from ..plugins.builtin.matching import ExtraNodeMatch
 from ..plugins.builtin.mlp import MLP
-from .fused import serving
+from .fused import AccuracySettings, accuracy_settings, serving
 
 #: GA events the birth buffer holds before a call returns to empty it
 EVENTS_PER_CALL = 4096
@@ -33,7 +33,7 @@ ACTION_END, GOAL, STEP_LIMIT = Cause.ACTION_END, Cause.GOAL, Cause.STEP_LIMIT
 class CompiledMoves:
     """The :class:`~ncs_des.kernel.agent.Mover` of ``learner`` (see :func:`compiled_mover`)."""
 
-    def __init__(self, learner, mlp: MLP, match: ExtraNodeMatch):
+    def __init__(self, learner, mlp: MLP, match: ExtraNodeMatch, accuracy: AccuracySettings | None = None):
         self.learner = learner
         pop = learner.pop
         specs, slices = pop.layout.specs, pop.layout.slices
@@ -46,18 +46,25 @@ class CompiledMoves:
         self.threshold = float(match.params.threshold)
         self.counts = np.zeros(13, dtype=np.int64)
         self.reward = np.zeros(1)
-        self.pending = np.empty(2 * EVENTS_PER_CALL + 2, dtype=np.int64)
+        self.pending = np.empty(2 * EVENTS_PER_CALL + 4, dtype=np.int64)
         n, t = EVENTS_PER_CALL, len(pop.index)
         self.log = (np.empty((n, 2), dtype=np.int64), np.empty((n, 2, 2), dtype=np.int64), np.empty((n, t, 2)),
                     np.empty((n, 2), dtype=np.int64), np.empty((n, 2), dtype=np.int64), np.empty((n, 2)),
                     np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64))
         self._slots: tuple = (None, -1, None)  # (table inputs, cache generation, their slots)
         layout, fused = pop.layout, learner.fused
+        self.accuracy = accuracy
+        #: the reward [A]-1 was paid (the accuracy-based NCS's; its plugin's ``last_reward`` between calls)
+        self.last_reward = np.zeros(1)
+        if accuracy is None:  # the ZCS of the fused step
+            credit, zcs, ga, born, xcs, at = ZCS, fused.zcs, fused.ga, fused.born, np.zeros(0), np.zeros(0, np.int64)
+        else:
+            credit, zcs, ga, born, xcs, at = XCS, np.zeros(3), np.zeros(5), accuracy.born, accuracy.xcs, accuracy.at
         #: the kernel's arguments that stay the same arrays and values for the learner's life
         self.static = (net, self.threshold, pop.traits, pop.genome, pop.hidden, pop.parents, pop.birth, pop.ids,
-                       fused.zcs, fused.ga, float(learner.params.phi), learner.n_actions, layout.connected,
+                       zcs, ga, float(learner.params.phi), learner.n_actions, layout.connected,
                        layout.hidden_max, layout.low, layout.high, layout.node, layout.init_low, layout.init_high,
-                       learner.stream, fused.born, self.log)
+                       learner.stream, born, self.log, credit, xcs, at, self.last_reward)
 
     def _slot_of(self, inputs) -> np.ndarray:
         """The match cache's row of each state's input (-1: not cached), kept until the cache's slots change."""
@@ -79,6 +86,8 @@ class CompiledMoves:
             self.pending[:len(waiting)] = waiting
         counts[:] = (state, learner.step_count, pop.next_id, 0, stats.steps, 0, 0, 0, 0, 0, 0, 0, len(waiting))
         self.reward[0] = stats.reward
+        if self.accuracy is not None:
+            self.last_reward[0] = self.accuracy.reinforcement.last_reward
         cached_table, cached_inputs = cache.rows()
         why, carried, action = compiled_moves.moves(
             counts, self.reward, LIMIT, trial.max_steps or 0, self._slot_of(table.inputs), table.targets,
@@ -87,6 +96,8 @@ class CompiledMoves:
         (state, step_count, next_id, ga_events, steps, match_sum, action_sum, moved, goals, limits, reached, events,
          pending) = counts.tolist()
         taken = steps - stats.steps
+        if self.accuracy is not None:
+            self.accuracy.reinforcement.last_reward = float(self.last_reward[0])
         learner.trial = trial.number
         learner.prev_action_set = carried
         learner.step_count = step_count
@@ -115,10 +126,11 @@ class CompiledMoves:
     def _log_births(self, trial: int, n: int) -> None:
         """The ``n`` GA events of the last call into the birth log, in order."""
         births = self.learner.births
+        operator = "ga" if self.accuracy is None else "xcs_ga"
         rows, parents, traits, hidden, old_ids, old_fitness, steps, firsts = (a[:n].copy() for a in self.log)
         for e in range(n):
-            births.add_rows(rows[e], parents[e], traits[e], hidden[e], "ga", trial, int(steps[e]), int(firsts[e]),
-                            (old_ids[e], old_fitness[e]))
+            births.add_rows(rows[e], parents[e], traits[e], hidden[e], operator, trial, int(steps[e]),
+                            int(firsts[e]), (old_ids[e], old_fitness[e]))
 
 
 def compiled_mover(learner) -> CompiledMoves | None:
@@ -127,8 +139,11 @@ def compiled_mover(learner) -> CompiledMoves | None:
     alone, unwrapped), a match cache and no ``ncs_step`` observer; else None."""
     pm = learner.pm
     mlp, match = serving(pm, "ncs_forward"), serving(pm, "ncs_match")
-    if learner.fused is None or learner.cache.capacity == 0 or learner.has_step_observers:
+    if learner.cache.capacity == 0 or learner.has_step_observers:
         return None
     if type(mlp) is not MLP or type(match) is not ExtraNodeMatch:
         return None
-    return CompiledMoves(learner, mlp, match)
+    if learner.fused is not None:
+        return CompiledMoves(learner, mlp, match)
+    accuracy = accuracy_settings(pm, learner.pop.index, learner.pop.layout.size)
+    return None if accuracy is None else CompiledMoves(learner, mlp, match, accuracy)
