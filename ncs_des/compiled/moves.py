@@ -21,6 +21,7 @@ import numpy as np
 from .forward import mlp
 from .jit import kernel
 from .matching import extra_node, match_set
+from .offspring import without
 from .step import decide, learn, needs_cover
 from .xcs import P_EXPLORE, PREDICTION, reinforce, reproduce
 from .xcs import select_action as xcs_select_action
@@ -82,16 +83,6 @@ def _event(counts, log, pending, n_slots, written, born, step):
         for j in range(len(written)):
             pending[counts[PENDING]] = written[j]
             counts[PENDING] += 1
-
-
-@kernel
-def _without(rows, written):
-    """``rows`` less the ``written`` ones (an overwritten rule leaves [A]-1)."""
-    keep = np.ones(len(rows), dtype=np.bool_)
-    for i in range(len(rows)):
-        for w in written:
-            keep[i] &= rows[i] != w
-    return rows[keep]
 
 
 @kernel
@@ -171,7 +162,7 @@ def moves(counts, reward, limit, max_steps, slot_of, targets, goal_reward, table
                                         node, init_low, init_high, s, born)
                     if len(written):
                         _event(counts, log, pending, n_slots, written, born, step)
-                        prev_action_set = _without(prev_action_set, written)
+                        prev_action_set = without(prev_action_set, written)
         counts[STEP] = step + 1
         if not terminated:
             counts[CELL] = target

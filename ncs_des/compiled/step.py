@@ -19,6 +19,7 @@ from .bucket import pay_and_tax
 from .constructivism import construct
 from .jit import kernel
 from .mutation import mutate_genes, self_adapt
+from .offspring import place, without
 from .roulette import select_action, victims, wheel
 from .stream import random
 from .sums import total
@@ -65,7 +66,7 @@ def learn(traits, genome, hidden, parents, birth, ids, next_id, step, action_set
         return carried, 0, written
     # two offspring, each a copy of a fitness-roulette parent that gives it half its fitness
     chosen = wheel(f, 2, s)
-    kid_genome, kid_traits, kid_hidden, kid_parents, old_ids, old_fitness = born
+    kid_genome, kid_traits, kid_hidden, kid_parents = born[:4]
     for j in range(2):
         row = chosen[j]
         kid_genome[j] = genome[row]
@@ -82,20 +83,5 @@ def learn(traits, genome, hidden, parents, birth, ids, next_id, step, action_set
         construct(kid_genome, kid_hidden, kid_traits[2], kid_traits[3], node, init_low, init_high, hidden_max,
                   ga[CONSTRUCT_RATE_MAX], s)
     written = victims(f, kid_traits[0], s)
-    for j in range(2):
-        old_ids[j] = ids[written[j]]
-        old_fitness[j] = f[written[j]]
-    for j in range(2):  # one after the other: a repeated row keeps its last newcomer
-        row = written[j]
-        genome[row] = kid_genome[j]
-        traits[:, row] = kid_traits[:, j]
-        hidden[row] = kid_hidden[j]
-        parents[row] = kid_parents[j]
-        birth[row] = step
-        ids[row] = next_id + j
-    if len(carried):  # the overwritten rules leave [A]-1
-        keep = np.ones(len(carried), dtype=np.bool_)
-        for i in range(len(carried)):
-            keep[i] = carried[i] != written[0] and carried[i] != written[1]
-        carried = carried[keep]
-    return carried, 1, written
+    place(written, genome, traits, hidden, parents, birth, ids, next_id, step, born)
+    return without(carried, written), 1, written  # the overwritten rules leave [A]-1

@@ -10,6 +10,7 @@ import numpy as np
 from .constructivism import construct
 from .jit import kernel
 from .mutation import mutate_genes, self_adapt
+from .offspring import place
 from .roulette import TINY, one_after_another, wheel
 from .stream import integers, random
 from .sums import total
@@ -151,7 +152,7 @@ def reproduce(traits, at, genome, hidden, parents, birth, ids, next_id, step, ro
         stamp[r] = when
     f = traits[0]
     chosen = wheel(f[rows], 2, s)
-    kid_genome, kid_traits, kid_hidden, kid_parents, old_ids, old_fitness = born
+    kid_genome, kid_traits, kid_hidden, kid_parents = born[:4]
     for j in range(2):
         row = rows[chosen[j]]
         kid_genome[j] = genome[row]
@@ -173,15 +174,5 @@ def reproduce(traits, at, genome, hidden, parents, birth, ids, next_id, step, ro
     arriving = deletion_votes(mean, kid_traits[0].copy(), kid_traits[at[AS_SIZE]].copy(),
                               kid_traits[at[EXPERIENCE]].copy(), xcs[THETA_DEL], xcs[DELTA])
     written = one_after_another(votes, arriving, s)
-    for j in range(2):
-        old_ids[j] = ids[written[j]]
-        old_fitness[j] = f[written[j]]
-    for j in range(2):  # one after the other: a repeated row keeps its last newcomer
-        row = written[j]
-        genome[row] = kid_genome[j]
-        traits[:, row] = kid_traits[:, j]
-        hidden[row] = kid_hidden[j]
-        parents[row] = kid_parents[j]
-        birth[row] = step
-        ids[row] = next_id + j
+    place(written, genome, traits, hidden, parents, birth, ids, next_id, step, born)
     return written

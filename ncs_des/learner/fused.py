@@ -9,6 +9,9 @@ inverse-fitness-roulette deletion,
 and either random covering (whose trigger the step tests; covering itself
 stays the plugin's).  Any other plugin in any of those stages, or a wrapper
 on one of their hooks, and the learner calls the stages one by one.
+
+:class:`AccuracySettings` says the same of the accuracy-based NCS's four
+built-in stages, which only the compiled moves (:mod:`.moves`) take fused.
 """
 
 from __future__ import annotations
@@ -25,15 +28,20 @@ from ..plugins.builtin.selection import FitnessRouletteParents, InverseFitnessRo
 from ..plugins.builtin.xcs import XCSDeletion, XCSGeneticAlgorithm, XCSPredictionArray, XCSReinforcement
 from ..plugins.builtin.zcs import ZCSBucketBrigade
 
+#: the stages both compiled credits take as their built-in plugins: covering (whose trigger they
+#: test), mutation and constructivism
+SHARED: dict[str, tuple[type, ...]] = {
+    "ncs_cover": (RandomMatchingCover, CentredRandomCover),
+    "ncs_mutate": (SelfAdaptiveMutation,),
+    "ncs_construct": (NoConstructivism, SelfAdaptiveConstructivism),
+}
 #: stage hook -> the built-in plugin classes the fused step repeats
 REPEATS: dict[str, tuple[type, ...]] = {
-    "ncs_cover": (RandomMatchingCover, CentredRandomCover),
+    **SHARED,
     "ncs_select_action": (RouletteActionSelection,),
     "ncs_reinforce": (ZCSBucketBrigade,),
     "ncs_discover": (ZCSGeneticAlgorithm,),
     "ncs_select_parents": (FitnessRouletteParents,),
-    "ncs_mutate": (SelfAdaptiveMutation,),
-    "ncs_construct": (NoConstructivism, SelfAdaptiveConstructivism),
     "ncs_select_deletion": (InverseFitnessRouletteDeletion,),
 }
 
@@ -74,12 +82,10 @@ def fused_settings(pm, params, n_traits: int, genome_size: int) -> FusedSettings
 #: stage hook -> the built-in plugin classes of the accuracy-based NCS that the compiled moves repeat
 #: (:mod:`.moves`; its GA draws its parents itself, so any parent selection goes with it)
 XCS_REPEATS: dict[str, tuple[type, ...]] = {
-    "ncs_cover": (RandomMatchingCover, CentredRandomCover),
+    **SHARED,
     "ncs_select_action": (XCSPredictionArray,),
     "ncs_reinforce": (XCSReinforcement,),
     "ncs_discover": (XCSGeneticAlgorithm,),
-    "ncs_mutate": (SelfAdaptiveMutation,),
-    "ncs_construct": (NoConstructivism, SelfAdaptiveConstructivism),
     "ncs_select_deletion": (XCSDeletion,),
 }
 

@@ -20,6 +20,7 @@ from ncs_des.runs.build import execute
 
 #: part -> path fragments of the functions whose own time it sums (first match wins)
 PARTS = (
+    ("the compiled moves (ncs_des/compiled/moves.py: whole trials)", ("ncs_des/compiled/moves.py",)),
     ("compiled step and kernels (ncs_des/compiled)", ("ncs_des/compiled/",)),
     ("forward passes and matching (mlp, matching)", ("builtin/mlp.py", "builtin/matching.py")),
     ("match cache (learner/matchcache.py)", ("learner/matchcache.py",)),
@@ -58,7 +59,8 @@ def main() -> None:
         shares[key] = shares.get(key, 0.0) + row[2]
     print("# .venv/bin/python reproduce/bench/step_profile.py > reproduce/bench/step-profile.txt")
     print(f"# reproduce/bench/step-profile.txt: cProfile of the bench run (Woods1, P = 1000, {trials} trials, "
-          f"GA on), {learner.step_count} steps, fused step {'on' if learner.fused is not None else 'off'}; "
+          f"GA on), {learner.step_count} steps, fused step {'on' if learner.fused is not None else 'off'}, "
+          f"compiled moves {'on' if learner.mover() is not None else 'off'}; "
           f"own time by part, {total:.2f} s in all ({total / learner.step_count * 1e6:.1f} us a step under cProfile)")
     for key, value in sorted(shares.items(), key=lambda kv: -kv[1]):
         print(f"{value / total:6.1%}  {value / learner.step_count * 1e6:6.2f} us/step  {key}")
