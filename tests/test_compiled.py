@@ -435,6 +435,28 @@ def test_the_forward_passes_sum_in_the_stated_order_for_one_input_as_for_many(se
     assert rbf[r, o, u] == fma_sum(w_out[r, o, :n], phi) + (w_out[r, o, H] if bias else 0.0)
 
 
+@settings(max_examples=60, deadline=None)
+@given(seed=seeds, k=st.integers(1, 20), H=st.integers(1, 5), n_in=st.integers(1, 12), U=st.integers(1, 4))
+def test_every_rbf_activation_is_exp_of_numpys_sum_of_squares(seed, k, H, n_in, U):
+    """Each Gaussian, read through an identity output layer (node o to output o, no bias), is
+    ``exp(-np.sum((c - x) ** 2) / (2 s^2))`` exactly: under 8 inputs the pass sums the squares in
+    one chain, from 8 on in numpy's blocks, and both are numpy's sum bit for bit."""
+    from ncs_des.compiled import forward
+
+    g = np.random.default_rng(seed)
+    hidden = g.integers(0, H + 1, k)
+    centres, spreads = g.uniform(-2, 2, (k, H, n_in)), g.uniform(0.05, 1, (k, H))
+    w_out = np.zeros((k, H, H + 1))
+    w_out[:, np.arange(H), np.arange(H)] = 1.0
+    x = g.uniform(-2, 2, (U, n_in))
+    out = forward.rbf(centres, spreads, w_out, hidden, x, False)
+    for r in range(k):
+        for j in range(H):
+            for u in range(U):
+                expected = np.exp(-np.sum((centres[r, j] - x[u]) ** 2) / (2.0 * (spreads[r, j] * spreads[r, j])))
+                assert out[r, j, u] == (expected if j < hidden[r] else 0.0)
+
+
 def test_the_forward_passes_of_an_empty_rule_base():
     from ncs_des.compiled import forward
 

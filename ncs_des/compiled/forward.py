@@ -98,10 +98,17 @@ def rbf(centres, spreads, w_out, hidden, inputs, bias):
         for j in range(min(hidden[r], H)):
             width = 2.0 * (spreads[r, j] * spreads[r, j])
             for u in range(U):
-                for i in range(n_in):
-                    d = centres[r, j, i] - inputs[u, i]
-                    squares[i] = d * d
-                h[r, j, u] = math.exp(-total(squares) / width)
+                if n_in < 8:  # numpy's pairwise sum of under 8 terms is one left-to-right chain from -0.0
+                    s = -0.0
+                    for i in range(n_in):
+                        d = centres[r, j, i] - inputs[u, i]
+                        s += d * d
+                    h[r, j, u] = math.exp(-(0.0 + s) / width)  # (total's 0.0 + chain, for its sign of zero)
+                else:
+                    for i in range(n_in):
+                        d = centres[r, j, i] - inputs[u, i]
+                        squares[i] = d * d
+                    h[r, j, u] = math.exp(-total(squares) / width)
     out = np.empty((k, w_out.shape[1], U))
     _output_layer(w_out, h, hidden, bias, out)
     return out
