@@ -10,6 +10,9 @@ import warnings
 from pathlib import Path
 
 import h5py
+import numpy as np
+
+from ncs_des.plugins.hookspecs import hookimpl
 
 
 def cli(cwd, *args, timeout=180, path=None, process=False):
@@ -220,3 +223,16 @@ class InertAgent:
 
     def trial_fields(self):
         return {}
+
+
+class Records:
+    """An ``ncs_trial_end`` observer keeping every trial's record, its arrays copied."""
+
+    name = "records"
+
+    def __init__(self):
+        self.rows = []
+
+    @hookimpl
+    def ncs_trial_end(self, learner, record):
+        self.rows.append({k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in record.items()})

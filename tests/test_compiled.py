@@ -19,6 +19,7 @@ from ncs_des.plugins.hookspecs import hookimpl
 from ncs_des.runs.build import execute
 
 from conftest import make_loaded
+from helpers import Records
 
 seeds = st.integers(0, 2**63)
 weights = st.lists(st.floats(0, 1e6, allow_nan=False) | st.just(0.0), min_size=1, max_size=300)
@@ -556,3 +557,35 @@ def test_the_tncs_continuation_is_the_numpy_one_draw_for_draw(seed, size, n_acti
     if keep:
         assert action == best
     assert r1.random() == r2.random()  # the same draws, the stream left in the same state
+
+
+# ------------------------------------------------------------- T-NCS's continuation, fused
+class WrappedContinuation:
+    """A wrapper on the continuation hook that changes nothing: the learner then calls the stage."""
+
+    name = "wrapped-continuation"
+
+    @hookimpl(wrapper=True)
+    def ncs_continue(self, learner, ctx, x):
+        return (yield)
+
+
+@pytest.mark.parametrize("scenario", ["phototaxis", "phototaxis-continuous"])
+def test_the_fused_continuation_decides_what_the_stage_decides(scenario):
+    """The arena's continuation at every sample as one compiled call (the action set's RBF pass,
+    any_positive matching, the decision) against the stages: the same records, rule-base and streams."""
+    from pathlib import Path
+
+    from ncs_des.config.loading import load
+
+    loaded = load(Path(f"scenarios/{scenario}.toml"), ["run.trials=12", "run.runs=1", "run.exploit_trials=2"])
+    fused, staged = Records(), Records()
+    _, a, _ = execute(loaded, 0, [fused])
+    _, b, _ = execute(loaded, 0, [staged, WrappedContinuation()])
+    assert a.compiled_continuation is not None and b.compiled_continuation is None
+    assert sum(r["samples"] for r in fused.rows) > 100 and sum(r["drops"] for r in fused.rows) > 0
+    for x, y in zip(fused.rows, staged.rows, strict=True):
+        assert x.keys() == y.keys() and all(np.array_equal(x[k], y[k]) for k in x), x["trial"]
+    for key, value in a.pop.state().items():
+        assert np.array_equal(value, b.pop.state()[key]), key
+    assert a.rng.bit_generator.state == b.rng.bit_generator.state

@@ -14,19 +14,7 @@ from ncs_des.runs.build import build_run, execute, run_replicate
 from ncs_des.worlds.grid.world import GridWorld
 
 from conftest import make_loaded
-
-
-class Records:
-    """Keeps every trial's record, as the history would store it."""
-
-    name = "records"
-
-    def __init__(self):
-        self.rows = []
-
-    @hookimpl
-    def ncs_trial_end(self, learner, record):
-        self.rows.append({k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in record.items()})
+from helpers import Records
 
 
 class EachStep:

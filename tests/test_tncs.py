@@ -234,10 +234,11 @@ def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monke
     state) and replayed through :func:`paper_continuation`: the same decision,
     running action, [A] and fitness, bit for bit; every branch of 8.1 is met."""
     from ncs_des.config.loading import load
-    from ncs_des.plugins.builtin import tncs
+    from ncs_des.learner.learner import Learner
     from ncs_des.runs.build import execute
 
-    original, cases = tncs.continue_or_drop, []
+    # captured where the kernel asks the learner: the built-in stages take the fused continuation there
+    original, cases = Learner.continue_action, []
 
     def captured(learner, ctx, x):
         A = np.array(ctx.action_set)
@@ -251,7 +252,7 @@ def test_the_continuation_stage_is_section_8_1_on_real_cases_of_phototaxis(monke
         cases.append(case)
         return result
 
-    monkeypatch.setattr(tncs, "continue_or_drop", captured)
+    monkeypatch.setattr(Learner, "continue_action", captured)
     scenario = SCENARIOS / "phototaxis.toml"  # the box task's [A] rarely changes action
     execute(load(scenario, ["run.trials=8", "run.runs=1", "record.trajectory_every=0"]), 0)
     branches = {"none match": 0, "pick in [D]": 0, "pick in [C]": 0, "all match": 0, "action changed": 0}

@@ -9,12 +9,16 @@ from __future__ import annotations
 import numpy as np
 
 from .bucket import tax
+from .forward import rbf
 from .jit import kernel
-from .matching import first_highest
+from .matching import any_positive, first_highest
 from .roulette import wheel
 
 #: what :func:`decide` answers: drop the action, set as it was; drop it, [A] now the members that left; go on
 DROP, DROP_TO_LEFT, CONTINUE = 0, 1, 2
+#: the RBF genome layout, by position in the ``net`` array of :func:`rbf_sample`: the first column of
+#: ``centres``, ``spreads`` and ``w_out``, ``hidden_max``, inputs, outputs, bias (1 or 0)
+CENTRES, SPREADS, W_OUT, H, N_IN, N_OUT, BIAS = range(7)
 
 
 @kernel
@@ -49,3 +53,23 @@ def decide(f, A, acts, n_actions, tau, s):
         tax(f, A[~same], tau)
         A = A[same]
     return CONTINUE, best, A
+
+
+@kernel
+def rbf_sample(genome, hidden, f, A, x, net, n_actions, threshold, tau, s):
+    """:func:`decide` at input ``x`` (``(1, n_in)``), with what ``A``'s members
+    advocate worked out here, as the built-in stages do it: their RBF pass
+    (:func:`~.forward.rbf`) from their genomes, then ``any_positive`` matching
+    of the first ``n_actions`` outputs at ``threshold``."""
+    k, n_hidden, n_in, n_out = len(A), net[H], net[N_IN], net[N_OUT]
+    centres = np.empty((k, n_hidden, n_in))
+    spreads = np.empty((k, n_hidden))
+    w_out = np.empty((k, n_out, n_hidden + 1))
+    for j in range(k):
+        row = genome[A[j]]
+        centres[j] = row[net[CENTRES]:net[CENTRES] + n_hidden * n_in].reshape((n_hidden, n_in))
+        spreads[j] = row[net[SPREADS]:net[SPREADS] + n_hidden]
+        w_out[j] = row[net[W_OUT]:net[W_OUT] + n_out * (n_hidden + 1)].reshape((n_out, n_hidden + 1))
+    out = rbf(centres, spreads, w_out, hidden[A], x, net[BIAS] == 1)
+    acts = any_positive(np.ascontiguousarray(out.transpose((2, 0, 1))), n_actions, threshold)[0]
+    return decide(f, A, acts, n_actions, tau, s)

@@ -18,13 +18,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..compiled import continuation
 from ..compiled import xcs as xcs_kernels
 from ..compiled.step import CONSTRUCT, CONSTRUCT_RATE_MAX, GA_RATE, RATE_MAX, STEP
 from ..plugins.builtin.constructivism import NoConstructivism, SelfAdaptiveConstructivism
 from ..plugins.builtin.covering import CentredRandomCover, RandomMatchingCover
 from ..plugins.builtin.ga import ZCSGeneticAlgorithm
+from ..plugins.builtin.matching import AnyPositiveMatch
 from ..plugins.builtin.mutation import SelfAdaptiveMutation
+from ..plugins.builtin.rbf import RBF
 from ..plugins.builtin.selection import FitnessRouletteParents, InverseFitnessRouletteDeletion, RouletteActionSelection
+from ..plugins.builtin.tncs import TNCSContinuation, settle
 from ..plugins.builtin.xcs import XCSDeletion, XCSGeneticAlgorithm, XCSPredictionArray, XCSReinforcement
 from ..plugins.builtin.zcs import ZCSBucketBrigade
 
@@ -124,3 +128,43 @@ def accuracy_settings(pm, index: dict, genome_size: int) -> AccuracySettings | N
     if any(type(plugins[hook]) not in classes for hook, classes in XCS_REPEATS.items()):
         return None
     return AccuracySettings(plugins, index, genome_size)
+
+
+class FusedContinuation:
+    """T-NCS's continuation at a sample in one compiled call
+    (:func:`ncs_des.compiled.continuation.rbf_sample`): the action set's RBF
+    pass, ``any_positive`` matching and the decision, where the three stages
+    are their built-in plugins (see :func:`fused_continuation`)."""
+
+    def __init__(self, learner, rbf: RBF, match: AnyPositiveMatch):
+        layout, c = learner.pop.layout, continuation
+        (n_hidden, n_in), n_out = layout.specs["centres"].shape, layout.specs["w_out"].shape[0]
+        net = np.empty(7, dtype=np.int64)
+        net[[c.CENTRES, c.SPREADS, c.W_OUT]] = [layout.slices[name].start for name in ("centres", "spreads", "w_out")]
+        net[[c.H, c.N_IN, c.N_OUT, c.BIAS]] = n_hidden, n_in, n_out, int(rbf.params.bias)
+        self.learner, self.net = learner, net
+        self.n_actions, self.threshold = learner.n_actions, float(match.params.threshold)
+
+    def __call__(self, ctx, x) -> bool:
+        """The ``ncs_continue`` stage's answer for ``ctx`` at input ``x``, ``ctx`` changed as it would change it."""
+        A = ctx.action_set
+        if not len(A):
+            return False
+        learner = self.learner
+        pop = learner.pop
+        inputs = np.ascontiguousarray(x, dtype=np.float64).reshape(1, -1)
+        return settle(ctx, *continuation.rbf_sample(pop.genome, pop.hidden, pop.fitness, A, inputs, self.net,
+                                                    self.n_actions, self.threshold, float(learner.params.tau),
+                                                    learner.stream))
+
+
+def fused_continuation(learner) -> FusedContinuation | None:
+    """The learner's :class:`FusedContinuation` if its continuation, representation and match
+    stages are the built-in ``tncs``, ``rbf`` and ``any_positive`` (each alone, unwrapped), else None."""
+    pm = learner.pm
+    plugins = [serving(pm, hook) for hook in ("ncs_continue", "ncs_forward", "ncs_match")]
+    if [type(p) for p in plugins] != [TNCSContinuation, RBF, AnyPositiveMatch]:
+        return None
+    rbf, match = plugins[1], plugins[2]
+    assert isinstance(rbf, RBF) and isinstance(match, AnyPositiveMatch)
+    return FusedContinuation(learner, rbf, match)

@@ -31,7 +31,7 @@ from ..kernel.outcomes import StepContext
 from ..plugins.calling import Hooks, Stages
 from ..rulebase import RESERVED, TRAIT_INDEX, Population, RuleBatch
 from .births import OPERATOR_BYTES, BirthLog
-from .fused import fused_settings
+from .fused import fused_continuation, fused_settings
 from .matchcache import MatchCache
 from .moves import CompiledMoves, compiled_mover
 
@@ -101,6 +101,8 @@ class Learner:
         #: the fused step's settings when every stage it covers is built in (:mod:`.fused`), else None
         self.fused = fused_settings(pm, params, len(self.pop.index), self.pop.layout.size)
         self._mover = compiled_mover(self)
+        #: T-NCS's continuation as one compiled call where its stages are built in (:mod:`.fused`), else None
+        self.compiled_continuation = fused_continuation(self)
         self.seed_population()
 
     @property
@@ -244,6 +246,8 @@ class Learner:
     def continue_action(self, ctx: StepContext, x) -> bool:
         """The continuation stage on a sensor sample of the running action
         (what the kernel asks of an :class:`~ncs_des.kernel.agent.Agent`)."""
+        if self.compiled_continuation is not None:
+            return self.compiled_continuation(ctx, x)
         return self.stages.continue_(learner=self, ctx=ctx, x=x)
 
     # ------------------------------------------------------ the former shortcuts

@@ -64,8 +64,12 @@ def continue_or_drop(learner, ctx, x) -> bool:
     if not len(A):
         return False
     acts = learner.advocacy(A, x[None, :])[0]
-    answer, action, kept = continuation.decide(learner.pop.fitness, A, acts, learner.n_actions,
-                                               float(learner.params.tau), stream_of(learner.rng))
+    return settle(ctx, *continuation.decide(learner.pop.fitness, A, acts, learner.n_actions,
+                                            float(learner.params.tau), stream_of(learner.rng)))
+
+
+def settle(ctx, answer: int, action: int, kept) -> bool:
+    """``ctx`` as :func:`ncs_des.compiled.continuation.decide`'s answer leaves it; True: continue."""
     if answer == continuation.DROP:
         return False
     ctx.action_set = kept
