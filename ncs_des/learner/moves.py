@@ -1,9 +1,10 @@
 """A learner's trial moves in one compiled call (:mod:`ncs_des.compiled.moves`).
 
 Where a world gives its moves as a table (:meth:`~ncs_des.kernel.world.World.move_table`,
-the grid) and the learner takes the fused step (:mod:`.fused`) with the
-built-in MLP representation and ``extra_node`` matching, a match cache and no
-per-step observer, :class:`CompiledMoves` is the learner's
+the grid) and the learner's stages are built in -- those of the fused step, or
+the accuracy-based NCS's four (:mod:`.fused`) -- with the MLP representation
+and ``extra_node`` matching, a match cache and no per-step observer,
+:class:`CompiledMoves` is the learner's
 :class:`~ncs_des.kernel.agent.Mover`: the kernel hands it the trial, and it
 runs moves in compiled code until the trial ends or a decision it leaves to
 the ordinary path (an input not yet cached, covering), then brings the
@@ -135,8 +136,10 @@ class CompiledMoves:
 
 def compiled_mover(learner) -> CompiledMoves | None:
     """The learner's :class:`CompiledMoves` if it may take compiled moves:
-    the fused step, the built-in MLP and ``extra_node`` match stages (each
-    alone, unwrapped), a match cache and no ``ncs_step`` observer; else None."""
+    the fused step's stages or the accuracy-based NCS's
+    (:func:`~.fused.accuracy_settings`), the built-in MLP and ``extra_node``
+    match stages (each alone, unwrapped), a match cache and no ``ncs_step``
+    observer; else None."""
     pm = learner.pm
     mlp, match = serving(pm, "ncs_forward"), serving(pm, "ncs_match")
     if learner.cache.capacity == 0 or learner.has_step_observers:
