@@ -104,7 +104,8 @@ class CompiledMoves:
         learner.step_count = step_count
         learner.ga_events += ga_events
         pop.next_id = next_id
-        cache.changed(self.pending[:pending].tolist())
+        if waiting or events:  # (else no row was recomputed, and none is left pending)
+            cache.changed(self.pending[:pending].tolist())
         if events and learner.births.enabled:
             self._log_births(trial.number, events)
         stats.steps = steps

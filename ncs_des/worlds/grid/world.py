@@ -16,6 +16,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from ...compiled.stream import integers, stream_of
 from ...errors import ScenarioError
 from ...kernel.outcomes import Cause, Outcome
 from ...kernel.world import MoveTable, World
@@ -150,7 +151,8 @@ class GridWorld(World[GridConfig]):
     # --------------------------------------------------------- the surface
     def reset(self) -> np.ndarray:
         """Start a trial on a uniformly random blank cell; return the reading."""
-        self.pos = self.blank_cells[int(self.rng.integers(len(self.blank_cells)))]
+        # rng.integers(n), drawn by the compiled draw of the same stream (a third of the cost)
+        self.pos = self.blank_cells[int(integers(stream_of(self.rng), len(self.blank_cells)))]
         return self._obs[self.pos]
 
     def observe(self) -> np.ndarray:
