@@ -69,7 +69,8 @@ def main() -> None:
               f"{seconds / n * 1e6:.1f} us a trial ({steps / seconds:,.0f} steps/s)")
         for label, value in spent.items():
             print(f"  {value / n * 1e6:6.1f} us  {label}")
-        print(f"  {(seconds - sum(spent.values())) / n * 1e6:6.1f} us  other (the SimPy event, the loop, the observers)")
+        other = (seconds - sum(spent.values())) / n * 1e6
+        print(f"  {other:6.1f} us  other (the SimPy event, the loop, the observers)")
 
 
 if __name__ == "__main__":
