@@ -8,6 +8,7 @@ Usage: .venv/bin/python reproduce/bench/trial_parts.py > reproduce/bench/trial-p
 
 from __future__ import annotations
 
+import argparse
 import time
 
 from ncs_des.kernel import trial as kernel_trial
@@ -51,6 +52,7 @@ class Mark:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter).parse_args()
     timed(GridWorld, "reset", "the world's reset")
     timed(kernel_trial.Trial, "__init__", "the Trial and its TrialStats")
     timed(learner_moves.CompiledMoves, "moves", "the compiled moves (kernel, dispatch and glue)")
