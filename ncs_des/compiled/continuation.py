@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bucket import tax
-from .forward import rbf
+from .forward import gather, rbf
 from .jit import kernel
 from .matching import any_positive, first_highest
 from .roulette import wheel
@@ -62,14 +62,9 @@ def rbf_sample(genome, hidden, f, A, x, net, n_actions, threshold, tau, s):
     (:func:`~.forward.rbf`) from their genomes, then ``any_positive`` matching
     of the first ``n_actions`` outputs at ``threshold``."""
     k, n_hidden, n_in, n_out = len(A), net[H], net[N_IN], net[N_OUT]
-    centres = np.empty((k, n_hidden, n_in))
-    spreads = np.empty((k, n_hidden))
-    w_out = np.empty((k, n_out, n_hidden + 1))
-    for j in range(k):
-        row = genome[A[j]]
-        centres[j] = row[net[CENTRES]:net[CENTRES] + n_hidden * n_in].reshape((n_hidden, n_in))
-        spreads[j] = row[net[SPREADS]:net[SPREADS] + n_hidden]
-        w_out[j] = row[net[W_OUT]:net[W_OUT] + n_out * (n_hidden + 1)].reshape((n_out, n_hidden + 1))
+    centres = gather(genome, A, net[CENTRES], n_hidden * n_in).reshape((k, n_hidden, n_in))
+    spreads = gather(genome, A, net[SPREADS], n_hidden)
+    w_out = gather(genome, A, net[W_OUT], n_out * (n_hidden + 1)).reshape((k, n_out, n_hidden + 1))
     out = rbf(centres, spreads, w_out, hidden[A], x, net[BIAS] == 1)
     acts = any_positive(np.ascontiguousarray(out.transpose((2, 0, 1))), n_actions, threshold)[0]
     return decide(f, A, acts, n_actions, tau, s)

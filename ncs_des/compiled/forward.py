@@ -39,6 +39,16 @@ fma: Any = intrinsic(_fused_multiply_add)
 
 
 @kernel
+def gather(genome, rows, start, size):
+    """The genome columns ``start .. start + size`` of rules ``rows``, as a new
+    ``(len(rows), size)`` array (a gene, for a caller to reshape to its shape)."""
+    out = np.empty((len(rows), size))
+    for j in range(len(rows)):
+        out[j] = genome[rows[j], start:start + size]
+    return out
+
+
+@kernel
 def _output_layer(w_out, h, hidden, bias, out):
     """``out[r, o, u]`` = the weighted sum of rule r's first ``hidden[r]``
     activations ``h[r, :, u]`` by ``w_out[r, o, :H]``, plus ``w_out[r, o, H]``

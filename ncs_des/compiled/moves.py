@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .forward import mlp
+from .forward import gather, mlp
 from .jit import kernel
 from .matching import extra_node, match_set
 from .offspring import without
@@ -49,11 +49,8 @@ def advocate(genome, hidden, rows, inputs, net, threshold, table):
     MLP outputs (:func:`~.forward.mlp`), then ``extra_node`` matching."""
     k = len(rows)
     n_hidden, width, n_out = net[H], net[WIDTH], net[N_OUT]
-    w_hidden = np.empty((k, n_hidden, width))
-    w_out = np.empty((k, n_out, n_hidden + 1))
-    for j in range(k):
-        w_hidden[j] = genome[rows[j], net[WH_START]:net[WH_START] + n_hidden * width].reshape((n_hidden, width))
-        w_out[j] = genome[rows[j], net[WO_START]:net[WO_START] + n_out * (n_hidden + 1)].reshape((n_out, n_hidden + 1))
+    w_hidden = gather(genome, rows, net[WH_START], n_hidden * width).reshape((k, n_hidden, width))
+    w_out = gather(genome, rows, net[WO_START], n_out * (n_hidden + 1)).reshape((k, n_out, n_hidden + 1))
     out = mlp(w_hidden, w_out, hidden[rows], inputs, net[BIAS] == 1)
     acts = extra_node(np.ascontiguousarray(out.transpose((2, 0, 1))), threshold)
     for u in range(len(inputs)):
@@ -98,7 +95,8 @@ def moves(counts, reward, limit, max_steps, slot_of, targets, goal_reward, table
     state's input (-1: not cached); ``targets[state, action]``: the state a
     move leads to, -1 for the goal, which pays ``goal_reward``; ``table``,
     ``cached``: the match cache's rows and inputs; ``pending``: rows to
-    recompute before the next lookup (``counts[PENDING]`` of them);
+    recompute before the next lookup (``counts[PENDING]`` of them; each step
+    recomputes them first, so a call leaves at most a step's four);
     ``log``: the birth buffer, one entry per GA event (rows written, their
     offspring's parents, traits and hidden counts, the replaced ids and
     fitness, the step and first id), ``counts[EVENTS]`` of them filled;
@@ -168,6 +166,6 @@ def moves(counts, reward, limit, max_steps, slot_of, targets, goal_reward, table
             counts[CELL] = target
         if terminated or limited:
             return ENDED, prev_action_set, action
-        if counts[EVENTS] + 2 > capacity or counts[PENDING] + 4 > len(pending):
+        if counts[EVENTS] + 2 > capacity:
             return LIMIT, prev_action_set, action
     return LIMIT, prev_action_set, action

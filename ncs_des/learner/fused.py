@@ -58,6 +58,13 @@ def serving(pm, hook: str) -> object | None:
     return impls[0].plugin
 
 
+def offspring_scratch(n_traits: int, genome_size: int) -> tuple:
+    """Where a compiled GA event leaves its two offspring for the birth log:
+    ``(genome, traits, hidden, parents, replaced ids, replaced fitness)``."""
+    return (np.empty((2, genome_size)), np.empty((n_traits, 2)), np.empty(2, dtype=np.int64),
+            np.empty((2, 2), dtype=np.int64), np.empty(2, dtype=np.int64), np.empty(2))
+
+
 class FusedSettings:
     """What the fused step reads besides the rule-base: the ZCS and GA
     parameters as arrays, and scratch for one GA event's offspring."""
@@ -69,8 +76,7 @@ class FusedSettings:
         constructs = isinstance(construction, SelfAdaptiveConstructivism)
         ga[CONSTRUCT], ga[CONSTRUCT_RATE_MAX] = constructs, construction.params.rate_max if constructs else 1.0
         self.ga = ga
-        self.born = (np.empty((2, genome_size)), np.empty((n_traits, 2)), np.empty(2, dtype=np.int64),
-                     np.empty((2, 2), dtype=np.int64), np.empty(2, dtype=np.int64), np.empty(2))
+        self.born = offspring_scratch(n_traits, genome_size)
 
 
 def fused_settings(pm, params, n_traits: int, genome_size: int) -> FusedSettings | None:
@@ -117,8 +123,7 @@ class AccuracySettings:
         self.at = np.array([index[name] for name in ("prediction", "error", "accuracy", "experience", "as_size",
                                                      "time_stamp")], dtype=np.int64)
         self.reinforcement: XCSReinforcement = credit
-        self.born = (np.empty((2, genome_size)), np.empty((len(index), 2)), np.empty(2, dtype=np.int64),
-                     np.empty((2, 2), dtype=np.int64), np.empty(2, dtype=np.int64), np.empty(2))
+        self.born = offspring_scratch(len(index), genome_size)
 
 
 def accuracy_settings(pm, index: dict, genome_size: int) -> AccuracySettings | None:

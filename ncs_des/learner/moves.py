@@ -26,6 +26,8 @@ from .fused import AccuracySettings, accuracy_settings, serving
 
 #: GA events the birth buffer holds before a call returns to empty it
 EVENTS_PER_CALL = 4096
+#: the rows a call can leave for recomputation: one step's, two GA events (the accuracy-based NCS's) of two
+PENDING_ROOM = 4
 #: moves a call may take (in effect, no limit but the trial's end and the buffer's)
 LIMIT = 1 << 62
 ACTION_END, GOAL, STEP_LIMIT = Cause.ACTION_END, Cause.GOAL, Cause.STEP_LIMIT
@@ -47,7 +49,7 @@ class CompiledMoves:
         self.threshold = float(match.params.threshold)
         self.counts = np.zeros(13, dtype=np.int64)
         self.reward = np.zeros(1)
-        self.pending = np.empty(2 * EVENTS_PER_CALL + 4, dtype=np.int64)
+        self.pending = np.empty(PENDING_ROOM, dtype=np.int64)
         n, t = EVENTS_PER_CALL, len(pop.index)
         self.log = (np.empty((n, 2), dtype=np.int64), np.empty((n, 2, 2), dtype=np.int64), np.empty((n, t, 2)),
                     np.empty((n, 2), dtype=np.int64), np.empty((n, 2), dtype=np.int64), np.empty((n, 2)),
@@ -82,8 +84,8 @@ class CompiledMoves:
         cache, pop = learner.cache, learner.pop
         waiting = cache.take_pending()
         if waiting:
-            if len(waiting) + 2 > len(self.pending):  # (more than a call leaves: a restored cache's)
-                self.pending = np.empty(len(waiting) + 2 * EVENTS_PER_CALL + 2, dtype=np.int64)
+            if len(waiting) > len(self.pending):  # (more than a call leaves: covering's, a restored cache's)
+                self.pending = np.empty(len(waiting), dtype=np.int64)
             self.pending[:len(waiting)] = waiting
         counts[:] = (state, learner.step_count, pop.next_id, 0, stats.steps, 0, 0, 0, 0, 0, 0, 0, len(waiting))
         self.reward[0] = stats.reward
